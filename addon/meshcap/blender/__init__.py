@@ -1,0 +1,24 @@
+"""The thin Blender layer: properties, operators and panels that translate between Blender data
+and meshcap.core / meshcap._core. Only this package imports bpy."""
+
+import bpy
+
+from . import operators, panels, properties
+
+_CLASSES = (
+    *properties.CLASSES,
+    *operators.CLASSES,
+    *panels.CLASSES,
+)
+
+
+def register():
+    for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    properties.register()
+
+
+def unregister():
+    properties.unregister()
+    for cls in reversed(_CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,164 @@
+"""Operators: each validates its input, calls the core, and reports errors in Blender's report
+area instead of raising."""
+
+import os
+
+import bpy
+from bpy.props import StringProperty
+from mathutils import Matrix
+
+from ..core import blender_camera
+
+CAMERA_COLLECTION = "MeshCap Cameras"
+
+
+def _native():
+    """The compiled core, imported on first use so that registering never fails on it."""
+    from .. import _core
+
+    return _core
+
+
+def _camera_collection(scene):
+    collection = bpy.data.collections.get(CAMERA_COLLECTION)
+    if collection is None:
+        collection = bpy.data.collections.new(CAMERA_COLLECTION)
+    if collection.name not in scene.collection.children:
+        scene.collection.children.link(collection)
+    return collection
+
+
+def create_camera(scene, collection, camera):
+    """One Blender camera whose view matches a calibrated camera (undistorted)."""
+    settings = blender_camera.intrinsics_to_blender(camera.K, camera.width, camera.height)
+    data = bpy.data.cameras.get(camera.name) or bpy.data.cameras.new(camera.name)
+    data.lens_unit = "MILLIMETERS"
+    data.lens = settings["lens"]
+    data.sensor_width = settings["sensor_width"]
+    data.sensor_height = settings["sensor_height"]
+    data.sensor_fit = settings["sensor_fit"]
+    data.shift_x = settings["shift_x"]
+    data.shift_y = settings["shift_y"]
+    data.clip_start = 0.05
+    data.clip_end = 200.0
+    obj = bpy.data.objects.get(camera.name)
+    if obj is None or obj.type != "CAMERA":
+        obj = bpy.data.objects.new(camera.name, data)
+    obj.data = data
+    if obj.name not in collection.objects:
+        collection.objects.link(obj)
+    obj.matrix_world = Matrix(blender_camera.pose_to_blender(camera.R, camera.t).tolist())
+    obj["meshcap_camera"] = camera.name
+    return obj, settings
+
+
+class MESHCAP_OT_import_capture(bpy.types.Operator):
+    """Read a capture folder: one Blender camera per calibrated camera, scene fps, frame range
+    and render resolution"""
+
+    bl_idname = "meshcap.import_capture"
+    bl_label = "Import Capture"
+    bl_options = {"REGISTER", "UNDO"}
+
+    directory: StringProperty(name="Capture Folder", subtype="DIR_PATH")
+
+    def invoke(self, context, event):
+        if not self.directory:
+            self.directory = context.scene.meshcap.capture_dir
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        scene = context.scene
+        folder = bpy.path.abspath(self.directory or scene.meshcap.capture_dir)
+        if not folder or not os.path.isdir(folder):
+            self.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}'")
+            return {"CANCELLED"}
+        try:
+            capture = _native().open_capture(folder)
+        except (ValueError, RuntimeError) as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        for warning in capture.warnings:
+            self.report({"WARNING"}, f"MeshCap: {warning}")
+
+        collection = _camera_collection(scene)
+        first = None
+        for camera in capture.calibration.cameras:
+            obj, settings = create_camera(scene, collection, camera)
+            if settings["focal_mismatch"] > 0.005:
+                self.report({"WARNING"}, f"MeshCap: camera '{camera.name}': fx and fy differ by "
+                            f"{100 * settings['focal_mismatch']:.1f}%, Blender uses fx")
+            first = first or (obj, settings)
+        obj, settings = first
+        scene.camera = obj
+        scene.render.resolution_x = settings["resolution_x"]
+        scene.render.resolution_y = settings["resolution_y"]
+        scene.render.resolution_percentage = 100
+        scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
+        fps = capture.calibration.fps
+        scene.render.fps = max(1, round(fps))
+        scene.render.fps_base = scene.render.fps / fps
+        offset = scene.meshcap.frame_offset
+        scene.frame_start = offset
+        scene.frame_end = offset + capture.frame_count - 1
+
+        scene.meshcap.capture_dir = folder
+        scene.meshcap.capture_cameras = len(capture.cameras)
+        scene.meshcap.capture_frames = capture.frame_count
+        self.report({"INFO"}, f"MeshCap: {len(capture.cameras)} cameras, "
+                    f"{capture.frame_count} frames at {fps:g} fps")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_import_scan(bpy.types.Operator):
+    """Import the subject's static scan (OBJ or PLY) without axis conversion: MeshCap's world is
+    Z-up like Blender's"""
+
+    bl_idname = "meshcap.import_scan"
+    bl_label = "Import Scan"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="Scan", subtype="FILE_PATH")
+    filter_glob: StringProperty(default="*.obj;*.ply", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        capture = bpy.path.abspath(context.scene.meshcap.capture_dir)
+        for name in ("scan.obj", "scan.ply"):
+            if capture and os.path.isfile(os.path.join(capture, name)):
+                self.filepath = os.path.join(capture, name)
+                break
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        path = bpy.path.abspath(self.filepath)
+        if not os.path.isfile(path):
+            self.report({"ERROR"}, f"MeshCap: no scan file at '{path}'")
+            return {"CANCELLED"}
+        extension = os.path.splitext(path)[1].lower()
+        before = set(bpy.data.objects)
+        try:
+            if extension == ".obj":
+                bpy.ops.wm.obj_import(filepath=path, forward_axis="Y", up_axis="Z")
+            elif extension == ".ply":
+                bpy.ops.import_mesh.ply(filepath=path)
+            else:
+                self.report({"ERROR"}, f"MeshCap: '{path}': scans must be .obj or .ply")
+                return {"CANCELLED"}
+        except RuntimeError as error:
+            self.report({"ERROR"}, f"MeshCap: cannot import '{path}': {error}")
+            return {"CANCELLED"}
+        meshes = [o for o in set(bpy.data.objects) - before if o.type == "MESH"]
+        if not meshes:
+            self.report({"ERROR"}, f"MeshCap: '{path}' contains no mesh")
+            return {"CANCELLED"}
+        for obj in meshes:
+            obj["meshcap_scan"] = path
+        context.view_layer.objects.active = meshes[0]
+        self.report({"INFO"}, f"MeshCap: imported {meshes[0].name} "
+                    f"({len(meshes[0].data.vertices)} vertices)")
+        return {"FINISHED"}
+
+
+CLASSES = (MESHCAP_OT_import_capture, MESHCAP_OT_import_scan)

@@ -1,0 +1,1 @@
+"""Blender-free logic of the add-on: conversions, validation and planning (tested without bpy)."""

@@ -1,0 +1,10 @@
+// One Add<Name>Command per subcommand of the `meshcap` program; main.cc wires them.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace meshcap::cli {
+
+void AddInfoCommand(CLI::App& app);
+
+}  // namespace meshcap::cli

@@ -1,0 +1,57 @@
+// meshcap: the command-line front end of the pipeline (see README.md, "Command line").
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <stdexcept>
+
+#include "cli/commands.h"
+#include "util/error.h"
+
+namespace {
+
+// Subcommands of later stages, listed so `meshcap --help` shows the whole pipeline.
+struct Planned {
+  const char* name;
+  const char* description;
+};
+constexpr Planned kPlanned[] = {
+    {"silhouettes", "Write each camera's silhouettes (paper step 1)"},
+    {"hull", "Carve the visual hull of one frame"},
+    {"flow", "Dense optical flow between two images"},
+    {"flow-eval", "Measure the flow backends on Middlebury ground truth"},
+    {"track", "Hybrid SIFT + flow 3D point tracking (paper section 4)"},
+    {"run", "Capture to animation: tracking, alignment, Laplacian deformation"},
+    {"eval", "Compare a run's output with ground truth"},
+    {"calib", "Convert calibration files to calibration.json"},
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"MeshCap: marker-less multi-view capture that animates a static 3D scan"};
+  app.set_version_flag("--version", MESHCAP_VERSION);
+  app.require_subcommand(1);
+  meshcap::cli::AddInfoCommand(app);
+  for (const Planned& planned : kPlanned) {
+    CLI::App* command = app.add_subcommand(planned.name, std::string(planned.description) +
+                                                             " (not in this build yet)");
+    command->allow_extras();
+    command->callback([name = planned.name] {
+      throw meshcap::Error(std::string("'meshcap ") + name + "' is not in this build yet");
+    });
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const meshcap::Cancelled& e) {
+    std::cerr << "meshcap: cancelled\n";
+    return 130;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "meshcap: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "meshcap: failed: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

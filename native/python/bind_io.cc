@@ -1,0 +1,52 @@
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include "io/calibration.h"
+#include "io/capture.h"
+#include "python/bindings.h"
+
+namespace py = pybind11;
+
+namespace meshcap::python {
+
+void BindIo(py::module_& m) {
+  py::class_<Calibration>(m, "Calibration")
+      .def(py::init<>())
+      .def_readwrite("fps", &Calibration::fps)
+      .def_readwrite("cameras", &Calibration::cameras)
+      .def("find", &Calibration::Find, py::return_value_policy::reference_internal);
+  m.def("read_calibration", &ReadCalibrationJson, py::arg("path"),
+        "Read calibration.json (meshcap.calibration.v1); ValueError names file, camera, field");
+  m.def("write_calibration", &WriteCalibrationJson, py::arg("calibration"), py::arg("path"));
+
+  py::enum_<FrameSourceKind>(m, "FrameSourceKind")
+      .value("IMAGE_FOLDER", FrameSourceKind::kImageFolder)
+      .value("VIDEO", FrameSourceKind::kVideo);
+  py::class_<CameraSource>(m, "CameraSource")
+      .def_readonly("name", &CameraSource::name)
+      .def_readonly("kind", &CameraSource::kind)
+      .def_readonly("frames", &CameraSource::frames)
+      .def_readonly("video", &CameraSource::video)
+      .def_readonly("background", &CameraSource::background)
+      .def_readonly("masks", &CameraSource::masks)
+      .def_readonly("frame_count", &CameraSource::frame_count);
+  py::class_<Capture>(m, "Capture")
+      .def_readonly("root", &Capture::root)
+      .def_readonly("calibration", &Capture::calibration)
+      .def_readonly("cameras", &Capture::cameras)
+      .def_readonly("frame_count", &Capture::frame_count)
+      .def_readonly("scan", &Capture::scan)
+      .def_readonly("has_ground_truth", &Capture::has_ground_truth)
+      .def_readonly("warnings", &Capture::warnings);
+  m.def(
+      "open_capture",
+      [](const std::filesystem::path& root, bool trim) {
+        py::gil_scoped_release release;
+        return OpenCapture(root, {.trim = trim});
+      },
+      py::arg("root"), py::arg("trim") = false,
+      "Open and validate a capture folder (SPEC section 1)");
+}
+
+}  // namespace meshcap::python

@@ -1,0 +1,12 @@
+// One Bind<Module> per C++ module, all called from module.cc (PYBIND11_MODULE(_core)).
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace meshcap::python {
+
+void BindUtil(pybind11::module_& m);
+void BindCamera(pybind11::module_& m);
+void BindIo(pybind11::module_& m);
+
+}  // namespace meshcap::python

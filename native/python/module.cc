@@ -1,0 +1,9 @@
+#include "python/bindings.h"
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "MeshCap native core: capture, tracking and Laplacian mesh deformation";
+  m.attr("__version__") = MESHCAP_VERSION;
+  meshcap::python::BindUtil(m);
+  meshcap::python::BindCamera(m);
+  meshcap::python::BindIo(m);
+}

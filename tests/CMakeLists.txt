@@ -1,0 +1,61 @@
+# ctest runs three kinds of tests (see README, "Tests"):
+#   native/<module>/*_test.cc  GoogleTest, one executable per module (mirrors native/)
+#   python/test_*.py           pytest on meshcap._core and meshcap.core, without Blender
+#   blender/test_*.py          inside a real `blender -b --factory-startup`
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(MESHCAP_TEST_ENV
+    MESHCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    MESHCAP_BUILD_DIR=${PROJECT_BINARY_DIR}
+    MESHCAP_ADDON_ZIP=${MESHCAP_ADDON_ZIP}
+    MESHCAP_CLI=${PROJECT_BINARY_DIR}/bin/meshcap
+    PYTHONPATH=${MESHCAP_ADDON_STAGE}
+    PYTHONDONTWRITEBYTECODE=1)
+
+file(GLOB native_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/native/*)
+foreach(dir IN LISTS native_dirs)
+  if(NOT IS_DIRECTORY ${dir})
+    continue()
+  endif()
+  get_filename_component(module ${dir} NAME)
+  file(GLOB test_sources CONFIGURE_DEPENDS ${dir}/*_test.cc)
+  if(NOT test_sources)
+    continue()
+  endif()
+  add_executable(meshcap_${module}_test ${test_sources})
+  target_include_directories(meshcap_${module}_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/native)
+  target_compile_definitions(meshcap_${module}_test PRIVATE
+                             MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(meshcap_${module}_test PRIVATE meshcap GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(meshcap_${module}_test TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}")
+endforeach()
+
+file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+foreach(test IN LISTS python_tests)
+  get_filename_component(name ${test} NAME_WE)
+  add_test(NAME python.${name}
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${test}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python.${name} PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}")
+endforeach()
+
+if(BLENDER_EXECUTABLE)
+  file(GLOB blender_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_*.py)
+  foreach(test IN LISTS blender_tests)
+    get_filename_component(name ${test} NAME_WE)
+    # Each test gets its own, fresh user profile: the add-on is installed there from the zip.
+    set(profile ${PROJECT_BINARY_DIR}/blender_profiles/${name})
+    add_test(NAME blender.${name}
+             COMMAND ${CMAKE_COMMAND} -E env BLENDER_USER_SCRIPTS=${profile}/scripts
+                     BLENDER_USER_CONFIG=${profile}/config
+                     ${BLENDER_EXECUTABLE} -b --factory-startup --python-exit-code 1
+                     --python ${test}
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(blender.${name} PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}"
+                         TIMEOUT 900)
+  endforeach()
+else()
+  message(WARNING "blender not found: the tests in tests/blender will not run")
+endif()

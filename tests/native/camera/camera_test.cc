@@ -1,0 +1,69 @@
+#include "camera/camera.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+namespace meshcap {
+namespace {
+
+Camera LookingDownY() {
+  // A camera at (0, -3, 1) looking along +Y (world), image y pointing down (-Z world).
+  Camera camera;
+  camera.name = "cam";
+  camera.width = 640;
+  camera.height = 480;
+  camera.K << 500, 0, 319.5, 0, 510, 239.5, 0, 0, 1;
+  camera.R << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  camera.t = -camera.R * Eigen::Vector3d(0, -3, 1);
+  return camera;
+}
+
+TEST(Camera, CenterIsMinusRTransposeT) {
+  const Camera camera = LookingDownY();
+  EXPECT_TRUE(camera.Center().isApprox(Eigen::Vector3d(0, -3, 1), 1e-12));
+}
+
+TEST(Camera, PointOnTheOpticalAxisProjectsToThePrincipalPoint) {
+  const Camera camera = LookingDownY();
+  Eigen::Vector2d pixel;
+  ASSERT_TRUE(camera.Project({0, 2, 1}, &pixel));
+  EXPECT_NEAR(pixel.x(), 319.5, 1e-9);
+  EXPECT_NEAR(pixel.y(), 239.5, 1e-9);
+  // 1 m up at 5 m distance is 0.2 * fy pixels towards the top of the image.
+  ASSERT_TRUE(camera.Project({0, 2, 2}, &pixel));
+  EXPECT_NEAR(pixel.y(), 239.5 - 0.2 * 510, 1e-9);
+}
+
+TEST(Camera, PointsBehindTheCameraDoNotProject) {
+  const Camera camera = LookingDownY();
+  Eigen::Vector2d pixel(7, 7);
+  EXPECT_FALSE(camera.Project({0, -4, 1}, &pixel));
+  EXPECT_EQ(pixel, Eigen::Vector2d(7, 7));
+}
+
+TEST(Camera, UndistortInvertsDistort) {
+  Camera camera = LookingDownY();
+  camera.dist << -0.28, 0.09, 0.001, -0.0005, -0.01;
+  for (double x = -0.6; x <= 0.6; x += 0.2) {
+    for (double y = -0.45; y <= 0.45; y += 0.15) {
+      const Eigen::Vector2d n(x, y);
+      EXPECT_LT((camera.Undistort(camera.Distort(n)) - n).norm(), 1e-9) << x << " " << y;
+    }
+  }
+}
+
+TEST(Camera, RayThroughAProjectedPixelPassesThroughThePoint) {
+  Camera camera = LookingDownY();
+  camera.dist << 0.1, -0.05, 0.002, 0.001, 0.0;
+  const Eigen::Vector3d point(0.7, 1.5, 1.9);
+  Eigen::Vector2d pixel;
+  ASSERT_TRUE(camera.Project(point, &pixel));
+  const Eigen::Vector3d direction = camera.RayDirection(pixel);
+  const Eigen::Vector3d to_point = point - camera.Center();
+  EXPECT_NEAR(direction.norm(), 1.0, 1e-12);
+  EXPECT_LT((to_point - to_point.dot(direction) * direction).norm(), 1e-8);
+}
+
+}  // namespace
+}  // namespace meshcap
