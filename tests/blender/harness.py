@@ -1,0 +1,50 @@
+"""Runs the test_* functions of a test file inside Blender and exits non-zero on failure.
+
+Each ctest entry starts Blender with a private, empty user profile (BLENDER_USER_SCRIPTS,
+BLENDER_USER_CONFIG set by tests/CMakeLists.txt); install_addon() installs the built zip there.
+"""
+
+import os
+import shutil
+import sys
+import traceback
+
+import addon_utils
+import bpy
+
+SOURCE_DIR = os.environ.get("MESHCAP_SOURCE_DIR", os.getcwd())
+SAMPLE = os.path.join(SOURCE_DIR, "blend_samples", "cesium_walk")
+
+
+def install_addon():
+    """Installs build/meshcap-addon-*.zip into the test's profile and enables it."""
+    zip_path = os.environ["MESHCAP_ADDON_ZIP"]
+    scripts = bpy.utils.user_resource("SCRIPTS")
+    if "blender_profiles" not in scripts:
+        raise RuntimeError(f"refusing to install into a real user profile: {scripts}")
+    shutil.rmtree(os.path.join(scripts, "addons", "meshcap"), ignore_errors=True)
+    result = bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
+    assert result == {"FINISHED"}, result
+    addon_utils.enable("meshcap", default_set=True, handle_error=_raise)
+    return os.path.join(scripts, "addons", "meshcap")
+
+
+def _raise(error):
+    raise error
+
+
+def run(namespace):
+    tests = [(name, f) for name, f in namespace.items() if name.startswith("test_") and callable(f)]
+    failed = 0
+    for name, function in tests:
+        try:
+            function()
+            print(f"PASS {name}")
+        except Exception:  # report every failure, then fail the run
+            failed += 1
+            print(f"FAIL {name}")
+            traceback.print_exc()
+    print(f"{len(tests) - failed} passed, {failed} failed")
+    sys.stdout.flush()
+    if failed or not tests:
+        sys.exit(1)

@@ -1,0 +1,52 @@
+"""meshcap._core without Blender: errors map to Python types, calibration and capture load."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from conftest import SAMPLE
+from meshcap import _core
+
+
+def test_error_types():
+    assert issubclass(_core.Error, RuntimeError)
+    assert issubclass(_core.CancelledError, _core.Error)
+
+
+def test_missing_capture_is_a_value_error_naming_the_folder(tmp_path):
+    missing = tmp_path / "nowhere"
+    with pytest.raises(ValueError, match="nowhere: not a capture folder"):
+        _core.open_capture(str(missing))
+
+
+def test_bad_rotation_names_file_camera_and_field(tmp_path):
+    path = tmp_path / "calibration.json"
+    path.write_text(json.dumps({
+        "format": "meshcap.calibration.v1",
+        "cameras": [{"name": "left", "width": 64, "height": 48,
+                     "K": [[50, 0, 31.5], [0, 50, 23.5], [0, 0, 1]],
+                     "R": [[1, 0, 0], [0, 1, 0], [0, 0, 2]], "t": [0, 0, 1]}]}))
+    with pytest.raises(ValueError, match=r"calibration.json: camera 'left': field 'R'"):
+        _core.read_calibration(str(path))
+
+
+def test_camera_projects_numpy_points():
+    camera = _core.Camera()
+    camera.width, camera.height = 640, 480
+    camera.K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+    camera.t = np.array([0.0, 0.0, 2.0])
+    pixels = camera.project(np.array([[0.0, 0.0, 0.0], [0.2, -0.1, 0.0], [0.0, 0.0, -3.0]]))
+    np.testing.assert_allclose(pixels[0], [319.5, 239.5])
+    np.testing.assert_allclose(pixels[1], [319.5 + 50.0, 239.5 - 25.0])
+    assert np.isnan(pixels[2]).all()  # behind the camera
+
+
+@pytest.mark.skipif(not os.path.isdir(SAMPLE), reason="sample capture not rendered")
+def test_sample_capture_opens():
+    capture = _core.open_capture(SAMPLE)
+    assert [c.name for c in capture.cameras] == [f"cam{i:02d}" for i in range(8)]
+    assert capture.frame_count >= 24
+    assert all(c.background is not None for c in capture.cameras)
+    assert capture.has_ground_truth
