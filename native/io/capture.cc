@@ -6,6 +6,7 @@
 #include <opencv2/videoio.hpp>
 #include <set>
 
+#include "io/frame_reader.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -43,20 +44,23 @@ std::optional<fs::path> FindWithExtension(const fs::path& folder, const std::str
 }
 
 void CheckImageSize(const fs::path& file, const Camera& camera, const std::string& what) {
-  const cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  std::string problem;
+  const cv::Mat image = DecodeImageFile(file, cv::IMREAD_UNCHANGED, &problem);
   if (image.empty())
-    ThrowInvalid(file.string(), ": camera '", camera.name, "': cannot read ", what,
-                 " (unreadable or truncated image)");
+    ThrowInvalid(file.string(), ": camera '", camera.name, "': cannot read ", what, " (",
+                 problem, ")");
   if (image.cols != camera.width || image.rows != camera.height)
     ThrowInvalid(file.string(), ": camera '", camera.name, "': ", what, " is ", image.cols, "x",
                  image.rows, " but calibration.json says ", camera.width, "x", camera.height);
 }
 
-int VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size) {
+int VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size,
+                    bool decode_count) {
   cv::VideoCapture reader(video.string(), cv::CAP_FFMPEG);
   if (!reader.isOpened())
     ThrowInvalid(video.string(), ": camera '", camera.name, "': cannot open the video");
-  const int count = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT));
+  int count = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT));
+  bool have_first = false;
   if (check_size) {
     cv::Mat first;
     if (!reader.read(first) || first.empty())
@@ -64,6 +68,11 @@ int VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size
     if (first.cols != camera.width || first.rows != camera.height)
       ThrowInvalid(video.string(), ": camera '", camera.name, "': frames are ", first.cols, "x",
                    first.rows, " but calibration.json says ", camera.width, "x", camera.height);
+    have_first = true;
+  }
+  if (decode_count) {
+    count = have_first ? 1 : 0;
+    while (reader.grab()) ++count;
   }
   if (count <= 0)
     ThrowInvalid(video.string(), ": camera '", camera.name, "': the video has no frames");
@@ -130,7 +139,8 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
     } else if (video) {
       source.kind = FrameSourceKind::kVideo;
       source.video = *video;
-      source.frame_count = VideoFrameCount(*video, camera, options.check_frame_sizes);
+      source.frame_count = VideoFrameCount(*video, camera, options.check_frame_sizes,
+                                            options.count_video_frames);
     } else {
       ThrowInvalid(cameras_dir.string(), ": camera '", camera.name,
                    "' is calibrated but has no frame folder or video (expected ",

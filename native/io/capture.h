@@ -31,6 +31,10 @@ struct CaptureOptions {
   // Decode the first frame (and plate, first mask) of every camera to check its size against
   // the calibration.
   bool check_frame_sizes = true;
+  // Count a video's frames by decoding it (grab only, no colour conversion) instead of trusting
+  // CAP_PROP_FRAME_COUNT, which comes from container metadata and is often off by a few frames
+  // (or 0 for some streams). Costs one pass over each video when the capture is opened.
+  bool count_video_frames = true;
 };
 
 struct Capture {

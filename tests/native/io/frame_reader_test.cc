@@ -1,0 +1,288 @@
+#include "io/frame_reader.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kWidth = 32, kHeight = 24;
+
+Camera SmallCamera(const std::string& name) {
+  Camera camera;
+  camera.name = name;
+  camera.width = kWidth;
+  camera.height = kHeight;
+  camera.K << 40, 0, 15.5, 0, 40, 11.5, 0, 0, 1;
+  camera.t << 0, 0, 3;
+  return camera;
+}
+
+// The colour of frame f of camera c: distinct per camera and frame, and far apart so that
+// video compression keeps them distinguishable.
+cv::Scalar FrameColour(int c, int f) { return cv::Scalar(6 * f + 10, 60 * c + 30, 200); }
+
+std::string FrameName(int f) {
+  char file[32];
+  std::snprintf(file, sizeof(file), "%06d.png", f);
+  return file;
+}
+
+// Camera i gets frames[i] PNG frames; cameras listed in `videos` get an MJPEG .avi instead.
+fs::path MakeCapture(const std::string& name, const std::vector<int>& frames,
+                     const std::vector<int>& videos = {}) {
+  const fs::path root = testing::ScratchDir(name);
+  Calibration calibration;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const Camera camera = SmallCamera("cam" + std::to_string(i));
+    calibration.cameras.push_back(camera);
+    const bool video = std::find(videos.begin(), videos.end(), int(i)) != videos.end();
+    if (video) {
+      fs::create_directories(root / "cameras");
+      cv::VideoWriter writer((root / "cameras" / (camera.name + ".avi")).string(), cv::CAP_FFMPEG,
+                             cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25,
+                             cv::Size(kWidth, kHeight));
+      EXPECT_TRUE(writer.isOpened());
+      for (int f = 0; f < frames[i]; ++f)
+        writer.write(cv::Mat(kHeight, kWidth, CV_8UC3, FrameColour(int(i), f)));
+    } else {
+      fs::create_directories(root / "cameras" / camera.name);
+      for (int f = 0; f < frames[i]; ++f)
+        cv::imwrite((root / "cameras" / camera.name / FrameName(f)).string(),
+                    cv::Mat(kHeight, kWidth, CV_8UC3, FrameColour(int(i), f)));
+    }
+  }
+  WriteCalibrationJson(calibration, root / "calibration.json");
+  return root;
+}
+
+// Mean BGR of an image.
+cv::Vec3d Mean(const cv::Mat& image) {
+  const cv::Scalar m = cv::mean(image);
+  return {m[0], m[1], m[2]};
+}
+
+void ExpectColour(const cv::Mat& image, const cv::Scalar& colour, double tolerance) {
+  ASSERT_FALSE(image.empty());
+  const cv::Vec3d m = Mean(image);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(m[k], colour[k], tolerance) << "channel " << k;
+}
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(FrameReader, ReadsImageFoldersAndCachesWithinTheByteLimit) {
+  const fs::path root = MakeCapture("reader_folder", {6, 6});
+  const Capture capture = OpenCapture(root);
+  const size_t frame_bytes = kWidth * kHeight * 3;
+  FrameReader reader(capture, {.cache_bytes = 3 * frame_bytes});
+  for (int f = 0; f < 6; ++f) {
+    const cv::Mat frame = reader.Frame(1, f);
+    EXPECT_EQ(frame.type(), CV_8UC3);
+    ExpectColour(frame, FrameColour(1, f), 0.5);
+    EXPECT_LE(reader.cached_bytes(), 3 * frame_bytes);
+  }
+  EXPECT_EQ(reader.cached_bytes(), 3 * frame_bytes);
+  // The cache hands out the same pixels for a hit (no copy).
+  const cv::Mat a = reader.Frame(1, 5), b = reader.Frame(1, 5);
+  EXPECT_EQ(a.data, b.data);
+  // Least recently used goes first: touch 3, add 2 -> 4 is evicted, 3 stays.
+  reader.Frame(1, 3);
+  const uchar* kept = reader.Frame(1, 3).data;
+  reader.Frame(1, 2);
+  EXPECT_EQ(reader.Frame(1, 3).data, kept);
+}
+
+TEST(FrameReader, SeveralThreadsReadDifferentCameras) {
+  const fs::path root = MakeCapture("reader_threads", {8, 8, 8}, {2});
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture, {.cache_bytes = 4 * kWidth * kHeight * 3});
+  std::vector<std::thread> threads;
+  std::vector<int> wrong(3, 0);
+  for (int c = 0; c < 3; ++c) {
+    threads.emplace_back([&, c] {
+      for (int repeat = 0; repeat < 5; ++repeat)
+        for (int f = 0; f < 8; ++f) {
+          const cv::Vec3d m = Mean(reader.Frame(c, (f * 3 + repeat) % 8));
+          const cv::Scalar want = FrameColour(c, (f * 3 + repeat) % 8);
+          if (std::abs(m[0] - want[0]) > 2.5 || std::abs(m[1] - want[1]) > 2.5) ++wrong[c];
+        }
+    });
+  }
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(wrong, std::vector<int>({0, 0, 0}));
+}
+
+TEST(FrameReader, VideoIsReadSequentiallyAndSeeksOnlyForJumps) {
+  const fs::path root = MakeCapture("reader_video", {40}, {0});
+  const Capture capture = OpenCapture(root);
+  ASSERT_EQ(capture.cameras[0].kind, FrameSourceKind::kVideo);
+  EXPECT_EQ(capture.frame_count, 40);
+  FrameReader reader(capture, {.cache_bytes = 0, .max_forward_decode = 4});
+  for (int f = 0; f < 10; ++f) ExpectColour(reader.Frame(0, f), FrameColour(0, f), 2.5);
+  EXPECT_EQ(reader.video_seeks(), 0);
+  ExpectColour(reader.Frame(0, 12), FrameColour(0, 12), 2.5);  // short jump: decoded through
+  EXPECT_EQ(reader.video_seeks(), 0);
+  ExpectColour(reader.Frame(0, 30), FrameColour(0, 30), 2.5);  // long jump: seek
+  EXPECT_EQ(reader.video_seeks(), 1);
+  ExpectColour(reader.Frame(0, 3), FrameColour(0, 3), 2.5);  // backwards: seek
+  EXPECT_EQ(reader.video_seeks(), 2);
+  ExpectColour(reader.Frame(0, 4), FrameColour(0, 4), 2.5);
+  EXPECT_EQ(reader.video_seeks(), 2);
+}
+
+TEST(FrameReader, VideoFramesDecodedOnTheWayAreCached) {
+  const fs::path root = MakeCapture("reader_video_cache", {12}, {0});
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture, {.max_forward_decode = 32});
+  ExpectColour(reader.Frame(0, 5), FrameColour(0, 5), 2.5);
+  EXPECT_EQ(reader.cached_bytes(), 6u * kWidth * kHeight * 3);
+  ExpectColour(reader.Frame(0, 2), FrameColour(0, 2), 2.5);
+  EXPECT_EQ(reader.video_seeks(), 0);
+}
+
+TEST(FrameReader, VideoFrameCountIsDecodedAndMismatchWithFoldersIsRejected) {
+  const fs::path root = MakeCapture("reader_video_counts", {9, 7}, {1});
+  const std::string message = ErrorOf([&] { OpenCapture(root); });
+  EXPECT_NE(message.find("different frame counts (cam0: 9, cam1: 7)"), std::string::npos)
+      << message;
+  const Capture trimmed = OpenCapture(root, {.trim = true});
+  EXPECT_EQ(trimmed.frame_count, 7);
+  ASSERT_EQ(trimmed.warnings.size(), 1u);
+}
+
+TEST(FrameReader, VideoEndingEarlyNamesFileCameraAndFrame) {
+  const fs::path root = MakeCapture("reader_video_short", {5}, {0});
+  Capture capture = OpenCapture(root);
+  capture.frame_count = 8;  // as if the container claimed more frames than it holds
+  FrameReader reader(capture);
+  const std::string message = ErrorOf([&] { reader.Frame(0, 6); });
+  EXPECT_NE(message.find("cam0.avi: camera 'cam0': frame 5: cannot decode"), std::string::npos)
+      << message;
+}
+
+TEST(FrameReader, MissingVideoIsNamed) {
+  const fs::path root = MakeCapture("reader_video_missing", {5, 5}, {1});
+  fs::remove(root / "cameras" / "cam1.avi");
+  const std::string message = ErrorOf([&] { OpenCapture(root); });
+  EXPECT_NE(message.find("camera 'cam1' is calibrated but has no frame folder or video"),
+            std::string::npos)
+      << message;
+}
+
+TEST(FrameReader, UnreadableVideoIsNamed) {
+  const fs::path root = MakeCapture("reader_video_bad", {5}, {0});
+  testing::WriteText(root / "cameras" / "cam0.avi", "not a video at all");
+  const std::string message = ErrorOf([&] { OpenCapture(root); });
+  EXPECT_NE(message.find("cam0.avi: camera 'cam0': cannot open the video"), std::string::npos)
+      << message;
+}
+
+TEST(FrameReader, TruncatedFrameReadLaterNamesFileCameraAndFrame) {
+  const fs::path root = MakeCapture("reader_truncated", {4, 4});
+  // OpenCapture checks frame 0 only: break frame 2, as a copy interrupted mid-file would.
+  const fs::path bad = root / "cameras" / "cam1" / FrameName(2);
+  std::ifstream in(bad, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  testing::WriteText(bad, bytes.substr(0, bytes.size() / 2));
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  const std::string message = ErrorOf([&] { reader.Frame(1, 2); });
+  EXPECT_NE(message.find("cam1/000002.png: camera 'cam1': frame 2: truncated PNG"),
+            std::string::npos)
+      << message;
+}
+
+TEST(FrameReader, TruncatedJpegIsDetected) {
+  const fs::path dir = testing::ScratchDir("reader_jpeg");
+  cv::Mat image(64, 64, CV_8UC3);
+  cv::randu(image, 0, 255);
+  cv::imwrite((dir / "a.jpg").string(), image);
+  std::string problem;
+  EXPECT_FALSE(DecodeImageFile(dir / "a.jpg", cv::IMREAD_COLOR, &problem).empty());
+  std::ifstream in(dir / "a.jpg", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  testing::WriteText(dir / "b.jpg", bytes.substr(0, bytes.size() - 100));
+  EXPECT_TRUE(DecodeImageFile(dir / "b.jpg", cv::IMREAD_COLOR, &problem).empty());
+  EXPECT_NE(problem.find("truncated JPEG"), std::string::npos) << problem;
+  testing::WriteText(dir / "c.jpg", "garbage");
+  EXPECT_TRUE(DecodeImageFile(dir / "c.jpg", cv::IMREAD_COLOR, &problem).empty());
+  EXPECT_NE(problem.find("cannot decode"), std::string::npos) << problem;
+}
+
+TEST(FrameReader, FrameOfTheWrongSizeReadLaterIsNamed) {
+  const fs::path root = MakeCapture("reader_size", {3, 3});
+  cv::imwrite((root / "cameras" / "cam0" / FrameName(1)).string(), cv::Mat(20, 30, CV_8UC3));
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  const std::string message = ErrorOf([&] { reader.Frame(0, 1); });
+  EXPECT_NE(message.find("cam0/000001.png: camera 'cam0': frame 1 is 30x20 but calibration.json "
+                         "says 32x24"),
+            std::string::npos)
+      << message;
+}
+
+TEST(FrameReader, FrameIndexOutOfRangeIsNamed) {
+  const fs::path root = MakeCapture("reader_range", {3});
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  const std::string message = ErrorOf([&] { reader.Frame(0, 3); });
+  EXPECT_NE(message.find("camera 'cam0': frame 3 out of range (3 frames)"), std::string::npos)
+      << message;
+}
+
+TEST(FrameReader, PlatesAndMasksAreRead) {
+  const fs::path root = MakeCapture("reader_masks", {2, 2});
+  fs::create_directories(root / "backgrounds");
+  cv::imwrite((root / "backgrounds" / "cam0.png").string(),
+              cv::Mat(kHeight, kWidth, CV_8UC3, cv::Scalar(1, 2, 3)));
+  fs::create_directories(root / "masks" / "cam1");
+  for (int f = 0; f < 2; ++f) {
+    cv::Mat mask(kHeight, kWidth, CV_8U, cv::Scalar(0));
+    mask(cv::Rect(0, 0, 8 * (f + 1), 4)) = 1;  // stored as 1: still subject
+    cv::imwrite((root / "masks" / "cam1" / FrameName(f)).string(), mask);
+  }
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  EXPECT_TRUE(reader.HasBackground(0));
+  EXPECT_FALSE(reader.HasBackground(1));
+  ExpectColour(reader.Background(0), cv::Scalar(1, 2, 3), 1e-9);
+  EXPECT_TRUE(reader.Background(1).empty());
+  EXPECT_FALSE(reader.HasMasks(0));
+  EXPECT_TRUE(reader.Mask(0, 0).empty());
+  const cv::Mat mask = reader.Mask(1, 1);
+  ASSERT_EQ(mask.type(), CV_8U);
+  EXPECT_EQ(cv::countNonZero(mask), 16 * 4);
+  EXPECT_EQ(mask.at<uchar>(0, 0), 255);
+}
+
+TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
+  const fs::path root = MakeCapture("reader_mask_size", {2});
+  fs::create_directories(root / "masks" / "cam0");
+  cv::imwrite((root / "masks" / "cam0" / FrameName(0)).string(),
+              cv::Mat(kHeight, kWidth, CV_8U, cv::Scalar(0)));
+  cv::imwrite((root / "masks" / "cam0" / FrameName(1)).string(),
+              cv::Mat(kHeight + 1, kWidth, CV_8U, cv::Scalar(0)));
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  const std::string message = ErrorOf([&] { reader.Mask(0, 1); });
+  EXPECT_NE(message.find("camera 'cam0': mask 1 is 32x25"), std::string::npos) << message;
+}
+
+}  // namespace
+}  // namespace meshcap
