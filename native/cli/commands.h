@@ -6,5 +6,6 @@
 namespace meshcap::cli {
 
 void AddInfoCommand(CLI::App& app);
+void AddFlowCommand(CLI::App& app);  // flow, flow-eval
 
 }  // namespace meshcap::cli

@@ -1,0 +1,219 @@
+#include "flow/flow.h"
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "flow/brox.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+namespace {
+
+bool Fail(std::string* error, const std::string& message) {
+  if (error) *error = message;
+  return false;
+}
+
+bool Finite(double value) { return std::isfinite(value); }
+
+// CV_32FC1 / CV_32FC3 in grey levels; throws for an unsupported type.
+cv::Mat ToFloat(const cv::Mat& image, const char* name) {
+  if (image.channels() != 1 && image.channels() != 3) {
+    ThrowInvalid("ComputeFlow: image ", name, " has ", image.channels(),
+                 " channels (expected 1 or 3)");
+  }
+  if (image.depth() == CV_8U) {
+    cv::Mat out;
+    image.convertTo(out, CV_32F);
+    return out;
+  }
+  if (image.depth() == CV_32F) {
+    if (!cv::checkRange(image)) ThrowInvalid("ComputeFlow: image ", name, " has non-finite values");
+    return image.isContinuous() ? image : image.clone();
+  }
+  ThrowInvalid("ComputeFlow: image ", name, " must be 8-bit or 32-bit float (got depth ",
+               image.depth(), ")");
+}
+
+cv::Mat ToGrey8(const cv::Mat& image) {
+  cv::Mat grey = image;
+  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  if (grey.depth() != CV_8U) {
+    cv::Mat out;
+    grey.convertTo(out, CV_8U);
+    return out;
+  }
+  return grey;
+}
+
+cv::Mat DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o) {
+  cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(o.dis_preset);
+  if (o.dis_finest_scale >= 0) dis->setFinestScale(o.dis_finest_scale);
+  if (o.dis_patch_size > 0) dis->setPatchSize(o.dis_patch_size);
+  if (o.dis_patch_stride > 0) dis->setPatchStride(o.dis_patch_stride);
+  if (o.dis_gradient_iterations > 0) dis->setGradientDescentIterations(o.dis_gradient_iterations);
+  dis->setVariationalRefinementIterations(o.dis_refinement_iterations);
+  dis->setVariationalRefinementAlpha(float(o.dis_refinement_alpha));
+  dis->setVariationalRefinementDelta(float(o.dis_refinement_delta));
+  dis->setVariationalRefinementGamma(float(o.dis_refinement_gamma));
+  cv::Mat flow;
+  dis->calc(ToGrey8(a), ToGrey8(b), flow);
+  return flow;
+}
+
+}  // namespace
+
+const char* FlowBackendName(FlowBackend backend) {
+  return backend == FlowBackend::kBrox ? "brox" : "fast";
+}
+
+FlowBackend ParseFlowBackend(const std::string& name) {
+  if (name == "brox") return FlowBackend::kBrox;
+  if (name == "fast") return FlowBackend::kFast;
+  ThrowInvalid("flow backend '", name, "' is not one of: brox, fast");
+}
+
+bool FlowOptions::Check(std::string* error) const {
+  for (const auto& [value, field] :
+       {std::pair{alpha, "alpha"}, {gamma, "gamma"}, {eta, "eta"}, {omega, "omega"},
+        {epsilon, "epsilon"}, {sigma, "sigma"}, {zeta, "zeta"}, {edge_kappa, "edge_kappa"},
+        {dis_refinement_alpha, "dis_refinement_alpha"},
+        {dis_refinement_delta, "dis_refinement_delta"},
+        {dis_refinement_gamma, "dis_refinement_gamma"}}) {
+    if (!Finite(value)) return Fail(error, Concat("FlowOptions.", field, " is not finite"));
+  }
+  if (backend != FlowBackend::kBrox && backend != FlowBackend::kFast) {
+    return Fail(error, "FlowOptions.backend is not a FlowBackend");
+  }
+  if (alpha <= 0) return Fail(error, Concat("FlowOptions.alpha must be > 0 (got ", alpha, ")"));
+  if (gamma < 0) return Fail(error, Concat("FlowOptions.gamma must be >= 0 (got ", gamma, ")"));
+  if (!(eta > 0.5 && eta < 1)) {
+    return Fail(error, Concat("FlowOptions.eta must be in (0.5, 1) (got ", eta, ")"));
+  }
+  if (min_size < 4) return Fail(error, Concat("FlowOptions.min_size must be >= 4 (got ", min_size, ")"));
+  if (outer_iterations < 1 || inner_iterations < 1 || sor_iterations < 1) {
+    return Fail(error, "FlowOptions.outer_iterations, inner_iterations and sor_iterations must "
+                       "be >= 1");
+  }
+  if (!(omega > 0 && omega < 2)) {
+    return Fail(error, Concat("FlowOptions.omega must be in (0, 2) (got ", omega, ")"));
+  }
+  if (epsilon <= 0) return Fail(error, Concat("FlowOptions.epsilon must be > 0 (got ", epsilon, ")"));
+  if (sigma < 0) return Fail(error, Concat("FlowOptions.sigma must be >= 0 (got ", sigma, ")"));
+  if (zeta < 0) return Fail(error, Concat("FlowOptions.zeta must be >= 0 (got ", zeta, ")"));
+  if (edge_kappa < 0) {
+    return Fail(error, Concat("FlowOptions.edge_kappa must be >= 0 (got ", edge_kappa, ")"));
+  }
+  if (median_size != 0 && median_size != 3 && median_size != 5) {
+    return Fail(error, Concat("FlowOptions.median_size must be 0, 3 or 5 (got ", median_size, ")"));
+  }
+  if (dis_preset < 0 || dis_preset > 2) {
+    return Fail(error, Concat("FlowOptions.dis_preset must be 0, 1 or 2 (got ", dis_preset, ")"));
+  }
+  if (dis_finest_scale < -1 || dis_finest_scale > 10) {
+    return Fail(error, Concat("FlowOptions.dis_finest_scale must be in -1..10 (got ",
+                              dis_finest_scale, ")"));
+  }
+  if (dis_patch_size == 0 || dis_patch_size < -1 || dis_patch_stride == 0 ||
+      dis_patch_stride < -1 || dis_gradient_iterations == 0 || dis_gradient_iterations < -1) {
+    return Fail(error, "FlowOptions.dis_patch_size, dis_patch_stride and dis_gradient_iterations "
+                       "must be > 0 or -1 (preset)");
+  }
+  if (dis_patch_size > 0 && dis_patch_stride > dis_patch_size) {
+    return Fail(error, "FlowOptions.dis_patch_stride must not exceed dis_patch_size");
+  }
+  if (dis_refinement_iterations < 0) {
+    return Fail(error, "FlowOptions.dis_refinement_iterations must be >= 0");
+  }
+  if (dis_refinement_alpha < 0 || dis_refinement_delta < 0 || dis_refinement_gamma < 0) {
+    return Fail(error, "FlowOptions.dis_refinement_alpha/delta/gamma must be >= 0");
+  }
+  return true;
+}
+
+cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options) {
+  std::string error;
+  if (!options.Check(&error)) ThrowInvalid("ComputeFlow: ", error);
+  if (a.empty() || b.empty()) ThrowInvalid("ComputeFlow: image ", a.empty() ? "a" : "b", " is empty");
+  if (a.size() != b.size()) {
+    ThrowInvalid("ComputeFlow: images differ in size (a ", a.cols, "x", a.rows, ", b ", b.cols,
+                 "x", b.rows, ")");
+  }
+  if (a.type() != b.type()) ThrowInvalid("ComputeFlow: images differ in type");
+  if (a.cols < 2 || a.rows < 2) ThrowInvalid("ComputeFlow: images must be at least 2x2 pixels");
+  const cv::Mat fa = ToFloat(a, "a"), fb = ToFloat(b, "b");
+  if (options.backend == FlowBackend::kFast) return DisFlow(a, b, options);
+  return flow_internal::BroxFlow(fa, fb, options);
+}
+
+bool FlowValidityOptions::Check(std::string* error) const {
+  if (!(max_fb_error >= 0 && Finite(max_fb_error))) {
+    return Fail(error, "FlowValidityOptions.max_fb_error must be finite and >= 0");
+  }
+  if (!(max_warp_error >= 0 && Finite(max_warp_error))) {
+    return Fail(error, "FlowValidityOptions.max_warp_error must be finite and >= 0");
+  }
+  return true;
+}
+
+cv::Mat FlowValidityMask(const cv::Mat& forward, const cv::Mat& backward, const cv::Mat& a,
+                         const cv::Mat& b, const FlowValidityOptions& options,
+                         const cv::Mat& silhouette_b) {
+  std::string error;
+  if (!options.Check(&error)) ThrowInvalid("FlowValidityMask: ", error);
+  if (forward.empty() || forward.type() != CV_32FC2 || backward.type() != CV_32FC2) {
+    ThrowInvalid("FlowValidityMask: forward and backward flow must be non-empty CV_32FC2");
+  }
+  const cv::Size size = forward.size();
+  if (backward.size() != size || a.size() != size || b.size() != size) {
+    ThrowInvalid("FlowValidityMask: forward flow, backward flow, a and b must have one size");
+  }
+  if (a.type() != b.type()) ThrowInvalid("FlowValidityMask: a and b differ in type");
+  if (!silhouette_b.empty() && (silhouette_b.size() != size || silhouette_b.type() != CV_8UC1)) {
+    ThrowInvalid("FlowValidityMask: silhouette_b must be CV_8UC1 of the images' size");
+  }
+  const cv::Mat fa = ToFloat(a, "a"), fb = ToFloat(b, "b");
+  const int c = fa.channels(), w = size.width, h = size.height;
+  // Bilinear samples of b and the backward flow at x + u(x).
+  cv::Mat map(size, CV_32FC2);
+  for (int y = 0; y < h; ++y) {
+    const cv::Vec2f* f = forward.ptr<cv::Vec2f>(y);
+    cv::Vec2f* m = map.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < w; ++x) m[x] = {x + f[x][0], y + f[x][1]};
+  }
+  cv::Mat b_at, back_at;
+  cv::remap(fb, b_at, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::remap(backward, back_at, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::Mat valid(size, CV_8U);
+  const float max_fb2 = float(options.max_fb_error * options.max_fb_error);
+  const float max_warp = float(options.max_warp_error);
+  for (int y = 0; y < h; ++y) {
+    const cv::Vec2f* f = forward.ptr<cv::Vec2f>(y);
+    const cv::Vec2f* m = map.ptr<cv::Vec2f>(y);
+    const cv::Vec2f* back = back_at.ptr<cv::Vec2f>(y);
+    const float* pa = fa.ptr<float>(y);
+    const float* pb = b_at.ptr<float>(y);
+    uchar* out = valid.ptr<uchar>(y);
+    for (int x = 0; x < w; ++x) {
+      out[x] = 0;
+      const float tx = m[x][0], ty = m[x][1];
+      if (!std::isfinite(f[x][0]) || !std::isfinite(f[x][1])) continue;
+      if (tx < 0 || ty < 0 || tx > w - 1 || ty > h - 1) continue;
+      if (!silhouette_b.empty() &&
+          silhouette_b.at<uchar>(int(std::lround(ty)), int(std::lround(tx))) == 0) {
+        continue;
+      }
+      const float ex = f[x][0] + back[x][0], ey = f[x][1] + back[x][1];
+      if (!(ex * ex + ey * ey <= max_fb2)) continue;
+      bool match = true;
+      for (int ch = 0; ch < c; ++ch) match &= std::fabs(pa[x * c + ch] - pb[x * c + ch]) <= max_warp;
+      if (match) out[x] = 255;
+    }
+  }
+  return valid;
+}
+
+}  // namespace meshcap
