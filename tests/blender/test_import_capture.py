@@ -1,0 +1,101 @@
+"""Import Capture makes Blender cameras that see exactly what calibration.json describes, and
+bad input is reported, not raised as a traceback."""
+
+import os
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(__file__))
+import harness  # noqa: E402
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
+from mathutils import Vector  # noqa: E402
+
+harness.install_addon()
+import meshcap._core as core  # noqa: E402
+
+
+def _blender_pixels(scene, camera_object, points):
+    width, height = scene.render.resolution_x, scene.render.resolution_y
+    out = np.empty((len(points), 2))
+    for i, p in enumerate(points):
+        ndc = world_to_camera_view(scene, camera_object, Vector(p))
+        # Blender's view coordinates: 0..1 from the bottom-left image corner; SPEC pixels have
+        # the top-left pixel's centre at (0, 0).
+        out[i] = (ndc.x * width - 0.5, (1.0 - ndc.y) * height - 0.5)
+    return out
+
+
+def test_cameras_reproject_ground_truth_like_the_calibration():
+    scene = bpy.context.scene
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    calibration = core.read_calibration(os.path.join(harness.SAMPLE, "calibration.json"))
+    vertices = np.load(os.path.join(harness.SAMPLE, "ground_truth", "vertices.npy"))
+    points = vertices[0, ::7].astype(float)
+    worst = 0.0
+    for camera in calibration.cameras:
+        obj = bpy.data.objects[camera.name]
+        assert obj.type == "CAMERA"
+        expected = camera.project(points)
+        got = _blender_pixels(scene, obj, points)
+        worst = max(worst, float(np.abs(got - expected).max()))
+    print(f"MeshCap test: worst reprojection difference {worst:.2e} px")
+    assert worst < 0.5, worst
+    assert worst < 1e-3, worst  # the conversion is exact up to float precision
+
+
+def test_scene_takes_fps_frame_range_and_resolution():
+    scene = bpy.context.scene
+    bpy.ops.meshcap.import_capture(directory=harness.SAMPLE)
+    capture = core.open_capture(harness.SAMPLE)
+    camera = capture.calibration.cameras[0]
+    assert scene.render.fps / scene.render.fps_base == capture.calibration.fps
+    assert (scene.frame_start, scene.frame_end) == (1, capture.frame_count)
+    assert (scene.render.resolution_x, scene.render.resolution_y) == (camera.width, camera.height)
+    assert len(bpy.data.collections["MeshCap Cameras"].objects) == len(capture.cameras)
+    # Importing twice reuses the cameras instead of adding copies.
+    bpy.ops.meshcap.import_capture(directory=harness.SAMPLE)
+    assert len([o for o in bpy.data.objects if o.type == "CAMERA"
+                and o.get("meshcap_camera")]) == len(capture.cameras)
+
+
+def test_missing_folder_is_reported():
+    missing = os.path.join(tempfile.gettempdir(), "meshcap_no_such_capture")
+    try:
+        bpy.ops.meshcap.import_capture(directory=missing)
+    except RuntimeError as error:  # Blender turns an ERROR report into this for Python callers
+        assert "no capture folder" in str(error), error
+    else:
+        raise AssertionError("a missing capture folder was accepted")
+
+
+def test_invalid_calibration_is_reported_with_the_field():
+    folder = tempfile.mkdtemp(prefix="meshcap_badcalib_")
+    os.makedirs(os.path.join(folder, "cameras", "cam00"))
+    with open(os.path.join(folder, "calibration.json"), "w") as f:
+        f.write('{"format": "meshcap.calibration.v1", "cameras": [{"name": "cam00", '
+                '"width": 8, "height": 8, "K": [[-1, 0, 4], [0, 1, 4], [0, 0, 1]], '
+                '"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 1]}]}')
+    try:
+        bpy.ops.meshcap.import_capture(directory=folder)
+    except RuntimeError as error:
+        assert "camera 'cam00': field 'K'" in str(error), error
+    else:
+        raise AssertionError("an invalid calibration was accepted")
+
+
+def test_import_scan_keeps_world_coordinates():
+    path = os.path.join(harness.SAMPLE, "scan.obj")
+    assert bpy.ops.meshcap.import_scan(filepath=path) == {"FINISHED"}
+    obj = bpy.context.view_layer.objects.active
+    vertices = np.load(os.path.join(harness.SAMPLE, "ground_truth", "vertices.npy"))[0]
+    co = np.empty(len(obj.data.vertices) * 3, dtype=np.float32)
+    obj.data.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3) @ np.array(obj.matrix_world)[:3, :3].T + np.array(obj.matrix_world)[:3, 3]
+    assert co.shape == vertices.shape, (co.shape, vertices.shape)
+    assert np.abs(co - vertices).max() < 1e-5
+
+
+harness.run(dict(globals()))
