@@ -1,0 +1,63 @@
+// Differential geometry on triangle meshes: cotangent Laplacian, mass matrix, volume, triangle
+// quality, connectivity and graph distances.
+//
+// V  #V by 3 vertex positions; F  #F by 3 triangle indices (counter-clockwise = outward).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+namespace meshcap {
+
+// A triangle is degenerate when it repeats an index or its area A <= kDegenerateAreaRatio * S,
+// S = a^2 + b^2 + c^2 (an equilateral triangle has A / S = sqrt(3) / 12 = 0.144).
+constexpr double kDegenerateAreaRatio = 2.5e-5;
+bool IsDegenerateTriangle(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int f);
+
+// Cotangent Laplacian, symmetric positive SEMI-definite convention (opposite sign to libigl's):
+//   L(i,j) = -(cot a_ij + cot b_ij) / 2 for an edge ij,  L(i,i) = -sum_j L(i,j),
+// so L * constant = 0 and x^T L x = Dirichlet energy >= 0. Cotangents use the triangle area
+// clamped from below to kDegenerateAreaRatio * S, which bounds them (|cot| <= ~1e4) and keeps
+// every triangle's contribution positive semi-definite; triangles that repeat an index or whose
+// corners all coincide contribute nothing. Returns #V x #V.
+Eigen::SparseMatrix<double> CotangentLaplacian(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+
+// Lumped (barycentric) mass matrix: M(i,i) = sum of 1/3 of the adjacent triangle areas [m^2].
+Eigen::SparseMatrix<double> MassMatrix(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+
+// Signed enclosed volume [m^3] by the divergence theorem, sum over triangles of
+// v0 . (v1 x v2) / 6: positive for a closed mesh with outward (counter-clockwise) faces. For an
+// open mesh it is the signed volume of the cone from the origin.
+double SignedVolume(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+Eigen::VectorXd TriangleAreas(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+
+// Per-triangle Frobenius-norm distortion (paper [34]): with J the 2x2 Jacobian of the affine map
+// from an equilateral triangle to this one (in its plane), kappa = ||J||_F ||J^-1||_F / 2, which
+// is scale invariant and equals (a^2 + b^2 + c^2) / (4 sqrt(3) A). Quality = kappa - 1: 0 for an
+// equilateral triangle, 2/sqrt(3) - 1 = 0.1547 for an isosceles right triangle, +infinity for a
+// zero-area one. #F.
+Eigen::VectorXd TriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+// Mean of TriangleQuality over the triangles with non-zero area (zero-area ones are skipped so
+// the mean stays finite; count them with AnalyzeMesh). 0 for an empty mesh.
+double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+
+// Connected components of the vertices through the triangles' edges. Returns #V labels
+// 0..count-1 (isolated vertices get their own label) and sets *count.
+Eigen::VectorXi ConnectedComponents(int vertex_count, const Eigen::MatrixXi& F, int* count);
+// Components of the graph of the non-zero off-diagonal entries of a sparse symmetric matrix.
+Eigen::VectorXi MatrixComponents(const Eigen::SparseMatrix<double>& A, int* count);
+
+// Approximate geodesic distances [m]: shortest paths along the mesh edges (Dijkstra) from each
+// source vertex to each target vertex. Returns #sources x #targets, +infinity when unreachable.
+Eigen::MatrixXd EdgeGraphDistances(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                   const std::vector<int>& sources,
+                                   const std::vector<int>& targets);
+
+// Splits every triangle into 4 at its edge midpoints (shared midpoints are merged). Used to make
+// dense test and benchmark meshes.
+void MidpointSubdivide(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Eigen::MatrixXd* V_out,
+                       Eigen::MatrixXi* F_out);
+
+}  // namespace meshcap

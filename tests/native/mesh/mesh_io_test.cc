@@ -1,0 +1,150 @@
+#include "mesh/mesh_io.h"
+
+#include <gtest/gtest.h>
+
+#include "mesh/geometry.h"
+#include "mesh/primitives.h"
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+using testing::ScratchDir;
+using testing::WriteText;
+
+// A quad and a triangle; vertex 4 (listed first in faces) is deliberately out of order, and
+// vertex 1 has two different UVs (a seam).
+constexpr char kObj[] = R"(# test
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0.5 0.5 1
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vt 0.25 0.75
+vt 0.9 0.1
+f 5/5 2/6 3/3
+f 1/1 2/2 3/3 4/4
+)";
+
+TEST(ReadMesh, KeepsObjVertexOrderPolygonsAndCornerUvs) {
+  const auto dir = ScratchDir("mesh_io_obj");
+  WriteText(dir / "a.obj", kObj);
+  const MeshReadResult result = ReadMesh(dir / "a.obj");
+  const TriangleMesh& mesh = result.mesh;
+  ASSERT_EQ(mesh.V.rows(), 5);
+  EXPECT_EQ(mesh.V.row(4), Eigen::RowVector3d(0.5, 0.5, 1));
+  EXPECT_EQ(mesh.V.row(1), Eigen::RowVector3d(1, 0, 0));
+  ASSERT_EQ(mesh.polygons.size(), 2u);
+  EXPECT_EQ(mesh.polygons[0], (std::vector<int>{4, 1, 2}));
+  EXPECT_EQ(mesh.polygons[1], (std::vector<int>{0, 1, 2, 3}));
+  ASSERT_EQ(mesh.F.rows(), 3);  // the quad is fan-triangulated for the solvers
+  EXPECT_EQ(mesh.F.row(1), Eigen::RowVector3i(0, 1, 2));
+  EXPECT_EQ(mesh.F.row(2), Eigen::RowVector3i(0, 2, 3));
+  EXPECT_EQ(mesh.triangle_polygon, Eigen::Vector3i(0, 1, 1));
+  ASSERT_TRUE(mesh.has_uvs());
+  auto uv = [&](int f, int k) { return Eigen::RowVector2d(mesh.UV.row(mesh.polygon_uvs[f][k])); };
+  EXPECT_NEAR((uv(0, 0) - Eigen::RowVector2d(0.25, 0.75)).norm(), 0, 1e-7);
+  EXPECT_NEAR((uv(0, 1) - Eigen::RowVector2d(0.9, 0.1)).norm(), 0, 1e-7);  // vertex 1, seam
+  EXPECT_NEAR((uv(1, 1) - Eigen::RowVector2d(1, 0)).norm(), 0, 1e-7);      // vertex 1 again
+  EXPECT_NEAR((uv(1, 3) - Eigen::RowVector2d(0, 1)).norm(), 0, 1e-7);
+}
+
+TEST(WriteMesh, ObjRoundTripKeepsVertexOrderAndUvs) {
+  const auto dir = ScratchDir("mesh_io_obj_rt");
+  WriteText(dir / "a.obj", kObj);
+  const TriangleMesh a = ReadTriangleMesh(dir / "a.obj");
+  WriteMesh(dir / "b.obj", a);
+  const TriangleMesh b = ReadTriangleMesh(dir / "b.obj");
+  ASSERT_EQ(b.V.rows(), a.V.rows());
+  EXPECT_LT((b.V - a.V).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(b.polygons, a.polygons);
+  ASSERT_EQ(b.polygon_uvs.size(), a.polygon_uvs.size());
+  for (size_t f = 0; f < a.polygons.size(); ++f)
+    for (size_t k = 0; k < a.polygons[f].size(); ++k)
+      EXPECT_LT((b.UV.row(b.polygon_uvs[f][k]) - a.UV.row(a.polygon_uvs[f][k])).norm(), 1e-7)
+          << f << " " << k;
+}
+
+TEST(WriteMesh, PlyRoundTripKeepsVertexOrderAndVertexUvs) {
+  const auto dir = ScratchDir("mesh_io_ply");
+  TriangleMesh mesh = MakeIcosphere(0.5, 1);
+  // Shuffle-like reordering so that order matters: reverse the vertices.
+  const int n = static_cast<int>(mesh.V.rows());
+  mesh.V = mesh.V.colwise().reverse().eval();
+  for (int f = 0; f < mesh.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) mesh.F(f, c) = n - 1 - mesh.F(f, c);
+  mesh = MakeTriangleMesh(mesh.V, mesh.F);
+  mesh.UV = mesh.V.leftCols(2).array() + 0.5;  // one UV per vertex
+  mesh.polygon_uvs = mesh.polygons;
+  for (bool binary : {false, true}) {
+    const auto path = dir / (binary ? "b.ply" : "a.ply");
+    WriteMesh(path, mesh, {.binary = binary});
+    const TriangleMesh back = ReadTriangleMesh(path);
+    ASSERT_EQ(back.V.rows(), n);
+    EXPECT_LT((back.V - mesh.V).cwiseAbs().maxCoeff(), 1e-6);
+    EXPECT_EQ(back.F, mesh.F);
+    ASSERT_TRUE(back.has_uvs()) << path;
+    for (size_t f = 0; f < mesh.polygons.size(); ++f)
+      for (int k = 0; k < 3; ++k)
+        EXPECT_LT((back.UV.row(back.polygon_uvs[f][k]) - mesh.UV.row(mesh.polygon_uvs[f][k])).norm(),
+                  1e-6);
+  }
+}
+
+TEST(WriteMesh, OffAndStlRoundTripsKeepTheGeometry) {
+  const auto dir = ScratchDir("mesh_io_off_stl");
+  const TriangleMesh sphere = MakeIcosphere(1.0, 2);
+  const double volume = SignedVolume(sphere.V, sphere.F);
+  WriteMesh(dir / "a.off", sphere);
+  const TriangleMesh off = ReadTriangleMesh(dir / "a.off");
+  EXPECT_LT((off.V - sphere.V).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_EQ(off.F, sphere.F);
+  for (bool binary : {false, true}) {
+    const auto path = dir / (binary ? "b.stl" : "a.stl");
+    WriteMesh(path, sphere, {.binary = binary});
+    // STL stores triangle corners only: equal positions are merged back into shared vertices.
+    const MeshReadResult stl = ReadMesh(path);
+    EXPECT_EQ(stl.mesh.V.rows(), sphere.V.rows()) << path;
+    EXPECT_EQ(stl.mesh.F.rows(), sphere.F.rows());
+    EXPECT_NEAR(SignedVolume(stl.mesh.V, stl.mesh.F), volume, 1e-5);
+    EXPECT_TRUE(stl.report.closed());
+  }
+}
+
+TEST(ReadMesh, KeepsNonManifoldAndRepeatedIndexFacesWithoutDuplicatingVertices) {
+  const auto dir = ScratchDir("mesh_io_nonmanifold");
+  // Three triangles on edge 1-2, a face repeating vertex 2 (OpenMesh's OBJ reader drops it: a
+  // warning), and unused vertices 6 and 7.
+  WriteText(dir / "nm.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0 0 1\nv 3 3 3\nv 9 9 9\n"
+            "f 1 2 3\nf 2 4 3\nf 2 3 5\nf 2 2 6\n");
+  const MeshReadResult result = ReadMesh(dir / "nm.obj");
+  EXPECT_EQ(result.mesh.V.rows(), 7);
+  EXPECT_EQ(result.mesh.F.rows(), 3);
+  EXPECT_EQ(result.warnings.size(), 1u);
+  EXPECT_EQ(result.report.non_manifold_edges, 1);
+  EXPECT_EQ(result.report.degenerate_triangles, 0);
+  EXPECT_EQ(result.report.isolated_vertices, 2);
+  EXPECT_EQ(result.report.components, 1);
+}
+
+TEST(ReadMesh, NamesTheFileOnErrors) {
+  const auto dir = ScratchDir("mesh_io_errors");
+  try {
+    ReadMesh(dir / "missing.obj");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.obj"), std::string::npos);
+  }
+  WriteText(dir / "a.xyz", "1 2 3\n");
+  EXPECT_THROW(ReadMesh(dir / "a.xyz"), std::invalid_argument);
+  WriteText(dir / "empty.obj", "# nothing\n");
+  EXPECT_THROW(ReadMesh(dir / "empty.obj"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace meshcap
