@@ -1,0 +1,163 @@
+#include "deform/align.h"
+
+#include <Eigen/Dense>
+#include <Eigen/SVD>
+#include <opencv2/flann.hpp>
+
+#include "camera/rasterize.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+bool AlignOptions::Check(std::string* error) const {
+  if (icp_iterations < 0) return *error = "icp_iterations must be >= 0", false;
+  if (!(icp_max_distance > 0)) return *error = "icp_max_distance must be positive (metres)", false;
+  if (max_points < 10) return *error = "max_points must be at least 10", false;
+  return true;
+}
+
+Eigen::MatrixXd Alignment::Apply(const Eigen::MatrixXd& V) const {
+  return (V * R.transpose()).rowwise() + t.transpose();
+}
+
+void PrincipalAxes(const Eigen::MatrixXd& points, const Eigen::VectorXd& weights,
+                   Eigen::Vector3d* centroid, Eigen::Matrix3d* axes) {
+  if (points.rows() < 3) ThrowInvalid("PrincipalAxes: need at least 3 points");
+  const Eigen::VectorXd w =
+      weights.size() ? weights : Eigen::VectorXd::Ones(points.rows()).eval();
+  const double total = w.sum();
+  if (!(total > 0)) ThrowInvalid("PrincipalAxes: weights must sum to a positive number");
+  *centroid = (points.transpose() * w) / total;
+  const Eigen::MatrixXd centred = points.rowwise() - centroid->transpose();
+  const Eigen::Matrix3d covariance = centred.transpose() * w.asDiagonal() * centred / total;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+  // Eigen sorts eigenvalues ascending; we want the largest first.
+  *axes = solver.eigenvectors().rowwise().reverse();
+  if (axes->determinant() < 0) axes->col(2) *= -1;
+}
+
+namespace {
+
+// Area-weighted triangle centroids: a scan's PCA should not depend on where it is densely meshed.
+void SurfaceSamples(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Eigen::MatrixXd* points,
+                    Eigen::VectorXd* weights) {
+  points->resize(F.rows(), 3);
+  weights->resize(F.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    points->row(f) = (a + b + c) / 3.0;
+    (*weights)[f] = 0.5 * (b - a).cross(c - a).norm();
+  }
+}
+
+double MeanOverlap(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                   const std::vector<Camera>& cameras, const std::vector<cv::Mat>& silhouettes) {
+  double sum = 0;
+  for (size_t c = 0; c < cameras.size(); ++c)
+    sum += SilhouetteOverlap(RasterizeSilhouette(cameras[c], V, F), silhouettes[c]);
+  return cameras.empty() ? 0 : sum / cameras.size();
+}
+
+// Best rigid motion (Kabsch) taking `from` onto `to` (rows are corresponding points).
+void Kabsch(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
+            Eigen::Vector3d* t) {
+  const Eigen::Vector3d cf = from.colwise().mean(), ct = to.colwise().mean();
+  const Eigen::Matrix3d H = (from.rowwise() - cf.transpose()).transpose() *
+                            (to.rowwise() - ct.transpose());
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+  *R = svd.matrixV() * D * svd.matrixU().transpose();
+  *t = ct - *R * cf;
+}
+
+// Point-to-point ICP of (a subsample of) the scan to the hull points.
+void RefineByIcp(const Eigen::MatrixXd& scan_V, const Eigen::MatrixXd& hull_points,
+                 const AlignOptions& options, Alignment* alignment) {
+  cv::Mat hull(static_cast<int>(hull_points.rows()), 3, CV_32F);
+  for (int i = 0; i < hull.rows; ++i)
+    for (int k = 0; k < 3; ++k) hull.at<float>(i, k) = static_cast<float>(hull_points(i, k));
+  cv::flann::Index index(hull, cv::flann::KDTreeIndexParams(1));
+
+  const Eigen::Index step = std::max<Eigen::Index>(1, scan_V.rows() / options.max_points);
+  std::vector<Eigen::Index> used;
+  for (Eigen::Index i = 0; i < scan_V.rows(); i += step) used.push_back(i);
+  cv::Mat query(static_cast<int>(used.size()), 3, CV_32F), nearest, distance2;
+  const double max2 = options.icp_max_distance * options.icp_max_distance;
+
+  for (int iteration = 0; iteration < options.icp_iterations; ++iteration) {
+    for (size_t i = 0; i < used.size(); ++i) {
+      const Eigen::Vector3d p = alignment->R * scan_V.row(used[i]).transpose() + alignment->t;
+      for (int k = 0; k < 3; ++k) query.at<float>(static_cast<int>(i), k) = static_cast<float>(p[k]);
+    }
+    index.knnSearch(query, nearest, distance2, 1, cv::flann::SearchParams(64));
+    std::vector<int> pairs;
+    double sum2 = 0;
+    for (int i = 0; i < query.rows; ++i) {
+      if (distance2.at<float>(i, 0) > max2) continue;
+      pairs.push_back(i);
+      sum2 += distance2.at<float>(i, 0);
+    }
+    if (pairs.size() < 10) break;
+    alignment->icp_rms = std::sqrt(sum2 / pairs.size());
+    Eigen::MatrixXd from(pairs.size(), 3), to(pairs.size(), 3);
+    for (size_t j = 0; j < pairs.size(); ++j) {
+      const int i = pairs[j];
+      from.row(j) = Eigen::Vector3d(query.at<float>(i, 0), query.at<float>(i, 1),
+                                    query.at<float>(i, 2));
+      to.row(j) = hull_points.row(nearest.at<int>(i, 0));
+    }
+    Eigen::Matrix3d dR;
+    Eigen::Vector3d dt;
+    Kabsch(from, to, &dR, &dt);
+    alignment->R = dR * alignment->R;
+    alignment->t = dR * alignment->t + dt;
+    if ((dR - Eigen::Matrix3d::Identity()).norm() < 1e-7 && dt.norm() < 1e-7) break;
+  }
+}
+
+}  // namespace
+
+Alignment AlignScanToHull(const Eigen::MatrixXd& scan_V, const Eigen::MatrixXi& scan_F,
+                          const Eigen::MatrixXd& hull_points, const std::vector<Camera>& cameras,
+                          const std::vector<cv::Mat>& silhouettes, const AlignOptions& options) {
+  std::string error;
+  if (!options.Check(&error)) ThrowInvalid("align options: ", error);
+  if (cameras.size() != silhouettes.size())
+    ThrowInvalid("AlignScanToHull: ", cameras.size(), " cameras but ", silhouettes.size(),
+                 " silhouettes");
+  Alignment best;
+  if (options.mode == AlignMode::kNone) {
+    best.overlap = MeanOverlap(scan_V, scan_F, cameras, silhouettes);
+    return best;
+  }
+  if (hull_points.rows() < 10) throw Error("alignment: the visual hull is empty");
+
+  Eigen::MatrixXd samples;
+  Eigen::VectorXd weights;
+  SurfaceSamples(scan_V, scan_F, &samples, &weights);
+  Eigen::Vector3d scan_centroid, hull_centroid;
+  Eigen::Matrix3d scan_axes, hull_axes;
+  PrincipalAxes(samples, weights, &scan_centroid, &scan_axes);
+  PrincipalAxes(hull_points, Eigen::VectorXd(), &hull_centroid, &hull_axes);
+
+  // Eigenvectors have no sign: four proper rotations map the scan's axes onto the hull's.
+  best.overlap = -1;
+  for (const Eigen::Vector3d signs : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(-1, -1, 1),
+                                      Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(1, -1, -1)}) {
+    Alignment candidate;
+    candidate.R = hull_axes * signs.asDiagonal() * scan_axes.transpose();
+    candidate.t = hull_centroid - candidate.R * scan_centroid;
+    if (options.mode == AlignMode::kAuto) RefineByIcp(scan_V, hull_points, options, &candidate);
+    candidate.overlap = MeanOverlap(candidate.Apply(scan_V), scan_F, cameras, silhouettes);
+    ++best.candidates;
+    if (candidate.overlap > best.overlap) {
+      const int tried = best.candidates;
+      best = candidate;
+      best.candidates = tried;
+    }
+  }
+  return best;
+}
+
+}  // namespace meshcap
