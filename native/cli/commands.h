@@ -7,5 +7,6 @@ namespace meshcap::cli {
 
 void AddInfoCommand(CLI::App& app);
 void AddFlowCommand(CLI::App& app);  // flow, flow-eval
+void AddTrackCommand(CLI::App& app);
 
 }  // namespace meshcap::cli

@@ -1,0 +1,130 @@
+// meshcap track CAPTURE -o OUT: hybrid SIFT + flow 3D point tracking (paper section 4), written
+// as OUT/tracks.npz (SPEC section 3; `selected` all false).
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+#include <mutex>
+
+#include "cli/commands.h"
+#include "track/tracker.h"
+
+namespace meshcap::cli {
+
+namespace {
+
+struct TrackArgs {
+  std::string capture;
+  std::string out;
+  std::string frames;
+  std::string flow = "fast";
+  std::string cache;
+  TrackOptions options;
+  bool quiet = false;
+};
+
+void ParseFrames(const std::string& text, TrackRunOptions* run) {
+  if (text.empty()) return;
+  const size_t colon = text.find(':');
+  try {
+    if (colon == std::string::npos) ThrowInvalid("");
+    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+    run->frame_begin = a.empty() ? 0 : std::stoi(a);
+    run->frame_end = b.empty() ? -1 : std::stoi(b);
+  } catch (const std::exception&) {
+    ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
+  }
+}
+
+void RunTrack(TrackArgs& args) {
+  TrackRunOptions run;
+  ParseFrames(args.frames, &run);
+  run.cache_dir = args.cache;
+  args.options.flow.backend = ParseFlowBackend(args.flow);
+
+  const auto start = std::chrono::steady_clock::now();
+  std::string last_stage;
+  int last_percent = -1;
+  auto progress = [&](const Progress& p) {
+    if (args.quiet) return true;
+    const int percent = static_cast<int>(p.fraction * 100);
+    if (p.stage != last_stage || percent != last_percent) {
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::cerr << "\r" << std::setw(16) << std::left << p.stage << std::right << std::setw(4)
+                << percent << "%  frame " << std::setw(5) << p.frame << "  " << std::fixed
+                << std::setprecision(1) << seconds << " s   " << std::flush;
+      if (p.stage != last_stage && !last_stage.empty()) std::cerr << "";
+      last_stage = p.stage;
+      last_percent = percent;
+    }
+    return true;
+  };
+  const TrackResult result = TrackCapture(args.capture, args.options, run, progress);
+  if (!args.quiet) std::cerr << "\n";
+  const std::filesystem::path out = std::filesystem::path(args.out) / "tracks.npz";
+  WriteTracksNpz(out, result);
+
+  int long_tracks = 0;
+  const size_t F = result.frames.size(), N = result.trajectory_count;
+  for (size_t n = 0; n < N; ++n) {
+    size_t known = 0;
+    for (size_t t = 0; t < F; ++t) known += result.confidence[t * N + n] > 0;
+    if (known >= 0.8 * F) ++long_tracks;
+  }
+  const auto& s = result.stats;
+  for (const std::string& warning : s.warnings) std::cerr << "warning: " << warning << "\n";
+  std::cerr << "camera pairs " << s.camera_pairs << ", SIFT keypoints " << s.features
+            << ", correspondences " << s.correspondences << ", 2D tracks " << s.tracks_2d
+            << ", above T_CONF " << s.tracks_confident << ", above TR_SIL (" << s.tr_sil
+            << ") " << s.tracks_silhouette << ", trajectories " << N << " (" << long_tracks
+            << " span >= 80% of " << F << " frames), mean confidence " << std::setprecision(1)
+            << s.mean_confidence << " 1/m" << (s.resumed ? ", 2D tracks from the cache" : "")
+            << "\n";
+  std::cout << out.string() << "\n";
+}
+
+}  // namespace
+
+void AddTrackCommand(CLI::App& app) {
+  auto args = std::make_shared<TrackArgs>();
+  TrackOptions& o = args->options;
+  CLI::App* command =
+      app.add_subcommand("track", "Hybrid SIFT + flow 3D point tracking (paper section 4)");
+  command->add_option("capture", args->capture, "Capture folder")->required();
+  command->add_option("-o,--out", args->out, "Output folder (receives tracks.npz)")->required();
+  command->add_option("--frames", args->frames, "Frames a:b to process (a .. b-1), default all");
+  command->add_option("--flow", args->flow, "Flow backend: brox (the paper's) or fast (DIS)")
+      ->capture_default_str();
+  command->add_option("--t-match", o.matching.ratio,
+                      "T_MATCH: SIFT distance-ratio threshold (lower = stricter)")
+      ->capture_default_str();
+  command->add_option("--t-conf", o.t_conf, "T_CONF: minimum confidence 1/ray distance [1/m]")
+      ->capture_default_str();
+  command->add_option("--t-sil", o.tr_sil_fraction,
+                      "TR_SIL as a fraction of frames x cameras (silhouette consistency)")
+      ->capture_default_str();
+  command->add_option("--tr-sil", o.tr_sil,
+                      "TR_SIL as an absolute count (overrides --t-sil when >= 0)")
+      ->capture_default_str();
+  command->add_option("--epipolar-px", o.matching.max_epipolar_px,
+                      "Largest epipolar distance of a match [px]")
+      ->capture_default_str();
+  command->add_option("--max-features", o.features.max_features,
+                      "SIFT keypoints per camera and frame (0 = all)")
+      ->capture_default_str();
+  command->add_option("--contrast", o.features.contrast_threshold, "SIFT contrast threshold")
+      ->capture_default_str();
+  command->add_option("--merge-distance", o.merge_distance_m,
+                      "Merge trajectories closer than this [m] (0 = keep apart)")
+      ->capture_default_str();
+  command->add_flag("--multi-view", o.multi_view,
+                    "Triangulate merged trajectories from all cameras that see them");
+  command->add_option("--cache", args->cache,
+                      "Cache folder: features, silhouettes, 2D tracks; resumes a cancelled run");
+  command->add_option("--threads", o.threads, "Worker threads across cameras (0 = OpenCV's)")
+      ->capture_default_str();
+  command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  command->callback([args] { RunTrack(*args); });
+}
+
+}  // namespace meshcap::cli

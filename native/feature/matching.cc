@@ -1,0 +1,139 @@
+#include "feature/matching.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+
+#include "util/error.h"
+
+namespace meshcap {
+
+bool MatchOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error) *error = "MatchOptions." + message;
+    return false;
+  };
+  if (!(ratio > 0 && ratio <= 1)) return fail("ratio (T_MATCH) must be in (0, 1]");
+  if (!(max_epipolar_px > 0 && std::isfinite(max_epipolar_px)))
+    return fail("max_epipolar_px must be > 0");
+  if (!(max_pair_angle_deg > 0 && max_pair_angle_deg <= 180))
+    return fail("max_pair_angle_deg must be in (0, 180]");
+  return true;
+}
+
+Eigen::Vector2d IdealPixel(const Camera& camera, const Eigen::Vector2d& pixel) {
+  if (!camera.HasDistortion()) return pixel;
+  const double yd = (pixel.y() - camera.K(1, 2)) / camera.K(1, 1);
+  const Eigen::Vector2d distorted((pixel.x() - camera.K(0, 2) - camera.K(0, 1) * yd) /
+                                      camera.K(0, 0),
+                                  yd);
+  const Eigen::Vector2d n = camera.Undistort(distorted);
+  return {camera.K(0, 0) * n.x() + camera.K(0, 1) * n.y() + camera.K(0, 2),
+          camera.K(1, 1) * n.y() + camera.K(1, 2)};
+}
+
+Eigen::Matrix3d FundamentalMatrix(const Camera& a, const Camera& b) {
+  // b_from_a: x_b = R x_a + t.
+  const Eigen::Matrix3d R = b.R * a.R.transpose();
+  const Eigen::Vector3d t = b.t - R * a.t;
+  if (t.norm() < 1e-12) ThrowInvalid("cameras '", a.name, "' and '", b.name,
+                                     "' have the same centre: no epipolar geometry");
+  Eigen::Matrix3d tx;
+  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+  return b.K.inverse().transpose() * tx * R * a.K.inverse();
+}
+
+double EpipolarDistance(const Eigen::Matrix3d& F_ba, const Eigen::Vector2d& ideal_a,
+                        const Eigen::Vector2d& ideal_b) {
+  const Eigen::Vector3d xa(ideal_a.x(), ideal_a.y(), 1.0), xb(ideal_b.x(), ideal_b.y(), 1.0);
+  const Eigen::Vector3d lb = F_ba * xa, la = F_ba.transpose() * xb;
+  const double residual = std::abs(xb.dot(lb));
+  const double db = residual / std::max(lb.head<2>().norm(), 1e-300);
+  const double da = residual / std::max(la.head<2>().norm(), 1e-300);
+  return std::max(da, db);
+}
+
+Eigen::Vector3d RigFocus(const std::vector<Camera>& cameras) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero(), centres = Eigen::Vector3d::Zero(),
+                  axes = Eigen::Vector3d::Zero();
+  for (const Camera& camera : cameras) {
+    const Eigen::Vector3d c = camera.Center();
+    const Eigen::Vector3d d = camera.R.row(2).transpose().normalized();  // optical axis in world
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d * d.transpose();
+    A += P;
+    rhs += P * c;
+    centres += c;
+    axes += d;
+  }
+  const double n = static_cast<double>(cameras.size());
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(A);
+  const Eigen::Vector3d s = svd.singularValues();
+  if (cameras.size() < 2 || s(2) < 1e-3 * s(0))
+    return centres / n + (axes.norm() > 0 ? axes.normalized() : Eigen::Vector3d::UnitZ());
+  return A.ldlt().solve(rhs);
+}
+
+std::vector<std::pair<int, int>> MatchingPairs(const std::vector<Camera>& cameras,
+                                               const MatchOptions& options) {
+  const Eigen::Vector3d focus = RigFocus(cameras);
+  const double cos_limit = std::cos(options.max_pair_angle_deg * M_PI / 180.0);
+  std::vector<std::pair<int, int>> pairs;
+  for (size_t a = 0; a < cameras.size(); ++a) {
+    for (size_t b = a + 1; b < cameras.size(); ++b) {
+      if (cameras[a].PointInCamera(focus).z() <= 0 || cameras[b].PointInCamera(focus).z() <= 0)
+        continue;
+      const Eigen::Vector3d da = (focus - cameras[a].Center()).normalized();
+      const Eigen::Vector3d db = (focus - cameras[b].Center()).normalized();
+      if (da.dot(db) >= cos_limit - 1e-12)
+        pairs.emplace_back(static_cast<int>(a), static_cast<int>(b));
+    }
+  }
+  return pairs;
+}
+
+std::vector<FeatureMatch> MatchFeatures(const Features& a, const Camera& camera_a,
+                                        const Features& b, const Camera& camera_b,
+                                        const MatchOptions& options) {
+  std::string problem;
+  if (!options.Check(&problem)) ThrowInvalid(problem);
+  std::vector<FeatureMatch> matches;
+  if (a.size() < 1 || b.size() < 2) return matches;
+
+  cv::BFMatcher matcher(cv::NORM_L2);
+  std::vector<std::vector<cv::DMatch>> ab;
+  matcher.knnMatch(a.descriptors, b.descriptors, ab, 2);
+  std::vector<int> best_in_a;  // for each b row: its nearest a row (mutual check)
+  if (options.mutual) {
+    std::vector<std::vector<cv::DMatch>> ba;
+    matcher.knnMatch(b.descriptors, a.descriptors, ba, 1);
+    best_in_a.assign(b.size(), -1);
+    for (const auto& m : ba)
+      if (!m.empty()) best_in_a[m[0].queryIdx] = m[0].trainIdx;
+  }
+
+  const Eigen::Matrix3d F = FundamentalMatrix(camera_a, camera_b);
+  std::vector<int> used_b(b.size(), -1);  // b row -> index in matches
+  for (const auto& m : ab) {
+    if (m.size() < 2) continue;
+    const float ratio = m[0].distance / std::max(m[1].distance, 1e-12f);
+    if (!(ratio < options.ratio)) continue;
+    const int ia = m[0].queryIdx, ib = m[0].trainIdx;
+    if (options.mutual && best_in_a[ib] != ia) continue;
+    const Eigen::Vector2d xa = IdealPixel(camera_a, a.points[ia].cast<double>());
+    const Eigen::Vector2d xb = IdealPixel(camera_b, b.points[ib].cast<double>());
+    const double epipolar = EpipolarDistance(F, xa, xb);
+    if (!(epipolar <= options.max_epipolar_px)) continue;
+    FeatureMatch match{ia, ib, ratio, static_cast<float>(epipolar)};
+    if (used_b[ib] >= 0) {  // without the mutual check: keep the better of the two
+      if (matches[used_b[ib]].ratio > ratio) matches[used_b[ib]] = match;
+      continue;
+    }
+    used_b[ib] = static_cast<int>(matches.size());
+    matches.push_back(match);
+  }
+  return matches;
+}
+
+}  // namespace meshcap

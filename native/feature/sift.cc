@@ -1,0 +1,138 @@
+#include "feature/sift.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <numeric>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "util/error.h"
+
+namespace meshcap {
+
+bool FeatureOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error) *error = "FeatureOptions." + message;
+    return false;
+  };
+  if (max_features < 0) return fail("max_features must be >= 0 (0 = all)");
+  if (octave_layers < 1 || octave_layers > 10) return fail("octave_layers must be in 1..10");
+  if (!(contrast_threshold > 0 && contrast_threshold < 1))
+    return fail("contrast_threshold must be in (0, 1)");
+  if (!(edge_threshold >= 1 && std::isfinite(edge_threshold)))
+    return fail("edge_threshold must be >= 1");
+  if (!(sigma > 0 && sigma < 10)) return fail("sigma must be in (0, 10) px");
+  if (mask_dilation_px > 200) return fail("mask_dilation_px must be <= 200 px");
+  return true;
+}
+
+Features DetectFeatures(const cv::Mat& image, const cv::Mat& silhouette,
+                        const FeatureOptions& options) {
+  std::string problem;
+  if (!options.Check(&problem)) ThrowInvalid(problem);
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    ThrowInvalid("DetectFeatures: the image must be a non-empty CV_8UC1 or CV_8UC3 matrix");
+  if (!silhouette.empty() && (silhouette.type() != CV_8UC1 || silhouette.size() != image.size()))
+    ThrowInvalid("DetectFeatures: the silhouette must be CV_8UC1 of the image's size");
+
+  Features features;
+  features.descriptors.create(0, 128, CV_32F);
+  cv::Mat grey;
+  if (image.channels() == 3)
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else
+    grey = image;
+
+  // Work on the bounding box of the (dilated) subject: SIFT time scales with the area.
+  cv::Rect box(0, 0, image.cols, image.rows);
+  cv::Mat mask;
+  if (!silhouette.empty() && options.mask_dilation_px >= 0) {
+    if (options.mask_dilation_px > 0) {
+      const int r = options.mask_dilation_px;
+      cv::dilate(silhouette, mask,
+                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+    } else {
+      mask = silhouette;
+    }
+    const cv::Rect subject = cv::boundingRect(mask);
+    if (subject.area() == 0) return features;
+    // A margin so the pyramid sees context around the subject; origin aligned to 8 pixels so the
+    // first octaves sample the same grid as in the full image.
+    const int margin = 16;
+    const int x0 = std::max(0, (subject.x - margin) / 8 * 8);
+    const int y0 = std::max(0, (subject.y - margin) / 8 * 8);
+    const int x1 = std::min(image.cols, subject.br().x + margin);
+    const int y1 = std::min(image.rows, subject.br().y + margin);
+    box = cv::Rect(x0, y0, x1 - x0, y1 - y0);
+  }
+
+  // nfeatures = 0 here: OpenCV keeps the best N before applying the mask, we want them after.
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(0, options.octave_layers, options.contrast_threshold,
+                                            options.edge_threshold, options.sigma);
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  sift->detectAndCompute(grey(box), mask.empty() ? cv::Mat() : cv::Mat(mask(box)), keypoints,
+                         descriptors);
+  std::vector<int> order(keypoints.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return keypoints[a].response > keypoints[b].response; });
+  if (options.max_features > 0 && static_cast<int>(order.size()) > options.max_features)
+    order.resize(options.max_features);
+
+  features.descriptors.create(static_cast<int>(order.size()), 128, CV_32F);
+  features.points.reserve(order.size());
+  features.sizes.reserve(order.size());
+  for (size_t i = 0; i < order.size(); ++i) {
+    const cv::KeyPoint& k = keypoints[order[i]];
+    features.points.emplace_back(k.pt.x + box.x, k.pt.y + box.y);
+    features.sizes.push_back(k.size);
+    descriptors.row(order[i]).copyTo(features.descriptors.row(static_cast<int>(i)));
+  }
+  return features;
+}
+
+namespace {
+constexpr char kMagic[8] = {'M', 'C', 'F', 'E', 'A', 'T', '0', '1'};
+}
+
+void WriteFeatures(const std::string& path, const Features& features) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw Error("cannot write feature file " + path);
+  const int32_t count = features.size();
+  out.write(kMagic, sizeof(kMagic));
+  out.write(reinterpret_cast<const char*>(&count), sizeof(count));
+  for (int i = 0; i < count; ++i) {
+    const float row[3] = {features.points[i].x(), features.points[i].y(), features.sizes[i]};
+    out.write(reinterpret_cast<const char*>(row), sizeof(row));
+    out.write(reinterpret_cast<const char*>(features.descriptors.ptr<float>(i)),
+              128 * sizeof(float));
+  }
+  if (!out) throw Error("cannot write feature file " + path);
+}
+
+Features ReadFeatures(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) ThrowInvalid(path, ": cannot open the feature file");
+  char magic[8];
+  int32_t count = -1;
+  in.read(magic, sizeof(magic));
+  in.read(reinterpret_cast<char*>(&count), sizeof(count));
+  if (!in || !std::equal(magic, magic + 8, kMagic) || count < 0 || count > 10000000)
+    ThrowInvalid(path, ": not a MeshCap feature file");
+  Features features;
+  features.descriptors.create(count, 128, CV_32F);
+  for (int i = 0; i < count; ++i) {
+    float row[3];
+    in.read(reinterpret_cast<char*>(row), sizeof(row));
+    in.read(reinterpret_cast<char*>(features.descriptors.ptr<float>(i)), 128 * sizeof(float));
+    features.points.emplace_back(row[0], row[1]);
+    features.sizes.push_back(row[2]);
+  }
+  if (!in) ThrowInvalid(path, ": truncated feature file");
+  return features;
+}
+
+}  // namespace meshcap

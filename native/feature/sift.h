@@ -1,0 +1,60 @@
+// SIFT keypoints and descriptors per camera and frame (paper section 4, Fig. 2b), restricted to
+// the subject: only keypoints inside the (slightly dilated) silhouette are kept.
+//
+// Conventions: pixel positions are in the stored (distorted) image, x right, y down, the centre
+// of the top-left pixel at (0, 0). Lens distortion is removed later, where pixels become rays.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace meshcap {
+
+struct FeatureOptions {
+  // Most keypoints kept per camera and frame, the strongest first (cv::SIFT nfeatures);
+  // 0 keeps all. Default 4000.
+  int max_features = 4000;
+  // Scale-space layers per octave (cv::SIFT nOctaveLayers). Default 3 (Lowe).
+  int octave_layers = 3;
+  // DoG contrast threshold (cv::SIFT contrastThreshold, on intensities scaled to 0..1, divided
+  // by octave_layers inside OpenCV). Default 0.02: half of OpenCV's 0.04, because clothing is
+  // low-contrast and the strict ratio test removes the weak matches anyway.
+  double contrast_threshold = 0.02;
+  // Principal-curvature ratio above which edge-like keypoints are rejected (cv::SIFT
+  // edgeThreshold, dimensionless). Default 10 (Lowe).
+  double edge_threshold = 10.0;
+  // Gaussian sigma of the base octave [px]. Default 1.6 (Lowe).
+  double sigma = 1.6;
+  // The silhouette is dilated by this radius before keypoints are kept [px]; keypoints whose
+  // rounded position lies outside it are dropped. Default 3. Negative disables the mask.
+  int mask_dilation_px = 3;
+
+  // Returns false and names the field when a value is out of range.
+  bool Check(std::string* error) const;
+};
+
+// The keypoints of one image.
+struct Features {
+  // #L pixel positions of the keypoints (see conventions above).
+  std::vector<Eigen::Vector2f> points;
+  // #L keypoint sizes (diameter of the meaningful neighbourhood) [px].
+  std::vector<float> sizes;
+  // #L by 128 CV_32F SIFT descriptors, row i for points[i].
+  cv::Mat descriptors;
+
+  int size() const { return static_cast<int>(points.size()); }
+};
+
+// image: CV_8UC1 or CV_8UC3 (BGR); silhouette: CV_8UC1 of the same size, non-zero = subject, or
+// empty for the whole image. Throws std::invalid_argument for bad types/sizes or options.
+Features DetectFeatures(const cv::Mat& image, const cv::Mat& silhouette,
+                        const FeatureOptions& options);
+
+// A compact binary form (for the on-disk cache). ReadFeatures throws std::invalid_argument naming
+// the file when it is missing, truncated or not a feature file.
+void WriteFeatures(const std::string& path, const Features& features);
+Features ReadFeatures(const std::string& path);
+
+}  // namespace meshcap

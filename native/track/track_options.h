@@ -1,0 +1,75 @@
+// Options of the hybrid 3D point tracker (paper section 4): the paper's thresholds T_MATCH,
+// T_CONF, T_SIL / TR_SIL with their units and defaults, plus the engineering knobs.
+#pragma once
+
+#include <string>
+
+#include "feature/matching.h"
+#include "feature/sift.h"
+#include "flow/flow.h"
+#include "silhouette/silhouette.h"
+
+namespace meshcap {
+
+struct TrackOptions {
+  // SIFT per camera and frame inside the dilated silhouette.
+  FeatureOptions features;
+  // Cross-view matching: T_MATCH (matching.ratio), mutual check, epipolar threshold [px], which
+  // camera pairs are matched.
+  MatchOptions matching;
+  // Dense flow used to follow every correspondence pixel in its own camera. Backend kFast (DIS)
+  // by default; kBrox is the paper's method (slower).
+  FlowOptions flow;
+  // The paper's per-pixel flow test (forward-backward consistency and warp error).
+  FlowValidityOptions flow_validity;
+  // Background subtraction (the silhouettes restrict features and flow, and give T_SIL).
+  SilhouetteOptions silhouettes;
+
+  // ---- 2D tracking
+  // A correspondence found at frame t whose two pixels both lie within this distance of an
+  // alive track of the same camera pair is the same feature found again (not a new track) [px].
+  // Default 1.5.
+  double duplicate_px = 1.5;
+  // Moves such a track to the re-detected SIFT pixels (limits flow drift). Default true.
+  bool snap_to_redetections = true;
+  // Flow is computed on the bounding box of the two frames' silhouettes grown by this margin
+  // [px]; negative = whole image. Default 24.
+  int flow_margin_px = 24;
+
+  // ---- 3D trajectories
+  // T_CONF: a 3D position is dropped when its confidence cv = 1 / ray distance is below this
+  // [1/m] (see triangulation.h for the distance). Default 100 (rays at most 1 cm apart).
+  double t_conf = 100.0;
+  // TR_SIL as a fraction of (processed frames x cameras): a trajectory is kept when
+  // T_SIL = sum over frames and cameras of PROJ_sil (paper eq. 1) exceeds
+  // tr_sil_fraction * F * K. Frames where the trajectory is unknown contribute 0, so this also
+  // asks for a minimum length. Dimensionless, default 0.3.
+  double tr_sil_fraction = 0.3;
+  // TR_SIL as an absolute count of (frame, camera) projections inside silhouettes; when >= 0
+  // it replaces tr_sil_fraction. Default -1 (use the fraction).
+  double tr_sil = -1;
+  // Trajectories of the same physical feature (from several camera pairs, or a feature found
+  // again after its track was lost) are merged when their median distance over their common
+  // frames is at most this [m]; 0 keeps them all apart. Default 0.01.
+  double merge_distance_m = 0.01;
+  // ... and when they share at least this fraction of the shorter one's known frames.
+  // Dimensionless, default 0.5.
+  double merge_min_overlap = 0.5;
+  // A merged trajectory is triangulated from every ray of its members (all cameras that see it)
+  // instead of taking the confidence-weighted mean of the members' positions. Default false.
+  bool multi_view = false;
+
+  // ---- engineering
+  // Worker threads across cameras; 0 = OpenCV's thread count (cv::getNumThreads()). Default 0.
+  int threads = 0;
+  // With a cache folder, the 2D tracking state is saved every this many frames (and on
+  // cancellation) so that a new run resumes [frames]. Default 8.
+  int checkpoint_every = 8;
+  // Decoded frames kept in memory by the frame reader [MiB]. Default 128.
+  int frame_cache_mib = 128;
+
+  // Returns false and names the field (nested options included) when a value is out of range.
+  bool Check(std::string* error) const;
+};
+
+}  // namespace meshcap
