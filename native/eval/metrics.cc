@@ -6,15 +6,15 @@
 #include <nlohmann/json.hpp>
 
 #include "camera/rasterize.h"
+#include "deform/deform_metrics.h"
 #include "mesh/geometry.h"
 #include "util/error.h"
 
 namespace meshcap {
 
 FrameMetrics MeasureFrame(int frame, const std::vector<Camera>& cameras,
-                          const std::vector<cv::Mat>& silhouettes, const Eigen::MatrixXd& V,
-                          const Eigen::MatrixXi& F, double scan_volume,
-                          const Eigen::VectorXd& scan_quality) {
+                          const std::vector<cv::Mat>& silhouettes, const Eigen::MatrixXd& V_scan,
+                          const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   if (cameras.size() != silhouettes.size())
     ThrowInvalid("MeasureFrame: ", cameras.size(), " cameras but ", silhouettes.size(),
                  " silhouettes");
@@ -27,9 +27,10 @@ FrameMetrics MeasureFrame(int frame, const std::vector<Camera>& cameras,
     sum += overlap;
   }
   metrics.overlap = cameras.empty() ? 0 : sum / cameras.size();
-  if (scan_volume != 0) metrics.volume_change = (SignedVolume(V, F) - scan_volume) / scan_volume;
-  metrics.triangle_quality = MeanTriangleQuality(V, F);
-  const Eigen::VectorXd quality = TriangleQuality(V, F);
+  const DeformMetrics shape = ComputeDeformMetrics(V_scan, V, F);
+  metrics.volume_change = shape.volume_change;
+  metrics.triangle_quality = shape.triangle_quality;
+  const Eigen::VectorXd quality = TriangleQuality(V, F), scan_quality = TriangleQuality(V_scan, F);
   double change = 0;
   int counted = 0;
   for (Eigen::Index f = 0; f < quality.size() && f < scan_quality.size(); ++f) {

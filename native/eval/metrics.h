@@ -33,12 +33,11 @@ struct RunMetrics {
   double scan_triangle_quality = 0;
 };
 
-// Metrics of one deformed frame. V  #V x 3 at that frame; F  #F x 3; silhouettes CV_8U per camera.
-// scan_quality: TriangleQuality of the scan (#F), for the change measure.
+// Metrics of one deformed frame. V_scan  #V x 3 the (aligned) scan; V  #V x 3 at that frame;
+// F  #F x 3; silhouettes CV_8U per camera, in calibration order.
 FrameMetrics MeasureFrame(int frame, const std::vector<Camera>& cameras,
-                          const std::vector<cv::Mat>& silhouettes, const Eigen::MatrixXd& V,
-                          const Eigen::MatrixXi& F, double scan_volume,
-                          const Eigen::VectorXd& scan_quality);
+                          const std::vector<cv::Mat>& silhouettes, const Eigen::MatrixXd& V_scan,
+                          const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
 
 void WriteMetricsJson(const RunMetrics& metrics, const std::filesystem::path& path);
 

@@ -48,5 +48,7 @@ def test_fraction_is_clamped_and_described():
     job = Job(lambda progress: None)
     job.progress("deform", "", 12, 1.7)
     assert job.snapshot()[4] == 1.0
+    job.progress({"stage": "flow", "camera": "cam02", "frame": 3, "fraction": 0.5})
+    assert job.snapshot()[1:] == ("flow", "cam02", 3, 0.5)
     assert describe("flow", "cam01", 3, 0.25) == "MeshCap: flow · camera cam01 · frame 3 (25%)"
     assert describe("select", "", -1, 0.0) == "MeshCap: select (0%)"

@@ -33,7 +33,11 @@ class Job:
         return self
 
     def progress(self, stage, camera="", frame=-1, fraction=0.0):
-        """The callback handed to the native core; returns False to cancel."""
+        """The callback handed to the native core; returns False to cancel. Also takes the
+        core's single dict(stage, camera, frame, fraction) argument."""
+        if isinstance(stage, dict):
+            stage, camera, frame, fraction = (stage.get("stage", ""), stage.get("camera", ""),
+                                              stage.get("frame", -1), stage.get("fraction", 0.0))
         with self._lock:
             self._stage, self._camera, self._frame = stage, camera, frame
             self._fraction = min(max(float(fraction), 0.0), 1.0)

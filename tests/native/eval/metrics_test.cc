@@ -54,14 +54,12 @@ TEST(MeasureFrame, ScaledCubeChangesVolumeByTheCubeOfTheScale) {
   Camera camera;
   camera.width = camera.height = 101;
   camera.K << 100, 0, 50, 0, 100, 50, 0, 0, 1;
-  const FrameMetrics same =
-      MeasureFrame(0, {camera}, {RasterizeSilhouette(camera, V, F)}, V, F, scan_volume,
-                   TriangleQuality(V, F));
+  const FrameMetrics same = MeasureFrame(0, {camera}, {RasterizeSilhouette(camera, V, F)}, V, V, F);
   EXPECT_DOUBLE_EQ(same.overlap, 1.0);
   EXPECT_NEAR(same.volume_change, 0.0, 1e-12);
   EXPECT_NEAR(same.triangle_quality_change, 0.0, 1e-12);
-  const FrameMetrics bigger = MeasureFrame(1, {camera}, {RasterizeSilhouette(camera, V, F)},
-                                           scaled, F, scan_volume, TriangleQuality(V, F));
+  const FrameMetrics bigger =
+      MeasureFrame(1, {camera}, {RasterizeSilhouette(camera, V, F)}, V, scaled, F);
   EXPECT_NEAR(bigger.volume_change, 1.1 * 1.1 * 1.1 - 1.0, 1e-12);
   EXPECT_LT(bigger.overlap, 1.0);
   // Scaling keeps every triangle's shape.
