@@ -1,0 +1,354 @@
+#include "deform/laplacian_deformer.h"
+
+#include <cmath>
+#include <deque>
+#include <limits>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+
+#include "deform/point_rotations.h"
+#include "mesh/geometry.h"
+#include "mesh/triangle_mesh.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+namespace {
+
+// Added to the Euclidean distance between points on different components, so the MST joins
+// components only where it must.
+constexpr double kDisconnectedPenalty = 1e3;  // [m]
+
+// Rotates v by the unit quaternion (w, x, y, z): v + 2w (u x v) + 2 u x (u x v).
+inline Eigen::Vector3d Rotate(const Eigen::Vector4d& q, const Eigen::Vector3d& v) {
+  const Eigen::Vector3d u(q[1], q[2], q[3]);
+  const Eigen::Vector3d uv = u.cross(v);
+  return v + 2.0 * (q[0] * uv + u.cross(uv));
+}
+
+}  // namespace
+
+bool DeformOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (!(weight > 0) || !std::isfinite(weight)) return fail("DeformOptions.weight must be > 0");
+  if (!(confidence_scale >= 0) || !std::isfinite(confidence_scale))
+    return fail("DeformOptions.confidence_scale must be >= 0 (0 = per-frame mean)");
+  if (rotation_hops < 1 || rotation_hops > 16)
+    return fail("DeformOptions.rotation_hops must be in 1..16");
+  if (!(bridge_weight > 0) || !std::isfinite(bridge_weight))
+    return fail("DeformOptions.bridge_weight must be > 0");
+  return true;
+}
+
+LaplacianDeformer::LaplacianDeformer(DeformOptions options) : options_(options) {
+  std::string error;
+  if (!options_.Check(&error)) ThrowInvalid(error);
+}
+
+void LaplacianDeformer::Precompute(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                   const std::vector<int>& targets,
+                                   const Eigen::MatrixXd& reference_positions) {
+  precomputed_ = false;
+  ValidateMesh(V, F, "LaplacianDeformer: scan");
+  const int n = static_cast<int>(V.rows());
+  const int h_count = static_cast<int>(targets.size());
+  if (h_count == 0) ThrowInvalid("LaplacianDeformer: no target vertices");
+  std::vector<char> is_target(n, 0);
+  for (int t : targets) {
+    if (t < 0 || t >= n) ThrowInvalid("LaplacianDeformer: target vertex ", t, " outside 0..", n - 1);
+    if (is_target[t]) ThrowInvalid("LaplacianDeformer: target vertex ", t, " listed twice");
+    is_target[t] = 1;
+  }
+  V_ = V;
+  targets_ = targets;
+  if (reference_positions.size() == 0) {
+    reference_.resize(h_count, 3);
+    for (int h = 0; h < h_count; ++h) reference_.row(h) = V.row(targets[h]);
+  } else {
+    if (reference_positions.rows() != h_count || reference_positions.cols() != 3)
+      ThrowInvalid("LaplacianDeformer: reference_positions must be ", h_count, " x 3, got ",
+                   reference_positions.rows(), " x ", reference_positions.cols());
+    if (!reference_positions.allFinite())
+      ThrowInvalid("LaplacianDeformer: reference_positions are not finite");
+    reference_ = reference_positions;
+  }
+  offsets_.resize(h_count, 3);
+  for (int h = 0; h < h_count; ++h) offsets_.row(h) = V.row(targets[h]) - reference_.row(h);
+
+  // Laplacian with bridges so that every component holds a target.
+  L_ = CotangentLaplacian(V, F);
+  int component_count = 0;
+  const Eigen::VectorXi component = MatrixComponents(L_, &component_count);
+  std::vector<char> anchored(component_count, 0);
+  for (int t : targets) anchored[component[t]] = 1;
+  std::vector<int> anchored_vertices;
+  std::vector<std::vector<int>> members(component_count);
+  for (int i = 0; i < n; ++i) {
+    members[component[i]].push_back(i);
+    if (anchored[component[i]]) anchored_vertices.push_back(i);
+  }
+  std::vector<Eigen::Triplet<double>> bridge_triplets;
+  bridges_ = 0;
+  for (int c = 0; c < component_count; ++c) {
+    if (anchored[c]) continue;
+    double best = std::numeric_limits<double>::infinity();
+    int best_a = -1, best_b = -1;
+    for (int a : members[c])
+      for (int b : anchored_vertices) {
+        const double d = (V.row(a) - V.row(b)).squaredNorm();
+        if (d < best) {
+          best = d;
+          best_a = a;
+          best_b = b;
+        }
+      }
+    const double w = options_.bridge_weight;
+    bridge_triplets.emplace_back(best_a, best_a, w);
+    bridge_triplets.emplace_back(best_b, best_b, w);
+    bridge_triplets.emplace_back(best_a, best_b, -w);
+    bridge_triplets.emplace_back(best_b, best_a, -w);
+    ++bridges_;
+  }
+  if (bridges_ > 0) {
+    Eigen::SparseMatrix<double> bridge(n, n);
+    bridge.setFromTriplets(bridge_triplets.begin(), bridge_triplets.end());
+    L_ += bridge;
+  }
+  const Eigen::VectorXi bridged = MatrixComponents(L_, &components_);
+  target_component_.resize(h_count);
+  for (int h = 0; h < h_count; ++h) target_component_[h] = bridged[targets[h]];
+
+  d_ = L_ * V;
+  harmonic_.Precompute(L_, targets_);
+
+  // M0 = L^T L + c^2 S S^T (L is symmetric).
+  const double c2 = options_.weight * options_.weight;
+  Eigen::SparseMatrix<double> M = L_ * L_;
+  {
+    std::vector<Eigen::Triplet<double>> diagonal;
+    for (int t : targets) diagonal.emplace_back(t, t, c2);
+    Eigen::SparseMatrix<double> A(n, n);
+    A.setFromTriplets(diagonal.begin(), diagonal.end());
+    M += A;
+  }
+  factor_.Compute(M);
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(n, h_count);
+  for (int h = 0; h < h_count; ++h) S(targets[h], h) = 1.0;
+  factor_.Solve(S, &Z_);
+  G_.resize(h_count, h_count);
+  for (int h = 0; h < h_count; ++h) G_.row(h) = Z_.row(targets[h]);
+
+  // MST over the points with edge-graph distances between their target vertices.
+  Eigen::MatrixXd weights = EdgeGraphDistances(V, F, targets, targets);
+  for (int a = 0; a < h_count; ++a) {
+    weights(a, a) = std::numeric_limits<double>::infinity();
+    for (int b = 0; b < a; ++b) {
+      double w = std::min(weights(a, b), weights(b, a));
+      if (!std::isfinite(w))
+        w = kDisconnectedPenalty + (reference_.row(a) - reference_.row(b)).norm();
+      weights(a, b) = weights(b, a) = w;
+    }
+  }
+  tree_ = MinimumSpanningTree(weights);
+  adjacent_.assign(h_count, {});
+  for (const auto& [a, b] : tree_) {
+    adjacent_[a].push_back(b);
+    adjacent_[b].push_back(a);
+  }
+  TreeOrder(h_count, tree_, &tree_order_, &tree_parent_);
+  point_rotations_.resize(h_count, 4);
+  precomputed_ = true;
+}
+
+void LaplacianDeformer::EstimatePointRotations(const Eigen::MatrixXd& positions,
+                                               const std::vector<char>& valid) {
+  const int h_count = target_count();
+  std::vector<char> known(h_count, 0);
+  std::vector<int> hops(h_count);
+  for (int h = 0; h < h_count; ++h) {
+    if (!valid[h]) continue;
+    // Valid tree nodes ring by ring; missing nodes are passed through without costing a hop,
+    // as if their neighbours were joined.
+    std::vector<int> used;
+    std::fill(hops.begin(), hops.end(), -1);
+    std::deque<int> queue = {h};
+    hops[h] = 0;
+    int ring = 1;
+    for (; ring <= options_.rotation_hops; ++ring) {
+      std::vector<int> next;
+      std::deque<int> frontier = std::move(queue);
+      queue.clear();
+      while (!frontier.empty()) {
+        const int u = frontier.front();
+        frontier.pop_front();
+        for (int w : adjacent_[u]) {
+          if (hops[w] >= 0) continue;
+          hops[w] = ring;
+          if (valid[w]) {
+            used.push_back(w);
+            next.push_back(w);
+          } else {
+            frontier.push_back(w);  // same ring
+          }
+        }
+      }
+      queue.assign(next.begin(), next.end());
+      if (queue.empty()) break;
+      Eigen::Matrix3Xd vectors(3, used.size());
+      for (size_t k = 0; k < used.size(); ++k)
+        vectors.col(k) = (reference_.row(used[k]) - reference_.row(h)).transpose();
+      if (SpansPlane(vectors)) break;
+    }
+    if (used.empty()) continue;
+    Eigen::Matrix3Xd from(3, used.size()), to(3, used.size());
+    for (size_t k = 0; k < used.size(); ++k) {
+      from.col(k) = (reference_.row(used[k]) - reference_.row(h)).transpose();
+      to.col(k) = (positions.row(used[k]) - positions.row(h)).transpose();
+    }
+    const Eigen::Quaterniond q = BestRotation(from, to);
+    point_rotations_.row(h) << q.w(), q.x(), q.y(), q.z();
+    known[h] = 1;
+  }
+  // Points without an estimate take the one of the nearest estimated point along the tree.
+  for (int h = 0; h < h_count; ++h) {
+    if (known[h]) continue;
+    std::vector<char> seen(h_count, 0);
+    std::deque<int> queue = {h};
+    seen[h] = 1;
+    int found = -1;
+    while (!queue.empty() && found < 0) {
+      const int u = queue.front();
+      queue.pop_front();
+      for (int w : adjacent_[u]) {
+        if (seen[w]) continue;
+        if (known[w]) {
+          found = w;
+          break;
+        }
+        seen[w] = 1;
+        queue.push_back(w);
+      }
+    }
+    if (found >= 0) point_rotations_.row(h) = point_rotations_.row(found);
+    else point_rotations_.row(h) << 1, 0, 0, 0;
+  }
+  // q and -q are the same rotation: flip along the tree so neighbours agree before blending.
+  const int first_root = tree_order_.empty() ? -1 : tree_order_.front();
+  for (int u : tree_order_) {
+    const int reference = tree_parent_[u] >= 0 ? tree_parent_[u] : first_root;
+    if (reference >= 0 && reference != u &&
+        point_rotations_.row(u).dot(point_rotations_.row(reference)) < 0)
+      point_rotations_.row(u) *= -1.0;
+  }
+}
+
+Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
+                                         const Eigen::VectorXd& confidence) {
+  if (!precomputed_) throw Error("LaplacianDeformer::Solve before Precompute");
+  const int n = vertex_count();
+  const int h_count = target_count();
+  if (positions.rows() != h_count || positions.cols() != 3)
+    ThrowInvalid("LaplacianDeformer: positions must be ", h_count, " x 3, got ", positions.rows(),
+                 " x ", positions.cols());
+  if (confidence.size() != h_count)
+    ThrowInvalid("LaplacianDeformer: ", confidence.size(), " confidences for ", h_count,
+                 " points");
+
+  // Weights; missing points get 0.
+  std::vector<char> valid(h_count, 0);
+  double confidence_sum = 0;
+  int valid_count = 0;
+  for (int h = 0; h < h_count; ++h) {
+    valid[h] = positions.row(h).allFinite() && std::isfinite(confidence[h]) && confidence[h] > 0;
+    if (valid[h]) {
+      confidence_sum += confidence[h];
+      ++valid_count;
+    }
+  }
+  const double scale = options_.confidence_scale > 0 ? options_.confidence_scale
+                       : valid_count > 0             ? confidence_sum / valid_count
+                                                     : 1.0;
+  Eigen::VectorXd w2(h_count);
+  std::vector<double> component_weight(components_, 0.0);
+  for (int h = 0; h < h_count; ++h) {
+    double w = 0;
+    if (valid[h])
+      w = options_.weighting == ConfidenceWeighting::kUniform
+              ? options_.weight
+              : options_.weight * confidence[h] / scale;
+    w2[h] = w * w;
+    component_weight[target_component_[h]] += w2[h];
+  }
+  for (int h = 0; h < h_count; ++h)
+    if (!(component_weight[target_component_[h]] > 0))
+      throw Error(Concat("deform: no valid constraint point on the mesh component of target vertex ",
+                         targets_[h], " in this frame"));
+
+  // (a, b) point rotations; (c) harmonic quaternion field, normalised.
+  EstimatePointRotations(positions, valid);
+  rotations_.noalias() = harmonic_.basis() * point_rotations_;
+  rotated_d_.resize(n, 3);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector4d q = rotations_.row(i).transpose();
+    const double norm = q.norm();
+    q = norm > 1e-12 ? Eigen::Vector4d(q / norm) : Eigen::Vector4d(1, 0, 0, 0);
+    rotations_.row(i) = q.transpose();
+    // (d) rotated differential coordinates.
+    rotated_d_.row(i) = Rotate(q, d_.row(i).transpose()).transpose();
+  }
+  // (e) rhs = L^T d' + A^T A p.
+  rhs_.noalias() = L_ * rotated_d_;
+  for (int h = 0; h < h_count; ++h) {
+    if (!valid[h]) continue;
+    Eigen::Vector3d p = positions.row(h).transpose();
+    if (options_.keep_offsets)
+      p += Rotate(point_rotations_.row(h).transpose(), offsets_.row(h).transpose());
+    rhs_.row(targets_[h]) += w2[h] * p.transpose();
+  }
+  factor_.Solve(rhs_, &solution_);
+  // Woodbury for A^T A - A0^T A0 = S D S^T.
+  const double c2 = options_.weight * options_.weight;
+  const Eigen::VectorXd delta = w2.array() - c2;
+  if (delta.cwiseAbs().maxCoeff() > 1e-14 * c2) {
+    Eigen::MatrixXd u(h_count, 3);
+    for (int h = 0; h < h_count; ++h) u.row(h) = solution_.row(targets_[h]);
+    Eigen::MatrixXd K = G_ * delta.asDiagonal();
+    K.diagonal().array() += 1.0;
+    const Eigen::MatrixXd x = delta.asDiagonal() * K.partialPivLu().solve(u);
+    solution_.noalias() -= Z_ * x;
+  }
+  return solution_;
+}
+
+std::vector<Eigen::MatrixXd> LaplacianDeformer::SolveSequence(
+    const std::vector<Eigen::MatrixXd>& positions, const std::vector<Eigen::VectorXd>& confidence,
+    const ProgressCallback& progress) {
+  if (positions.size() != confidence.size())
+    ThrowInvalid("LaplacianDeformer: ", positions.size(), " frames of positions but ",
+                 confidence.size(), " of confidences");
+  ProgressReporter reporter(progress);
+  std::vector<Eigen::MatrixXd> result;
+  result.reserve(positions.size());
+  for (size_t t = 0; t < positions.size(); ++t) {
+    if (progress)
+      reporter.Report({.stage = "deform", .frame = static_cast<int>(t),
+                       .fraction = double(t) / double(positions.size())});
+    try {
+      result.push_back(Solve(positions[t], confidence[t]));
+    } catch (const std::invalid_argument& e) {
+      ThrowInvalid("frame ", t, ": ", e.what());
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const Error& e) {
+      throw Error(Concat("frame ", t, ": ", e.what()));
+    }
+  }
+  if (progress) reporter.Report({.stage = "deform", .fraction = 1.0});
+  return result;
+}
+
+}  // namespace meshcap

@@ -1,0 +1,133 @@
+// Feature-based Laplacian mesh deformation (paper section 5, eqs. 2-3), precompute / solve split.
+//
+// Precompute (once per mesh and target vertex set):
+//   L   cotangent Laplacian (geometry.h, positive semi-definite), plus "bridge" edges that join
+//       every component holding no target vertex to the nearest component that does;
+//   d = L V  differential coordinates;
+//   the harmonic basis for the Dirichlet problem L q = 0 with the target vertices fixed;
+//   M0 = L^T L + A0^T A0 with A0 = c I on the target vertices, Cholesky-factored (CHOLMOD);
+//   Z = M0^-1 S and G = S^T Z for the weight updates (S = #V x H selection of the targets);
+//   the minimum spanning tree over the H reference points, weighted by edge-graph (approximate
+//   geodesic) distance between their target vertices.
+// Solve (per frame t, given H positions p and confidences):
+//   (a/b) per point the rotation best mapping its tree edges at the reference onto frame t
+//         (Kabsch over >= 2 non-parallel edges, else the minimal rotation of one edge; leaves use
+//         their neighbour's neighbours, see point_rotations.h), as quaternions made
+//         hemisphere-consistent along the tree;
+//   (c)   quaternions interpolated harmonically over the mesh (4 scalar fields), normalised;
+//   (d)   d'_i = q_i d_i q_i^-1;
+//   (e)   (L^T L + A^T A) v = L^T d' + A^T A p with A = diag(w), w_j = c * confidence_j / scale.
+//         Per-frame weights differ from A0 by a diagonal of rank <= H, applied exactly with the
+//         Woodbury identity: v = y - Z D (I + G D)^-1 S^T y, y = M0^-1 rhs, D = diag(w^2 - c^2).
+//         Cost per frame: one back-substitution with 3 right-hand sides, two dense #V x H
+//         products and an H x H LU; no refactorisation however the weights change.
+// Translation: L^T L has the constants in its null space; the positional rows pin them (every
+// component holds a target, directly or through a bridge), so M0 is positive definite.
+//
+// V  #V x 3 scan vertices at the reference frame [m]; F  #F x 3 triangles;
+// targets  H distinct vertex ids; positions  H x 3 [m]; confidence  H (> 0; <= 0 or a non-finite
+// position marks the point as missing in this frame: weight 0, its rotation from the nearest
+// tree neighbour).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include "deform/cholmod_factor.h"
+#include "deform/harmonic_interpolation.h"
+#include "util/progress.h"
+
+namespace meshcap {
+
+enum class ConfidenceWeighting {
+  kProportional,  // w_j = c * confidence_j / scale (paper eq. 3)
+  kUniform,       // w_j = c for every valid point (confidence only marks missing points)
+};
+
+struct DeformOptions {
+  // c, the positional weight (A_jj = c * confidence / scale), dimensionless: it is relative to
+  // the cotangent weights, which are scale-free. Larger follows the points more tightly, smaller
+  // preserves the scan's details more. Default 10.
+  double weight = 10.0;
+  // How confidences become weights. Default kProportional (the paper's).
+  ConfidenceWeighting weighting = ConfidenceWeighting::kProportional;
+  // [1/m, the unit of the tracker's confidence] the confidence that gets weight exactly c.
+  // 0 = the mean confidence of the valid points of each frame (weights relative within a frame).
+  // Default 0.
+  double confidence_scale = 0.0;
+  // Largest number of MST hops used to collect a point's edges for its rotation when its direct
+  // tree edges do not span a plane (e.g. tree leaves). 1 = direct edges only (the paper's
+  // outgoing edges). Default 2.
+  int rotation_hops = 2;
+  // Keep each point's offset from its target vertex at the reference frame, rotated with the
+  // point (vertex target = p + R (v_ref - p_ref)); false pins the vertex onto p itself.
+  // No effect when the reference positions are the target vertices. Default true.
+  bool keep_offsets = true;
+  // Weight of each bridge edge joining a component without targets to its nearest constrained
+  // component (dimensionless, like a cotangent weight). Default 1.
+  double bridge_weight = 1.0;
+
+  bool Check(std::string* error) const;
+};
+
+class LaplacianDeformer {
+ public:
+  explicit LaplacianDeformer(DeformOptions options = {});
+
+  // reference_positions  H x 3 positions of the points at the reference frame; empty = the
+  // target vertices' own positions. Throws std::invalid_argument for bad shapes, ids or options.
+  void Precompute(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                  const std::vector<int>& targets,
+                  const Eigen::MatrixXd& reference_positions = Eigen::MatrixXd());
+  // One frame: #V x 3 deformed vertices in the scan's vertex order. Not thread-safe (shared
+  // solver workspace). Throws meshcap::Error when a constrained component has no valid point.
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence);
+  // Every frame of a sequence; reports stage "deform" with the frame index and lets the callback
+  // cancel (meshcap::Cancelled).
+  std::vector<Eigen::MatrixXd> SolveSequence(const std::vector<Eigen::MatrixXd>& positions,
+                                             const std::vector<Eigen::VectorXd>& confidence,
+                                             const ProgressCallback& progress = {});
+
+  bool precomputed() const { return precomputed_; }
+  const DeformOptions& options() const { return options_; }
+  int vertex_count() const { return static_cast<int>(V_.rows()); }
+  int target_count() const { return static_cast<int>(targets_.size()); }
+  const std::vector<int>& targets() const { return targets_; }
+  // The MST over the points (pairs of indices into targets).
+  const std::vector<std::pair<int, int>>& tree() const { return tree_; }
+  int bridges() const { return bridges_; }
+  double factor_nonzeros() const { return factor_.factor_nonzeros(); }
+  // Per-vertex unit quaternions (w, x, y, z) of the last Solve, #V x 4.
+  const Eigen::MatrixXd& last_rotations() const { return rotations_; }
+  // Per-point quaternions (w, x, y, z) of the last Solve, H x 4, hemisphere-consistent.
+  const Eigen::MatrixXd& last_point_rotations() const { return point_rotations_; }
+
+ private:
+  void EstimatePointRotations(const Eigen::MatrixXd& positions, const std::vector<char>& valid);
+
+  DeformOptions options_;
+  bool precomputed_ = false;
+  Eigen::MatrixXd V_;
+  std::vector<int> targets_;
+  std::vector<int> target_component_;  // component (after bridging) of each target
+  int components_ = 0;
+  Eigen::MatrixXd reference_;  // H x 3
+  Eigen::MatrixXd offsets_;    // H x 3, v_ref - p_ref
+  Eigen::SparseMatrix<double> L_;
+  Eigen::MatrixXd d_;  // #V x 3
+  HarmonicInterpolator harmonic_;
+  CholmodFactor factor_;
+  Eigen::MatrixXd Z_;  // #V x H
+  Eigen::MatrixXd G_;  // H x H
+  std::vector<std::pair<int, int>> tree_;
+  std::vector<std::vector<int>> adjacent_;  // tree adjacency
+  std::vector<int> tree_order_, tree_parent_;
+  int bridges_ = 0;
+  // Per-solve scratch.
+  Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, rhs_, solution_;
+};
+
+}  // namespace meshcap

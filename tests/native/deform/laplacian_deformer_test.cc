@@ -1,0 +1,239 @@
+#include "deform/laplacian_deformer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+
+#include "deform/constraint_selection.h"
+#include "deform/deform_metrics.h"
+#include "mesh/geometry.h"
+#include "mesh/primitives.h"
+
+namespace meshcap {
+namespace {
+
+// A human-sized body: a closed cylinder 1.7 m tall, 15 cm radius.
+TriangleMesh Body() { return MakeCylinder(0.15, 1.7, 24, 34); }
+
+std::vector<int> SpreadTargets(const Eigen::MatrixXd& V, double spacing) {
+  const Eigen::VectorXd confidence = Eigen::VectorXd::Ones(V.rows());
+  return SelectConstraints(V, confidence, V, {.t_dist = spacing, .seed = 7}).target_vertices;
+}
+
+Eigen::MatrixXd Rows(const Eigen::MatrixXd& V, const std::vector<int>& ids) {
+  Eigen::MatrixXd out(ids.size(), V.cols());
+  for (size_t k = 0; k < ids.size(); ++k) out.row(k) = V.row(ids[k]);
+  return out;
+}
+
+Eigen::MatrixXd RigidlyMoved(const Eigen::MatrixXd& P, const Eigen::Matrix3d& R,
+                             const Eigen::RowVector3d& t) {
+  return (P * R.transpose()).rowwise() + t;
+}
+
+// Bends the body about the x axis above z = 0.85 (a knee-like non-rigid motion).
+Eigen::MatrixXd Bent(const Eigen::MatrixXd& P, double angle) {
+  Eigen::MatrixXd out = P;
+  for (int i = 0; i < P.rows(); ++i) {
+    const double z = P(i, 2);
+    if (z <= 0.85) continue;
+    const double a = angle * std::min(1.0, (z - 0.85) / 0.2);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Vector3d pivot(0, 0, 0.85);
+    out.row(i) = (R * (P.row(i).transpose() - pivot) + pivot).transpose();
+  }
+  return out;
+}
+
+TEST(LaplacianDeformer, IdentityMotionReproducesTheScan) {
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  ASSERT_GE(targets.size(), 15u);
+  LaplacianDeformer deformer;
+  deformer.Precompute(body.V, body.F, targets);
+  const Eigen::VectorXd confidence = Eigen::VectorXd::Ones(targets.size());
+  const Eigen::MatrixXd V = deformer.Solve(Rows(body.V, targets), confidence);
+  EXPECT_LT((V - body.V).cwiseAbs().maxCoeff(), 1e-9);
+  // Also through the weight update path (unequal confidences).
+  const Eigen::VectorXd uneven = Eigen::VectorXd::LinSpaced(targets.size(), 0.2, 3.0);
+  const Eigen::MatrixXd V2 = deformer.Solve(Rows(body.V, targets), uneven);
+  EXPECT_LT((V2 - body.V).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(LaplacianDeformer, RigidMotionOfThePointsMovesTheWholeMeshRigidly) {
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  LaplacianDeformer deformer;
+  deformer.Precompute(body.V, body.F, targets);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(40.0 * M_PI / 180.0, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())
+          .toRotationMatrix();
+  const Eigen::RowVector3d t(0.4, -1.2, 0.25);
+  const Eigen::VectorXd confidence = Eigen::VectorXd::LinSpaced(targets.size(), 0.5, 2.0);
+  const Eigen::MatrixXd V =
+      deformer.Solve(RigidlyMoved(Rows(body.V, targets), R, t), confidence);
+  const Eigen::MatrixXd expected = RigidlyMoved(body.V, R, t);
+  EXPECT_LT((V - expected).rowwise().norm().maxCoeff(), 1e-3);
+  EXPECT_LT((V - expected).rowwise().norm().maxCoeff(), 1e-8);  // in fact exact
+  // Every point got the same rotation, and so did every vertex.
+  const Eigen::Quaterniond q(R);
+  for (int h = 0; h < deformer.target_count(); ++h)
+    EXPECT_NEAR(std::abs(deformer.last_point_rotations().row(h).dot(
+                    Eigen::Vector4d(q.w(), q.x(), q.y(), q.z()))),
+                1.0, 1e-9);
+  EXPECT_NEAR(VolumeChange(body.V, V, body.F), 0.0, 1e-9);
+}
+
+TEST(LaplacianDeformer, MissingPointsAreIgnored) {
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  LaplacianDeformer deformer;
+  deformer.Precompute(body.V, body.F, targets);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::RowVector3d t(0.1, 0.2, 0.0);
+  Eigen::MatrixXd P = RigidlyMoved(Rows(body.V, targets), R, t);
+  Eigen::VectorXd confidence = Eigen::VectorXd::Ones(targets.size());
+  P.row(2).setConstant(std::nan(""));  // unknown position
+  P.row(5) += Eigen::RowVector3d(1, 1, 1);
+  confidence[5] = 0;  // unknown: its (wrong) position must not matter
+  const Eigen::MatrixXd V = deformer.Solve(P, confidence);
+  EXPECT_LT((V - RigidlyMoved(body.V, R, t)).rowwise().norm().maxCoeff(), 1e-8);
+}
+
+TEST(LaplacianDeformer, WeightUpdateEqualsAFreshFactorisation) {
+  // Confidence k with scale 1 gives weight c k: the Woodbury update of a factor built for c must
+  // equal a deformer factored for weight c k directly, on a non-rigid motion.
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  const Eigen::MatrixXd P = Bent(Rows(body.V, targets), 0.8);
+  const double k = 3.0;
+  LaplacianDeformer updated({.weight = 2.0, .confidence_scale = 1.0});
+  updated.Precompute(body.V, body.F, targets);
+  LaplacianDeformer fresh({.weight = 2.0 * k, .confidence_scale = 1.0});
+  fresh.Precompute(body.V, body.F, targets);
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(targets.size());
+  const Eigen::MatrixXd a = updated.Solve(P, k * ones);
+  const Eigen::MatrixXd b = fresh.Solve(P, ones);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-9);
+  // And the deformation really is non-rigid and follows the bend.
+  EXPECT_GT((a - body.V).cwiseAbs().maxCoeff(), 0.2);
+  EXPECT_LT((a - Bent(body.V, 0.8)).rowwise().norm().mean(), 0.02);
+}
+
+TEST(LaplacianDeformer, MatchesADirectSolveOfEquationThree) {
+  // With no rotation (translation only) d' = d, so v solves (L^T L + A^T A) v = L^T d + A^T A p.
+  const TriangleMesh body = MakeIcosphere(0.5, 2);
+  const std::vector<int> targets = {0, 5, 17, 40, 77, 120};
+  Eigen::MatrixXd P = Rows(body.V, targets).rowwise() + Eigen::RowVector3d(0.1, 0, 0);
+  P(3, 2) += 0.05;  // one point moves more: a translation-only but non-rigid target set
+  const Eigen::VectorXd confidence = (Eigen::VectorXd(6) << 1, 2, 0.5, 1, 3, 1).finished();
+  LaplacianDeformer deformer({.weight = 5.0, .confidence_scale = 1.0, .rotation_hops = 1});
+  deformer.Precompute(body.V, body.F, targets);
+  const Eigen::MatrixXd V = deformer.Solve(P, confidence);
+  // Rotations are not exactly identity here (the points do not move rigidly), so compare with
+  // the rotated differential coordinates the deformer used.
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(body.V, body.F);
+  Eigen::MatrixXd d = L * body.V;
+  for (int i = 0; i < d.rows(); ++i) {
+    const Eigen::Vector4d q = deformer.last_rotations().row(i).transpose();
+    const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
+    d.row(i) = (quat * Eigen::Vector3d(d.row(i).transpose())).transpose();
+  }
+  Eigen::SparseMatrix<double> M = L * L;
+  Eigen::MatrixXd rhs = L * d;
+  for (size_t h = 0; h < targets.size(); ++h) {
+    const double w2 = std::pow(5.0 * confidence[h], 2);
+    M.coeffRef(targets[h], targets[h]) += w2;
+    rhs.row(targets[h]) += w2 * P.row(h);
+  }
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(M);
+  const Eigen::MatrixXd expected = solver.solve(rhs);
+  EXPECT_LT((V - expected).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(LaplacianDeformer, DefectiveMeshesGiveFiniteResultsAndMoveRigidly) {
+  // Body + a far, unconstrained sphere + an isolated vertex + a degenerate triangle + a
+  // non-manifold fin.
+  const TriangleMesh body = Body();
+  const TriangleMesh ball = MakeIcosphere(0.05, 1);
+  const int nb = static_cast<int>(body.V.rows()), ns = static_cast<int>(ball.V.rows());
+  Eigen::MatrixXd V(nb + ns + 3, 3);
+  V << body.V, (ball.V.rowwise() + Eigen::RowVector3d(0.5, 0, 1.0)), 2, 2, 2,  // isolated
+      body.V.row(0) + Eigen::RowVector3d(0, 0, -0.1),                            // fin tip
+      0.5 * (body.V.row(0) + body.V.row(1));                                     // on edge 0-1
+  Eigen::MatrixXi F(body.F.rows() + ball.F.rows() + 2, 3);
+  const int fin = nb + ns + 1, mid = nb + ns + 2;
+  int edge_b = -1;  // find a face with edge 0-1 to make the fin share it
+  for (int f = 0; f < body.F.rows() && edge_b < 0; ++f)
+    for (int c = 0; c < 3; ++c)
+      if (body.F(f, c) == 0 && body.F(f, (c + 1) % 3) == 1) edge_b = f;
+  ASSERT_GE(edge_b, 0);
+  F << body.F, (ball.F.array() + nb).matrix(), 0, 1, fin,  // third face on edge 0-1
+      0, mid, 1;                                           // zero area, fourth on edge 0-1
+  const MeshReport report = AnalyzeMesh(V, F);
+  EXPECT_EQ(report.components, 2);
+  EXPECT_EQ(report.isolated_vertices, 1);
+  EXPECT_EQ(report.non_manifold_edges, 1);
+  EXPECT_EQ(report.degenerate_triangles, 1);
+
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  LaplacianDeformer deformer;
+  deformer.Precompute(V, F, targets);
+  EXPECT_EQ(deformer.bridges(), 2);  // the ball and the isolated vertex
+  const Eigen::VectorXd confidence = Eigen::VectorXd::Ones(targets.size());
+  const Eigen::MatrixXd same = deformer.Solve(Rows(V, targets), confidence);
+  ASSERT_TRUE(same.allFinite());
+  EXPECT_LT((same - V).cwiseAbs().maxCoeff(), 1e-8);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 0).normalized())
+                                .toRotationMatrix();
+  const Eigen::RowVector3d t(-0.3, 0.2, 0.1);
+  const Eigen::MatrixXd moved = deformer.Solve(RigidlyMoved(Rows(V, targets), R, t), confidence);
+  ASSERT_TRUE(moved.allFinite());
+  EXPECT_LT((moved - RigidlyMoved(V, R, t)).rowwise().norm().maxCoeff(), 1e-6);
+  const DeformMetrics metrics = ComputeDeformMetrics(V, moved, F);
+  EXPECT_TRUE(std::isfinite(metrics.triangle_quality));
+  EXPECT_TRUE(std::isfinite(metrics.volume_change));  // the fin makes it open: not invariant
+}
+
+TEST(LaplacianDeformer, RejectsBadInput) {
+  const TriangleMesh body = Body();
+  LaplacianDeformer deformer;
+  EXPECT_THROW(deformer.Solve(Eigen::MatrixXd(1, 3), Eigen::VectorXd(1)), Error);
+  EXPECT_THROW(deformer.Precompute(body.V, body.F, {}), std::invalid_argument);
+  EXPECT_THROW(deformer.Precompute(body.V, body.F, {3, 3}), std::invalid_argument);
+  EXPECT_THROW(deformer.Precompute(body.V, body.F, {int(body.V.rows())}), std::invalid_argument);
+  deformer.Precompute(body.V, body.F, {0, 100, 500});
+  EXPECT_THROW(deformer.Solve(Eigen::MatrixXd::Zero(2, 3), Eigen::VectorXd::Ones(2)),
+               std::invalid_argument);
+  EXPECT_THROW(deformer.Solve(Eigen::MatrixXd::Zero(3, 3), Eigen::VectorXd::Zero(3)), Error);
+  EXPECT_THROW(LaplacianDeformer({.weight = -1}), std::invalid_argument);
+  std::string error;
+  EXPECT_FALSE((DeformOptions{.rotation_hops = 0}).Check(&error));
+  EXPECT_NE(error.find("rotation_hops"), std::string::npos);
+}
+
+TEST(LaplacianDeformer, SequenceReportsProgressAndCancels) {
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.4);
+  LaplacianDeformer deformer;
+  deformer.Precompute(body.V, body.F, targets);
+  std::vector<Eigen::MatrixXd> positions(4, Rows(body.V, targets));
+  std::vector<Eigen::VectorXd> confidence(4, Eigen::VectorXd::Ones(targets.size()));
+  int calls = 0;
+  const auto frames = deformer.SolveSequence(positions, confidence, [&](const Progress& p) {
+    EXPECT_EQ(p.stage, "deform");
+    ++calls;
+    return true;
+  });
+  EXPECT_EQ(frames.size(), 4u);
+  EXPECT_EQ(calls, 5);
+  EXPECT_THROW(deformer.SolveSequence(positions, confidence,
+                                      [](const Progress& p) { return p.frame < 2; }),
+               Cancelled);
+}
+
+}  // namespace
+}  // namespace meshcap
