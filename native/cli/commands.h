@@ -8,5 +8,6 @@ namespace meshcap::cli {
 void AddInfoCommand(CLI::App& app);
 void AddFlowCommand(CLI::App& app);  // flow, flow-eval
 void AddTrackCommand(CLI::App& app);
+void AddEvalCommand(CLI::App& app);
 
 }  // namespace meshcap::cli

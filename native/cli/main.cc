@@ -17,7 +17,6 @@ constexpr Planned kPlanned[] = {
     {"silhouettes", "Write each camera's silhouettes (paper step 1)"},
     {"hull", "Carve the visual hull of one frame"},
     {"run", "Capture to animation: tracking, alignment, Laplacian deformation"},
-    {"eval", "Compare a run's output with ground truth"},
     {"calib", "Convert calibration files to calibration.json"},
 };
 
@@ -30,6 +29,7 @@ int main(int argc, char** argv) {
   meshcap::cli::AddInfoCommand(app);
   meshcap::cli::AddFlowCommand(app);
   meshcap::cli::AddTrackCommand(app);
+  meshcap::cli::AddEvalCommand(app);
   for (const Planned& planned : kPlanned) {
     CLI::App* command = app.add_subcommand(planned.name, std::string(planned.description) +
                                                              " (not in this build yet)");

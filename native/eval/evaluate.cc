@@ -1,0 +1,140 @@
+#include "eval/evaluate.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "eval/surface_distance.h"
+#include "io/npy.h"
+#include "io/pc2.h"
+#include "mesh/mesh_io.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+Eigen::MatrixXd TruthAt(const std::vector<float>& truth, int frame, int vertices) {
+  Eigen::MatrixXd V(vertices, 3);
+  const float* p = truth.data() + static_cast<size_t>(frame) * vertices * 3;
+  for (int v = 0; v < vertices; ++v) V.row(v) << p[3 * v], p[3 * v + 1], p[3 * v + 2];
+  return V;
+}
+
+PointError Summarise(std::vector<double> distances) {
+  PointError error;
+  error.count = static_cast<long long>(distances.size());
+  if (distances.empty()) return error;
+  double sum = 0;
+  for (double d : distances) sum += d, error.max = std::max(error.max, d);
+  error.mean = sum / distances.size();
+  error.median = Percentile(distances, 50);
+  error.p95 = Percentile(std::move(distances), 95);
+  return error;
+}
+
+const NpyArray& Member(const std::vector<std::pair<std::string, NpyArray>>& arrays,
+                       const std::string& name, const fs::path& file) {
+  for (const auto& [key, array] : arrays)
+    if (key == name) return array;
+  ThrowInvalid(file.string(), ": no array '", name, "'");
+}
+
+}  // namespace
+
+PointError MeasureTrackError(const std::vector<float>& positions, const std::vector<int>& frames,
+                             int track_count, const std::vector<float>& truth, int truth_vertices,
+                             const Eigen::MatrixXi& F, const std::vector<bool>& use) {
+  std::vector<double> distances;
+  for (size_t row = 0; row < frames.size(); ++row) {
+    const SurfaceDistance surface(TruthAt(truth, frames[row], truth_vertices), F);
+    for (int n = 0; n < track_count; ++n) {
+      if (!use.empty() && !use[n]) continue;
+      const float* p = positions.data() + (row * track_count + n) * 3;
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+      distances.push_back(surface(Eigen::Vector3d(p[0], p[1], p[2])));
+    }
+  }
+  return Summarise(std::move(distances));
+}
+
+EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
+                       const fs::path& scan) {
+  const fs::path truth_file = ground_truth / "vertices.npy";
+  const NpyArray truth_npy = ReadNpy(truth_file);
+  if (truth_npy.shape.size() != 3 || truth_npy.shape[2] != 3)
+    ThrowInvalid(truth_file.string(), ": expected [F, V, 3]");
+  const int truth_frames = static_cast<int>(truth_npy.shape[0]);
+  const int vertices = static_cast<int>(truth_npy.shape[1]);
+  const std::vector<float> truth = truth_npy.ToFloat();
+
+  const TriangleMesh mesh = ReadTriangleMesh(scan);
+  if (mesh.V.rows() != vertices)
+    ThrowInvalid(scan.string(), ": ", mesh.V.rows(), " vertices, but ", truth_file.string(),
+                 " has ", vertices);
+
+  const fs::path tracks_file = out_dir / "tracks.npz";
+  const auto arrays = ReadNpz(tracks_file);
+  const NpyArray& frames_npy = Member(arrays, "frames", tracks_file);
+  const NpyArray& positions_npy = Member(arrays, "positions", tracks_file);
+  const NpyArray& selected_npy = Member(arrays, "selected", tracks_file);
+  std::vector<int> frames(frames_npy.size());
+  std::memcpy(frames.data(), frames_npy.bytes.data(), frames.size() * 4);
+  for (int f : frames)
+    if (f < 0 || f >= truth_frames)
+      ThrowInvalid(tracks_file.string(), ": frame ", f, " is outside the ground truth's ",
+                   truth_frames, " frames");
+  const int track_count = positions_npy.shape.size() == 3 ? static_cast<int>(positions_npy.shape[1]) : 0;
+  std::vector<bool> selected(track_count);
+  for (int n = 0; n < track_count; ++n) selected[n] = selected_npy.bytes[n] != 0;
+  const std::vector<float> positions = positions_npy.ToFloat();
+
+  EvalReport report;
+  const fs::path pc2_file = out_dir / "anim.pc2";
+  const Pc2 pc2 = ReadPc2(pc2_file);
+  if (pc2.samples.size() != frames.size())
+    ThrowInvalid(pc2_file.string(), ": ", pc2.samples.size(), " samples for ", frames.size(),
+                 " frames in ", tracks_file.string());
+  std::vector<double> pooled;
+  double sum = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const Eigen::MatrixXd deformed = pc2.samples[i].cast<double>();
+    if (deformed.rows() != vertices)
+      ThrowInvalid(pc2_file.string(), ": ", deformed.rows(), " vertices, ground truth ", vertices);
+    const Eigen::MatrixXd expected = TruthAt(truth, frames[i], vertices);
+    report.frames.push_back(MeasureVertexError(frames[i], deformed, expected));
+    for (Eigen::Index v = 0; v < deformed.rows(); ++v) {
+      const double e = (deformed.row(v) - expected.row(v)).norm();
+      pooled.push_back(e);
+      sum += e;
+      report.max = std::max(report.max, e);
+    }
+  }
+  report.mean = pooled.empty() ? 0 : sum / pooled.size();
+  report.p95 = Percentile(std::move(pooled), 95);
+  report.selected_tracks =
+      MeasureTrackError(positions, frames, track_count, truth, vertices, mesh.F, selected);
+  report.all_tracks = MeasureTrackError(positions, frames, track_count, truth, vertices, mesh.F, {});
+  return report;
+}
+
+void WriteEvalJson(const EvalReport& report, const fs::path& path) {
+  auto points = [](const PointError& e) {
+    return nlohmann::json{{"count", e.count}, {"mean", e.mean}, {"median", e.median},
+                          {"p95", e.p95}, {"max", e.max}};
+  };
+  nlohmann::json root;
+  root["format"] = "meshcap.eval.v1";
+  root["vertex_error"] = {{"mean", report.mean}, {"p95", report.p95}, {"max", report.max}};
+  for (const VertexError& e : report.frames)
+    root["frames"].push_back({{"frame", e.frame}, {"mean", e.mean}, {"p95", e.p95}, {"max", e.max}});
+  root["selected_tracks"] = points(report.selected_tracks);
+  root["all_tracks"] = points(report.all_tracks);
+  std::ofstream out(path);
+  if (!out) ThrowInvalid(path.string(), ": cannot write");
+  out << root.dump(2) << "\n";
+}
+
+}  // namespace meshcap
