@@ -35,3 +35,7 @@ if(MESHCAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+if(MESHCAP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

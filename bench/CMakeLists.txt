@@ -1,0 +1,4 @@
+# Benchmark programs: each prints its own figures next to the reference ones (ANCHORS.md).
+add_executable(meshcap_deform_bench deform_bench.cc)
+target_link_libraries(meshcap_deform_bench PRIVATE meshcap)
+target_compile_definitions(meshcap_deform_bench PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,145 @@
+// Per-frame speed of the Laplacian deformation (paper section 5) on a scan of >= 50k triangles
+// with 50 constraints, next to the published figures (ANCHORS.md), in one run.
+//
+//   meshcap_deform_bench [scan.obj] [--frames N]
+// Without a scan it uses blend_samples/cesium_walk/scan.obj when present, else a synthetic
+// human-sized cylinder. The scan is midpoint-subdivided until it has >= 50k triangles.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "deform/constraint_selection.h"
+#include "deform/laplacian_deformer.h"
+#include "mesh/geometry.h"
+#include "mesh/mesh_io.h"
+#include "mesh/primitives.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace meshcap;
+  std::string scan_path;
+  int frames = 200;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--frames" && i + 1 < argc) frames = std::max(1, std::atoi(argv[++i]));
+    else scan_path = arg;
+  }
+  const std::filesystem::path sample =
+      std::filesystem::path(MESHCAP_SOURCE_DIR) / "blend_samples/cesium_walk/scan.obj";
+  if (scan_path.empty() && std::filesystem::exists(sample)) scan_path = sample.string();
+
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  std::string name;
+  if (!scan_path.empty()) {
+    const TriangleMesh mesh = ReadTriangleMesh(scan_path);
+    V = mesh.V;
+    F = mesh.F;
+    name = std::filesystem::path(scan_path).filename().string();
+  } else {
+    const TriangleMesh mesh = MakeCylinder(0.15, 1.7, 48, 80);
+    V = mesh.V;
+    F = mesh.F;
+    name = "cylinder";
+  }
+  int levels = 0;
+  while (F.rows() < 50000) {
+    Eigen::MatrixXd V2;
+    Eigen::MatrixXi F2;
+    MidpointSubdivide(V, F, &V2, &F2);
+    V = std::move(V2);
+    F = std::move(F2);
+    ++levels;
+  }
+
+  // About 50 constraints: bisect T_DIST over the scan's own vertices.
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(V.rows());
+  double lo = 0.01, hi = 1.0;
+  ConstraintSelection selection;
+  for (int it = 0; it < 30; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    selection = SelectConstraints(V, ones, V, {.t_dist = mid, .seed = 1});
+    if (selection.tracks.size() == 50) break;
+    (selection.tracks.size() > 50 ? lo : hi) = mid;
+  }
+  const std::vector<int>& targets = selection.target_vertices;
+  const int h = static_cast<int>(targets.size());
+  Eigen::MatrixXd reference(h, 3);
+  for (int k = 0; k < h; ++k) reference.row(k) = V.row(targets[k]);
+
+  std::printf("mesh %s x%d subdivision: %lld vertices, %lld triangles, %d constraints\n",
+              name.c_str(), levels, (long long)V.rows(), (long long)F.rows(), h);
+
+  LaplacianDeformer deformer;
+  const auto t0 = Clock::now();
+  deformer.Precompute(V, F, targets);
+  const auto t1 = Clock::now();
+  std::printf("precompute: %.3f s (factor non-zeros %.2fM)\n", Seconds(t0, t1),
+              deformer.factor_nonzeros() / 1e6);
+
+  // Frames: a rotating, translating and bending set of points, with varying confidences.
+  const Eigen::Vector3d centre = V.colwise().mean().transpose();
+  auto frame_positions = [&](int f) {
+    const double s = f / double(frames);
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(0.6 * s, Eigen::Vector3d(0.2, 0.1, 1).normalized()).toRotationMatrix();
+    Eigen::MatrixXd P(h, 3);
+    for (int k = 0; k < h; ++k) {
+      Eigen::Vector3d p = reference.row(k).transpose() - centre;
+      p.x() += 0.05 * std::sin(6.0 * p.z() + s);  // non-rigid wobble
+      P.row(k) = (R * p + centre + Eigen::Vector3d(0.3 * s, 0, 0)).transpose();
+    }
+    return P;
+  };
+  std::vector<Eigen::MatrixXd> positions;
+  std::vector<Eigen::VectorXd> confidences, uniform;
+  for (int f = 0; f < frames; ++f) {
+    positions.push_back(frame_positions(f));
+    Eigen::VectorXd c(h);
+    for (int k = 0; k < h; ++k) c[k] = 40.0 + 30.0 * std::sin(0.7 * k + 0.1 * f);  // [1/m]
+    confidences.push_back(c);
+    uniform.push_back(Eigen::VectorXd::Constant(h, 60.0));
+  }
+  double checksum = 0;
+  auto run = [&](const std::vector<Eigen::VectorXd>& conf) {
+    deformer.Solve(positions[0], conf[0]);  // warm-up
+    const auto a = Clock::now();
+    for (int f = 0; f < frames; ++f) checksum += deformer.Solve(positions[f], conf[f])(0, 0);
+    return Seconds(a, Clock::now()) / frames;
+  };
+  const double varying = run(confidences);
+  const double equal = run(uniform);
+  const double blender_ms = 225.0;  // Blender 3.4 Laplacian Deform, 112k triangles, 50 anchors
+  const double paper_fps = 5.0;     // paper, 20k-50k triangles
+  std::printf("\n%-46s %10s %10s\n", "per-frame solve", "ms/frame", "fps");
+  std::printf("%-46s %10.2f %10.1f\n", "meshcap, varying confidences (Woodbury)", varying * 1e3,
+              1.0 / varying);
+  std::printf("%-46s %10.2f %10.1f\n", "meshcap, equal confidences (no update)", equal * 1e3,
+              1.0 / equal);
+  std::printf("%-46s %10.2f %10.1f\n", "paper (20k-50k triangles, Pentium IV)", 1e3 / paper_fps,
+              paper_fps);
+  std::printf("%-46s %10.2f %10.1f\n", "Blender Laplacian Deform (112k tri, ANCHORS)", blender_ms,
+              1e3 / blender_ms);
+  std::printf("\nratios: %.1fx the paper's fps, %.1fx faster than Blender per frame "
+              "(Blender scaled to this mesh by triangle count: %.1fx); target 200 fps: %s\n",
+              (1.0 / varying) / paper_fps, blender_ms / (varying * 1e3),
+              blender_ms * (F.rows() / 112000.0) / (varying * 1e3),
+              1.0 / varying >= 200 ? "met" : "NOT met");
+  std::printf("(checksum %.6f)\n", checksum);
+  return 0;
+}
