@@ -1,0 +1,393 @@
+#include "silhouette/silhouette.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "util/error.h"
+
+namespace meshcap {
+
+bool SilhouetteOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error) *error = "SilhouetteOptions." + message;
+    return false;
+  };
+  if (!(blur_sigma >= 0 && blur_sigma <= 20)) return fail("blur_sigma must be in [0, 20] pixels");
+  if (!(min_difference >= 0 && min_difference < 442))
+    return fail("min_difference must be in [0, 442) (8-bit BGR distance)");
+  if (!(chroma_threshold > 0 && chroma_threshold < 2))
+    return fail("chroma_threshold must be in (0, 2)");
+  if (!(shadow_min_brightness >= 0 && shadow_min_brightness <= 1))
+    return fail("shadow_min_brightness must be in [0, 1]");
+  if (!(highlight_max_brightness >= 1))
+    return fail("highlight_max_brightness must be >= 1");
+  if (open_radius < 0 || open_radius > 50) return fail("open_radius must be in [0, 50] pixels");
+  if (close_radius < 0 || close_radius > 50)
+    return fail("close_radius must be in [0, 50] pixels");
+  if (!(min_component_fraction >= 0 && min_component_fraction <= 1))
+    return fail("min_component_fraction must be in [0, 1]");
+  if (!(min_component_area >= 0 && min_component_area < 1))
+    return fail("min_component_area must be in [0, 1)");
+  if (!(max_hole_fraction >= 0)) return fail("max_hole_fraction must be >= 0");
+  if (!(min_silhouette_area >= 0 && min_silhouette_area < 1))
+    return fail("min_silhouette_area must be in [0, 1)");
+  if (boundary_band < 0 || boundary_band > 20)
+    return fail("boundary_band must be in [0, 20] pixels");
+  if (!(boundary_alpha > 0 && boundary_alpha < 1)) return fail("boundary_alpha must be in (0, 1)");
+  if (boundary_window < 1 || boundary_window > 50)
+    return fail("boundary_window must be in [1, 50] pixels");
+  if (background_samples < 3 || background_samples > 255)
+    return fail("background_samples must be in [3, 255]");
+  if (background_refine_passes < 0 || background_refine_passes > 5)
+    return fail("background_refine_passes must be in [0, 5]");
+  if (background_refine_dilation < 0 || background_refine_dilation > 50)
+    return fail("background_refine_dilation must be in [0, 50] pixels");
+  return true;
+}
+
+namespace {
+
+int ScaledRadius(int radius, const cv::Size& size, const SilhouetteOptions& options) {
+  if (!options.scale_with_resolution || radius == 0) return radius;
+  const double scale = std::max(size.width, size.height) / 320.0;
+  return std::max(1, static_cast<int>(std::lround(radius * scale)));
+}
+
+cv::Mat Disk(int radius) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+}
+
+cv::Mat Blurred(const cv::Mat& image, double sigma) {
+  if (sigma <= 0) return image;
+  cv::Mat out;
+  cv::GaussianBlur(image, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  return out;
+}
+
+void CheckFrame(const cv::Mat& frame, const char* what) {
+  if (frame.empty() || frame.type() != CV_8UC3)
+    ThrowInvalid(what, ": expected a CV_8UC3 (BGR) image");
+}
+
+}  // namespace
+
+BackgroundModel MakeBackgroundModel(const cv::Mat& plate, const SilhouetteOptions& options) {
+  CheckFrame(plate, "background plate");
+  BackgroundModel model;
+  cv::Mat blurred = Blurred(plate, options.blur_sigma);
+  blurred.convertTo(model.colour, CV_32FC3);
+  model.inv_norm2.create(plate.size(), CV_32F);
+  for (int y = 0; y < plate.rows; ++y) {
+    const cv::Vec3f* b = model.colour.ptr<cv::Vec3f>(y);
+    float* inv = model.inv_norm2.ptr<float>(y);
+    for (int x = 0; x < plate.cols; ++x) inv[x] = 1.0f / std::max(b[x].dot(b[x]), 1.0f);
+  }
+  return model;
+}
+
+cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
+                       const cv::Mat& fallback) {
+  if (frames.empty()) ThrowInvalid("TemporalMedian: no frames");
+  const cv::Size size = frames.front().size();
+  for (const cv::Mat& frame : frames) {
+    CheckFrame(frame, "TemporalMedian frame");
+    if (frame.size() != size) ThrowInvalid("TemporalMedian: frames of different sizes");
+  }
+  if (!exclude.empty() && exclude.size() != frames.size())
+    ThrowInvalid("TemporalMedian: ", exclude.size(), " exclusion masks for ", frames.size(),
+                 " frames");
+  const int n = static_cast<int>(frames.size());
+  cv::Mat out(size, CV_8UC3);
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+    std::vector<uchar> values[3];
+    for (auto& v : values) v.reserve(n);
+    std::vector<const cv::Vec3b*> f(n);
+    std::vector<const uchar*> e(n, nullptr);
+    for (int y = rows.start; y < rows.end; ++y) {
+      for (int i = 0; i < n; ++i) {
+        f[i] = frames[i].ptr<cv::Vec3b>(y);
+        if (!exclude.empty() && !exclude[i].empty()) e[i] = exclude[i].ptr<uchar>(y);
+      }
+      cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
+      const cv::Vec3b* fb = fallback.empty() ? nullptr : fallback.ptr<cv::Vec3b>(y);
+      for (int x = 0; x < size.width; ++x) {
+        for (auto& v : values) v.clear();
+        for (int i = 0; i < n; ++i) {
+          if (e[i] && e[i][x]) continue;
+          for (int c = 0; c < 3; ++c) values[c].push_back(f[i][x][c]);
+        }
+        if (values[0].empty()) {
+          if (fb) {
+            o[x] = fb[x];
+            continue;
+          }
+          for (int i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) values[c].push_back(f[i][x][c]);
+        }
+        for (int c = 0; c < 3; ++c) {
+          auto middle = values[c].begin() + values[c].size() / 2;
+          std::nth_element(values[c].begin(), middle, values[c].end());
+          o[x][c] = *middle;
+        }
+      }
+    }
+  });
+  return out;
+}
+
+cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,
+                       const SilhouetteOptions& options) {
+  CheckFrame(frame, "frame");
+  if (frame.size() != background.colour.size())
+    ThrowInvalid("frame is ", frame.cols, "x", frame.rows, " but its background is ",
+                 background.colour.cols, "x", background.colour.rows);
+  const cv::Mat blurred = Blurred(frame, options.blur_sigma);
+  cv::Mat raw(frame.size(), CV_8U);
+  const float min_d2 = static_cast<float>(options.min_difference * options.min_difference);
+  const float chroma2 = static_cast<float>(options.chroma_threshold * options.chroma_threshold);
+  const float a_min = static_cast<float>(options.shadow_min_brightness);
+  const float a_max = static_cast<float>(options.highlight_max_brightness);
+  cv::parallel_for_(cv::Range(0, frame.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const uchar* in = blurred.ptr<uchar>(y);
+      const float* b = background.colour.ptr<float>(y);
+      const float* inv = background.inv_norm2.ptr<float>(y);
+      uchar* out = raw.ptr<uchar>(y);
+      for (int x = 0; x < frame.cols; ++x) {
+        const float i0 = in[3 * x], i1 = in[3 * x + 1], i2 = in[3 * x + 2];
+        const float b0 = b[3 * x], b1 = b[3 * x + 1], b2 = b[3 * x + 2];
+        const float d0 = i0 - b0, d1 = i1 - b1, d2 = i2 - b2;
+        const float diff2 = d0 * d0 + d1 * d1 + d2 * d2;
+        const float dot = i0 * b0 + i1 * b1 + i2 * b2;
+        const float a = dot * inv[x];
+        // |I - aB|^2 / |B|^2 = (|I|^2 - a * (I . B)) / |B|^2
+        const float cd2 = (i0 * i0 + i1 * i1 + i2 * i2 - a * dot) * inv[x];
+        const bool subject = diff2 >= min_d2 && (cd2 > chroma2 || a < a_min || a > a_max);
+        out[x] = subject ? 255 : 0;
+      }
+    }
+  });
+  return raw;
+}
+
+cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options) {
+  if (raw.empty() || raw.type() != CV_8U) ThrowInvalid("CleanSilhouette: expected a CV_8U mask");
+  const cv::Size size = raw.size();
+  const double image_area = static_cast<double>(size.area());
+  cv::Mat mask = raw.clone();
+  const int open_radius = ScaledRadius(options.open_radius, size, options);
+  const int close_radius = ScaledRadius(options.close_radius, size, options);
+  if (open_radius > 0) cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disk(open_radius));
+  if (close_radius > 0)
+    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, Disk(close_radius), cv::Point(-1, -1), 1,
+                     cv::BORDER_CONSTANT, cv::Scalar(0));
+
+  // Keep the largest component and any other large enough.
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  int largest_area = 0;
+  for (int i = 1; i < count; ++i)
+    largest_area = std::max(largest_area, stats.at<int>(i, cv::CC_STAT_AREA));
+  const double keep_area = std::max(options.min_component_fraction * largest_area,
+                                    options.min_component_area * image_area);
+  std::vector<uchar> keep(count, 0);
+  double subject_area = 0;
+  for (int i = 1; i < count; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area == largest_area || area >= keep_area) {
+      keep[i] = 255;
+      subject_area += area;
+    }
+  }
+  if (subject_area < options.min_silhouette_area * image_area || subject_area == 0)
+    return cv::Mat::zeros(size, CV_8U);
+  for (int y = 0; y < size.height; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* m = mask.ptr<uchar>(y);
+    for (int x = 0; x < size.width; ++x) m[x] = keep[l[x]];
+  }
+
+  // Fill holes: background components that do not touch the border and are small.
+  if (options.max_hole_fraction > 0) {
+    cv::Mat background = ~mask;
+    const int holes = cv::connectedComponentsWithStats(background, labels, stats, centroids, 4,
+                                                       CV_32S);
+    std::vector<uchar> fill(holes, 0);
+    bool any = false;
+    for (int i = 1; i < holes; ++i) {
+      const int left = stats.at<int>(i, cv::CC_STAT_LEFT), top = stats.at<int>(i, cv::CC_STAT_TOP);
+      const int right = left + stats.at<int>(i, cv::CC_STAT_WIDTH);
+      const int bottom = top + stats.at<int>(i, cv::CC_STAT_HEIGHT);
+      const bool border = left == 0 || top == 0 || right == size.width || bottom == size.height;
+      if (!border && stats.at<int>(i, cv::CC_STAT_AREA) < options.max_hole_fraction * subject_area)
+        fill[i] = any = true;
+    }
+    if (any) {
+      for (int y = 0; y < size.height; ++y) {
+        const int* l = labels.ptr<int>(y);
+        uchar* m = mask.ptr<uchar>(y);
+        for (int x = 0; x < size.width; ++x)
+          if (fill[l[x]]) m[x] = 255;
+      }
+    }
+  }
+  return mask;
+}
+
+void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
+                    const SilhouetteOptions& options, cv::Mat* mask) {
+  const int band = ScaledRadius(options.boundary_band, frame.size(), options);
+  if (band == 0 || cv::countNonZero(*mask) == 0) return;
+  const int window = ScaledRadius(options.boundary_window, frame.size(), options);
+  // Work inside the subject's bounding box (plus margins): the rest of the image is unaffected.
+  const int margin = band + window + 1;
+  cv::Rect box = cv::boundingRect(*mask);
+  box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin,
+                 box.height + 2 * margin) &
+        cv::Rect(0, 0, frame.cols, frame.rows);
+  cv::Mat roi = (*mask)(box);
+  cv::Mat outer, inner;
+  cv::dilate(roi, outer, Disk(band));
+  cv::erode(roi, inner, Disk(band), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(255));
+  // Mean interior colour per window: box sums of colour * inner and of inner.
+  cv::Mat colour;
+  frame(box).convertTo(colour, CV_32FC3);
+  cv::Mat inner_f;
+  inner.convertTo(inner_f, CV_32F, 1.0 / 255);
+  cv::Mat weighted;
+  cv::Mat inner3;
+  cv::merge(std::vector<cv::Mat>{inner_f, inner_f, inner_f}, inner3);
+  cv::multiply(colour, inner3, weighted);
+  const cv::Size ksize(2 * window + 1, 2 * window + 1);
+  cv::Mat sum_colour, sum_weight;
+  cv::boxFilter(weighted, sum_colour, CV_32F, ksize, cv::Point(-1, -1), false,
+                cv::BORDER_CONSTANT);
+  cv::boxFilter(inner_f, sum_weight, CV_32F, ksize, cv::Point(-1, -1), false,
+                cv::BORDER_CONSTANT);
+  const float alpha_min = static_cast<float>(options.boundary_alpha);
+  const float min_contrast2 = static_cast<float>(options.min_difference * options.min_difference);
+  cv::Mat refined = roi.clone();
+  for (int y = 0; y < box.height; ++y) {
+    const uchar* o = outer.ptr<uchar>(y);
+    const uchar* in = inner.ptr<uchar>(y);
+    const cv::Vec3f* c = colour.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* b = background.colour.ptr<cv::Vec3f>(y + box.y) + box.x;
+    const cv::Vec3f* sc = sum_colour.ptr<cv::Vec3f>(y);
+    const float* sw = sum_weight.ptr<float>(y);
+    uchar* r = refined.ptr<uchar>(y);
+    for (int x = 0; x < box.width; ++x) {
+      if (!o[x] || in[x] || sw[x] < 0.5f) continue;  // not in the band, or no interior nearby
+      const cv::Vec3f f = sc[x] / sw[x];
+      const cv::Vec3f fb = f - b[x];
+      const float contrast2 = fb.dot(fb);
+      if (contrast2 < min_contrast2) continue;  // subject looks like the background: keep
+      const float alpha = (c[x] - b[x]).dot(fb) / contrast2;
+      r[x] = alpha >= alpha_min ? 255 : 0;
+    }
+  }
+  refined.copyTo(roi);
+}
+
+cv::Mat ComputeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
+                          const SilhouetteOptions& options) {
+  cv::Mat mask = CleanSilhouette(ClassifyPixels(frame, background, options), options);
+  RefineBoundary(frame, background, options, &mask);
+  return mask;
+}
+
+double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != CV_8U || b.type() != CV_8U)
+    ThrowInvalid("MaskIoU: expected two CV_8U masks of the same size");
+  long long both = 0, either = 0;
+  for (int y = 0; y < a.rows; ++y) {
+    const uchar* pa = a.ptr<uchar>(y);
+    const uchar* pb = b.ptr<uchar>(y);
+    for (int x = 0; x < a.cols; ++x) {
+      const bool ia = pa[x] != 0, ib = pb[x] != 0;
+      both += ia && ib;
+      either += ia || ib;
+    }
+  }
+  return either == 0 ? 1.0 : static_cast<double>(both) / static_cast<double>(either);
+}
+
+SilhouetteExtractor::SilhouetteExtractor(const Capture& capture, FrameReader& reader,
+                                         SilhouetteOptions options)
+    : capture_(capture), reader_(reader), options_(options) {
+  std::string error;
+  if (!options_.Check(&error)) ThrowInvalid(error);
+  for (size_t i = 0; i < capture_.cameras.size(); ++i)
+    cameras_.push_back(std::make_unique<PerCamera>());
+}
+
+std::string SilhouetteExtractor::Source(int camera) const {
+  if (camera < 0 || camera >= static_cast<int>(capture_.cameras.size()))
+    ThrowInvalid(capture_.root.string(), ": camera index ", camera, " out of range");
+  const CameraSource& source = capture_.cameras[camera];
+  if (!source.masks.empty()) return "masks";
+  return source.background ? "plate" : "estimated";
+}
+
+BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
+  const int frames = capture_.frame_count;
+  const int samples = std::min(options_.background_samples, frames);
+  std::vector<cv::Mat> images;
+  for (int i = 0; i < samples; ++i) {
+    const int frame = samples == 1 ? 0 : static_cast<int>(std::lround(
+                                             i * (frames - 1.0) / (samples - 1.0)));
+    images.push_back(reader_.Frame(camera, frame));
+  }
+  cv::Mat median = TemporalMedian(images, {}, {});
+  const cv::Size size = median.size();
+  const int dilation = ScaledRadius(options_.background_refine_dilation, size, options_);
+  for (int pass = 0; pass < options_.background_refine_passes; ++pass) {
+    const BackgroundModel model = MakeBackgroundModel(median, options_);
+    std::vector<cv::Mat> exclude;
+    for (const cv::Mat& image : images) {
+      cv::Mat silhouette = ComputeSilhouette(image, model, options_);
+      if (dilation > 0) cv::dilate(silhouette, silhouette, Disk(dilation));
+      exclude.push_back(silhouette);
+    }
+    median = TemporalMedian(images, exclude, median);
+  }
+  BackgroundModel model = MakeBackgroundModel(median, options_);
+  model.estimated = true;
+  return model;
+}
+
+const BackgroundModel& SilhouetteExtractor::Background(int camera) {
+  Source(camera);  // checks the index
+  PerCamera& state = *cameras_[camera];
+  std::call_once(state.once, [&] {
+    const cv::Mat plate = reader_.Background(camera);
+    state.model = plate.empty() ? EstimateBackground(camera) : MakeBackgroundModel(plate, options_);
+  });
+  return state.model;
+}
+
+cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
+  Source(camera);
+  cv::Mat silhouette;
+  if (reader_.HasMasks(camera)) {
+    silhouette = reader_.Mask(camera, frame).clone();
+  } else {
+    const BackgroundModel& model = Background(camera);
+    silhouette = ComputeSilhouette(reader_.Frame(camera, frame), model, options_);
+  }
+  if (cv::countNonZero(silhouette) == 0) {
+    std::lock_guard<std::mutex> lock(warnings_mutex_);
+    warnings_.push_back(Concat("camera '", capture_.cameras[camera].name, "': frame ", frame,
+                               ": empty silhouette (no subject found",
+                               reader_.HasMasks(camera) ? " in the mask" : "", ")"));
+  }
+  return silhouette;
+}
+
+std::vector<std::string> SilhouetteExtractor::warnings() const {
+  std::lock_guard<std::mutex> lock(warnings_mutex_);
+  return warnings_;
+}
+
+}  // namespace meshcap

@@ -1,0 +1,178 @@
+// Silhouettes by colour-based background subtraction (paper section 3, step 1).
+//
+// Each pixel of a frame is compared with the camera's background (its clean plate, or a
+// per-pixel temporal median of the video when there is none) in a colour model that separates
+// brightness from chromaticity (Horprasert et al. 1999): with I the frame colour and B the
+// background colour (8-bit BGR vectors),
+//   brightness   a  = (I . B) / |B|^2          1 for the background, < 1 in a shadow
+//   chromaticity cd = |I - a B| / |B|          0 when I is a scaled copy of B
+// A pixel is subject when it differs from B by more than the noise floor AND either its
+// chromaticity changed (cd > chroma_threshold) or its brightness is outside what a shadow or a
+// highlight does to a surface ([shadow_min_brightness, highlight_max_brightness]). Soft shadows
+// on the floor (darker, same chromaticity) are therefore background. Then: morphological
+// opening and closing, the subject's connected component(s) are kept (the largest and any other
+// large enough), holes are filled.
+//
+// When the capture has masks/<camera>/, those masks are returned instead.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "io/capture.h"
+#include "io/frame_reader.h"
+
+namespace meshcap {
+
+struct SilhouetteOptions {
+  // --- colour model (intensities in 8-bit units, 0..255 per channel) ---
+  // Gaussian pre-blur of frame and background, sigma in pixels. It tames sensor noise but
+  // spreads the subject's outline outward (on the sample it costs 0.05 IoU at sigma 1). 0
+  // disables. Default 0.
+  double blur_sigma = 0.0;
+  // Noise floor: a pixel whose Euclidean BGR distance to the background is below this is
+  // background, whatever its chromaticity. 8-bit units, default 14.
+  double min_difference = 14.0;
+  // Chromaticity distortion |I - aB| / |B| above which a pixel is subject. Dimensionless (about
+  // the sine of the angle between the colour vectors; sensor noise stays below 0.015), default
+  // 0.02.
+  double chroma_threshold = 0.02;
+  // Brightness ratio a below which a pixel is too dark to be a shadow (subject). Contact shadows
+  // under the feet reach 0.5. Default 0.4.
+  double shadow_min_brightness = 0.4;
+  // Brightness ratio a above which a pixel is too bright to be the background (subject): a
+  // studio's lights do not brighten the floor, so only noise (covered by min_difference) does.
+  // Default 1.03.
+  double highlight_max_brightness = 1.03;
+
+  // --- boundary (sub-pixel) refinement ---
+  // Pixels within this distance of the silhouette's outline are re-decided by their coverage:
+  // alpha = (I - B) . (F - B) / |F - B|^2 with F the mean colour of the subject's interior nearby;
+  // subject when alpha >= boundary_alpha. Mixed pixels at the outline otherwise go to the subject
+  // as soon as they differ from the background by the noise floor. Pixels (at 320, scaled), 0
+  // disables. Default 1.
+  int boundary_band = 1;
+  // Coverage above which an outline pixel is subject. 0.5 is the geometric rule; slightly more
+  // compensates for the outward spread of the pixel filter (renders) or lens blur. Default 0.6.
+  double boundary_alpha = 0.6;
+  // Half size of the window whose interior pixels give F, pixels (at 320, scaled). Default 2.
+  int boundary_window = 2;
+
+  // --- clean-up (radii in pixels of a 320-pixel image, see scale_with_resolution) ---
+  // Radius of the opening that removes isolated specks, pixels. 0 disables; specks are also
+  // dropped by the component selection, and opening erodes thin limbs. Default 0.
+  int open_radius = 0;
+  // Radius of the closing that bridges small gaps in the subject, pixels. 0 disables. Default 1.
+  int close_radius = 1;
+  // Scale open/close radii with the image size, relative to 320 pixels on the longer side
+  // (radius * max(w, h) / 320, rounded). Default true.
+  bool scale_with_resolution = true;
+  // A connected component other than the largest is kept when its area is at least this fraction
+  // of the largest one's (e.g. a hand separated from the body by an occluder). Default 0.05.
+  double min_component_fraction = 0.05;
+  // ... and at least this fraction of the image area (specks never count). Default 0.0002.
+  double min_component_area = 0.0002;
+  // Holes (background regions not connected to the image border) smaller than this fraction of
+  // the subject's area are filled; larger ones (the gap between the legs, or between an arm and
+  // the body) stay. Default 0.005.
+  double max_hole_fraction = 0.005;
+  // A silhouette smaller than this fraction of the image area is reported empty (a warning for
+  // that camera and frame; the mask returned is all zero). Default 0.0005.
+  double min_silhouette_area = 0.0005;
+
+  // --- background estimation (cameras without a clean plate) ---
+  // Number of frames, evenly spaced over the capture, whose per-pixel median is the background.
+  // Default 25.
+  int background_samples = 25;
+  // Re-estimates after excluding each sample's (dilated) silhouette from the median, so a
+  // subject that stands still part of the time leaves the estimate. Passes, default 1.
+  int background_refine_passes = 1;
+  // Dilation of the silhouettes excluded in a refinement pass, pixels at 320 (scaled as above).
+  // Default 3.
+  int background_refine_dilation = 3;
+
+  bool Check(std::string* error) const;
+};
+
+// The background one camera's frames are compared with, precomputed once (the blur and the
+// per-pixel reciprocals), so that each frame is a single pass over its pixels.
+struct BackgroundModel {
+  cv::Mat colour;    // CV_32FC3 blurred background, BGR
+  cv::Mat inv_norm2;  // CV_32F 1 / |B|^2 (|B| clamped below at 1)
+  bool estimated = false;  // true when estimated from the video (no plate)
+};
+
+// Precomputes the model of a BGR plate (CV_8UC3).
+BackgroundModel MakeBackgroundModel(const cv::Mat& plate, const SilhouetteOptions& options);
+
+// Per-pixel, per-channel median of `frames` (CV_8UC3, all the same size); pixels where a
+// `exclude` mask (CV_8U, same size, may be empty) is non-zero are left out of that frame's vote;
+// a pixel excluded in every frame takes `fallback` (CV_8UC3) or, when that is empty, the plain
+// median.
+cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
+                       const cv::Mat& fallback);
+
+// Raw per-pixel classification of one frame against a background model: CV_8U, 255 = subject.
+cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,
+                       const SilhouetteOptions& options);
+
+// Morphological clean-up, component selection and hole filling of a raw CV_8U 0/255 mask.
+cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options);
+
+// Re-decides the pixels near the outline of `mask` (CV_8U 0/255, modified in place) by their
+// coverage (see SilhouetteOptions::boundary_band).
+void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
+                    const SilhouetteOptions& options, cv::Mat* mask);
+
+// Background subtraction of one BGR frame: ClassifyPixels, CleanSilhouette, RefineBoundary.
+cv::Mat ComputeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
+                          const SilhouetteOptions& options);
+
+// Intersection over union of two CV_8U masks (non-zero = subject); 1 when both are empty.
+double MaskIoU(const cv::Mat& a, const cv::Mat& b);
+
+// Silhouettes of a capture, per camera and frame. Thread-safe: several threads may compute
+// different (or the same) cameras at once; each camera's background model is built on first
+// use (plate, or estimated from the video when the camera has no plate). Cameras with masks in
+// the capture return those masks.
+class SilhouetteExtractor {
+ public:
+  // `capture` and `reader` must outlive the extractor. Throws std::invalid_argument for bad
+  // options.
+  SilhouetteExtractor(const Capture& capture, FrameReader& reader,
+                      SilhouetteOptions options = {});
+
+  // CV_8U, 255 = subject, height x width of the camera. An empty silhouette is all zero and
+  // adds a warning naming the camera and frame (it does not throw). Invalid input (unreadable
+  // frame, wrong size) throws std::invalid_argument naming file, camera and frame.
+  cv::Mat Compute(int camera, int frame);
+
+  // Where the camera's silhouettes come from: "masks", "plate" or "estimated".
+  std::string Source(int camera) const;
+  // The background model of a camera (built on first use); for cameras with masks, the plate
+  // or estimate is still built so that it can be inspected.
+  const BackgroundModel& Background(int camera);
+
+  // Warnings so far (empty silhouettes), in the order they occurred.
+  std::vector<std::string> warnings() const;
+  const SilhouetteOptions& options() const { return options_; }
+
+ private:
+  struct PerCamera {
+    std::once_flag once;
+    BackgroundModel model;
+  };
+  BackgroundModel EstimateBackground(int camera);
+
+  const Capture& capture_;
+  FrameReader& reader_;
+  SilhouetteOptions options_;
+  std::vector<std::unique_ptr<PerCamera>> cameras_;
+  mutable std::mutex warnings_mutex_;
+  std::vector<std::string> warnings_;
+};
+
+}  // namespace meshcap
