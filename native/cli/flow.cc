@@ -2,6 +2,7 @@
 // meshcap flow-eval: our backends and OpenCV's DeepFlow, Farneback and DIS on Middlebury ground
 // truth, side by side in one run (AEPE, angular error, seconds, ratios vs DeepFlow).
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <opencv2/optflow.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <sstream>
+#include <tuple>
 
 #include "cli/commands.h"
 #include "flow/flow.h"
@@ -202,14 +204,19 @@ std::vector<std::pair<std::string, Method>> Methods(const EvalArgs& args) {
   return chosen;
 }
 
-// Best of `repeat` runs [s], and the flow of the last.
-double Time(const Method& method, const cv::Mat& a, const cv::Mat& b, int repeat, cv::Mat* flow) {
+// Best of `repeat` runs [s wall clock], and the flow of the last; *cpu: process CPU seconds of
+// that run (all threads), which the other users of a shared machine disturb less.
+double Time(const Method& method, const cv::Mat& a, const cv::Mat& b, int repeat, cv::Mat* flow,
+            double* cpu = nullptr) {
   double best = 1e30;
   for (int i = 0; i < repeat; ++i) {
+    const std::clock_t cpu_start = std::clock();
     const auto start = std::chrono::steady_clock::now();
     *flow = method(a, b);
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-                              .count());
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (wall < best && cpu) *cpu = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+    best = std::min(best, wall);
   }
   return best;
 }
@@ -230,18 +237,18 @@ void RunFlowEval(const EvalArgs& args) {
   out["data"] = data.string();
   out["threads"] = cv::getNumThreads();
   std::map<std::string, Errors> sum_errors;
-  std::map<std::string, double> sum_seconds;
+  std::map<std::string, double> sum_seconds, sum_cpu;
 
   std::cout << std::left << std::setw(13) << "sequence" << std::setw(11) << "method"
             << std::right << std::setw(8) << "AEPE" << std::setw(9) << "AAE[deg]" << std::setw(10)
-            << "seconds" << std::setw(12) << "AEPE/deep" << std::setw(12) << "time/deep"
+            << "seconds" << std::setw(9) << "cpu[s]" << std::setw(12) << "AEPE/deep" << std::setw(12) << "time/deep"
             << "\n";
   auto print_row = [&](const std::string& seq, const std::string& name, Errors e, double s,
-                       const Errors* deep, const double* deep_s) {
+                       double cpu, const Errors* deep, const double* deep_s) {
     std::cout << std::left << std::setw(13) << seq << std::setw(11) << name << std::right
               << std::fixed << std::setprecision(3) << std::setw(8) << e.aepe
               << std::setprecision(2) << std::setw(9) << e.aae << std::setprecision(3)
-              << std::setw(10) << s;
+              << std::setw(10) << s << std::setw(9) << cpu;
     if (deep && deep_s) {
       std::cout << std::setprecision(2) << std::setw(12) << e.aepe / deep->aepe << std::setw(12)
                 << s / *deep_s;
@@ -253,32 +260,35 @@ void RunFlowEval(const EvalArgs& args) {
     const cv::Mat a = ReadImage(dir / "frame10.png"), b = ReadImage(dir / "frame11.png");
     const cv::Mat truth = ReadFlo(dir / "flow10.flo");
     if (truth.size() != a.size()) ThrowInvalid((dir / "flow10.flo").string(), ": size differs from frame10.png");
-    std::map<std::string, std::pair<Errors, double>> results;
+    std::map<std::string, std::tuple<Errors, double, double>> results;
     for (const auto& [name, method] : methods) {
       cv::Mat flow;
-      const double seconds = Time(method, a, b, args.repeat, &flow);
+      double cpu = 0;
+      const double seconds = Time(method, a, b, args.repeat, &flow, &cpu);
       const Errors errors = Compare(flow, truth);
-      results[name] = {errors, seconds};
+      results[name] = {errors, seconds, cpu};
+      sum_cpu[name] += cpu / sequences.size();
       sum_errors[name].aepe += errors.aepe / sequences.size();
       sum_errors[name].aae += errors.aae / sequences.size();
       sum_seconds[name] += seconds / sequences.size();
       out["sequences"][seq][name] = {{"aepe", errors.aepe}, {"aae", errors.aae},
-                                     {"seconds", seconds}};
+                                     {"seconds", seconds}, {"cpu_seconds", cpu}};
     }
     const bool has_deep = results.count("deepflow") > 0;
     for (const auto& [name, method] : methods) {
-      const auto& [errors, seconds] = results[name];
-      print_row(seq, name, errors, seconds, has_deep ? &results["deepflow"].first : nullptr,
-                has_deep ? &results["deepflow"].second : nullptr);
+      const auto& [errors, seconds, cpu] = results[name];
+      print_row(seq, name, errors, seconds, cpu,
+                has_deep ? &std::get<0>(results["deepflow"]) : nullptr,
+                has_deep ? &std::get<1>(results["deepflow"]) : nullptr);
     }
   }
   const bool has_deep = sum_errors.count("deepflow") > 0;
   for (const auto& [name, method] : methods) {
-    print_row("mean", name, sum_errors[name], sum_seconds[name],
+    print_row("mean", name, sum_errors[name], sum_seconds[name], sum_cpu[name],
               has_deep ? &sum_errors["deepflow"] : nullptr,
               has_deep ? &sum_seconds["deepflow"] : nullptr);
     out["mean"][name] = {{"aepe", sum_errors[name].aepe}, {"aae", sum_errors[name].aae},
-                         {"seconds", sum_seconds[name]}};
+                         {"seconds", sum_seconds[name]}, {"cpu_seconds", sum_cpu[name]}};
   }
   if (sum_seconds.count("brox") && sum_seconds.count("fast")) {
     std::cout << std::setprecision(1) << "fast is " << sum_seconds["brox"] / sum_seconds["fast"]
@@ -296,10 +306,11 @@ void RunFlowEval(const EvalArgs& args) {
     for (const auto& [name, method] : methods) {
       if (name != "brox" && name != "fast") continue;
       cv::Mat flow;
-      const double seconds = Time(method, a, b, args.repeat, &flow);
+      double cpu = 0;
+      const double seconds = Time(method, a, b, args.repeat, &flow, &cpu);
       std::cout << "  " << std::left << std::setw(8) << name << std::right << std::fixed
-                << std::setprecision(3) << seconds << "\n";
-      out["1004x1004"][name] = seconds;
+                << std::setprecision(3) << seconds << " s (cpu " << cpu << " s)\n";
+      out["1004x1004"][name] = {{"seconds", seconds}, {"cpu_seconds", cpu}};
     }
   }
   if (!args.json.empty()) {

@@ -11,8 +11,13 @@
 #include "flow/brox.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <vector>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 
 #include <opencv2/imgproc.hpp>
 
@@ -20,9 +25,15 @@ namespace meshcap::flow_internal {
 
 namespace {
 
+// TEMP profiling
+struct Prof { double t[8] = {0}; ~Prof() { if (getenv("MESHCAP_FLOW_PROFILE")) fprintf(stderr, "tensor %.3f lin %.3f coef %.3f sor %.3f upd %.3f med %.3f deriv+tensor %.3f loop %.3f\n", t[0],t[1],t[2],t[3],t[4],t[5],t[6],t[7]); } } g_prof;
+struct Tick { int k; std::chrono::steady_clock::time_point s = std::chrono::steady_clock::now(); ~Tick() { g_prof.t[k] += std::chrono::duration<double>(std::chrono::steady_clock::now() - s).count(); } };
+
 // A float plane with a one-pixel zero border.
 class Plane {
  public:
+  // Keeps the allocation when it is large enough (levels go from small to large).
+  void Reserve(int width, int height) { data_.reserve(static_cast<size_t>(height + 2) * (width + 2)); }
   void Reset(int width, int height) {
     width_ = width;
     height_ = height;
@@ -58,12 +69,14 @@ void ForRows(int height, int width, const Body& body) {
       threads);
 }
 
-// Keys' cubic convolution kernel (a = -0.5).
-inline float Cubic(float s) {
-  s = std::fabs(s);
-  if (s <= 1.0f) return (1.5f * s - 2.5f) * s * s + 1.0f;
-  if (s < 2.0f) return ((-0.5f * s + 2.5f) * s - 4.0f) * s + 2.0f;
-  return 0.0f;
+// Keys' cubic convolution weights (a = -0.5) of the samples at -1, 0, 1, 2 for an offset t in
+// [0, 1].
+inline void CubicWeights(float t, float* w) {
+  const float t2 = t * t, t3 = t2 * t;
+  w[0] = -0.5f * t3 + t2 - 0.5f * t;
+  w[1] = 1.5f * t3 - 2.5f * t2 + 1.0f;
+  w[2] = -1.5f * t3 + 2.0f * t2 + 0.5f * t;
+  w[3] = 0.5f * t3 - 0.5f * t2;
 }
 
 // 5-point central difference, (1, -8, 0, 8, -1) / 12.
@@ -75,6 +88,113 @@ void Derivatives(const cv::Mat& image, cv::Mat* dx, cv::Mat* dy) {
   if (dy) cv::sepFilter2D(image, *dy, CV_32F, kOne, kDiff, {-1, -1}, 0, cv::BORDER_REPLICATE);
 }
 
+// ---- Row kernels: contiguous float rows, no bounds checks (the planes have a zero border),
+// compiled for AVX2/FMA and baseline x86-64 (picked at load time).
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#define MESHCAP_ROW_KERNEL __attribute__((target_clones("arch=haswell", "default")))
+#else
+#define MESHCAP_ROW_KERNEL
+#endif
+
+// 1/sqrt(x) for x > 0 to float precision (bit-level guess + two Newton steps): unlike std::sqrt
+// under the default math-errno it vectorises.
+inline float InvSqrt(float x) {
+  float y = std::bit_cast<float>(0x5f375a86 - (std::bit_cast<int32_t>(x) >> 1));
+  y = y * (1.5f - 0.5f * x * y * y);
+  y = y * (1.5f - 0.5f * x * y * y);
+  return y;
+}
+
+// Robust data weights Psi'(s^2) = 1/sqrt(s^2 + eps^2) of the grey-value (J) and gradient (G)
+// tensors at the increment (du, dv) and the resulting 2x2 system a, right-hand side b.
+MESHCAP_ROW_KERNEL void DataRow(int w, float eps2, float gamma, const float* const* j,
+                                const float* __restrict du, const float* __restrict dv,
+                                float* __restrict a11, float* __restrict a12,
+                                float* __restrict a22, float* __restrict b1,
+                                float* __restrict b2) {
+  const float *__restrict j11 = j[0], *__restrict j12 = j[1], *__restrict j22 = j[2],
+              *__restrict j13 = j[3], *__restrict j23 = j[4], *__restrict j33 = j[5];
+  const float *__restrict g11 = j[6], *__restrict g12 = j[7], *__restrict g22 = j[8],
+              *__restrict g13 = j[9], *__restrict g23 = j[10], *__restrict g33 = j[11];
+  for (int x = 0; x < w; ++x) {
+    const float p = du[x], q = dv[x];
+    const float sd = j11[x] * p * p + 2 * j12[x] * p * q + j22[x] * q * q +
+                     2 * (j13[x] * p + j23[x] * q) + j33[x];
+    const float sg = g11[x] * p * p + 2 * g12[x] * p * q + g22[x] * q * q +
+                     2 * (g13[x] * p + g23[x] * q) + g33[x];
+    const float wd = InvSqrt((sd > 0.0f ? sd : 0.0f) + eps2);
+    const float wg = gamma * InvSqrt((sg > 0.0f ? sg : 0.0f) + eps2);
+    a11[x] = wd * j11[x] + wg * g11[x];
+    a12[x] = wd * j12[x] + wg * g12[x];
+    a22[x] = wd * j22[x] + wg * g22[x];
+    b1[x] = wd * j13[x] + wg * g13[x];
+    b2[x] = wd * j23[x] + wg * g23[x];
+  }
+}
+
+// Flow-driven smoothness weight edge * Psi'(|grad(u+du)|^2 + |grad(v+dv)|^2) from forward
+// differences; wx is the weight of the edge (x, x+1), wy of (y, y+1); zero across the border.
+MESHCAP_ROW_KERNEL void SmoothnessRow(int w, float eps2, bool last_row, const float* __restrict u,
+                                      const float* __restrict du, const float* __restrict v,
+                                      const float* __restrict dv, const float* __restrict un,
+                                      const float* __restrict dun, const float* __restrict vn,
+                                      const float* __restrict dvn, const float* __restrict edge,
+                                      float* __restrict wx, float* __restrict wy) {
+  const float row_mask = last_row ? 0.0f : 1.0f;
+  for (int x = 0; x < w; ++x) {
+    const float uc = u[x] + du[x], vc = v[x] + dv[x];
+    // At x = w - 1 the border column holds zeros: the difference is masked below.
+    const float ux = u[x + 1] + du[x + 1] - uc, vx = v[x + 1] + dv[x + 1] - vc;
+    const float uy = (un[x] + dun[x] - uc) * row_mask, vy = (vn[x] + dvn[x] - vc) * row_mask;
+    const float col_mask = x + 1 < w ? 1.0f : 0.0f;
+    const float ws = edge[x] * InvSqrt(col_mask * (ux * ux + vx * vx) + uy * uy + vy * vy + eps2);
+    wx[x] = ws * col_mask;
+    wy[x] = ws * row_mask;
+  }
+}
+
+MESHCAP_ROW_KERNEL void CoefficientRow(int w, const float* __restrict wx,
+                                       const float* __restrict wy, const float* __restrict wyu,
+                                       const float* __restrict u, const float* __restrict uu,
+                                       const float* __restrict ud, const float* __restrict v,
+                                       const float* __restrict vu, const float* __restrict vd,
+                                       float* __restrict r1, float* __restrict r2,
+                                       float* __restrict i1, float* __restrict i2) {
+  for (int x = 0; x < w; ++x) {
+    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
+    const float s = wl + wr + wup + wdn;
+    r1[x] = -r1[x] + wl * (u[x - 1] - u[x]) + wr * (u[x + 1] - u[x]) + wup * (uu[x] - u[x]) +
+            wdn * (ud[x] - u[x]);
+    r2[x] = -r2[x] + wl * (v[x - 1] - v[x]) + wr * (v[x + 1] - v[x]) + wup * (vu[x] - v[x]) +
+            wdn * (vd[x] - v[x]);
+    i1[x] = 1.0f / (i1[x] + s + 1e-9f);
+    i2[x] = 1.0f / (i2[x] + s + 1e-9f);
+  }
+}
+
+// Red-black SOR on one row: the pixels x = first, first + 2, ... are updated; their four
+// neighbours all have the other colour, which this half-sweep leaves untouched.
+MESHCAP_ROW_KERNEL void SorRow(int w, int first, float omega, const float* __restrict wx,
+                               const float* __restrict wy, const float* __restrict wyu,
+                               const float* __restrict r1, const float* __restrict r2,
+                               const float* __restrict a12, const float* __restrict i1,
+                               const float* __restrict i2, float* __restrict du,
+                               const float* __restrict duu, const float* __restrict dud,
+                               float* __restrict dv, const float* __restrict dvu,
+                               const float* __restrict dvd) {
+  const int n = (w - first + 1) / 2;
+  for (int k = 0; k < n; ++k) {
+    const int x = first + 2 * k;
+    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
+    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
+    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
+    const float du_old = du[x], dv_old = dv[x];
+    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
+    du[x] = du_new;
+    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
+  }
+}
+
 struct Level {
   cv::Mat a, b;            // CV_32FC(C), grey levels
   cv::Mat ax, ay, bx, by;  // first derivatives
@@ -83,7 +203,13 @@ struct Level {
 
 class BroxSolver {
  public:
-  BroxSolver(const FlowOptions& options, int channels) : o_(options), channels_(channels) {}
+  BroxSolver(const FlowOptions& options, int channels, cv::Size finest)
+      : o_(options), channels_(channels) {
+    for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) {
+      p->Reserve(finest.width, finest.height);
+    }
+    for (Plane& p : j_) p.Reserve(finest.width, finest.height);
+  }
 
   // Runs all warps at one level, updating u, v (planes of the level's size).
   void SolveLevel(const Level& level, Plane& u, Plane& v) {
@@ -91,16 +217,18 @@ class BroxSolver {
     for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) p->Reset(w, h);
     for (Plane& p : j_) p.Reset(w, h);
     for (int outer = 0; outer < o_.outer_iterations; ++outer) {
-      BuildTensors(level, u, v);
+      { Tick t{0}; BuildTensors(level, u, v);
       du_.Zero();
-      dv_.Zero();
+      dv_.Zero(); }
       for (int inner = 0; inner < o_.inner_iterations; ++inner) {
-        Linearise(level, u, v);
-        Coefficients(u, v);
+        { Tick t{1}; Linearise(level, u, v); }
+        { Tick t{2}; Coefficients(u, v); }
+        Tick t{3};
         for (int sweep = 0; sweep < o_.sor_iterations; ++sweep) {
           for (int colour = 0; colour < 2; ++colour) Sor(colour);
         }
       }
+      Tick t4{5};
       ForRows(h, w, [&](int y0, int y1) {
         for (int y = y0; y < y1; ++y) {
           float* pu = u.row(y);
@@ -115,22 +243,23 @@ class BroxSolver {
       });
       if (o_.median_size >= 3) {
         for (Plane* p : {&u, &v}) {
-          cv::Mat in = p->mat().clone(), out = p->mat();
-          cv::medianBlur(in, out, o_.median_size);
+          p->mat().copyTo(median_);
+          cv::Mat out = p->mat();
+          cv::medianBlur(median_, out, o_.median_size);
         }
       }
     }
   }
 
  private:
-  // Warps b and its derivatives by the current flow and fills the motion tensors j_[0..5]
+  // Warps b by the current flow and fills the motion tensors j_[0..5]
   // (grey value: J11 J12 J22 J13 J23 J33) and j_[6..11] (gradient, same order).
   void BuildTensors(const Level& level, const Plane& u, const Plane& v) {
     const int w = level.a.cols, h = level.a.rows, c = channels_;
-    const cv::Mat* sources[3] = {&level.b, &level.bx, &level.by};
-    cv::Mat warped[3];
-    for (cv::Mat& m : warped) m.create(h, w, level.b.type());
-    cv::Mat inside(h, w, CV_8U);
+    cv::Mat* warped = warped_;
+    warped[0].create(h, w, level.b.type());
+    cv::Mat& inside = inside_;
+    inside.create(h, w, CV_8U);
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
         const float* pu = u.row(y);
@@ -145,33 +274,35 @@ class BroxSolver {
           const int iy = std::min(int(cy), h - 2 < 0 ? 0 : h - 2);
           const float tx = cx - ix, ty = cy - iy;
           float wxk[4], wyk[4];
+          CubicWeights(tx, wxk);
+          CubicWeights(ty, wyk);
           int cols[4], rows[4];
           for (int k = 0; k < 4; ++k) {
-            wxk[k] = Cubic(tx - (k - 1));
-            wyk[k] = Cubic(ty - (k - 1));
             cols[k] = std::clamp(ix + k - 1, 0, w - 1) * c;
             rows[k] = std::clamp(iy + k - 1, 0, h - 1);
           }
-          for (int s = 0; s < 3; ++s) {
-            float* out = warped[s].ptr<float>(y) + x * c;
-            for (int ch = 0; ch < c; ++ch) out[ch] = 0.0f;
-            for (int r = 0; r < 4; ++r) {
-              const float* src = sources[s]->ptr<float>(rows[r]);
-              for (int ch = 0; ch < c; ++ch) {
-                out[ch] += wyk[r] * (wxk[0] * src[cols[0] + ch] + wxk[1] * src[cols[1] + ch] +
-                                     wxk[2] * src[cols[2] + ch] + wxk[3] * src[cols[3] + ch]);
-              }
+          float* out = warped[0].ptr<float>(y) + x * c;
+          for (int ch = 0; ch < c; ++ch) out[ch] = 0.0f;
+          for (int r = 0; r < 4; ++r) {
+            const float* src = level.b.ptr<float>(rows[r]);
+            for (int ch = 0; ch < c; ++ch) {
+              out[ch] += wyk[r] * (wxk[0] * src[cols[0] + ch] + wxk[1] * src[cols[1] + ch] +
+                                   wxk[2] * src[cols[2] + ch] + wxk[3] * src[cols[3] + ch]);
             }
           }
         }
       }
     });
+    // Gradient of the warped b (cheaper than warping b's gradient, about as accurate).
+    Derivatives(warped[0], &warped[1], &warped[2]);
+    Tick tk{6};
     // Spatial derivatives averaged between a and the warped b (symmetric linearisation).
-    cv::Mat ix, iy, ixx, ixy, iyy;
+    cv::Mat &ix = ix_, &iy = iy_, &ixx = ixx_, &ixy = ixy_, &iyy = iyy_;
     cv::addWeighted(level.ax, 0.5, warped[1], 0.5, 0.0, ix);
     cv::addWeighted(level.ay, 0.5, warped[2], 0.5, 0.0, iy);
     Derivatives(ix, &ixx, &ixy);
     Derivatives(iy, nullptr, &iyy);
+    Tick tk2{7};
     const float zeta2 = float(o_.zeta * o_.zeta);
     const bool normalise = o_.zeta > 0;
     const float inv_c = 1.0f / c;
@@ -230,49 +361,14 @@ class BroxSolver {
     const float gamma = float(o_.gamma);
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
-        const float *j11 = j_[0].row(y), *j12 = j_[1].row(y), *j22 = j_[2].row(y),
-                    *j13 = j_[3].row(y), *j23 = j_[4].row(y), *j33 = j_[5].row(y);
-        const float *g11 = j_[6].row(y), *g12 = j_[7].row(y), *g22 = j_[8].row(y),
-                    *g13 = j_[9].row(y), *g23 = j_[10].row(y), *g33 = j_[11].row(y);
-        const float* pdu = du_.row(y);
-        const float* pdv = dv_.row(y);
-        float *a11 = inv1_.row(y), *a12 = a12_.row(y), *a22 = inv2_.row(y);
-        float *b1 = r1_.row(y), *b2 = r2_.row(y);
-        for (int x = 0; x < w; ++x) {
-          const float p = pdu[x], q = pdv[x];
-          const float sd = j11[x] * p * p + 2 * j12[x] * p * q + j22[x] * q * q +
-                           2 * (j13[x] * p + j23[x] * q) + j33[x];
-          const float sg = g11[x] * p * p + 2 * g12[x] * p * q + g22[x] * q * q +
-                           2 * (g13[x] * p + g23[x] * q) + g33[x];
-          const float wd = 1.0f / std::sqrt(std::max(sd, 0.0f) + eps2);
-          const float wg = gamma / std::sqrt(std::max(sg, 0.0f) + eps2);
-          a11[x] = wd * j11[x] + wg * g11[x];
-          a12[x] = wd * j12[x] + wg * g12[x];
-          a22[x] = wd * j22[x] + wg * g22[x];
-          b1[x] = wd * j13[x] + wg * g13[x];
-          b2[x] = wd * j23[x] + wg * g23[x];
-        }
-        // Smoothness: forward differences of u + du, v + dv (zero across the image border).
-        const bool last_row = y == h - 1;
-        const float* pu = u.row(y);
-        const float* pv = v.row(y);
-        const float* pun = u.row(last_row ? y : y + 1);
-        const float* pvn = v.row(last_row ? y : y + 1);
-        const float* pdun = du_.row(last_row ? y : y + 1);
-        const float* pdvn = dv_.row(last_row ? y : y + 1);
-        const float* edge = level.edge.ptr<float>(y);
-        float* wxr = wx_.row(y);
-        float* wyr = wy_.row(y);
-        for (int x = 0; x < w; ++x) {
-          const float uc = pu[x] + pdu[x], vc = pv[x] + pdv[x];
-          const float ux = x + 1 < w ? pu[x + 1] + pdu[x + 1] - uc : 0.0f;
-          const float vx = x + 1 < w ? pv[x + 1] + pdv[x + 1] - vc : 0.0f;
-          const float uy = pun[x] + pdun[x] - uc;
-          const float vy = pvn[x] + pdvn[x] - vc;
-          const float ws = edge[x] / std::sqrt(ux * ux + uy * uy + vx * vx + vy * vy + eps2);
-          wxr[x] = x + 1 < w ? ws : 0.0f;
-          wyr[x] = last_row ? 0.0f : ws;
-        }
+        const float* j[12];
+        for (int k = 0; k < 12; ++k) j[k] = j_[k].row(y);
+        DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y),
+                inv2_.row(y), r1_.row(y), r2_.row(y));
+        const int next = y == h - 1 ? y : y + 1;
+        SmoothnessRow(w, eps2, y == h - 1, u.row(y), du_.row(y), v.row(y), dv_.row(y),
+                      u.row(next), du_.row(next), v.row(next), dv_.row(next),
+                      level.edge.ptr<float>(y), wx_.row(y), wy_.row(y));
       }
     });
   }
@@ -282,52 +378,22 @@ class BroxSolver {
     const int w = u.width(), h = u.height();
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
-        const float *pwx = wx_.row(y), *pwy = wy_.row(y), *pwyu = wy_.row(y - 1);
-        const float *pu = u.row(y), *puu = u.row(y - 1), *pud = u.row(y + 1);
-        const float *pv = v.row(y), *pvu = v.row(y - 1), *pvd = v.row(y + 1);
-        float *r1 = r1_.row(y), *r2 = r2_.row(y), *i1 = inv1_.row(y), *i2 = inv2_.row(y);
-        for (int x = 0; x < w; ++x) {
-          const float wl = pwx[x - 1], wr = pwx[x], wu = pwyu[x], wd = pwy[x];
-          const float s = wl + wr + wu + wd;
-          r1[x] = -r1[x] + wl * (pu[x - 1] - pu[x]) + wr * (pu[x + 1] - pu[x]) +
-                  wu * (puu[x] - pu[x]) + wd * (pud[x] - pu[x]);
-          r2[x] = -r2[x] + wl * (pv[x - 1] - pv[x]) + wr * (pv[x + 1] - pv[x]) +
-                  wu * (pvu[x] - pv[x]) + wd * (pvd[x] - pv[x]);
-          i1[x] = 1.0f / (i1[x] + s + 1e-9f);
-          i2[x] = 1.0f / (i2[x] + s + 1e-9f);
-        }
+        CoefficientRow(w, wx_.row(y), wy_.row(y), wy_.row(y - 1), u.row(y), u.row(y - 1),
+                       u.row(y + 1), v.row(y), v.row(y - 1), v.row(y + 1), r1_.row(y),
+                       r2_.row(y), inv1_.row(y), inv2_.row(y));
       }
     });
   }
 
-  // One half-sweep of red-black SOR over the pixels with (x + y) % 2 == colour. Every pixel of
-  // a row is computed (contiguous, vectorisable) and only that colour is kept; its neighbours
-  // all have the other colour, which this half-sweep leaves untouched.
+  // One half-sweep of red-black SOR over the pixels with (x + y) % 2 == colour.
   void Sor(int colour) {
     const int w = du_.width(), h = du_.height();
     const float omega = float(o_.omega);
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
-        const int parity = (y + colour) & 1;
-        const float *pwx = wx_.row(y), *pwy = wy_.row(y), *pwyu = wy_.row(y - 1);
-        const float *r1 = r1_.row(y), *r2 = r2_.row(y), *a12 = a12_.row(y);
-        const float *i1 = inv1_.row(y), *i2 = inv2_.row(y);
-        float* pdu = du_.row(y);
-        float* pdv = dv_.row(y);
-        const float *pduu = du_.row(y - 1), *pdud = du_.row(y + 1);
-        const float *pdvu = dv_.row(y - 1), *pdvd = dv_.row(y + 1);
-#pragma GCC ivdep
-        for (int x = 0; x < w; ++x) {
-          const float wl = pwx[x - 1], wr = pwx[x], wu = pwyu[x], wd = pwy[x];
-          const float nu = r1[x] + wl * pdu[x - 1] + wr * pdu[x + 1] + wu * pduu[x] + wd * pdud[x];
-          const float nv = r2[x] + wl * pdv[x - 1] + wr * pdv[x + 1] + wu * pdvu[x] + wd * pdvd[x];
-          const float du_old = pdu[x], dv_old = pdv[x];
-          const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
-          const float dv_new = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
-          const bool keep = ((x + parity) & 1) != 0;
-          pdu[x] = keep ? du_old : du_new;
-          pdv[x] = keep ? dv_old : dv_new;
-        }
+        SorRow(w, (y + colour) & 1, omega, wx_.row(y), wy_.row(y), wy_.row(y - 1), r1_.row(y),
+               r2_.row(y), a12_.row(y), inv1_.row(y), inv2_.row(y), du_.row(y), du_.row(y - 1),
+               du_.row(y + 1), dv_.row(y), dv_.row(y - 1), dv_.row(y + 1));
       }
     });
   }
@@ -336,6 +402,8 @@ class BroxSolver {
   const int channels_;
   Plane du_, dv_, wx_, wy_, r1_, r2_, a12_, inv1_, inv2_;
   Plane j_[12];
+  // Scratch images of BuildTensors, kept to avoid re-allocating (and page-faulting) every warp.
+  cv::Mat warped_[3], inside_, ix_, iy_, ixx_, ixy_, iyy_, median_;
 };
 
 cv::Mat Smooth(const cv::Mat& image, double sigma) {
@@ -393,8 +461,10 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     cv::resize(Smooth(levels[l - 1].b, sigma_down), levels[l].b, sizes[l], 0, 0, cv::INTER_LINEAR);
   }
 
-  BroxSolver solver(options, a.channels());
+  BroxSolver solver(options, a.channels(), a.size());
   Plane u, v;
+  u.Reserve(width, height);
+  v.Reserve(width, height);
   cv::Mat u_prev, v_prev;
   for (int l = int(sizes.size()) - 1; l >= 0; --l) {
     Level& level = levels[l];
