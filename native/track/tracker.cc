@@ -351,7 +351,26 @@ class Tracker {
     pairs_ = MatchingPairs(cameras_, options.matching);
     std::ostringstream capture_key;
     capture_key << fs::weakly_canonical(capture.root).string() << ':' << capture.frame_count;
-    for (const Camera& camera : cameras_) capture_key << ',' << camera.name;
+    // File times and sizes, so a re-rendered or edited capture does not reuse a stale cache.
+    auto stamp = [&](const fs::path& path) {
+      std::error_code error;
+      const auto time = fs::last_write_time(path, error);
+      const auto size = fs::file_size(path, error);
+      capture_key << ',' << (error ? 0 : time.time_since_epoch().count()) << '/'
+                  << (error ? 0 : size);
+    };
+    stamp(capture.root / "calibration.json");
+    for (const CameraSource& source : capture.cameras) {
+      capture_key << ',' << source.name;
+      if (source.kind == FrameSourceKind::kVideo) {
+        stamp(source.video);
+      } else if (!source.frames.empty()) {
+        stamp(source.frames.front());
+        stamp(source.frames.back());
+      }
+      if (source.background) stamp(*source.background);
+      if (!source.masks.empty()) stamp(source.masks.front());
+    }
     cache_ = std::make_unique<TrackCache>(run.cache_dir, capture_key.str(),
                                           SilhouetteKey(options.silhouettes),
                                           FeatureKey(options.features),

@@ -1,0 +1,103 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "feature/sift.h"
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+cv::Mat Graffiti(const char* name) {
+  const auto path = testing::SourceDir() / "tests" / "data" / "graffiti" / name;
+  cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
+  EXPECT_FALSE(image.empty()) << path;
+  return image;
+}
+
+TEST(FeatureOptions, DefaultsPassAndBadValuesAreNamed) {
+  std::string error;
+  EXPECT_TRUE(FeatureOptions{}.Check(&error)) << error;
+  FeatureOptions bad;
+  bad.contrast_threshold = 0;
+  EXPECT_FALSE(bad.Check(&error));
+  EXPECT_NE(error.find("contrast_threshold"), std::string::npos) << error;
+  bad = {};
+  bad.max_features = -1;
+  EXPECT_FALSE(bad.Check(&error));
+  EXPECT_NE(error.find("max_features"), std::string::npos) << error;
+  EXPECT_THROW(DetectFeatures(Graffiti("graf1.png"), cv::Mat(), bad), std::invalid_argument);
+}
+
+TEST(DetectFeatures, KeepsOnlyKeypointsInsideTheDilatedMaskAndAtMostMaxFeatures) {
+  const cv::Mat image = Graffiti("graf1.png");
+  cv::Mat mask = cv::Mat::zeros(image.size(), CV_8U);
+  const cv::Rect box(200, 150, 300, 250);
+  mask(box).setTo(255);
+  FeatureOptions options;
+  options.mask_dilation_px = 4;
+  const Features features = DetectFeatures(image, mask, options);
+  ASSERT_GT(features.size(), 200);
+  EXPECT_EQ(features.descriptors.rows, features.size());
+  EXPECT_EQ(features.descriptors.cols, 128);
+  for (const Eigen::Vector2f& p : features.points) {
+    EXPECT_GE(p.x(), box.x - 4.5f);
+    EXPECT_LE(p.x(), box.br().x - 1 + 4.5f);
+    EXPECT_GE(p.y(), box.y - 4.5f);
+    EXPECT_LE(p.y(), box.br().y - 1 + 4.5f);
+  }
+  // Without a mask the image has many more; max_features keeps the strongest.
+  const Features all = DetectFeatures(image, cv::Mat(), FeatureOptions{});
+  EXPECT_GT(all.size(), features.size() * 2);
+  options = {};
+  options.max_features = 100;
+  EXPECT_EQ(DetectFeatures(image, cv::Mat(), options).size(), 100);
+}
+
+TEST(DetectFeatures, AnEmptySilhouetteGivesNoFeatures) {
+  const cv::Mat image = Graffiti("graf1.png");
+  const Features features =
+      DetectFeatures(image, cv::Mat::zeros(image.size(), CV_8U), FeatureOptions{});
+  EXPECT_EQ(features.size(), 0);
+  EXPECT_EQ(features.descriptors.cols, 128);
+}
+
+TEST(DetectFeatures, KeypointsFollowAnIntegerShiftOfTheImage) {
+  // SIFT positions are in the image's pixel convention: shifting the image by (12, 7) pixels
+  // shifts the keypoints by the same amount (sub-pixel agreement).
+  const cv::Mat image = Graffiti("graf1.png");
+  const cv::Rect crop_a(40, 40, 500, 400), crop_b(28, 33, 500, 400);  // b = a moved by (12, 7)
+  const Features a = DetectFeatures(image(crop_a).clone(), cv::Mat(), FeatureOptions{});
+  const Features b = DetectFeatures(image(crop_b).clone(), cv::Mat(), FeatureOptions{});
+  int close = 0, compared = 0;
+  for (const Eigen::Vector2f& p : a.points) {
+    if (p.x() < 30 || p.y() < 30 || p.x() > 470 || p.y() > 370) continue;
+    ++compared;
+    const Eigen::Vector2f expected = p + Eigen::Vector2f(12, 7);
+    float best = INFINITY;
+    for (const Eigen::Vector2f& q : b.points) best = std::min(best, (q - expected).norm());
+    if (best < 0.3f) ++close;
+  }
+  ASSERT_GT(compared, 300);
+  EXPECT_GT(close, 0.8 * compared);
+}
+
+TEST(Features, WriteThenReadGivesTheSameKeypoints) {
+  const Features features = DetectFeatures(Graffiti("graf3.png"), cv::Mat(), {.max_features = 50});
+  const auto path = testing::ScratchDir("features") / "f.bin";
+  WriteFeatures(path.string(), features);
+  const Features back = ReadFeatures(path.string());
+  ASSERT_EQ(back.size(), features.size());
+  for (int i = 0; i < features.size(); ++i) {
+    EXPECT_EQ(back.points[i], features.points[i]);
+    EXPECT_EQ(back.sizes[i], features.sizes[i]);
+  }
+  EXPECT_EQ(cv::norm(back.descriptors, features.descriptors, cv::NORM_INF), 0.0);
+  testing::WriteText(path, "garbage");
+  EXPECT_THROW(ReadFeatures(path.string()), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace meshcap
