@@ -1,0 +1,258 @@
+#include "io/calibration_import.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <cstring>
+#include <sstream>
+
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path Data() { return testing::SourceDir() / "tests" / "data" / "calibration"; }
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+void ExpectMatrix(const Eigen::Matrix3d& actual, const Eigen::Matrix3d& expected,
+                  double tolerance = 0) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(actual(r, c), expected(r, c), tolerance) << "(" << r << ", " << c << ")";
+}
+
+TEST(TomlSubset, ParsesTablesValuesArraysAndComments) {
+  const auto tables = ParseToml(
+      "top = 1\n[a]\nx = -1.5e2 # comment\ns = \"q\\\"x\" \nt = 'lit\\n'\nb = true\n"
+      "m = [[1, 2,],\n  [3, 4]]\n[\"b c\".d]\nk = 1_000\n",
+      "t.toml");
+  ASSERT_EQ(tables.size(), 3u);
+  EXPECT_EQ(tables[0].name, "");
+  EXPECT_EQ(tables[1].name, "a");
+  EXPECT_EQ(std::get<double>(tables[1].Find("x")->value), -150.0);
+  EXPECT_EQ(std::get<std::string>(tables[1].Find("s")->value), "q\"x");
+  EXPECT_EQ(std::get<std::string>(tables[1].Find("t")->value), "lit\\n");
+  EXPECT_TRUE(std::get<bool>(tables[1].Find("b")->value));
+  const auto& m = std::get<TomlValue::Array>(tables[1].Find("m")->value);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(std::get<double>(std::get<TomlValue::Array>(m[1].value)[0].value), 3.0);
+  EXPECT_EQ(tables[2].name, "b c.d");
+  EXPECT_EQ(std::get<double>(tables[2].Find("k")->value), 1000.0);
+}
+
+TEST(TomlSubset, SyntaxErrorsNameFileAndLine) {
+  EXPECT_NE(ErrorOf([] { ParseToml("[a]\nx = [1, 2\ny = 3\n", "f.toml"); })
+                .find("f.toml:3: expected ',' or ']' in an array"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseToml("[a]\nx = 1\nx = 2\n", "f.toml"); })
+                .find("f.toml:3: duplicate key 'x' in [a]"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseToml("x = \"open\n", "f.toml"); }).find("f.toml:1: unterminated"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseToml("x = nope\n", "f.toml"); })
+                .find("f.toml:1: expected a value, got 'nope'"),
+            std::string::npos);
+}
+
+TEST(CalibrationImport, Pose2SimTomlGivesTheKnownCameras) {
+  const Calibration calibration = ReadCalibrationToml(Data() / "pose2sim.toml", {.fps = 50});
+  EXPECT_EQ(calibration.fps, 50);
+  ASSERT_EQ(calibration.cameras.size(), 2u);
+  const Camera& a = calibration.cameras[0];
+  EXPECT_EQ(a.name, "cam_01");
+  EXPECT_EQ(a.width, 1920);
+  EXPECT_EQ(a.height, 1080);
+  Eigen::Matrix3d K;
+  K << 1500, 0, 959.5, 0, 1510, 539.5, 0, 0, 1;
+  ExpectMatrix(a.K, K);
+  EXPECT_EQ(a.dist[0], -0.05);
+  EXPECT_EQ(a.dist[1], 0.01);
+  EXPECT_EQ(a.dist[2], 0.001);
+  EXPECT_EQ(a.dist[3], -0.002);
+  EXPECT_EQ(a.dist[4], 0.0);
+  Eigen::Matrix3d R;  // 90 degrees about z
+  R << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  ExpectMatrix(a.R, R, 1e-15);
+  EXPECT_EQ(a.t, Eigen::Vector3d(0.1, -0.2, 3.5));
+  const Camera& b = calibration.cameras[1];
+  EXPECT_EQ(b.name, "cam_02");
+  EXPECT_EQ(b.width, 1280);
+  EXPECT_EQ(b.K(0, 2), 639.5);
+  ExpectMatrix(b.R, Eigen::Matrix3d::Identity());
+  EXPECT_EQ(b.t, Eigen::Vector3d(0, 0, 4));
+}
+
+TEST(CalibrationImport, TranslationScaleConvertsUnits) {
+  const Calibration calibration =
+      ReadCalibrationToml(Data() / "pose2sim.toml", {.translation_scale = 0.001});
+  EXPECT_NEAR(calibration.cameras[1].t.z(), 0.004, 1e-15);
+}
+
+TEST(CalibrationImport, EasyMocapGivesTheKnownCameras) {
+  const fs::path dir = Data() / "easymocap";
+  const Calibration calibration = ReadCalibrationEasyMocap(dir / "intri.yml", dir / "extri.yml");
+  ASSERT_EQ(calibration.cameras.size(), 2u);
+  const Camera& a = calibration.cameras[0];
+  EXPECT_EQ(a.name, "01");
+  EXPECT_EQ(a.width, 1002);  // W_01
+  EXPECT_EQ(a.height, 1004); // H_01
+  Eigen::Matrix3d K;
+  K << 1200, 0, 501.5, 0, 1201, 502.5, 0, 0, 1;
+  ExpectMatrix(a.K, K);
+  EXPECT_EQ(a.dist[0], -0.1);
+  EXPECT_EQ(a.dist[4], 0.003);
+  Eigen::Matrix3d R;  // Rot_01 wins over R_01 (they agree: 90 degrees about x)
+  R << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  ExpectMatrix(a.R, R);
+  EXPECT_EQ(a.t, Eigen::Vector3d(0.5, 1.0, 2.5));
+  const Camera& b = calibration.cameras[1];
+  EXPECT_EQ(b.width, 640);  // from images/02/000000.jpg
+  EXPECT_EQ(b.height, 480);
+  Eigen::Matrix3d half_turn;  // R_02: Rodrigues pi about y
+  half_turn << -1, 0, 0, 0, 1, 0, 0, 0, -1;
+  ExpectMatrix(b.R, half_turn, 1e-12);
+  EXPECT_EQ(b.t, Eigen::Vector3d(0, 0, 5));
+}
+
+TEST(CalibrationImport, AnyDispatchesOnExtensionAndFolder) {
+  EXPECT_EQ(ReadCalibrationAny(Data() / "pose2sim.toml").cameras.size(), 2u);
+  EXPECT_EQ(ReadCalibrationAny(Data() / "easymocap").cameras[0].name, "01");
+  EXPECT_EQ(ReadCalibrationAny(Data() / "easymocap" / "extri.yml").cameras[1].name, "02");
+  // calibration.json round trip through the converter's writer.
+  const fs::path dir = testing::ScratchDir("import_any");
+  WriteCalibrationJson(ReadCalibrationAny(Data() / "pose2sim.toml"), dir / "calibration.json");
+  const Calibration json = ReadCalibrationAny(dir);
+  ASSERT_EQ(json.cameras.size(), 2u);
+  EXPECT_EQ(json.cameras[0].K(1, 1), 1510);
+  EXPECT_NE(ErrorOf([&] { ReadCalibrationAny(dir / "calib.xyz"); }).find("no such file"),
+            std::string::npos);
+  testing::WriteText(dir / "calib.xyz", "?");
+  EXPECT_NE(ErrorOf([&] { ReadCalibrationAny(dir / "calib.xyz"); })
+                .find("calib.xyz: unknown calibration format"),
+            std::string::npos);
+}
+
+// Each bad Pose2Sim file: (what is changed, the expected message part).
+struct BadToml {
+  const char* name;
+  const char* from;
+  const char* to;
+  const char* message;
+};
+
+class BadTomlFile : public ::testing::TestWithParam<BadToml> {};
+
+TEST_P(BadTomlFile, NamesFileCameraAndField) {
+  std::string text = ReadText(Data() / "pose2sim.toml");
+  const BadToml& bad = GetParam();
+  const size_t at = text.find(bad.from);
+  ASSERT_NE(at, std::string::npos) << bad.from;
+  text.replace(at, std::strlen(bad.from), bad.to);
+  const std::string message = ErrorOf([&] { ParseCalibrationToml(text, "bad.toml"); });
+  EXPECT_NE(message.find(bad.message), std::string::npos) << message;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Table, BadTomlFile,
+    ::testing::Values(
+        BadToml{"no_translation", "translation = [ 0.1, -0.2, 3.5]\n", "",
+                "bad.toml: camera 'cam_01': missing field 'translation'"},
+        BadToml{"matrix_2_rows", "[ 0.0, 1510.0, 539.5], [ 0.0, 0.0, 1.0]]",
+                "[ 0.0, 1510.0, 539.5]]",
+                "bad.toml: camera 'cam_01': field 'matrix': expected a 3x3 array"},
+        BadToml{"matrix_short_row", "[ 0.0, 1510.0, 539.5]", "[ 0.0, 1510.0]",
+                "bad.toml: camera 'cam_01': field 'matrix' row 1: expected an array of 3"},
+        BadToml{"size_fraction", "size = [ 1920.0, 1080.0]", "size = [ 1920.5, 1080.0]",
+                "bad.toml: camera 'cam_01': field 'size': expected [width, height]"},
+        BadToml{"rotation_string", "rotation = [ 0.0, 0.0, 1.5707963267948966]",
+                "rotation = [ 0.0, \"x\", 1.0]",
+                "bad.toml: camera 'cam_01': field 'rotation'[1]: expected a number"},
+        BadToml{"too_many_distortions", "distortions = [ -0.05, 0.01, 0.001, -0.002]",
+                "distortions = [ 1, 2, 3, 4, 5, 6]",
+                "bad.toml: camera 'cam_01': field 'distortions': expected an array of 0 to 5"},
+        BadToml{"negative_focal", "[ 1500.0, 0.0, 959.5]", "[ -1500.0, 0.0, 959.5]",
+                "bad.toml: camera 'cam_01': field 'K': focal lengths"},
+        BadToml{"fisheye", "fisheye = false\n\n[cam_02]", "fisheye = true\n\n[cam_02]",
+                "bad.toml: camera 'cam_01': field 'fisheye'"},
+        BadToml{"duplicate_name", "name = \"cam_02\"", "name = \"cam_01\"",
+                "bad.toml: camera 'cam_01': duplicate camera name"},
+        BadToml{"syntax", "error = 0.0", "error = 0.0 0.1", "bad.toml:26: unexpected '0'"}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST(CalibrationImport, TomlWithoutCamerasIsRejected) {
+  EXPECT_NE(ErrorOf([] { ParseCalibrationToml("[metadata]\nerror = 0\n", "m.toml"); })
+                .find("m.toml: no camera tables"),
+            std::string::npos);
+}
+
+// Copies the EasyMocap pair to a scratch folder, replacing `from` with `to` in one of them.
+fs::path EasyMocapWith(const std::string& name, const std::string& file, const std::string& from,
+                       const std::string& to) {
+  const fs::path dir = testing::ScratchDir(name);
+  for (const char* f : {"intri.yml", "extri.yml"}) {
+    std::string text = ReadText(Data() / "easymocap" / f);
+    if (file == f) {
+      const size_t at = text.find(from);
+      EXPECT_NE(at, std::string::npos) << from;
+      if (at != std::string::npos) text.replace(at, from.size(), to);
+    }
+    testing::WriteText(dir / f, text);
+  }
+  return dir;
+}
+
+TEST(CalibrationImport, BadEasyMocapFilesNameFileCameraAndField) {
+  // The scratch copies have no images/ folder: camera 02's size comes from the options.
+  auto error = [](const fs::path& dir,
+                  CalibrationImportOptions options = {.width = 640, .height = 480}) {
+    return ErrorOf([&] { ReadCalibrationAny(dir, options); });
+  };
+  fs::path dir = EasyMocapWith("emc_no_t", "extri.yml", "T_02:", "X_02:");
+  EXPECT_NE(error(dir).find("extri.yml: camera '02': missing field 'T_02'"), std::string::npos)
+      << error(dir);
+  dir = EasyMocapWith("emc_k_shape", "intri.yml", "K_02: !!opencv-matrix\n   rows: 3\n   cols: 3",
+                      "K_02: !!opencv-matrix\n   rows: 1\n   cols: 9");
+  EXPECT_NE(error(dir).find("intri.yml: camera '02': field 'K_02': expected 3x3, got 1x9"),
+            std::string::npos)
+      << error(dir);
+  // No stored size and no images: the message says how to give it; --size fixes it.
+  dir = EasyMocapWith("emc_no_size", "intri.yml", "H_01: 1004\nW_01: 1002\n", "");
+  EXPECT_NE(error(dir, {}).find("intri.yml: camera '01': no image size"), std::string::npos)
+      << error(dir, {});
+  EXPECT_EQ(ReadCalibrationAny(dir, {.width = 1004, .height = 1004}).cameras[0].width, 1004);
+  dir = EasyMocapWith("emc_names", "extri.yml", "   - \"02\"\n", "");
+  EXPECT_NE(error(dir, {.width = 1, .height = 1})
+                .find("extri.yml: camera '02' is in"),
+            std::string::npos)
+      << error(dir);
+  dir = EasyMocapWith("emc_rot", "extri.yml", "data: [ 1.0, 0.0, 0.0, 0.0, 0.0, -1.0,",
+                      "data: [ 2.0, 0.0, 0.0, 0.0, 0.0, -1.0,");
+  EXPECT_NE(error(dir).find("camera '01': field 'R': not a rotation matrix"), std::string::npos)
+      << error(dir);
+  dir = testing::ScratchDir("emc_garbage");
+  testing::WriteText(dir / "intri.yml", "%YAML:1.0\n---\nnames: [ : : \n");
+  testing::WriteText(dir / "extri.yml", "%YAML:1.0\n---\n");
+  EXPECT_NE(error(dir).find("intri.yml: not a readable OpenCV YAML/XML file"), std::string::npos)
+      << error(dir);
+}
+
+}  // namespace
+}  // namespace meshcap
