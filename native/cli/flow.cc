@@ -29,7 +29,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // --set NAME=VALUE: any numeric FlowOptions field by its C++ name.
-void SetFlowOption(FlowOptions& o, const std::string& assignment) {
+void ApplySetting(FlowOptions& o, const std::string& assignment) {
   const size_t eq = assignment.find('=');
   if (eq == std::string::npos) ThrowInvalid("--set '", assignment, "': expected NAME=VALUE");
   const std::string name = assignment.substr(0, eq);
@@ -42,40 +42,13 @@ void SetFlowOption(FlowOptions& o, const std::string& assignment) {
   } catch (const std::exception&) {
     ThrowInvalid("--set ", name, ": '", text, "' is not a number");
   }
-  std::map<std::string, double*> reals = {
-      {"alpha", &o.alpha},           {"gamma", &o.gamma},
-      {"eta", &o.eta},               {"omega", &o.omega},
-      {"epsilon", &o.epsilon},       {"sigma", &o.sigma},
-      {"zeta", &o.zeta},             {"edge_kappa", &o.edge_kappa},
-      {"dis_refinement_alpha", &o.dis_refinement_alpha},
-      {"dis_refinement_delta", &o.dis_refinement_delta},
-      {"dis_refinement_gamma", &o.dis_refinement_gamma}};
-  std::map<std::string, int*> ints = {
-      {"min_size", &o.min_size},
-      {"outer_iterations", &o.outer_iterations},
-      {"inner_iterations", &o.inner_iterations},
-      {"sor_iterations", &o.sor_iterations},
-      {"median_size", &o.median_size},
-      {"dis_preset", &o.dis_preset},
-      {"dis_finest_scale", &o.dis_finest_scale},
-      {"dis_patch_size", &o.dis_patch_size},
-      {"dis_patch_stride", &o.dis_patch_stride},
-      {"dis_gradient_iterations", &o.dis_gradient_iterations},
-      {"dis_refinement_iterations", &o.dis_refinement_iterations}};
-  if (auto it = reals.find(name); it != reals.end()) {
-    *it->second = value;
-  } else if (auto jt = ints.find(name); jt != ints.end()) {
-    if (value != std::floor(value)) ThrowInvalid("--set ", name, ": expected an integer");
-    *jt->second = int(value);
-  } else {
-    ThrowInvalid("--set: FlowOptions has no numeric field '", name, "'");
-  }
+  SetFlowOption(&o, name, value);
 }
 
 FlowOptions MakeOptions(const std::string& backend, const std::vector<std::string>& sets) {
   FlowOptions options;
   options.backend = ParseFlowBackend(backend);
-  for (const std::string& s : sets) SetFlowOption(options, s);
+  for (const std::string& s : sets) ApplySetting(options, s);
   std::string error;
   if (!options.Check(&error)) ThrowInvalid(error);
   return options;

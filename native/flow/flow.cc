@@ -76,6 +76,49 @@ FlowBackend ParseFlowBackend(const std::string& name) {
   ThrowInvalid("flow backend '", name, "' is not one of: brox, fast");
 }
 
+void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
+  const std::pair<const char*, double*> reals[] = {
+      {"alpha", &o->alpha},
+      {"gamma", &o->gamma},
+      {"eta", &o->eta},
+      {"omega", &o->omega},
+      {"epsilon", &o->epsilon},
+      {"sigma", &o->sigma},
+      {"zeta", &o->zeta},
+      {"edge_kappa", &o->edge_kappa},
+      {"dis_refinement_alpha", &o->dis_refinement_alpha},
+      {"dis_refinement_delta", &o->dis_refinement_delta},
+      {"dis_refinement_gamma", &o->dis_refinement_gamma}};
+  const std::pair<const char*, int*> ints[] = {
+      {"min_size", &o->min_size},
+      {"outer_iterations", &o->outer_iterations},
+      {"inner_iterations", &o->inner_iterations},
+      {"sor_iterations", &o->sor_iterations},
+      {"median_size", &o->median_size},
+      {"dis_preset", &o->dis_preset},
+      {"dis_finest_scale", &o->dis_finest_scale},
+      {"dis_patch_size", &o->dis_patch_size},
+      {"dis_patch_stride", &o->dis_patch_stride},
+      {"dis_gradient_iterations", &o->dis_gradient_iterations},
+      {"dis_refinement_iterations", &o->dis_refinement_iterations}};
+  for (const auto& [field, target] : reals) {
+    if (name == field) {
+      *target = value;
+      return;
+    }
+  }
+  for (const auto& [field, target] : ints) {
+    if (name == field) {
+      if (!(std::fabs(value) < 1e9) || value != std::floor(value)) {
+        ThrowInvalid("FlowOptions.", name, " must be an integer (got ", value, ")");
+      }
+      *target = int(value);
+      return;
+    }
+  }
+  ThrowInvalid("FlowOptions has no numeric field '", name, "'");
+}
+
 bool FlowOptions::Check(std::string* error) const {
   for (const auto& [value, field] :
        {std::pair{alpha, "alpha"}, {gamma, "gamma"}, {eta, "eta"}, {omega, "omega"},

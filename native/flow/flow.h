@@ -82,6 +82,12 @@ struct FlowOptions {
   bool Check(std::string* error) const;
 };
 
+// Sets a numeric field of FlowOptions by its C++ name ("alpha", "outer_iterations", ...), as the
+// CLI's --set and the Python keyword arguments do. Throws std::invalid_argument naming the field
+// when there is no such field or an integer field gets a fractional value (no range check here:
+// that is Check's job).
+void SetFlowOption(FlowOptions* options, const std::string& name, double value);
+
 // a, b: same size, non-empty, CV_8UC1 / CV_8UC3 or CV_32FC1 / CV_32FC3 (floats in 0..255).
 // Colour images use all channels in the kBrox data term (kFast works on grey).
 // Returns the H x W CV_32FC2 flow u from a to b, a(x) ~ b(x + u(x)).

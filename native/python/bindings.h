@@ -9,6 +9,7 @@ void BindUtil(pybind11::module_& m);
 void BindCamera(pybind11::module_& m);
 void BindIo(pybind11::module_& m);
 void BindFlow(pybind11::module_& m);
+void BindFlow(pybind11::module_& m);
 void BindTrack(pybind11::module_& m);
 
 }  // namespace meshcap::python

@@ -7,5 +7,6 @@ PYBIND11_MODULE(_core, m) {
   meshcap::python::BindCamera(m);
   meshcap::python::BindIo(m);
   meshcap::python::BindFlow(m);
+  meshcap::python::BindFlow(m);
   meshcap::python::BindTrack(m);
 }
