@@ -159,6 +159,8 @@ class SilhouetteExtractor {
   // Warnings so far (empty silhouettes), in the order they occurred.
   std::vector<std::string> warnings() const;
   const SilhouetteOptions& options() const { return options_; }
+  const Capture& capture() const { return capture_; }
+  FrameReader& reader() { return reader_; }
 
  private:
   struct PerCamera {

@@ -1,0 +1,456 @@
+#include "silhouette/visual_hull.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+#include <unordered_map>
+
+#include "silhouette/silhouette.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+bool VisualHullOptions::Check(std::string* error) const {
+  auto fail = [&](const char* message) {
+    if (error) *error = std::string("VisualHullOptions.") + message;
+    return false;
+  };
+  if (!(voxel_size > 0 && std::isfinite(voxel_size))) return fail("voxel_size must be positive");
+  if (has_bounds && !(bounds_min.array() < bounds_max.array()).all())
+    return fail("bounds_min must be below bounds_max on every axis");
+  if (coarse_resolution < 4 || coarse_resolution > 1024)
+    return fail("coarse_resolution must be in [4, 1024]");
+  if (block_size < 1 || block_size > 64) return fail("block_size must be in [1, 64]");
+  if (!(footprint >= 0 && footprint <= 1)) return fail("footprint must be in [0, 1]");
+  if (!(pixel_slack >= 0 && pixel_slack <= 100)) return fail("pixel_slack must be in [0, 100]");
+  if (min_views < 1) return fail("min_views must be >= 1");
+  if (max_voxels < 1) return fail("max_voxels must be positive");
+  if (surface_smoothing < 0 || surface_smoothing > 10)
+    return fail("surface_smoothing must be in [0, 10]");
+  return true;
+}
+
+bool VisualHull::Contains(const Eigen::Vector3d& point) const {
+  if (voxel_size <= 0) return false;
+  const Eigen::Vector3d g = (point - origin) / voxel_size;
+  return Occupied(static_cast<int>(std::floor(g.x() + 0.5)),
+                  static_cast<int>(std::floor(g.y() + 0.5)),
+                  static_cast<int>(std::floor(g.z() + 0.5)));
+}
+
+namespace {
+
+// One camera's silhouette, prepared for sphere-vs-silhouette tests.
+struct View {
+  const Camera* camera;
+  cv::Mat dist_out;  // CV_32F pixels to the nearest subject pixel (0 on the subject)
+  cv::Mat dist_in;   // CV_32F pixels to the nearest background pixel (0 off the subject)
+  double focal;      // max(fx, fy) * 1.05 (distortion margin), for projected radii
+};
+
+enum class Test { kOutside, kInside, kPartial, kAbstain };
+
+// Classifies a world sphere (centre, radius in metres) against one view, with a radius scale
+// for the silhouette test and the pixel slack.
+Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
+              double test_scale, const VisualHullOptions& options) {
+  const Camera& camera = *view.camera;
+  const Eigen::Vector3d in_camera = camera.PointInCamera(centre);
+  Eigen::Vector2d pixel;
+  if (in_camera.z() <= radius || !camera.Project(centre, &pixel))
+    return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
+  const double rho = view.focal * radius / (in_camera.z() - radius);
+  const double test = rho * test_scale + options.pixel_slack;
+  const int w = camera.width, h = camera.height;
+  const double cx = std::clamp(pixel.x(), 0.0, w - 1.0), cy = std::clamp(pixel.y(), 0.0, h - 1.0);
+  const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
+  const int x = static_cast<int>(std::lround(cx)), y = static_cast<int>(std::lround(cy));
+  if (off_image > 0.5 + test) {
+    return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
+  }
+  // Lower bound of the distance from the projected sphere's centre to the subject.
+  const double to_subject = view.dist_out.at<float>(y, x) - off_image;
+  if (to_subject > test) return Test::kOutside;
+  if (off_image == 0 && view.dist_in.at<float>(y, x) >= rho + options.pixel_slack + 1.0)
+    return Test::kInside;
+  return Test::kPartial;
+}
+
+// Decision for a sphere over all views: kOutside when any view carves it (or too few see it),
+// kInside when every view has it fully inside, else kPartial.
+Test ClassifyAll(const std::vector<View>& views, const Eigen::Vector3d& centre, double radius,
+                 double test_scale, const VisualHullOptions& options) {
+  bool all_inside = true;
+  int voting = 0;
+  for (const View& view : views) {
+    const Test t = Classify(view, centre, radius, test_scale, options);
+    if (t == Test::kOutside) return Test::kOutside;
+    if (t == Test::kAbstain) continue;
+    ++voting;
+    all_inside &= t == Test::kInside;
+  }
+  const int needed = options.outside_image_carves ? static_cast<int>(views.size())
+                                                  : std::min<int>(options.min_views, views.size());
+  if (voting < needed) return Test::kOutside;
+  return all_inside ? Test::kInside : Test::kPartial;
+}
+
+std::vector<View> MakeViews(const std::vector<Camera>& cameras,
+                            const std::vector<cv::Mat>& silhouettes) {
+  if (cameras.empty()) ThrowInvalid("visual hull: no cameras");
+  if (cameras.size() != silhouettes.size())
+    ThrowInvalid("visual hull: ", cameras.size(), " cameras but ", silhouettes.size(),
+                 " silhouettes");
+  std::vector<View> views;
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    const Camera& camera = cameras[i];
+    const cv::Mat& mask = silhouettes[i];
+    if (mask.empty() || mask.type() != CV_8U)
+      ThrowInvalid("visual hull: camera '", camera.name, "': silhouette must be CV_8U");
+    if (mask.cols != camera.width || mask.rows != camera.height)
+      ThrowInvalid("visual hull: camera '", camera.name, "': silhouette is ", mask.cols, "x",
+                   mask.rows, " but the camera is ", camera.width, "x", camera.height);
+    View view;
+    view.camera = &camera;
+    const cv::Mat subject = mask != 0;
+    cv::distanceTransform(~subject, view.dist_out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    // Outside the image counts as background for the inside test: pad with a zero border.
+    cv::Mat padded;
+    cv::copyMakeBorder(subject, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::Mat dist_in;
+    cv::distanceTransform(padded, dist_in, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    view.dist_in = dist_in(cv::Rect(1, 1, mask.cols, mask.rows)).clone();
+    view.focal = std::max(camera.K(0, 0), camera.K(1, 1)) * 1.05;
+    views.push_back(std::move(view));
+  }
+  return views;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Marching cubes tables, generated from the cube's geometry (no hand-typed table): for each of
+// the 256 corner configurations, the isosurface's polygons are the loops formed by the segments
+// each face contributes; a face with two diagonal inside corners separates them.
+
+struct CubeTables {
+  std::array<std::array<int, 2>, 12> edge_corners;
+  std::array<std::vector<std::array<int, 3>>, 256> triangles;  // cube edge ids
+};
+
+Eigen::Vector3d CornerOffset(int c) { return Eigen::Vector3d(c & 1, (c >> 1) & 1, (c >> 2) & 1); }
+
+CubeTables BuildCubeTables() {
+  CubeTables tables;
+  std::map<std::pair<int, int>, int> edge_of;
+  int e = 0;
+  for (int axis = 0; axis < 3; ++axis)
+    for (int c = 0; c < 8; ++c)
+      if (!(c & (1 << axis))) {
+        tables.edge_corners[e] = {c, c | (1 << axis)};
+        edge_of[{c, c | (1 << axis)}] = e;
+        ++e;
+      }
+  auto edge = [&](int a, int b) { return edge_of.at({std::min(a, b), std::max(a, b)}); };
+
+  for (int config = 0; config < 256; ++config) {
+    auto inside = [&](int c) { return (config >> c) & 1; };
+    std::vector<std::vector<int>> neighbours(12);
+    for (int axis = 0; axis < 3; ++axis) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      for (int side = 0; side < 2; ++side) {
+        const int q[4] = {side << axis, (side << axis) | (1 << u),
+                          (side << axis) | (1 << u) | (1 << v), (side << axis) | (1 << v)};
+        int edges[4], crossing[4], n = 0;
+        for (int i = 0; i < 4; ++i) {
+          edges[i] = edge(q[i], q[(i + 1) % 4]);
+          if (inside(q[i]) != inside(q[(i + 1) % 4])) crossing[n++] = i;
+        }
+        auto link = [&](int a, int b) {
+          neighbours[a].push_back(b);
+          neighbours[b].push_back(a);
+        };
+        if (n == 2) link(edges[crossing[0]], edges[crossing[1]]);
+        if (n == 4)
+          for (int i = 0; i < 4; ++i)
+            if (inside(q[i])) link(edges[(i + 3) % 4], edges[i]);
+      }
+    }
+    std::vector<bool> used(12, false);
+    for (int start = 0; start < 12; ++start) {
+      if (used[start] || neighbours[start].empty()) continue;
+      std::vector<int> loop{start};
+      used[start] = true;
+      int previous = start, current = neighbours[start][0];
+      while (current != start) {
+        loop.push_back(current);
+        used[current] = true;
+        const int next = neighbours[current][0] == previous ? neighbours[current][1]
+                                                             : neighbours[current][0];
+        previous = current;
+        current = next;
+      }
+      // Orient: the polygon's normal must point from the inside corners to the outside ones.
+      Eigen::Vector3d normal = Eigen::Vector3d::Zero(), outward = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < loop.size(); ++i) {
+        const auto& a = tables.edge_corners[loop[i]];
+        const auto& b = tables.edge_corners[loop[(i + 1) % loop.size()]];
+        const Eigen::Vector3d pa = 0.5 * (CornerOffset(a[0]) + CornerOffset(a[1]));
+        const Eigen::Vector3d pb = 0.5 * (CornerOffset(b[0]) + CornerOffset(b[1]));
+        normal += pa.cross(pb);
+        const int in = inside(a[0]) ? a[0] : a[1], out = inside(a[0]) ? a[1] : a[0];
+        outward += CornerOffset(out) - CornerOffset(in);
+      }
+      if (normal.dot(outward) < 0) std::reverse(loop.begin(), loop.end());
+      for (size_t i = 1; i + 1 < loop.size(); ++i)
+        tables.triangles[config].push_back({loop[0], loop[i], loop[i + 1]});
+    }
+  }
+  return tables;
+}
+
+const CubeTables& Tables() {
+  static const CubeTables tables = BuildCubeTables();
+  return tables;
+}
+
+void BoxSmooth(std::vector<float>* values, const Eigen::Vector3i& dims) {
+  std::vector<float> tmp(values->size());
+  const int64_t stride[3] = {1, dims.x(), static_cast<int64_t>(dims.x()) * dims.y()};
+  for (int axis = 0; axis < 3; ++axis) {
+    const std::vector<float>& in = *values;
+    for (int k = 0; k < dims.z(); ++k)
+      for (int j = 0; j < dims.y(); ++j)
+        for (int i = 0; i < dims.x(); ++i) {
+          const int c[3] = {i, j, k};
+          const int64_t index = i + stride[1] * j + stride[2] * k;
+          // Zero beyond the border: the grid is padded with empty voxels.
+          float sum = in[index];
+          if (c[axis] > 0) sum += in[index - stride[axis]];
+          if (c[axis] + 1 < dims[axis]) sum += in[index + stride[axis]];
+          tmp[index] = sum / 3.0f;
+        }
+    values->swap(tmp);
+  }
+}
+
+}  // namespace
+
+void MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& dims,
+                   const Eigen::Vector3d& origin, double spacing, float iso, Eigen::MatrixXd* V,
+                   Eigen::MatrixXi* F) {
+  const int64_t nx = dims.x(), ny = dims.y(), nz = dims.z();
+  if (nx < 2 || ny < 2 || nz < 2 || static_cast<int64_t>(values.size()) != nx * ny * nz)
+    ThrowInvalid("MarchingCubes: values must hold dims.x * dims.y * dims.z >= 8 samples");
+  const CubeTables& tables = Tables();
+  auto at = [&](int64_t i, int64_t j, int64_t k) { return values[i + nx * (j + ny * k)]; };
+  std::unordered_map<int64_t, int> vertex_of;  // (grid point index * 3 + axis) -> vertex
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> faces;
+  for (int64_t k = 0; k + 1 < nz; ++k)
+    for (int64_t j = 0; j + 1 < ny; ++j)
+      for (int64_t i = 0; i + 1 < nx; ++i) {
+        int config = 0;
+        float corner[8];
+        for (int c = 0; c < 8; ++c) {
+          corner[c] = at(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
+          if (corner[c] > iso) config |= 1 << c;
+        }
+        if (config == 0 || config == 255) continue;
+        int edge_vertex[12];
+        for (int e = 0; e < 12; ++e) edge_vertex[e] = -1;
+        for (const auto& triangle : tables.triangles[config]) {
+          int ids[3];
+          for (int t = 0; t < 3; ++t) {
+            const int e = triangle[t];
+            if (edge_vertex[e] < 0) {
+              const int a = tables.edge_corners[e][0], b = tables.edge_corners[e][1];
+              const int axis = (b ^ a) == 1 ? 0 : (b ^ a) == 2 ? 1 : 2;
+              const int64_t pi = i + (a & 1), pj = j + ((a >> 1) & 1), pk = k + ((a >> 2) & 1);
+              const int64_t key = (pi + nx * (pj + ny * pk)) * 3 + axis;
+              const auto found = vertex_of.find(key);
+              if (found != vertex_of.end()) {
+                edge_vertex[e] = found->second;
+              } else {
+                const double fraction = (iso - corner[a]) / double(corner[b] - corner[a]);
+                Eigen::Vector3d p{static_cast<double>(pi), static_cast<double>(pj),
+                                  static_cast<double>(pk)};
+                p[axis] += fraction;
+                edge_vertex[e] = static_cast<int>(vertices.size());
+                vertices.push_back(origin + spacing * p);
+                vertex_of.emplace(key, edge_vertex[e]);
+              }
+            }
+            ids[t] = edge_vertex[e];
+          }
+          faces.emplace_back(ids[0], ids[1], ids[2]);
+        }
+      }
+  V->resize(static_cast<Eigen::Index>(vertices.size()), 3);
+  for (size_t v = 0; v < vertices.size(); ++v) V->row(v) = vertices[v].transpose();
+  F->resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) F->row(f) = faces[f].transpose();
+}
+
+double SurfaceVolume(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  double six_volume = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    six_volume += a.dot(b.cross(c));
+  }
+  return six_volume / 6.0;
+}
+
+VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
+                           const std::vector<cv::Mat>& silhouettes,
+                           const VisualHullOptions& options, const ProgressCallback& progress) {
+  std::string error;
+  if (!options.Check(&error)) ThrowInvalid(error);
+  const std::vector<View> views = MakeViews(cameras, silhouettes);
+  ProgressReporter reporter(progress ? progress : [](const Progress&) { return true; });
+
+  // Search box.
+  Eigen::Vector3d lo = options.bounds_min, hi = options.bounds_max;
+  if (!options.has_bounds) {
+    lo = hi = cameras.front().Center();
+    for (const Camera& camera : cameras) {
+      lo = lo.cwiseMin(camera.Center());
+      hi = hi.cwiseMax(camera.Center());
+    }
+    const double grow = 0.5 * std::max((hi - lo).maxCoeff(), 1.0);
+    lo.array() -= grow;
+    hi.array() += grow;
+  }
+
+  // Coarse pass: conservative (bounding spheres), finds the subject's box.
+  const double coarse = (hi - lo).maxCoeff() / options.coarse_resolution;
+  const Eigen::Vector3i coarse_dims = ((hi - lo) / coarse).array().ceil().cast<int>().max(1);
+  Eigen::Vector3d found_lo = Eigen::Vector3d::Constant(1e300), found_hi = -found_lo;
+  std::mutex found_mutex;
+  cv::parallel_for_(cv::Range(0, coarse_dims.z()), [&](const cv::Range& range) {
+    Eigen::Vector3d local_lo = Eigen::Vector3d::Constant(1e300), local_hi = -local_lo;
+    for (int k = range.start; k < range.end; ++k)
+      for (int j = 0; j < coarse_dims.y(); ++j)
+        for (int i = 0; i < coarse_dims.x(); ++i) {
+          const Eigen::Vector3d centre = lo + coarse * (Eigen::Vector3d(i, j, k).array() + 0.5).matrix();
+          if (ClassifyAll(views, centre, coarse * std::sqrt(3.0) / 2, 1.0, options) ==
+              Test::kOutside)
+            continue;
+          local_lo = local_lo.cwiseMin(centre);
+          local_hi = local_hi.cwiseMax(centre);
+        }
+    std::lock_guard<std::mutex> lock(found_mutex);
+    found_lo = found_lo.cwiseMin(local_lo);
+    found_hi = found_hi.cwiseMax(local_hi);
+  });
+  if (!(found_lo.array() <= found_hi.array()).all())
+    throw Error("visual hull: the silhouettes do not intersect (every voxel carved)");
+  reporter.Report({"hull", "", -1, 0.1});
+
+  // Fine grid over the found box (coarse voxels' extent), in blocks.
+  const double voxel = options.voxel_size;
+  found_lo.array() -= 0.5 * coarse + voxel;
+  found_hi.array() += 0.5 * coarse + voxel;
+  VisualHull hull;
+  hull.voxel_size = voxel;
+  hull.origin = found_lo;
+  const Eigen::Vector3d extent = (found_hi - found_lo) / voxel;
+  hull.dims = (extent.array().ceil() + 1).cast<int>();
+  const int64_t total = static_cast<int64_t>(hull.dims.x()) * hull.dims.y() * hull.dims.z();
+  if (total > options.max_voxels)
+    ThrowInvalid("visual hull: the subject's box (", (found_hi - found_lo).transpose(),
+                 " m) needs ", total, " voxels of ", voxel, " m, more than max_voxels = ",
+                 options.max_voxels, "; use a larger voxel");
+  hull.occupancy.assign(static_cast<size_t>(total), 0);
+  const int block = options.block_size;
+  const Eigen::Vector3i blocks = (hull.dims.array() + block - 1) / block;
+  const double voxel_radius = voxel * std::sqrt(3.0) / 2;
+  const int64_t nx = hull.dims.x(), nxy = nx * hull.dims.y();
+  std::atomic<int> slabs_done = 0;
+  cv::parallel_for_(cv::Range(0, blocks.z()), [&](const cv::Range& range) {
+    for (int bk = range.start; bk < range.end; ++bk) {
+      reporter.ThrowIfCancelled();
+      for (int bj = 0; bj < blocks.y(); ++bj)
+        for (int bi = 0; bi < blocks.x(); ++bi) {
+          const Eigen::Vector3i first(bi * block, bj * block, bk * block);
+          const Eigen::Vector3i last = (first.array() + block).min(hull.dims.array()) - 1;
+          const Eigen::Vector3d c0 = hull.origin + voxel * first.cast<double>();
+          const Eigen::Vector3d c1 = hull.origin + voxel * last.cast<double>();
+          const double radius = 0.5 * (c1 - c0).norm() + voxel_radius;
+          const Test test = ClassifyAll(views, 0.5 * (c0 + c1), radius, 1.0, options);
+          if (test == Test::kOutside) continue;
+          for (int k = first.z(); k <= last.z(); ++k)
+            for (int j = first.y(); j <= last.y(); ++j)
+              for (int i = first.x(); i <= last.x(); ++i) {
+                bool keep = test == Test::kInside;
+                if (!keep) {
+                  const Eigen::Vector3d centre = hull.origin + voxel * Eigen::Vector3d(i, j, k);
+                  keep = ClassifyAll(views, centre, voxel_radius, options.footprint, options) !=
+                         Test::kOutside;
+                }
+                if (keep) hull.occupancy[i + nx * j + nxy * k] = 1;
+              }
+        }
+      const int done = ++slabs_done;
+      if (progress) {
+        // Report from one thread at a time; ProgressReporter serialises.
+        reporter.Report({"hull", "", -1, 0.1 + 0.8 * done / double(blocks.z())});
+      }
+    }
+  });
+
+  // Statistics of the kept voxels.
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  for (int k = 0; k < hull.dims.z(); ++k)
+    for (int j = 0; j < hull.dims.y(); ++j)
+      for (int i = 0; i < hull.dims.x(); ++i)
+        if (hull.occupancy[i + nx * j + nxy * k]) {
+          const Eigen::Vector3d p = Eigen::Vector3d(i, j, k) * voxel;
+          ++hull.occupied;
+          sum += p;
+          outer += p * p.transpose();
+        }
+  if (hull.occupied == 0)
+    throw Error("visual hull: the silhouettes do not intersect (every voxel carved)");
+  const double n = static_cast<double>(hull.occupied);
+  hull.volume = n * voxel * voxel * voxel;
+  const Eigen::Vector3d mean = sum / n;
+  hull.centroid = hull.origin + mean;
+  const Eigen::Matrix3d covariance = outer / n - mean * mean.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  for (int a = 0; a < 3; ++a) {  // ascending -> descending
+    hull.axes.col(a) = eigen.eigenvectors().col(2 - a);
+    hull.axis_stddev[a] = std::sqrt(std::max(0.0, eigen.eigenvalues()[2 - a]));
+  }
+  if (hull.axes.determinant() < 0) hull.axes.col(2) *= -1;
+
+  // Surface: padded so that it closes.
+  const Eigen::Vector3i padded = hull.dims.array() + 2;
+  std::vector<float> field(static_cast<size_t>(padded.x()) * padded.y() * padded.z(), 0.0f);
+  for (int k = 0; k < hull.dims.z(); ++k)
+    for (int j = 0; j < hull.dims.y(); ++j)
+      for (int i = 0; i < hull.dims.x(); ++i)
+        if (hull.occupancy[i + nx * j + nxy * k])
+          field[(i + 1) + int64_t(padded.x()) * ((j + 1) + int64_t(padded.y()) * (k + 1))] = 1;
+  for (int pass = 0; pass < options.surface_smoothing; ++pass) BoxSmooth(&field, padded);
+  MarchingCubes(field, padded, hull.origin - Eigen::Vector3d::Constant(voxel), voxel, 0.5f,
+                &hull.V, &hull.F);
+  reporter.Report({"hull", "", -1, 1.0});
+  return hull;
+}
+
+VisualHull CarveVisualHull(SilhouetteExtractor& extractor, int frame,
+                           const VisualHullOptions& options, const ProgressCallback& progress) {
+  const Capture& capture = extractor.capture();
+  std::vector<cv::Mat> silhouettes;
+  for (int c = 0; c < static_cast<int>(capture.cameras.size()); ++c)
+    silhouettes.push_back(extractor.Compute(c, frame));
+  return CarveVisualHull(capture.calibration.cameras, silhouettes, options, progress);
+}
+
+}  // namespace meshcap

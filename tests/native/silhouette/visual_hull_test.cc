@@ -1,0 +1,265 @@
+#include "silhouette/visual_hull.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <fstream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <sstream>
+
+#include "io/npy.h"
+#include "silhouette/silhouette.h"
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Every directed edge appears once and its reverse once: closed and consistently oriented.
+bool Watertight(const Eigen::MatrixXi& F) {
+  std::map<std::pair<int, int>, int> count;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int e = 0; e < 3; ++e) ++count[{F(f, e), F(f, (e + 1) % 3)}];
+  for (const auto& [edge, n] : count) {
+    if (n != 1) return false;
+    const auto reverse = count.find({edge.second, edge.first});
+    if (reverse == count.end() || reverse->second != 1) return false;
+  }
+  return true;
+}
+
+TEST(MarchingCubes, SphereVolumeIsRightAndTheSurfaceIsClosedAndPointsOut) {
+  const int n = 40;
+  const double spacing = 0.05, radius = 0.7;
+  const Eigen::Vector3d origin(-1, -1, -1), centre(0.02, -0.03, 0.01);
+  std::vector<float> values(n * n * n);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        values[i + n * (j + n * k)] =
+            float(radius - (origin + spacing * Eigen::Vector3d(i, j, k) - centre).norm());
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  MarchingCubes(values, {n, n, n}, origin, spacing, 0.0f, &V, &F);
+  ASSERT_GT(F.rows(), 1000);
+  EXPECT_TRUE(Watertight(F));
+  const double truth = 4.0 / 3.0 * M_PI * radius * radius * radius;
+  EXPECT_NEAR(SurfaceVolume(V, F), truth, 0.01 * truth);  // positive: normals point out
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    ASSERT_NEAR((V.row(v).transpose() - centre).norm(), radius, 0.01);
+}
+
+TEST(MarchingCubes, RandomBinaryFieldsGiveClosedSurfacesWithTheVoxelVolume) {
+  // Random occupancy exercises all 256 cube cases, ambiguous faces included.
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 8;
+    std::vector<float> values(n * n * n, 0.0f);
+    for (int k = 1; k < n - 1; ++k)
+      for (int j = 1; j < n - 1; ++j)
+        for (int i = 1; i < n - 1; ++i) values[i + n * (j + n * k)] = (rng() % 2) ? 1.0f : 0.0f;
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi F;
+    MarchingCubes(values, {n, n, n}, Eigen::Vector3d::Zero(), 1.0, 0.5f, &V, &F);
+    EXPECT_TRUE(Watertight(F)) << "trial " << trial;
+    EXPECT_GT(SurfaceVolume(V, F), 0) << "trial " << trial;
+  }
+}
+
+// Eight cameras on a ring of radius 4 m at height 1.3 m, looking at (0, 0, 0.9); Z up.
+std::vector<Camera> Ring(double k1 = 0) {
+  std::vector<Camera> cameras;
+  for (int c = 0; c < 8; ++c) {
+    const double angle = 2 * M_PI * c / 8;
+    const Eigen::Vector3d centre(4 * std::cos(angle), 4 * std::sin(angle), 1.3);
+    const Eigen::Vector3d target(0, 0, 0.9);
+    const Eigen::Vector3d z = (target - centre).normalized();
+    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+    const Eigen::Vector3d y = z.cross(x);
+    Camera camera;
+    camera.name = "cam" + std::to_string(c);
+    camera.width = camera.height = 320;
+    camera.K << 450, 0, 159.5, 0, 450, 159.5, 0, 0, 1;
+    camera.dist[0] = k1;
+    camera.R.row(0) = x.transpose();
+    camera.R.row(1) = y.transpose();
+    camera.R.row(2) = z.transpose();
+    camera.t = -camera.R * centre;
+    cameras.push_back(camera);
+  }
+  return cameras;
+}
+
+// An upright ellipsoid (semi-axes 0.25, 0.15, 0.8 m), centred at (0.1, -0.05, 0.9).
+const Eigen::Vector3d kCentre(0.1, -0.05, 0.9), kSemi(0.25, 0.15, 0.8);
+
+// Silhouette of the ellipsoid: the pixel's ray (distortion removed) hits it.
+cv::Mat Render(const Camera& camera) {
+  cv::Mat mask(camera.height, camera.width, CV_8U, cv::Scalar(0));
+  const Eigen::Vector3d o = (camera.Center() - kCentre).cwiseQuotient(kSemi);
+  for (int y = 0; y < camera.height; ++y)
+    for (int x = 0; x < camera.width; ++x) {
+      const Eigen::Vector3d d = camera.RayDirection({x, y}).cwiseQuotient(kSemi);
+      const double a = d.dot(d), b = 2 * o.dot(d), c = o.dot(o) - 1;
+      if (b * b - 4 * a * c >= 0) mask.at<uchar>(y, x) = 255;
+    }
+  return mask;
+}
+
+std::vector<Eigen::Vector3d> SurfacePoints() {
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 20; ++j) {
+      const double phi = 2 * M_PI * i / 40, theta = M_PI * (j + 0.5) / 20;
+      points.push_back(kCentre + Eigen::Vector3d(std::sin(theta) * std::cos(phi),
+                                                 std::sin(theta) * std::sin(phi),
+                                                 std::cos(theta))
+                                     .cwiseProduct(kSemi));
+    }
+  return points;
+}
+
+double ContainedFraction(const VisualHull& hull, const std::vector<Eigen::Vector3d>& points) {
+  int inside = 0;
+  for (const auto& p : points) inside += hull.Contains(p);
+  return inside / double(points.size());
+}
+
+TEST(VisualHull, EllipsoidHullContainsTheSurfaceWithTheRightVolumeAndAxes) {
+  const std::vector<Camera> cameras = Ring();
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
+  const VisualHull hull = CarveVisualHull(cameras, silhouettes);
+  const double truth = 4.0 / 3.0 * M_PI * kSemi.prod();
+  // Eight views of a smooth convex body: the hull is a little larger than the body (the
+  // footprint and pixel slack add about a voxel all round; measured 1.18).
+  EXPECT_GT(hull.volume, truth);
+  EXPECT_LT(hull.volume, 1.25 * truth);
+  EXPECT_DOUBLE_EQ(ContainedFraction(hull, SurfacePoints()), 1.0);
+  EXPECT_LT((hull.centroid - kCentre).norm(), 0.01);
+  EXPECT_GT(std::abs(hull.axes.col(0).z()), 0.999);  // longest axis: up
+  EXPECT_GT(std::abs(hull.axes.col(1).x()), 0.99);   // then the 0.25 m axis
+  EXPECT_NEAR(hull.axes.determinant(), 1.0, 1e-9);
+  EXPECT_NEAR(hull.axis_stddev[0], kSemi.z() / std::sqrt(5.0), 0.02);  // ellipsoid: a/sqrt(5)
+  EXPECT_TRUE(Watertight(hull.F));
+  EXPECT_NEAR(SurfaceVolume(hull.V, hull.F), hull.volume, 0.1 * hull.volume);
+}
+
+TEST(VisualHull, LensDistortionIsHonoured) {
+  // Strong barrel distortion: silhouettes rendered through the distorted cameras.
+  const std::vector<Camera> cameras = Ring(-0.35);
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
+  const VisualHull hull = CarveVisualHull(cameras, silhouettes);
+  EXPECT_DOUBLE_EQ(ContainedFraction(hull, SurfacePoints()), 1.0);
+  const double truth = 4.0 / 3.0 * M_PI * kSemi.prod();
+  EXPECT_LT(hull.volume, 1.25 * truth);
+  // Carving the same silhouettes as if the lenses were perfect loses part of the body.
+  std::vector<Camera> pinhole = cameras;
+  for (Camera& camera : pinhole) camera.dist.setZero();
+  const VisualHull wrong = CarveVisualHull(pinhole, silhouettes);
+  EXPECT_LT(ContainedFraction(wrong, SurfacePoints()), 0.96);  // measured 0.93
+}
+
+TEST(VisualHull, ClassicCentreTestIsTighterThanTheFootprintTest) {
+  const std::vector<Camera> cameras = Ring();
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
+  VisualHullOptions options;
+  options.voxel_size = 0.02;
+  options.footprint = 0;
+  options.pixel_slack = 0;
+  const VisualHull tight = CarveVisualHull(cameras, silhouettes, options);
+  options.footprint = 1;
+  options.pixel_slack = 1;
+  const VisualHull loose = CarveVisualHull(cameras, silhouettes, options);
+  EXPECT_LT(tight.volume, loose.volume);
+  EXPECT_LT(ContainedFraction(tight, SurfacePoints()), 0.8);  // the classic hull is too tight
+  EXPECT_DOUBLE_EQ(ContainedFraction(loose, SurfacePoints()), 1.0);
+}
+
+TEST(VisualHull, DisjointSilhouettesAreAnErrorAndBadInputIsNamed) {
+  const std::vector<Camera> cameras = Ring();
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
+  silhouettes[3].setTo(0);
+  EXPECT_THROW(CarveVisualHull(cameras, silhouettes), Error);
+  silhouettes[3] = cv::Mat(10, 10, CV_8U, cv::Scalar(0));
+  try {
+    CarveVisualHull(cameras, silhouettes);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("camera 'cam3': silhouette is 10x10"), std::string::npos)
+        << e.what();
+  }
+  VisualHullOptions options;
+  options.voxel_size = -1;
+  std::string error;
+  EXPECT_FALSE(options.Check(&error));
+  EXPECT_NE(error.find("voxel_size"), std::string::npos);
+  options = {};
+  options.voxel_size = 0.0005;
+  options.max_voxels = 1000000;
+  silhouettes[3] = Render(cameras[3]);
+  try {
+    CarveVisualHull(cameras, silhouettes, options);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("use a larger voxel"), std::string::npos) << e.what();
+  }
+}
+
+// --- the rendered sample ---
+
+// Triangles of an OBJ (fan-triangulated polygons; "f a/b/c ..." takes the vertex index).
+Eigen::MatrixXi ReadObjFaces(const fs::path& path) {
+  std::ifstream in(path);
+  std::vector<Eigen::Vector3i> faces;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("f ", 0) != 0) continue;
+    std::istringstream tokens(line.substr(2));
+    std::vector<int> ids;
+    std::string token;
+    while (tokens >> token) ids.push_back(std::stoi(token.substr(0, token.find('/'))) - 1);
+    for (size_t k = 1; k + 1 < ids.size(); ++k) faces.emplace_back(ids[0], ids[k], ids[k + 1]);
+  }
+  Eigen::MatrixXi F(faces.size(), 3);
+  for (size_t f = 0; f < faces.size(); ++f) F.row(f) = faces[f].transpose();
+  return F;
+}
+
+TEST(SampleVisualHull, ContainsTheTrueVerticesWithAVolumeNearTheTrueOne) {
+  const fs::path root = testing::SampleCapture();
+  if (!fs::exists(root / "ground_truth" / "vertices.npy") || !fs::exists(root / "scan.obj"))
+    GTEST_SKIP() << "sample capture not rendered: " << root;
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  SilhouetteExtractor extractor(capture, reader);
+  const NpyArray npy = ReadNpy(root / "ground_truth" / "vertices.npy");
+  const std::vector<float> all = npy.ToFloat();
+  const size_t vertex_count = npy.shape[1];
+  const Eigen::MatrixXi F = ReadObjFaces(root / "scan.obj");
+  for (int frame : {0, capture.frame_count / 2}) {
+    const VisualHull hull = CarveVisualHull(extractor, frame);
+    Eigen::MatrixXd V(vertex_count, 3);
+    int inside = 0;
+    for (size_t v = 0; v < vertex_count; ++v) {
+      for (int a = 0; a < 3; ++a) V(v, a) = all[(frame * vertex_count + v) * 3 + a];
+      inside += hull.Contains(V.row(v).transpose());
+    }
+    const double truth = std::abs(SurfaceVolume(V, F));
+    const double contained = inside / double(vertex_count);
+    std::cout << "frame " << frame << ": hull " << hull.volume << " m^3 (" << hull.occupied
+              << " voxels), true " << truth << " m^3, ratio " << hull.volume / truth
+              << ", vertices inside " << contained << "\n";
+    EXPECT_GE(contained, 0.99) << "frame " << frame;
+    EXPECT_NEAR(hull.volume / truth, 1.0, 0.4) << "frame " << frame;
+  }
+}
+
+}  // namespace
+}  // namespace meshcap
