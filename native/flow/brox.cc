@@ -195,10 +195,54 @@ MESHCAP_ROW_KERNEL void SorRow(int w, int first, float omega, const float* __res
   }
 }
 
+// Motion tensors of one channel of one row, scaled by weight (1/C inside the image, 0 where
+// x + u leaves it); kAccumulate adds to out (channels after the first). Inputs: a and its
+// gradient, the warped b and its gradient, the averaged gradient (ix, iy) and its derivatives.
+// Normalisation is 1 / (k |g|^2 + z): k = 1, z = zeta^2 when on, k = 0, z = 1 when off.
+template <bool kAccumulate>
+MESHCAP_ROW_KERNEL void TensorRow(int w, float k, float z, const float* __restrict weight,
+                                  const float* __restrict pa, const float* __restrict pax,
+                                  const float* __restrict pay, const float* __restrict pb,
+                                  const float* __restrict pbx, const float* __restrict pby,
+                                  const float* __restrict pix, const float* __restrict piy,
+                                  const float* __restrict pxx, const float* __restrict pxy,
+                                  const float* __restrict pyy, float* __restrict t0,
+                                  float* __restrict t1, float* __restrict t2,
+                                  float* __restrict t3, float* __restrict t4,
+                                  float* __restrict t5, float* __restrict t6,
+                                  float* __restrict t7, float* __restrict t8,
+                                  float* __restrict t9, float* __restrict t10,
+                                  float* __restrict t11) {
+  for (int x = 0; x < w; ++x) {
+    const float m = weight[x];
+    const float gx = pix[x], gy = piy[x], gz = pb[x] - pa[x];
+    const float nd = m / (k * (gx * gx + gy * gy) + z);
+    const float hxx = pxx[x], hxy = pxy[x], hyy = pyy[x];
+    const float gxz = pbx[x] - pax[x], gyz = pby[x] - pay[x];
+    const float nx = m / (k * (hxx * hxx + hxy * hxy) + z);
+    const float ny = m / (k * (hxy * hxy + hyy * hyy) + z);
+    const float s0 = nd * gx * gx, s1 = nd * gx * gy, s2 = nd * gy * gy;
+    const float s3 = nd * gx * gz, s4 = nd * gy * gz, s5 = nd * gz * gz;
+    const float s6 = nx * hxx * hxx + ny * hxy * hxy, s7 = nx * hxx * hxy + ny * hxy * hyy;
+    const float s8 = nx * hxy * hxy + ny * hyy * hyy, s9 = nx * hxx * gxz + ny * hxy * gyz;
+    const float s10 = nx * hxy * gxz + ny * hyy * gyz, s11 = nx * gxz * gxz + ny * gyz * gyz;
+    if constexpr (kAccumulate) {
+      t0[x] += s0, t1[x] += s1, t2[x] += s2, t3[x] += s3, t4[x] += s4, t5[x] += s5;
+      t6[x] += s6, t7[x] += s7, t8[x] += s8, t9[x] += s9, t10[x] += s10, t11[x] += s11;
+    } else {
+      t0[x] = s0, t1[x] = s1, t2[x] = s2, t3[x] = s3, t4[x] = s4, t5[x] = s5;
+      t6[x] = s6, t7[x] = s7, t8[x] = s8, t9[x] = s9, t10[x] = s10, t11[x] = s11;
+    }
+  }
+}
+
+// One pyramid level; images are planar, one CV_32F matrix per colour channel.
 struct Level {
-  cv::Mat a, b;            // CV_32FC(C), grey levels
-  cv::Mat ax, ay, bx, by;  // first derivatives
-  cv::Mat edge;            // CV_32F, alpha * exp(-kappa |grad a|): smoothness weight per pixel
+  std::vector<cv::Mat> a, b;  // grey levels
+  std::vector<cv::Mat> ax, ay;  // gradient of a
+  cv::Mat edge;  // alpha * exp(-kappa |grad a|): smoothness weight per pixel
+  int width() const { return a[0].cols; }
+  int height() const { return a[0].rows; }
 };
 
 class BroxSolver {
@@ -213,7 +257,7 @@ class BroxSolver {
 
   // Runs all warps at one level, updating u, v (planes of the level's size).
   void SolveLevel(const Level& level, Plane& u, Plane& v) {
-    const int w = level.a.cols, h = level.a.rows;
+    const int w = level.width(), h = level.height();
     for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) p->Reset(w, h);
     for (Plane& p : j_) p.Reset(w, h);
     for (int outer = 0; outer < o_.outer_iterations; ++outer) {
@@ -255,99 +299,68 @@ class BroxSolver {
   // Warps b by the current flow and fills the motion tensors j_[0..5]
   // (grey value: J11 J12 J22 J13 J23 J33) and j_[6..11] (gradient, same order).
   void BuildTensors(const Level& level, const Plane& u, const Plane& v) {
-    const int w = level.a.cols, h = level.a.rows, c = channels_;
-    cv::Mat* warped = warped_;
-    warped[0].create(h, w, level.b.type());
-    cv::Mat& inside = inside_;
-    inside.create(h, w, CV_8U);
+    const int w = level.width(), h = level.height(), c = channels_;
+    for (std::vector<cv::Mat>* images : {&wb_, &wbx_, &wby_, &ix_, &iy_, &ixx_, &ixy_, &iyy_}) {
+      images->resize(c);
+    }
+    for (int ch = 0; ch < c; ++ch) wb_[ch].create(h, w, CV_32F);
+    weight_.create(h, w, CV_32F);
+    const float inv_c = 1.0f / c;
+    // Bicubic warp of b to x + u(x); weight_ = 1/C where x + u(x) is inside the image, else 0.
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
         const float* pu = u.row(y);
         const float* pv = v.row(y);
-        uchar* pin = inside.ptr<uchar>(y);
+        float* pweight = weight_.ptr<float>(y);
         for (int x = 0; x < w; ++x) {
           const float px = x + pu[x], py = y + pv[x];
-          pin[x] = px >= 0 && px <= w - 1 && py >= 0 && py <= h - 1;
+          pweight[x] = px >= 0 && px <= w - 1 && py >= 0 && py <= h - 1 ? inv_c : 0.0f;
           const float cx = std::clamp(px, 0.0f, float(w - 1));
           const float cy = std::clamp(py, 0.0f, float(h - 1));
-          const int ix = std::min(int(cx), w - 2 < 0 ? 0 : w - 2);
-          const int iy = std::min(int(cy), h - 2 < 0 ? 0 : h - 2);
-          const float tx = cx - ix, ty = cy - iy;
+          const int ix = std::min(int(cx), std::max(w - 2, 0));
+          const int iy = std::min(int(cy), std::max(h - 2, 0));
           float wxk[4], wyk[4];
-          CubicWeights(tx, wxk);
-          CubicWeights(ty, wyk);
+          CubicWeights(cx - ix, wxk);
+          CubicWeights(cy - iy, wyk);
           int cols[4], rows[4];
           for (int k = 0; k < 4; ++k) {
-            cols[k] = std::clamp(ix + k - 1, 0, w - 1) * c;
+            cols[k] = std::clamp(ix + k - 1, 0, w - 1);
             rows[k] = std::clamp(iy + k - 1, 0, h - 1);
           }
-          float* out = warped[0].ptr<float>(y) + x * c;
-          for (int ch = 0; ch < c; ++ch) out[ch] = 0.0f;
-          for (int r = 0; r < 4; ++r) {
-            const float* src = level.b.ptr<float>(rows[r]);
-            for (int ch = 0; ch < c; ++ch) {
-              out[ch] += wyk[r] * (wxk[0] * src[cols[0] + ch] + wxk[1] * src[cols[1] + ch] +
-                                   wxk[2] * src[cols[2] + ch] + wxk[3] * src[cols[3] + ch]);
+          for (int ch = 0; ch < c; ++ch) {
+            float sum = 0.0f;
+            for (int r = 0; r < 4; ++r) {
+              const float* src = level.b[ch].ptr<float>(rows[r]);
+              sum += wyk[r] * (wxk[0] * src[cols[0]] + wxk[1] * src[cols[1]] +
+                               wxk[2] * src[cols[2]] + wxk[3] * src[cols[3]]);
             }
+            wb_[ch].ptr<float>(y)[x] = sum;
           }
         }
       }
     });
-    // Gradient of the warped b (cheaper than warping b's gradient, about as accurate).
-    Derivatives(warped[0], &warped[1], &warped[2]);
-    Tick tk{6};
-    // Spatial derivatives averaged between a and the warped b (symmetric linearisation).
-    cv::Mat &ix = ix_, &iy = iy_, &ixx = ixx_, &ixy = ixy_, &iyy = iyy_;
-    cv::addWeighted(level.ax, 0.5, warped[1], 0.5, 0.0, ix);
-    cv::addWeighted(level.ay, 0.5, warped[2], 0.5, 0.0, iy);
-    Derivatives(ix, &ixx, &ixy);
-    Derivatives(iy, nullptr, &iyy);
-    Tick tk2{7};
-    const float zeta2 = float(o_.zeta * o_.zeta);
+    for (int ch = 0; ch < c; ++ch) {
+      // Gradient of the warped b (cheaper than warping b's gradient, about as accurate), then
+      // the gradient averaged with a's (symmetric linearisation) and its derivatives.
+      Derivatives(wb_[ch], &wbx_[ch], &wby_[ch]);
+      cv::addWeighted(level.ax[ch], 0.5, wbx_[ch], 0.5, 0.0, ix_[ch]);
+      cv::addWeighted(level.ay[ch], 0.5, wby_[ch], 0.5, 0.0, iy_[ch]);
+      Derivatives(ix_[ch], &ixx_[ch], &ixy_[ch]);
+      Derivatives(iy_[ch], nullptr, &iyy_[ch]);
+    }
     const bool normalise = o_.zeta > 0;
-    const float inv_c = 1.0f / c;
+    const float k = normalise ? 1.0f : 0.0f, z = normalise ? float(o_.zeta * o_.zeta) : 1.0f;
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
-        const float* pa = level.a.ptr<float>(y);
-        const float* pax = level.ax.ptr<float>(y);
-        const float* pay = level.ay.ptr<float>(y);
-        const float* pb = warped[0].ptr<float>(y);
-        const float* pbx = warped[1].ptr<float>(y);
-        const float* pby = warped[2].ptr<float>(y);
-        const float* pix = ix.ptr<float>(y);
-        const float* piy = iy.ptr<float>(y);
-        const float* pxx = ixx.ptr<float>(y);
-        const float* pxy = ixy.ptr<float>(y);
-        const float* pyy = iyy.ptr<float>(y);
-        const uchar* pin = inside.ptr<uchar>(y);
-        float* out[12];
-        for (int k = 0; k < 12; ++k) out[k] = j_[k].row(y);
-        for (int x = 0; x < w; ++x) {
-          float t[12] = {0};
-          if (pin[x]) {
-            for (int ch = 0; ch < c; ++ch) {
-              const int i = x * c + ch;
-              const float gx = pix[i], gy = piy[i], gz = pb[i] - pa[i];
-              const float nd = normalise ? 1.0f / (gx * gx + gy * gy + zeta2) : 1.0f;
-              t[0] += nd * gx * gx;
-              t[1] += nd * gx * gy;
-              t[2] += nd * gy * gy;
-              t[3] += nd * gx * gz;
-              t[4] += nd * gy * gz;
-              t[5] += nd * gz * gz;
-              const float hxx = pxx[i], hxy = pxy[i], hyy = pyy[i];
-              const float gxz = pbx[i] - pax[i], gyz = pby[i] - pay[i];
-              const float nx = normalise ? 1.0f / (hxx * hxx + hxy * hxy + zeta2) : 1.0f;
-              const float ny = normalise ? 1.0f / (hxy * hxy + hyy * hyy + zeta2) : 1.0f;
-              t[6] += nx * hxx * hxx + ny * hxy * hxy;
-              t[7] += nx * hxx * hxy + ny * hxy * hyy;
-              t[8] += nx * hxy * hxy + ny * hyy * hyy;
-              t[9] += nx * hxx * gxz + ny * hxy * gyz;
-              t[10] += nx * hxy * gxz + ny * hyy * gyz;
-              t[11] += nx * gxz * gxz + ny * gyz * gyz;
-            }
-          }
-          for (int k = 0; k < 12; ++k) out[k][x] = t[k] * inv_c;
+        for (int ch = 0; ch < c; ++ch) {
+          auto kernel = ch == 0 ? TensorRow<false> : TensorRow<true>;
+          kernel(w, k, z, weight_.ptr<float>(y), level.a[ch].ptr<float>(y),
+                 level.ax[ch].ptr<float>(y), level.ay[ch].ptr<float>(y), wb_[ch].ptr<float>(y),
+                 wbx_[ch].ptr<float>(y), wby_[ch].ptr<float>(y), ix_[ch].ptr<float>(y),
+                 iy_[ch].ptr<float>(y), ixx_[ch].ptr<float>(y), ixy_[ch].ptr<float>(y),
+                 iyy_[ch].ptr<float>(y), j_[0].row(y), j_[1].row(y), j_[2].row(y),
+                 j_[3].row(y), j_[4].row(y), j_[5].row(y), j_[6].row(y), j_[7].row(y),
+                 j_[8].row(y), j_[9].row(y), j_[10].row(y), j_[11].row(y));
         }
       }
     });
@@ -356,7 +369,7 @@ class BroxSolver {
   // Robust data weights at the current increment -> a11 (in inv1_), a12, a22 (in inv2_),
   // b1 (in r1_), b2 (in r2_); flow-driven smoothness weights -> wx_ (edge x, x+1), wy_ (y, y+1).
   void Linearise(const Level& level, const Plane& u, const Plane& v) {
-    const int w = level.a.cols, h = level.a.rows;
+    const int w = level.width(), h = level.height();
     const float eps2 = float(o_.epsilon * o_.epsilon);
     const float gamma = float(o_.gamma);
     ForRows(h, w, [&](int y0, int y1) {
@@ -402,8 +415,9 @@ class BroxSolver {
   const int channels_;
   Plane du_, dv_, wx_, wy_, r1_, r2_, a12_, inv1_, inv2_;
   Plane j_[12];
-  // Scratch images of BuildTensors, kept to avoid re-allocating (and page-faulting) every warp.
-  cv::Mat warped_[3], inside_, ix_, iy_, ixx_, ixy_, iyy_, median_;
+  // Scratch images of BuildTensors (per channel), kept to avoid re-allocating every warp.
+  std::vector<cv::Mat> wb_, wbx_, wby_, ix_, iy_, ixx_, ixy_, iyy_;
+  cv::Mat weight_, median_;
 };
 
 cv::Mat Smooth(const cv::Mat& image, double sigma) {
@@ -414,17 +428,19 @@ cv::Mat Smooth(const cv::Mat& image, double sigma) {
 }
 
 void FillDerivativesAndEdges(Level& level, double alpha, double kappa) {
-  Derivatives(level.a, &level.ax, &level.ay);
-  Derivatives(level.b, &level.bx, &level.by);
-  const int c = level.a.channels();
-  level.edge.create(level.a.size(), CV_32F);
-  for (int y = 0; y < level.a.rows; ++y) {
-    const float* px = level.ax.ptr<float>(y);
-    const float* py = level.ay.ptr<float>(y);
+  const int c = int(level.a.size());
+  level.ax.resize(c);
+  level.ay.resize(c);
+  for (int ch = 0; ch < c; ++ch) Derivatives(level.a[ch], &level.ax[ch], &level.ay[ch]);
+  level.edge.create(level.a[0].size(), CV_32F);
+  for (int y = 0; y < level.height(); ++y) {
     float* e = level.edge.ptr<float>(y);
-    for (int x = 0; x < level.a.cols; ++x) {
+    for (int x = 0; x < level.width(); ++x) {
       float g2 = 0;
-      for (int ch = 0; ch < c; ++ch) g2 += px[x * c + ch] * px[x * c + ch] + py[x * c + ch] * py[x * c + ch];
+      for (int ch = 0; ch < c; ++ch) {
+        const float gx = level.ax[ch].ptr<float>(y)[x], gy = level.ay[ch].ptr<float>(y)[x];
+        g2 += gx * gx + gy * gy;
+      }
       e[x] = float(alpha * std::exp(-kappa * std::sqrt(g2 / c)));
     }
   }
@@ -452,13 +468,19 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     sizes.push_back(size);
   }
   std::vector<Level> levels(sizes.size());
-  levels[0].a = Smooth(a, options.sigma);
-  levels[0].b = Smooth(b, options.sigma);
+  cv::split(Smooth(a, options.sigma), levels[0].a);
+  cv::split(Smooth(b, options.sigma), levels[0].b);
   // Anti-aliasing before each reduction (continuous scale-space step for factor eta).
   const double sigma_down = 0.6 * std::sqrt(1.0 / (options.eta * options.eta) - 1.0);
   for (size_t l = 1; l < sizes.size(); ++l) {
-    cv::resize(Smooth(levels[l - 1].a, sigma_down), levels[l].a, sizes[l], 0, 0, cv::INTER_LINEAR);
-    cv::resize(Smooth(levels[l - 1].b, sigma_down), levels[l].b, sizes[l], 0, 0, cv::INTER_LINEAR);
+    for (auto image : {&Level::a, &Level::b}) {
+      const std::vector<cv::Mat>& finer = levels[l - 1].*image;
+      std::vector<cv::Mat>& coarser = levels[l].*image;
+      coarser.resize(finer.size());
+      for (size_t ch = 0; ch < finer.size(); ++ch) {
+        cv::resize(Smooth(finer[ch], sigma_down), coarser[ch], sizes[l], 0, 0, cv::INTER_LINEAR);
+      }
+    }
   }
 
   BroxSolver solver(options, a.channels(), a.size());
