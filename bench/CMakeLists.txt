@@ -2,3 +2,7 @@
 add_executable(meshcap_deform_bench deform_bench.cc)
 target_link_libraries(meshcap_deform_bench PRIVATE meshcap)
 target_compile_definitions(meshcap_deform_bench PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(meshcap_track_bench track_bench.cc)
+target_link_libraries(meshcap_track_bench PRIVATE meshcap)
+target_compile_definitions(meshcap_track_bench PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -106,6 +106,9 @@ void AddTrackCommand(CLI::App& app) {
   command->add_option("--tr-sil", o.tr_sil,
                       "TR_SIL as an absolute count (overrides --t-sil when >= 0)")
       ->capture_default_str();
+  command->add_option("--sil-consistency", o.min_silhouette_consistency,
+                      "Fraction of a trajectory's projections that must fall in silhouettes")
+      ->capture_default_str();
   command->add_option("--epipolar-px", o.matching.max_epipolar_px,
                       "Largest epipolar distance of a match [px]")
       ->capture_default_str();

@@ -24,7 +24,7 @@ py::array_t<T> ToArray(const std::vector<T>& data, std::vector<py::ssize_t> shap
 }
 
 py::dict Track(const std::filesystem::path& capture_dir, double t_match, double t_conf,
-               double t_sil, double tr_sil, double epipolar_px, const std::string& flow,
+               double t_sil, double tr_sil, double sil_consistency, double epipolar_px, const std::string& flow,
                std::optional<std::pair<int, int>> frames, const std::string& cache_dir,
                int max_features, double contrast_threshold, double merge_distance,
                bool multi_view, int threads, const py::object& progress) {
@@ -33,6 +33,7 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   options.t_conf = t_conf;
   options.tr_sil_fraction = t_sil;
   options.tr_sil = tr_sil;
+  options.min_silhouette_consistency = sil_consistency;
   options.matching.max_epipolar_px = epipolar_px;
   options.flow.backend = ParseFlowBackend(flow);
   options.features.max_features = max_features;
@@ -103,6 +104,7 @@ void BindTrack(py::module_& m) {
   m.def("track", &Track, py::arg("capture_dir"), py::kw_only(),
         py::arg("t_match") = d.matching.ratio, py::arg("t_conf") = d.t_conf,
         py::arg("t_sil") = d.tr_sil_fraction, py::arg("tr_sil") = d.tr_sil,
+        py::arg("sil_consistency") = d.min_silhouette_consistency,
         py::arg("epipolar_px") = d.matching.max_epipolar_px, py::arg("flow") = "fast",
         py::arg("frames") = py::none(), py::arg("cache_dir") = "",
         py::arg("max_features") = d.features.max_features,

@@ -21,6 +21,8 @@ bool TrackOptions::Check(std::string* error) const {
   if (!(tr_sil_fraction >= 0 && tr_sil_fraction <= 1))
     return fail("tr_sil_fraction must be in [0, 1]");
   if (!std::isfinite(tr_sil)) return fail("tr_sil must be finite (negative = use the fraction)");
+  if (!(min_silhouette_consistency >= 0 && min_silhouette_consistency <= 1))
+    return fail("min_silhouette_consistency must be in [0, 1]");
   if (!(merge_distance_m >= 0 && merge_distance_m <= 1))
     return fail("merge_distance_m must be in [0, 1] m");
   if (!(merge_min_overlap >= 0 && merge_min_overlap <= 1))

@@ -734,7 +734,10 @@ TrackResult Tracker::Build3D() {
   const double tr_sil =
       options_.tr_sil >= 0 ? options_.tr_sil : options_.tr_sil_fraction * F * K();
   result.stats.tr_sil = tr_sil;
-  std::erase_if(trajectories, [&](const Trajectory& x) { return !(x.silhouette_score > tr_sil); });
+  std::erase_if(trajectories, [&](const Trajectory& x) {
+    return !(x.silhouette_score > tr_sil) ||
+           x.silhouette_score < options_.min_silhouette_consistency * x.known * K();
+  });
   result.stats.tracks_silhouette = static_cast<long long>(trajectories.size());
 
   // Merge: longest (then most confident) first; each trajectory joins the first representative
