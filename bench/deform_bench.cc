@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -119,8 +120,24 @@ int main(int argc, char** argv) {
   auto run = [&](const std::vector<Eigen::VectorXd>& conf) {
     deformer.Solve(positions[0], conf[0]);  // warm-up
     const auto a = Clock::now();
-    for (int f = 0; f < frames; ++f) checksum += deformer.Solve(positions[f], conf[f])(0, 0);
-    return Seconds(a, Clock::now()) / frames;
+    const std::clock_t cpu0 = std::clock();
+    DeformTimings sum;
+    for (int f = 0; f < frames; ++f) {
+      checksum += deformer.Solve(positions[f], conf[f])(0, 0);
+      const DeformTimings& t = deformer.last_timings();
+      sum.rotations += t.rotations;
+      sum.interpolation += t.interpolation;
+      sum.back_substitution += t.back_substitution;
+      sum.update += t.update;
+    }
+    const double per_frame = Seconds(a, Clock::now()) / frames;
+    const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC / frames;
+    std::printf("  wall %.2f ms/frame, process CPU %.2f ms/frame\n", 1e3 * per_frame, 1e3 * cpu);
+    std::printf("  stages [ms]: rotations %.2f, quaternion field + rotated d %.2f, "
+                "back-substitution %.2f, weight update %.2f\n",
+                1e3 * sum.rotations / frames, 1e3 * sum.interpolation / frames,
+                1e3 * sum.back_substitution / frames, 1e3 * sum.update / frames);
+    return per_frame;
   };
   const double varying = run(confidences);
   const double equal = run(uniform);

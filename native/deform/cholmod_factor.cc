@@ -18,7 +18,9 @@ struct CholmodFactor::Impl {
 
   Impl() {
     cholmod_start(&common);
-    common.supernodal = CHOLMOD_SUPERNODAL;
+    // Simplicial LDL^T: with Debian's reference BLAS, supernodal back-substitution with a few
+    // right-hand sides measured 3x slower on 41k-vertex Laplacians (deform_bench).
+    common.supernodal = CHOLMOD_SIMPLICIAL;
     common.print = 0;
     common.error_handler = nullptr;
   }

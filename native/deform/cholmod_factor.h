@@ -1,4 +1,4 @@
-// A sparse Cholesky factor (CHOLMOD, supernodal) that is computed once and back-substituted many
+// A sparse Cholesky factor (CHOLMOD, simplicial LDL^T) that is computed once and back-substituted many
 // times with reused workspace, for the per-frame solves.
 #pragma once
 

@@ -1,5 +1,6 @@
 #include "deform/laplacian_deformer.h"
 
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -125,22 +126,33 @@ void LaplacianDeformer::Precompute(const Eigen::MatrixXd& V, const Eigen::Matrix
   d_ = L_ * V;
   harmonic_.Precompute(L_, targets_);
 
-  // M0 = L^T L + c^2 S S^T (L is symmetric).
-  const double c2 = options_.weight * options_.weight;
-  Eigen::SparseMatrix<double> M = L_ * L_;
+  // K = L + delta e_k e_k^T at one vertex per component: positive definite, and for x with zero
+  // component sums K^-1 x solves L y = x with y_k = 0.
+  vertex_component_ = bridged;
+  component_size_ = Eigen::VectorXd::Zero(components_);
+  for (int i = 0; i < n; ++i) component_size_[bridged[i]] += 1;
   {
-    std::vector<Eigen::Triplet<double>> diagonal;
-    for (int t : targets) diagonal.emplace_back(t, t, c2);
-    Eigen::SparseMatrix<double> A(n, n);
-    A.setFromTriplets(diagonal.begin(), diagonal.end());
-    M += A;
+    const double delta = std::max(L_.diagonal().mean(), 1e-12);
+    std::vector<char> pinned(components_, 0);
+    std::vector<Eigen::Triplet<double>> pins;
+    for (int i = 0; i < n; ++i)
+      if (!pinned[bridged[i]]) {
+        pinned[bridged[i]] = 1;
+        pins.emplace_back(i, i, delta);
+      }
+    Eigen::SparseMatrix<double> K(n, n);
+    K.setFromTriplets(pins.begin(), pins.end());
+    K += L_;
+    factor_.Compute(K);
   }
-  factor_.Compute(M);
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(n, h_count);
-  for (int h = 0; h < h_count; ++h) S(targets[h], h) = 1.0;
-  factor_.Solve(S, &Z_);
+  Eigen::MatrixXd NS = Eigen::MatrixXd::Zero(n, h_count);
+  for (int h = 0; h < h_count; ++h) NS(targets[h], h) = 1.0;
+  ApplyPseudoInverse(&NS);
+  ApplyPseudoInverse(&NS);  // now N^2 S
   G_.resize(h_count, h_count);
-  for (int h = 0; h < h_count; ++h) G_.row(h) = Z_.row(targets[h]);
+  for (int h = 0; h < h_count; ++h) G_.row(h) = NS.row(targets[h]);
+  Y_ = NS.cast<float>();
+  basis_ = harmonic_.basis().cast<float>();
 
   // MST over the points with edge-graph distances between their target vertices.
   Eigen::MatrixXd weights = EdgeGraphDistances(V, F, targets, targets);
@@ -289,39 +301,77 @@ Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
                          targets_[h], " in this frame"));
 
   // (a, b) point rotations; (c) harmonic quaternion field, normalised.
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  };
+  const auto t0 = Clock::now();
   EstimatePointRotations(positions, valid);
-  rotations_.noalias() = harmonic_.basis() * point_rotations_;
+  const auto t1 = Clock::now();
+  // Fused per vertex: q_i = sum_j basis_ij Q_j (float, 4-wide), normalise, rotate d_i.
+  const Eigen::Matrix<float, 4, Eigen::Dynamic> Qt = point_rotations_.transpose().cast<float>();
+  rotations_.resize(n, 4);
   rotated_d_.resize(n, 3);
   for (int i = 0; i < n; ++i) {
-    Eigen::Vector4d q = rotations_.row(i).transpose();
+    const float* b = basis_.data() + size_t(i) * h_count;
+    Eigen::Vector4f acc = Eigen::Vector4f::Zero();
+    for (int j = 0; j < h_count; ++j) acc += b[j] * Qt.col(j);
+    Eigen::Vector4d q = acc.cast<double>();
     const double norm = q.norm();
     q = norm > 1e-12 ? Eigen::Vector4d(q / norm) : Eigen::Vector4d(1, 0, 0, 0);
     rotations_.row(i) = q.transpose();
     // (d) rotated differential coordinates.
     rotated_d_.row(i) = Rotate(q, d_.row(i).transpose()).transpose();
   }
-  // (e) rhs = L^T d' + A^T A p.
-  rhs_.noalias() = L_ * rotated_d_;
+  const auto t2 = Clock::now();
+  // (e) a = N d'.
+  solution_ = rotated_d_;
+  ApplyPseudoInverse(&solution_);
+  const auto t3 = Clock::now();
+  // The small system for r (H x 3) and alpha (#components x 3).
+  const int m = h_count + components_;
+  Eigen::MatrixXd system = Eigen::MatrixXd::Zero(m, m);
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, 3);
   for (int h = 0; h < h_count; ++h) {
+    system.row(h).head(h_count) = w2[h] * G_.row(h);
+    system(h, h) += 1.0;
+    system(h, h_count + target_component_[h]) = -w2[h];
+    system(h_count + target_component_[h], h) = 1.0;
     if (!valid[h]) continue;
     Eigen::Vector3d p = positions.row(h).transpose();
     if (options_.keep_offsets)
       p += Rotate(point_rotations_.row(h).transpose(), offsets_.row(h).transpose());
-    rhs_.row(targets_[h]) += w2[h] * p.transpose();
+    rhs.row(h) = w2[h] * (solution_.row(targets_[h]) - p.transpose());
   }
-  factor_.Solve(rhs_, &solution_);
-  // Woodbury for A^T A - A0^T A0 = S D S^T.
-  const double c2 = options_.weight * options_.weight;
-  const Eigen::VectorXd delta = w2.array() - c2;
-  if (delta.cwiseAbs().maxCoeff() > 1e-14 * c2) {
-    Eigen::MatrixXd u(h_count, 3);
-    for (int h = 0; h < h_count; ++h) u.row(h) = solution_.row(targets_[h]);
-    Eigen::MatrixXd K = G_ * delta.asDiagonal();
-    K.diagonal().array() += 1.0;
-    const Eigen::MatrixXd x = delta.asDiagonal() * K.partialPivLu().solve(u);
-    solution_.noalias() -= Z_ * x;
+  const Eigen::MatrixXd x = system.partialPivLu().solve(rhs);
+  // v = N d' - Y r + E alpha, fused per vertex (r padded to 4 floats).
+  Eigen::Matrix<float, 4, Eigen::Dynamic> Rt = Eigen::Matrix<float, 4, Eigen::Dynamic>::Zero(4, h_count);
+  Rt.topRows(3) = x.topRows(h_count).transpose().cast<float>();
+  for (int i = 0; i < n; ++i) {
+    const float* y = Y_.data() + size_t(i) * h_count;
+    Eigen::Vector4f acc = Eigen::Vector4f::Zero();
+    for (int j = 0; j < h_count; ++j) acc += y[j] * Rt.col(j);
+    solution_.row(i) += x.row(h_count + vertex_component_[i]) -
+                        acc.head<3>().cast<double>().transpose();
   }
+  const auto t4 = Clock::now();
+  timings_ = {seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t3, t4)};
   return solution_;
+}
+
+void LaplacianDeformer::RemoveComponentMeans(Eigen::MatrixXd* X) const {
+  Eigen::MatrixXd sums = Eigen::MatrixXd::Zero(components_, X->cols());
+  for (int i = 0; i < X->rows(); ++i) sums.row(vertex_component_[i]) += X->row(i);
+  for (int c = 0; c < components_; ++c) sums.row(c) /= component_size_[c];
+  for (int i = 0; i < X->rows(); ++i) X->row(i) -= sums.row(vertex_component_[i]);
+}
+
+void LaplacianDeformer::ApplyPseudoInverse(Eigen::MatrixXd* X) {
+  RemoveComponentMeans(X);
+  Eigen::MatrixXd Y;
+  factor_.Solve(*X, &Y);
+  RemoveComponentMeans(&Y);
+  *X = std::move(Y);
 }
 
 std::vector<Eigen::MatrixXd> LaplacianDeformer::SolveSequence(

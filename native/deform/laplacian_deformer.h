@@ -4,25 +4,33 @@
 //   L   cotangent Laplacian (geometry.h, positive semi-definite), plus "bridge" edges that join
 //       every component holding no target vertex to the nearest component that does;
 //   d = L V  differential coordinates;
-//   the harmonic basis for the Dirichlet problem L q = 0 with the target vertices fixed;
-//   M0 = L^T L + A0^T A0 with A0 = c I on the target vertices, Cholesky-factored (CHOLMOD);
-//   Z = M0^-1 S and G = S^T Z for the weight updates (S = #V x H selection of the targets);
+//   the harmonic basis for the Dirichlet problem L q = 0 with the target vertices fixed
+//       (#V x H, from one factorisation of L restricted to the free vertices);
+//   K = L + delta e_k e_k^T (one vertex k pinned per component), Cholesky-factored once
+//       (CHOLMOD); it applies N = L^+ (pseudo-inverse) to vectors;
+//   Y = N^2 S (#V x H) and G = S^T Y (H x H), S = #V x H selection of the targets;
 //   the minimum spanning tree over the H reference points, weighted by edge-graph (approximate
 //   geodesic) distance between their target vertices.
 // Solve (per frame t, given H positions p and confidences):
 //   (a/b) per point the rotation best mapping its tree edges at the reference onto frame t
-//         (Kabsch over >= 2 non-parallel edges, else the minimal rotation of one edge; leaves use
-//         their neighbour's neighbours, see point_rotations.h), as quaternions made
-//         hemisphere-consistent along the tree;
+//         (Kabsch over >= 2 non-parallel edges, else the minimal rotation of one edge; points
+//         whose direct edges are parallel, e.g. tree leaves, widen to their neighbours'
+//         neighbours up to rotation_hops), as quaternions made hemisphere-consistent along the
+//         tree;
 //   (c)   quaternions interpolated harmonically over the mesh (4 scalar fields), normalised;
 //   (d)   d'_i = q_i d_i q_i^-1;
-//   (e)   (L^T L + A^T A) v = L^T d' + A^T A p with A = diag(w), w_j = c * confidence_j / scale.
-//         Per-frame weights differ from A0 by a diagonal of rank <= H, applied exactly with the
-//         Woodbury identity: v = y - Z D (I + G D)^-1 S^T y, y = M0^-1 rhs, D = diag(w^2 - c^2).
-//         Cost per frame: one back-substitution with 3 right-hand sides, two dense #V x H
-//         products and an H x H LU; no refactorisation however the weights change.
-// Translation: L^T L has the constants in its null space; the positional rows pin them (every
-// component holds a target, directly or through a bridge), so M0 is positive definite.
+//   (e)   the least-squares problem of eq. 2, (L^T L + A^T A) v = L^T d' + A^T A p with
+//         A = diag(w), w_j = c * confidence_j / scale, solved EXACTLY in reduced form: with
+//         r = A^T A (S^T v - p) the normal equations give L (L v - d') = -S r, hence
+//             v = N d' - Y r + E alpha   (E: component indicators, alpha: a constant each),
+//         and r, alpha solve the small (H + #components) system
+//             (I + W G) r - W S^T E alpha = W (S^T N d' - p),   E^T S r = 0,   W = A^T A.
+//         So a frame costs one back-substitution with the Laplacian factor (3 right-hand
+//         sides), two dense #V x H products and an (H + #components)^2 LU: confidences change
+//         freely per frame with no refactorisation and no low-rank update at all, and the
+//         bi-Laplacian L^T L (whose factor is ~3x denser) is never factored.
+// Translation: L^T L has the constants in its null space (alpha above); the positional rows fix
+// them, since every component holds a target, directly or through a bridge.
 //
 // V  #V x 3 scan vertices at the reference frame [m]; F  #F x 3 triangles;
 // targets  H distinct vertex ids; positions  H x 3 [m]; confidence  H (> 0; <= 0 or a non-finite
@@ -73,6 +81,14 @@ struct DeformOptions {
   bool Check(std::string* error) const;
 };
 
+// Wall time of the stages of the last Solve [s].
+struct DeformTimings {
+  double rotations = 0;          // (a, b) point rotations
+  double interpolation = 0;      // (c, d) harmonic quaternions and rotated coordinates
+  double back_substitution = 0;  // (e) N d', the sparse back-substitution
+  double update = 0;             // (e) the small system and v = N d' - Y r + E alpha
+};
+
 class LaplacianDeformer {
  public:
   explicit LaplacianDeformer(DeformOptions options = {});
@@ -99,7 +115,8 @@ class LaplacianDeformer {
   // The MST over the points (pairs of indices into targets).
   const std::vector<std::pair<int, int>>& tree() const { return tree_; }
   int bridges() const { return bridges_; }
-  double factor_nonzeros() const { return factor_.factor_nonzeros(); }
+  const DeformTimings& last_timings() const { return timings_; }
+  double factor_nonzeros() const { return factor_.factor_nonzeros(); }  // of K
   // Per-vertex unit quaternions (w, x, y, z) of the last Solve, #V x 4.
   const Eigen::MatrixXd& last_rotations() const { return rotations_; }
   // Per-point quaternions (w, x, y, z) of the last Solve, H x 4, hemisphere-consistent.
@@ -119,15 +136,24 @@ class LaplacianDeformer {
   Eigen::SparseMatrix<double> L_;
   Eigen::MatrixXd d_;  // #V x 3
   HarmonicInterpolator harmonic_;
-  CholmodFactor factor_;
-  Eigen::MatrixXd Z_;  // #V x H
-  Eigen::MatrixXd G_;  // H x H
+  using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  // Applies N = L^+ in place: project out the component means, solve with K, project again.
+  void ApplyPseudoInverse(Eigen::MatrixXd* X);
+  void RemoveComponentMeans(Eigen::MatrixXd* X) const;
+
+  Eigen::VectorXi vertex_component_;  // #V, after bridging
+  Eigen::VectorXd component_size_;    // #components
+  CholmodFactor factor_;              // of K
+  RowMatrixXf basis_;                 // #V x H harmonic basis (float: memory-bound product)
+  RowMatrixXf Y_;                     // #V x H, N^2 S
+  Eigen::MatrixXd G_;                 // H x H, S^T N^2 S
   std::vector<std::pair<int, int>> tree_;
   std::vector<std::vector<int>> adjacent_;  // tree adjacency
   std::vector<int> tree_order_, tree_parent_;
   int bridges_ = 0;
+  DeformTimings timings_;
   // Per-solve scratch.
-  Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, rhs_, solution_;
+  Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, solution_;
 };
 
 }  // namespace meshcap
