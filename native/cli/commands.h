@@ -9,5 +9,9 @@ void AddInfoCommand(CLI::App& app);
 void AddFlowCommand(CLI::App& app);  // flow, flow-eval
 void AddTrackCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
+void AddRunCommand(CLI::App& app);
+void AddCalibCommand(CLI::App& app);
+void AddSilhouettesCommand(CLI::App& app);
+void AddHullCommand(CLI::App& app);
 
 }  // namespace meshcap::cli

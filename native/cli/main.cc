@@ -1,5 +1,6 @@
 // meshcap: the command-line front end of the pipeline (see README.md, "Command line").
 #include <CLI/CLI.hpp>
+#include <array>
 #include <iostream>
 #include <stdexcept>
 
@@ -13,12 +14,8 @@ struct Planned {
   const char* name;
   const char* description;
 };
-constexpr Planned kPlanned[] = {
-    {"silhouettes", "Write each camera's silhouettes (paper step 1)"},
-    {"hull", "Carve the visual hull of one frame"},
-    {"run", "Capture to animation: tracking, alignment, Laplacian deformation"},
-    {"calib", "Convert calibration files to calibration.json"},
-};
+// Every planned subcommand is built now; the list stays for later additions.
+constexpr std::array<Planned, 0> kPlanned{};
 
 }  // namespace
 
@@ -30,6 +27,10 @@ int main(int argc, char** argv) {
   meshcap::cli::AddFlowCommand(app);
   meshcap::cli::AddTrackCommand(app);
   meshcap::cli::AddEvalCommand(app);
+  meshcap::cli::AddRunCommand(app);
+  meshcap::cli::AddCalibCommand(app);
+  meshcap::cli::AddSilhouettesCommand(app);
+  meshcap::cli::AddHullCommand(app);
   for (const Planned& planned : kPlanned) {
     CLI::App* command = app.add_subcommand(planned.name, std::string(planned.description) +
                                                              " (not in this build yet)");

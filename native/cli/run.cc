@@ -1,0 +1,98 @@
+// meshcap run CAPTURE --scan SCAN -o OUT: capture to animation (SPEC section 3).
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "pipeline/pipeline.h"
+#include "util/error.h"
+
+namespace meshcap::cli {
+
+namespace {
+
+struct RunArgs {
+  std::string capture;
+  std::string scan;
+  std::string out;
+  std::string frames;
+  std::string flow = "fast";
+  std::string align = "auto";
+  std::string cache;
+  PipelineOptions options;
+  bool quiet = false;
+};
+
+AlignMode ParseAlign(const std::string& text) {
+  if (text == "auto") return AlignMode::kAuto;
+  if (text == "pca") return AlignMode::kPca;
+  if (text == "none") return AlignMode::kNone;
+  ThrowInvalid("--align '", text, "': expected auto, pca or none");
+}
+
+void Run(RunArgs& args) {
+  PipelineOptions& options = args.options;
+  ParseFrameRange(args.frames, &options.run);
+  options.run.cache_dir = args.cache;
+  options.track.flow.backend = ParseFlowBackend(args.flow);
+  options.align.mode = ParseAlign(args.align);
+  std::string scan = args.scan;
+  if (scan.empty()) {
+    const Capture capture = OpenCapture(args.capture);
+    if (!capture.scan) ThrowInvalid(args.capture, ": no scan.obj or scan.ply; give --scan");
+    scan = capture.scan->string();
+  }
+  const RunResult result = RunPipeline(args.capture, scan, args.out, options,
+                                       args.quiet ? ProgressCallback() : StderrProgress());
+  if (!args.quiet) std::cerr << "\n";
+  for (const std::string& warning : result.tracks.stats.warnings)
+    std::cerr << "warning: " << warning << "\n";
+  double overlap = 0, volume = 0;
+  for (const FrameMetrics& frame : result.metrics.frames)
+    overlap += frame.overlap, volume += std::abs(frame.volume_change);
+  const double n = std::max<size_t>(1, result.metrics.frames.size());
+  std::cout << std::fixed << std::setprecision(3) << "trajectories " << result.metrics.features
+            << ", constraints " << result.metrics.selected << ", mean confidence "
+            << std::setprecision(1) << result.metrics.mean_confidence << " 1/m, alignment overlap "
+            << std::setprecision(3) << result.alignment.overlap << ", mean overlap "
+            << overlap / n << ", mean |volume change| " << volume / n << "\n";
+  std::cout << "timing [s]:";
+  for (const auto& [stage, seconds] : result.metrics.timing)
+    std::cout << " " << stage << " " << std::setprecision(2) << seconds;
+  std::cout << "\nwrote " << args.out << "/{tracks.npz,anim.pc2,metrics.json,run.json}\n";
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& app) {
+  auto args = std::make_shared<RunArgs>();
+  PipelineOptions& o = args->options;
+  CLI::App* command = app.add_subcommand(
+      "run", "Capture to animation: tracking, alignment, Laplacian deformation, metrics");
+  command->add_option("capture", args->capture, "Capture folder")->required();
+  command->add_option("--scan", args->scan, "Scan to animate (default: the capture's scan)");
+  command->add_option("-o,--out", args->out, "Output folder")->required();
+  command->add_option("--frames", args->frames, "Frames a:b to process (a .. b-1), default all");
+  command->add_option("--flow", args->flow, "Flow backend: brox or fast")->capture_default_str();
+  command->add_option("--t-match", o.track.matching.ratio, "T_MATCH: SIFT distance ratio")
+      ->capture_default_str();
+  command->add_option("--t-conf", o.track.t_conf, "T_CONF: minimum confidence [1/m]")
+      ->capture_default_str();
+  command->add_option("--t-sil", o.track.tr_sil_fraction,
+                      "TR_SIL as a fraction of frames x cameras")
+      ->capture_default_str();
+  command->add_option("--t-dist", o.selection.t_dist, "T_DIST: constraint spacing [m]")
+      ->capture_default_str();
+  command->add_option("--weight", o.deform.weight, "Positional weight c of the constraints")
+      ->capture_default_str();
+  command->add_option("--align", args->align, "Scan alignment: auto, pca or none")
+      ->capture_default_str();
+  command->add_option("--voxel", o.hull.voxel_size, "Visual hull voxel size [m]")
+      ->capture_default_str();
+  command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
+  command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  command->callback([args] { Run(*args); });
+}
+
+}  // namespace meshcap::cli

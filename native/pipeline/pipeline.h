@@ -1,0 +1,72 @@
+// The whole run (SPEC section 3, `meshcap run CAPTURE --scan SCAN -o OUT`) and the stages the
+// Blender add-on calls one by one: track (track/tracker.h), align the scan at the first
+// processed frame, select constraints and deform every frame, measure.
+//
+// The add-on and the CLI call these same functions with the same options, so a bake in Blender
+// equals the CLI's anim.pc2 for the same input.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "deform/align.h"
+#include "deform/constraint_selection.h"
+#include "deform/laplacian_deformer.h"
+#include "eval/metrics.h"
+#include "io/capture.h"
+#include "mesh/triangle_mesh.h"
+#include "silhouette/visual_hull.h"
+#include "track/tracker.h"
+
+namespace meshcap {
+
+struct PipelineOptions {
+  TrackOptions track;                     // T_MATCH, T_CONF, T_SIL, flow, silhouettes
+  TrackRunOptions run;                    // frame range, cache folder
+  VisualHullOptions hull;                 // voxel size of the alignment's visual hull
+  AlignOptions align;                     // --align auto|pca|none
+  ConstraintSelectionOptions selection;   // T_DIST
+  DeformOptions deform;                   // positional weight c, confidence weighting
+  // A constraint whose track is unknown at a frame holds its last known position, weighted by
+  // this fraction of its last confidence, so the body part it pins does not float free.
+  // Dimensionless, default 0.05; 0 drops the constraint in such frames.
+  double missing_weight = 0.05;
+  bool measure = true;  // metrics.json needs every camera's silhouette at every frame
+  bool Check(std::string* error) const;
+};
+
+// Rigid alignment of `scan` (anywhere in space) to the subject at capture frame `frame`:
+// silhouettes, visual hull, AlignScanToHull.
+Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMesh& scan,
+                             const PipelineOptions& options,
+                             const ProgressCallback& progress = {});
+
+struct DeformResult {
+  ConstraintSelection selection;  // tracks used, their target vertices
+  std::vector<bool> selected;     // N, SPEC's `selected`
+};
+
+// Deforms the aligned scan (V world metres, F) through every processed frame of `tracks`; the
+// reference is the first processed frame. `on_frame(row, V_t)` receives each frame in order.
+// Throws meshcap::Error when no track is known at the reference frame.
+DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                            const TrackResult& tracks, const PipelineOptions& options,
+                            const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
+                            const ProgressCallback& progress = {});
+
+struct RunResult {
+  TrackResult tracks;
+  Alignment alignment;
+  DeformResult deform;
+  RunMetrics metrics;
+};
+
+// Writes OUT/tracks.npz, OUT/anim.pc2, OUT/metrics.json and OUT/run.json (what was run on).
+RunResult RunPipeline(const std::filesystem::path& capture_dir, const std::filesystem::path& scan,
+                      const std::filesystem::path& out_dir, const PipelineOptions& options,
+                      const ProgressCallback& progress = {});
+
+}  // namespace meshcap
