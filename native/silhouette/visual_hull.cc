@@ -30,18 +30,25 @@ bool VisualHullOptions::Check(std::string* error) const {
   if (!(footprint >= 0 && footprint <= 1)) return fail("footprint must be in [0, 1]");
   if (!(pixel_slack >= 0 && pixel_slack <= 100)) return fail("pixel_slack must be in [0, 100]");
   if (min_views < 1) return fail("min_views must be >= 1");
+  if (max_misses < 0) return fail("max_misses must be >= 0");
   if (max_voxels < 1) return fail("max_voxels must be positive");
   if (surface_smoothing < 0 || surface_smoothing > 10)
     return fail("surface_smoothing must be in [0, 10]");
   return true;
 }
 
-bool VisualHull::Contains(const Eigen::Vector3d& point) const {
+bool VisualHull::Contains(const Eigen::Vector3d& point, double tolerance) const {
   if (voxel_size <= 0) return false;
   const Eigen::Vector3d g = (point - origin) / voxel_size;
-  return Occupied(static_cast<int>(std::floor(g.x() + 0.5)),
-                  static_cast<int>(std::floor(g.y() + 0.5)),
-                  static_cast<int>(std::floor(g.z() + 0.5)));
+  const double reach = 0.5 + std::max(0.0, tolerance) / voxel_size;
+  // Voxels i with |g - i| <= reach on every axis.
+  const Eigen::Vector3i lo = (g.array() - reach).ceil().cast<int>();
+  const Eigen::Vector3i hi = (g.array() + reach).floor().cast<int>();
+  for (int k = lo.z(); k <= hi.z(); ++k)
+    for (int j = lo.y(); j <= hi.y(); ++j)
+      for (int i = lo.x(); i <= hi.x(); ++i)
+        if (Occupied(i, j, k)) return true;
+  return false;
 }
 
 namespace {
@@ -59,14 +66,14 @@ enum class Test { kOutside, kInside, kPartial, kAbstain };
 // Classifies a world sphere (centre, radius in metres) against one view, with a radius scale
 // for the silhouette test and the pixel slack.
 Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
-              double test_scale, const VisualHullOptions& options) {
+              double test_scale, double slack, const VisualHullOptions& options) {
   const Camera& camera = *view.camera;
   const Eigen::Vector3d in_camera = camera.PointInCamera(centre);
   Eigen::Vector2d pixel;
   if (in_camera.z() <= radius || !camera.Project(centre, &pixel))
     return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
   const double rho = view.focal * radius / (in_camera.z() - radius);
-  const double test = rho * test_scale + options.pixel_slack;
+  const double test = rho * test_scale + slack;
   const int w = camera.width, h = camera.height;
   const double cx = std::clamp(pixel.x(), 0.0, w - 1.0), cy = std::clamp(pixel.y(), 0.0, h - 1.0);
   const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
@@ -77,20 +84,26 @@ Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
   // Lower bound of the distance from the projected sphere's centre to the subject.
   const double to_subject = view.dist_out.at<float>(y, x) - off_image;
   if (to_subject > test) return Test::kOutside;
-  if (off_image == 0 && view.dist_in.at<float>(y, x) >= rho + options.pixel_slack + 1.0)
+  if (off_image == 0 && view.dist_in.at<float>(y, x) >= rho + 2.0)
     return Test::kInside;
   return Test::kPartial;
+}
+
+// Region tests (coarse voxels, blocks) must never carve a voxel the fine test would keep: their
+// slack covers the rounding of projections to pixel centres.
+double RegionSlack(const VisualHullOptions& options) {
+  return std::max(1.0, options.pixel_slack) + 1.0;
 }
 
 // Decision for a sphere over all views: kOutside when any view carves it (or too few see it),
 // kInside when every view has it fully inside, else kPartial.
 Test ClassifyAll(const std::vector<View>& views, const Eigen::Vector3d& centre, double radius,
-                 double test_scale, const VisualHullOptions& options) {
+                 double test_scale, double slack, const VisualHullOptions& options) {
   bool all_inside = true;
-  int voting = 0;
+  int voting = 0, misses = 0;
   for (const View& view : views) {
-    const Test t = Classify(view, centre, radius, test_scale, options);
-    if (t == Test::kOutside) return Test::kOutside;
+    const Test t = Classify(view, centre, radius, test_scale, slack, options);
+    if (t == Test::kOutside && ++misses > options.max_misses) return Test::kOutside;
     if (t == Test::kAbstain) continue;
     ++voting;
     all_inside &= t == Test::kInside;
@@ -337,7 +350,7 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
       for (int j = 0; j < coarse_dims.y(); ++j)
         for (int i = 0; i < coarse_dims.x(); ++i) {
           const Eigen::Vector3d centre = lo + coarse * (Eigen::Vector3d(i, j, k).array() + 0.5).matrix();
-          if (ClassifyAll(views, centre, coarse * std::sqrt(3.0) / 2, 1.0, options) ==
+          if (ClassifyAll(views, centre, coarse * std::sqrt(3.0) / 2, 1.0, RegionSlack(options), options) ==
               Test::kOutside)
             continue;
           local_lo = local_lo.cwiseMin(centre);
@@ -381,7 +394,8 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
           const Eigen::Vector3d c0 = hull.origin + voxel * first.cast<double>();
           const Eigen::Vector3d c1 = hull.origin + voxel * last.cast<double>();
           const double radius = 0.5 * (c1 - c0).norm() + voxel_radius;
-          const Test test = ClassifyAll(views, 0.5 * (c0 + c1), radius, 1.0, options);
+          const Test test =
+              ClassifyAll(views, 0.5 * (c0 + c1), radius, 1.0, RegionSlack(options), options);
           if (test == Test::kOutside) continue;
           for (int k = first.z(); k <= last.z(); ++k)
             for (int j = first.y(); j <= last.y(); ++j)
@@ -389,7 +403,8 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
                 bool keep = test == Test::kInside;
                 if (!keep) {
                   const Eigen::Vector3d centre = hull.origin + voxel * Eigen::Vector3d(i, j, k);
-                  keep = ClassifyAll(views, centre, voxel_radius, options.footprint, options) !=
+                  keep = ClassifyAll(views, centre, voxel_radius, options.footprint,
+                                     options.pixel_slack, options) !=
                          Test::kOutside;
                 }
                 if (keep) hull.occupancy[i + nx * j + nxy * k] = 1;

@@ -36,18 +36,20 @@ struct VisualHullOptions {
   // Side of the blocks of the fine pass, voxels. Default 8.
   int block_size = 8;
   // Footprint of a fine voxel in the silhouette test, as a fraction of the voxel's half
-  // diagonal: 0 tests the voxel centre's pixel (the classic carving; the hull's surface then
-  // lies up to half a voxel inside the true one); 1 keeps every voxel whose bounding sphere
-  // touches the silhouettes. Default 0.5.
-  double footprint = 0.5;
-  // Slack added to every silhouette test, pixels: masks sample the silhouette at pixel centres
-  // and are pixel-accurate at best. With footprint 0.5 and slack 1, an 8-view hull at 320 px
-  // keeps every surface point of a test body at +18 % volume (slack 0.5: 88 % kept).
-  // Default 1.0.
-  double pixel_slack = 1.0;
+  // diagonal: 0 tests the voxel centre's pixel (the classic carving: the hull's boundary lies
+  // within a voxel of the true one); 1 keeps every voxel whose bounding sphere touches the
+  // silhouettes (strictly conservative, but about a voxel fatter all round). Default 0.
+  double footprint = 0.0;
+  // Slack added to every fine silhouette test, pixels (the coarse passes always add one pixel
+  // to stay conservative). Default 0.
+  double pixel_slack = 0.0;
   // A voxel projecting outside a camera's image: true carves it (the subject is seen by every
   // camera); false lets that camera abstain. Default true.
   bool outside_image_carves = true;
+  // Cameras that may see a voxel outside their silhouette before it is carved. 0 is the
+  // classic visual hull; 1 survives a silhouette that misses part of the body in one view
+  // (e.g. a shaded limb taken for the floor) at the cost of a larger hull. Default 0.
+  int max_misses = 0;
   // With outside_image_carves false: voxels seen by fewer cameras are carved. Default 2.
   int min_views = 2;
   // Upper bound on the fine grid (bytes = voxels); a larger subject box throws
@@ -86,8 +88,11 @@ struct VisualHull {
     return i >= 0 && j >= 0 && k >= 0 && i < dims.x() && j < dims.y() && k < dims.z() &&
            occupancy[i + static_cast<int64_t>(dims.x()) * (j + static_cast<int64_t>(dims.y()) * k)];
   }
-  // Whether the voxel containing a world point is kept.
-  bool Contains(const Eigen::Vector3d& point_in_world) const;
+  // Whether a kept voxel's cube (centre +- voxel_size / 2) is within `tolerance` metres of a
+  // world point (per axis). tolerance 0: the point lies in a kept voxel. Surface points of the
+  // true body sit on the hull's boundary, so testing them needs a tolerance of about a voxel
+  // (the grid's resolution) or the silhouettes' pixel size, whichever is larger.
+  bool Contains(const Eigen::Vector3d& point_in_world, double tolerance = 0) const;
 };
 
 // Carves the silhouettes (CV_8U, non-zero = subject, one per camera, each of its camera's size).

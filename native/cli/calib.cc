@@ -1,0 +1,61 @@
+// meshcap calib convert IN OUT.json: Pose2Sim/Anipose .toml or EasyMocap intri.yml + extri.yml
+// (or calibration.json) to calibration.json (SPEC section 2).
+#include <iostream>
+
+#include "cli/commands.h"
+#include "io/calibration_import.h"
+#include "util/error.h"
+
+namespace meshcap::cli {
+
+namespace {
+
+struct CalibArgs {
+  std::string in;
+  std::string out;
+  std::string size;  // "WxH"
+  CalibrationImportOptions options;
+};
+
+void Convert(CalibArgs& args) {
+  if (!args.size.empty()) {
+    const size_t x = args.size.find('x');
+    try {
+      if (x == std::string::npos) throw std::invalid_argument("no x");
+      args.options.width = std::stoi(args.size.substr(0, x));
+      args.options.height = std::stoi(args.size.substr(x + 1));
+    } catch (const std::exception&) {
+      ThrowInvalid("--size '", args.size, "': expected WxH, e.g. 1004x1004");
+    }
+  }
+  std::string error;
+  if (!args.options.Check(&error)) ThrowInvalid(error);
+  const Calibration calibration = ReadCalibrationAny(args.in, args.options);
+  WriteCalibrationJson(calibration, args.out);
+  std::cout << "wrote " << args.out << ": " << calibration.cameras.size() << " cameras (";
+  for (size_t i = 0; i < calibration.cameras.size(); ++i)
+    std::cout << (i ? ", " : "") << calibration.cameras[i].name << " "
+              << calibration.cameras[i].width << "x" << calibration.cameras[i].height;
+  std::cout << ")\n";
+}
+
+}  // namespace
+
+void AddCalibCommand(CLI::App& app) {
+  CLI::App* calib = app.add_subcommand("calib", "Convert calibration files to calibration.json");
+  calib->require_subcommand(1);
+  auto args = std::make_shared<CalibArgs>();
+  CLI::App* convert = calib->add_subcommand(
+      "convert", "Pose2Sim/Anipose .toml, EasyMocap intri.yml + extri.yml (or their folder) to "
+                 "meshcap's calibration.json");
+  convert->add_option("in", args->in, "Calibration file or folder")->required();
+  convert->add_option("out", args->out, "calibration.json to write")->required();
+  convert->add_option("--fps", args->options.fps, "Frames per second to record (default 25)");
+  convert->add_option("--scale", args->options.translation_scale,
+                      "Multiply translations, e.g. 0.001 for millimetres (default 1)");
+  convert->add_option("--size", args->size,
+                      "Image size WxH for EasyMocap files that do not store it");
+  convert->callback([args] { Convert(*args); });
+}
+
+}  // namespace meshcap::cli

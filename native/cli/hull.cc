@@ -1,0 +1,90 @@
+// meshcap hull CAPTURE --frame N -o hull.ply [--voxel 0.01]: the visual hull of one frame (its
+// marching-cubes surface), with its volume, centroid and principal axes on stdout.
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include "cli/commands.h"
+#include "io/capture.h"
+#include "io/frame_reader.h"
+#include "mesh/mesh_io.h"
+#include "silhouette/silhouette.h"
+#include "silhouette/visual_hull.h"
+#include "util/error.h"
+#include "util/progress.h"
+
+namespace meshcap::cli {
+
+namespace {
+
+// One status line on stderr (stage, percent, camera, frame).
+ProgressCallback StatusLine() {
+  auto last = std::make_shared<int>(-1);
+  return [last](const Progress& p) {
+    const int percent = static_cast<int>(p.fraction * 100);
+    if (percent == *last) return true;
+    *last = percent;
+    std::cerr << "\r" << p.stage << " " << std::setw(3) << percent << "%  " << p.camera
+              << (p.frame >= 0 ? " frame " + std::to_string(p.frame) : std::string()) << "   "
+              << std::flush;
+    return true;
+  };
+}
+
+struct HullArgs {
+  std::string capture;
+  std::string out;
+  int frame = 0;
+  bool trim = false;
+  bool quiet = false;
+  VisualHullOptions options;
+};
+
+void RunHull(const HullArgs& args) {
+  const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
+  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  if (args.frame < 0 || args.frame >= capture.frame_count)
+    ThrowInvalid("--frame ", args.frame, ": the capture has frames 0..", capture.frame_count - 1);
+  FrameReader reader(capture);
+  SilhouetteExtractor extractor(capture, reader);
+  const VisualHull hull = CarveVisualHull(extractor, args.frame, args.options,
+                                          args.quiet ? ProgressCallback() : StatusLine());
+  if (!args.quiet) std::cerr << "\n";
+  for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
+  TriangleMesh mesh;
+  mesh.V = hull.V;
+  mesh.F = hull.F;
+  WriteMesh(args.out, mesh, {.binary = true});
+  std::cout << std::fixed << std::setprecision(4) << "wrote " << args.out << ": "
+            << hull.V.rows() << " vertices, " << hull.F.rows() << " triangles\n"
+            << "voxels:    " << hull.occupied << " of " << hull.voxel_size << " m ("
+            << hull.dims.transpose() << " grid)\n"
+            << "volume:    " << hull.volume << " m^3\n"
+            << "centroid:  " << hull.centroid.transpose() << " m\n";
+  for (int a = 0; a < 3; ++a)
+    std::cout << "axis " << a << ":    " << hull.axes.col(a).transpose() << "  (stddev "
+              << hull.axis_stddev[a] << " m)\n";
+}
+
+}  // namespace
+
+void AddHullCommand(CLI::App& app) {
+  auto args = std::make_shared<HullArgs>();
+  CLI::App* command = app.add_subcommand("hull", "Carve the visual hull of one frame");
+  command->add_option("capture", args->capture, "Capture folder")->required();
+  command->add_option("--frame", args->frame, "Frame index (default 0)");
+  command->add_option("-o,--out", args->out, "Surface to write (.ply, .obj, .off, .stl)")
+      ->required();
+  command->add_option("--voxel", args->options.voxel_size, "Voxel edge, metres (default 0.01)");
+  command->add_option("--footprint", args->options.footprint,
+                      "Voxel footprint in the silhouette test, 0..1 (default 0.5)");
+  command->add_option("--slack", args->options.pixel_slack,
+                      "Pixel slack of the silhouette test (default 1)");
+  command->add_option("--smooth", args->options.surface_smoothing,
+                      "Smoothing passes before marching cubes (default 1)");
+  command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
+  command->add_flag("-q,--quiet", args->quiet, "No progress line");
+  command->callback([args] { RunHull(*args); });
+}
+
+}  // namespace meshcap::cli

@@ -1,0 +1,127 @@
+// meshcap silhouettes CAPTURE -o DIR [--frames a:b]: each camera's silhouettes (paper step 1) as
+// DIR/<camera>/<frame>.png, 255 = subject (copy DIR to CAPTURE/masks to use them instead).
+#include <atomic>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli/commands.h"
+#include "io/capture.h"
+#include "io/frame_reader.h"
+#include "silhouette/silhouette.h"
+#include "util/error.h"
+#include "util/progress.h"
+
+namespace meshcap::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// One status line on stderr (stage, percent, camera, frame).
+ProgressCallback StatusLine() {
+  auto last = std::make_shared<int>(-1);
+  return [last](const Progress& p) {
+    const int percent = static_cast<int>(p.fraction * 100);
+    if (percent == *last) return true;
+    *last = percent;
+    std::cerr << "\r" << p.stage << " " << std::setw(3) << percent << "%  " << p.camera
+              << (p.frame >= 0 ? " frame " + std::to_string(p.frame) : std::string()) << "   "
+              << std::flush;
+    return true;
+  };
+}
+
+struct SilhouetteArgs {
+  std::string capture;
+  std::string out;
+  std::string frames;
+  bool trim = false;
+  bool quiet = false;
+  SilhouetteOptions options;
+};
+
+void ParseRange(const std::string& text, int count, int* begin, int* end) {
+  *begin = 0;
+  *end = count;
+  if (text.empty()) return;
+  const size_t colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+    if (!a.empty()) *begin = std::stoi(a);
+    if (!b.empty()) *end = std::stoi(b);
+  } catch (const std::exception&) {
+    ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
+  }
+  if (*begin < 0 || *end > count || *begin >= *end)
+    ThrowInvalid("--frames '", text, "': the capture has frames 0:", count);
+}
+
+void RunSilhouettes(const SilhouetteArgs& args) {
+  const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
+  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  int begin, end;
+  ParseRange(args.frames, capture.frame_count, &begin, &end);
+  FrameReader reader(capture);
+  SilhouetteExtractor extractor(capture, reader, args.options);
+  const int cameras = static_cast<int>(capture.cameras.size());
+  for (int c = 0; c < cameras; ++c) fs::create_directories(fs::path(args.out) / capture.cameras[c].name);
+
+  ProgressReporter reporter(args.quiet ? ProgressCallback([](const Progress&) { return true; })
+                                       : StatusLine());
+  const int jobs = cameras * (end - begin);
+  std::atomic<int> done = 0;
+  // One task per camera: each walks its frames forward (sequential video reads).
+  cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
+    for (int c = range.start; c < range.end; ++c)
+      for (int f = begin; f < end; ++f) {
+        reporter.ThrowIfCancelled();
+        const cv::Mat silhouette = extractor.Compute(c, f);
+        char name[32];
+        std::snprintf(name, sizeof(name), "%06d.png", f);
+        const fs::path file = fs::path(args.out) / capture.cameras[c].name / name;
+        if (!cv::imwrite(file.string(), silhouette))
+          ThrowInvalid(file.string(), ": cannot write the silhouette");
+        reporter.Report({"silhouettes", capture.cameras[c].name, f, ++done / double(jobs)});
+      }
+  }, 2);
+  if (!args.quiet) std::cerr << "\n";
+  for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
+  std::cout << "wrote " << jobs << " silhouettes (" << cameras << " cameras, frames " << begin
+            << ":" << end << ") to " << args.out << "\n";
+  for (int c = 0; c < cameras; ++c)
+    std::cout << "  " << capture.cameras[c].name << ": " << extractor.Source(c) << "\n";
+}
+
+}  // namespace
+
+void AddSilhouettesCommand(CLI::App& app) {
+  auto args = std::make_shared<SilhouetteArgs>();
+  CLI::App* command = app.add_subcommand(
+      "silhouettes", "Write each camera's silhouettes (paper step 1) as DIR/<camera>/<frame>.png");
+  command->add_option("capture", args->capture, "Capture folder")->required();
+  command->add_option("-o,--out", args->out, "Output folder")->required();
+  command->add_option("--frames", args->frames, "Frames a:b (b exclusive; default all)");
+  command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
+  command->add_flag("-q,--quiet", args->quiet, "No progress line");
+  SilhouetteOptions& o = args->options;
+  command->add_option("--min-difference", o.min_difference,
+                      "Noise floor, 8-bit BGR distance (default 14)");
+  command->add_option("--chroma", o.chroma_threshold,
+                      "Chromaticity distortion threshold (default 0.02)");
+  command->add_option("--shadow-min", o.shadow_min_brightness,
+                      "Darkest brightness ratio still taken for a shadow (default 0.4)");
+  command->add_option("--highlight-max", o.highlight_max_brightness,
+                      "Brightest ratio still background (default 1.03)");
+  command->add_option("--blur", o.blur_sigma, "Pre-blur sigma, pixels (default 0)");
+  command->add_option("--background-samples", o.background_samples,
+                      "Frames in the temporal median without a plate (default 25)");
+  command->callback([args] { RunSilhouettes(*args); });
+}
+
+}  // namespace meshcap::cli
