@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -42,6 +43,8 @@ bool DeformOptions::Check(std::string* error) const {
     return fail("DeformOptions.rotation_hops must be in 1..16");
   if (!(bridge_weight > 0) || !std::isfinite(bridge_weight))
     return fail("DeformOptions.bridge_weight must be > 0");
+  if (!(weld_distance >= 0) || !std::isfinite(weld_distance))
+    return fail("DeformOptions.weld_distance must be >= 0 metres");
   return true;
 }
 
@@ -64,6 +67,68 @@ void LaplacianDeformer::Precompute(const Eigen::MatrixXd& V, const Eigen::Matrix
     if (is_target[t]) ThrowInvalid("LaplacianDeformer: target vertex ", t, " listed twice");
     is_target[t] = 1;
   }
+  // Weld coincident vertices (UV-seam duplicates) for the solver: a hash grid of cell size
+  // weld_distance, each vertex joins the first earlier representative within the distance.
+  input_vertex_count_ = n;
+  input_targets_ = targets;
+  weld_.resize(n);
+  std::vector<int> representatives;
+  if (options_.weld_distance > 0) {
+    const double cell = options_.weld_distance;
+    auto key = [](int64_t x, int64_t y, int64_t z) {
+      return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
+    };
+    std::unordered_map<int64_t, std::vector<int>> grid;
+    for (int i = 0; i < n; ++i) {
+      const int64_t cx = int64_t(std::floor(V(i, 0) / cell)), cy = int64_t(std::floor(V(i, 1) / cell)),
+                    cz = int64_t(std::floor(V(i, 2) / cell));
+      int found = -1;
+      for (int dx = -1; dx <= 1 && found < 0; ++dx)
+        for (int dy = -1; dy <= 1 && found < 0; ++dy)
+          for (int dz = -1; dz <= 1 && found < 0; ++dz) {
+            const auto it = grid.find(key(cx + dx, cy + dy, cz + dz));
+            if (it == grid.end()) continue;
+            for (int r : it->second)
+              if ((V.row(i) - V.row(representatives[r])).norm() <= options_.weld_distance) {
+                found = r;
+                break;
+              }
+          }
+      if (found >= 0) {
+        weld_[i] = found;
+      } else {
+        weld_[i] = static_cast<int>(representatives.size());
+        grid[key(cx, cy, cz)].push_back(weld_[i]);
+        representatives.push_back(i);
+      }
+    }
+  } else {
+    for (int i = 0; i < n; ++i) weld_[i] = i;
+    representatives.resize(n);
+    for (int i = 0; i < n; ++i) representatives[i] = i;
+  }
+  Eigen::MatrixXd V_welded(representatives.size(), 3);
+  for (size_t r = 0; r < representatives.size(); ++r) V_welded.row(r) = V.row(representatives[r]);
+  Eigen::MatrixXi F_welded(F.rows(), 3);
+  for (int f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) F_welded(f, c) = weld_[F(f, c)];
+  std::vector<int> targets_welded(h_count);
+  std::vector<int> target_of(representatives.size(), -1);
+  for (int h = 0; h < h_count; ++h) {
+    targets_welded[h] = weld_[targets[h]];
+    if (target_of[targets_welded[h]] >= 0)
+      ThrowInvalid("LaplacianDeformer: target vertices ", targets[target_of[targets_welded[h]]],
+                   " and ", targets[h], " coincide (closer than weld_distance)");
+    target_of[targets_welded[h]] = h;
+  }
+  PrecomputeWelded(V_welded, F_welded, targets_welded, reference_positions);
+}
+
+void LaplacianDeformer::PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                         const std::vector<int>& targets,
+                                         const Eigen::MatrixXd& reference_positions) {
+  const int n = static_cast<int>(V.rows());
+  const int h_count = static_cast<int>(targets.size());
   V_ = V;
   targets_ = targets;
   if (reference_positions.size() == 0) {
@@ -261,7 +326,7 @@ void LaplacianDeformer::EstimatePointRotations(const Eigen::MatrixXd& positions,
 Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
                                          const Eigen::VectorXd& confidence) {
   if (!precomputed_) throw Error("LaplacianDeformer::Solve before Precompute");
-  const int n = vertex_count();
+  const int n = static_cast<int>(V_.rows());
   const int h_count = target_count();
   if (positions.rows() != h_count || positions.cols() != 3)
     ThrowInvalid("LaplacianDeformer: positions must be ", h_count, " x 3, got ", positions.rows(),
@@ -356,7 +421,14 @@ Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
   }
   const auto t4 = Clock::now();
   timings_ = {seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t3, t4)};
-  return solution_;
+  return Expand(solution_);
+}
+
+Eigen::MatrixXd LaplacianDeformer::Expand(const Eigen::MatrixXd& welded) const {
+  if (welded.rows() == input_vertex_count_) return welded;
+  Eigen::MatrixXd out(input_vertex_count_, welded.cols());
+  for (int i = 0; i < input_vertex_count_; ++i) out.row(i) = welded.row(weld_[i]);
+  return out;
 }
 
 void LaplacianDeformer::RemoveComponentMeans(Eigen::MatrixXd* X) const {

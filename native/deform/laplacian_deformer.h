@@ -77,6 +77,10 @@ struct DeformOptions {
   // Weight of each bridge edge joining a component without targets to its nearest constrained
   // component (dimensionless, like a cotangent weight). Default 1.
   double bridge_weight = 1.0;
+  // [m] vertices closer than this are one vertex for the solver (scans split at UV seams store
+  // each seam vertex several times, which would cut the Laplacian into pieces); welded copies
+  // get identical outputs, still in the input's vertex order. 0 = no welding. Default 1e-6.
+  double weld_distance = 1e-6;
 
   bool Check(std::string* error) const;
 };
@@ -109,26 +113,33 @@ class LaplacianDeformer {
 
   bool precomputed() const { return precomputed_; }
   const DeformOptions& options() const { return options_; }
-  int vertex_count() const { return static_cast<int>(V_.rows()); }
+  int vertex_count() const { return input_vertex_count_; }
+  int solver_vertex_count() const { return static_cast<int>(V_.rows()); }  // after welding
   int target_count() const { return static_cast<int>(targets_.size()); }
-  const std::vector<int>& targets() const { return targets_; }
+  const std::vector<int>& targets() const { return input_targets_; }
   // The MST over the points (pairs of indices into targets).
   const std::vector<std::pair<int, int>>& tree() const { return tree_; }
   int bridges() const { return bridges_; }
   const DeformTimings& last_timings() const { return timings_; }
   double factor_nonzeros() const { return factor_.factor_nonzeros(); }  // of K
   // Per-vertex unit quaternions (w, x, y, z) of the last Solve, #V x 4.
-  const Eigen::MatrixXd& last_rotations() const { return rotations_; }
+  Eigen::MatrixXd last_rotations() const { return Expand(rotations_); }
   // Per-point quaternions (w, x, y, z) of the last Solve, H x 4, hemisphere-consistent.
   const Eigen::MatrixXd& last_point_rotations() const { return point_rotations_; }
 
  private:
+  void PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                        const std::vector<int>& targets, const Eigen::MatrixXd& reference_positions);
+  Eigen::MatrixXd Expand(const Eigen::MatrixXd& welded) const;  // solver rows -> input rows
   void EstimatePointRotations(const Eigen::MatrixXd& positions, const std::vector<char>& valid);
 
   DeformOptions options_;
   bool precomputed_ = false;
-  Eigen::MatrixXd V_;
-  std::vector<int> targets_;
+  int input_vertex_count_ = 0;
+  std::vector<int> input_targets_;
+  std::vector<int> weld_;  // input vertex -> solver vertex
+  Eigen::MatrixXd V_;      // solver (welded) vertices
+  std::vector<int> targets_;  // solver ids
   std::vector<int> target_component_;  // component (after bridging) of each target
   int components_ = 0;
   Eigen::MatrixXd reference_;  // H x 3

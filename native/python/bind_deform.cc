@@ -166,6 +166,7 @@ void BindDeform(py::module_& m) {
       .def_readwrite("rotation_hops", &DeformOptions::rotation_hops)
       .def_readwrite("keep_offsets", &DeformOptions::keep_offsets)
       .def_readwrite("bridge_weight", &DeformOptions::bridge_weight)
+      .def_readwrite("weld_distance", &DeformOptions::weld_distance)
       .def("check", [](const DeformOptions& o) {
         std::string error;
         return o.Check(&error) ? std::string() : error;
@@ -259,6 +260,7 @@ void BindDeform(py::module_& m) {
       .def_property_readonly("vertex_count", &LaplacianDeformer::vertex_count)
       .def_property_readonly("target_count", &LaplacianDeformer::target_count)
       .def_property_readonly("precomputed", &LaplacianDeformer::precomputed)
+      .def_property_readonly("solver_vertex_count", &LaplacianDeformer::solver_vertex_count)
       .def_property_readonly("bridges", &LaplacianDeformer::bridges)
       .def_property_readonly("tree", &LaplacianDeformer::tree);
 }

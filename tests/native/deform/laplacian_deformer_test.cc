@@ -200,6 +200,42 @@ TEST(LaplacianDeformer, DefectiveMeshesGiveFiniteResultsAndMoveRigidly) {
   EXPECT_TRUE(std::isfinite(metrics.volume_change));  // the fin makes it open: not invariant
 }
 
+TEST(LaplacianDeformer, WeldsSeamDuplicatesAndKeepsTheInputVertexOrder) {
+  // Cut the body along the seam s = 0: faces of the last column use copies of the seam vertices
+  // appended at the end, as glTF/OBJ exports do at UV seams.
+  const TriangleMesh body = Body();
+  const int segments = 24, rings = 34, nb = static_cast<int>(body.V.rows());
+  Eigen::MatrixXd V(nb + rings + 1, 3);
+  V << body.V, Eigen::MatrixXd::Zero(rings + 1, 3);
+  for (int r = 0; r <= rings; ++r) V.row(nb + r) = body.V.row(r * segments);
+  Eigen::MatrixXi F = body.F;
+  for (int f = 0; f < 2 * segments * rings; ++f) {
+    if ((f / 2) % segments != segments - 1) continue;  // only the last column of quads
+    for (int c = 0; c < 3; ++c)
+      if (F(f, c) % segments == 0 && F(f, c) < segments * (rings + 1))
+        F(f, c) = nb + F(f, c) / segments;
+  }
+  ASSERT_GE(AnalyzeMesh(V, F).boundary_edges, 2 * rings);  // the seam is open
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  const Eigen::MatrixXd P = Bent(Rows(body.V, targets), 0.8);
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(targets.size());
+  LaplacianDeformer whole;
+  whole.Precompute(body.V, body.F, targets);
+  const Eigen::MatrixXd expected = whole.Solve(P, ones);
+  LaplacianDeformer cut;
+  cut.Precompute(V, F, targets);
+  EXPECT_EQ(cut.vertex_count(), V.rows());
+  EXPECT_EQ(cut.solver_vertex_count(), nb);
+  const Eigen::MatrixXd out = cut.Solve(P, ones);
+  ASSERT_EQ(out.rows(), V.rows());
+  EXPECT_LT((out.topRows(nb) - expected).cwiseAbs().maxCoeff(), 1e-9);
+  for (int r = 0; r <= rings; ++r) EXPECT_EQ(out.row(nb + r), out.row(r * segments));
+  // Without welding the cut changes the result (the seam opens).
+  LaplacianDeformer open({.weld_distance = 0});
+  open.Precompute(V, F, targets);
+  EXPECT_GT((open.Solve(P, ones).topRows(nb) - expected).cwiseAbs().maxCoeff(), 1e-4);
+}
+
 TEST(LaplacianDeformer, RejectsBadInput) {
   const TriangleMesh body = Body();
   LaplacianDeformer deformer;
