@@ -15,35 +15,65 @@
 #include <cstdint>
 #include <cmath>
 #include <vector>
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
+#include <unordered_map>
 
 #include <opencv2/imgproc.hpp>
+
+#include "util/error.h"
 
 namespace meshcap::flow_internal {
 
 namespace {
 
-// TEMP profiling
-struct Prof { double t[8] = {0}; ~Prof() { if (getenv("MESHCAP_FLOW_PROFILE")) fprintf(stderr, "tensor %.3f lin %.3f coef %.3f sor %.3f upd %.3f med %.3f deriv+tensor %.3f loop %.3f\n", t[0],t[1],t[2],t[3],t[4],t[5],t[6],t[7]); } } g_prof;
-struct Tick { int k; std::chrono::steady_clock::time_point s = std::chrono::steady_clock::now(); ~Tick() { g_prof.t[k] += std::chrono::duration<double>(std::chrono::steady_clock::now() - s).count(); } };
+// Float buffers kept between calls on one thread. Flow runs for every frame pair; allocating
+// fresh images each call made the kernel fault in new pages for a third of the run time.
+// Buffers grow to the largest image seen and are not shrunk.
+class Workspace {
+ public:
+  std::vector<float>& Buffer(int key) { return buffers_[key]; }
+  // An h x w CV_32F header on buffer `key` (contents undefined).
+  cv::Mat Image(int key, int h, int w) {
+    std::vector<float>& buffer = buffers_[key];
+    const size_t n = static_cast<size_t>(h) * w;
+    if (buffer.size() < n) buffer.resize(n);
+    return cv::Mat(h, w, CV_32F, buffer.data());
+  }
 
-// A float plane with a one-pixel zero border.
+ private:
+  std::unordered_map<int, std::vector<float>> buffers_;
+};
+
+Workspace& ThreadWorkspace() {
+  thread_local Workspace workspace;
+  return workspace;
+}
+
+// Workspace keys.
+enum Key : int {
+  kPlanes = 0,        // + index of the solver's planes (< 64)
+  kScratch = 64,      // + 4 * role + channel (BuildTensors)
+  kFlowPrev = 256,    // + 0 (u), 1 (v): the previous level's flow
+  kLevels = 1024,     // + 64 * level + 4 * role + channel (pyramid images)
+};
+
+// A float plane with a one-pixel zero border, on a workspace buffer.
 class Plane {
  public:
-  // Keeps the allocation when it is large enough (levels go from small to large).
-  void Reserve(int width, int height) { data_.reserve(static_cast<size_t>(height + 2) * (width + 2)); }
+  void Bind(std::vector<float>* storage) { data_ = storage; }
   void Reset(int width, int height) {
     width_ = width;
     height_ = height;
     stride_ = width + 2;
-    data_.assign(static_cast<size_t>(height + 2) * stride_, 0.0f);
+    const size_t n = static_cast<size_t>(height + 2) * stride_;
+    if (data_->size() < n) data_->resize(n);
+    Zero();
   }
-  void Zero() { std::fill(data_.begin(), data_.end(), 0.0f); }
-  float* row(int y) { return data_.data() + static_cast<size_t>(y + 1) * stride_ + 1; }
+  void Zero() {
+    std::fill_n(data_->data(), static_cast<size_t>(height_ + 2) * stride_, 0.0f);
+  }
+  float* row(int y) { return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1; }
   const float* row(int y) const {
-    return data_.data() + static_cast<size_t>(y + 1) * stride_ + 1;
+    return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1;
   }
   // Header on the interior (shares the data).
   cv::Mat mat() { return cv::Mat(height_, width_, CV_32F, row(0), stride_ * sizeof(float)); }
@@ -52,7 +82,7 @@ class Plane {
 
  private:
   int width_ = 0, height_ = 0, stride_ = 0;
-  std::vector<float> data_;
+  std::vector<float>* data_ = nullptr;
 };
 
 // Runs body(y0, y1) over row blocks on the OpenCV threads; small images stay on this thread,
@@ -247,12 +277,13 @@ struct Level {
 
 class BroxSolver {
  public:
-  BroxSolver(const FlowOptions& options, int channels, cv::Size finest)
-      : o_(options), channels_(channels) {
+  BroxSolver(const FlowOptions& options, int channels, Workspace& workspace)
+      : o_(options), channels_(channels), ws_(workspace) {
+    int key = kPlanes;
     for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) {
-      p->Reserve(finest.width, finest.height);
+      p->Bind(&ws_.Buffer(key++));
     }
-    for (Plane& p : j_) p.Reserve(finest.width, finest.height);
+    for (Plane& p : j_) p.Bind(&ws_.Buffer(key++));
   }
 
   // Runs all warps at one level, updating u, v (planes of the level's size).
@@ -261,18 +292,16 @@ class BroxSolver {
     for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) p->Reset(w, h);
     for (Plane& p : j_) p.Reset(w, h);
     for (int outer = 0; outer < o_.outer_iterations; ++outer) {
-      { Tick t{0}; BuildTensors(level, u, v);
+      BuildTensors(level, u, v);
       du_.Zero();
-      dv_.Zero(); }
+      dv_.Zero();
       for (int inner = 0; inner < o_.inner_iterations; ++inner) {
-        { Tick t{1}; Linearise(level, u, v); }
-        { Tick t{2}; Coefficients(u, v); }
-        Tick t{3};
+        Linearise(level, u, v);
+        Coefficients(u, v);
         for (int sweep = 0; sweep < o_.sor_iterations; ++sweep) {
           for (int colour = 0; colour < 2; ++colour) Sor(colour);
         }
       }
-      Tick t4{5};
       ForRows(h, w, [&](int y0, int y1) {
         for (int y = y0; y < y1; ++y) {
           float* pu = u.row(y);
@@ -286,6 +315,7 @@ class BroxSolver {
         }
       });
       if (o_.median_size >= 3) {
+        median_ = ws_.Image(kScratch + 4 * 9, h, w);
         for (Plane* p : {&u, &v}) {
           p->mat().copyTo(median_);
           cv::Mat out = p->mat();
@@ -300,11 +330,13 @@ class BroxSolver {
   // (grey value: J11 J12 J22 J13 J23 J33) and j_[6..11] (gradient, same order).
   void BuildTensors(const Level& level, const Plane& u, const Plane& v) {
     const int w = level.width(), h = level.height(), c = channels_;
+    int role = 0;
     for (std::vector<cv::Mat>* images : {&wb_, &wbx_, &wby_, &ix_, &iy_, &ixx_, &ixy_, &iyy_}) {
       images->resize(c);
+      for (int ch = 0; ch < c; ++ch) (*images)[ch] = ws_.Image(kScratch + 4 * role + ch, h, w);
+      ++role;
     }
-    for (int ch = 0; ch < c; ++ch) wb_[ch].create(h, w, CV_32F);
-    weight_.create(h, w, CV_32F);
+    weight_ = ws_.Image(kScratch + 4 * role, h, w);
     const float inv_c = 1.0f / c;
     // Bicubic warp of b to x + u(x); weight_ = 1/C where x + u(x) is inside the image, else 0.
     ForRows(h, w, [&](int y0, int y1) {
@@ -413,6 +445,7 @@ class BroxSolver {
 
   const FlowOptions& o_;
   const int channels_;
+  Workspace& ws_;
   Plane du_, dv_, wx_, wy_, r1_, r2_, a12_, inv1_, inv2_;
   Plane j_[12];
   // Scratch images of BuildTensors (per channel), kept to avoid re-allocating every warp.
@@ -420,19 +453,31 @@ class BroxSolver {
   cv::Mat weight_, median_;
 };
 
-cv::Mat Smooth(const cv::Mat& image, double sigma) {
-  if (sigma <= 0) return image.clone();
-  cv::Mat out;
-  cv::GaussianBlur(image, out, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
-  return out;
+void Smooth(const cv::Mat& image, double sigma, cv::Mat& out) {
+  if (sigma <= 0) {
+    image.copyTo(out);
+  } else {
+    cv::GaussianBlur(image, out, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
+  }
 }
 
-void FillDerivativesAndEdges(Level& level, double alpha, double kappa) {
+// Level images on workspace buffers: role 0 a, 1 b, 2 ax, 3 ay, 4 edge.
+cv::Mat LevelImage(Workspace& ws, int level, int role, int channel, cv::Size size) {
+  return ws.Image(kLevels + 64 * level + 4 * role + channel, size.height, size.width);
+}
+
+void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa,
+                             Workspace& ws) {
   const int c = int(level.a.size());
+  const cv::Size size = level.a[0].size();
   level.ax.resize(c);
   level.ay.resize(c);
-  for (int ch = 0; ch < c; ++ch) Derivatives(level.a[ch], &level.ax[ch], &level.ay[ch]);
-  level.edge.create(level.a[0].size(), CV_32F);
+  for (int ch = 0; ch < c; ++ch) {
+    level.ax[ch] = LevelImage(ws, index, 2, ch, size);
+    level.ay[ch] = LevelImage(ws, index, 3, ch, size);
+    Derivatives(level.a[ch], &level.ax[ch], &level.ay[ch]);
+  }
+  level.edge = LevelImage(ws, index, 4, 0, size);
   for (int y = 0; y < level.height(); ++y) {
     float* e = level.edge.ptr<float>(y);
     for (int x = 0; x < level.width(); ++x) {
@@ -467,30 +512,42 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     if (!init.empty() && scale < coarsest_scale) break;
     sizes.push_back(size);
   }
+  if (sizes.size() * 64 > kLevels) ThrowInvalid("BroxFlow: too many pyramid levels");
+  Workspace& ws = ThreadWorkspace();
+  const int c = a.channels();
   std::vector<Level> levels(sizes.size());
-  cv::split(Smooth(a, options.sigma), levels[0].a);
-  cv::split(Smooth(b, options.sigma), levels[0].b);
+  for (int role = 0; role < 2; ++role) {
+    std::vector<cv::Mat>& planes = role == 0 ? levels[0].a : levels[0].b;
+    planes.resize(c);
+    for (int ch = 0; ch < c; ++ch) planes[ch] = LevelImage(ws, 0, role, ch, a.size());
+    cv::split(role == 0 ? a : b, planes);
+    for (cv::Mat& plane : planes) Smooth(plane, options.sigma, plane);
+  }
   // Anti-aliasing before each reduction (continuous scale-space step for factor eta).
   const double sigma_down = 0.6 * std::sqrt(1.0 / (options.eta * options.eta) - 1.0);
   for (size_t l = 1; l < sizes.size(); ++l) {
-    for (auto image : {&Level::a, &Level::b}) {
-      const std::vector<cv::Mat>& finer = levels[l - 1].*image;
-      std::vector<cv::Mat>& coarser = levels[l].*image;
-      coarser.resize(finer.size());
-      for (size_t ch = 0; ch < finer.size(); ++ch) {
-        cv::resize(Smooth(finer[ch], sigma_down), coarser[ch], sizes[l], 0, 0, cv::INTER_LINEAR);
+    for (int role = 0; role < 2; ++role) {
+      const std::vector<cv::Mat>& finer = role == 0 ? levels[l - 1].a : levels[l - 1].b;
+      std::vector<cv::Mat>& coarser = role == 0 ? levels[l].a : levels[l].b;
+      coarser.resize(c);
+      for (int ch = 0; ch < c; ++ch) {
+        // The finer level's edge buffer is free until that level is solved: use it as scratch.
+        cv::Mat blurred = LevelImage(ws, int(l) - 1, 4, 0, sizes[l - 1]);
+        Smooth(finer[ch], sigma_down, blurred);
+        coarser[ch] = LevelImage(ws, int(l), role, ch, sizes[l]);
+        cv::resize(blurred, coarser[ch], sizes[l], 0, 0, cv::INTER_LINEAR);
       }
     }
   }
 
-  BroxSolver solver(options, a.channels(), a.size());
+  BroxSolver solver(options, c, ws);
   Plane u, v;
-  u.Reserve(width, height);
-  v.Reserve(width, height);
+  u.Bind(&ws.Buffer(kPlanes + 62));
+  v.Bind(&ws.Buffer(kPlanes + 63));
   cv::Mat u_prev, v_prev;
   for (int l = int(sizes.size()) - 1; l >= 0; --l) {
     Level& level = levels[l];
-    FillDerivativesAndEdges(level, options.alpha, options.edge_kappa);
+    FillDerivativesAndEdges(level, l, options.alpha, options.edge_kappa, ws);
     u.Reset(sizes[l].width, sizes[l].height);
     v.Reset(sizes[l].width, sizes[l].height);
     if (l == int(sizes.size()) - 1) {
@@ -505,9 +562,10 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
       Resample(v_prev, v, double(sizes[l].height) / sizes[l + 1].height);
     }
     solver.SolveLevel(level, u, v);
-    u_prev = u.mat().clone();
-    v_prev = v.mat().clone();
-    level = Level();  // free the level's images
+    u_prev = ws.Image(kFlowPrev, sizes[l].height, sizes[l].width);
+    v_prev = ws.Image(kFlowPrev + 1, sizes[l].height, sizes[l].width);
+    u.mat().copyTo(u_prev);
+    v.mat().copyTo(v_prev);
   }
   cv::Mat flow;
   cv::merge(std::vector<cv::Mat>{u_prev, v_prev}, flow);

@@ -100,7 +100,9 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
       {"dis_patch_size", &o->dis_patch_size},
       {"dis_patch_stride", &o->dis_patch_stride},
       {"dis_gradient_iterations", &o->dis_gradient_iterations},
-      {"dis_refinement_iterations", &o->dis_refinement_iterations}};
+      {"dis_refinement_iterations", &o->dis_refinement_iterations},
+      {"fast_brox_warps", &o->fast_brox_warps},
+      {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations}};
   for (const auto& [field, target] : reals) {
     if (name == field) {
       *target = value;
@@ -168,6 +170,9 @@ bool FlowOptions::Check(std::string* error) const {
   if (dis_patch_size > 0 && dis_patch_stride > dis_patch_size) {
     return Fail(error, "FlowOptions.dis_patch_stride must not exceed dis_patch_size");
   }
+  if (fast_brox_warps < 0 || fast_brox_sor_iterations < 1) {
+    return Fail(error, "FlowOptions.fast_brox_warps must be >= 0 and fast_brox_sor_iterations >= 1");
+  }
   if (dis_refinement_iterations < 0) {
     return Fail(error, "FlowOptions.dis_refinement_iterations must be >= 0");
   }
@@ -188,7 +193,16 @@ cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& optio
   if (a.type() != b.type()) ThrowInvalid("ComputeFlow: images differ in type");
   if (a.cols < 2 || a.rows < 2) ThrowInvalid("ComputeFlow: images must be at least 2x2 pixels");
   const cv::Mat fa = ToFloat(a, "a"), fb = ToFloat(b, "b");
-  if (options.backend == FlowBackend::kFast) return DisFlow(a, b, options);
+  if (options.backend == FlowBackend::kFast) {
+    const cv::Mat initial = DisFlow(a, b, options);
+    if (options.fast_brox_warps == 0) return initial;
+    FlowOptions refine = options;
+    refine.outer_iterations = options.fast_brox_warps;
+    refine.inner_iterations = 1;
+    refine.sor_iterations = options.fast_brox_sor_iterations;
+    refine.median_size = 0;
+    return flow_internal::BroxFlow(fa, fb, refine, initial, 1.0);
+  }
   return flow_internal::BroxFlow(fa, fb, options);
 }
 

@@ -11,7 +11,8 @@
 //          coarse-to-fine warping with reduction factor eta, nested fixed-point iterations, each
 //          linear system solved by red-black SOR. Colour images use every channel in the data
 //          term. Runs on all OpenCV worker threads (cv::parallel_for_).
-//   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) with its variational refinement, on grey.
+//   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) with its variational refinement, on grey,
+//          then (optionally) a warp or two of the kBrox model at full resolution in colour.
 #pragma once
 
 #include <string>
@@ -31,19 +32,19 @@ struct FlowOptions {
 
   // ---- kBrox. Intensities are in grey levels (0..255, whatever the input type), flow in pixels.
   // Smoothness weight (dimensionless with the normalised data term; larger = smoother flow).
-  double alpha = 12.0;
+  double alpha = 8.0;
   // Weight of the gradient-constancy term relative to the grey-value term (dimensionless).
-  double gamma = 5.0;
+  double gamma = 8.0;
   // Pyramid reduction factor between levels, 0.5 < eta < 1 (paper: 0.95; smaller = faster).
-  double eta = 0.75;
+  double eta = 0.65;
   // Coarsest level: the pyramid stops before the smaller image side drops below this [px].
   int min_size = 16;
   // Warps (outer fixed-point iterations) per pyramid level.
-  int outer_iterations = 4;
+  int outer_iterations = 3;
   // Inner fixed-point iterations per warp (re-linearised robust weights).
   int inner_iterations = 2;
   // Red-black SOR sweeps per inner iteration.
-  int sor_iterations = 12;
+  int sor_iterations = 10;
   // SOR relaxation factor, 0 < omega < 2.
   double omega = 1.8;
   // eps of the robust penaliser Psi(s^2) = sqrt(s^2 + eps^2), data and smoothness alike
@@ -57,7 +58,7 @@ struct FlowOptions {
   double zeta = 0.5;
   // Image-driven damping of the smoothness weight, alpha * exp(-edge_kappa * |grad a|) with the
   // gradient in grey levels per pixel [1 / grey level]; 0 disables (pure flow-driven term).
-  double edge_kappa = 0.02;
+  double edge_kappa = 0.04;
   // Median filter of the flow after every warp (Sun et al., CVPR 2010): 0 off, 3 or 5 [px].
   int median_size = 5;
 
@@ -77,6 +78,11 @@ struct FlowOptions {
   double dis_refinement_alpha = 20.0;
   double dis_refinement_delta = 5.0;
   double dis_refinement_gamma = 10.0;
+  // After DIS, this many warps of the kBrox model (alpha, gamma, epsilon, zeta, edge_kappa,
+  // sigma, omega as above) at full resolution only, on all colour channels; 0 = DIS alone.
+  int fast_brox_warps = 1;
+  // Red-black SOR sweeps per warp of that refinement (one fixed-point iteration per warp).
+  int fast_brox_sor_iterations = 8;
 
   // Returns false and says why (naming the field) when a value is out of range or not finite.
   bool Check(std::string* error) const;
