@@ -8,6 +8,7 @@ namespace meshcap::python {
 void BindUtil(pybind11::module_& m);
 void BindCamera(pybind11::module_& m);
 void BindIo(pybind11::module_& m);
+void BindSilhouette(pybind11::module_& m);
 void BindDeform(pybind11::module_& m);
 void BindFlow(pybind11::module_& m);
 void BindTrack(pybind11::module_& m);

@@ -6,6 +6,7 @@ PYBIND11_MODULE(_core, m) {
   meshcap::python::BindUtil(m);
   meshcap::python::BindCamera(m);
   meshcap::python::BindIo(m);
+  meshcap::python::BindSilhouette(m);
   meshcap::python::BindDeform(m);
   meshcap::python::BindFlow(m);
   meshcap::python::BindTrack(m);
