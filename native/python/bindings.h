@@ -12,5 +12,6 @@ void BindSilhouette(pybind11::module_& m);
 void BindDeform(pybind11::module_& m);
 void BindFlow(pybind11::module_& m);
 void BindTrack(pybind11::module_& m);
+void BindPipeline(pybind11::module_& m);
 
 }  // namespace meshcap::python

@@ -10,4 +10,5 @@ PYBIND11_MODULE(_core, m) {
   meshcap::python::BindDeform(m);
   meshcap::python::BindFlow(m);
   meshcap::python::BindTrack(m);
+  meshcap::python::BindPipeline(m);
 }

@@ -1,0 +1,181 @@
+// meshcap._core.run / align_scan / deform_tracks: the pipeline's stages for the add-on, with the
+// same options as `meshcap run` (keyword arguments, see PipelineOptionsFromKwargs).
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include "mesh/triangle_mesh.h"
+#include "pipeline/pipeline.h"
+#include "python/bindings.h"
+#include "python/progress.h"
+#include "util/error.h"
+
+namespace py = pybind11;
+
+namespace meshcap::python {
+
+namespace {
+
+using ArrayF = py::array_t<float, py::array::c_style | py::array::forcecast>;
+using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using ArrayI = py::array_t<int, py::array::c_style | py::array::forcecast>;
+
+AlignMode ParseAlign(const std::string& text) {
+  if (text == "auto") return AlignMode::kAuto;
+  if (text == "pca") return AlignMode::kPca;
+  if (text == "none") return AlignMode::kNone;
+  ThrowInvalid("align '", text, "': expected auto, pca or none");
+}
+
+// The add-on's settings by name; an unknown name is a ValueError (no silent typos).
+PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
+  PipelineOptions o;
+  for (const auto& [key_object, value] : kwargs) {
+    const std::string key = py::str(key_object);
+    if (key == "t_match") o.track.matching.ratio = value.cast<double>();
+    else if (key == "t_conf") o.track.t_conf = value.cast<double>();
+    else if (key == "t_sil") o.track.tr_sil_fraction = value.cast<double>();
+    else if (key == "tr_sil") o.track.tr_sil = value.cast<double>();
+    else if (key == "t_dist") o.selection.t_dist = value.cast<double>();
+    else if (key == "seed") o.selection.seed = value.cast<uint64_t>();
+    else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
+    else if (key == "frames") {
+      if (!value.is_none()) {
+        const auto range = value.cast<std::pair<int, int>>();
+        o.run.frame_begin = range.first;
+        o.run.frame_end = range.second;
+      }
+    } else if (key == "cache_dir") o.run.cache_dir = value.cast<std::string>();
+    else if (key == "align") o.align.mode = ParseAlign(value.cast<std::string>());
+    else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
+    else if (key == "weight") o.deform.weight = value.cast<double>();
+    else if (key == "missing_weight") o.missing_weight = value.cast<double>();
+    else ThrowInvalid("unknown option '", key, "'");
+  }
+  std::string error;
+  if (!o.Check(&error)) ThrowInvalid("options: ", error);
+  return o;
+}
+
+TrackResult TracksFromArrays(const ArrayF& positions, const ArrayF& confidence,
+                             const ArrayI& frames) {
+  if (positions.ndim() != 3 || positions.shape(2) != 3)
+    ThrowInvalid("positions must be [F, N, 3]");
+  const py::ssize_t F = positions.shape(0), N = positions.shape(1);
+  if (confidence.ndim() != 2 || confidence.shape(0) != F || confidence.shape(1) != N)
+    ThrowInvalid("confidence must be [F, N] like positions");
+  if (frames.ndim() != 1 || frames.shape(0) != F) ThrowInvalid("frames must be [F]");
+  TrackResult tracks;
+  tracks.trajectory_count = static_cast<int>(N);
+  tracks.positions.assign(positions.data(), positions.data() + F * N * 3);
+  tracks.confidence.assign(confidence.data(), confidence.data() + F * N);
+  tracks.frames.assign(frames.data(), frames.data() + F);
+  return tracks;
+}
+
+Eigen::MatrixXd Matrix3(const ArrayD& a, const char* name) {
+  if (a.ndim() != 2 || a.shape(1) != 3) ThrowInvalid(name, " must be N x 3");
+  Eigen::MatrixXd m(a.shape(0), 3);
+  for (py::ssize_t i = 0; i < a.shape(0); ++i)
+    for (int k = 0; k < 3; ++k) m(i, k) = a.at(i, k);
+  return m;
+}
+
+Eigen::MatrixXi Faces(const ArrayI& a) {
+  if (a.ndim() != 2 || a.shape(1) != 3) ThrowInvalid("F must be #F x 3");
+  Eigen::MatrixXi m(a.shape(0), 3);
+  for (py::ssize_t i = 0; i < a.shape(0); ++i)
+    for (int k = 0; k < 3; ++k) m(i, k) = a.at(i, k);
+  return m;
+}
+
+template <typename Call>
+auto WithProgress(const py::object& progress, Call call) {
+  std::optional<py::error_already_set> callback_error;
+  const ProgressCallback callback = WrapProgress(progress, &callback_error);
+  try {
+    py::gil_scoped_release release;
+    return call(callback);
+  } catch (const Cancelled&) {
+    if (callback_error) throw std::move(*callback_error);
+    throw;
+  }
+}
+
+}  // namespace
+
+void BindPipeline(py::module_& m) {
+  m.def(
+      "run",
+      [](const std::filesystem::path& capture, const std::filesystem::path& scan,
+         const std::filesystem::path& out, const py::object& progress, const py::kwargs& kwargs) {
+        const PipelineOptions options = OptionsFromKwargs(kwargs);
+        const RunResult result = WithProgress(progress, [&](const ProgressCallback& callback) {
+          return RunPipeline(capture, scan, out, options, callback);
+        });
+        return py::dict(py::arg("features") = result.metrics.features,
+                        py::arg("selected") = result.metrics.selected,
+                        py::arg("mean_confidence") = result.metrics.mean_confidence,
+                        py::arg("overlap") = result.alignment.overlap,
+                        py::arg("timing") = result.metrics.timing);
+      },
+      py::arg("capture"), py::arg("scan"), py::arg("out"), py::kw_only(),
+      py::arg("progress") = py::none(),
+      "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
+      "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frames=(a, b), cache_dir, "
+      "align, voxel, weight, missing_weight");
+
+  m.def(
+      "align_scan",
+      [](const std::filesystem::path& capture_dir, const ArrayD& V, const ArrayI& F, int frame,
+         const py::object& progress, const py::kwargs& kwargs) {
+        const PipelineOptions options = OptionsFromKwargs(kwargs);
+        const Capture capture = OpenCapture(capture_dir);
+        const TriangleMesh scan = MakeTriangleMesh(Matrix3(V, "V"), Faces(F));
+        const Alignment a = WithProgress(progress, [&](const ProgressCallback& callback) {
+          return AlignScanToCapture(capture, frame, scan, options, callback);
+        });
+        return py::dict(py::arg("R") = a.R, py::arg("t") = a.t, py::arg("overlap") = a.overlap,
+                        py::arg("icp_rms") = a.icp_rms);
+      },
+      py::arg("capture"), py::arg("V"), py::arg("F"), py::kw_only(), py::arg("frame") = 0,
+      py::arg("progress") = py::none(),
+      "Rigid alignment of the scan (V world, F) at a capture frame: dict R, t (aligned = R V + t), "
+      "overlap, icp_rms");
+
+  m.def(
+      "deform_tracks",
+      [](const ArrayD& V, const ArrayI& F, const ArrayF& positions, const ArrayF& confidence,
+         const ArrayI& frames, const py::object& progress, const py::kwargs& kwargs) {
+        const PipelineOptions options = OptionsFromKwargs(kwargs);
+        const TrackResult tracks = TracksFromArrays(positions, confidence, frames);
+        const Eigen::MatrixXd Vm = Matrix3(V, "V");
+        const Eigen::MatrixXi Fm = Faces(F);
+        const py::ssize_t T = frames.shape(0), count = Vm.rows();
+        py::array_t<float> out({T, count, static_cast<py::ssize_t>(3)});
+        float* data = out.mutable_data();
+        const DeformResult result = WithProgress(progress, [&](const ProgressCallback& callback) {
+          return DeformToTracks(
+              Vm, Fm, tracks, options,
+              [&](int row, const Eigen::MatrixXd& V_t) {
+                float* frame = data + static_cast<size_t>(row) * count * 3;
+                for (py::ssize_t i = 0; i < count; ++i)
+                  for (int k = 0; k < 3; ++k) frame[i * 3 + k] = static_cast<float>(V_t(i, k));
+              },
+              callback);
+        });
+        py::array_t<bool> selected(static_cast<py::ssize_t>(result.selected.size()));
+        for (size_t n = 0; n < result.selected.size(); ++n) selected.mutable_at(n) = result.selected[n];
+        return py::dict(py::arg("vertices") = out, py::arg("selected") = selected,
+                        py::arg("tracks") = result.selection.tracks,
+                        py::arg("target_vertices") = result.selection.target_vertices);
+      },
+      py::arg("V"), py::arg("F"), py::arg("positions"), py::arg("confidence"), py::arg("frames"),
+      py::kw_only(), py::arg("progress") = py::none(),
+      "Select constraints (T_DIST) and deform the aligned scan through every frame of the "
+      "tracks: dict vertices float32 [F, V, 3] world, selected bool [N], tracks, "
+      "target_vertices");
+}
+
+}  // namespace meshcap::python
