@@ -492,10 +492,9 @@ void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa
 }
 
 void Resample(const cv::Mat& flow_component, Plane& out, double scale) {
-  cv::Mat resized;
-  cv::resize(flow_component, resized, {out.width(), out.height()}, 0, 0, cv::INTER_LINEAR);
   cv::Mat dst = out.mat();
-  resized.convertTo(dst, CV_32F, scale);
+  cv::resize(flow_component, dst, dst.size(), 0, 0, cv::INTER_LINEAR);
+  dst *= scale;
 }
 
 }  // namespace
@@ -520,8 +519,17 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     std::vector<cv::Mat>& planes = role == 0 ? levels[0].a : levels[0].b;
     planes.resize(c);
     for (int ch = 0; ch < c; ++ch) planes[ch] = LevelImage(ws, 0, role, ch, a.size());
-    cv::split(role == 0 ? a : b, planes);
-    for (cv::Mat& plane : planes) Smooth(plane, options.sigma, plane);
+    const cv::Mat& image = role == 0 ? a : b;
+    for (int ch = 0; ch < c; ++ch) {
+      if (image.depth() == CV_32F) {
+        cv::extractChannel(image, planes[ch], ch);
+      } else {
+        cv::Mat bytes;
+        cv::extractChannel(image, bytes, ch);
+        bytes.convertTo(planes[ch], CV_32F);
+      }
+      Smooth(planes[ch], options.sigma, planes[ch]);
+    }
   }
   // Anti-aliasing before each reduction (continuous scale-space step for factor eta).
   const double sigma_down = 0.6 * std::sqrt(1.0 / (options.eta * options.eta) - 1.0);
@@ -552,8 +560,9 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     v.Reset(sizes[l].width, sizes[l].height);
     if (l == int(sizes.size()) - 1) {
       if (!init.empty()) {
-        cv::Mat parts[2];
-        cv::split(init, parts);
+        cv::Mat parts[2] = {ws.Image(kFlowPrev, height, width), ws.Image(kFlowPrev + 1, height, width)};
+        cv::extractChannel(init, parts[0], 0);
+        cv::extractChannel(init, parts[1], 1);
         Resample(parts[0], u, double(sizes[l].width) / width);
         Resample(parts[1], v, double(sizes[l].height) / height);
       }

@@ -7,7 +7,7 @@
 
 namespace meshcap::flow_internal {
 
-// a, b: same size, CV_32FC1 or CV_32FC3 in grey levels (0..255), not yet pre-smoothed; options
+// a, b: same size and type, CV_8UC1/3 or CV_32FC1/3 in grey levels (0..255); options
 // already checked. init: optional CV_32FC2 flow at full resolution to start from; with it, the
 // pyramid stops at first_level_max_scale (coarsest level at least this fraction of the image),
 // as a refinement. Returns the CV_32FC2 flow a -> b.

@@ -19,6 +19,21 @@ bool Fail(std::string* error, const std::string& message) {
 
 bool Finite(double value) { return std::isfinite(value); }
 
+// Throws for an unsupported type or non-finite float pixels.
+void CheckImage(const cv::Mat& image, const char* name) {
+  if (image.channels() != 1 && image.channels() != 3) {
+    ThrowInvalid("ComputeFlow: image ", name, " has ", image.channels(),
+                 " channels (expected 1 or 3)");
+  }
+  if (image.depth() == CV_8U) return;
+  if (image.depth() == CV_32F) {
+    if (!cv::checkRange(image)) ThrowInvalid("ComputeFlow: image ", name, " has non-finite values");
+    return;
+  }
+  ThrowInvalid("ComputeFlow: image ", name, " must be 8-bit or 32-bit float (got depth ",
+               image.depth(), ")");
+}
+
 // CV_32FC1 / CV_32FC3 in grey levels; throws for an unsupported type.
 cv::Mat ToFloat(const cv::Mat& image, const char* name) {
   if (image.channels() != 1 && image.channels() != 3) {
@@ -50,7 +65,15 @@ cv::Mat ToGrey8(const cv::Mat& image) {
 }
 
 cv::Mat DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o) {
-  cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(o.dis_preset);
+  // One DIS per thread and preset, so its buffers are reused from one frame pair to the next.
+  thread_local cv::Ptr<cv::DISOpticalFlow> cached[3];
+  if (!cached[o.dis_preset]) cached[o.dis_preset] = cv::DISOpticalFlow::create(o.dis_preset);
+  cv::Ptr<cv::DISOpticalFlow> dis = cached[o.dis_preset];
+  const cv::Ptr<cv::DISOpticalFlow> defaults = cv::DISOpticalFlow::create(o.dis_preset);
+  dis->setFinestScale(defaults->getFinestScale());
+  dis->setPatchSize(defaults->getPatchSize());
+  dis->setPatchStride(defaults->getPatchStride());
+  dis->setGradientDescentIterations(defaults->getGradientDescentIterations());
   if (o.dis_finest_scale >= 0) dis->setFinestScale(o.dis_finest_scale);
   if (o.dis_patch_size > 0) dis->setPatchSize(o.dis_patch_size);
   if (o.dis_patch_stride > 0) dis->setPatchStride(o.dis_patch_stride);
@@ -103,6 +126,11 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
       {"dis_refinement_iterations", &o->dis_refinement_iterations},
       {"fast_brox_warps", &o->fast_brox_warps},
       {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations}};
+  if (name == "fast_brox_colour") {
+    if (value != 0 && value != 1) ThrowInvalid("FlowOptions.fast_brox_colour must be 0 or 1");
+    o->fast_brox_colour = value != 0;
+    return;
+  }
   for (const auto& [field, target] : reals) {
     if (name == field) {
       *target = value;
@@ -192,7 +220,10 @@ cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& optio
   }
   if (a.type() != b.type()) ThrowInvalid("ComputeFlow: images differ in type");
   if (a.cols < 2 || a.rows < 2) ThrowInvalid("ComputeFlow: images must be at least 2x2 pixels");
-  const cv::Mat fa = ToFloat(a, "a"), fb = ToFloat(b, "b");
+  CheckImage(a, "a");
+  CheckImage(b, "b");
+  const cv::Mat& fa = a;
+  const cv::Mat& fb = b;
   if (options.backend == FlowBackend::kFast) {
     const cv::Mat initial = DisFlow(a, b, options);
     if (options.fast_brox_warps == 0) return initial;
@@ -201,7 +232,13 @@ cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& optio
     refine.inner_iterations = 1;
     refine.sor_iterations = options.fast_brox_sor_iterations;
     refine.median_size = 0;
-    return flow_internal::BroxFlow(fa, fb, refine, initial, 1.0);
+    if (options.fast_brox_colour || fa.channels() == 1) {
+      return flow_internal::BroxFlow(fa, fb, refine, initial, 1.0);
+    }
+    cv::Mat ga, gb;
+    cv::cvtColor(fa, ga, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(fb, gb, cv::COLOR_BGR2GRAY);
+    return flow_internal::BroxFlow(ga, gb, refine, initial, 1.0);
   }
   return flow_internal::BroxFlow(fa, fb, options);
 }

@@ -82,7 +82,9 @@ struct FlowOptions {
   // sigma, omega as above) at full resolution only, on all colour channels; 0 = DIS alone.
   int fast_brox_warps = 1;
   // Red-black SOR sweeps per warp of that refinement (one fixed-point iteration per warp).
-  int fast_brox_sor_iterations = 8;
+  int fast_brox_sor_iterations = 4;
+  // Refine on all colour channels (true) or on grey (false, about twice as fast).
+  bool fast_brox_colour = false;
 
   // Returns false and says why (naming the field) when a value is out of range or not finite.
   bool Check(std::string* error) const;
