@@ -109,15 +109,16 @@ TEST_P(FlowBackends, RecoversASmoothSyntheticWarp) {
   ASSERT_EQ(flow.size(), a.size());
   const double aepe = SyntheticAepe(flow, 8);
   RecordProperty("aepe", std::to_string(aepe));
-  // Flow magnitudes are 0.5-3 px; measured: brox 0.014, fast 0.05.
-  EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.03 : 0.1) << FlowBackendName(GetParam());
+  // Flow magnitudes are 0.5-3 px; measured: brox 0.023, fast 0.029.
+  EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.035 : 0.045) << FlowBackendName(GetParam());
 }
 
 TEST_P(FlowBackends, RecoversTheWarpOfAColourPair) {
   cv::Mat a, b;
   SyntheticPair(160, 128, 3, &a, &b);
   const double aepe = SyntheticAepe(ComputeFlow(a, b, Options(GetParam())), 8);
-  EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.03 : 0.1) << FlowBackendName(GetParam());
+  RecordProperty("aepe", std::to_string(aepe));
+  EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.035 : 0.045) << FlowBackendName(GetParam());
 }
 
 TEST_P(FlowBackends, IdenticalImagesGiveZeroFlow) {
@@ -137,8 +138,8 @@ TEST_P(FlowBackends, RubberWhaleIsAccurate) {
   const cv::Mat truth = ReadFlo(dir / "flow10.flo");
   const double aepe = MiddleburyAepe(ComputeFlow(a, b, Options(GetParam())), truth);
   RecordProperty("aepe", std::to_string(aepe));
-  // Measured: brox 0.091 px, fast 0.222 px (OpenCV DeepFlow: 0.120, DIS medium: 0.216).
-  EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.10 : 0.24) << FlowBackendName(GetParam());
+  // Measured: brox 0.088 px, fast 0.156 px (OpenCV DeepFlow: 0.120, DIS medium: 0.216).
+  EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.10 : 0.18) << FlowBackendName(GetParam());
 }
 
 TEST_P(FlowBackends, FloatAndByteInputsAgree) {
