@@ -5,7 +5,9 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
+#include "silhouette/silhouette.h"
 #include "pipeline/pipeline.h"
 #include "python/bindings.h"
 #include "python/progress.h"
@@ -106,6 +108,61 @@ auto WithProgress(const py::object& progress, Call call) {
 }  // namespace
 
 void BindPipeline(py::module_& m) {
+  m.def(
+      "defaults",
+      [] {
+        const PipelineOptions o;
+        return py::dict(py::arg("t_match") = o.track.matching.ratio,
+                        py::arg("t_conf") = o.track.t_conf,
+                        py::arg("t_sil") = o.track.tr_sil_fraction,
+                        py::arg("flow") = FlowBackendName(o.track.flow.backend),
+                        py::arg("t_dist") = o.selection.t_dist,
+                        py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
+                        py::arg("missing_weight") = o.missing_weight);
+      },
+      "The C++ defaults of the pipeline's options (the add-on's properties mirror them)");
+
+  m.def(
+      "measure_frames",
+      [](const std::filesystem::path& capture_dir, const ArrayD& V_scan, const ArrayI& F,
+         const ArrayF& vertices, const ArrayI& frames) {
+        const Capture capture = OpenCapture(capture_dir);
+        const Eigen::MatrixXd scan = Matrix3(V_scan, "V_scan");
+        const Eigen::MatrixXi faces = Faces(F);
+        if (vertices.ndim() != 3 || vertices.shape(0) != frames.shape(0) ||
+            vertices.shape(1) != scan.rows() || vertices.shape(2) != 3)
+          ThrowInvalid("vertices must be [frames, #V_scan, 3]");
+        std::vector<FrameMetrics> out;
+        {
+          py::gil_scoped_release release;
+          FrameReader reader(capture);
+          SilhouetteExtractor extractor(capture, reader);
+          for (py::ssize_t row = 0; row < frames.shape(0); ++row) {
+            const int frame = frames.at(row);
+            if (frame < 0 || frame >= capture.frame_count)
+              ThrowInvalid("frame ", frame, " is outside the capture");
+            std::vector<cv::Mat> silhouettes;
+            for (size_t c = 0; c < capture.cameras.size(); ++c)
+              silhouettes.push_back(extractor.Compute(static_cast<int>(c), frame));
+            Eigen::MatrixXd V(scan.rows(), 3);
+            for (Eigen::Index i = 0; i < V.rows(); ++i)
+              for (int k = 0; k < 3; ++k) V(i, k) = vertices.at(row, i, k);
+            out.push_back(MeasureFrame(frame, capture.calibration.cameras, silhouettes, scan, V,
+                                       faces));
+          }
+        }
+        py::list result;
+        for (const FrameMetrics& f : out)
+          result.append(py::dict(py::arg("frame") = f.frame, py::arg("overlap") = f.overlap,
+                                 py::arg("overlap_per_camera") = f.overlap_per_camera,
+                                 py::arg("volume_change") = f.volume_change,
+                                 py::arg("triangle_quality") = f.triangle_quality,
+                                 py::arg("triangle_quality_change") = f.triangle_quality_change));
+        return result;
+      },
+      py::arg("capture"), py::arg("V_scan"), py::arg("F"), py::arg("vertices"), py::arg("frames"),
+      "metrics.json's per-frame measures of deformed frames: list of dicts");
+
   m.def(
       "run",
       [](const std::filesystem::path& capture, const std::filesystem::path& scan,

@@ -10,8 +10,9 @@ import harness  # noqa: E402
 import addon_utils  # noqa: E402
 import bpy  # noqa: E402
 
-OPERATORS = ("meshcap.import_capture", "meshcap.import_scan")
-PANELS = ("MESHCAP_PT_capture",)
+OPERATORS = ("meshcap.import_capture", "meshcap.import_scan", "meshcap.track",
+             "meshcap.align_scan", "meshcap.bake", "meshcap.evaluate")
+PANELS = ("MESHCAP_PT_capture", "MESHCAP_PT_tracking", "MESHCAP_PT_deform", "MESHCAP_PT_results")
 
 
 def _operator_registered(idname):
@@ -34,6 +35,14 @@ def test_install_enable_and_disable():
 
     import meshcap._core as core
 
+    # The panel's defaults are the C++ defaults.
+    settings = bpy.context.scene.meshcap
+    for name, value in core.defaults().items():
+        if hasattr(settings, name):
+            got = getattr(settings, name)
+            assert (got == value if isinstance(value, str) else abs(got - value) < 1e-6), (
+                name, got, value)
+
     capture = core.open_capture(harness.SAMPLE)
     assert len(capture.cameras) == 8, len(capture.cameras)
 
@@ -43,6 +52,7 @@ def test_install_enable_and_disable():
     for panel in PANELS:
         assert not hasattr(bpy.types, panel), panel
     assert not hasattr(bpy.types.Scene, "meshcap")
+    assert not any(h.__module__.startswith("meshcap") for h in bpy.app.handlers.frame_change_post)
 
     # Enabling again after a disable works (no stale registrations).
     addon_utils.enable("meshcap", default_set=True)

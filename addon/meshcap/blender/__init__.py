@@ -3,11 +3,12 @@ and meshcap.core / meshcap._core. Only this package imports bpy."""
 
 import bpy
 
-from . import operators, panels, properties
+from . import operators, panels, pipeline_ops, properties, track_store
 
 _CLASSES = (
     *properties.CLASSES,
     *operators.CLASSES,
+    *pipeline_ops.CLASSES,
     *panels.CLASSES,
 )
 
@@ -16,9 +17,11 @@ def register():
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     properties.register()
+    track_store.register()
 
 
 def unregister():
+    track_store.unregister()
     properties.unregister()
     for cls in reversed(_CLASSES):
         bpy.utils.unregister_class(cls)

@@ -1,14 +1,19 @@
-"""The MeshCap tab in the 3D viewport's sidebar."""
+"""The MeshCap tab in the 3D viewport's sidebar, in the pipeline's order."""
+
+import json
 
 import bpy
 
 
-class MESHCAP_PT_capture(bpy.types.Panel):
-    bl_idname = "MESHCAP_PT_capture"
-    bl_label = "Capture"
+class _MeshCapPanel:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "MeshCap"
+
+
+class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
+    bl_idname = "MESHCAP_PT_capture"
+    bl_label = "Capture"
 
     def draw(self, context):
         settings = context.scene.meshcap
@@ -17,9 +22,81 @@ class MESHCAP_PT_capture(bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("meshcap.import_capture", icon="CAMERA_DATA")
         row.operator("meshcap.import_scan", icon="IMPORT")
+        layout.prop(settings, "scan")
         if settings.capture_cameras:
             layout.label(text=f"{settings.capture_cameras} cameras, "
-                         f"{settings.capture_frames} frames")
+                         f"{settings.capture_frames} frames", icon="INFO")
 
 
-CLASSES = (MESHCAP_PT_capture,)
+class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
+    bl_idname = "MESHCAP_PT_tracking"
+    bl_label = "Tracking"
+    bl_parent_id = "MESHCAP_PT_capture"
+
+    def draw(self, context):
+        settings = context.scene.meshcap
+        layout = self.layout
+        layout.use_property_split = True
+        column = layout.column(align=True)
+        column.prop(settings, "t_match")
+        column.prop(settings, "t_conf", text="T_CONF (1/m)")
+        column.prop(settings, "t_sil")
+        layout.prop(settings, "flow")
+        row = layout.row(align=True, heading="Frames")
+        row.prop(settings, "use_frame_range", text="")
+        sub = row.row(align=True)
+        sub.active = settings.use_frame_range
+        sub.prop(settings, "frame_begin")
+        sub.prop(settings, "frame_end")
+        if settings.running:
+            layout.prop(settings, "progress", text=settings.status or "Tracking", slider=True)
+            layout.label(text="Esc cancels", icon="CANCEL")
+        else:
+            layout.operator("meshcap.track", icon="TRACKING")
+            if settings.status:
+                layout.label(text=settings.status)
+        if settings.trajectories:
+            layout.label(text=f"{settings.trajectories} trajectories, "
+                         f"{settings.mean_confidence:.0f} 1/m", icon="OUTLINER_OB_POINTCLOUD")
+
+
+class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
+    bl_idname = "MESHCAP_PT_deform"
+    bl_label = "Scan and Bake"
+    bl_parent_id = "MESHCAP_PT_capture"
+
+    def draw(self, context):
+        settings = context.scene.meshcap
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(settings, "align")
+        layout.prop(settings, "voxel")
+        layout.operator("meshcap.align_scan", icon="ORIENTATION_GLOBAL")
+        layout.prop(settings, "t_dist")
+        layout.prop(settings, "weight")
+        layout.operator("meshcap.bake", icon="SHAPEKEY_DATA")
+        if settings.baked_frames:
+            layout.label(text=f"{settings.baked_frames} frames, {settings.selected} constraints",
+                         icon="CHECKMARK")
+
+
+class MESHCAP_PT_results(_MeshCapPanel, bpy.types.Panel):
+    bl_idname = "MESHCAP_PT_results"
+    bl_label = "Evaluate"
+    bl_parent_id = "MESHCAP_PT_capture"
+
+    def draw(self, context):
+        settings = context.scene.meshcap
+        layout = self.layout
+        layout.operator("meshcap.evaluate", icon="VIEWZOOM")
+        if not settings.metrics_json:
+            return
+        summary = json.loads(settings.metrics_json)["summary"]
+        column = layout.column(align=True)
+        column.label(text=f"Silhouette overlap: {100 * summary['overlap']:.1f}%")
+        column.label(text=f"Volume change: {100 * summary['volume_change']:.1f}%")
+        column.label(text=f"Triangle quality: {summary['triangle_quality']:.3f} "
+                     f"(change {summary['triangle_quality_change']:.3f})")
+
+
+CLASSES = (MESHCAP_PT_capture, MESHCAP_PT_tracking, MESHCAP_PT_deform, MESHCAP_PT_results)

@@ -1,10 +1,18 @@
-"""Settings stored in the .blend: bpy.types.Scene.meshcap."""
+"""Settings and results stored in the .blend: bpy.types.Scene.meshcap.
+
+Defaults mirror the C++ options (meshcap._core.defaults(); a test keeps them equal)."""
 
 import bpy
-from bpy.props import IntProperty, PointerProperty, StringProperty
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
+                       StringProperty)
+
+
+def _is_mesh(self, obj):
+    return obj.type == "MESH"
 
 
 class MeshCapSceneSettings(bpy.types.PropertyGroup):
+    # ---- capture
     capture_dir: StringProperty(
         name="Capture",
         description="Capture folder: calibration.json and cameras/ (see the README)",
@@ -13,10 +21,85 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     capture_cameras: IntProperty(name="Cameras", description="Cameras in the imported capture")
     capture_frames: IntProperty(name="Frames", description="Frames in the imported capture")
     frame_offset: IntProperty(
-        name="Frame Offset",
-        description="Blender frame of capture frame 0",
-        default=1,
-    )
+        name="Frame Offset", description="Blender frame of capture frame 0", default=1)
+    scan: PointerProperty(
+        name="Scan", type=bpy.types.Object, poll=_is_mesh,
+        description="The static scan to animate (Import Scan sets it)")
+
+    # ---- tracking (paper section 4)
+    t_match: FloatProperty(
+        name="T_MATCH", default=0.7, min=0.05, max=1.0,
+        description="SIFT nearest/second-nearest descriptor distance ratio a match must stay "
+                    "below (lower = stricter; flow fills the gaps, so strict is fine)")
+    t_conf: FloatProperty(
+        name="T_CONF", default=100.0, min=0.0, soft_max=1000.0, unit="NONE",
+        description="Minimum confidence of a 3D position, 1/m: 1 / distance between the two "
+                    "viewing rays (100 = rays at most 1 cm apart)")
+    t_sil: FloatProperty(
+        name="TR_SIL", default=0.3, min=0.0, max=1.0, subtype="FACTOR",
+        description="Silhouette consistency: a trajectory is kept when the count of its "
+                    "projections inside silhouettes (frames x cameras) exceeds this fraction")
+    flow: EnumProperty(
+        name="Flow", default="fast",
+        items=[("fast", "Fast (DIS)", "OpenCV DIS with variational refinement"),
+               ("brox", "Brox 2004", "The paper's warping method: more accurate, slower")],
+        description="Dense optical flow that follows every feature through time")
+    cache_dir: StringProperty(
+        name="Cache", subtype="DIR_PATH",
+        description="Tracking cache (re-runs with new thresholds and cancelled runs resume from "
+                    "it); empty = meshcap_cache next to the .blend")
+    use_frame_range: BoolProperty(
+        name="Frame Range", default=False, description="Process only part of the capture")
+    frame_begin: IntProperty(name="First", default=0, min=0, description="First capture frame")
+    frame_end: IntProperty(
+        name="End", default=0, min=0, description="Capture frame after the last one processed")
+
+    # ---- alignment and deformation (paper section 5)
+    align: EnumProperty(
+        name="Align", default="auto",
+        items=[("auto", "Auto", "PCA of the visual hull, sign by silhouette overlap, then ICP"),
+               ("pca", "PCA", "PCA only"),
+               ("none", "None", "Keep the scan where it is")])
+    voxel: FloatProperty(
+        name="Voxel", default=0.01, min=0.002, max=0.1, subtype="DISTANCE", unit="LENGTH",
+        description="Voxel size of the visual hull used for alignment")
+    t_dist: FloatProperty(
+        name="T_DIST", default=0.15, min=0.01, max=1.0, subtype="DISTANCE", unit="LENGTH",
+        description="Minimum spacing of the trajectories used as deformation constraints (the "
+                    "paper: 10-20 cm, 20-50 points on a person)")
+    weight: FloatProperty(
+        name="Weight", default=10.0, min=0.01, soft_max=100.0,
+        description="Positional weight c of the constraints (times their confidence)")
+
+    # ---- results (kept in the .blend)
+    trajectories: IntProperty(name="Trajectories")
+    selected: IntProperty(name="Constraints")
+    mean_confidence: FloatProperty(name="Mean Confidence", description="1/m")
+    baked_frames: IntProperty(name="Baked Frames")
+    metrics_json: StringProperty(name="Metrics", description="Evaluate's results (JSON)")
+
+    # ---- the running job (not meaningful after reload)
+    running: BoolProperty(name="Running", options={"SKIP_SAVE"})
+    progress: FloatProperty(name="Progress", subtype="PERCENTAGE", min=0, max=100,
+                            options={"SKIP_SAVE"})
+    status: StringProperty(name="Status", options={"SKIP_SAVE"})
+
+    def track_options(self):
+        """Keyword options for meshcap._core.track."""
+        options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
+                   "flow": self.flow}
+        if self.use_frame_range:
+            options["frames"] = (self.frame_begin, self.frame_end)
+        return options
+
+    def pipeline_options(self):
+        """Keyword options for meshcap._core (run, align_scan, deform_tracks)."""
+        options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
+                   "flow": self.flow, "align": self.align, "voxel": self.voxel,
+                   "t_dist": self.t_dist, "weight": self.weight}
+        if self.use_frame_range:
+            options["frames"] = (self.frame_begin, self.frame_end)
+        return options
 
 
 CLASSES = (MeshCapSceneSettings,)

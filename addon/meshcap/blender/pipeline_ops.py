@@ -1,0 +1,287 @@
+"""Track, Align Scan, Bake and Evaluate: the pipeline's stages on Blender data.
+
+Track runs the native tracker in a worker thread (meshcap.core.jobs); a modal operator with a
+0.1 s timer copies its progress into the status bar and the panel, Esc cancels. Without a window
+(blender -b) the same job runs to completion before the operator returns. Only the main thread
+touches bpy data."""
+
+import json
+import os
+import tempfile
+
+import bpy
+import numpy as np
+from mathutils import Matrix
+
+from ..core import jobs
+from ..core import tracks as track_core
+from . import shape_keys, track_store
+
+
+def _native():
+    from .. import _core
+
+    return _core
+
+
+def scan_object(context):
+    settings = context.scene.meshcap
+    obj = settings.scan
+    if obj is None and context.active_object is not None and context.active_object.type == "MESH":
+        obj = context.active_object
+    return obj if obj is not None and obj.name != track_store.OBJECT_NAME else None
+
+
+def scan_arrays(obj):
+    """The scan's rest shape in world coordinates (V float64 #V x 3) and its triangles (F)."""
+    mesh = obj.data
+    count = len(mesh.vertices)
+    co = np.empty(count * 3, dtype=np.float32)
+    if mesh.shape_keys is not None:
+        mesh.shape_keys.reference_key.data.foreach_get("co", co)
+    else:
+        mesh.vertices.foreach_get("co", co)
+    mesh.calc_loop_triangles()
+    F = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", F)
+    M = np.array(obj.matrix_world)
+    V = co.reshape(count, 3).astype(np.float64) @ M[:3, :3].T + M[:3, 3]
+    return V, F.reshape(-1, 3)
+
+
+def cache_dir(context):
+    """Tracking cache: the setting, else next to the .blend (or in the temp folder)."""
+    if context.scene.meshcap.cache_dir:
+        return bpy.path.abspath(context.scene.meshcap.cache_dir)
+    if bpy.data.filepath:
+        return bpy.path.abspath("//meshcap_cache")
+    return os.path.join(tempfile.gettempdir(), "meshcap_cache",
+                        bpy.path.clean_name(context.scene.name))
+
+
+def _capture(context, operator):
+    folder = bpy.path.abspath(context.scene.meshcap.capture_dir)
+    if not folder or not os.path.isdir(folder):
+        operator.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}' (Import Capture)")
+        return None
+    return folder
+
+
+class MESHCAP_OT_track(bpy.types.Operator):
+    """Hybrid SIFT + optical flow 3D point tracking of the capture (paper section 4), in the
+    background; Esc cancels, and a cancelled run resumes from its cache"""
+
+    bl_idname = "meshcap.track"
+    bl_label = "Track"
+    bl_options = {"REGISTER"}
+
+    _job = None
+    _timer = None
+
+    @classmethod
+    def poll(cls, context):
+        return bool(context.scene.meshcap.capture_dir) and not context.scene.meshcap.running
+
+    def _start(self, context):
+        folder = _capture(context, self)
+        if folder is None:
+            return None
+        settings = context.scene.meshcap
+        options = dict(settings.track_options(), cache_dir=cache_dir(context))
+        native = _native()
+        job = jobs.Job(lambda progress: native.track(folder, progress=progress, **options),
+                       name="MeshCap Track")
+        settings.running, settings.progress, settings.status = True, 0.0, "MeshCap: starting"
+        return job.start()
+
+    def execute(self, context):  # no event loop (scripts, blender -b): run to the end
+        job = self._start(context)
+        if job is None:
+            return {"CANCELLED"}
+        job.join()
+        return self._finish(context, job)
+
+    def invoke(self, context, event):
+        self._job = self._start(context)
+        if self._job is None:
+            return {"CANCELLED"}
+        self._timer = context.window_manager.event_timer_add(0.1, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._job.cancel()
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        state, stage, camera, frame, fraction = self._job.snapshot()
+        settings = context.scene.meshcap
+        settings.progress = 100.0 * fraction
+        settings.status = jobs.describe(stage, camera, frame, fraction)
+        context.workspace.status_text_set(settings.status + "  (Esc to cancel)")
+        for area in context.screen.areas:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+        if state == jobs.Job.RUNNING:
+            return {"PASS_THROUGH"}
+        context.window_manager.event_timer_remove(self._timer)
+        context.workspace.status_text_set(None)
+        return self._finish(context, self._job)
+
+    def _finish(self, context, job):
+        settings = context.scene.meshcap
+        settings.running = False
+        if job.state == jobs.Job.CANCELLED:
+            settings.status = "MeshCap: tracking cancelled (Track again resumes)"
+            self.report({"WARNING"}, settings.status)
+            return {"CANCELLED"}
+        if job.state == jobs.Job.FAILED:
+            settings.status = f"MeshCap: {job.error}"
+            self.report({"ERROR"}, settings.status)
+            return {"CANCELLED"}
+        result = job.result
+        track_store.store(context.scene, result)
+        summary = track_core.summary(result)
+        settings.trajectories = summary["trajectories"]
+        settings.selected = 0
+        settings.mean_confidence = summary["mean_confidence"]
+        for warning in result["stats"]["warnings"]:
+            self.report({"WARNING"}, f"MeshCap: {warning}")
+        settings.status = (f"MeshCap: {summary['trajectories']} trajectories, mean confidence "
+                           f"{summary['mean_confidence']:.0f} 1/m "
+                           f"({job.finished - job.started:.1f} s)")
+        self.report({"INFO"}, settings.status)
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_align_scan(bpy.types.Operator):
+    """Move the scan onto the subject at the first processed frame (PCA of the visual hull,
+    silhouette overlap, ICP). Move it by hand afterwards if needed: Bake uses where it is"""
+
+    bl_idname = "meshcap.align_scan"
+    bl_label = "Align Scan"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return bool(context.scene.meshcap.capture_dir) and scan_object(context) is not None
+
+    def execute(self, context):
+        folder = _capture(context, self)
+        obj = scan_object(context)
+        if folder is None:
+            return {"CANCELLED"}
+        if obj is None or len(obj.data.polygons) == 0:
+            self.report({"ERROR"}, "MeshCap: the scan must be a mesh object with faces")
+            return {"CANCELLED"}
+        settings = context.scene.meshcap
+        V, F = scan_arrays(obj)
+        frame = settings.frame_begin if settings.use_frame_range else 0
+        try:
+            result = _native().align_scan(folder, V, F, frame=frame, **settings.pipeline_options())
+        except (ValueError, RuntimeError) as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        motion = np.eye(4)
+        motion[:3, :3], motion[:3, 3] = result["R"], result["t"]
+        obj.matrix_world = Matrix((motion @ np.array(obj.matrix_world)).tolist())
+        self.report({"INFO"}, f"MeshCap: aligned, silhouette overlap {result['overlap']:.3f}")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_bake(bpy.types.Operator):
+    """Deform the scan through every tracked frame (Laplacian deformation, paper section 5)
+    and store one shape key per frame; re-baking replaces only MeshCap's keys"""
+
+    bl_idname = "meshcap.bake"
+    bl_label = "Bake"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return scan_object(context) is not None
+
+    def execute(self, context):
+        obj = scan_object(context)
+        tracks = track_store.load()
+        if tracks is None:
+            self.report({"ERROR"}, "MeshCap: nothing to bake yet: run Track first")
+            return {"CANCELLED"}
+        if len(obj.data.polygons) == 0:
+            self.report({"ERROR"}, f"MeshCap: '{obj.name}' has no faces to deform")
+            return {"CANCELLED"}
+        settings = context.scene.meshcap
+        V, F = scan_arrays(obj)
+        try:
+            result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],
+                                             tracks["frames"], **settings.pipeline_options())
+        except (ValueError, RuntimeError) as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        shape_keys.bake_frames(obj, tracks["frames"], result["vertices"], settings.frame_offset)
+        stored = track_store.tracks_object()
+        stored["meshcap_selected"] = [int(s) for s in result["selected"]]
+        stored.data.attributes["selected"].data.foreach_set(
+            "value", result["selected"].astype(np.float32))
+        settings.scan = obj
+        settings.selected = len(result["tracks"])
+        settings.baked_frames = len(tracks["frames"])
+        self.report({"INFO"}, f"MeshCap: baked {len(tracks['frames'])} frames on '{obj.name}' "
+                    f"with {len(result['tracks'])} constraints")
+        return {"FINISHED"}
+
+
+def baked_world_frames(obj, frames):
+    """The baked shape keys of `frames` in world coordinates, [F, V, 3]."""
+    M = np.array(obj.matrix_world)
+    keys = obj.data.shape_keys.key_blocks
+    count = len(obj.data.vertices)
+    out = np.empty((len(frames), count, 3), dtype=np.float32)
+    buffer = np.empty(count * 3, dtype=np.float32)
+    for row, frame in enumerate(frames):
+        keys[shape_keys.bake.key_name(int(frame))].data.foreach_get("co", buffer)
+        out[row] = shape_keys.bake.local_to_world(buffer.reshape(count, 3), M)
+    return out
+
+
+class MESHCAP_OT_evaluate(bpy.types.Operator):
+    """Measure the baked animation: multi-view silhouette overlap, volume change and triangle
+    quality per frame (as metrics.json)"""
+
+    bl_idname = "meshcap.evaluate"
+    bl_label = "Evaluate"
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene.meshcap.baked_frames > 0 and scan_object(context) is not None
+
+    def execute(self, context):
+        folder = _capture(context, self)
+        obj = scan_object(context)
+        tracks = track_store.load()
+        if folder is None or tracks is None or obj.data.shape_keys is None:
+            self.report({"ERROR"}, "MeshCap: bake before evaluating")
+            return {"CANCELLED"}
+        V, F = scan_arrays(obj)
+        frames = tracks["frames"]
+        try:
+            metrics = _native().measure_frames(folder, V, F, baked_world_frames(obj, frames),
+                                               frames)
+        except (ValueError, RuntimeError, KeyError) as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        summary = {
+            "overlap": float(np.mean([m["overlap"] for m in metrics])),
+            "volume_change": float(np.mean([abs(m["volume_change"]) for m in metrics])),
+            "triangle_quality": float(np.mean([m["triangle_quality"] for m in metrics])),
+            "triangle_quality_change": float(np.mean([m["triangle_quality_change"]
+                                                      for m in metrics])),
+        }
+        context.scene.meshcap.metrics_json = json.dumps({"summary": summary, "frames": metrics})
+        self.report({"INFO"}, f"MeshCap: overlap {100 * summary['overlap']:.1f}%, volume change "
+                    f"{100 * summary['volume_change']:.1f}%")
+        return {"FINISHED"}
+
+
+CLASSES = (MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_evaluate)

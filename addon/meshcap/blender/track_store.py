@@ -1,0 +1,135 @@
+"""The tracks in the .blend: one object "MeshCap Tracks" whose vertices are the trajectories,
+animated by one shape key per frame (unknown positions hold the nearest known one), with the
+confidences, frames and the constraint selection as custom properties. A geometry-nodes
+modifier draws the vertices as points coloured by confidence, constraints larger."""
+
+import bpy
+import numpy as np
+from bpy.app.handlers import persistent
+
+from ..core import tracks as track_core
+from . import shape_keys
+
+OBJECT_NAME = "MeshCap Tracks"
+COLOUR = "meshcap_colour"
+
+
+def tracks_object():
+    obj = bpy.data.objects.get(OBJECT_NAME)
+    return obj if obj is not None and obj.type == "MESH" else None
+
+
+def store(scene, tracks):
+    """Replaces the stored tracks with a dict of positions, confidence, frames, selected."""
+    track_core.validate(tracks)
+    old = tracks_object()
+    if old is not None:
+        mesh = old.data
+        bpy.data.objects.remove(old)
+        if mesh.users == 0:
+            bpy.data.meshes.remove(mesh)
+    held, known = track_core.held_positions(tracks["positions"])
+    F, N = known.shape
+    mesh = bpy.data.meshes.new(OBJECT_NAME)
+    mesh.vertices.add(N)
+    mesh.vertices.foreach_set("co", held[0].ravel())
+    mesh.attributes.new(COLOUR, "FLOAT_COLOR", "POINT")
+    mesh.attributes.new("selected", "FLOAT", "POINT")
+    mesh.attributes["selected"].data.foreach_set(
+        "value", np.asarray(tracks["selected"], dtype=np.float32))
+    obj = bpy.data.objects.new(OBJECT_NAME, mesh)
+    scene.collection.objects.link(obj)
+    obj["meshcap_confidence"] = np.asarray(tracks["confidence"], np.float32).ravel().tolist()
+    obj["meshcap_frames"] = [int(f) for f in tracks["frames"]]
+    obj["meshcap_selected"] = [int(s) for s in tracks["selected"]]
+    shape_keys.bake_frames(obj, tracks["frames"], held, scene.meshcap.frame_offset)
+    _add_point_display(obj)
+    update_colours(scene)
+    return obj
+
+
+def load(obj=None):
+    """The stored tracks as a dict (NaN / 0 where unknown), or None."""
+    obj = obj or tracks_object()
+    if obj is None or "meshcap_frames" not in obj:
+        return None
+    frames = np.asarray(obj["meshcap_frames"], dtype=np.int32)
+    N = len(obj.data.vertices)
+    confidence = np.asarray(obj["meshcap_confidence"], dtype=np.float32).reshape(len(frames), N)
+    positions = np.empty((len(frames), N, 3), dtype=np.float32)
+    keys = obj.data.shape_keys.key_blocks
+    buffer = np.empty(N * 3, dtype=np.float32)
+    for row, frame in enumerate(frames):
+        keys[shape_keys.bake.key_name(int(frame))].data.foreach_get("co", buffer)
+        positions[row] = buffer.reshape(N, 3)
+    positions[confidence <= 0] = np.nan
+    return {"positions": positions, "confidence": confidence, "frames": frames,
+            "selected": np.asarray(obj["meshcap_selected"], dtype=bool)}
+
+
+def update_colours(scene):
+    obj = tracks_object()
+    if obj is None or "meshcap_frames" not in obj:
+        return
+    frames = list(obj["meshcap_frames"])
+    capture_frame = scene.frame_current - scene.meshcap.frame_offset
+    if not frames:
+        return
+    row = min(range(len(frames)), key=lambda i: abs(frames[i] - capture_frame))
+    N = len(obj.data.vertices)
+    confidence = np.asarray(obj["meshcap_confidence"][row * N:(row + 1) * N], dtype=np.float64)
+    rgba = track_core.confidence_colours(confidence, confidence > 0, scene.meshcap.t_conf)
+    obj.data.attributes[COLOUR].data.foreach_set("color", rgba.ravel())
+    obj.data.update()
+
+
+@persistent
+def on_frame_change(scene, *args):
+    update_colours(scene)
+
+
+def _add_point_display(obj):
+    tree = bpy.data.node_groups.new(f"{OBJECT_NAME} Points", "GeometryNodeTree")
+    tree.inputs.new("NodeSocketGeometry", "Geometry")
+    tree.outputs.new("NodeSocketGeometry", "Geometry")
+    nodes, links = tree.nodes, tree.links
+    group_in, group_out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    to_points = nodes.new("GeometryNodeMeshToPoints")
+    selected = nodes.new("GeometryNodeInputNamedAttribute")
+    selected.data_type = "FLOAT"
+    selected.inputs["Name"].default_value = "selected"
+    radius = nodes.new("ShaderNodeMath")
+    radius.operation = "MULTIPLY_ADD"
+    radius.inputs[1].default_value = 0.012  # constraints: 2 cm points, others 8 mm
+    radius.inputs[2].default_value = 0.008
+    material = nodes.new("GeometryNodeSetMaterial")
+    material.inputs["Material"].default_value = _point_material()
+    links.new(group_in.outputs["Geometry"], to_points.inputs["Mesh"])
+    links.new(selected.outputs["Attribute"], radius.inputs[0])
+    links.new(radius.outputs["Value"], to_points.inputs["Radius"])
+    links.new(to_points.outputs["Points"], material.inputs["Geometry"])
+    links.new(material.outputs["Geometry"], group_out.inputs["Geometry"])
+    modifier = obj.modifiers.new("MeshCap Points", "NODES")
+    modifier.node_group = tree
+
+
+def _point_material():
+    material = bpy.data.materials.get(OBJECT_NAME) or bpy.data.materials.new(OBJECT_NAME)
+    material.use_nodes = True
+    nodes = material.node_tree.nodes
+    attribute = nodes.get("MeshCap Colour") or nodes.new("ShaderNodeAttribute")
+    attribute.name = "MeshCap Colour"
+    attribute.attribute_name = COLOUR
+    shader = nodes.get("Principled BSDF")
+    if shader is not None:
+        material.node_tree.links.new(attribute.outputs["Color"], shader.inputs["Base Color"])
+    return material
+
+
+def register():
+    bpy.app.handlers.frame_change_post.append(on_frame_change)
+
+
+def unregister():
+    if on_frame_change in bpy.app.handlers.frame_change_post:
+        bpy.app.handlers.frame_change_post.remove(on_frame_change)
