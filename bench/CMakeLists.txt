@@ -6,3 +6,7 @@ target_compile_definitions(meshcap_deform_bench PRIVATE MESHCAP_SOURCE_DIR="${PR
 add_executable(meshcap_track_bench track_bench.cc)
 target_link_libraries(meshcap_track_bench PRIVATE meshcap)
 target_compile_definitions(meshcap_track_bench PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(meshcap_silhouette_bench silhouette_bench.cc)
+target_link_libraries(meshcap_silhouette_bench PRIVATE meshcap)
+target_compile_definitions(meshcap_silhouette_bench PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -55,6 +55,17 @@ int ScaledRadius(int radius, const cv::Size& size, const SilhouetteOptions& opti
   return std::max(1, static_cast<int>(std::lround(radius * scale)));
 }
 
+// Per-thread work buffers: fresh megabyte-sized Mats on every call cost more in page faults
+// than the work itself at 1004x1004.
+struct Scratch {
+  cv::Mat raw, labels, stats, centroids, morph;
+  cv::Mat outer, inner, colour, inner_f, inner3, weighted, sum_colour, sum_weight;
+};
+Scratch& ThreadScratch() {
+  thread_local Scratch scratch;
+  return scratch;
+}
+
 cv::Mat Disk(int radius) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
 }
@@ -137,14 +148,17 @@ cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv:
   return out;
 }
 
-cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,
-                       const SilhouetteOptions& options) {
+namespace {
+
+void ClassifyInto(const cv::Mat& frame, const BackgroundModel& background,
+                  const SilhouetteOptions& options, cv::Mat* out) {
   CheckFrame(frame, "frame");
   if (frame.size() != background.colour.size())
     ThrowInvalid("frame is ", frame.cols, "x", frame.rows, " but its background is ",
                  background.colour.cols, "x", background.colour.rows);
   const cv::Mat blurred = Blurred(frame, options.blur_sigma);
-  cv::Mat raw(frame.size(), CV_8U);
+  out->create(frame.size(), CV_8U);
+  cv::Mat& raw = *out;
   const float min_d2 = static_cast<float>(options.min_difference * options.min_difference);
   const float chroma2 = static_cast<float>(options.chroma_threshold * options.chroma_threshold);
   const float a_min = static_cast<float>(options.shadow_min_brightness);
@@ -169,23 +183,51 @@ cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,
       }
     }
   });
+}
+
+// CleanSilhouette into `mask` (which may be `raw` itself).
+void CleanInto(const cv::Mat& raw, const SilhouetteOptions& options, cv::Mat* mask);
+
+}  // namespace
+
+cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,
+                       const SilhouetteOptions& options) {
+  cv::Mat raw;
+  ClassifyInto(frame, background, options, &raw);
   return raw;
 }
 
 cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options) {
+  cv::Mat mask;
+  CleanInto(raw, options, &mask);
+  return mask;
+}
+
+namespace {
+
+void CleanInto(const cv::Mat& raw, const SilhouetteOptions& options, cv::Mat* out) {
   if (raw.empty() || raw.type() != CV_8U) ThrowInvalid("CleanSilhouette: expected a CV_8U mask");
   const cv::Size size = raw.size();
   const double image_area = static_cast<double>(size.area());
-  cv::Mat mask = raw.clone();
+  Scratch& scratch = ThreadScratch();
+  if (out->data != raw.data) raw.copyTo(*out);
+  cv::Mat& mask = *out;
   const int open_radius = ScaledRadius(options.open_radius, size, options);
   const int close_radius = ScaledRadius(options.close_radius, size, options);
-  if (open_radius > 0) cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disk(open_radius));
-  if (close_radius > 0)
-    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, Disk(close_radius), cv::Point(-1, -1), 1,
-                     cv::BORDER_CONSTANT, cv::Scalar(0));
+  if (open_radius > 0) {
+    cv::morphologyEx(mask, scratch.morph, cv::MORPH_OPEN, Disk(open_radius));
+    scratch.morph.copyTo(mask);
+  }
+  if (close_radius > 0) {
+    cv::morphologyEx(mask, scratch.morph, cv::MORPH_CLOSE, Disk(close_radius), cv::Point(-1, -1),
+                     1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    scratch.morph.copyTo(mask);
+  }
 
   // Keep the largest component and any other large enough.
-  cv::Mat labels, stats, centroids;
+  cv::Mat& labels = scratch.labels;
+  cv::Mat& stats = scratch.stats;
+  cv::Mat& centroids = scratch.centroids;
   const int count = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
   int largest_area = 0;
   for (int i = 1; i < count; ++i)
@@ -201,18 +243,26 @@ cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options) {
       subject_area += area;
     }
   }
-  if (subject_area < options.min_silhouette_area * image_area || subject_area == 0)
-    return cv::Mat::zeros(size, CV_8U);
+  if (subject_area < options.min_silhouette_area * image_area || subject_area == 0) {
+    mask.setTo(0);
+    return;
+  }
   for (int y = 0; y < size.height; ++y) {
     const int* l = labels.ptr<int>(y);
     uchar* m = mask.ptr<uchar>(y);
     for (int x = 0; x < size.width; ++x) m[x] = keep[l[x]];
   }
 
-  // Fill holes: background components that do not touch the border and are small.
+  // Fill holes: background components that do not touch the border and are small. Only the
+  // subject's box (grown by a pixel, so that all outside background is one component) matters.
   if (options.max_hole_fraction > 0) {
-    cv::Mat background = ~mask;
-    const int holes = cv::connectedComponentsWithStats(background, labels, stats, centroids, 4,
+    cv::Rect box = cv::boundingRect(mask);
+    box = cv::Rect(box.x - 1, box.y - 1, box.width + 2, box.height + 2) &
+          cv::Rect(0, 0, size.width, size.height);
+    const cv::Size roi_size = box.size();
+    cv::Mat roi = mask(box);
+    cv::bitwise_not(roi, scratch.morph);
+    const int holes = cv::connectedComponentsWithStats(scratch.morph, labels, stats, centroids, 4,
                                                        CV_32S);
     std::vector<uchar> fill(holes, 0);
     bool any = false;
@@ -220,21 +270,23 @@ cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options) {
       const int left = stats.at<int>(i, cv::CC_STAT_LEFT), top = stats.at<int>(i, cv::CC_STAT_TOP);
       const int right = left + stats.at<int>(i, cv::CC_STAT_WIDTH);
       const int bottom = top + stats.at<int>(i, cv::CC_STAT_HEIGHT);
-      const bool border = left == 0 || top == 0 || right == size.width || bottom == size.height;
+      const bool border =
+          left == 0 || top == 0 || right == roi_size.width || bottom == roi_size.height;
       if (!border && stats.at<int>(i, cv::CC_STAT_AREA) < options.max_hole_fraction * subject_area)
         fill[i] = any = true;
     }
     if (any) {
-      for (int y = 0; y < size.height; ++y) {
+      for (int y = 0; y < roi_size.height; ++y) {
         const int* l = labels.ptr<int>(y);
-        uchar* m = mask.ptr<uchar>(y);
-        for (int x = 0; x < size.width; ++x)
+        uchar* m = roi.ptr<uchar>(y);
+        for (int x = 0; x < roi_size.width; ++x)
           if (fill[l[x]]) m[x] = 255;
       }
     }
   }
-  return mask;
 }
+
+}  // namespace
 
 void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, cv::Mat* mask) {
@@ -248,27 +300,29 @@ void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
                  box.height + 2 * margin) &
         cv::Rect(0, 0, frame.cols, frame.rows);
   cv::Mat roi = (*mask)(box);
-  cv::Mat outer, inner;
+  Scratch& scratch = ThreadScratch();
+  cv::Mat &outer = scratch.outer, &inner = scratch.inner;
   cv::dilate(roi, outer, Disk(band));
   cv::erode(roi, inner, Disk(band), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(255));
   // Mean interior colour per window: box sums of colour * inner and of inner.
-  cv::Mat colour;
+  cv::Mat& colour = scratch.colour;
   frame(box).convertTo(colour, CV_32FC3);
-  cv::Mat inner_f;
+  cv::Mat& inner_f = scratch.inner_f;
   inner.convertTo(inner_f, CV_32F, 1.0 / 255);
-  cv::Mat weighted;
-  cv::Mat inner3;
+  cv::Mat& weighted = scratch.weighted;
+  cv::Mat& inner3 = scratch.inner3;
   cv::merge(std::vector<cv::Mat>{inner_f, inner_f, inner_f}, inner3);
   cv::multiply(colour, inner3, weighted);
   const cv::Size ksize(2 * window + 1, 2 * window + 1);
-  cv::Mat sum_colour, sum_weight;
+  cv::Mat &sum_colour = scratch.sum_colour, &sum_weight = scratch.sum_weight;
   cv::boxFilter(weighted, sum_colour, CV_32F, ksize, cv::Point(-1, -1), false,
                 cv::BORDER_CONSTANT);
   cv::boxFilter(inner_f, sum_weight, CV_32F, ksize, cv::Point(-1, -1), false,
                 cv::BORDER_CONSTANT);
   const float alpha_min = static_cast<float>(options.boundary_alpha);
   const float min_contrast2 = static_cast<float>(options.min_difference * options.min_difference);
-  cv::Mat refined = roi.clone();
+  cv::Mat& refined = scratch.morph;
+  roi.copyTo(refined);
   for (int y = 0; y < box.height; ++y) {
     const uchar* o = outer.ptr<uchar>(y);
     const uchar* in = inner.ptr<uchar>(y);
@@ -292,7 +346,10 @@ void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
 
 cv::Mat ComputeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
                           const SilhouetteOptions& options) {
-  cv::Mat mask = CleanSilhouette(ClassifyPixels(frame, background, options), options);
+  // One fresh image per call (the result); the rest lives in per-thread buffers.
+  cv::Mat mask(frame.size(), CV_8U);
+  ClassifyInto(frame, background, options, &mask);
+  CleanInto(mask, options, &mask);
   RefineBoundary(frame, background, options, &mask);
   return mask;
 }

@@ -1,0 +1,133 @@
+// meshcap_silhouette_bench: silhouettes per second at 1004x1004 (the paper's resolution; sample
+// frames upscaled), next to OpenCV's MOG2 background subtractor on the same frames, and the
+// visual hull's time per frame. Target: >= 50 silhouettes/s.
+//
+//   meshcap_silhouette_bench [CAPTURE] [--seconds S]
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/background_segm.hpp>
+#include <string>
+#include <vector>
+
+#include "io/capture.h"
+#include "io/frame_reader.h"
+#include "silhouette/silhouette.h"
+#include "silhouette/visual_hull.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Runs `work(i)` for at least `budget` seconds (and 5 times); returns calls per second.
+template <typename F>
+double Rate(double budget, F&& work) {
+  int calls = 0;
+  const auto start = Clock::now();
+  while (calls < 5 || Seconds(start) < budget) work(calls++);
+  return calls / Seconds(start);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  namespace fs = std::filesystem;
+  fs::path root = fs::path(MESHCAP_SOURCE_DIR) / "blend_samples" / "cesium_walk";
+  double budget = 3.0;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc) budget = std::atof(argv[++i]);
+    else root = argv[i];
+  }
+  const meshcap::Capture capture = meshcap::OpenCapture(root, {.trim = true});
+  meshcap::FrameReader reader(capture);
+  const int frames = std::min(capture.frame_count, 12);
+  const cv::Size size(1004, 1004);
+
+  // Camera 0's frames and plate, upscaled as a 1004-pixel camera would see them.
+  std::vector<cv::Mat> big;
+  for (int f = 0; f < frames; ++f) {
+    cv::Mat frame;
+    cv::resize(reader.Frame(0, f), frame, size, 0, 0, cv::INTER_LINEAR);
+    big.push_back(frame);
+  }
+  cv::Mat plate;
+  if (reader.HasBackground(0)) cv::resize(reader.Background(0), plate, size, 0, 0, cv::INTER_LINEAR);
+  else plate = meshcap::TemporalMedian(big, {}, {});
+
+  const meshcap::SilhouetteOptions options;
+  const auto model_start = Clock::now();
+  const meshcap::BackgroundModel model = meshcap::MakeBackgroundModel(plate, options);
+  const double model_ms = 1000 * Seconds(model_start);
+
+  std::printf("MeshCap silhouettes at %dx%d (camera %s, %d frames of %s upscaled), %d threads\n",
+              size.width, size.height, capture.cameras[0].name.c_str(), frames,
+              root.filename().c_str(), cv::getNumThreads());
+  std::printf("%-44s %10s %10s\n", "", "per second", "ms each");
+  auto row = [](const char* name, double rate) {
+    std::printf("%-44s %10.1f %10.2f\n", name, rate, 1000.0 / rate);
+  };
+
+  const double full = Rate(budget, [&](int i) {
+    cv::Mat s = meshcap::ComputeSilhouette(big[i % frames], model, options);
+    (void)s;
+  });
+  row("meshcap ComputeSilhouette (all stages)", full);
+  const double classify = Rate(budget / 2, [&](int i) {
+    cv::Mat s = meshcap::ClassifyPixels(big[i % frames], model, options);
+  });
+  row("  of which: ClassifyPixels", classify);
+  const cv::Mat raw = meshcap::ClassifyPixels(big[0], model, options);
+  const double clean = Rate(budget / 2, [&](int) { cv::Mat s = meshcap::CleanSilhouette(raw, options); });
+  row("  of which: CleanSilhouette", clean);
+  cv::Mat cleaned = meshcap::CleanSilhouette(raw, options);
+  const double refine = Rate(budget / 2, [&](int) {
+    cv::Mat m = cleaned.clone();
+    meshcap::RefineBoundary(big[0], model, options, &m);
+  });
+  row("  of which: RefineBoundary (incl. a copy)", refine);
+
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const double single = Rate(budget, [&](int i) {
+    cv::Mat s = meshcap::ComputeSilhouette(big[i % frames], model, options);
+  });
+  row("meshcap ComputeSilhouette, 1 thread", single);
+  cv::setNumThreads(threads);
+
+  // The peer: OpenCV's Gaussian-mixture subtractor with its shadow detection, learning the same
+  // frames (its model update is part of every call).
+  cv::Ptr<cv::BackgroundSubtractorMOG2> mog2 = cv::createBackgroundSubtractorMOG2(500, 16, true);
+  cv::Mat fg;
+  mog2->apply(plate, fg, 1.0);
+  const double peer = Rate(budget, [&](int i) { mog2->apply(big[i % frames], fg, 0.0); });
+  row("OpenCV BackgroundSubtractorMOG2::apply", peer);
+  std::printf("background model (plate blur + reciprocals): %.1f ms once per camera\n", model_ms);
+  std::printf("ratio meshcap / MOG2: %.2fx   target >= 50 silhouettes/s: %s (%.1f)\n",
+              full / peer, full >= 50 ? "met" : "NOT met", full);
+
+  // Visual hull of frame 0 at the sample's own resolution.
+  meshcap::SilhouetteExtractor extractor(capture, reader);
+  std::vector<cv::Mat> silhouettes;
+  for (int c = 0; c < reader.camera_count(); ++c) silhouettes.push_back(extractor.Compute(c, 0));
+  for (double voxel : {0.02, 0.01, 0.005}) {
+    meshcap::VisualHullOptions hull_options;
+    hull_options.voxel_size = voxel;
+    meshcap::VisualHull hull;
+    const double rate = Rate(budget / 3, [&](int) {
+      hull = meshcap::CarveVisualHull(capture.calibration.cameras, silhouettes, hull_options);
+    });
+    std::printf("visual hull, %d cameras at %dx%d, %.3f m voxels: %7.1f ms (%lld voxels, %ld "
+                "triangles)\n",
+                reader.camera_count(), capture.calibration.cameras[0].width,
+                capture.calibration.cameras[0].height, voxel, 1000 / rate,
+                static_cast<long long>(hull.occupied), static_cast<long>(hull.F.rows()));
+  }
+  return 0;
+}
