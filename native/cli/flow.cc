@@ -1,9 +1,11 @@
 // meshcap flow A B -o OUT.flo: dense optical flow between two images.
 // meshcap flow-eval: our backends and OpenCV's DeepFlow, Farneback and DIS on Middlebury ground
 // truth, side by side in one run (AEPE, angular error, seconds, ratios vs DeepFlow).
+#include "flow/flow.h"
+
 #include <chrono>
-#include <ctime>
 #include <cmath>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -18,7 +20,6 @@
 #include <tuple>
 
 #include "cli/commands.h"
-#include "flow/flow.h"
 #include "io/flo.h"
 #include "util/error.h"
 
@@ -161,8 +162,8 @@ std::vector<std::pair<std::string, Method>> Methods(const EvalArgs& args) {
        }},
       {"dis", [](const cv::Mat& a, const cv::Mat& b) {
          cv::Mat flow;
-         cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)->calc(Grey(a), Grey(b),
-                                                                             flow);
+         cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)
+             ->calc(Grey(a), Grey(b), flow);
          return flow;
        }}};
   std::vector<std::pair<std::string, Method>> chosen;
@@ -212,9 +213,10 @@ void RunFlowEval(const EvalArgs& args) {
   std::map<std::string, Errors> sum_errors;
   std::map<std::string, double> sum_seconds, sum_cpu;
 
-  std::cout << std::left << std::setw(13) << "sequence" << std::setw(11) << "method"
-            << std::right << std::setw(8) << "AEPE" << std::setw(9) << "AAE[deg]" << std::setw(10)
-            << "seconds" << std::setw(9) << "cpu[s]" << std::setw(12) << "AEPE/deep" << std::setw(12) << "time/deep"
+  std::cout << std::left << std::setw(13) << "sequence" << std::setw(11) << "method" << std::right
+            << std::setw(8) << "AEPE" << std::setw(9) << "AAE[deg]" << std::setw(10) << "seconds"
+            << std::setw(9) << "cpu[s]" << std::setw(12) << "AEPE/deep" << std::setw(12)
+            << "time/deep"
             << "\n";
   auto print_row = [&](const std::string& seq, const std::string& name, Errors e, double s,
                        double cpu, const Errors* deep, const double* deep_s) {
@@ -232,7 +234,8 @@ void RunFlowEval(const EvalArgs& args) {
     const fs::path dir = data / seq;
     const cv::Mat a = ReadImage(dir / "frame10.png"), b = ReadImage(dir / "frame11.png");
     const cv::Mat truth = ReadFlo(dir / "flow10.flo");
-    if (truth.size() != a.size()) ThrowInvalid((dir / "flow10.flo").string(), ": size differs from frame10.png");
+    if (truth.size() != a.size())
+      ThrowInvalid((dir / "flow10.flo").string(), ": size differs from frame10.png");
     std::map<std::string, std::tuple<Errors, double, double>> results;
     for (const auto& [name, method] : methods) {
       cv::Mat flow;
@@ -244,8 +247,8 @@ void RunFlowEval(const EvalArgs& args) {
       sum_errors[name].aepe += errors.aepe / sequences.size();
       sum_errors[name].aae += errors.aae / sequences.size();
       sum_seconds[name] += seconds / sequences.size();
-      out["sequences"][seq][name] = {{"aepe", errors.aepe}, {"aae", errors.aae},
-                                     {"seconds", seconds}, {"cpu_seconds", cpu}};
+      out["sequences"][seq][name] = {
+          {"aepe", errors.aepe}, {"aae", errors.aae}, {"seconds", seconds}, {"cpu_seconds", cpu}};
     }
     const bool has_deep = results.count("deepflow") > 0;
     for (const auto& [name, method] : methods) {
@@ -260,8 +263,10 @@ void RunFlowEval(const EvalArgs& args) {
     print_row("mean", name, sum_errors[name], sum_seconds[name], sum_cpu[name],
               has_deep ? &sum_errors["deepflow"] : nullptr,
               has_deep ? &sum_seconds["deepflow"] : nullptr);
-    out["mean"][name] = {{"aepe", sum_errors[name].aepe}, {"aae", sum_errors[name].aae},
-                         {"seconds", sum_seconds[name]}, {"cpu_seconds", sum_cpu[name]}};
+    out["mean"][name] = {{"aepe", sum_errors[name].aepe},
+                         {"aae", sum_errors[name].aae},
+                         {"seconds", sum_seconds[name]},
+                         {"cpu_seconds", sum_cpu[name]}};
   }
   if (sum_seconds.count("brox") && sum_seconds.count("fast")) {
     std::cout << std::setprecision(1) << "fast is " << sum_seconds["brox"] / sum_seconds["fast"]
@@ -314,8 +319,9 @@ void AddFlowCommand(CLI::App& app) {
 
   auto eval = std::make_shared<EvalArgs>();
   CLI::App* eval_command = app.add_subcommand(
-      "flow-eval", "Measure the flow backends on Middlebury ground truth (vs OpenCV DeepFlow, "
-                   "Farneback, DIS)");
+      "flow-eval",
+      "Measure the flow backends on Middlebury ground truth (vs OpenCV DeepFlow, "
+      "Farneback, DIS)");
   eval_command->add_option("--data", eval->data,
                            "Folder with RubberWhale/ Dimetrodon/ Grove2/ Venus/ "
                            "(default: data/middlebury of the repository)");

@@ -12,12 +12,11 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstdint>
 #include <cmath>
-#include <vector>
-#include <unordered_map>
-
+#include <cstdint>
 #include <opencv2/imgproc.hpp>
+#include <unordered_map>
+#include <vector>
 
 #include "util/error.h"
 
@@ -50,10 +49,10 @@ Workspace& ThreadWorkspace() {
 
 // Workspace keys.
 enum Key : int {
-  kPlanes = 0,        // + index of the solver's planes (< 64)
-  kScratch = 64,      // + 4 * role + channel (BuildTensors)
-  kFlowPrev = 256,    // + 0 (u), 1 (v): the previous level's flow
-  kLevels = 1024,     // + 64 * level + 4 * role + channel (pyramid images)
+  kPlanes = 0,      // + index of the solver's planes (< 64)
+  kScratch = 64,    // + 4 * role + channel (BuildTensors)
+  kFlowPrev = 256,  // + 0 (u), 1 (v): the previous level's flow
+  kLevels = 1024,   // + 64 * level + 4 * role + channel (pyramid images)
 };
 
 // A float plane with a one-pixel zero border, on a workspace buffer.
@@ -68,13 +67,9 @@ class Plane {
     if (data_->size() < n) data_->resize(n);
     Zero();
   }
-  void Zero() {
-    std::fill_n(data_->data(), static_cast<size_t>(height_ + 2) * stride_, 0.0f);
-  }
+  void Zero() { std::fill_n(data_->data(), static_cast<size_t>(height_ + 2) * stride_, 0.0f); }
   float* row(int y) { return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1; }
-  const float* row(int y) const {
-    return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1;
-  }
+  const float* row(int y) const { return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1; }
   // Header on the interior (shares the data).
   cv::Mat mat() { return cv::Mat(height_, width_, CV_32F, row(0), stride_ * sizeof(float)); }
   int width() const { return width_; }
@@ -95,8 +90,7 @@ void ForRows(int height, int width, const Body& body) {
     return;
   }
   cv::parallel_for_(
-      cv::Range(0, height), [&](const cv::Range& range) { body(range.start, range.end); },
-      threads);
+      cv::Range(0, height), [&](const cv::Range& range) { body(range.start, range.end); }, threads);
 }
 
 // Keys' cubic convolution weights (a = -0.5) of the samples at -1, 0, 1, 2 for an offset t in
@@ -111,8 +105,8 @@ inline void CubicWeights(float t, float* w) {
 
 // 5-point central difference, (1, -8, 0, 8, -1) / 12.
 void Derivatives(const cv::Mat& image, cv::Mat* dx, cv::Mat* dy) {
-  static const cv::Mat kDiff = (cv::Mat_<float>(1, 5) << 1.f / 12, -8.f / 12, 0.f, 8.f / 12,
-                                -1.f / 12);
+  static const cv::Mat kDiff =
+      (cv::Mat_<float>(1, 5) << 1.f / 12, -8.f / 12, 0.f, 8.f / 12, -1.f / 12);
   static const cv::Mat kOne = (cv::Mat_<float>(1, 1) << 1.f);
   if (dx) cv::sepFilter2D(image, *dx, CV_32F, kDiff, kOne, {-1, -1}, 0, cv::BORDER_REPLICATE);
   if (dy) cv::sepFilter2D(image, *dy, CV_32F, kOne, kDiff, {-1, -1}, 0, cv::BORDER_REPLICATE);
@@ -139,13 +133,10 @@ inline float InvSqrt(float x) {
 // tensors at the increment (du, dv) and the resulting 2x2 system a, right-hand side b.
 MESHCAP_ROW_KERNEL void DataRow(int w, float eps2, float gamma, const float* const* j,
                                 const float* __restrict du, const float* __restrict dv,
-                                float* __restrict a11, float* __restrict a12,
-                                float* __restrict a22, float* __restrict b1,
-                                float* __restrict b2) {
-  const float *__restrict j11 = j[0], *__restrict j12 = j[1], *__restrict j22 = j[2],
-              *__restrict j13 = j[3], *__restrict j23 = j[4], *__restrict j33 = j[5];
-  const float *__restrict g11 = j[6], *__restrict g12 = j[7], *__restrict g22 = j[8],
-              *__restrict g13 = j[9], *__restrict g23 = j[10], *__restrict g33 = j[11];
+                                float* __restrict a11, float* __restrict a12, float* __restrict a22,
+                                float* __restrict b1, float* __restrict b2) {
+  const float* __restrict j11 = j[0], * __restrict j12 = j[1], * __restrict j22 = j[2], * __restrict j13 = j[3], * __restrict j23 = j[4], * __restrict j33 = j[5];
+  const float* __restrict g11 = j[6], * __restrict g12 = j[7], * __restrict g22 = j[8], * __restrict g13 = j[9], * __restrict g23 = j[10], * __restrict g33 = j[11];
   for (int x = 0; x < w; ++x) {
     const float p = du[x], q = dv[x];
     const float sd = j11[x] * p * p + 2 * j12[x] * p * q + j22[x] * q * q +
@@ -237,12 +228,10 @@ MESHCAP_ROW_KERNEL void TensorRow(int w, float k, float z, const float* __restri
                                   const float* __restrict pix, const float* __restrict piy,
                                   const float* __restrict pxx, const float* __restrict pxy,
                                   const float* __restrict pyy, float* __restrict t0,
-                                  float* __restrict t1, float* __restrict t2,
-                                  float* __restrict t3, float* __restrict t4,
-                                  float* __restrict t5, float* __restrict t6,
-                                  float* __restrict t7, float* __restrict t8,
-                                  float* __restrict t9, float* __restrict t10,
-                                  float* __restrict t11) {
+                                  float* __restrict t1, float* __restrict t2, float* __restrict t3,
+                                  float* __restrict t4, float* __restrict t5, float* __restrict t6,
+                                  float* __restrict t7, float* __restrict t8, float* __restrict t9,
+                                  float* __restrict t10, float* __restrict t11) {
   for (int x = 0; x < w; ++x) {
     const float m = weight[x];
     const float gx = pix[x], gy = piy[x], gz = pb[x] - pa[x];
@@ -268,9 +257,9 @@ MESHCAP_ROW_KERNEL void TensorRow(int w, float k, float z, const float* __restri
 
 // One pyramid level; images are planar, one CV_32F matrix per colour channel.
 struct Level {
-  std::vector<cv::Mat> a, b;  // grey levels
+  std::vector<cv::Mat> a, b;    // grey levels
   std::vector<cv::Mat> ax, ay;  // gradient of a
-  cv::Mat edge;  // alpha * exp(-kappa |grad a|): smoothness weight per pixel
+  cv::Mat edge;                 // alpha * exp(-kappa |grad a|): smoothness weight per pixel
   int width() const { return a[0].cols; }
   int height() const { return a[0].rows; }
 };
@@ -390,9 +379,9 @@ class BroxSolver {
                  level.ax[ch].ptr<float>(y), level.ay[ch].ptr<float>(y), wb_[ch].ptr<float>(y),
                  wbx_[ch].ptr<float>(y), wby_[ch].ptr<float>(y), ix_[ch].ptr<float>(y),
                  iy_[ch].ptr<float>(y), ixx_[ch].ptr<float>(y), ixy_[ch].ptr<float>(y),
-                 iyy_[ch].ptr<float>(y), j_[0].row(y), j_[1].row(y), j_[2].row(y),
-                 j_[3].row(y), j_[4].row(y), j_[5].row(y), j_[6].row(y), j_[7].row(y),
-                 j_[8].row(y), j_[9].row(y), j_[10].row(y), j_[11].row(y));
+                 iyy_[ch].ptr<float>(y), j_[0].row(y), j_[1].row(y), j_[2].row(y), j_[3].row(y),
+                 j_[4].row(y), j_[5].row(y), j_[6].row(y), j_[7].row(y), j_[8].row(y), j_[9].row(y),
+                 j_[10].row(y), j_[11].row(y));
         }
       }
     });
@@ -408,12 +397,12 @@ class BroxSolver {
       for (int y = y0; y < y1; ++y) {
         const float* j[12];
         for (int k = 0; k < 12; ++k) j[k] = j_[k].row(y);
-        DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y),
-                inv2_.row(y), r1_.row(y), r2_.row(y));
+        DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y), inv2_.row(y),
+                r1_.row(y), r2_.row(y));
         const int next = y == h - 1 ? y : y + 1;
-        SmoothnessRow(w, eps2, y == h - 1, u.row(y), du_.row(y), v.row(y), dv_.row(y),
-                      u.row(next), du_.row(next), v.row(next), dv_.row(next),
-                      level.edge.ptr<float>(y), wx_.row(y), wy_.row(y));
+        SmoothnessRow(w, eps2, y == h - 1, u.row(y), du_.row(y), v.row(y), dv_.row(y), u.row(next),
+                      du_.row(next), v.row(next), dv_.row(next), level.edge.ptr<float>(y),
+                      wx_.row(y), wy_.row(y));
       }
     });
   }
@@ -424,8 +413,8 @@ class BroxSolver {
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
         CoefficientRow(w, wx_.row(y), wy_.row(y), wy_.row(y - 1), u.row(y), u.row(y - 1),
-                       u.row(y + 1), v.row(y), v.row(y - 1), v.row(y + 1), r1_.row(y),
-                       r2_.row(y), inv1_.row(y), inv2_.row(y));
+                       u.row(y + 1), v.row(y), v.row(y - 1), v.row(y + 1), r1_.row(y), r2_.row(y),
+                       inv1_.row(y), inv2_.row(y));
       }
     });
   }
@@ -466,8 +455,7 @@ cv::Mat LevelImage(Workspace& ws, int level, int role, int channel, cv::Size siz
   return ws.Image(kLevels + 64 * level + 4 * role + channel, size.height, size.width);
 }
 
-void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa,
-                             Workspace& ws) {
+void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa, Workspace& ws) {
   const int c = int(level.a.size());
   const cv::Size size = level.a[0].size();
   level.ax.resize(c);
@@ -560,7 +548,8 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     v.Reset(sizes[l].width, sizes[l].height);
     if (l == int(sizes.size()) - 1) {
       if (!init.empty()) {
-        cv::Mat parts[2] = {ws.Image(kFlowPrev, height, width), ws.Image(kFlowPrev + 1, height, width)};
+        cv::Mat parts[2] = {ws.Image(kFlowPrev, height, width),
+                            ws.Image(kFlowPrev + 1, height, width)};
         cv::extractChannel(init, parts[0], 0);
         cv::extractChannel(init, parts[1], 1);
         Resample(parts[0], u, double(sizes[l].width) / width);

@@ -1,7 +1,6 @@
 #include "flow/flow.h"
 
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -150,12 +149,17 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
 }
 
 bool FlowOptions::Check(std::string* error) const {
-  for (const auto& [value, field] :
-       {std::pair{alpha, "alpha"}, {gamma, "gamma"}, {eta, "eta"}, {omega, "omega"},
-        {epsilon, "epsilon"}, {sigma, "sigma"}, {zeta, "zeta"}, {edge_kappa, "edge_kappa"},
-        {dis_refinement_alpha, "dis_refinement_alpha"},
-        {dis_refinement_delta, "dis_refinement_delta"},
-        {dis_refinement_gamma, "dis_refinement_gamma"}}) {
+  for (const auto& [value, field] : {std::pair{alpha, "alpha"},
+                                     {gamma, "gamma"},
+                                     {eta, "eta"},
+                                     {omega, "omega"},
+                                     {epsilon, "epsilon"},
+                                     {sigma, "sigma"},
+                                     {zeta, "zeta"},
+                                     {edge_kappa, "edge_kappa"},
+                                     {dis_refinement_alpha, "dis_refinement_alpha"},
+                                     {dis_refinement_delta, "dis_refinement_delta"},
+                                     {dis_refinement_gamma, "dis_refinement_gamma"}}) {
     if (!Finite(value)) return Fail(error, Concat("FlowOptions.", field, " is not finite"));
   }
   if (backend != FlowBackend::kBrox && backend != FlowBackend::kFast) {
@@ -166,15 +170,18 @@ bool FlowOptions::Check(std::string* error) const {
   if (!(eta > 0.5 && eta < 1)) {
     return Fail(error, Concat("FlowOptions.eta must be in (0.5, 1) (got ", eta, ")"));
   }
-  if (min_size < 4) return Fail(error, Concat("FlowOptions.min_size must be >= 4 (got ", min_size, ")"));
+  if (min_size < 4)
+    return Fail(error, Concat("FlowOptions.min_size must be >= 4 (got ", min_size, ")"));
   if (outer_iterations < 1 || inner_iterations < 1 || sor_iterations < 1) {
-    return Fail(error, "FlowOptions.outer_iterations, inner_iterations and sor_iterations must "
-                       "be >= 1");
+    return Fail(error,
+                "FlowOptions.outer_iterations, inner_iterations and sor_iterations must "
+                "be >= 1");
   }
   if (!(omega > 0 && omega < 2)) {
     return Fail(error, Concat("FlowOptions.omega must be in (0, 2) (got ", omega, ")"));
   }
-  if (epsilon <= 0) return Fail(error, Concat("FlowOptions.epsilon must be > 0 (got ", epsilon, ")"));
+  if (epsilon <= 0)
+    return Fail(error, Concat("FlowOptions.epsilon must be > 0 (got ", epsilon, ")"));
   if (sigma < 0) return Fail(error, Concat("FlowOptions.sigma must be >= 0 (got ", sigma, ")"));
   if (zeta < 0) return Fail(error, Concat("FlowOptions.zeta must be >= 0 (got ", zeta, ")"));
   if (edge_kappa < 0) {
@@ -192,14 +199,16 @@ bool FlowOptions::Check(std::string* error) const {
   }
   if (dis_patch_size == 0 || dis_patch_size < -1 || dis_patch_stride == 0 ||
       dis_patch_stride < -1 || dis_gradient_iterations == 0 || dis_gradient_iterations < -1) {
-    return Fail(error, "FlowOptions.dis_patch_size, dis_patch_stride and dis_gradient_iterations "
-                       "must be > 0 or -1 (preset)");
+    return Fail(error,
+                "FlowOptions.dis_patch_size, dis_patch_stride and dis_gradient_iterations "
+                "must be > 0 or -1 (preset)");
   }
   if (dis_patch_size > 0 && dis_patch_stride > dis_patch_size) {
     return Fail(error, "FlowOptions.dis_patch_stride must not exceed dis_patch_size");
   }
   if (fast_brox_warps < 0 || fast_brox_sor_iterations < 1) {
-    return Fail(error, "FlowOptions.fast_brox_warps must be >= 0 and fast_brox_sor_iterations >= 1");
+    return Fail(error,
+                "FlowOptions.fast_brox_warps must be >= 0 and fast_brox_sor_iterations >= 1");
   }
   if (dis_refinement_iterations < 0) {
     return Fail(error, "FlowOptions.dis_refinement_iterations must be >= 0");
@@ -213,10 +222,11 @@ bool FlowOptions::Check(std::string* error) const {
 cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid("ComputeFlow: ", error);
-  if (a.empty() || b.empty()) ThrowInvalid("ComputeFlow: image ", a.empty() ? "a" : "b", " is empty");
+  if (a.empty() || b.empty())
+    ThrowInvalid("ComputeFlow: image ", a.empty() ? "a" : "b", " is empty");
   if (a.size() != b.size()) {
-    ThrowInvalid("ComputeFlow: images differ in size (a ", a.cols, "x", a.rows, ", b ", b.cols,
-                 "x", b.rows, ")");
+    ThrowInvalid("ComputeFlow: images differ in size (a ", a.cols, "x", a.rows, ", b ", b.cols, "x",
+                 b.rows, ")");
   }
   if (a.type() != b.type()) ThrowInvalid("ComputeFlow: images differ in type");
   if (a.cols < 2 || a.rows < 2) ThrowInvalid("ComputeFlow: images must be at least 2x2 pixels");
@@ -303,7 +313,8 @@ cv::Mat FlowValidityMask(const cv::Mat& forward, const cv::Mat& backward, const 
       const float ex = f[x][0] + back[x][0], ey = f[x][1] + back[x][1];
       if (!(ex * ex + ey * ey <= max_fb2)) continue;
       bool match = true;
-      for (int ch = 0; ch < c; ++ch) match &= std::fabs(pa[x * c + ch] - pb[x * c + ch]) <= max_warp;
+      for (int ch = 0; ch < c; ++ch)
+        match &= std::fabs(pa[x * c + ch] - pb[x * c + ch]) <= max_warp;
       if (match) out[x] = 255;
     }
   }

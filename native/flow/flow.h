@@ -15,9 +15,8 @@
 //          then (optionally) a warp or two of the kBrox model at full resolution in colour.
 #pragma once
 
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 namespace meshcap {
 

@@ -22,7 +22,8 @@ cv::Mat ImageHeader(const py::array& array, const char* name) {
     ThrowInvalid(name, ": expected an HxW or HxWx3 image, got ", array.ndim(), " dimensions");
   }
   const int channels = array.ndim() == 3 ? int(array.shape(2)) : 1;
-  if (channels != 1 && channels != 3) ThrowInvalid(name, ": expected 1 or 3 channels, got ", channels);
+  if (channels != 1 && channels != 3)
+    ThrowInvalid(name, ": expected 1 or 3 channels, got ", channels);
   int depth = -1;
   if (array.dtype().is(py::dtype::of<uint8_t>())) depth = CV_8U;
   if (array.dtype().is(py::dtype::of<float>())) depth = CV_32F;
@@ -43,8 +44,7 @@ py::array_t<float> FlowToNumpy(const cv::Mat& flow) {
 cv::Mat FlowHeader(const py::array_t<float, py::array::c_style | py::array::forcecast>& flow,
                    const char* name) {
   if (flow.ndim() != 3 || flow.shape(2) != 2) ThrowInvalid(name, ": expected an HxWx2 flow");
-  return cv::Mat(int(flow.shape(0)), int(flow.shape(1)), CV_32FC2,
-                 const_cast<float*>(flow.data()));
+  return cv::Mat(int(flow.shape(0)), int(flow.shape(1)), CV_32FC2, const_cast<float*>(flow.data()));
 }
 
 }  // namespace

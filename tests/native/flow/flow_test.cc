@@ -57,7 +57,8 @@ void SyntheticPair(int w, int h, int channels, cv::Mat* a, cv::Mat* b) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec2f u = TrueFlow(x, y, w, h);
       for (int c = 0; c < channels; ++c) {
-        a->ptr<uchar>(y)[x * channels + c] = cv::saturate_cast<uchar>(texture(x + u[0], y + u[1], c));
+        a->ptr<uchar>(y)[x * channels + c] =
+            cv::saturate_cast<uchar>(texture(x + u[0], y + u[1], c));
         b->ptr<uchar>(y)[x * channels + c] = cv::saturate_cast<uchar>(texture(x, y, c));
       }
     }
@@ -148,8 +149,7 @@ TEST_P(FlowBackends, FloatAndByteInputsAgree) {
   a.convertTo(fa, CV_32F);
   b.convertTo(fb, CV_32F);
   const FlowOptions options = Options(GetParam());
-  EXPECT_LT(cv::norm(ComputeFlow(a, b, options), ComputeFlow(fa, fb, options), cv::NORM_INF),
-            1e-4);
+  EXPECT_LT(cv::norm(ComputeFlow(a, b, options), ComputeFlow(fa, fb, options), cv::NORM_INF), 1e-4);
 }
 
 INSTANTIATE_TEST_SUITE_P(Flow, FlowBackends,

@@ -10,7 +10,9 @@ namespace {
 
 constexpr int kW = 64, kH = 48, kShift = 2;
 
-double Pattern(int x, int y) { return 128 + 60 * std::sin(0.7 * x + 0.3 * y) + 40 * std::cos(0.45 * y - 0.2 * x); }
+double Pattern(int x, int y) {
+  return 128 + 60 * std::sin(0.7 * x + 0.3 * y) + 40 * std::cos(0.45 * y - 0.2 * x);
+}
 
 // a(x, y) = P(x, y), b(x, y) = P(x - 2, y): a(x) = b(x + (2, 0)) exactly.
 struct ShiftedPair {
@@ -48,7 +50,7 @@ TEST(FlowValidityMask, ConsistentShiftIsValidWhereTheTargetIsInside) {
 
 TEST(FlowValidityMask, FlagsExactlyTheForwardBackwardInconsistentRegion) {
   ShiftedPair pair;
-  const cv::Rect region(10, 5, 12, 9);  // in a
+  const cv::Rect region(10, 5, 12, 9);                                   // in a
   pair.backward(region + cv::Point(kShift, 0)).setTo(cv::Scalar(3, 0));  // fb error 5 px
   const cv::Mat mask = FlowValidityMask(pair.forward, pair.backward, pair.a, pair.b, {});
   EXPECT_EQ(Differences(mask, Expected(region)), 0);
@@ -100,9 +102,9 @@ TEST(FlowValidityMask, RejectsMismatchedInputs) {
   const ShiftedPair pair;
   EXPECT_THROW(FlowValidityMask(pair.forward, pair.backward.rowRange(0, 10), pair.a, pair.b, {}),
                std::invalid_argument);
-  EXPECT_THROW(FlowValidityMask(pair.forward, pair.backward, pair.a, pair.b, {},
-                                cv::Mat(5, 5, CV_8U)),
-               std::invalid_argument);
+  EXPECT_THROW(
+      FlowValidityMask(pair.forward, pair.backward, pair.a, pair.b, {}, cv::Mat(5, 5, CV_8U)),
+      std::invalid_argument);
   FlowValidityOptions bad;
   bad.max_warp_error = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(FlowValidityMask(pair.forward, pair.backward, pair.a, pair.b, bad),

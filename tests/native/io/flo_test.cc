@@ -13,7 +13,8 @@ namespace {
 cv::Mat RampFlow(int width, int height) {
   cv::Mat flow(height, width, CV_32FC2);
   for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) flow.at<cv::Vec2f>(y, x) = {0.25f * x - 1.0f, -0.5f * y + 0.125f};
+    for (int x = 0; x < width; ++x)
+      flow.at<cv::Vec2f>(y, x) = {0.25f * x - 1.0f, -0.5f * y + 0.125f};
   }
   return flow;
 }
