@@ -90,8 +90,9 @@ int main(int argc, char** argv) {
   const auto t0 = Clock::now();
   deformer.Precompute(V, F, targets);
   const auto t1 = Clock::now();
-  std::printf("precompute: %.3f s (factor non-zeros %.2fM)\n", Seconds(t0, t1),
-              deformer.factor_nonzeros() / 1e6);
+  std::printf("precompute: %.3f s (%d solver vertices after welding, Laplacian factor "
+              "non-zeros %.2fM)\n",
+              Seconds(t0, t1), deformer.solver_vertex_count(), deformer.factor_nonzeros() / 1e6);
 
   // Frames: a rotating, translating and bending set of points, with varying confidences.
   const Eigen::Vector3d centre = V.colwise().mean().transpose();
@@ -134,7 +135,7 @@ int main(int argc, char** argv) {
     const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC / frames;
     std::printf("  wall %.2f ms/frame, process CPU %.2f ms/frame\n", 1e3 * per_frame, 1e3 * cpu);
     std::printf("  stages [ms]: rotations %.2f, quaternion field + rotated d %.2f, "
-                "back-substitution %.2f, weight update %.2f\n",
+                "back-substitution %.2f, small system + N^2 S r %.2f\n",
                 1e3 * sum.rotations / frames, 1e3 * sum.interpolation / frames,
                 1e3 * sum.back_substitution / frames, 1e3 * sum.update / frames);
     return per_frame;
@@ -144,9 +145,9 @@ int main(int argc, char** argv) {
   const double blender_ms = 225.0;  // Blender 3.4 Laplacian Deform, 112k triangles, 50 anchors
   const double paper_fps = 5.0;     // paper, 20k-50k triangles
   std::printf("\n%-46s %10s %10s\n", "per-frame solve", "ms/frame", "fps");
-  std::printf("%-46s %10.2f %10.1f\n", "meshcap, varying confidences (Woodbury)", varying * 1e3,
+  std::printf("%-46s %10.2f %10.1f\n", "meshcap, varying confidences", varying * 1e3,
               1.0 / varying);
-  std::printf("%-46s %10.2f %10.1f\n", "meshcap, equal confidences (no update)", equal * 1e3,
+  std::printf("%-46s %10.2f %10.1f\n", "meshcap, equal confidences", equal * 1e3,
               1.0 / equal);
   std::printf("%-46s %10.2f %10.1f\n", "paper (20k-50k triangles, Pentium IV)", 1e3 / paper_fps,
               paper_fps);

@@ -18,8 +18,10 @@ struct CholmodFactor::Impl {
 
   Impl() {
     cholmod_start(&common);
-    // Simplicial LDL^T: with Debian's reference BLAS, supernodal back-substitution with a few
-    // right-hand sides measured 3x slower on 41k-vertex Laplacians (deform_bench).
+    // Simplicial LDL^T: with Debian's reference BLAS, supernodal back-substitution with 3
+    // right-hand sides measured 2-3x slower on 30k-40k-vertex Laplacians (deform_bench).
+    // Default ordering (AMD, METIS tried when AMD fills badly); forcing METIS saved 13% of the
+    // factor but not measurably time.
     common.supernodal = CHOLMOD_SIMPLICIAL;
     common.print = 0;
     common.error_handler = nullptr;
