@@ -26,9 +26,11 @@ double Seconds(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// Runs `work(i)` for at least `budget` seconds (and 5 times); returns calls per second.
+// Runs `work(i)` for at least `budget` seconds (and 5 times), after 3 untimed warm-up calls
+// (first touch of the per-thread buffers); returns calls per second.
 template <typename F>
 double Rate(double budget, F&& work) {
+  for (int i = 0; i < 3; ++i) work(i);
   int calls = 0;
   const auto start = Clock::now();
   while (calls < 5 || Seconds(start) < budget) work(calls++);
