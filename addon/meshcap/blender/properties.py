@@ -28,7 +28,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
 
     # ---- tracking (paper section 4)
     t_match: FloatProperty(
-        name="T_MATCH", default=0.7, min=0.05, max=1.0,
+        name="T_MATCH", default=0.8, min=0.05, max=1.0,
         description="SIFT nearest/second-nearest descriptor distance ratio a match must stay "
                     "below (lower = stricter; flow fills the gaps, so strict is fine)")
     t_conf: FloatProperty(

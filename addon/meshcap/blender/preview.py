@@ -1,0 +1,80 @@
+"""A preview strip: for a few baked frames, the input frame of one camera above the animated scan
+rendered through the same Blender camera (Cycles on the CPU, which works without a display)."""
+
+import os
+import tempfile
+
+import bpy
+import numpy as np
+
+from ..core import bake
+
+
+def _pixels(image):
+    width, height = image.size
+    data = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(data)
+    return data.reshape(height, width, 4)
+
+
+def _input_frame(settings, camera_name, frame):
+    folder = os.path.join(bpy.path.abspath(settings.capture_dir), "cameras", camera_name)
+    files = sorted(f for f in os.listdir(folder) if f.lower().endswith((".png", ".jpg", ".jpeg")))
+    image = bpy.data.images.load(os.path.join(folder, files[frame]), check_existing=False)
+    pixels = _pixels(image)
+    bpy.data.images.remove(image)
+    return pixels
+
+
+def render_strip(scene, path, camera_name=None, count=4, samples=8):
+    settings = scene.meshcap
+    obj = settings.scan
+    if obj is None or obj.data.shape_keys is None:
+        raise RuntimeError("MeshCap: bake before rendering a preview")
+    frames = sorted(bake.key_frame(k.name) for k in obj.data.shape_keys.key_blocks
+                    if bake.is_meshcap_key(k.name))
+    picks = [frames[int(round(i))] for i in np.linspace(0, len(frames) - 1, min(count, len(frames)))]
+    cameras = [o for o in bpy.data.objects if o.type == "CAMERA" and o.get("meshcap_camera")]
+    camera = next((c for c in cameras if c.name == camera_name), cameras[0] if cameras else None)
+    if camera is None:
+        raise RuntimeError("MeshCap: import the capture before rendering a preview")
+    scene.camera = camera
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = samples
+    scene.cycles.use_denoising = False
+    scene.view_settings.view_transform = "Standard"  # the inputs are plain sRGB photos
+    if scene.world is None:
+        scene.world = bpy.data.worlds.new("MeshCap Preview")
+    scene.world.use_nodes = False
+    scene.world.color = (0.8, 0.8, 0.8)
+    if bpy.data.objects.get("MeshCap Preview Light") is None:
+        light = bpy.data.objects.new("MeshCap Preview Light", bpy.data.lights.new(
+            "MeshCap Preview Light", "SUN"))
+        light.data.energy = 3.0
+        light.rotation_euler = (0.6, 0.2, 0.8)
+        scene.collection.objects.link(light)
+    for other in bpy.data.objects:
+        if other.type == "MESH" and other != obj:
+            other.hide_render = True
+    columns = []
+    for frame in picks:
+        scene.frame_set(frame + settings.frame_offset)
+        target = os.path.join(tempfile.gettempdir(), f"meshcap_preview_{frame:04d}.png")
+        scene.render.filepath = target
+        bpy.ops.render.render(write_still=True)
+        rendered = bpy.data.images.load(target, check_existing=False)
+        bottom = _pixels(rendered)
+        bpy.data.images.remove(rendered)
+        top = _input_frame(settings, camera["meshcap_camera"], frame)
+        columns.append(np.concatenate([bottom, top], axis=0))  # Blender rows run bottom-up
+    strip = np.concatenate(columns, axis=1)
+    height, width = strip.shape[:2]
+    image = bpy.data.images.new("MeshCap Preview", width, height, alpha=True)
+    image.pixels.foreach_set(strip.ravel())
+    image.filepath_raw = path
+    image.file_format = "PNG"
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    image.save()
+    bpy.data.images.remove(image)
+    return path

@@ -1,0 +1,123 @@
+"""Import, capture, track, align and bake in a real Blender: one MeshCap shape key per frame,
+the evaluated mesh equals the CLI's anim.pc2 on the same input, re-baking keeps other keys, bad
+input is reported."""
+
+import os
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(__file__))
+import harness  # noqa: E402
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+harness.install_addon()
+from meshcap.blender import pipeline_ops  # noqa: E402
+
+FRAMES = (0, 8)
+WORK = tempfile.mkdtemp(prefix="meshcap_e2e_")
+CACHE = os.path.join(WORK, "cache")
+CLI_OUT = os.path.join(WORK, "cli")
+
+
+def _read_pc2(path):
+    with open(path, "rb") as f:
+        header = f.read(32)
+        assert header[:12] == b"POINTCACHE2\0"
+        points, samples = np.frombuffer(header[16:20], "<i4")[0], np.frombuffer(header[28:32], "<i4")[0]
+        return np.frombuffer(f.read(), "<f4").reshape(samples, points, 3)
+
+
+def _evaluated_world(obj):
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = obj.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    evaluated.to_mesh_clear()
+    M = np.array(obj.matrix_world)
+    return co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
+
+
+def _fresh_scene():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    settings = bpy.context.scene.meshcap
+    settings.capture_dir = harness.SAMPLE
+    settings.use_frame_range = True
+    settings.frame_begin, settings.frame_end = FRAMES
+    settings.cache_dir = CACHE
+    return settings
+
+
+def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
+    subprocess.run([os.environ["MESHCAP_CLI"], "run", harness.SAMPLE, "-o", CLI_OUT, "--frames",
+                    f"{FRAMES[0]}:{FRAMES[1]}", "--cache", CACHE, "-q"], check=True)
+    expected = _read_pc2(os.path.join(CLI_OUT, "anim.pc2"))
+
+    settings = _fresh_scene()
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    assert bpy.ops.meshcap.import_scan(filepath=os.path.join(harness.SAMPLE, "scan.obj")) == {
+        "FINISHED"}
+    assert bpy.ops.meshcap.track() == {"FINISHED"}
+    assert settings.trajectories > 0
+    assert bpy.ops.meshcap.align_scan() == {"FINISHED"}
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    scan = settings.scan
+    keys = [k.name for k in scan.data.shape_keys.key_blocks]
+    assert keys == ["Basis"] + [f"MeshCap {f:04d}" for f in range(*FRAMES)], keys
+    assert len(expected) == FRAMES[1] - FRAMES[0]
+    worst = 0.0
+    for row, frame in enumerate(range(*FRAMES)):
+        bpy.context.scene.frame_set(frame + settings.frame_offset)
+        worst = max(worst, float(np.abs(_evaluated_world(scan) - expected[row]).max()))
+    print(f"MeshCap test: largest difference to the CLI's anim.pc2 {worst:.2e} m")
+    assert worst < 1e-5, worst
+
+    smile = scan.shape_key_add(name="Smile", from_mix=False)
+    smile.data[0].co.z += 0.01
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    keys = [k.name for k in scan.data.shape_keys.key_blocks]
+    assert "Smile" in keys and sum(k.startswith("MeshCap ") for k in keys) == len(expected), keys
+
+    assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
+    assert "overlap" in settings.metrics_json
+
+    # Saved and reopened, everything is still there.
+    path = os.path.join(WORK, "saved.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    settings = bpy.context.scene.meshcap
+    assert settings.trajectories > 0 and settings.baked_frames == len(expected)
+    assert settings.scan is not None and len(settings.scan.data.shape_keys.key_blocks) == len(keys)
+    assert pipeline_ops.track_store.load()["positions"].shape[0] == len(expected)
+
+
+def test_bake_before_tracking_is_reported():
+    _fresh_scene()
+    bpy.ops.mesh.primitive_cube_add()
+    try:
+        bpy.ops.meshcap.bake()
+    except RuntimeError as error:
+        assert "run Track first" in str(error), error
+    else:
+        raise AssertionError("baked without tracks")
+
+
+def test_scan_without_faces_is_reported():
+    settings = _fresh_scene()
+    mesh = bpy.data.meshes.new("points")
+    mesh.vertices.add(3)
+    obj = bpy.data.objects.new("points", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    settings.scan = obj
+    try:
+        bpy.ops.meshcap.align_scan()
+    except RuntimeError as error:
+        assert "mesh object with faces" in str(error), error
+    else:
+        raise AssertionError("aligned a mesh without faces")
+
+
+harness.run(dict(globals()))
