@@ -1,5 +1,6 @@
 #include "flow/flow.h"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -234,7 +235,9 @@ cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& optio
   CheckImage(b, "b");
   const cv::Mat& fa = a;
   const cv::Mat& fb = b;
-  if (options.backend == FlowBackend::kFast) {
+  // DIS needs a few patches per side; tiny images go to the Brox solver instead.
+  constexpr int kMinDisSide = 16;
+  if (options.backend == FlowBackend::kFast && std::min(a.cols, a.rows) >= kMinDisSide) {
     const cv::Mat initial = DisFlow(a, b, options);
     if (options.fast_brox_warps == 0) return initial;
     FlowOptions refine = options;

@@ -12,7 +12,8 @@
 //          linear system solved by red-black SOR. Colour images use every channel in the data
 //          term. Runs on all OpenCV worker threads (cv::parallel_for_).
 //   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) with its variational refinement, on grey,
-//          then (optionally) a warp or two of the kBrox model at full resolution in colour.
+//          then (optionally) a warp or two of the kBrox model at full resolution. Images with
+//          a side below 16 px, too small for DIS, use kBrox.
 #pragma once
 
 #include <opencv2/core.hpp>

@@ -70,3 +70,13 @@ def test_validity_mask_and_flo_round_trip(tmp_path):
     back = _core.read_flo(str(path))
     assert np.isnan(back[0, 0]).all()
     np.testing.assert_array_equal(back[1:], forward[1:])
+
+
+@pytest.mark.parametrize("backend", ["fast", "brox"])
+@pytest.mark.parametrize("shape", [(2, 2), (3, 17), (8, 8), (16, 16)])
+def test_tiny_images_give_finite_flow(backend, shape):
+    rng = np.random.default_rng(1)
+    a = rng.integers(0, 255, shape, dtype=np.uint8)
+    flow = _core.compute_flow(a, np.roll(a, 1, axis=1), backend=backend)
+    assert flow.shape == shape + (2,)
+    assert np.isfinite(flow).all()
