@@ -10,7 +10,9 @@
 //          Psi(s^2) = sqrt(s^2 + eps^2) on the data terms and on the flow-driven smoothness,
 //          coarse-to-fine warping with reduction factor eta, nested fixed-point iterations, each
 //          linear system solved by red-black SOR. Colour images use every channel in the data
-//          term. Runs on all OpenCV worker threads (cv::parallel_for_).
+//          term. Runs on all OpenCV worker threads (cv::parallel_for_). Its buffers are kept
+//          per calling thread between calls (about 60 floats per pixel of the largest image seen
+//          for colour), so that a sequence of frame pairs does not re-allocate them.
 //   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) with its variational refinement, on grey,
 //          then (optionally) a warp or two of the kBrox model at full resolution. Images with
 //          a side below 16 px, too small for DIS, use kBrox.
@@ -79,7 +81,7 @@ struct FlowOptions {
   double dis_refinement_delta = 5.0;
   double dis_refinement_gamma = 10.0;
   // After DIS, this many warps of the kBrox model (alpha, gamma, epsilon, zeta, edge_kappa,
-  // sigma, omega as above) at full resolution only, on all colour channels; 0 = DIS alone.
+  // sigma, omega as above) at full resolution only; 0 = DIS alone.
   int fast_brox_warps = 1;
   // Red-black SOR sweeps per warp of that refinement (one fixed-point iteration per warp).
   int fast_brox_sor_iterations = 4;
