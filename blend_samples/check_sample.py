@@ -9,9 +9,10 @@ ground_truth/masks:
   - inside: fraction of vertices whose nearest pixel is subject in the mask (strict), and
     whose bilinear footprint touches the mask, i.e. any of the 4 pixel centres around
     the projected point is subject (footprint; the pass criterion, --min-inside).
-    At 320 px a good part of a low-poly body's vertices lie on the silhouette
-    outline or on limbs a few pixels wide, so "strict" stays near 90 % even for a
-    perfect calibration (the rasterised mesh itself scores the same);
+    The vertices on the outline lie exactly on the silhouette boundary, so their
+    nearest pixel falls outside about half of the time at any resolution; with thin
+    limbs this keeps "strict" near 0.91-0.94 at 320 px (0.93-0.96 at 1280 px) even
+    for the exact projection (the rasterised mesh itself scores the same);
   - the triangles of scan.obj rasterised at pixel centres vs the mask: IoU and the offset
     of the mask's centroid / bounding box from the projection's (a half-pixel error in
     the principal point shows up as a 0.5 px offset here).
