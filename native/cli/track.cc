@@ -100,6 +100,9 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--t-conf", o.t_conf, "T_CONF: minimum confidence 1/ray distance [1/m]")
       ->capture_default_str();
+  command->add_option("--median-conf", o.min_median_confidence,
+                      "Drop trajectories whose median confidence is below this [1/m]")
+      ->capture_default_str();
   command->add_option("--t-sil", o.tr_sil_fraction,
                       "TR_SIL as a fraction of frames x cameras (silhouette consistency)")
       ->capture_default_str();

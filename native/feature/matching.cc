@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <opencv2/core.hpp>
-#include <opencv2/features2d.hpp>
 
 #include "util/error.h"
 
@@ -101,25 +100,40 @@ std::vector<FeatureMatch> MatchFeatures(const Features& a, const Camera& camera_
   std::vector<FeatureMatch> matches;
   if (a.size() < 1 || b.size() < 2) return matches;
 
-  cv::BFMatcher matcher(cv::NORM_L2);
-  std::vector<std::vector<cv::DMatch>> ab;
-  matcher.knnMatch(a.descriptors, b.descriptors, ab, 2);
-  std::vector<int> best_in_a;  // for each b row: its nearest a row (mutual check)
-  if (options.mutual) {
-    std::vector<std::vector<cv::DMatch>> ba;
-    matcher.knnMatch(b.descriptors, a.descriptors, ba, 1);
-    best_in_a.assign(b.size(), -1);
-    for (const auto& m : ba)
-      if (!m.empty()) best_in_a[m[0].queryIdx] = m[0].trainIdx;
+  // One distance matrix serves both directions (nearest two a -> b, nearest b -> a): half the
+  // work of two knnMatch calls. Squared L2 compared, ratio on the square roots.
+  cv::Mat distances;  // #a by #b CV_32F squared Euclidean distances
+  cv::batchDistance(a.descriptors, b.descriptors, distances, CV_32F, cv::noArray(),
+                    cv::NORM_L2SQR);
+  struct Nearest {
+    int index = -1;
+    float first = INFINITY, second = INFINITY;
+  };
+  std::vector<Nearest> ab(a.size());
+  std::vector<int> best_in_a(b.size(), -1);
+  std::vector<float> best_in_a_distance(b.size(), INFINITY);
+  for (int i = 0; i < a.size(); ++i) {
+    const float* row = distances.ptr<float>(i);
+    Nearest& n = ab[i];
+    for (int j = 0; j < b.size(); ++j) {
+      const float d = row[j];
+      if (d < n.first) {
+        n.second = n.first, n.first = d, n.index = j;
+      } else if (d < n.second) {
+        n.second = d;
+      }
+      if (d < best_in_a_distance[j]) best_in_a_distance[j] = d, best_in_a[j] = i;
+    }
   }
 
   const Eigen::Matrix3d F = FundamentalMatrix(camera_a, camera_b);
   std::vector<int> used_b(b.size(), -1);  // b row -> index in matches
-  for (const auto& m : ab) {
-    if (m.size() < 2) continue;
-    const float ratio = m[0].distance / std::max(m[1].distance, 1e-12f);
+  for (int ia = 0; ia < a.size(); ++ia) {
+    const Nearest& n = ab[ia];
+    if (n.index < 0 || !std::isfinite(n.second)) continue;
+    const float ratio = std::sqrt(n.first) / std::max(std::sqrt(n.second), 1e-12f);
     if (!(ratio < options.ratio)) continue;
-    const int ia = m[0].queryIdx, ib = m[0].trainIdx;
+    const int ib = n.index;
     if (options.mutual && best_in_a[ib] != ia) continue;
     const Eigen::Vector2d xa = IdealPixel(camera_a, a.points[ia].cast<double>());
     const Eigen::Vector2d xb = IdealPixel(camera_b, b.points[ib].cast<double>());

@@ -19,9 +19,10 @@ namespace meshcap {
 
 struct MatchOptions {
   // T_MATCH: a match is kept when (distance to the nearest descriptor) / (distance to the second
-  // nearest) is below this (Euclidean distances, dimensionless; lower = stricter). Default 0.7:
-  // stricter than Lowe's 0.8, as the paper relies on flow to fill the gaps.
-  double ratio = 0.7;
+  // nearest) is below this (Euclidean distances, dimensionless; lower = stricter). Default 0.8
+  // (Lowe's value): with the strict epipolar test below, 0.7 and 0.6 lost more right matches
+  // than wrong ones on the sample (trajectory error is filtered later by confidence).
+  double ratio = 0.8;
   // Keep a match only when each keypoint is the other's nearest neighbour. Default true.
   bool mutual = true;
   // Largest distance of either keypoint to the epipolar line of the other, after undistortion

@@ -19,9 +19,9 @@ struct FeatureOptions {
   // Scale-space layers per octave (cv::SIFT nOctaveLayers). Default 3 (Lowe).
   int octave_layers = 3;
   // DoG contrast threshold (cv::SIFT contrastThreshold, on intensities scaled to 0..1, divided
-  // by octave_layers inside OpenCV). Default 0.02: half of OpenCV's 0.04, because clothing is
-  // low-contrast and the strict ratio test removes the weak matches anyway.
-  double contrast_threshold = 0.02;
+  // by octave_layers inside OpenCV). Default 0.01: a quarter of OpenCV's 0.04, because clothing
+  // is low-contrast and the matching tests remove the weak keypoints' wrong matches anyway.
+  double contrast_threshold = 0.01;
   // Principal-curvature ratio above which edge-like keypoints are rejected (cv::SIFT
   // edgeThreshold, dimensionless). Default 10 (Lowe).
   double edge_threshold = 10.0;

@@ -24,13 +24,15 @@ py::array_t<T> ToArray(const std::vector<T>& data, std::vector<py::ssize_t> shap
 }
 
 py::dict Track(const std::filesystem::path& capture_dir, double t_match, double t_conf,
+               double median_conf,
                double t_sil, double tr_sil, double sil_consistency, double epipolar_px, const std::string& flow,
                std::optional<std::pair<int, int>> frames, const std::string& cache_dir,
                int max_features, double contrast_threshold, double merge_distance,
-               bool multi_view, int threads, const py::object& progress) {
+               bool multi_view, int threads, int flow_margin, const py::object& progress) {
   TrackOptions options;
   options.matching.ratio = t_match;
   options.t_conf = t_conf;
+  options.min_median_confidence = median_conf;
   options.tr_sil_fraction = t_sil;
   options.tr_sil = tr_sil;
   options.min_silhouette_consistency = sil_consistency;
@@ -41,6 +43,7 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   options.merge_distance_m = merge_distance;
   options.multi_view = multi_view;
   options.threads = threads;
+  options.flow_margin_px = flow_margin;
   TrackRunOptions run;
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
@@ -103,6 +106,7 @@ void BindTrack(py::module_& m) {
   const TrackOptions d;
   m.def("track", &Track, py::arg("capture_dir"), py::kw_only(),
         py::arg("t_match") = d.matching.ratio, py::arg("t_conf") = d.t_conf,
+        py::arg("median_conf") = d.min_median_confidence,
         py::arg("t_sil") = d.tr_sil_fraction, py::arg("tr_sil") = d.tr_sil,
         py::arg("sil_consistency") = d.min_silhouette_consistency,
         py::arg("epipolar_px") = d.matching.max_epipolar_px, py::arg("flow") = "fast",
@@ -110,7 +114,8 @@ void BindTrack(py::module_& m) {
         py::arg("max_features") = d.features.max_features,
         py::arg("contrast_threshold") = d.features.contrast_threshold,
         py::arg("merge_distance") = d.merge_distance_m, py::arg("multi_view") = d.multi_view,
-        py::arg("threads") = d.threads, py::arg("progress") = py::none(),
+        py::arg("threads") = d.threads, py::arg("flow_margin") = d.flow_margin_px,
+        py::arg("progress") = py::none(),
         "Hybrid SIFT + flow 3D point tracking (paper section 4). Returns a dict: positions "
         "float32 [F, N, 3] (NaN unknown), confidence float32 [F, N] (1/m, 0 unknown), frames "
         "int32 [F], selected bool [N] (all False), cameras int32 [N, 2] (camera pair of each "

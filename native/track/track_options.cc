@@ -18,6 +18,8 @@ bool TrackOptions::Check(std::string* error) const {
   if (!(duplicate_px >= 0 && duplicate_px <= 50)) return fail("duplicate_px must be in [0, 50] px");
   if (flow_margin_px > 10000) return fail("flow_margin_px must be <= 10000 px");
   if (!(t_conf >= 0 && std::isfinite(t_conf))) return fail("t_conf must be >= 0 (1/m)");
+  if (!(min_median_confidence >= 0 && std::isfinite(min_median_confidence)))
+    return fail("min_median_confidence must be >= 0 (1/m)");
   if (!(tr_sil_fraction >= 0 && tr_sil_fraction <= 1))
     return fail("tr_sil_fraction must be in [0, 1]");
   if (!std::isfinite(tr_sil)) return fail("tr_sil must be finite (negative = use the fraction)");

@@ -40,6 +40,11 @@ struct TrackOptions {
   // T_CONF: a 3D position is dropped when its confidence cv = 1 / ray distance is below this
   // [1/m] (see triangulation.h for the distance). Default 100 (rays at most 1 cm apart).
   double t_conf = 100.0;
+  // A whole trajectory is dropped when the median confidence of its positions (those passing
+  // T_CONF) is below this [1/m]: a wrong correspondence has rays that miss each other on most
+  // frames, a right one only where flow drifts. Default 300 (median ray distance 3.3 mm, tuned
+  // on the 320 x 320 sample; higher resolutions give higher confidences). 0 disables.
+  double min_median_confidence = 300.0;
   // TR_SIL as a fraction of (processed frames x cameras): a trajectory is kept when
   // T_SIL = sum over frames and cameras of PROJ_sil (paper eq. 1) exceeds
   // tr_sil_fraction * F * K. Frames where the trajectory is unknown contribute 0, so this also

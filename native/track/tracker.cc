@@ -1,5 +1,7 @@
 #include "track/tracker.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -86,7 +88,7 @@ bool GetPoints(std::istream& in, std::vector<Eigen::Vector2f>* points) {
 }
 
 void SaveState(const fs::path& path, const std::string& key, const TrackState& state) {
-  const fs::path tmp = path.string() + ".tmp";
+  const fs::path tmp = Concat(path.string(), ".", getpid(), ".tmp");
   {
     std::ofstream out(tmp, std::ios::binary);
     if (!out) throw Error("cannot write the tracking cache " + tmp.string());
@@ -156,7 +158,8 @@ std::string SilhouetteKey(const SilhouetteOptions& o) {
   std::ostringstream s;
   s << std::setprecision(17) << "sil:" << o.blur_sigma << ',' << o.min_difference << ','
     << o.chroma_threshold << ',' << o.shadow_min_brightness << ',' << o.highlight_max_brightness
-    << ',' << o.open_radius << ',' << o.close_radius << ',' << o.scale_with_resolution << ','
+    << ',' << o.boundary_band << ',' << o.boundary_alpha << ',' << o.boundary_window << ','
+    << o.open_radius << ',' << o.close_radius << ',' << o.scale_with_resolution << ','
     << o.min_component_fraction << ',' << o.min_component_area << ',' << o.max_hole_fraction
     << ',' << o.min_silhouette_area << ',' << o.background_samples << ','
     << o.background_refine_passes << ',' << o.background_refine_dilation;
@@ -189,6 +192,8 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
   return s.str();
 }
 
+constexpr char kCacheFormat[] = "meshcap.track_cache.v1";
+
 // The cache folder's parts and their keys (cache.json). A part whose key changed is emptied.
 class TrackCache {
  public:
@@ -208,14 +213,15 @@ class TrackCache {
     auto stale = [&](const char* name, const std::string& key) {
       return !stored.is_object() || !stored.contains(name) || stored[name] != key;
     };
-    const std::string sil = capture_key + "|" + silhouette_key;
+    // The format names the algorithm's version too: bump it when results would change.
+    const std::string sil = std::string(kCacheFormat) + "|" + capture_key + "|" + silhouette_key;
     const std::string feat = sil + "|" + feature_key;
     const std::string track = feat + "|" + tracking_key;
     if (stale("silhouettes", sil)) fs::remove_all(dir_ / "silhouettes");
     if (stale("features", feat)) fs::remove_all(dir_ / "features");
     if (stale("tracks", track)) fs::remove(dir_ / "state.bin");
     tracking_key_ = track;
-    nlohmann::json keys = {{"format", "meshcap.track_cache.v1"},
+    nlohmann::json keys = {{"format", kCacheFormat},
                            {"silhouettes", sil},
                            {"features", feat},
                            {"tracks", track}};
@@ -258,7 +264,7 @@ class SilhouetteStore {
       mask = extractor_.Compute(camera, frame);
       if (!path.empty()) {
         fs::create_directories(path.parent_path());
-        const fs::path tmp = path.string() + ".tmp.png";
+        const fs::path tmp = Concat(path.string(), ".", getpid(), ".tmp.png");
         cv::imwrite(tmp.string(), mask);
         fs::rename(tmp, path);
       }
@@ -435,7 +441,7 @@ Features Tracker::GetFeatures(int camera, int t) {
                                      options_.features);
   if (!path.empty()) {
     fs::create_directories(path.parent_path());
-    const fs::path tmp = path.string() + ".tmp";
+    const fs::path tmp = Concat(path.string(), ".", getpid(), ".tmp");
     WriteFeatures(tmp.string(), features);
     fs::rename(tmp, path);
   }
@@ -712,6 +718,11 @@ TrackResult Tracker::Build3D() {
     }
     if (trajectory.known == 0) continue;
     trajectory.mean_confidence /= trajectory.known;
+    std::vector<float> known;
+    for (float c : trajectory.confidence)
+      if (c > 0) known.push_back(c);
+    std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
+    if (known[known.size() / 2] < options_.min_median_confidence) continue;
     trajectories.push_back(std::move(trajectory));
   }
   result.stats.tracks_confident = static_cast<long long>(trajectories.size());

@@ -60,7 +60,7 @@ struct TrackResult {
     long long features = 0;         // SIFT keypoints, all cameras and frames
     long long correspondences = 0;  // matches that passed ratio, mutual and epipolar tests
     long long tracks_2d = 0;        // new tracks (correspondences that were not re-detections)
-    long long tracks_confident = 0; // tracks with at least one position passing T_CONF
+    long long tracks_confident = 0; // with positions passing T_CONF, median above the minimum
     long long tracks_silhouette = 0;  // ... and passing TR_SIL and min_silhouette_consistency
     double tr_sil = 0;              // the TR_SIL used (count of frame x camera projections)
     double mean_confidence = 0;     // over all known positions of the output [1/m]

@@ -104,8 +104,13 @@ int LongTrajectories(const TrackResult& result, double fraction) {
   return count;
 }
 
+// ctest runs every test in its own process: the sample's cache is shared between them, in a
+// folder named after this executable's link time (a rebuilt library never sees a stale cache).
 const fs::path& SampleCache() {
-  static const fs::path dir = testing::ScratchDir("track_sample_cache");
+  static const fs::path dir = [] {
+    const auto stamp = fs::last_write_time("/proc/self/exe").time_since_epoch().count();
+    return fs::temp_directory_path() / ("meshcap_track_sample_cache_" + std::to_string(stamp));
+  }();
   return dir;
 }
 
