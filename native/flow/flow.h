@@ -11,7 +11,7 @@
 //          coarse-to-fine warping with reduction factor eta, nested fixed-point iterations, each
 //          linear system solved by red-black SOR. Colour images use every channel in the data
 //          term. Runs on all OpenCV worker threads (cv::parallel_for_). Its buffers are kept
-//          per calling thread between calls (about 60 floats per pixel of the largest image seen
+//          per calling thread between calls (about 70 floats per pixel of the largest image seen
 //          for colour), so that a sequence of frame pairs does not re-allocate them.
 //   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) with its variational refinement, on grey,
 //          then (optionally) a warp or two of the kBrox model at full resolution. Images with
