@@ -457,7 +457,7 @@ std::vector<Eigen::MatrixXd> LaplacianDeformer::SolveSequence(
   result.reserve(positions.size());
   for (size_t t = 0; t < positions.size(); ++t) {
     if (progress)
-      reporter.Report({.stage = "deform", .frame = static_cast<int>(t),
+      reporter.Report({.stage = "deform", .camera = "", .frame = static_cast<int>(t),
                        .fraction = double(t) / double(positions.size())});
     try {
       result.push_back(Solve(positions[t], confidence[t]));
@@ -469,7 +469,7 @@ std::vector<Eigen::MatrixXd> LaplacianDeformer::SolveSequence(
       throw Error(Concat("frame ", t, ": ", e.what()));
     }
   }
-  if (progress) reporter.Report({.stage = "deform", .fraction = 1.0});
+  if (progress) reporter.Report({.stage = "deform", .camera = "", .frame = -1, .fraction = 1.0});
   return result;
 }
 
