@@ -31,7 +31,18 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 }  // namespace
 
+int Run(int argc, char** argv);
+
 int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "meshcap_deform_bench: %s\n", e.what());
+    return 1;
+  }
+}
+
+int Run(int argc, char** argv) {
   using namespace meshcap;
   std::string scan_path;
   int frames = 200;
