@@ -77,7 +77,8 @@ void RunTrack(TrackArgs& args) {
             << ", correspondences " << s.correspondences << ", 2D tracks " << s.tracks_2d
             << ", above T_CONF " << s.tracks_confident << ", above TR_SIL (" << s.tr_sil
             << ") " << s.tracks_silhouette << ", trajectories " << N << " (" << long_tracks
-            << " span >= 80% of " << F << " frames), mean confidence " << std::setprecision(1)
+            << " span >= 80% of " << F << " frames), mean confidence " << std::fixed
+            << std::setprecision(1)
             << s.mean_confidence << " 1/m" << (s.resumed ? ", 2D tracks from the cache" : "")
             << "\n";
   std::cout << out.string() << "\n";
