@@ -71,7 +71,8 @@ struct TrackOptions {
   bool multi_view = false;
 
   // ---- engineering
-  // Worker threads across cameras; 0 = OpenCV's thread count (cv::getNumThreads()). Default 0.
+  // Work across cameras: 1 runs serially; any other value uses OpenCV's thread pool (size from
+  // cv::setNumThreads; nested OpenCV loops inside run serially). Default 0.
   int threads = 0;
   // With a cache folder, the 2D tracking state is saved every this many frames (and on
   // cancellation) so that a new run resumes [frames]. Default 8.
