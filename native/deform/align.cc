@@ -2,7 +2,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/SVD>
-#include <opencv2/flann.hpp>
+#include <unordered_map>
 
 #include "camera/rasterize.h"
 #include "util/error.h"
@@ -71,45 +71,74 @@ void Kabsch(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matri
   *t = ct - *R * cf;
 }
 
+// Exact nearest hull point within a radius: a hash grid with cells of that radius, so a query
+// visits its 27 neighbouring cells (deterministic, unlike randomised k-d trees).
+class RadiusGrid {
+ public:
+  RadiusGrid(const Eigen::MatrixXd& points, double radius) : points_(points), radius_(radius) {
+    for (Eigen::Index i = 0; i < points.rows(); ++i)
+      cells_[Key(Cell(points.row(i).transpose()))].push_back(static_cast<int>(i));
+  }
+  // Index of the nearest point within the radius, or -1; *distance2 its squared distance.
+  int Nearest(const Eigen::Vector3d& p, double* distance2) const {
+    const Eigen::Vector3i c = Cell(p);
+    int best = -1;
+    double best2 = radius_ * radius_;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = cells_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (int i : it->second) {
+            const double d2 = (points_.row(i).transpose() - p).squaredNorm();
+            if (d2 < best2 || (d2 == best2 && best >= 0 && i < best)) best2 = d2, best = i;
+          }
+        }
+    *distance2 = best2;
+    return best;
+  }
+
+ private:
+  Eigen::Vector3i Cell(const Eigen::Vector3d& p) const {
+    return (p / radius_).array().floor().cast<int>();
+  }
+  static long long Key(const Eigen::Vector3i& c) {
+    return ((static_cast<long long>(c.x()) + (1 << 20)) << 42) |
+           ((static_cast<long long>(c.y()) + (1 << 20)) << 21) |
+           (static_cast<long long>(c.z()) + (1 << 20));
+  }
+  const Eigen::MatrixXd& points_;
+  double radius_;
+  std::unordered_map<long long, std::vector<int>> cells_;
+};
+
 // Point-to-point ICP of (a subsample of) the scan to the hull points.
 void RefineByIcp(const Eigen::MatrixXd& scan_V, const Eigen::MatrixXd& hull_points,
                  const AlignOptions& options, Alignment* alignment) {
-  cv::Mat hull(static_cast<int>(hull_points.rows()), 3, CV_32F);
-  for (int i = 0; i < hull.rows; ++i)
-    for (int k = 0; k < 3; ++k) hull.at<float>(i, k) = static_cast<float>(hull_points(i, k));
-  cv::flann::Index index(hull, cv::flann::KDTreeIndexParams(1));
-
+  const RadiusGrid grid(hull_points, options.icp_max_distance);
   const Eigen::Index step = std::max<Eigen::Index>(1, scan_V.rows() / options.max_points);
   std::vector<Eigen::Index> used;
   for (Eigen::Index i = 0; i < scan_V.rows(); i += step) used.push_back(i);
-  cv::Mat query(static_cast<int>(used.size()), 3, CV_32F), nearest, distance2;
-  const double max2 = options.icp_max_distance * options.icp_max_distance;
 
   for (int iteration = 0; iteration < options.icp_iterations; ++iteration) {
-    for (size_t i = 0; i < used.size(); ++i) {
-      const Eigen::Vector3d p = alignment->R * scan_V.row(used[i]).transpose() + alignment->t;
-      for (int k = 0; k < 3; ++k) query.at<float>(static_cast<int>(i), k) = static_cast<float>(p[k]);
-    }
-    index.knnSearch(query, nearest, distance2, 1, cv::flann::SearchParams(64));
-    std::vector<int> pairs;
+    std::vector<Eigen::Vector3d> from, to;
     double sum2 = 0;
-    for (int i = 0; i < query.rows; ++i) {
-      if (distance2.at<float>(i, 0) > max2) continue;
-      pairs.push_back(i);
-      sum2 += distance2.at<float>(i, 0);
+    for (Eigen::Index i : used) {
+      const Eigen::Vector3d p = alignment->R * scan_V.row(i).transpose() + alignment->t;
+      double d2 = 0;
+      const int nearest = grid.Nearest(p, &d2);
+      if (nearest < 0) continue;
+      from.push_back(p);
+      to.push_back(hull_points.row(nearest).transpose());
+      sum2 += d2;
     }
-    if (pairs.size() < 10) break;
-    alignment->icp_rms = std::sqrt(sum2 / pairs.size());
-    Eigen::MatrixXd from(pairs.size(), 3), to(pairs.size(), 3);
-    for (size_t j = 0; j < pairs.size(); ++j) {
-      const int i = pairs[j];
-      from.row(j) = Eigen::Vector3d(query.at<float>(i, 0), query.at<float>(i, 1),
-                                    query.at<float>(i, 2));
-      to.row(j) = hull_points.row(nearest.at<int>(i, 0));
-    }
+    if (from.size() < 10) break;
+    alignment->icp_rms = std::sqrt(sum2 / from.size());
+    Eigen::MatrixXd A(from.size(), 3), B(to.size(), 3);
+    for (size_t j = 0; j < from.size(); ++j) A.row(j) = from[j], B.row(j) = to[j];
     Eigen::Matrix3d dR;
     Eigen::Vector3d dt;
-    Kabsch(from, to, &dR, &dt);
+    Kabsch(A, B, &dR, &dt);
     alignment->R = dR * alignment->R;
     alignment->t = dR * alignment->t + dt;
     if ((dR - Eigen::Matrix3d::Identity()).norm() < 1e-7 && dt.norm() < 1e-7) break;

@@ -141,7 +141,10 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
                       const ProgressCallback& progress) {
   CheckOptions(options);
   const Capture capture = OpenCapture(capture_dir);
-  const MeshReadResult scan = ReadMesh(scan_path);
+  MeshReadResult scan = ReadMesh(scan_path);
+  // Blender keeps vertex positions in float32: rounding here makes a bake in Blender start from
+  // exactly the numbers the CLI uses, so both give the same animation.
+  scan.mesh.V = scan.mesh.V.cast<float>().cast<double>();
   fs::create_directories(out_dir);
   RunResult result;
   Stopwatch clock;

@@ -42,7 +42,7 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "t_dist") o.selection.t_dist = value.cast<double>();
     else if (key == "seed") o.selection.seed = value.cast<uint64_t>();
     else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
-    else if (key == "frames") {
+    else if (key == "frame_range") {
       if (!value.is_none()) {
         const auto range = value.cast<std::pair<int, int>>();
         o.run.frame_begin = range.first;
@@ -180,7 +180,7 @@ void BindPipeline(py::module_& m) {
       py::arg("capture"), py::arg("scan"), py::arg("out"), py::kw_only(),
       py::arg("progress") = py::none(),
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
-      "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frames=(a, b), cache_dir, "
+      "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
       "align, voxel, weight, missing_weight");
 
   m.def(

@@ -26,7 +26,7 @@ def _evaluated_world(obj):
 
 
 def _cube_with_user_key():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
     bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0.5, -1.0, 1.0), rotation=(0.2, 0.0, 0.7))
     obj = bpy.context.active_object
     obj.shape_key_add(name="Basis")

@@ -42,7 +42,7 @@ def _evaluated_world(obj):
 
 
 def _fresh_scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
     settings = bpy.context.scene.meshcap
     settings.capture_dir = harness.SAMPLE
     settings.use_frame_range = True

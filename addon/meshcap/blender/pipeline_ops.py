@@ -44,9 +44,21 @@ def scan_arrays(obj):
     mesh.calc_loop_triangles()
     F = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
     mesh.loop_triangles.foreach_get("vertices", F)
-    M = np.array(obj.matrix_world)
+    M = world_matrix(obj)
     V = co.reshape(count, 3).astype(np.float64) @ M[:3, :3].T + M[:3, 3]
     return V, F.reshape(-1, 3)
+
+
+def world_matrix(obj):
+    """matrix_world in double precision: Blender stores it in float32, so Align Scan keeps its
+    exact result beside it, used while the artist has not moved the scan since."""
+    M = np.array(obj.matrix_world, dtype=np.float64)
+    stored = obj.get("meshcap_matrix_world")
+    if stored is not None and len(stored) == 16:
+        exact = np.asarray(stored, dtype=np.float64).reshape(4, 4)
+        if np.abs(exact - M).max() < 1e-6:
+            return exact
+    return M
 
 
 def cache_dir(context):
@@ -184,7 +196,9 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
             return {"CANCELLED"}
         motion = np.eye(4)
         motion[:3, :3], motion[:3, 3] = result["R"], result["t"]
-        obj.matrix_world = Matrix((motion @ np.array(obj.matrix_world)).tolist())
+        exact = motion @ world_matrix(obj)
+        obj.matrix_world = Matrix(exact.tolist())
+        obj["meshcap_matrix_world"] = exact.ravel().tolist()
         self.report({"INFO"}, f"MeshCap: aligned, silhouette overlap {result['overlap']:.3f}")
         return {"FINISHED"}
 

@@ -98,7 +98,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
                    "flow": self.flow, "align": self.align, "voxel": self.voxel,
                    "t_dist": self.t_dist, "weight": self.weight}
         if self.use_frame_range:
-            options["frames"] = (self.frame_begin, self.frame_end)
+            options["frame_range"] = (self.frame_begin, self.frame_end)
         return options
 
 

@@ -1,5 +1,8 @@
 // The committed sample capture (blend_samples/cesium_walk) is consistent: its calibration maps
 // the ground-truth vertices into the ground-truth silhouettes in every camera and frame.
+// Outline vertices lie exactly on the silhouette's edge, so "inside" means that one of the four
+// pixel centres around the projected point is in the mask (nearest-pixel rounding would put
+// about half of the outline outside at any resolution).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -43,10 +46,13 @@ TEST(SampleCapture, GroundTruthVerticesProjectInsideTheGroundTruthMasks) {
         const float* p = &vertices[(f * vertex_count + v) * 3];
         Eigen::Vector2d pixel;
         if (!camera.Project({p[0], p[1], p[2]}, &pixel)) continue;
-        const int x = static_cast<int>(std::lround(pixel.x()));
-        const int y = static_cast<int>(std::lround(pixel.y()));
-        if (x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<uint8_t>(y, x) > 127)
-          ++inside;
+        const int x0 = static_cast<int>(std::floor(pixel.x()));
+        const int y0 = static_cast<int>(std::floor(pixel.y()));
+        bool hit = false;
+        for (int y = y0; y <= y0 + 1; ++y)
+          for (int x = x0; x <= x0 + 1; ++x)
+            hit |= x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<uint8_t>(y, x) > 127;
+        inside += hit;
       }
       const double fraction = static_cast<double>(inside) / vertex_count;
       if (fraction < worst) worst = fraction, worst_frame = f;
