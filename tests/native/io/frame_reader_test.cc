@@ -26,8 +26,11 @@ Camera SmallCamera(const std::string& name) {
 }
 
 // The colour of frame f of camera c: distinct per camera and frame, and far apart so that
-// video compression keeps them distinguishable.
-cv::Scalar FrameColour(int c, int f) { return cv::Scalar(6 * f + 10, 60 * c + 30, 200); }
+// video compression keeps them distinguishable (unique for f < 200; blue wraps every 40 frames,
+// red counts the wraps, so no channel saturates).
+cv::Scalar FrameColour(int c, int f) {
+  return cv::Scalar(6 * (f % 40) + 10, 60 * c + 30, 60 + 40 * (f / 40));
+}
 
 std::string FrameName(int f) {
   char file[32];
