@@ -19,6 +19,8 @@ def main():
         del argv[at:at + 2]
         bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
     addon_utils.enable("meshcap", default_set=True, handle_error=None)
+    if "--only-install" in argv:
+        return
     import meshcap.batch
 
     meshcap.batch.main(argv)

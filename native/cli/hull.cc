@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "mesh/mesh_io.h"
@@ -16,20 +17,6 @@
 namespace meshcap::cli {
 
 namespace {
-
-// One status line on stderr (stage, percent, camera, frame).
-ProgressCallback StatusLine() {
-  auto last = std::make_shared<int>(-1);
-  return [last](const Progress& p) {
-    const int percent = static_cast<int>(p.fraction * 100);
-    if (percent == *last) return true;
-    *last = percent;
-    std::cerr << "\r" << p.stage << " " << std::setw(3) << percent << "%  " << p.camera
-              << (p.frame >= 0 ? " frame " + std::to_string(p.frame) : std::string()) << "   "
-              << std::flush;
-    return true;
-  };
-}
 
 struct HullArgs {
   std::string capture;
@@ -48,7 +35,7 @@ void RunHull(const HullArgs& args) {
   FrameReader reader(capture);
   SilhouetteExtractor extractor(capture, reader);
   const VisualHull hull = CarveVisualHull(extractor, args.frame, args.options,
-                                          args.quiet ? ProgressCallback() : StatusLine());
+                                          args.quiet ? ProgressCallback() : StderrProgress());
   if (!args.quiet) std::cerr << "\n";
   for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
   TriangleMesh mesh;

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "silhouette/silhouette.h"
@@ -21,20 +22,6 @@ namespace meshcap::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-// One status line on stderr (stage, percent, camera, frame).
-ProgressCallback StatusLine() {
-  auto last = std::make_shared<int>(-1);
-  return [last](const Progress& p) {
-    const int percent = static_cast<int>(p.fraction * 100);
-    if (percent == *last) return true;
-    *last = percent;
-    std::cerr << "\r" << p.stage << " " << std::setw(3) << percent << "%  " << p.camera
-              << (p.frame >= 0 ? " frame " + std::to_string(p.frame) : std::string()) << "   "
-              << std::flush;
-    return true;
-  };
-}
 
 struct SilhouetteArgs {
   std::string capture;
@@ -73,7 +60,7 @@ void RunSilhouettes(const SilhouetteArgs& args) {
   for (int c = 0; c < cameras; ++c) fs::create_directories(fs::path(args.out) / capture.cameras[c].name);
 
   ProgressReporter reporter(args.quiet ? ProgressCallback([](const Progress&) { return true; })
-                                       : StatusLine());
+                                       : StderrProgress());
   const int jobs = cameras * (end - begin);
   std::atomic<int> done = 0;
   // One task per camera: each walks its frames forward (sequential video reads).

@@ -6,6 +6,7 @@
 #include <mutex>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "track/tracker.h"
 
 namespace meshcap::cli {
@@ -22,43 +23,13 @@ struct TrackArgs {
   bool quiet = false;
 };
 
-void ParseFrames(const std::string& text, TrackRunOptions* run) {
-  if (text.empty()) return;
-  const size_t colon = text.find(':');
-  try {
-    if (colon == std::string::npos) ThrowInvalid("");
-    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
-    run->frame_begin = a.empty() ? 0 : std::stoi(a);
-    run->frame_end = b.empty() ? -1 : std::stoi(b);
-  } catch (const std::exception&) {
-    ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
-  }
-}
-
 void RunTrack(TrackArgs& args) {
   TrackRunOptions run;
-  ParseFrames(args.frames, &run);
+  ParseFrameRange(args.frames, &run);
   run.cache_dir = args.cache;
   args.options.flow.backend = ParseFlowBackend(args.flow);
 
-  const auto start = std::chrono::steady_clock::now();
-  std::string last_stage;
-  int last_percent = -1;
-  auto progress = [&](const Progress& p) {
-    if (args.quiet) return true;
-    const int percent = static_cast<int>(p.fraction * 100);
-    if (p.stage != last_stage || percent != last_percent) {
-      const double seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::cerr << "\r" << std::setw(16) << std::left << p.stage << std::right << std::setw(4)
-                << percent << "%  frame " << std::setw(5) << p.frame << "  " << std::fixed
-                << std::setprecision(1) << seconds << " s   " << std::flush;
-      if (p.stage != last_stage && !last_stage.empty()) std::cerr << "";
-      last_stage = p.stage;
-      last_percent = percent;
-    }
-    return true;
-  };
+  const ProgressCallback progress = args.quiet ? ProgressCallback() : StderrProgress();
   const TrackResult result = TrackCapture(args.capture, args.options, run, progress);
   if (!args.quiet) std::cerr << "\n";
   const std::filesystem::path out = std::filesystem::path(args.out) / "tracks.npz";

@@ -15,6 +15,7 @@
 #include "mesh/geometry.h"
 #include "mesh/mesh_io.h"
 #include "python/bindings.h"
+#include "python/progress.h"
 #include "util/error.h"
 
 namespace py = pybind11;
@@ -223,21 +224,7 @@ void BindDeform(py::module_& m) {
                 C[t][h] = c(t, h);
               }
             std::optional<py::error_already_set> callback_error;
-            ProgressCallback callback;
-            if (!progress.is_none()) {
-              callback = [&](const Progress& pr) {
-                py::gil_scoped_acquire acquire;
-                try {
-                  py::object answer =
-                      progress(py::dict(py::arg("stage") = pr.stage, py::arg("frame") = pr.frame,
-                                        py::arg("fraction") = pr.fraction));
-                  return answer.is_none() || answer.cast<bool>();
-                } catch (py::error_already_set& e) {
-                  callback_error.emplace(std::move(e));
-                  return false;
-                }
-              };
-            }
+            const ProgressCallback callback = WrapProgress(progress, &callback_error);
             std::vector<Eigen::MatrixXd> frames;
             try {
               py::gil_scoped_release release;

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "python/bindings.h"
+#include "python/progress.h"
 #include "track/tracker.h"
 
 namespace py = pybind11;
@@ -48,25 +49,8 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
 
-  // The callback runs on worker threads: it takes the GIL for the call only. A Python exception
-  // in it cancels the run and is re-raised here.
   std::optional<py::error_already_set> callback_error;
-  ProgressCallback callback;
-  if (!progress.is_none()) {
-    callback = [&](const Progress& p) {
-      py::gil_scoped_acquire acquire;
-      try {
-        py::object answer = progress(py::dict(py::arg("stage") = p.stage,
-                                              py::arg("camera") = p.camera,
-                                              py::arg("frame") = p.frame,
-                                              py::arg("fraction") = p.fraction));
-        return answer.is_none() || answer.cast<bool>();
-      } catch (py::error_already_set& e) {
-        callback_error.emplace(std::move(e));
-        return false;
-      }
-    };
-  }
+  const ProgressCallback callback = WrapProgress(progress, &callback_error);
   TrackResult result;
   try {
     py::gil_scoped_release release;

@@ -29,6 +29,20 @@ def install_addon():
     return os.path.join(scripts, "addons", "meshcap")
 
 
+def evaluated_world(obj):
+    """The evaluated mesh (modifiers, shape keys) in world coordinates, #V x 3."""
+    import numpy as np
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = obj.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    evaluated.to_mesh_clear()
+    M = np.array(obj.matrix_world)
+    return co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
+
+
 def _raise(error):
     raise error
 

@@ -14,17 +14,6 @@ harness.install_addon()
 from meshcap.blender import shape_keys  # noqa: E402
 
 
-def _evaluated_world(obj):
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    evaluated = obj.evaluated_get(depsgraph)
-    mesh = evaluated.to_mesh()
-    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.vertices.foreach_get("co", co)
-    evaluated.to_mesh_clear()
-    M = np.array(obj.matrix_world)
-    return co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
-
-
 def _cube_with_user_key():
     bpy.ops.wm.read_homefile(use_empty=True)
     bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0.5, -1.0, 1.0), rotation=(0.2, 0.0, 0.7))
@@ -36,7 +25,7 @@ def _cube_with_user_key():
 
 
 def _frames(obj, count, scale):
-    rest = _evaluated_world(obj)
+    rest = harness.evaluated_world(obj)
     rng = np.random.default_rng(int(scale * 100))
     return np.stack([rest + scale * rng.normal(size=rest.shape) for _ in range(count)])
 
@@ -50,7 +39,7 @@ def test_every_frame_plays_back_its_positions():
     assert names == ["MeshCap 0000", "MeshCap 0001", "MeshCap 0002", "MeshCap 0003"]
     for frame, expected in zip(frames, positions):
         scene.frame_set(frame + 1)
-        assert np.abs(_evaluated_world(obj) - expected).max() < 1e-5
+        assert np.abs(harness.evaluated_world(obj) - expected).max() < 1e-5
 
 
 def test_rebake_keeps_other_keys_and_replaces_ours():
@@ -65,7 +54,7 @@ def test_rebake_keeps_other_keys_and_replaces_ours():
     assert sorted(c.data_path for c in curves) == [
         'key_blocks["MeshCap 0000"].value', 'key_blocks["MeshCap 0001"].value']
     bpy.context.scene.frame_set(2)
-    assert np.abs(_evaluated_world(obj) - second[1]).max() < 1e-5
+    assert np.abs(harness.evaluated_world(obj) - second[1]).max() < 1e-5
 
 
 def test_wrong_vertex_count_is_refused():

@@ -30,17 +30,6 @@ def _read_pc2(path):
         return np.frombuffer(f.read(), "<f4").reshape(samples, points, 3)
 
 
-def _evaluated_world(obj):
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    evaluated = obj.evaluated_get(depsgraph)
-    mesh = evaluated.to_mesh()
-    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.vertices.foreach_get("co", co)
-    evaluated.to_mesh_clear()
-    M = np.array(obj.matrix_world)
-    return co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
-
-
 def _fresh_scene():
     bpy.ops.wm.read_homefile(use_empty=True)
     settings = bpy.context.scene.meshcap
@@ -71,7 +60,7 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     worst = 0.0
     for row, frame in enumerate(range(*FRAMES)):
         bpy.context.scene.frame_set(frame + settings.frame_offset)
-        worst = max(worst, float(np.abs(_evaluated_world(scan) - expected[row]).max()))
+        worst = max(worst, float(np.abs(harness.evaluated_world(scan) - expected[row]).max()))
     print(f"MeshCap test: largest difference to the CLI's anim.pc2 {worst:.2e} m")
     assert worst < 1e-5, worst
 
