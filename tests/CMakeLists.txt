@@ -59,3 +59,18 @@ if(BLENDER_EXECUTABLE)
 else()
   message(WARNING "blender not found: the tests in tests/blender will not run")
 endif()
+
+# Blender's real UI under a virtual display: the panel draws, Track shows progress, Esc cancels;
+# the screenshot stays in build/ui/meshcap_panel.png as the test's artifact.
+find_program(XVFB_RUN xvfb-run)
+if(BLENDER_EXECUTABLE AND XVFB_RUN)
+  set(profile ${PROJECT_BINARY_DIR}/blender_profiles/ui)
+  add_test(NAME ui.track_cancel
+           COMMAND ${CMAKE_COMMAND} -E env BLENDER_USER_SCRIPTS=${profile}/scripts
+                   BLENDER_USER_CONFIG=${profile}/config MESHCAP_UI_OUT=${PROJECT_BINARY_DIR}/ui
+                   ${XVFB_RUN} -a -s "-screen 0 1600x900x24" ${BLENDER_EXECUTABLE}
+                   --factory-startup --enable-event-simulate
+                   --python ${CMAKE_CURRENT_SOURCE_DIR}/ui/ui_track_cancel.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(ui.track_cancel PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}" TIMEOUT 600)
+endif()

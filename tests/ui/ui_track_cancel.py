@@ -1,0 +1,103 @@
+"""Run in Blender's real UI (xvfb-run blender --factory-startup --enable-event-simulate
+--python tests/ui/ui_track_cancel.py): the MeshCap panel draws with its buttons, Track runs in
+the background with a progress bar, Esc cancels it; a screenshot of the panel is saved.
+Exits 0 on success, 1 otherwise."""
+
+import os
+import sys
+import traceback
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "blender"))
+import harness  # noqa: E402
+
+import bpy  # noqa: E402
+
+OUT = os.environ.get("MESHCAP_UI_OUT", os.path.join(harness.SOURCE_DIR, "build", "ui"))
+state = {"step": 0, "seen_progress": 0.0, "ticks": 0, "failed": None}
+
+
+def view3d():
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                return window, area
+    raise RuntimeError("no 3D viewport")
+
+
+def step():
+    try:
+        return _step()
+    except Exception:  # report and quit: a timer's exception would only be printed
+        state["failed"] = traceback.format_exc()
+        print(state["failed"])
+        bpy.ops.wm.quit_blender()
+        return None
+
+
+def _step():
+    window, area = view3d()
+    state["ticks"] += 1
+    if state["step"] == 0:
+        window.event_simulate(type="ESC", value="PRESS")  # close the splash screen
+        window.event_simulate(type="ESC", value="RELEASE")
+        harness.install_addon()
+        settings = bpy.context.scene.meshcap
+        area.spaces.active.show_region_ui = True
+        state["step"] = 0.5
+        return 1.0
+    if state["step"] == 0.5:
+        # Click the sidebar's fourth tab (Item, Tool, View, MeshCap) as a user would: tabs sit
+        # at the region's right edge, about 46 px apart from the top, in the factory layout.
+        region = next(r for r in area.regions if r.type == "UI")
+        x = region.x + region.width - 10
+        y = region.y + region.height - 20 - 46 * 3 - 30
+        window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+        window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+        window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+        settings = bpy.context.scene.meshcap
+        settings.capture_dir = harness.SAMPLE
+        bpy.ops.meshcap.import_capture(directory=harness.SAMPLE)
+        settings.cache_dir = os.path.join(OUT, "cache")
+        state["step"] = 1
+        return 1.0
+    settings = bpy.context.scene.meshcap
+    if state["step"] == 1:
+        with bpy.context.temp_override(window=window, area=area):
+            bpy.ops.meshcap.track("INVOKE_DEFAULT")
+        state["step"] = 2
+        return 0.5
+    if state["step"] == 2:
+        state["seen_progress"] = max(state["seen_progress"], settings.progress)
+        if settings.running and settings.progress > 0:
+            os.makedirs(OUT, exist_ok=True)
+            with bpy.context.temp_override(window=window, area=area):
+                bpy.ops.screen.screenshot(filepath=os.path.join(OUT, "meshcap_panel.png"))
+            window.event_simulate(type="ESC", value="PRESS")
+            window.event_simulate(type="ESC", value="RELEASE")
+            state["step"] = 3
+        if state["ticks"] > 400:
+            raise RuntimeError("tracking never reported progress")
+        return 0.2
+    if state["step"] == 3:
+        if settings.running:
+            if state["ticks"] > 600:
+                raise RuntimeError("Esc did not cancel tracking")
+            return 0.2
+        assert "cancelled" in settings.status, settings.status
+        print(f"MeshCap UI test: progress seen {state['seen_progress']:.0f}%, status "
+              f"'{settings.status}'")
+        print("1 passed, 0 failed")
+        bpy.ops.wm.quit_blender()
+        return None
+    return None
+
+
+def on_exit():
+    if state["failed"] or state["step"] != 3:
+        os._exit(1)
+
+
+import atexit  # noqa: E402
+
+atexit.register(on_exit)
+bpy.app.timers.register(step, first_interval=1.0)
