@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 namespace meshcap::testing {
@@ -22,6 +23,17 @@ inline std::filesystem::path ScratchDir(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+// The message of the std::invalid_argument that f() throws, or "(no error)".
+template <typename F>
+std::string InvalidArgumentMessage(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
 }
 
 inline void WriteText(const std::filesystem::path& path, const std::string& text) {

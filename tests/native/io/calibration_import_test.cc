@@ -22,16 +22,6 @@ std::string ReadText(const fs::path& path) {
   return text.str();
 }
 
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
 void ExpectMatrix(const Eigen::Matrix3d& actual, const Eigen::Matrix3d& expected,
                   double tolerance = 0) {
   for (int r = 0; r < 3; ++r)
@@ -59,15 +49,15 @@ TEST(TomlSubset, ParsesTablesValuesArraysAndComments) {
 }
 
 TEST(TomlSubset, SyntaxErrorsNameFileAndLine) {
-  EXPECT_NE(ErrorOf([] { ParseToml("[a]\nx = [1, 2\ny = 3\n", "f.toml"); })
+  EXPECT_NE(testing::InvalidArgumentMessage([] { ParseToml("[a]\nx = [1, 2\ny = 3\n", "f.toml"); })
                 .find("f.toml:3: expected ',' or ']' in an array"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] { ParseToml("[a]\nx = 1\nx = 2\n", "f.toml"); })
+  EXPECT_NE(testing::InvalidArgumentMessage([] { ParseToml("[a]\nx = 1\nx = 2\n", "f.toml"); })
                 .find("f.toml:3: duplicate key 'x' in [a]"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] { ParseToml("x = \"open\n", "f.toml"); }).find("f.toml:1: unterminated"),
+  EXPECT_NE(testing::InvalidArgumentMessage([] { ParseToml("x = \"open\n", "f.toml"); }).find("f.toml:1: unterminated"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] { ParseToml("x = nope\n", "f.toml"); })
+  EXPECT_NE(testing::InvalidArgumentMessage([] { ParseToml("x = nope\n", "f.toml"); })
                 .find("f.toml:1: expected a value, got 'nope'"),
             std::string::npos);
 }
@@ -142,10 +132,10 @@ TEST(CalibrationImport, AnyDispatchesOnExtensionAndFolder) {
   const Calibration json = ReadCalibrationAny(dir);
   ASSERT_EQ(json.cameras.size(), 2u);
   EXPECT_EQ(json.cameras[0].K(1, 1), 1510);
-  EXPECT_NE(ErrorOf([&] { ReadCalibrationAny(dir / "calib.xyz"); }).find("no such file"),
+  EXPECT_NE(testing::InvalidArgumentMessage([&] { ReadCalibrationAny(dir / "calib.xyz"); }).find("no such file"),
             std::string::npos);
   testing::WriteText(dir / "calib.xyz", "?");
-  EXPECT_NE(ErrorOf([&] { ReadCalibrationAny(dir / "calib.xyz"); })
+  EXPECT_NE(testing::InvalidArgumentMessage([&] { ReadCalibrationAny(dir / "calib.xyz"); })
                 .find("calib.xyz: unknown calibration format"),
             std::string::npos);
 }
@@ -166,7 +156,7 @@ TEST_P(BadTomlFile, NamesFileCameraAndField) {
   const size_t at = text.find(bad.from);
   ASSERT_NE(at, std::string::npos) << bad.from;
   text.replace(at, std::strlen(bad.from), bad.to);
-  const std::string message = ErrorOf([&] { ParseCalibrationToml(text, "bad.toml"); });
+  const std::string message = testing::InvalidArgumentMessage([&] { ParseCalibrationToml(text, "bad.toml"); });
   EXPECT_NE(message.find(bad.message), std::string::npos) << message;
 }
 
@@ -198,7 +188,7 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(CalibrationImport, TomlWithoutCamerasIsRejected) {
-  EXPECT_NE(ErrorOf([] { ParseCalibrationToml("[metadata]\nerror = 0\n", "m.toml"); })
+  EXPECT_NE(testing::InvalidArgumentMessage([] { ParseCalibrationToml("[metadata]\nerror = 0\n", "m.toml"); })
                 .find("m.toml: no camera tables"),
             std::string::npos);
 }
@@ -223,7 +213,7 @@ TEST(CalibrationImport, BadEasyMocapFilesNameFileCameraAndField) {
   // The scratch copies have no images/ folder: camera 02's size comes from the options.
   auto error = [](const fs::path& dir,
                   CalibrationImportOptions options = {.width = 640, .height = 480}) {
-    return ErrorOf([&] { ReadCalibrationAny(dir, options); });
+    return testing::InvalidArgumentMessage([&] { ReadCalibrationAny(dir, options); });
   };
   fs::path dir = EasyMocapWith("emc_no_t", "extri.yml", "T_02:", "X_02:");
   EXPECT_NE(error(dir).find("extri.yml: camera '02': missing field 'T_02'"), std::string::npos)

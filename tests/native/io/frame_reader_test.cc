@@ -78,16 +78,6 @@ void ExpectColour(const cv::Mat& image, const cv::Scalar& colour, double toleran
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(m[k], colour[k], tolerance) << "channel " << k;
 }
 
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
 TEST(FrameReader, ReadsImageFoldersAndCachesWithinTheByteLimit) {
   const fs::path root = MakeCapture("reader_folder", {6, 6});
   const Capture capture = OpenCapture(root);
@@ -160,7 +150,7 @@ TEST(FrameReader, VideoFramesDecodedOnTheWayAreCached) {
 
 TEST(FrameReader, VideoFrameCountIsDecodedAndMismatchWithFoldersIsRejected) {
   const fs::path root = MakeCapture("reader_video_counts", {9, 7}, {1});
-  const std::string message = ErrorOf([&] { OpenCapture(root); });
+  const std::string message = testing::InvalidArgumentMessage([&] { OpenCapture(root); });
   EXPECT_NE(message.find("different frame counts (cam0: 9, cam1: 7)"), std::string::npos)
       << message;
   const Capture trimmed = OpenCapture(root, {.trim = true});
@@ -173,7 +163,7 @@ TEST(FrameReader, VideoEndingEarlyNamesFileCameraAndFrame) {
   Capture capture = OpenCapture(root);
   capture.frame_count = 8;  // as if the container claimed more frames than it holds
   FrameReader reader(capture);
-  const std::string message = ErrorOf([&] { reader.Frame(0, 6); });
+  const std::string message = testing::InvalidArgumentMessage([&] { reader.Frame(0, 6); });
   EXPECT_NE(message.find("cam0.avi: camera 'cam0': frame 5: cannot decode"), std::string::npos)
       << message;
 }
@@ -181,7 +171,7 @@ TEST(FrameReader, VideoEndingEarlyNamesFileCameraAndFrame) {
 TEST(FrameReader, MissingVideoIsNamed) {
   const fs::path root = MakeCapture("reader_video_missing", {5, 5}, {1});
   fs::remove(root / "cameras" / "cam1.avi");
-  const std::string message = ErrorOf([&] { OpenCapture(root); });
+  const std::string message = testing::InvalidArgumentMessage([&] { OpenCapture(root); });
   EXPECT_NE(message.find("camera 'cam1' is calibrated but has no frame folder or video"),
             std::string::npos)
       << message;
@@ -190,7 +180,7 @@ TEST(FrameReader, MissingVideoIsNamed) {
 TEST(FrameReader, UnreadableVideoIsNamed) {
   const fs::path root = MakeCapture("reader_video_bad", {5}, {0});
   testing::WriteText(root / "cameras" / "cam0.avi", "not a video at all");
-  const std::string message = ErrorOf([&] { OpenCapture(root); });
+  const std::string message = testing::InvalidArgumentMessage([&] { OpenCapture(root); });
   EXPECT_NE(message.find("cam0.avi: camera 'cam0': cannot open the video"), std::string::npos)
       << message;
 }
@@ -205,7 +195,7 @@ TEST(FrameReader, TruncatedFrameReadLaterNamesFileCameraAndFrame) {
   testing::WriteText(bad, bytes.substr(0, bytes.size() / 2));
   const Capture capture = OpenCapture(root);
   FrameReader reader(capture);
-  const std::string message = ErrorOf([&] { reader.Frame(1, 2); });
+  const std::string message = testing::InvalidArgumentMessage([&] { reader.Frame(1, 2); });
   EXPECT_NE(message.find("cam1/000002.png: camera 'cam1': frame 2: truncated PNG"),
             std::string::npos)
       << message;
@@ -233,7 +223,7 @@ TEST(FrameReader, FrameOfTheWrongSizeReadLaterIsNamed) {
   cv::imwrite((root / "cameras" / "cam0" / FrameName(1)).string(), cv::Mat(20, 30, CV_8UC3));
   const Capture capture = OpenCapture(root);
   FrameReader reader(capture);
-  const std::string message = ErrorOf([&] { reader.Frame(0, 1); });
+  const std::string message = testing::InvalidArgumentMessage([&] { reader.Frame(0, 1); });
   EXPECT_NE(message.find("cam0/000001.png: camera 'cam0': frame 1 is 30x20 but calibration.json "
                          "says 32x24"),
             std::string::npos)
@@ -244,7 +234,7 @@ TEST(FrameReader, FrameIndexOutOfRangeIsNamed) {
   const fs::path root = MakeCapture("reader_range", {3});
   const Capture capture = OpenCapture(root);
   FrameReader reader(capture);
-  const std::string message = ErrorOf([&] { reader.Frame(0, 3); });
+  const std::string message = testing::InvalidArgumentMessage([&] { reader.Frame(0, 3); });
   EXPECT_NE(message.find("camera 'cam0': frame 3 out of range (3 frames)"), std::string::npos)
       << message;
 }
@@ -283,7 +273,7 @@ TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
               cv::Mat(kHeight + 1, kWidth, CV_8U, cv::Scalar(0)));
   const Capture capture = OpenCapture(root);
   FrameReader reader(capture);
-  const std::string message = ErrorOf([&] { reader.Mask(0, 1); });
+  const std::string message = testing::InvalidArgumentMessage([&] { reader.Mask(0, 1); });
   EXPECT_NE(message.find("camera 'cam0': mask 1 is 32x25"), std::string::npos) << message;
 }
 
