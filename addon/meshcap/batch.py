@@ -68,7 +68,7 @@ def main(argv=None):
         raise SystemExit(f"MeshCap: {capture} has no scan.obj or scan.ply; give --scan")
     _run(bpy.ops.meshcap.import_scan, "Import Scan", filepath=os.path.abspath(scan))
     _run(bpy.ops.meshcap.track, "Track")
-    print(f"MeshCap: {settings.status}")
+    print(settings.status)
     _run(bpy.ops.meshcap.align_scan, "Align Scan")
     _run(bpy.ops.meshcap.bake, "Bake")
     _run(bpy.ops.meshcap.evaluate, "Evaluate")
