@@ -24,19 +24,12 @@ struct RunArgs {
   bool quiet = false;
 };
 
-AlignMode ParseAlign(const std::string& text) {
-  if (text == "auto") return AlignMode::kAuto;
-  if (text == "pca") return AlignMode::kPca;
-  if (text == "none") return AlignMode::kNone;
-  ThrowInvalid("--align '", text, "': expected auto, pca or none");
-}
-
 void Run(RunArgs& args) {
   PipelineOptions& options = args.options;
   ParseFrameRange(args.frames, &options.run);
   options.run.cache_dir = args.cache;
   options.track.flow.backend = ParseFlowBackend(args.flow);
-  options.align.mode = ParseAlign(args.align);
+  options.align.mode = ParseAlignMode(args.align);
   std::string scan = args.scan;
   if (scan.empty()) {
     const Capture capture = OpenCapture(args.capture);

@@ -9,6 +9,13 @@
 
 namespace meshcap {
 
+AlignMode ParseAlignMode(const std::string& name) {
+  if (name == "auto") return AlignMode::kAuto;
+  if (name == "pca") return AlignMode::kPca;
+  if (name == "none") return AlignMode::kNone;
+  ThrowInvalid("align '", name, "': expected auto, pca or none");
+}
+
 bool AlignOptions::Check(std::string* error) const {
   if (icp_iterations < 0) return *error = "icp_iterations must be >= 0", false;
   if (!(icp_max_distance > 0)) return *error = "icp_max_distance must be positive (metres)", false;

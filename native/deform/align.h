@@ -16,6 +16,9 @@ namespace meshcap {
 
 enum class AlignMode { kAuto, kPca, kNone };  // auto = PCA + sign by overlap + ICP
 
+// "auto" / "pca" / "none"; throws std::invalid_argument naming the value.
+AlignMode ParseAlignMode(const std::string& name);
+
 struct AlignOptions {
   AlignMode mode = AlignMode::kAuto;
   int icp_iterations = 40;       // ICP rounds after PCA (kAuto only)

@@ -23,13 +23,6 @@ using ArrayF = py::array_t<float, py::array::c_style | py::array::forcecast>;
 using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using ArrayI = py::array_t<int, py::array::c_style | py::array::forcecast>;
 
-AlignMode ParseAlign(const std::string& text) {
-  if (text == "auto") return AlignMode::kAuto;
-  if (text == "pca") return AlignMode::kPca;
-  if (text == "none") return AlignMode::kNone;
-  ThrowInvalid("align '", text, "': expected auto, pca or none");
-}
-
 // The add-on's settings by name; an unknown name is a ValueError (no silent typos).
 PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
   PipelineOptions o;
@@ -49,7 +42,7 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
         o.run.frame_end = range.second;
       }
     } else if (key == "cache_dir") o.run.cache_dir = value.cast<std::string>();
-    else if (key == "align") o.align.mode = ParseAlign(value.cast<std::string>());
+    else if (key == "align") o.align.mode = ParseAlignMode(value.cast<std::string>());
     else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
     else if (key == "weight") o.deform.weight = value.cast<double>();
     else if (key == "missing_weight") o.missing_weight = value.cast<double>();
