@@ -83,6 +83,18 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--voxel", o.hull.voxel_size, "Visual hull voxel size [m]")
       ->capture_default_str();
+  command->add_option("--fit", o.fit.enabled,
+                      "Silhouette fit after the feature solve: 1 on, 0 off (the paper's method)")
+      ->capture_default_str();
+  command->add_option("--fit-weight", o.fit.weight, "Silhouette fit: weight of a hull point")
+      ->capture_default_str();
+  command->add_option("--fit-spacing", o.fit.spacing, "Silhouette fit: vertex spacing [m]")
+      ->capture_default_str();
+  command->add_option("--fit-iterations", o.fit.iterations, "Silhouette fit: rounds per frame")
+      ->capture_default_str();
+  command->add_option("--fit-tolerance", o.fit.tolerance,
+                      "Silhouette fit: distance outside the hull still taken as inside [m]")
+      ->capture_default_str();
   command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
   command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   command->callback([args] { Run(*args); });

@@ -393,34 +393,76 @@ Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
   solution_ = rotated_d_;
   ApplyPseudoInverse(&solution_);
   const auto t3 = Clock::now();
-  // The small system for r (H x 3) and alpha (#components x 3).
-  const int m = h_count + components_;
+  Eigen::MatrixXd p = positions;
+  for (int h = 0; h < h_count; ++h)
+    if (valid[h] && options_.keep_offsets)
+      p.row(h) += Rotate(point_rotations_.row(h).transpose(), offsets_.row(h).transpose()).transpose();
+  MeetPoints(p, w2);
+  const auto t4 = Clock::now();
+  timings_ = {seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t3, t4)};
+  return Expand(solution_);
+}
+
+void LaplacianDeformer::MeetPoints(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2) {
+  // The small system for r (H x 3) and alpha (#components x 3). Points of weight 0 have r = 0
+  // exactly, so only the weighted ones enter it.
+  const int n = static_cast<int>(V_.rows());
+  const int h_count = target_count();
+  std::vector<int> active;
+  for (int h = 0; h < h_count; ++h)
+    if (w2[h] > 0) active.push_back(h);
+  const int a_count = static_cast<int>(active.size());
+  const int m = a_count + components_;
   Eigen::MatrixXd system = Eigen::MatrixXd::Zero(m, m);
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, 3);
-  for (int h = 0; h < h_count; ++h) {
-    system.row(h).head(h_count) = w2[h] * G_.row(h);
-    system(h, h) += 1.0;
-    system(h, h_count + target_component_[h]) = -w2[h];
-    system(h_count + target_component_[h], h) = 1.0;
-    if (!valid[h]) continue;
-    Eigen::Vector3d p = positions.row(h).transpose();
-    if (options_.keep_offsets)
-      p += Rotate(point_rotations_.row(h).transpose(), offsets_.row(h).transpose());
-    rhs.row(h) = w2[h] * (solution_.row(targets_[h]) - p.transpose());
+  for (int a = 0; a < a_count; ++a) {
+    const int h = active[a];
+    for (int b = 0; b < a_count; ++b) system(a, b) = w2[h] * G_(h, active[b]);
+    system(a, a) += 1.0;
+    system(a, a_count + target_component_[h]) = -w2[h];
+    system(a_count + target_component_[h], a) = 1.0;
+    rhs.row(a) = w2[h] * (solution_.row(targets_[h]) - p.row(h));
   }
   const Eigen::MatrixXd x = system.partialPivLu().solve(rhs);
   // v = N d' - Y r + E alpha, fused per vertex (r padded to 4 floats).
-  Eigen::Matrix<float, 4, Eigen::Dynamic> Rt = Eigen::Matrix<float, 4, Eigen::Dynamic>::Zero(4, h_count);
-  Rt.topRows(3) = x.topRows(h_count).transpose().cast<float>();
+  Eigen::Matrix<float, 4, Eigen::Dynamic> Rt =
+      Eigen::Matrix<float, 4, Eigen::Dynamic>::Zero(4, h_count);
+  for (int a = 0; a < a_count; ++a) Rt.col(active[a]).head<3>() = x.row(a).transpose().cast<float>();
   for (int i = 0; i < n; ++i) {
     const float* y = Y_.data() + size_t(i) * h_count;
     Eigen::Vector4f acc = Eigen::Vector4f::Zero();
     for (int j = 0; j < h_count; ++j) acc += y[j] * Rt.col(j);
-    solution_.row(i) += x.row(h_count + vertex_component_[i]) -
+    solution_.row(i) += x.row(a_count + vertex_component_[i]) -
                         acc.head<3>().cast<double>().transpose();
   }
-  const auto t4 = Clock::now();
-  timings_ = {seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t3, t4)};
+}
+
+Eigen::MatrixXd LaplacianDeformer::SolvePositions(const Eigen::MatrixXd& rest,
+                                                  const Eigen::MatrixXd& positions,
+                                                  const Eigen::VectorXd& weights) {
+  if (!precomputed_) throw Error("LaplacianDeformer::SolvePositions before Precompute");
+  const int h_count = target_count();
+  if (rest.rows() != input_vertex_count_ || rest.cols() != 3 || !rest.allFinite())
+    ThrowInvalid("LaplacianDeformer: rest must be finite ", input_vertex_count_, " x 3, got ",
+                 rest.rows(), " x ", rest.cols());
+  if (positions.rows() != h_count || positions.cols() != 3 || weights.size() != h_count)
+    ThrowInvalid("LaplacianDeformer: positions must be ", h_count, " x 3 with ", h_count,
+                 " weights");
+  Eigen::VectorXd w2 = Eigen::VectorXd::Zero(h_count);
+  std::vector<double> component_weight(components_, 0.0);
+  for (int h = 0; h < h_count; ++h) {
+    if (positions.row(h).allFinite() && std::isfinite(weights[h]) && weights[h] > 0)
+      w2[h] = weights[h] * weights[h];
+    component_weight[target_component_[h]] += w2[h];
+  }
+  for (int c = 0; c < components_; ++c)
+    if (!(component_weight[c] > 0))
+      throw Error(Concat("deform: a mesh component has no weighted point (component ", c, ")"));
+  Eigen::MatrixXd rest_welded(V_.rows(), 3);
+  for (int i = 0; i < input_vertex_count_; ++i) rest_welded.row(weld_[i]) = rest.row(i);
+  solution_ = L_ * rest_welded;
+  ApplyPseudoInverse(&solution_);
+  MeetPoints(positions, w2);
   return Expand(solution_);
 }
 

@@ -109,6 +109,12 @@ class LaplacianDeformer {
   // One frame: #V x 3 deformed vertices in the scan's vertex order. Not thread-safe (shared
   // solver workspace). Throws meshcap::Error when a constrained component has no valid point.
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence);
+  // Positions only, no rotations: the mesh nearest to `rest` (#V x 3, scan vertex order) in the
+  // Laplacian sense that meets the weighted points, argmin |L v - L rest|^2 + sum_j w_j^2
+  // |v_j - p_j|^2. weights are absolute (dimensionless, like DeformOptions.weight); 0 skips a
+  // point. Refines a solved frame (e.g. towards the silhouettes) keeping its pose and details.
+  Eigen::MatrixXd SolvePositions(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& positions,
+                                 const Eigen::VectorXd& weights);
   // Every frame of a sequence; reports stage "deform" with the frame index and lets the callback
   // cancel (meshcap::Cancelled).
   std::vector<Eigen::MatrixXd> SolveSequence(const std::vector<Eigen::MatrixXd>& positions,
@@ -135,6 +141,9 @@ class LaplacianDeformer {
   void PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                         const std::vector<int>& targets, const Eigen::MatrixXd& reference_positions);
   Eigen::MatrixXd Expand(const Eigen::MatrixXd& welded) const;  // solver rows -> input rows
+  // Given solution_ = N d', adds -Y r + E alpha so the points p (H x 3) are met with squared
+  // weights w2 (eq. 3 in reduced form).
+  void MeetPoints(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2);
   void EstimatePointRotations(const Eigen::MatrixXd& positions, const std::vector<char>& valid);
 
   DeformOptions options_;

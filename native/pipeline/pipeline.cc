@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "io/frame_reader.h"
@@ -24,6 +25,7 @@ bool PipelineOptions::Check(std::string* error) const {
   if (!align.Check(&why)) return *error = "align: " + why, false;
   if (!selection.Check(&why)) return *error = "selection: " + why, false;
   if (!deform.Check(&why)) return *error = "deform: " + why, false;
+  if (!fit.Check(&why)) return *error = "fit: " + why, false;
   if (!(missing_weight >= 0 && missing_weight <= 1))
     return *error = "missing_weight must be in [0, 1]", false;
   return true;
@@ -77,10 +79,21 @@ Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMe
                          options.align);
 }
 
+FrameSilhouettes::FrameSilhouettes(const Capture& capture, const SilhouetteOptions& options)
+    : capture_(capture), reader_(capture), extractor_(capture, reader_, options) {}
+
+const std::vector<cv::Mat>& FrameSilhouettes::At(int frame) {
+  if (frame != frame_) {
+    silhouettes_ = SilhouettesAt(extractor_, static_cast<int>(capture_.cameras.size()), frame);
+    frame_ = frame;
+  }
+  return silhouettes_;
+}
+
 DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const TrackResult& tracks, const PipelineOptions& options,
                             const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
-                            const ProgressCallback& progress) {
+                            const ProgressCallback& progress, FrameSilhouettes* silhouettes) {
   CheckOptions(options);
   const int frames = static_cast<int>(tracks.frames.size());
   const int N = tracks.trajectory_count;
@@ -114,6 +127,11 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   LaplacianDeformer deformer(options.deform);
   deformer.Precompute(V, F, result.selection.target_vertices, reference_points);
 
+  std::unique_ptr<SilhouetteFitter> fitter;
+  if (silhouettes && options.fit.enabled)
+    fitter = std::make_unique<SilhouetteFitter>(V, F, result.selection.target_vertices,
+                                                options.fit, options.deform);
+
   ProgressReporter reporter(progress);
   Eigen::MatrixXd points = reference_points, held = reference_points;
   Eigen::VectorXd weights(H), held_confidence(H);
@@ -130,7 +148,13 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
         weights[h] = options.missing_weight * held_confidence[h];
       }
     }
-    on_frame(row, deformer.Solve(points, weights));
+    Eigen::MatrixXd V_t = deformer.Solve(points, weights);
+    if (fitter) {
+      const VisualHull hull =
+          CarveVisualHull(silhouettes->cameras(), silhouettes->At(tracks.frames[row]), options.hull);
+      V_t = fitter->Fit(V_t, hull);
+    }
+    on_frame(row, V_t);
     reporter.Report({"deform", "", tracks.frames[row], (row + 1.0) / frames});
   }
   return result;
@@ -158,8 +182,7 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
   result.metrics.timing["align"] = clock.Lap();
 
   // Frames stream to the point cache; metrics need the silhouettes of the same frame.
-  FrameReader reader(capture);
-  SilhouetteExtractor extractor(capture, reader, options.track.silhouettes);
+  FrameSilhouettes silhouettes(capture, options.track.silhouettes);
   Pc2Writer pc2(out_dir / "anim.pc2", static_cast<int>(V.rows()),
                 static_cast<float>(reference_frame));
   double measure_seconds = 0;
@@ -170,13 +193,11 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
         if (!options.measure) return;
         Stopwatch measure;
         const int frame = result.tracks.frames[row];
-        result.metrics.frames.push_back(MeasureFrame(
-            frame, capture.calibration.cameras,
-            SilhouettesAt(extractor, static_cast<int>(capture.cameras.size()), frame), V, V_t,
-            scan.mesh.F));
+        result.metrics.frames.push_back(MeasureFrame(frame, capture.calibration.cameras,
+                                                     silhouettes.At(frame), V, V_t, scan.mesh.F));
         measure_seconds += measure.Lap();
       },
-      progress);
+      progress, &silhouettes);
   pc2.Close();
   result.metrics.timing["deform"] = clock.Lap() - measure_seconds;
   result.metrics.timing["measure"] = measure_seconds;

@@ -17,7 +17,10 @@
 #include "deform/laplacian_deformer.h"
 #include "eval/metrics.h"
 #include "io/capture.h"
+#include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
+#include "pipeline/silhouette_fit.h"
+#include "silhouette/silhouette.h"
 #include "silhouette/visual_hull.h"
 #include "track/tracker.h"
 
@@ -30,6 +33,7 @@ struct PipelineOptions {
   AlignOptions align;                     // --align auto|pca|none
   ConstraintSelectionOptions selection;   // T_DIST
   DeformOptions deform;                   // positional weight c, confidence weighting
+  SilhouetteFitOptions fit;               // pulls each frame back into its visual hull
   // A constraint whose track is unknown at a frame holds its last known position, weighted by
   // this fraction of its last confidence, so the body part it pins does not float free.
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.
@@ -44,6 +48,22 @@ Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMe
                              const PipelineOptions& options,
                              const ProgressCallback& progress = {});
 
+// Every camera's silhouette at one frame, computed once for the silhouette fit and the metrics
+// of that frame (the last frame asked is kept).
+class FrameSilhouettes {
+ public:
+  FrameSilhouettes(const Capture& capture, const SilhouetteOptions& options);
+  const std::vector<cv::Mat>& At(int frame);
+  const std::vector<Camera>& cameras() const { return capture_.calibration.cameras; }
+
+ private:
+  const Capture& capture_;
+  FrameReader reader_;
+  SilhouetteExtractor extractor_;
+  int frame_ = -1;
+  std::vector<cv::Mat> silhouettes_;
+};
+
 struct DeformResult {
   ConstraintSelection selection;  // tracks used, their target vertices
   std::vector<bool> selected;     // N, SPEC's `selected`
@@ -51,11 +71,13 @@ struct DeformResult {
 
 // Deforms the aligned scan (V world metres, F) through every processed frame of `tracks`; the
 // reference is the first processed frame. `on_frame(row, V_t)` receives each frame in order.
-// Throws meshcap::Error when no track is known at the reference frame.
+// With `silhouettes` and options.fit.enabled, each frame is refined against its visual hull
+// (silhouette_fit.h). Throws meshcap::Error when no track is known at the reference frame.
 DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const TrackResult& tracks, const PipelineOptions& options,
                             const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
-                            const ProgressCallback& progress = {});
+                            const ProgressCallback& progress = {},
+                            FrameSilhouettes* silhouettes = nullptr);
 
 struct RunResult {
   TrackResult tracks;

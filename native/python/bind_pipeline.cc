@@ -5,6 +5,8 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <optional>
+
 #include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
 #include "silhouette/silhouette.h"
@@ -46,6 +48,8 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
     else if (key == "weight") o.deform.weight = value.cast<double>();
     else if (key == "missing_weight") o.missing_weight = value.cast<double>();
+    else if (key == "fit") o.fit.enabled = value.cast<bool>();
+    else if (key == "fit_weight") o.fit.weight = value.cast<double>();
     else ThrowInvalid("unknown option '", key, "'");
   }
   std::string error;
@@ -111,7 +115,8 @@ void BindPipeline(py::module_& m) {
                         py::arg("flow") = FlowBackendName(o.track.flow.backend),
                         py::arg("t_dist") = o.selection.t_dist,
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
-                        py::arg("missing_weight") = o.missing_weight);
+                        py::arg("missing_weight") = o.missing_weight,
+                        py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight);
       },
       "The C++ defaults of the pipeline's options (the add-on's properties mirror them)");
 
@@ -174,7 +179,7 @@ void BindPipeline(py::module_& m) {
       py::arg("progress") = py::none(),
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
-      "align, voxel, weight, missing_weight");
+      "align, voxel, weight, missing_weight, fit, fit_weight");
 
   m.def(
       "align_scan",
@@ -197,9 +202,17 @@ void BindPipeline(py::module_& m) {
   m.def(
       "deform_tracks",
       [](const ArrayD& V, const ArrayI& F, const ArrayF& positions, const ArrayF& confidence,
-         const ArrayI& frames, const py::object& progress, const py::kwargs& kwargs) {
+         const ArrayI& frames, const py::object& capture_dir, const py::object& progress,
+         const py::kwargs& kwargs) {
         const PipelineOptions options = OptionsFromKwargs(kwargs);
         const TrackResult tracks = TracksFromArrays(positions, confidence, frames);
+        // The silhouette fit needs the capture's silhouettes; without a capture it is skipped.
+        std::optional<Capture> capture;
+        std::optional<FrameSilhouettes> silhouettes;
+        if (!capture_dir.is_none()) {
+          capture = OpenCapture(capture_dir.cast<std::filesystem::path>());
+          silhouettes.emplace(*capture, options.track.silhouettes);
+        }
         const Eigen::MatrixXd Vm = Matrix3(V, "V");
         const Eigen::MatrixXi Fm = Faces(F);
         const py::ssize_t T = frames.shape(0), count = Vm.rows();
@@ -213,7 +226,7 @@ void BindPipeline(py::module_& m) {
                 for (py::ssize_t i = 0; i < count; ++i)
                   for (int k = 0; k < 3; ++k) frame[i * 3 + k] = static_cast<float>(V_t(i, k));
               },
-              callback);
+              callback, silhouettes ? &*silhouettes : nullptr);
         });
         py::array_t<bool> selected(static_cast<py::ssize_t>(result.selected.size()));
         for (size_t n = 0; n < result.selected.size(); ++n) selected.mutable_at(n) = result.selected[n];
@@ -222,9 +235,9 @@ void BindPipeline(py::module_& m) {
                         py::arg("target_vertices") = result.selection.target_vertices);
       },
       py::arg("V"), py::arg("F"), py::arg("positions"), py::arg("confidence"), py::arg("frames"),
-      py::kw_only(), py::arg("progress") = py::none(),
+      py::kw_only(), py::arg("capture") = py::none(), py::arg("progress") = py::none(),
       "Select constraints (T_DIST) and deform the aligned scan through every frame of the "
-      "tracks: dict vertices float32 [F, V, 3] world, selected bool [N], tracks, "
+      "tracks (with capture= and fit=True, each frame is then fitted to its visual hull): dict vertices float32 [F, V, 3] world, selected bool [N], tracks, "
       "target_vertices");
 }
 

@@ -236,6 +236,36 @@ TEST(LaplacianDeformer, WeldsSeamDuplicatesAndKeepsTheInputVertexOrder) {
   EXPECT_GT((open.Solve(P, ones).topRows(nb) - expected).cwiseAbs().maxCoeff(), 1e-4);
 }
 
+TEST(LaplacianDeformer, SolvePositionsKeepsTheRestShapeAndMeetsHeavyPoints) {
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.3);
+  LaplacianDeformer deformer;
+  deformer.Precompute(body.V, body.F, targets);
+  // The rest shape bent; points on it: the answer is the rest shape itself.
+  const Eigen::MatrixXd bent = Bent(body.V, 0.6);
+  const Eigen::VectorXd weights = Eigen::VectorXd::Constant(targets.size(), 10.0);
+  const Eigen::MatrixXd same = deformer.SolvePositions(bent, Rows(bent, targets), weights);
+  EXPECT_LT((same - bent).cwiseAbs().maxCoeff(), 1e-9);
+  // One point lifted 5 cm with a heavy weight: it gets there, the far end does not move.
+  Eigen::MatrixXd points = Rows(bent, targets);
+  points(0, 2) += 0.05;
+  Eigen::VectorXd heavy = weights;
+  heavy[0] = 1e4;
+  const Eigen::MatrixXd moved = deformer.SolvePositions(bent, points, heavy);
+  EXPECT_NEAR(moved(targets[0], 2) - bent(targets[0], 2), 0.05, 1e-4);
+  int far = 0;
+  for (int i = 0; i < body.V.rows(); ++i)
+    if ((body.V.row(i) - body.V.row(targets[0])).norm() > 0.8) {
+      EXPECT_LT((moved.row(i) - bent.row(i)).norm(), 0.01) << "vertex " << i;
+      ++far;
+    }
+  EXPECT_GT(far, 10);
+  // Weight 0 skips a point exactly: the same as not moving it.
+  Eigen::VectorXd skipped = weights;
+  skipped[0] = 0;
+  EXPECT_LT((deformer.SolvePositions(bent, points, skipped) - bent).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 TEST(LaplacianDeformer, RejectsBadInput) {
   const TriangleMesh body = Body();
   LaplacianDeformer deformer;

@@ -1,0 +1,91 @@
+// The silhouette fit on the sample (blend_samples/cesium_walk) with its exact masks: a hand
+// displaced out of the body's silhouettes is pulled back towards where it really is.
+#include "pipeline/silhouette_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "deform/constraint_selection.h"
+#include "io/calibration.h"
+#include "io/npy.h"
+#include "mesh/mesh_io.h"
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+Eigen::MatrixXd TruthAt(const NpyArray& truth, const std::vector<float>& data, int t) {
+  const int n = static_cast<int>(truth.shape[1]);
+  Eigen::MatrixXd V(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) V(i, k) = data[(size_t(t) * n + i) * 3 + k];
+  return V;
+}
+
+TEST(SilhouetteFit, PullsADisplacedHandBackIntoTheSilhouettes) {
+  const auto dir = testing::SampleCapture();
+  const MeshReadResult scan = ReadMesh(dir / "scan.obj");
+  const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
+  const std::vector<float> data = truth.ToFloat();
+  const int frame = 12;
+  const Eigen::MatrixXd reference = TruthAt(truth, data, 0), V_true = TruthAt(truth, data, frame);
+  const Calibration calibration = ReadCalibrationJson(dir / "calibration.json");
+  std::vector<cv::Mat> masks;
+  char name[32];
+  std::snprintf(name, sizeof name, "%06d.png", frame);
+  for (const Camera& camera : calibration.cameras)
+    masks.push_back(cv::imread((dir / "ground_truth" / "masks" / camera.name / name).string(),
+                               cv::IMREAD_GRAYSCALE));
+  const VisualHull hull = CarveVisualHull(calibration.cameras, masks);
+
+  // The feature solve got everything right but one hand, shifted 8 cm sideways (as when no
+  // trajectory reached it): the vertices farthest along +y.
+  const double y_max = V_true.col(1).maxCoeff();
+  std::vector<int> hand;
+  Eigen::MatrixXd V_wrong = V_true;
+  for (int i = 0; i < V_true.rows(); ++i)
+    if (V_true(i, 1) > y_max - 0.12) {
+      hand.push_back(i);
+      V_wrong(i, 1) += 0.08;
+    }
+  ASSERT_GT(hand.size(), 20u);
+  const std::vector<int> tracks =
+      SelectConstraints(reference, Eigen::VectorXd::Ones(reference.rows()), reference,
+                        {.t_dist = 0.2})
+          .target_vertices;
+  SilhouetteFitter fitter(reference, scan.mesh.F, tracks, {.enabled = true, .iterations = 6, .weight = 1.0},
+                          DeformOptions{});
+  const Eigen::MatrixXd fitted = fitter.Fit(V_wrong, hull);
+  EXPECT_GT(fitter.last_outside(), 3);
+  double before = 0, after = 0;
+  for (int i : hand) {
+    before += (V_wrong.row(i) - V_true.row(i)).norm();
+    after += (fitted.row(i) - V_true.row(i)).norm();
+  }
+  before /= hand.size();
+  after /= hand.size();
+  EXPECT_NEAR(before, 0.08, 1e-9);
+  // The hull only says where the body is not: the part of the hand shifted into space the arm
+  // occupied is inside it and is carried back only by its neighbours (measured: 8 -> 4.8 cm).
+  EXPECT_LT(after, 0.65 * before) << "mean hand error " << after << " m";
+  // The rest of the body, already inside the hull, stays within a centimetre on average.
+  double rest = 0;
+  int rest_count = 0;
+  for (int i = 0; i < V_true.rows(); ++i)
+    if (V_true(i, 1) < y_max - 0.3) rest += (fitted.row(i) - V_true.row(i)).norm(), ++rest_count;
+  EXPECT_LT(rest / rest_count, 0.01);
+}
+
+TEST(SilhouetteFit, RejectsBadOptions) {
+  std::string error;
+  EXPECT_FALSE((SilhouetteFitOptions{.spacing = 0}).Check(&error));
+  EXPECT_NE(error.find("spacing"), std::string::npos);
+  EXPECT_FALSE((SilhouetteFitOptions{.iterations = 0}).Check(&error));
+  EXPECT_FALSE((SilhouetteFitOptions{.weight = -1}).Check(&error));
+  EXPECT_TRUE(SilhouetteFitOptions{}.Check(&error));
+}
+
+}  // namespace
+}  // namespace meshcap
