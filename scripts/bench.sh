@@ -2,7 +2,7 @@
 # The benchmark suite (not part of CI): each program measures MeshCap next to its peer in the
 # same run and prints figures and ratios; JSON copies go to out/bench/.
 #   scripts/bench.sh            all benchmarks
-#   scripts/bench.sh flow deform  only these (flow, track, deform, blender, silhouette)
+#   scripts/bench.sh flow deform  only these (flow, track, deform, blender, resolve, silhouette)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -10,7 +10,7 @@ BUILD_DIR=${BUILD_DIR:-build}
 OUT=${OUT:-out/bench}
 mkdir -p "$OUT"
 want=("$@")
-[[ ${#want[@]} -gt 0 ]] || want=(flow silhouette track deform blender)
+[[ ${#want[@]} -gt 0 ]] || want=(flow silhouette track deform blender resolve)
 
 for name in "${want[@]}"; do
   echo "== $name"
@@ -26,6 +26,13 @@ for name in "${want[@]}"; do
         --install "$(ls "$BUILD_DIR"/meshcap-addon-*.zip)" --only-install >/dev/null 2>&1 || true
       blender -b --factory-startup --python-exit-code 1 --python bench/blender_laplacian_bench.py \
         -- --json "$OUT/deform_vs_blender.json" 2>&1 | grep "^MeshCap bench" ;;
+    resolve)
+      export BLENDER_USER_SCRIPTS="$PWD/$OUT/blender_profile/scripts"
+      export BLENDER_USER_CONFIG="$PWD/$OUT/blender_profile/config"
+      blender -b --factory-startup --python-exit-code 1 --python scripts/blender_batch.py -- \
+        --install "$(ls "$BUILD_DIR"/meshcap-addon-*.zip)" --only-install >/dev/null 2>&1 || true
+      blender -b --factory-startup --python-exit-code 1 --python bench/blender_resolve_bench.py \
+        -- --json "$OUT/resolve.json" 2>&1 | grep "^MeshCap bench" ;;
     *) echo "unknown benchmark '$name'"; exit 2 ;;
   esac
 done

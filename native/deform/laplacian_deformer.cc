@@ -323,19 +323,21 @@ void LaplacianDeformer::EstimatePointRotations(const Eigen::MatrixXd& positions,
   }
 }
 
-Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
-                                         const Eigen::VectorXd& confidence) {
+void LaplacianDeformer::CheckFrame(const Eigen::MatrixXd& positions, Eigen::Index values,
+                                   const char* what) const {
   if (!precomputed_) throw Error("LaplacianDeformer::Solve before Precompute");
-  const int n = static_cast<int>(V_.rows());
   const int h_count = target_count();
   if (positions.rows() != h_count || positions.cols() != 3)
     ThrowInvalid("LaplacianDeformer: positions must be ", h_count, " x 3, got ", positions.rows(),
                  " x ", positions.cols());
-  if (confidence.size() != h_count)
-    ThrowInvalid("LaplacianDeformer: ", confidence.size(), " confidences for ", h_count,
-                 " points");
+  if (values != h_count)
+    ThrowInvalid("LaplacianDeformer: ", values, " ", what, " for ", h_count, " points");
+}
 
-  // Weights; missing points get 0.
+Eigen::VectorXd LaplacianDeformer::Weights(const Eigen::MatrixXd& positions,
+                                           const Eigen::VectorXd& confidence) const {
+  CheckFrame(positions, confidence.size(), "confidences");
+  const int h_count = target_count();
   std::vector<char> valid(h_count, 0);
   double confidence_sum = 0;
   int valid_count = 0;
@@ -349,14 +351,34 @@ Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
   const double scale = options_.confidence_scale > 0 ? options_.confidence_scale
                        : valid_count > 0             ? confidence_sum / valid_count
                                                      : 1.0;
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(h_count);
+  for (int h = 0; h < h_count; ++h)
+    if (valid[h])
+      w[h] = options_.weighting == ConfidenceWeighting::kUniform
+                 ? options_.weight
+                 : options_.weight * confidence[h] / scale;
+  return w;
+}
+
+Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
+                                         const Eigen::VectorXd& confidence) {
+  return SolveWeighted(positions, Weights(positions, confidence));
+}
+
+Eigen::MatrixXd LaplacianDeformer::SolveWeighted(const Eigen::MatrixXd& positions,
+                                                 const Eigen::VectorXd& weights,
+                                                 const std::vector<char>& pinned) {
+  CheckFrame(positions, weights.size(), "weights");
+  const int n = static_cast<int>(V_.rows());
+  const int h_count = target_count();
+  if (!pinned.empty() && static_cast<int>(pinned.size()) != h_count)
+    ThrowInvalid("LaplacianDeformer: ", pinned.size(), " pinned flags for ", h_count, " points");
+  std::vector<char> valid(h_count, 0);
   Eigen::VectorXd w2(h_count);
   std::vector<double> component_weight(components_, 0.0);
   for (int h = 0; h < h_count; ++h) {
-    double w = 0;
-    if (valid[h])
-      w = options_.weighting == ConfidenceWeighting::kUniform
-              ? options_.weight
-              : options_.weight * confidence[h] / scale;
+    valid[h] = positions.row(h).allFinite() && std::isfinite(weights[h]) && weights[h] > 0;
+    const double w = valid[h] ? weights[h] : 0.0;
     w2[h] = w * w;
     component_weight[target_component_[h]] += w2[h];
   }
@@ -404,7 +426,7 @@ Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
     system(h_count + target_component_[h], h) = 1.0;
     if (!valid[h]) continue;
     Eigen::Vector3d p = positions.row(h).transpose();
-    if (options_.keep_offsets)
+    if (options_.keep_offsets && (pinned.empty() || !pinned[h]))
       p += Rotate(point_rotations_.row(h).transpose(), offsets_.row(h).transpose());
     rhs.row(h) = w2[h] * (solution_.row(targets_[h]) - p.transpose());
   }

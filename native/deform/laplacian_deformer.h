@@ -109,6 +109,14 @@ class LaplacianDeformer {
   // One frame: #V x 3 deformed vertices in the scan's vertex order. Not thread-safe (shared
   // solver workspace). Throws meshcap::Error when a constrained component has no valid point.
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence);
+  // One frame with the weights given directly (w_j = A_jj, no confidence scaling; <= 0 or a
+  // non-finite position = missing). pinned (empty = none) marks points whose position is where
+  // their target vertex itself must go (an artist's edit): their reference offset is not added.
+  // Solve(p, c) is SolveWeighted(p, w(c), {}) with w from the options' weighting.
+  Eigen::MatrixXd SolveWeighted(const Eigen::MatrixXd& positions, const Eigen::VectorXd& weights,
+                                const std::vector<char>& pinned = {});
+  // The weights Solve gives these confidences (the options' weighting and scale).
+  Eigen::VectorXd Weights(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence) const;
   // Every frame of a sequence; reports stage "deform" with the frame index and lets the callback
   // cancel (meshcap::Cancelled).
   std::vector<Eigen::MatrixXd> SolveSequence(const std::vector<Eigen::MatrixXd>& positions,
@@ -136,6 +144,8 @@ class LaplacianDeformer {
                         const std::vector<int>& targets, const Eigen::MatrixXd& reference_positions);
   Eigen::MatrixXd Expand(const Eigen::MatrixXd& welded) const;  // solver rows -> input rows
   void EstimatePointRotations(const Eigen::MatrixXd& positions, const std::vector<char>& valid);
+  // Throws unless precomputed, positions H x 3 and `values` == H.
+  void CheckFrame(const Eigen::MatrixXd& positions, Eigen::Index values, const char* what) const;
 
   DeformOptions options_;
   bool precomputed_ = false;

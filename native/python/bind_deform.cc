@@ -205,6 +205,34 @@ void BindDeform(py::module_& m) {
           py::arg("positions"), py::arg("confidence"),
           "One frame: H x 3 positions, H confidences (<= 0 or NaN = missing) -> float32 #V x 3")
       .def(
+          "solve_weighted",
+          [](LaplacianDeformer& self, const ArrayD& positions, const ArrayD& weights,
+             const py::object& pinned) {
+            const Eigen::MatrixXd P = ToMatrix(positions, "positions", 3);
+            const Eigen::VectorXd w = ToVector(weights, "weights");
+            std::vector<char> pin;
+            if (!pinned.is_none())
+              for (const py::handle flag : pinned) pin.push_back(flag.cast<bool>() ? 1 : 0);
+            Eigen::MatrixXd V;
+            {
+              py::gil_scoped_release release;
+              V = self.SolveWeighted(P, w, pin);
+            }
+            return ToFloat32(V);
+          },
+          py::arg("positions"), py::arg("weights"), py::arg("pinned") = py::none(),
+          "One frame with the weights given (A_jj, <= 0 or NaN position = missing) instead of "
+          "confidences; pinned (H bools) puts those target vertices onto their positions (no "
+          "reference offset). Reuses the factorisation: -> float32 #V x 3")
+      .def(
+          "weights",
+          [](const LaplacianDeformer& self, const ArrayD& positions, const ArrayD& confidence) {
+            return self.Weights(ToMatrix(positions, "positions", 3),
+                                ToVector(confidence, "confidence"));
+          },
+          py::arg("positions"), py::arg("confidence"),
+          "The weights solve() gives these confidences (H)")
+      .def(
           "solve_sequence",
           [](LaplacianDeformer& self, const ArrayD& positions, const ArrayD& confidence,
              const py::object& progress) {

@@ -3,13 +3,14 @@ and meshcap.core / meshcap._core. Only this package imports bpy."""
 
 import bpy
 
-from . import operators, panels, pipeline_ops, properties, track_store
+from . import handles, operators, panels, pipeline_ops, properties, track_store
 
 _CLASSES = (
     *properties.CLASSES,
     *operators.CLASSES,
     *pipeline_ops.CLASSES,
     *panels.CLASSES,
+    *handles.CLASSES,
 )
 
 
@@ -18,9 +19,11 @@ def register():
         bpy.utils.register_class(cls)
     properties.register()
     track_store.register()
+    handles.register()
 
 
 def unregister():
+    handles.unregister()
     track_store.unregister()
     properties.unregister()
     for cls in reversed(_CLASSES):

@@ -235,6 +235,9 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         shape_keys.bake_frames(obj, tracks["frames"], result["vertices"], settings.frame_offset)
         stored = track_store.tracks_object()
         stored["meshcap_selected"] = [int(s) for s in result["selected"]]
+        # The constraint set in the bake's order, for the handles (blender/handles.py).
+        stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
+        stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]
         stored.data.attributes["selected"].data.foreach_set(
             "value", result["selected"].astype(np.float32))
         settings.scan = obj

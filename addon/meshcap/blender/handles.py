@@ -1,0 +1,730 @@
+"""Hand-correcting frames: constraint handles, their edits and the re-solve of single frames.
+
+Each constraint point is a handle object in the "MeshCap Handles" collection: a small sphere
+(one shared mesh) whose location is keyframed along its trajectory at every tracked frame. The
+artist corrects a frame with Blender's own tools (select, G, I to key); wherever the animated
+position differs from the track, meshcap.core.edits makes it that frame's constraint. One object
+per handle scales well past 50 handles (each is a handful of F-curves), keeps every edit an
+ordinary keyframe that Blender's undo, dope sheet and graph editor know, and lets the object colour
+show the confidence at the current frame (Solid shading, Color: Object).
+
+Stored in the .blend, on each handle object: meshcap_vertex (target vertex), meshcap_reference
+(reference position, world), meshcap_track (trajectory index, -1 for an added handle),
+meshcap_order, meshcap_muted (flat [first, end) pairs of capture frames). On the tracks object:
+meshcap_bad (the same for frames rebuilt from their neighbours).
+
+The native deformer (factorisation of the scan's Laplacian for one constraint set) is kept for the
+session in _DEFORMERS, keyed on the scan's geometry and the constraint set, so re-solving a frame
+is one back-substitution."""
+
+import hashlib
+import time
+from collections import OrderedDict
+
+import bpy
+import numpy as np
+from bpy.app.handlers import persistent
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
+
+from ..core import bake, edits
+from ..core import tracks as track_core
+from . import pipeline_ops, track_store
+
+COLLECTION = "MeshCap Handles"
+HANDLE_MESH = "MeshCap Handle"
+LINKS = "MeshCap Handle Links"
+HANDLE_RADIUS = 0.012  # [m]
+MUTED_COLOUR = (0.35, 0.35, 0.35, 1.0)
+EDITED_COLOUR = (0.1, 0.45, 1.0, 1.0)
+
+
+def _native():
+    from .. import _core
+
+    return _core
+
+
+# ---------------------------------------------------------------------------------------------
+# Settings (their own property group, so the shared Scene.meshcap stays untouched)
+
+class MeshCapEditSettings(bpy.types.PropertyGroup):
+    edit_weight: FloatProperty(
+        name="Edit Weight", default=1000.0, min=0.1, soft_max=10000.0,
+        description="Positional weight of an artist-edited constraint (fully confident). The "
+                    "bake's weights are about Weight x confidence / mean confidence, so 100x "
+                    "that pins the target vertex onto the handle within a millimetre")
+    blend_window: IntProperty(
+        name="Blend Window", default=0, min=0, soft_max=25,
+        description="Frames on either side of an edit that follow it with a smooth falloff, so "
+                    "a fix does not pop (0 = the edited frame only)")
+    frame_first: IntProperty(name="First", default=1, description="First frame (timeline)")
+    frame_last: IntProperty(name="Last", default=1, description="Last frame (timeline)")
+    last_solve_ms: FloatProperty(name="Last Re-solve", options={"SKIP_SAVE"})
+    last_solve_frames: IntProperty(name="Frames Re-solved", options={"SKIP_SAVE"})
+
+
+# ---------------------------------------------------------------------------------------------
+# Handle objects
+
+def handle_objects():
+    collection = bpy.data.collections.get(COLLECTION)
+    if collection is None:
+        return []
+    found = [o for o in collection.objects if "meshcap_vertex" in o]
+    return sorted(found, key=lambda o: (int(o.get("meshcap_order", 0)), o.name))
+
+
+def _handle_mesh():
+    mesh = bpy.data.meshes.get(HANDLE_MESH)
+    if mesh is None:
+        import bmesh
+
+        mesh = bpy.data.meshes.new(HANDLE_MESH)
+        shape = bmesh.new()
+        bmesh.ops.create_icosphere(shape, subdivisions=1, radius=HANDLE_RADIUS)
+        shape.to_mesh(mesh)
+        shape.free()
+    return mesh
+
+
+def _collection(scene):
+    collection = bpy.data.collections.get(COLLECTION)
+    if collection is None:
+        collection = bpy.data.collections.new(COLLECTION)
+    if collection.name not in scene.collection.children:
+        scene.collection.children.link(collection)
+    return collection
+
+
+def _new_handle(scene, name, vertex, reference, order, track=-1):
+    obj = bpy.data.objects.new(name, _handle_mesh())
+    _collection(scene).objects.link(obj)
+    obj["meshcap_vertex"] = int(vertex)
+    obj["meshcap_reference"] = [float(x) for x in reference]
+    obj["meshcap_track"] = int(track)
+    obj["meshcap_order"] = int(order)
+    obj["meshcap_muted"] = []
+    obj.hide_render = True
+    obj.show_in_front = True
+    return obj
+
+
+def _key_trajectory(obj, blender_frames, positions):
+    """Location keyframes at every tracked frame, linear (a straight line between samples)."""
+    obj.animation_data_create()
+    action = bpy.data.actions.new(f"{obj.name} Trajectory")
+    obj.animation_data.action = action
+    count = len(blender_frames)
+    for axis in range(3):
+        curve = action.fcurves.new("location", index=axis, action_group="MeshCap")
+        curve.keyframe_points.add(count)
+        co = np.empty((count, 2), dtype=np.float32)
+        co[:, 0] = blender_frames
+        co[:, 1] = positions[:, axis]
+        curve.keyframe_points.foreach_set("co", co.ravel())
+        curve.keyframe_points.foreach_set("interpolation", [1] * count)  # LINEAR
+        curve.update()
+
+
+def constraints_of_bake(tracks_obj):
+    """(tracks, target_vertices) the last Bake used, in its order."""
+    if "meshcap_constraints" not in tracks_obj or "meshcap_targets" not in tracks_obj:
+        return None, None
+    return list(tracks_obj["meshcap_constraints"]), list(tracks_obj["meshcap_targets"])
+
+
+def remove_handles(objects=None):
+    objects = handle_objects() if objects is None else objects
+    for obj in objects:
+        action = obj.animation_data.action if obj.animation_data else None
+        bpy.data.objects.remove(obj)
+        if action is not None and action.users == 0:
+            bpy.data.actions.remove(action)
+
+
+def create_handles(scene):
+    """One handle per constraint of the last bake; replaces the existing handles."""
+    tracks_obj = track_store.tracks_object()
+    chosen, targets = constraints_of_bake(tracks_obj) if tracks_obj else (None, None)
+    if not chosen:
+        raise ValueError("no constraints yet: Bake first")
+    tracks = track_store.load(tracks_obj)
+    settings = scene.meshcap
+    held, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0)
+    remove_handles()
+    frames = tracks["frames"] + settings.frame_offset
+    for order, (track, vertex) in enumerate(zip(chosen, targets)):
+        obj = _new_handle(scene, f"MeshCap Handle {track:05d}", vertex, held[0, order], order,
+                          track)
+        _key_trajectory(obj, frames, held[:, order].astype(np.float32))
+    tracks_obj["meshcap_bad"] = []
+    _links_object(scene)
+    update_display(scene)
+    return handle_objects()
+
+
+def add_handle(scene, vertex, location, blender_frame):
+    """A new constraint on scan vertex `vertex`, keyed at `location` on one frame."""
+    existing = handle_objects()
+    if any(int(o["meshcap_vertex"]) == vertex for o in existing):
+        raise ValueError(f"vertex {vertex} already has a handle")
+    scan = scene.meshcap.scan
+    V, _ = pipeline_ops.scan_arrays(scan)
+    if not 0 <= vertex < len(V):
+        raise ValueError(f"'{scan.name}' has no vertex {vertex} (it has {len(V)})")
+    order = 1 + max([int(o.get("meshcap_order", 0)) for o in existing], default=-1)
+    obj = _new_handle(scene, f"MeshCap Handle v{vertex}", vertex, V[vertex], order)
+    obj.location = location
+    obj.keyframe_insert("location", frame=blender_frame, group="MeshCap")
+    _links_object(scene)
+    update_display(scene)
+    return obj
+
+
+def _ranges(flat):
+    flat = [int(x) for x in flat]
+    return list(zip(flat[0::2], flat[1::2]))
+
+
+def set_muted(obj, first, end, mute=True):
+    """Mutes (or unmutes) capture frames first..end-1 of a handle."""
+    covered = set()
+    for a, b in _ranges(obj.get("meshcap_muted", [])):
+        covered.update(range(a, b))
+    span = set(range(first, end))
+    covered = covered | span if mute else covered - span
+    flat = []
+    for frame in sorted(covered):
+        if flat and flat[-1] == frame:
+            flat[-1] = frame + 1
+        else:
+            flat += [frame, frame + 1]
+    obj["meshcap_muted"] = flat
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading the edits
+
+def _curve_values(obj, blender_frames):
+    """(F, 3) the handle's animated location at each frame (its keys where it has one)."""
+    out = np.empty((len(blender_frames), 3))
+    action = obj.animation_data.action if obj.animation_data else None
+    curves = {c.array_index: c for c in action.fcurves if c.data_path == "location"} if action else {}
+    keyed = np.zeros(len(blender_frames), dtype=bool)
+    for axis in range(3):
+        curve = curves.get(axis)
+        if curve is None:
+            out[:, axis] = obj.location[axis]
+            continue
+        co = np.empty(len(curve.keyframe_points) * 2, dtype=np.float32)
+        curve.keyframe_points.foreach_get("co", co)
+        key_frames, key_values = co[0::2], co[1::2]
+        index = {float(f): i for i, f in enumerate(key_frames)}
+        for row, frame in enumerate(blender_frames):
+            i = index.get(float(frame))
+            out[row, axis] = key_values[i] if i is not None else curve.evaluate(float(frame))
+        if len(key_frames):
+            keyed |= (blender_frames >= key_frames.min()) & (blender_frames <= key_frames.max())
+    return out, keyed
+
+
+def read_state(scene):
+    """(handles [edits.Handle], tracks dict, bad rows) from the .blend."""
+    tracks_obj = track_store.tracks_object()
+    tracks = track_store.load(tracks_obj)
+    if tracks is None:
+        raise ValueError("no tracks: run Track and Bake first")
+    settings = scene.meshcap
+    frames = tracks["frames"]
+    blender_frames = (frames + settings.frame_offset).astype(np.float64)
+    objects = handle_objects()
+    if not objects:
+        raise ValueError("no handles: Create Handles first")
+    chosen = [int(o["meshcap_track"]) for o in objects if int(o["meshcap_track"]) >= 0]
+    missing_weight = _native().defaults()["missing_weight"]
+    held_p, held_c = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen,
+                                       missing_weight)
+    column = {track: i for i, track in enumerate(chosen)}
+    handles = []
+    for obj in objects:
+        animated, keyed = _curve_values(obj, blender_frames)
+        muted = edits.bad_rows(len(frames), _ranges(obj.get("meshcap_muted", [])), frames)
+        track = int(obj["meshcap_track"])
+        handle = edits.Handle(int(obj["meshcap_vertex"]),
+                              np.asarray(obj["meshcap_reference"], dtype=np.float64), animated,
+                              muted=muted, name=obj.name)
+        if track >= 0:
+            handle.tracked = held_p[:, column[track]]
+            handle.confidence = held_c[:, column[track]]
+        else:
+            handle.keyed = keyed
+        handles.append(handle)
+    bad = edits.bad_rows(len(frames), _ranges(tracks_obj.get("meshcap_bad", [])), frames)
+    return handles, tracks, bad
+
+
+# ---------------------------------------------------------------------------------------------
+# Re-solving
+
+_DEFORMERS = OrderedDict()
+_MAX_DEFORMERS = 8
+
+
+def _scan_key(V, F, weight):
+    digest = hashlib.sha1(V.tobytes())
+    digest.update(np.ascontiguousarray(F).tobytes())
+    return digest.hexdigest(), float(weight)
+
+
+def deformer_for(V, F, handles, plan, weight, scan_key=None):
+    """The native deformer factored for this scan and this frame's constraint set (cached)."""
+    key = (scan_key or _scan_key(V, F, weight), edits.constraint_key(handles, plan))
+    deformer = _DEFORMERS.get(key)
+    if deformer is not None:
+        _DEFORMERS.move_to_end(key)
+        return deformer
+    native = _native()
+    options = native.DeformOptions()
+    options.weight = weight
+    deformer = native.LaplacianDeformer(options)
+    targets = [handles[i].target_vertex for i in plan.handles]
+    reference = np.array([handles[i].reference for i in plan.handles], dtype=np.float64)
+    deformer.precompute(V, F, targets, reference)
+    _DEFORMERS[key] = deformer
+    while len(_DEFORMERS) > _MAX_DEFORMERS:
+        _DEFORMERS.popitem(last=False)
+    return deformer
+
+
+def clear_cache():
+    _DEFORMERS.clear()
+
+
+def solve_rows(scene, rows, state=None):
+    """Deforms tracked frame rows with the edited constraints: {row: world #V x 3}."""
+    settings, edit = scene.meshcap, scene.meshcap_edit
+    scan = settings.scan
+    if scan is None:
+        raise ValueError("no baked scan: Bake first")
+    handles, tracks, bad = state or read_state(scene)
+    V, F = pipeline_ops.scan_arrays(scan)
+    scan_key = _scan_key(V, F, settings.weight)
+    out = {}
+    for row in rows:
+        plan = edits.plan_frame(handles, row, edit.edit_weight, edit.blend_window, bad)
+        if not plan.handles:
+            raise ValueError(f"frame {int(tracks['frames'][row])}: every handle is muted")
+        deformer = deformer_for(V, F, handles, plan, settings.weight, scan_key)
+        base = deformer.weights(plan.positions, plan.confidence)
+        weights = edits.final_weights(plan, base, edit.edit_weight)
+        try:
+            out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())
+        except (ValueError, RuntimeError) as error:
+            raise ValueError(f"frame {int(tracks['frames'][row])}: {error}") from error
+    return out
+
+
+def write_rows(scan, frames, solved):
+    """Replaces the shape keys of the solved rows only."""
+    keys = scan.data.shape_keys.key_blocks if scan.data.shape_keys else None
+    matrix = np.array(scan.matrix_world)
+    for row, world in solved.items():
+        name = bake.key_name(int(frames[row]))
+        if keys is None or name not in keys:
+            raise ValueError(f"'{scan.name}' has no shape key '{name}': Bake first")
+        keys[name].data.foreach_set("co", bake.world_to_local(world, matrix).ravel())
+    scan.data.update()
+
+
+def rows_for(scene, mode, tracks, state):
+    frames = tracks["frames"]
+    offset = scene.meshcap.frame_offset
+    if mode == "CURRENT":
+        current = scene.frame_current - offset
+        rows = np.flatnonzero(frames == current)
+        if not len(rows):
+            raise ValueError(f"frame {scene.frame_current} (capture frame {current}) is not "
+                             "a baked frame")
+        return rows.tolist()
+    if mode == "RANGE":
+        edit = scene.meshcap_edit
+        first, last = edit.frame_first - offset, edit.frame_last - offset
+        rows = np.flatnonzero((frames >= first) & (frames <= last))
+        if not len(rows):
+            raise ValueError(f"no baked frame in {edit.frame_first}..{edit.frame_last}")
+        return rows.tolist()
+    if mode == "EDITED":
+        handles, _, bad = state
+        return np.flatnonzero(edits.edited_rows(handles, scene.meshcap_edit.blend_window,
+                                                bad)).tolist()
+    return list(range(len(frames)))
+
+
+# ---------------------------------------------------------------------------------------------
+# Display: colour by confidence at the current frame, a line to the target vertex
+
+def _links_object(scene):
+    obj = bpy.data.objects.get(LINKS)
+    if obj is None:
+        obj = bpy.data.objects.new(LINKS, bpy.data.meshes.new(LINKS))
+        obj.hide_render = True
+        obj.hide_select = True
+        _collection(scene).objects.link(obj)
+    return obj
+
+
+def _current_row(scene, frames):
+    capture = scene.frame_current - scene.meshcap.frame_offset
+    return int(np.argmin(np.abs(np.asarray(frames) - capture))) if len(frames) else -1
+
+
+def update_display(scene):
+    objects = handle_objects()
+    tracks_obj = track_store.tracks_object()
+    if not objects or tracks_obj is None or "meshcap_frames" not in tracks_obj:
+        return
+    frames = list(tracks_obj["meshcap_frames"])
+    row = _current_row(scene, frames)
+    capture = frames[row]
+    N = len(tracks_obj.data.vertices)
+    confidence = tracks_obj["meshcap_confidence"][row * N:(row + 1) * N]
+    offset = scene.meshcap.frame_offset
+    t_conf = scene.meshcap.t_conf
+    for obj in objects:
+        muted = any(a <= capture < b for a, b in _ranges(obj.get("meshcap_muted", [])))
+        track = int(obj["meshcap_track"])
+        if muted:
+            colour = MUTED_COLOUR
+        elif track < 0 or _is_edited(obj, capture + offset, tracks_obj, row, track):
+            colour = EDITED_COLOUR
+        else:
+            c = float(confidence[track])
+            colour = tuple(track_core.confidence_colours([c], [c > 0], t_conf)[0])
+            colour = (colour[0], colour[1], colour[2], 1.0)
+        if tuple(obj.color) != tuple(colour):
+            obj.color = colour
+    _update_links(scene, objects, capture)
+
+
+def _is_edited(obj, blender_frame, tracks_obj, row, track):
+    key = track_store.shape_keys.bake.key_name(int(tracks_obj["meshcap_frames"][row]))
+    keys = tracks_obj.data.shape_keys
+    if keys is None or key not in keys.key_blocks:
+        return False
+    tracked = np.array(keys.key_blocks[key].data[track].co)
+    return np.linalg.norm(np.array(obj.location) - tracked) > edits.EDIT_TOLERANCE
+
+
+def _update_links(scene, objects, capture):
+    links = bpy.data.objects.get(LINKS)
+    scan = scene.meshcap.scan
+    if links is None or scan is None or scan.data.shape_keys is None:
+        return
+    key = scan.data.shape_keys.key_blocks.get(bake.key_name(int(capture)))
+    block = key or scan.data.shape_keys.reference_key
+    M = np.array(scan.matrix_world)
+    count = len(objects)
+    points = np.empty((2 * count, 3), dtype=np.float32)
+    for i, obj in enumerate(objects):
+        points[2 * i] = obj.matrix_world.translation
+        local = np.array(block.data[int(obj["meshcap_vertex"])].co, dtype=np.float64)
+        points[2 * i + 1] = M[:3, :3] @ local + M[:3, 3]
+    mesh = links.data
+    if len(mesh.vertices) != 2 * count:
+        mesh.clear_geometry()
+        mesh.vertices.add(2 * count)
+        mesh.edges.add(count)
+        mesh.edges.foreach_set("vertices", np.arange(2 * count, dtype=np.int32))
+    mesh.vertices.foreach_set("co", points.ravel())
+    mesh.update()
+
+
+@persistent
+def on_frame_change(scene, *args):
+    update_display(scene)
+
+
+# ---------------------------------------------------------------------------------------------
+# Operators
+
+def _selected_handles(context):
+    return [o for o in context.selected_objects if "meshcap_vertex" in o]
+
+
+class MESHCAP_OT_create_handles(bpy.types.Operator):
+    """One handle per constraint of the last bake, animated along its trajectory and coloured
+    by its confidence (replaces existing handles and their edits)"""
+
+    bl_idname = "meshcap.create_handles"
+    bl_label = "Create Handles"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return track_store.tracks_object() is not None
+
+    def execute(self, context):
+        try:
+            objects = create_handles(context.scene)
+        except ValueError as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"MeshCap: {len(objects)} handles")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_mute_handles(bpy.types.Operator):
+    """Mute the selected handles over the frame range (they stop constraining those frames);
+    with Unmute, give those frames back"""
+
+    bl_idname = "meshcap.mute_handles"
+    bl_label = "Mute Handles"
+    bl_options = {"REGISTER", "UNDO"}
+
+    mute: BoolProperty(name="Mute", default=True)
+    use_range: BoolProperty(name="Range", default=True,
+                            description="The panel's frame range, else the current frame")
+
+    @classmethod
+    def poll(cls, context):
+        return bool(_selected_handles(context))
+
+    def execute(self, context):
+        scene = context.scene
+        offset = scene.meshcap.frame_offset
+        if self.use_range:
+            first, last = scene.meshcap_edit.frame_first, scene.meshcap_edit.frame_last
+        else:
+            first = last = scene.frame_current
+        if last < first:
+            self.report({"ERROR"}, f"MeshCap: frame range {first}..{last} is empty")
+            return {"CANCELLED"}
+        handles = _selected_handles(context)
+        for obj in handles:
+            set_muted(obj, first - offset, last + 1 - offset, self.mute)
+        update_display(scene)
+        verb = "muted" if self.mute else "unmuted"
+        self.report({"INFO"}, f"MeshCap: {verb} {len(handles)} handles on {first}..{last}")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_add_handle(bpy.types.Operator):
+    """Add a constraint on a scan vertex (the active vertex in Edit Mode, or Vertex), keyed at
+    the current frame where the vertex is now; move it and key it (I) to place it"""
+
+    bl_idname = "meshcap.add_handle"
+    bl_label = "Add Handle"
+    bl_options = {"REGISTER", "UNDO"}
+
+    vertex: IntProperty(name="Vertex", default=-1, min=-1,
+                        description="Scan vertex index (-1 = the selected vertex)")
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene.meshcap.scan is not None and bool(handle_objects())
+
+    def execute(self, context):
+        scene = context.scene
+        scan = scene.meshcap.scan
+        vertex = self.vertex
+        if vertex < 0:
+            if scan.mode == "EDIT":
+                bpy.ops.object.mode_set(mode="OBJECT")
+            picked = [v.index for v in scan.data.vertices if v.select]
+            if len(picked) != 1:
+                self.report({"ERROR"}, f"MeshCap: select exactly one vertex of '{scan.name}' "
+                            f"({len(picked)} selected)")
+                return {"CANCELLED"}
+            vertex = picked[0]
+        depsgraph = context.evaluated_depsgraph_get()
+        evaluated = scan.evaluated_get(depsgraph)
+        mesh = evaluated.to_mesh()
+        if vertex >= len(mesh.vertices):
+            evaluated.to_mesh_clear()
+            self.report({"ERROR"}, f"MeshCap: '{scan.name}' has no vertex {vertex}")
+            return {"CANCELLED"}
+        location = scan.matrix_world @ mesh.vertices[vertex].co
+        evaluated.to_mesh_clear()
+        try:
+            obj = add_handle(scene, vertex, location, scene.frame_current)
+        except ValueError as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        for other in context.selected_objects:
+            other.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        self.report({"INFO"}, f"MeshCap: handle on vertex {vertex}")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_remove_handles(bpy.types.Operator):
+    """Remove the selected handles: they no longer constrain any frame (Re-solve All to apply)"""
+
+    bl_idname = "meshcap.remove_handles"
+    bl_label = "Remove Handles"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return bool(_selected_handles(context))
+
+    def execute(self, context):
+        handles = _selected_handles(context)
+        if len(handles) == len(handle_objects()):
+            self.report({"ERROR"}, "MeshCap: at least one handle must stay")
+            return {"CANCELLED"}
+        remove_handles(handles)
+        update_display(context.scene)
+        self.report({"INFO"}, f"MeshCap: removed {len(handles)} handles")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
+    """Mark the frame range bad: its constraints are rebuilt from the frames around it (handles
+    re-keyed along the interpolation) and the range is re-solved"""
+
+    bl_idname = "meshcap.interpolate_gaps"
+    bl_label = "Interpolate Gap"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return bool(handle_objects())
+
+    def execute(self, context):
+        scene = context.scene
+        edit, offset = scene.meshcap_edit, scene.meshcap.frame_offset
+        tracks_obj = track_store.tracks_object()
+        first, end = edit.frame_first - offset, edit.frame_last + 1 - offset
+        if end <= first:
+            self.report({"ERROR"}, "MeshCap: the frame range is empty")
+            return {"CANCELLED"}
+        ranges = _ranges(tracks_obj.get("meshcap_bad", [])) + [(first, end)]
+        try:
+            handles, tracks, _ = read_state(scene)
+            bad = edits.bad_rows(len(tracks["frames"]), ranges, tracks["frames"])
+            gap = edits.bad_rows(len(tracks["frames"]), [(first, end)], tracks["frames"])
+            blender_frames = tracks["frames"] + offset
+            for obj, handle in zip(handle_objects(), handles):
+                if handle.added:
+                    continue
+                rebuilt = edits.interpolate_gaps(handle.animated, bad)
+                curves = {c.array_index: c for c in obj.animation_data.action.fcurves
+                          if c.data_path == "location"}
+                for row in np.flatnonzero(gap):
+                    for axis in range(3):
+                        curves[axis].keyframe_points.insert(
+                            float(blender_frames[row]), float(rebuilt[row, axis]),
+                            options={"REPLACE", "FAST"})
+                for curve in curves.values():
+                    curve.update()
+            tracks_obj["meshcap_bad"] = [x for pair in ranges for x in pair]
+            state = read_state(scene)
+            rows = np.flatnonzero(gap).tolist()
+            write_rows(scene.meshcap.scan, tracks["frames"], solve_rows(scene, rows, state))
+        except ValueError as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        update_display(scene)
+        self.report({"INFO"}, f"MeshCap: rebuilt {len(rows)} frames from their neighbours")
+        return {"FINISHED"}
+
+
+class MESHCAP_OT_resolve(bpy.types.Operator):
+    """Re-run only the deformation, with the edited constraints, and replace just those frames'
+    shape keys (the factorisation is kept between calls)"""
+
+    bl_idname = "meshcap.resolve"
+    bl_label = "Re-solve"
+    bl_options = {"REGISTER", "UNDO"}
+
+    mode: EnumProperty(
+        name="Frames", default="CURRENT",
+        items=[("CURRENT", "Current", "The current frame"),
+               ("RANGE", "Range", "The panel's frame range"),
+               ("EDITED", "Edited", "Every frame with an edit, mute, added handle or gap, and "
+                                    "the blend window around edits"),
+               ("ALL", "All", "Every baked frame")])
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene.meshcap.scan is not None and bool(handle_objects())
+
+    def execute(self, context):
+        scene = context.scene
+        start = time.perf_counter()
+        try:
+            state = read_state(scene)
+            tracks = state[1]
+            rows = rows_for(scene, self.mode, tracks, state)
+            solved = solve_rows(scene, rows, state)
+            write_rows(scene.meshcap.scan, tracks["frames"], solved)
+        except ValueError as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        elapsed = 1000.0 * (time.perf_counter() - start)
+        scene.meshcap_edit.last_solve_ms = elapsed
+        scene.meshcap_edit.last_solve_frames = len(rows)
+        update_display(scene)
+        self.report({"INFO"}, f"MeshCap: re-solved {len(rows)} frames in {elapsed:.0f} ms")
+        return {"FINISHED"}
+
+
+class MESHCAP_PT_correct(bpy.types.Panel):
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "MeshCap"
+    bl_idname = "MESHCAP_PT_correct"
+    bl_label = "Correct"
+    bl_parent_id = "MESHCAP_PT_capture"
+
+    def draw(self, context):
+        scene = context.scene
+        edit = scene.meshcap_edit
+        layout = self.layout
+        layout.operator("meshcap.create_handles", icon="EMPTY_SINGLE_ARROW")
+        handles = handle_objects()
+        if not handles:
+            layout.label(text="Bake, then create handles", icon="INFO")
+            return
+        layout.label(text=f"{len(handles)} handles: move one, key it (I)", icon="KEYFRAME")
+        row = layout.row(align=True)
+        row.operator("meshcap.add_handle", icon="ADD")
+        row.operator("meshcap.remove_handles", icon="REMOVE")
+        column = layout.column(align=True)
+        column.use_property_split = True
+        column.prop(edit, "frame_first")
+        column.prop(edit, "frame_last")
+        row = layout.row(align=True)
+        row.operator("meshcap.mute_handles", text="Mute", icon="HIDE_ON").mute = True
+        row.operator("meshcap.mute_handles", text="Unmute", icon="HIDE_OFF").mute = False
+        layout.operator("meshcap.interpolate_gaps", icon="IPO_LINEAR")
+        column = layout.column(align=True)
+        column.use_property_split = True
+        column.prop(edit, "edit_weight")
+        column.prop(edit, "blend_window")
+        layout.label(text="Re-solve:")
+        row = layout.row(align=True)
+        for mode, text in (("CURRENT", "Frame"), ("RANGE", "Range"), ("EDITED", "Edited"),
+                           ("ALL", "All")):
+            row.operator("meshcap.resolve", text=text).mode = mode
+        if edit.last_solve_frames:
+            layout.label(text=f"{edit.last_solve_frames} frames in {edit.last_solve_ms:.0f} ms",
+                         icon="CHECKMARK")
+
+
+CLASSES = (MeshCapEditSettings, MESHCAP_OT_create_handles, MESHCAP_OT_mute_handles,
+           MESHCAP_OT_add_handle, MESHCAP_OT_remove_handles, MESHCAP_OT_interpolate_gaps,
+           MESHCAP_OT_resolve, MESHCAP_PT_correct)
+
+
+def register():
+    bpy.types.Scene.meshcap_edit = PointerProperty(type=MeshCapEditSettings)
+    bpy.app.handlers.frame_change_post.append(on_frame_change)
+
+
+def unregister():
+    if on_frame_change in bpy.app.handlers.frame_change_post:
+        bpy.app.handlers.frame_change_post.remove(on_frame_change)
+    del bpy.types.Scene.meshcap_edit

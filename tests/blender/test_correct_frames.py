@@ -1,0 +1,288 @@
+"""Hand-correcting frames on the sample scan: a handle moved at one frame pins its target vertex
+and re-solves that frame alone (undo gives the old key back), a muted handle solves exactly as a
+fresh solve without its track, the edits survive save and reopen, the blend window falls off,
+a gap is rebuilt from its neighbours and an added handle pins its vertex.
+
+The tracks are synthetic (the ground-truth surface of the sample at known vertices, a few mm off
+it, with random confidences), so no tracking is needed and the answers are known."""
+
+import os
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(__file__))
+import harness  # noqa: E402
+import sample_tracks  # noqa: E402
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+harness.install_addon()
+from meshcap import _core  # noqa: E402
+from meshcap.blender import handles, track_store  # noqa: E402
+from meshcap.core import bake  # noqa: E402
+
+FRAMES = 12
+GROUND_TRUTH = sample_tracks.ground_truth(harness.SAMPLE, FRAMES)
+BAD_FRAMES = (4, 8)  # capture frames [4, 8) of the corrupted track
+WORK = tempfile.mkdtemp(prefix="meshcap_correct_")
+
+
+def _tracks(corrupt=None):
+    return sample_tracks.make_tracks(GROUND_TRUTH, corrupt=corrupt, bad_frames=BAD_FRAMES)
+
+
+def _baked_scene(corrupt=False):
+    """A baked scene with handles; with `corrupt`, the constraint furthest along +x (a hand) is
+    corrupted over BAD_FRAMES (the selection only sees frame 0, so it does not change)."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    settings = scene.meshcap
+    settings.capture_dir = harness.SAMPLE
+    assert bpy.ops.meshcap.import_scan(
+        filepath=os.path.join(harness.SAMPLE, "scan.obj")) == {"FINISHED"}
+    tracks, ids = _tracks()
+    settings.t_dist = 0.12
+    track_store.store(scene, tracks)
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    bad = None
+    if corrupt:
+        chosen = list(track_store.tracks_object()["meshcap_constraints"])
+        bad = max(chosen, key=lambda n: GROUND_TRUTH[0][ids[n], 0])
+        tracks, _ = _tracks(bad)
+        track_store.store(scene, tracks)
+        assert bpy.ops.meshcap.bake() == {"FINISHED"}
+        assert list(track_store.tracks_object()["meshcap_constraints"]) == chosen
+    assert bpy.ops.meshcap.create_handles() == {"FINISHED"}
+    handles.clear_cache()
+    return scene, tracks, bad
+
+
+def _keys(scan):
+    """{key name: float32 #V*3} of every MeshCap shape key."""
+    out = {}
+    for block in scan.data.shape_keys.key_blocks:
+        if bake.is_meshcap_key(block.name):
+            co = np.empty(len(block.data) * 3, dtype=np.float32)
+            block.data.foreach_get("co", co)
+            out[block.name] = co
+    return out
+
+
+def _world(scan, keys, frame):
+    local = keys[bake.key_name(frame)].reshape(-1, 3).astype(np.float64)
+    M = np.array(scan.matrix_world)
+    return local @ M[:3, :3].T + M[:3, 3]
+
+
+def _move(obj, blender_frame, delta):
+    bpy.context.scene.frame_set(blender_frame)
+    obj.location = np.array(obj.location) + np.asarray(delta)
+    obj.keyframe_insert("location", frame=blender_frame)
+
+
+def test_resolving_unedited_frames_reproduces_the_bake():
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    baked = _keys(scan)
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    again = _keys(scan)
+    worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
+    print(f"MeshCap test: re-solve of unedited frames vs the bake: {worst:.2e} m")
+    assert worst < 1e-6, worst
+
+
+def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    k = 5
+    handle = handles.handle_objects()[3]
+    name, vertex = handle.name, int(handle["meshcap_vertex"])
+    before = _keys(scan)
+    _move(handle, k + offset, (0.05, 0.0, 0.0))
+    target = np.array(handle.location)
+    bpy.ops.ed.undo_push(message="move handle")
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    after = _keys(scan)
+    distance = float(np.linalg.norm(_world(scan, after, k)[vertex] - target))
+    moved = float(np.linalg.norm(_world(scan, after, k)[vertex] - _world(scan, before, k)[vertex]))
+    print(f"MeshCap test: target vertex {distance * 1000:.3f} mm from the handle "
+          f"(moved {moved * 100:.2f} cm)")
+    assert distance < 1e-3, distance
+    assert moved > 0.04, moved
+    for key in before:
+        if key != bake.key_name(k):
+            assert np.array_equal(before[key], after[key]), key
+    # Undo takes back the re-solve, not the edit before it. Headless, operators push no undo
+    # step of their own (the UI does, from bl_options UNDO), so the test pushes it.
+    bpy.ops.ed.undo_push(message="re-solve")
+    bpy.ops.ed.undo()
+    scan = bpy.context.scene.meshcap.scan
+    undone = _keys(scan)
+    assert np.array_equal(undone[bake.key_name(k)], before[bake.key_name(k)])
+    handle = bpy.data.objects[name]
+    curve = [c for c in handle.animation_data.action.fcurves
+             if c.data_path == "location" and c.array_index == 0][0]
+    assert abs(curve.evaluate(k + offset) - target[0]) < 1e-6
+    bpy.ops.ed.redo()
+    assert np.array_equal(_keys(bpy.context.scene.meshcap.scan)[bake.key_name(k)],
+                          after[bake.key_name(k)])
+
+
+def test_muted_handle_solves_like_a_fresh_solve_without_its_track():
+    scene, tracks, hand = _baked_scene(corrupt=True)
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    objects = handles.handle_objects()
+    bad = [o for o in objects if int(o["meshcap_track"]) == hand]
+    before = _keys(scan)
+    for obj in bpy.context.selected_objects:
+        obj.select_set(False)
+    bad[0].select_set(True)
+    edit = scene.meshcap_edit
+    edit.frame_first, edit.frame_last = BAD_FRAMES[0] + offset, BAD_FRAMES[1] - 1 + offset
+    assert bpy.ops.meshcap.mute_handles(mute=True) == {"FINISHED"}
+    assert bpy.ops.meshcap.resolve(mode="RANGE") == {"FINISHED"}
+    after = _keys(scan)
+
+    # The fresh solve: a deformer factored without the track, the bake's weighting.
+    V, F = handles.pipeline_ops.scan_arrays(scan)
+    others = [o for o in objects if o != bad[0]]
+    chosen = [int(o["meshcap_track"]) for o in others]
+    options = _core.DeformOptions()
+    options.weight = scene.meshcap.weight
+    fresh = _core.LaplacianDeformer(options)
+    fresh.precompute(V, F, [int(o["meshcap_vertex"]) for o in others],
+                     tracks["positions"][0, chosen].astype(np.float64))
+    worst, gain = 0.0, []
+    for frame in range(*BAD_FRAMES):
+        expected = fresh.solve(tracks["positions"][frame, chosen], tracks["confidence"][frame, chosen])
+        got = _world(scan, after, frame).astype(np.float32)
+        worst = max(worst, float(np.abs(got - expected).max()))
+        truth = GROUND_TRUTH[frame]
+        gain.append(np.abs(_world(scan, before, frame) - truth).max()
+                    - np.abs(got - truth).max())
+    print(f"MeshCap test: muted vs fresh solve {worst:.2e} m; worst-vertex error reduced by "
+          f"{1000 * min(gain):.1f}..{1000 * max(gain):.1f} mm")
+    assert worst < 1e-6, worst
+    assert min(gain) > 0.01, gain
+    for frame in range(FRAMES):
+        if not BAD_FRAMES[0] <= frame < BAD_FRAMES[1]:
+            assert np.array_equal(before[bake.key_name(frame)], after[bake.key_name(frame)])
+
+
+def test_edits_survive_save_and_reopen_and_resolve_the_same():
+    scene, _, _ = _baked_scene()
+    offset = scene.meshcap.frame_offset
+    objects = handles.handle_objects()
+    _move(objects[0], 3 + offset, (0.0, 0.0, 0.04))
+    objects[1].select_set(True)
+    scene.meshcap_edit.frame_first, scene.meshcap_edit.frame_last = 6 + offset, 8 + offset
+    scene.meshcap_edit.blend_window = 2
+    handles.set_muted(objects[1], 6, 9)
+    assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}
+    assert scene.meshcap_edit.last_solve_frames == 8  # 1..5 around the edit, 6..8 muted
+    solved = _keys(scene.meshcap.scan)
+    path = os.path.join(WORK, "edited.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    handles.clear_cache()
+    bpy.ops.wm.open_mainfile(filepath=path)
+    scene = bpy.context.scene
+    assert scene.meshcap_edit.blend_window == 2
+    assert list(handles.handle_objects()[1]["meshcap_muted"]) == [6, 9]
+    assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}
+    again = _keys(scene.meshcap.scan)
+    for key in solved:
+        assert np.array_equal(solved[key], again[key]), key
+
+
+def test_blend_window_falls_off_around_an_edit():
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    handle = handles.handle_objects()[5]
+    vertex = int(handle["meshcap_vertex"])
+    before = _keys(scan)
+    scene.meshcap_edit.blend_window = 3
+    k = 6
+    _move(handle, k + offset, (0.0, 0.05, 0.0))
+    assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}
+    after = _keys(scan)
+    shift = [float(np.linalg.norm(_world(scan, after, f)[vertex] - _world(scan, before, f)[vertex]))
+             for f in range(FRAMES)]
+    print("MeshCap test: blend window, target vertex shift per frame [cm]:",
+          " ".join(f"{100 * s:.2f}" for s in shift))
+    assert shift[k] > 0.045
+    for d in (1, 2, 3):
+        assert shift[k] > shift[k - d] > 0.0 and shift[k] > shift[k + d] > 0.0
+        if d > 1:
+            assert shift[k - d] < shift[k - d + 1] and shift[k + d] < shift[k + d - 1]
+    for f in list(range(0, k - 3)) + list(range(k + 4, FRAMES)):
+        assert shift[f] == 0.0, (f, shift[f])
+
+
+def test_interpolated_gap_follows_the_neighbours():
+    scene, _, _ = _baked_scene(corrupt=True)
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    before = _keys(scan)
+    edit = scene.meshcap_edit
+    edit.frame_first, edit.frame_last = BAD_FRAMES[0] + offset, BAD_FRAMES[1] - 1 + offset
+    assert bpy.ops.meshcap.interpolate_gaps() == {"FINISHED"}
+    after = _keys(scan)
+    obj = handles.handle_objects()[0]
+    curves = sorted([c for c in obj.animation_data.action.fcurves if c.data_path == "location"],
+                    key=lambda c: c.array_index)
+    a, b = BAD_FRAMES[0] - 1, BAD_FRAMES[1]
+    for frame in range(*BAD_FRAMES):
+        s = (frame - a) / (b - a)
+        for c in curves:
+            expected = (1 - s) * c.evaluate(a + offset) + s * c.evaluate(b + offset)
+            assert abs(c.evaluate(frame + offset) - expected) < 1e-6
+    errors = []
+    for frame in range(*BAD_FRAMES):
+        truth = GROUND_TRUTH[frame]
+        errors.append((np.abs(_world(scan, before, frame) - truth).max(),
+                       np.abs(_world(scan, after, frame) - truth).max()))
+    print("MeshCap test: gap frames, worst-vertex error before/after [mm]:",
+          " ".join(f"{1000 * x:.1f}/{1000 * y:.1f}" for x, y in errors))
+    assert all(y < x - 0.01 for x, y in errors), errors
+    for frame in range(FRAMES):
+        if not BAD_FRAMES[0] <= frame < BAD_FRAMES[1]:
+            assert np.array_equal(before[bake.key_name(frame)], after[bake.key_name(frame)])
+
+
+def test_added_handle_pins_its_vertex_and_removed_handle_is_gone():
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    used = {int(o["meshcap_vertex"]) for o in handles.handle_objects()}
+    vertex = next(v for v in range(0, len(scan.data.vertices), 97) if v not in used)
+    k = 2
+    scene.frame_set(k + offset)
+    assert bpy.ops.meshcap.add_handle(vertex=vertex) == {"FINISHED"}
+    added = bpy.context.active_object
+    _move(added, k + offset, (0.0, -0.03, 0.0))
+    target = np.array(added.location)
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    distance = float(np.linalg.norm(_world(scan, _keys(scan), k)[vertex] - target))
+    print(f"MeshCap test: added handle, vertex {1000 * distance:.3f} mm from it")
+    assert distance < 1e-3, distance
+    try:
+        bpy.ops.meshcap.add_handle(vertex=vertex)
+    except RuntimeError as error:
+        assert "already has a handle" in str(error), error
+    else:
+        raise AssertionError("two handles on one vertex")
+    count = len(handles.handle_objects())
+    for obj in bpy.context.selected_objects:
+        obj.select_set(False)
+    added.select_set(True)
+    assert bpy.ops.meshcap.remove_handles() == {"FINISHED"}
+    assert len(handles.handle_objects()) == count - 1
+    assert vertex not in {int(o["meshcap_vertex"]) for o in handles.handle_objects()}
+
+
+harness.run(dict(globals()))
