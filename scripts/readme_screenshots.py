@@ -52,6 +52,10 @@ def shoot(name, area):
     out.pixels.foreach_set(np.ascontiguousarray(crop).ravel())
     if w > MAX_WIDTH:
         out.scale(MAX_WIDTH, round(h * MAX_WIDTH / w))
+    # 32 levels per channel: indistinguishable on UI colours, and PNG compresses it 2-3x better.
+    small = np.empty(out.size[0] * out.size[1] * 4, dtype=np.float32)
+    out.pixels.foreach_get(small)
+    out.pixels.foreach_set(np.round(small * 31.0) / 31.0)
     path = os.path.join(OUT, name)
     out.filepath_raw = path
     out.file_format = "PNG"
@@ -62,6 +66,16 @@ def shoot(name, area):
     print(f"MeshCap screenshot: {path} ({size // 1024} KiB)")
     if size >= 300 * 1024:
         raise RuntimeError(f"{path} is {size // 1024} KiB, over 300 KiB")
+
+
+def key_coordinates(scan, blender_frame):
+    from meshcap.core import bake
+
+    block = scan.data.shape_keys.key_blocks[
+        bake.key_name(blender_frame - bpy.context.scene.meshcap.frame_offset)]
+    co = np.empty(len(block.data) * 3, dtype=np.float32)
+    block.data.foreach_get("co", co)
+    return co
 
 
 def frame_view(area, centre, distance):
@@ -123,6 +137,11 @@ def _step():
         assert bpy.ops.meshcap.align_scan() == {"FINISHED"}
         assert bpy.ops.meshcap.bake() == {"FINISHED"}
         assert bpy.ops.meshcap.create_handles() == {"FINISHED"}
+        for obj in bpy.context.selected_objects:
+            obj.select_set(False)
+        edit = scene.meshcap_edit
+        edit.frame_first = EDIT_FRAME - 2 + settings.frame_offset
+        edit.frame_last = EDIT_FRAME + 2 + settings.frame_offset
         scene.camera = None
         bpy.data.collections["MeshCap Cameras"].hide_viewport = True
         bpy.data.objects["MeshCap Tracks"].hide_set(True)
@@ -139,7 +158,7 @@ def _step():
 
     if state["step"] == 2:
         shoot("correct_handles.png", area)
-        # The handle highest up the left arm (largest x): move it 6 cm out and key it.
+        # The handle furthest along +x (the side of the head here): move it 6 cm out, key it.
         objects = handles.handle_objects()
         handle = max(objects, key=lambda o: o.matrix_world.translation.x)
         for obj in bpy.context.selected_objects:
@@ -155,13 +174,25 @@ def _step():
         return 1.0
     if state["step"] == 3:
         shoot("correct_moved.png", area)
+        state["before"] = key_coordinates(settings.scan, scene.frame_current)
         with bpy.context.temp_override(window=window, area=area):
+            bpy.ops.ed.undo_push(message="move handle")
             assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+        state["after"] = key_coordinates(settings.scan, scene.frame_current)
+        assert not np.array_equal(state["before"], state["after"])
         handles.update_display(scene)
         state["step"] = 4
         return 1.0
     if state["step"] == 4:
         shoot("correct_resolved.png", area)
+        # Undo gives the old key back. Operators run from a script push no undo step of their
+        # own (a click on the button does, from bl_options UNDO), so the script pushes it.
+        with bpy.context.temp_override(window=window, area=area):
+            bpy.ops.ed.undo_push(message="re-solve")
+            bpy.ops.ed.undo()
+        undone = key_coordinates(bpy.context.scene.meshcap.scan, bpy.context.scene.frame_current)
+        assert np.array_equal(undone, state["before"]), "undo did not restore the key"
+        print("MeshCap screenshot: undo of Re-solve restored the old shape key")
         state["done"] = True
         bpy.ops.wm.quit_blender()
         return None

@@ -157,6 +157,7 @@ def create_handles(scene):
         obj = _new_handle(scene, f"MeshCap Handle {track:05d}", vertex, held[0, order], order,
                           track)
         _key_trajectory(obj, frames, held[:, order].astype(np.float32))
+        obj.location = held[_current_row(scene, tracks["frames"]), order]
     tracks_obj["meshcap_bad"] = []
     _links_object(scene)
     update_display(scene)
@@ -219,12 +220,16 @@ def _curve_values(obj, blender_frames):
         co = np.empty(len(curve.keyframe_points) * 2, dtype=np.float32)
         curve.keyframe_points.foreach_get("co", co)
         key_frames, key_values = co[0::2], co[1::2]
-        index = {float(f): i for i, f in enumerate(key_frames)}
-        for row, frame in enumerate(blender_frames):
-            i = index.get(float(frame))
-            out[row, axis] = key_values[i] if i is not None else curve.evaluate(float(frame))
+        exact = np.zeros(len(blender_frames), dtype=bool)
         if len(key_frames):
-            keyed |= (blender_frames >= key_frames.min()) & (blender_frames <= key_frames.max())
+            # Keys are sorted by frame; a frame with its own key takes that key's value.
+            index = np.minimum(np.searchsorted(key_frames, blender_frames), len(key_frames) - 1)
+            exact = key_frames[index] == blender_frames
+            out[exact, axis] = key_values[index[exact]]
+            keyed |= (blender_frames >= key_frames[0]) & (blender_frames <= key_frames[-1])
+        if not exact.all():
+            for row in np.flatnonzero(~exact):
+                out[row, axis] = curve.evaluate(float(blender_frames[row]))
     return out, keyed
 
 
@@ -364,11 +369,18 @@ def rows_for(scene, mode, tracks, state):
 # Display: colour by confidence at the current frame, a line to the target vertex
 
 def _links_object(scene):
+    """A curve of one 2-point poly spline per handle (handle -> target vertex), thick enough to
+    see; Blender draws mesh edges 1 px wide in the theme's dark wire colour."""
     obj = bpy.data.objects.get(LINKS)
     if obj is None:
-        obj = bpy.data.objects.new(LINKS, bpy.data.meshes.new(LINKS))
+        curve = bpy.data.curves.new(LINKS, "CURVE")
+        curve.dimensions = "3D"
+        curve.bevel_depth = 0.002
+        obj = bpy.data.objects.new(LINKS, curve)
         obj.hide_render = True
         obj.hide_select = True
+        obj.show_in_front = True
+        obj.color = (1.0, 0.6, 0.1, 1.0)
         _collection(scene).objects.link(obj)
     return obj
 
@@ -389,19 +401,18 @@ def update_display(scene):
     N = len(tracks_obj.data.vertices)
     confidence = tracks_obj["meshcap_confidence"][row * N:(row + 1) * N]
     offset = scene.meshcap.frame_offset
-    t_conf = scene.meshcap.t_conf
-    for obj in objects:
+    tracks = np.array([int(o["meshcap_track"]) for o in objects])
+    values = np.asarray(confidence, dtype=np.float64)[np.maximum(tracks, 0)]
+    colours = track_core.confidence_colours(values, values > 0, scene.meshcap.t_conf)
+    colours[:, 3] = 1.0
+    for obj, track, colour in zip(objects, tracks, colours):
         muted = any(a <= capture < b for a, b in _ranges(obj.get("meshcap_muted", [])))
-        track = int(obj["meshcap_track"])
         if muted:
             colour = MUTED_COLOUR
         elif track < 0 or _is_edited(obj, capture + offset, tracks_obj, row, track):
             colour = EDITED_COLOUR
-        else:
-            c = float(confidence[track])
-            colour = tuple(track_core.confidence_colours([c], [c > 0], t_conf)[0])
-            colour = (colour[0], colour[1], colour[2], 1.0)
-        if tuple(obj.color) != tuple(colour):
+        colour = tuple(float(c) for c in colour)
+        if tuple(obj.color) != colour:
             obj.color = colour
     _update_links(scene, objects, capture)
 
@@ -418,25 +429,21 @@ def _is_edited(obj, blender_frame, tracks_obj, row, track):
 def _update_links(scene, objects, capture):
     links = bpy.data.objects.get(LINKS)
     scan = scene.meshcap.scan
-    if links is None or scan is None or scan.data.shape_keys is None:
+    if links is None or links.type != "CURVE" or scan is None or scan.data.shape_keys is None:
         return
     key = scan.data.shape_keys.key_blocks.get(bake.key_name(int(capture)))
     block = key or scan.data.shape_keys.reference_key
     M = np.array(scan.matrix_world)
-    count = len(objects)
-    points = np.empty((2 * count, 3), dtype=np.float32)
-    for i, obj in enumerate(objects):
-        points[2 * i] = obj.matrix_world.translation
+    splines = links.data.splines
+    if len(splines) != len(objects):
+        splines.clear()
+        for _ in objects:
+            splines.new("POLY").points.add(1)
+    for spline, obj in zip(splines, objects):
         local = np.array(block.data[int(obj["meshcap_vertex"])].co, dtype=np.float64)
-        points[2 * i + 1] = M[:3, :3] @ local + M[:3, 3]
-    mesh = links.data
-    if len(mesh.vertices) != 2 * count:
-        mesh.clear_geometry()
-        mesh.vertices.add(2 * count)
-        mesh.edges.add(count)
-        mesh.edges.foreach_set("vertices", np.arange(2 * count, dtype=np.int32))
-    mesh.vertices.foreach_set("co", points.ravel())
-    mesh.update()
+        vertex = M[:3, :3] @ local + M[:3, 3]
+        spline.points[0].co = (*obj.location, 1.0)  # handles have no parent
+        spline.points[1].co = (*vertex, 1.0)
 
 
 @persistent
@@ -688,20 +695,18 @@ class MESHCAP_PT_correct(bpy.types.Panel):
         if not handles:
             layout.label(text="Bake, then create handles", icon="INFO")
             return
-        layout.label(text=f"{len(handles)} handles: move one, key it (I)", icon="KEYFRAME")
+        layout.label(text=f"{len(handles)} handles (move, key: I)", icon="KEYFRAME")
         row = layout.row(align=True)
-        row.operator("meshcap.add_handle", icon="ADD")
-        row.operator("meshcap.remove_handles", icon="REMOVE")
-        column = layout.column(align=True)
-        column.use_property_split = True
-        column.prop(edit, "frame_first")
-        column.prop(edit, "frame_last")
+        row.operator("meshcap.add_handle", text="Add", icon="ADD")
+        row.operator("meshcap.remove_handles", text="Remove", icon="REMOVE")
+        row = layout.row(align=True)
+        row.prop(edit, "frame_first")
+        row.prop(edit, "frame_last")
         row = layout.row(align=True)
         row.operator("meshcap.mute_handles", text="Mute", icon="HIDE_ON").mute = True
         row.operator("meshcap.mute_handles", text="Unmute", icon="HIDE_OFF").mute = False
         layout.operator("meshcap.interpolate_gaps", icon="IPO_LINEAR")
         column = layout.column(align=True)
-        column.use_property_split = True
         column.prop(edit, "edit_weight")
         column.prop(edit, "blend_window")
         layout.label(text="Re-solve:")
@@ -710,8 +715,9 @@ class MESHCAP_PT_correct(bpy.types.Panel):
                            ("ALL", "All")):
             row.operator("meshcap.resolve", text=text).mode = mode
         if edit.last_solve_frames:
-            layout.label(text=f"{edit.last_solve_frames} frames in {edit.last_solve_ms:.0f} ms",
-                         icon="CHECKMARK")
+            count = edit.last_solve_frames
+            layout.label(text=f"{count} frame{'s' if count > 1 else ''} in "
+                         f"{edit.last_solve_ms:.0f} ms", icon="CHECKMARK")
 
 
 CLASSES = (MeshCapEditSettings, MESHCAP_OT_create_handles, MESHCAP_OT_mute_handles,

@@ -97,8 +97,10 @@ def smooth_falloff(distance, window):
 
 def bad_rows(frame_count, ranges, frames):
     """(F,) bool from [(first, end), ...] capture-frame ranges (end excluded)."""
-    frames = np.asarray(frames)
     bad = np.zeros(frame_count, dtype=bool)
+    if not ranges:
+        return bad
+    frames = np.asarray(frames)
     for first, end in ranges:
         bad |= (frames >= first) & (frames < end)
     return bad
