@@ -17,7 +17,6 @@ import sys
 import time
 
 import bpy
-import numpy as np
 
 SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(SOURCE_DIR, "tests", "blender"))
@@ -72,11 +71,11 @@ def main():
 
     # The native solve alone, with the same deformer and plan.
     state = handles.read_state(scene)
-    plan = edits.plan_frame(state[0], k, scene.meshcap_edit.edit_weight)
+    plan = edits.plan_frame(state[0], k)
     V, F = handles.pipeline_ops.scan_arrays(settings.scan)
     deformer = handles.deformer_for(V, F, state[0], plan, settings.weight)
-    weights = edits.final_weights(plan, deformer.weights(plan.positions, plan.confidence),
-                                  scene.meshcap_edit.edit_weight)
+    base = deformer.weights(plan.positions, plan.confidence)
+    weights = edits.final_weights(plan, base, edits.edit_weight(base))
     native_ms = []
     for _ in range(args.repeat):
         start = time.perf_counter()

@@ -146,9 +146,9 @@ def _step():
         bpy.data.collections["MeshCap Cameras"].hide_viewport = True
         bpy.data.objects["MeshCap Tracks"].hide_set(True)
         scene.frame_set(EDIT_FRAME + settings.frame_offset)
-        scan = settings.scan
-        centre = np.array(scan.matrix_world.translation)
-        V, _ = __import__("meshcap.blender.pipeline_ops", fromlist=["x"]).scan_arrays(scan)
+        from meshcap.blender import pipeline_ops
+
+        V, _ = pipeline_ops.scan_arrays(settings.scan)
         frame_view(area, V.mean(axis=0), 2.6)
         state["step"] = 2
         return 1.0
@@ -177,7 +177,7 @@ def _step():
         state["before"] = key_coordinates(settings.scan, scene.frame_current)
         with bpy.context.temp_override(window=window, area=area):
             bpy.ops.ed.undo_push(message="move handle")
-            assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+            assert bpy.ops.meshcap.resolve("EXEC_DEFAULT", True, mode="CURRENT") == {"FINISHED"}
         state["after"] = key_coordinates(settings.scan, scene.frame_current)
         assert not np.array_equal(state["before"], state["after"])
         handles.update_display(scene)
@@ -185,10 +185,9 @@ def _step():
         return 1.0
     if state["step"] == 4:
         shoot("correct_resolved.png", area)
-        # Undo gives the old key back. Operators run from a script push no undo step of their
-        # own (a click on the button does, from bl_options UNDO), so the script pushes it.
+        # Re-solve is one undo step (undo=True above pushes it as a click on the button does):
+        # undo gives the old key back.
         with bpy.context.temp_override(window=window, area=area):
-            bpy.ops.ed.undo_push(message="re-solve")
             bpy.ops.ed.undo()
         undone = key_coordinates(bpy.context.scene.meshcap.scan, bpy.context.scene.frame_current)
         assert np.array_equal(undone, state["before"]), "undo did not restore the key"

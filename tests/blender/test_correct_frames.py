@@ -103,7 +103,8 @@ def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():
     _move(handle, k + offset, (0.05, 0.0, 0.0))
     target = np.array(handle.location)
     bpy.ops.ed.undo_push(message="move handle")
-    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    # undo=True: the call pushes the operator's own undo step, as a click on the button does.
+    assert bpy.ops.meshcap.resolve("EXEC_DEFAULT", True, mode="CURRENT") == {"FINISHED"}
     after = _keys(scan)
     distance = float(np.linalg.norm(_world(scan, after, k)[vertex] - target))
     moved = float(np.linalg.norm(_world(scan, after, k)[vertex] - _world(scan, before, k)[vertex]))
@@ -114,9 +115,7 @@ def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():
     for key in before:
         if key != bake.key_name(k):
             assert np.array_equal(before[key], after[key]), key
-    # Undo takes back the re-solve, not the edit before it. Headless, operators push no undo
-    # step of their own (the UI does, from bl_options UNDO), so the test pushes it.
-    bpy.ops.ed.undo_push(message="re-solve")
+    # Undo takes back the re-solve, not the edit before it.
     bpy.ops.ed.undo()
     scan = bpy.context.scene.meshcap.scan
     undone = _keys(scan)
@@ -183,6 +182,10 @@ def test_edits_survive_save_and_reopen_and_resolve_the_same():
     handles.set_muted(objects[1], 6, 9)
     assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}
     assert scene.meshcap_edit.last_solve_frames == 8  # 1..5 around the edit, 6..8 muted
+    # Two factorisations kept: all handles, and all but the muted one.
+    assert len(handles._DEFORMERS) == 2, len(handles._DEFORMERS)
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    assert len(handles._DEFORMERS) == 2
     solved = _keys(scene.meshcap.scan)
     path = os.path.join(WORK, "edited.blend")
     bpy.ops.wm.save_as_mainfile(filepath=path)

@@ -33,14 +33,17 @@ def test_held_tracks_hold_the_last_known_position_with_reduced_confidence():
 
 def test_unedited_frame_plans_the_bake_and_an_edit_pins_with_the_edit_weight():
     handles = _handles()
-    plan = edits.plan_frame(handles, 4, edit_weight=500.0)
+    plan = edits.plan_frame(handles, 4)
     assert plan.handles == [0, 1, 2]
     assert np.array_equal(plan.positions, np.stack([h.tracked[4] for h in handles]))
     assert np.isnan(plan.weights).all() and not plan.pinned.any()
     handles[1].animated[4] += (0.05, 0, 0)
-    plan = edits.plan_frame(handles, 4, edit_weight=500.0)
+    plan = edits.plan_frame(handles, 4)
     assert plan.pinned.tolist() == [False, True, False]
-    assert plan.weights[1] == 500.0
+    bake = np.array([8.0, 10.0, 12.0])
+    # Fully confident: the frame's largest bake weight.
+    assert edits.final_weights(plan, bake, edits.edit_weight(bake)).tolist() == [8, 12, 12]
+    assert edits.final_weights(plan, bake, edits.edit_weight(bake, 500.0)).tolist() == [8, 500, 12]
     np.testing.assert_array_equal(plan.positions[1], handles[1].animated[4])
     # The edit keeps its tracked confidence in the mean: the other weights stay the bake's.
     assert plan.confidence[1] == handles[1].confidence[4]
@@ -50,9 +53,9 @@ def test_unedited_frame_plans_the_bake_and_an_edit_pins_with_the_edit_weight():
 def test_muted_handle_leaves_the_constraint_set():
     handles = _handles()
     handles[0].muted[2:5] = True
-    assert edits.plan_frame(handles, 3, 100.0).handles == [1, 2]
-    assert edits.plan_frame(handles, 5, 100.0).handles == [0, 1, 2]
-    keys = {edits.constraint_key(handles, edits.plan_frame(handles, r, 100.0)) for r in range(10)}
+    assert edits.plan_frame(handles, 3).handles == [1, 2]
+    assert edits.plan_frame(handles, 5).handles == [0, 1, 2]
+    keys = {edits.constraint_key(handles, edits.plan_frame(handles, r)) for r in range(10)}
     assert len(keys) == 2  # two factorisations: with and without the muted handle
 
 
@@ -63,11 +66,11 @@ def test_blend_window_raised_cosine_falloff():
     window = 2
     shifts = []
     for row in range(10):
-        plan = edits.plan_frame(handles, row, 100.0, window=window)
+        plan = edits.plan_frame(handles, row, window=window)
         shifts.append(float(np.linalg.norm(plan.positions[2] - handles[2].tracked[row])))
     expected = [0, 0, 0, 0.1 * 0.25, 0.1 * 0.75, 0.1, 0.1 * 0.75, 0.1 * 0.25, 0, 0]
     np.testing.assert_allclose(shifts, expected, atol=1e-12)
-    plan = edits.plan_frame(handles, 4, 100.0, window=window)
+    plan = edits.plan_frame(handles, 4, window=window)
     w = edits.final_weights(plan, np.full(3, 10.0), 100.0)
     assert w[0] == 10.0 and w[2] == pytest.approx(10.0 + 0.75 * 90.0)
     assert edits.edited_rows(handles, window).tolist() == [3 <= r <= 7 for r in range(10)]

@@ -49,10 +49,10 @@ def _native():
 
 class MeshCapEditSettings(bpy.types.PropertyGroup):
     edit_weight: FloatProperty(
-        name="Edit Weight", default=1000.0, min=0.1, soft_max=10000.0,
-        description="Positional weight of an artist-edited constraint (fully confident). The "
-                    "bake's weights are about Weight x confidence / mean confidence, so 100x "
-                    "that pins the target vertex onto the handle within a millimetre")
+        name="Edit Weight", default=0.0, min=0.0, soft_max=1000.0,
+        description="Positional weight of an artist-edited constraint. 0 = fully confident: "
+                    "the largest weight the bake gives a tracked point of that frame (Weight x "
+                    "confidence / mean confidence)")
     blend_window: IntProperty(
         name="Blend Window", default=0, min=0, soft_max=25,
         description="Frames on either side of an edit that follow it with a smooth falloff, so "
@@ -316,13 +316,13 @@ def solve_rows(scene, rows, state=None):
     scan_key = _scan_key(V, F, settings.weight)
     out = {}
     for row in rows:
-        plan = edits.plan_frame(handles, row, edit.edit_weight, edit.blend_window, bad)
+        plan = edits.plan_frame(handles, row, edit.blend_window, bad)
         if not plan.handles:
             raise ValueError(f"frame {int(tracks['frames'][row])}: every handle is muted")
-        deformer = deformer_for(V, F, handles, plan, settings.weight, scan_key)
-        base = deformer.weights(plan.positions, plan.confidence)
-        weights = edits.final_weights(plan, base, edit.edit_weight)
         try:
+            deformer = deformer_for(V, F, handles, plan, settings.weight, scan_key)
+            base = deformer.weights(plan.positions, plan.confidence)
+            weights = edits.final_weights(plan, base, edits.edit_weight(base, edit.edit_weight))
             out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())
         except (ValueError, RuntimeError) as error:
             raise ValueError(f"frame {int(tracks['frames'][row])}: {error}") from error

@@ -59,8 +59,9 @@ class FramePlan:
 
     handles: list                   # indices into the handle list, in order: the constraint set
     positions: np.ndarray           # (H, 3)
-    confidence: np.ndarray          # (H,) scaled into weights like a bake (0 = weight override)
-    weights: np.ndarray             # (H,) explicit weight, NaN = from the confidence
+    confidence: np.ndarray          # (H,) scaled into weights like a bake
+    weights: np.ndarray             # (H,) NaN = the bake's weight, inf = the edit weight,
+                                    #   -s = blended: (1 - s) bake + s edit weight
     pinned: np.ndarray              # (H,) bool
     blended: list = field(default_factory=list)  # handles moved by a neighbouring edit
 
@@ -161,7 +162,7 @@ def edited_rows(handles, window=0, bad=None):
     return rows
 
 
-def plan_frame(handles, row, edit_weight, window=0, bad=None):
+def plan_frame(handles, row, window=0, bad=None):
     """The constraints of frame `row`: see FramePlan. Handles keep their list order (tracked ones
     in the bake's order first makes an unedited frame solve exactly as the bake did)."""
     bad = np.zeros(len(handles[0].animated), dtype=bool) if bad is None else bad
@@ -173,7 +174,7 @@ def plan_frame(handles, row, edit_weight, window=0, bad=None):
         if handle.added:
             positions.append(handle.animated[row])
             confidence.append(0.0)
-            weights.append(edit_weight)
+            weights.append(math.inf)
             pinned.append(True)
             continue
         edits = handle.edited()
@@ -188,7 +189,7 @@ def plan_frame(handles, row, edit_weight, window=0, bad=None):
         if edits[row]:
             positions.append(handle.animated[row])
             confidence.append(float(handle.confidence[row]))
-            weights.append(edit_weight)
+            weights.append(math.inf)
             pinned.append(True)
             continue
         p = handle.tracked[row]
@@ -218,16 +219,28 @@ def plan_frame(handles, row, edit_weight, window=0, bad=None):
                      np.asarray(pinned, dtype=bool), blended)
 
 
-def final_weights(plan, bake_weights, edit_weight):
-    """Explicit weights from a plan and the weights the deformer gives its confidences.
-    A negative entry -s in plan.weights is a blended row: (1 - s) bake + s edit weight."""
+def edit_weight(bake_weights, setting=0.0):
+    """The weight of an artist's constraint: `setting` when > 0, else "fully confident": the
+    largest weight the bake gives a tracked point of this frame."""
+    if setting > 0:
+        return float(setting)
+    w = np.asarray(bake_weights, dtype=np.float64)
+    w = w[np.isfinite(w) & (w > 0)]
+    if not len(w):
+        raise ValueError("no tracked constraint in this frame to take the edit weight from: "
+                         "set Edit Weight")
+    return float(w.max())
+
+
+def final_weights(plan, bake_weights, edit):
+    """Explicit weights from a plan, the weights the deformer gives its confidences and the
+    edit weight (see FramePlan.weights)."""
     w = np.array(bake_weights, dtype=np.float64, copy=True)
-    explicit = np.isfinite(plan.weights)
-    blend = explicit & (plan.weights < 0)
-    fixed = explicit & ~blend
-    w[fixed] = plan.weights[fixed]
+    full = np.isinf(plan.weights)
+    blend = np.isfinite(plan.weights) & (plan.weights < 0)
+    w[full] = edit
     s = -plan.weights[blend]
-    w[blend] = (1.0 - s) * w[blend] + s * edit_weight
+    w[blend] = (1.0 - s) * w[blend] + s * edit
     return w
 
 

@@ -123,6 +123,36 @@ TEST(LaplacianDeformer, ConfidenceScalesTheWeightLikeTheConstant) {
   EXPECT_LT((a - Bent(body.V, 0.8)).rowwise().norm().mean(), 0.02);
 }
 
+TEST(LaplacianDeformer, SolveWeightedIsSolveWithItsWeightsAndPinsEditedPoints) {
+  // Points 2 cm off their target vertices (reference offsets), bent; then one point moved 5 cm
+  // with a large weight and pinned: its target vertex lands on it (no offset added).
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  const Eigen::MatrixXd reference =
+      Rows(body.V, targets).rowwise() + Eigen::RowVector3d(0.02, 0.0, 0.0);
+  LaplacianDeformer deformer;
+  deformer.Precompute(body.V, body.F, targets, reference);
+  Eigen::MatrixXd P = Bent(reference, 0.6);
+  const Eigen::VectorXd confidence = Eigen::VectorXd::LinSpaced(targets.size(), 50.0, 300.0);
+  const Eigen::VectorXd weights = deformer.Weights(P, confidence);
+  EXPECT_NEAR(weights.mean(), 10.0, 1e-9);  // c times confidence over its mean
+  EXPECT_EQ((deformer.Solve(P, confidence) - deformer.SolveWeighted(P, weights)).norm(), 0.0);
+
+  const int edited = static_cast<int>(targets.size()) / 2;
+  P.row(edited) += Eigen::RowVector3d(0.0, 0.05, 0.0);
+  Eigen::VectorXd edit_weights = weights;
+  edit_weights[edited] = 1000.0;
+  std::vector<char> pinned(targets.size(), 0);
+  pinned[edited] = 1;
+  const Eigen::MatrixXd V = deformer.SolveWeighted(P, edit_weights, pinned);
+  EXPECT_LT((V.row(targets[edited]) - P.row(edited)).norm(), 1e-3);
+  // Unpinned, the vertex keeps its 2 cm offset from the point.
+  const Eigen::MatrixXd U = deformer.SolveWeighted(P, edit_weights);
+  EXPECT_NEAR((U.row(targets[edited]) - P.row(edited)).norm(), 0.02, 0.005);
+  EXPECT_THROW(deformer.SolveWeighted(P, edit_weights, std::vector<char>(2, 0)),
+               std::invalid_argument);
+}
+
 TEST(LaplacianDeformer, MatchesADirectSolveOfEquationThree) {
   // With no rotation (translation only) d' = d, so v solves (L^T L + A^T A) v = L^T d + A^T A p.
   const TriangleMesh body = MakeIcosphere(0.5, 2);
