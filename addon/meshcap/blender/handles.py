@@ -246,6 +246,11 @@ def read_state(scene):
     if not objects:
         raise ValueError("no handles: Create Handles first")
     chosen = [int(o["meshcap_track"]) for o in objects if int(o["meshcap_track"]) >= 0]
+    count = tracks["confidence"].shape[1]
+    stale = [o.name for o in objects if int(o["meshcap_track"]) >= count]
+    if stale:
+        raise ValueError(f"handle '{stale[0]}' belongs to an earlier Track ({count} trajectories "
+                         "now): Create Handles again")
     missing_weight = _native().defaults()["missing_weight"]
     held_p, held_c = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen,
                                        missing_weight)
