@@ -1,6 +1,6 @@
 # The core library: one folder per stage of the paper, bottom to top. A module includes only the
 # modules listed before it. New .cc files are picked up by the glob (re-run cmake).
-set(MESHCAP_MODULES util camera io silhouette feature flow track mesh deform eval pipeline)
+set(MESHCAP_MODULES util camera io silhouette feature flow track mesh deform eval report pipeline)
 
 set(MESHCAP_SOURCES)
 foreach(module IN LISTS MESHCAP_MODULES)

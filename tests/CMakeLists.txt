@@ -13,6 +13,19 @@ set(MESHCAP_TEST_ENV
     PYTHONPATH=${MESHCAP_ADDON_STAGE}
     PYTHONDONTWRITEBYTECODE=1)
 
+# The report tests read the sample's run in build/report/cesium_walk, written once by the
+# fixture report.sample_run; the render test opens it in headless Chromium when installed.
+find_program(CHROMIUM_EXECUTABLE chromium)
+if(NOT CHROMIUM_EXECUTABLE)
+  message(WARNING "chromium not found: the report's render test will be skipped")
+endif()
+list(APPEND MESHCAP_TEST_ENV MESHCAP_CHROMIUM=${CHROMIUM_EXECUTABLE})
+set(MESHCAP_report_TEST_PROPERTIES FIXTURES_REQUIRED report_sample TIMEOUT 300)
+add_test(NAME report.sample_run
+         COMMAND $<TARGET_FILE:meshcap_cli> run ${PROJECT_SOURCE_DIR}/blend_samples/cesium_walk
+                 -o ${PROJECT_BINARY_DIR}/report/cesium_walk -q)
+set_tests_properties(report.sample_run PROPERTIES FIXTURES_SETUP report_sample TIMEOUT 600)
+
 file(GLOB native_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/native/*)
 foreach(dir IN LISTS native_dirs)
   if(NOT IS_DIRECTORY ${dir})
@@ -29,7 +42,8 @@ foreach(dir IN LISTS native_dirs)
                              MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(meshcap_${module}_test PRIVATE meshcap GTest::gtest GTest::gtest_main)
   gtest_discover_tests(meshcap_${module}_test TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}")
+                       PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}"
+                                  ${MESHCAP_${module}_TEST_PROPERTIES})
 endforeach()
 
 file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)

@@ -13,5 +13,6 @@ void AddRunCommand(CLI::App& app);
 void AddCalibCommand(CLI::App& app);
 void AddSilhouettesCommand(CLI::App& app);
 void AddHullCommand(CLI::App& app);
+void AddReportCommand(CLI::App& app);
 
 }  // namespace meshcap::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   meshcap::cli::AddTrackCommand(app);
   meshcap::cli::AddRunCommand(app);
   meshcap::cli::AddEvalCommand(app);
+  meshcap::cli::AddReportCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -53,7 +53,8 @@ void Run(RunArgs& args) {
   std::cout << "timing [s]:";
   for (const auto& [stage, seconds] : result.metrics.timing)
     std::cout << " " << stage << " " << std::setprecision(2) << seconds;
-  std::cout << "\nwrote " << args.out << "/{tracks.npz,anim.pc2,metrics.json,run.json}\n";
+  std::cout << "\nwrote " << args.out << "/{tracks.npz,anim.pc2,metrics.json,run.json"
+            << (options.report ? ",report.html}\n" : "}\n");
 }
 
 }  // namespace
@@ -84,6 +85,7 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--voxel", o.hull.voxel_size, "Visual hull voxel size [m]")
       ->capture_default_str();
   command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
+  command->add_flag("!--no-report", o.report, "Do not write report.html");
   command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   command->callback([args] { Run(*args); });
 }

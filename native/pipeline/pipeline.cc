@@ -10,6 +10,7 @@
 #include "io/pc2.h"
 #include "mesh/geometry.h"
 #include "mesh/mesh_io.h"
+#include "report/report.h"
 #include "silhouette/silhouette.h"
 #include "util/error.h"
 
@@ -215,6 +216,19 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
   run["target_vertices"] = result.deform.selection.target_vertices;
   run["warnings"] = tracks.stats.warnings;
   std::ofstream(out_dir / "run.json") << run.dump(2) << "\n";
+
+  if (options.report) {
+    // Built from the files just written, as `meshcap report OUT` does; its time goes into
+    // metrics.json afterwards. The outputs above stand even when the page cannot be made.
+    Stopwatch report_clock;
+    try {
+      WriteReport(LoadReportData(out_dir), out_dir / "report.html");
+    } catch (const std::exception& e) {
+      result.tracks.stats.warnings.push_back(Concat("report.html not written: ", e.what()));
+    }
+    result.metrics.timing["report"] = report_clock.Lap();
+    WriteMetricsJson(result.metrics, out_dir / "metrics.json");
+  }
   return result;
 }
 

@@ -35,6 +35,7 @@ struct PipelineOptions {
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.
   double missing_weight = 0.05;
   bool measure = true;  // metrics.json needs every camera's silhouette at every frame
+  bool report = true;   // OUT/report.html (report/report.h), from the files just written
   bool Check(std::string* error) const;
 };
 
@@ -64,7 +65,8 @@ struct RunResult {
   RunMetrics metrics;
 };
 
-// Writes OUT/tracks.npz, OUT/anim.pc2, OUT/metrics.json and OUT/run.json (what was run on).
+// Writes OUT/tracks.npz, OUT/anim.pc2, OUT/metrics.json, OUT/run.json (what was run on) and
+// OUT/report.html (with the capture's ground truth when it has one).
 RunResult RunPipeline(const std::filesystem::path& capture_dir, const std::filesystem::path& scan,
                       const std::filesystem::path& out_dir, const PipelineOptions& options,
                       const ProgressCallback& progress = {});

@@ -13,5 +13,6 @@ void BindDeform(pybind11::module_& m);
 void BindFlow(pybind11::module_& m);
 void BindTrack(pybind11::module_& m);
 void BindPipeline(pybind11::module_& m);
+void BindReport(pybind11::module_& m);
 
 }  // namespace meshcap::python

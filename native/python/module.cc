@@ -11,4 +11,5 @@ PYBIND11_MODULE(_core, m) {
   meshcap::python::BindFlow(m);
   meshcap::python::BindTrack(m);
   meshcap::python::BindPipeline(m);
+  meshcap::python::BindReport(m);
 }

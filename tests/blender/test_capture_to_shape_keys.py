@@ -2,6 +2,7 @@
 the evaluated mesh equals the CLI's anim.pc2 on the same input, re-baking keeps other keys, bad
 input is reported."""
 
+import json
 import os
 import subprocess
 import sys
@@ -72,6 +73,17 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
 
     assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
     assert "overlap" in settings.metrics_json
+
+    # Open Report writes the bake as a run folder and its report.html (the browser is not
+    # opened here): the panel's numbers, the sample's ground truth, pictures of the bake.
+    assert bpy.ops.meshcap.report(open_browser=False) == {"FINISHED"}
+    from meshcap.blender import report_ops
+    with open(os.path.join(report_ops.report_dir(bpy.context), "report.html")) as f:
+        page = f.read()
+    overlap = json.loads(settings.metrics_json)["summary"]["overlap"]
+    assert f"<td>{100 * overlap:.1f}%</td>" in page, page[:3000]
+    assert "vertex error p95" in page
+    assert page.count("data:image/jpeg;base64,") == 18
 
     # Saved and reopened, everything is still there.
     path = os.path.join(WORK, "saved.blend")

@@ -3,12 +3,13 @@ and meshcap.core / meshcap._core. Only this package imports bpy."""
 
 import bpy
 
-from . import operators, panels, pipeline_ops, properties, track_store
+from . import operators, panels, pipeline_ops, properties, report_ops, track_store
 
 _CLASSES = (
     *properties.CLASSES,
     *operators.CLASSES,
     *pipeline_ops.CLASSES,
+    *report_ops.CLASSES,
     *panels.CLASSES,
 )
 

@@ -97,6 +97,7 @@ class MESHCAP_PT_results(_MeshCapPanel, bpy.types.Panel):
         column.label(text=f"Volume change: {100 * summary['volume_change']:.1f}%")
         column.label(text=f"Triangle quality: {summary['triangle_quality']:.3f} "
                      f"(change {summary['triangle_quality_change']:.3f})")
+        layout.operator("meshcap.report", icon="URL")
 
 
 CLASSES = (MESHCAP_PT_capture, MESHCAP_PT_tracking, MESHCAP_PT_deform, MESHCAP_PT_results)

@@ -1,0 +1,215 @@
+// The report of the bundled sample (blend_samples/cesium_walk), as `meshcap run` wrote it into
+// build/report/cesium_walk (the ctest fixture report.sample_run, see tests/CMakeLists.txt).
+#include "report/report.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <sstream>
+
+#include "io/npy.h"
+#include "io/pc2.h"
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path BuildDir() {
+  const char* dir = std::getenv("MESHCAP_BUILD_DIR");
+  return dir ? fs::path(dir) : fs::current_path();
+}
+
+fs::path SampleOut() { return BuildDir() / "report" / "cesium_walk"; }
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+int Count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+std::string SummaryTableOf(const std::string& html) {
+  const size_t begin = html.find("<table class=\"summary\">");
+  const size_t end = html.find("</table>", begin);
+  if (begin == std::string::npos || end == std::string::npos) return "";
+  return html.substr(begin, end - begin);
+}
+
+class SampleReport : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(SampleOut() / "report.html"))
+      GTEST_FAIL() << SampleOut() << ": no report.html; the fixture report.sample_run writes it";
+  }
+};
+
+TEST_F(SampleReport, SummaryMatchesMetricsJsonAndTheGroundTruth) {
+  const ReportData data = LoadReportData(SampleOut());
+  const ReportSummary s = SummarizeReport(data);
+  std::ifstream in(SampleOut() / "metrics.json");
+  const nlohmann::json metrics = nlohmann::json::parse(in);
+  EXPECT_EQ(s.features, metrics["features"].get<int>());
+  EXPECT_EQ(s.selected, metrics["selected"].get<int>());
+  EXPECT_EQ(s.frames, 24);
+  EXPECT_DOUBLE_EQ(s.mean_confidence, metrics["mean_confidence"].get<double>());
+  const nlohmann::json& summary = metrics["summary"];
+  EXPECT_NEAR(s.overlap, summary["overlap"].get<double>(), 1e-12);
+  EXPECT_NEAR(s.volume_change, summary["volume_change"].get<double>(), 1e-12);
+  EXPECT_NEAR(s.triangle_quality, summary["triangle_quality"].get<double>(), 1e-12);
+  EXPECT_NEAR(s.triangle_quality_change, summary["triangle_quality_change"].get<double>(), 1e-12);
+  EXPECT_GT(s.features, 0);
+  EXPECT_GT(s.overlap, 0.5);
+
+  // The sample has ground truth: the pooled vertex error, recomputed here from the files.
+  ASSERT_TRUE(s.error_mean && s.error_p95) << data.ground_truth_note;
+  const NpyArray truth_npy =
+      ReadNpy(testing::SampleCapture() / "ground_truth" / "vertices.npy");
+  const std::vector<float> truth = truth_npy.ToFloat();
+  const size_t V = truth_npy.shape[1];
+  const Pc2 pc2 = ReadPc2(SampleOut() / "anim.pc2");
+  ASSERT_EQ(pc2.samples.size(), data.frames.size());
+  std::vector<double> errors;
+  double sum = 0;
+  for (size_t row = 0; row < data.frames.size(); ++row)
+    for (size_t v = 0; v < V; ++v) {
+      const float* t = truth.data() + (static_cast<size_t>(data.frames[row]) * V + v) * 3;
+      const double e = (pc2.samples[row].row(v).cast<double>() -
+                        Eigen::RowVector3d(t[0], t[1], t[2])).norm();
+      errors.push_back(e), sum += e;
+    }
+  EXPECT_NEAR(*s.error_mean, sum / errors.size(), 1e-9);
+  EXPECT_NEAR(*s.error_p95, Percentile(errors, 95), 1e-9);
+  EXPECT_GT(*s.error_p95, *s.error_mean);
+}
+
+TEST_F(SampleReport, PageShowsTheSummaryRowPlotsAndPictures) {
+  const std::string html = ReadText(SampleOut() / "report.html");
+  const ReportSummary s = SummarizeReport(LoadReportData(SampleOut()));
+  char cell[64];
+  std::snprintf(cell, sizeof(cell), "<td>%.1f%%</td>", 100 * s.overlap);
+  const std::string table = SummaryTableOf(html);
+  EXPECT_NE(table.find(cell), std::string::npos) << cell << "\n" << table;
+  EXPECT_NE(table.find("<td>" + std::to_string(s.features) + "</td>"), std::string::npos);
+  std::snprintf(cell, sizeof(cell), "<td>%.1f mm</td>", 1000 * *s.error_p95);
+  EXPECT_NE(table.find(cell), std::string::npos) << cell;
+  // Three plots (overlap, error, confidence) and, for 3 frames x 2 cameras, input + outline +
+  // tracks.
+  EXPECT_EQ(Count(html, "<img src=\"data:image/svg+xml;base64,"), 3);
+  EXPECT_EQ(Count(html, "<img src=\"data:image/jpeg;base64,"), 18);
+  // One overlap line per camera and the mean: the plot is the first image.
+  const size_t start = html.find("data:image/svg+xml;base64,") + 26;
+  const std::string b64 = html.substr(start, html.find('"', start) - start);
+  std::string svg;  // base64-decoded
+  {
+    static const std::string alphabet =
+        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    uint32_t buffer = 0;
+    int bits = 0;
+    for (char c : b64) {
+      if (c == '=') break;
+      buffer = (buffer << 6) | static_cast<uint32_t>(alphabet.find(c));
+      bits += 6;
+      if (bits >= 8) bits -= 8, svg += static_cast<char>((buffer >> bits) & 0xff);
+    }
+  }
+  EXPECT_EQ(Count(svg, "<polyline"), 8 + 1);
+  for (int c = 0; c < 8; ++c)
+    EXPECT_NE(svg.find(">cam0" + std::to_string(c) + "<"), std::string::npos) << c;
+}
+
+TEST_F(SampleReport, ReportCommandRegeneratesTheSamePage) {
+  const char* cli = std::getenv("MESHCAP_CLI");
+  ASSERT_NE(cli, nullptr);
+  const fs::path html = BuildDir() / "report" / "regenerated.html";
+  fs::remove(html);
+  const std::string command = std::string(cli) + " report " + SampleOut().string() + " -o " +
+                              html.string() + " > " + (BuildDir() / "report" / "report_cli.log").string();
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const std::string again = ReadText(html), first = ReadText(SampleOut() / "report.html");
+  EXPECT_FALSE(SummaryTableOf(again).empty());
+  EXPECT_EQ(SummaryTableOf(again), SummaryTableOf(first));
+  EXPECT_EQ(Count(again, "<img "), Count(first, "<img "));
+}
+
+TEST(LoadReportData, NamesTheMissingFile) {
+  const fs::path empty = testing::ScratchDir("report_empty");
+  const std::string message = testing::InvalidArgumentMessage([&] { LoadReportData(empty); });
+  EXPECT_NE(message.find((empty / "run.json").string()), std::string::npos) << message;
+}
+
+TEST_F(SampleReport, GroundTruthAskedForButMissingIsAnError) {
+  const fs::path nowhere = testing::ScratchDir("report_no_truth");
+  const std::string message =
+      testing::InvalidArgumentMessage([&] { LoadReportData(SampleOut(), nowhere); });
+  EXPECT_NE(message.find("vertices.npy"), std::string::npos) << message;
+}
+
+// Done-when of issue 9: the page opens in headless Chromium, every image decodes with a size,
+// and the screenshot (kept as build/report/report_screenshot.png) shows the plots.
+TEST_F(SampleReport, RendersInHeadlessChromiumWithEveryImageLoaded) {
+  const char* chromium = std::getenv("MESHCAP_CHROMIUM");
+  if (!chromium || !*chromium || std::string(chromium).find("NOTFOUND") != std::string::npos)
+    GTEST_SKIP() << "chromium not installed (scripts/setup.sh installs it)";
+  const fs::path dir = BuildDir() / "report";
+  const fs::path profile = testing::ScratchDir("report_chromium_profile");
+  const fs::path screenshot = dir / "report_screenshot.png", dom = dir / "report_dom.html";
+  fs::remove(screenshot), fs::remove(dom);
+  const std::string base =
+      std::string(chromium) +
+      " --headless --no-sandbox --disable-gpu --disable-background-networking"
+      " --disable-component-update --disable-sync --no-first-run --hide-scrollbars"
+      " --virtual-time-budget=5000 --user-data-dir=" + profile.string();
+  const std::string url = "file://" + fs::absolute(SampleOut() / "report.html").string();
+  const std::string log = " 2>>" + (dir / "chromium.log").string();
+  ASSERT_EQ(std::system((base + " --dump-dom " + url + " > " + dom.string() + log).c_str()), 0);
+  ASSERT_EQ(std::system((base + " --window-size=1280,4000 --screenshot=" + screenshot.string() +
+                         " " + url + log).c_str()), 0);
+
+  const std::string page = ReadText(dom);
+  std::smatch match;
+  ASSERT_TRUE(std::regex_search(page, match, std::regex("data-images=\"([^\"]*)\"")))
+      << "the page's load handler did not run";
+  std::vector<std::pair<int, int>> sizes;
+  const std::string list = match[1];
+  const std::regex size("(\\d+)x(\\d+)");
+  for (auto it = std::sregex_iterator(list.begin(), list.end(), size); it != std::sregex_iterator();
+       ++it)
+    sizes.emplace_back(std::stoi((*it)[1]), std::stoi((*it)[2]));
+  ASSERT_EQ(sizes.size(), 21u) << list;
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(sizes[i], std::make_pair(720, 300)) << i;  // plots
+  for (size_t i = 3; i < sizes.size(); ++i) EXPECT_EQ(sizes[i], std::make_pair(320, 320)) << i;
+
+  const cv::Mat shot = cv::imread(screenshot.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(shot.empty()) << screenshot;
+  EXPECT_EQ(shot.cols, 1280);
+  EXPECT_EQ(shot.rows, 4000);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(shot, mean, stddev);
+  EXPECT_GT(stddev[0], 20) << "blank screenshot";
+  // The plots are on screen: the overlap plot's first camera line (#1f77b4), the histogram's
+  // bars (#4c78a8) and the pictures' red model outline.
+  auto pixels_near = [&](int b, int g, int r) {
+    cv::Mat near;
+    cv::inRange(shot, cv::Scalar(b - 12, g - 12, r - 12), cv::Scalar(b + 12, g + 12, r + 12), near);
+    return cv::countNonZero(near);
+  };
+  EXPECT_GT(pixels_near(180, 119, 31), 300);
+  EXPECT_GT(pixels_near(168, 120, 76), 2000);
+  EXPECT_GT(pixels_near(0, 0, 255), 300);
+}
+
+}  // namespace
+}  // namespace meshcap
