@@ -20,14 +20,18 @@ struct ReportArgs {
 void Report(const ReportArgs& args) {
   const auto start = std::chrono::steady_clock::now();
   const ReportData data = LoadReportData(args.out, args.ground_truth);
+  const auto loaded = std::chrono::steady_clock::now();
   const std::filesystem::path html =
-      args.html.empty() ? std::filesystem::path(args.out) / "report.html" : args.html;
+      args.html.empty() ? std::filesystem::path(args.out) / "report.html"
+                        : std::filesystem::path(args.html);
   const size_t bytes = WriteReport(data, html, args.options);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto end = std::chrono::steady_clock::now();
+  const double seconds = std::chrono::duration<double>(end - start).count();
+  const double load = std::chrono::duration<double>(loaded - start).count();
   if (!data.ground_truth) std::cerr << "note: " << data.ground_truth_note << "\n";
   std::cout << "wrote " << html.string() << " (" << (bytes + 512) / 1024 << " KiB) in "
-            << std::fixed << std::setprecision(2) << seconds << " s\n";
+            << std::fixed << std::setprecision(2) << seconds << " s (reading and ground truth "
+            << load << " s, page " << seconds - load << " s)\n";
 }
 
 }  // namespace

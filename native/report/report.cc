@@ -188,27 +188,34 @@ std::string ErrorPlot(const EvalReport& eval) {
 }
 
 std::string ConfidencePlot(const ReportData& data, int bins) {
-  std::vector<double> values;
+  std::vector<double> exponents;
   for (float c : data.confidence)
-    if (c > 0 && std::isfinite(c)) values.push_back(c);
-  if (values.empty()) return "<p>No known track positions.</p>";
-  // Up to the 99th percentile: a few huge confidences (nearly intersecting rays) would squeeze
-  // every other bar into the first bin.
-  const double hi = std::max(Percentile(values, 99), 1e-6);
-  const Histogram histogram = MakeHistogram(values, bins, 0, hi);
+    if (c > 0 && std::isfinite(c)) exponents.push_back(std::log10(c));
+  if (exponents.empty()) return "<p>No known track positions.</p>";
+  // Confidences span decades (rays that nearly intersect give huge values): bins of equal
+  // width in log10, over whole decades.
+  const auto [lo, hi] = std::minmax_element(exponents.begin(), exponents.end());
+  const double first = std::floor(*lo), last = std::max(first + 1, std::ceil(*hi));
+  const Histogram histogram = MakeHistogram(exponents, bins, first, last);
   PlotOptions options;
   options.title = "Confidence of the known track positions";
-  options.x_label = "confidence [1/m] (= 1 / distance between the two viewing rays)";
+  options.x_label = "confidence [1/m] (1 / distance between the two viewing rays), log scale";
   options.y_label = "positions";
+  options.x_log10 = true;
+  options.x_lo = first, options.x_hi = last;
   options.layout.width = 720;
   options.layout.margin_right = 40;
+  const double mean = data.metrics.mean_confidence;
   std::string html = SvgImage(
-      HistogramSvg(histogram, options, data.metrics.mean_confidence,
-                   "mean " + Fixed(data.metrics.mean_confidence, 1)),
+      HistogramSvg(histogram, options, mean > 0 ? std::log10(mean) : NAN,
+                   "mean " + Fixed(mean, 1)),
       "confidence histogram", options.layout.width, options.layout.height);
-  html += "<p class=\"note\">" + std::to_string(values.size()) + " known positions; " +
-          std::to_string(histogram.outside) + " above " + Fixed(hi, 1) +
-          " 1/m (99th percentile) not drawn.</p>\n";
+  std::vector<double> values(exponents.size());
+  for (size_t i = 0; i < values.size(); ++i) values[i] = std::pow(10.0, exponents[i]);
+  html += "<p class=\"note\">" + std::to_string(values.size()) + " known positions; median " +
+          Fixed(Percentile(values, 50), 1) + " 1/m, 5th percentile " +
+          Fixed(Percentile(values, 5), 1) + " 1/m, 95th " + Fixed(Percentile(values, 95), 1) +
+          " 1/m.</p>\n";
   return html;
 }
 

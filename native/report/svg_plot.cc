@@ -24,6 +24,15 @@ int TickDecimals(double step) {
   return 8;
 }
 
+// 10^exponent for a log axis: whole numbers as such, others with 3 significant digits.
+std::string PowerOfTen(double exponent) {
+  const double value = std::pow(10.0, exponent);
+  if (value >= 1 && std::abs(value - std::round(value)) < 1e-6 * value) return Fixed(value, 0);
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.3g", value);
+  return buffer;
+}
+
 std::string Text(double x, double y, const std::string& text, const char* anchor,
                  int size = 12, const char* extra = "") {
   std::ostringstream out;
@@ -56,7 +65,8 @@ std::string Axes(const PlotFrame& frame, const PlotOptions& options) {
   for (double t : frame.y.Ticks())
     out << Text(l.Left() - 6, frame.Y(t) + 4, Fixed(t, y_decimals), "end", 11);
   for (double t : frame.x.Ticks())
-    out << Text(frame.X(t), l.Bottom() + 16, Fixed(t, x_decimals), "middle", 11);
+    out << Text(frame.X(t), l.Bottom() + 16,
+                options.x_log10 ? PowerOfTen(t) : Fixed(t, x_decimals), "middle", 11);
   if (!options.x_label.empty())
     out << Text((l.Left() + l.Right()) / 2, l.height - 8, options.x_label, "middle");
   if (!options.y_label.empty()) {

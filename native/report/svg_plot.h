@@ -44,6 +44,8 @@ struct PlotOptions {
   PlotLayout layout;
   // Axis limits; NaN = from the data (then rounded out to nice ticks).
   double x_lo = NAN, x_hi = NAN, y_lo = NAN, y_hi = NAN;
+  // x values are log10 of the quantity: ticks are labelled with 10^x ("10", "100", "1000").
+  bool x_log10 = false;
 };
 
 // Maps data coordinates to SVG pixels for the given axes and layout.

@@ -49,10 +49,12 @@ TEST(LinePlotSvg, KnownSeriesGivesItsPixelCoordinates) {
   EXPECT_NE(svg.find("points=\"64.00,254.00 297.00,142.00 530.00,30.00\""), std::string::npos)
       << svg;
   EXPECT_NE(svg.find("width=\"640\" height=\"300\""), std::string::npos);
-  // y ticks every 0.25, labelled with the decimals they need.
-  for (const char* label : {">0.00<", ">0.25<", ">0.50<", ">0.75<", ">1.00<"})
+  // y ticks every 0.2 inside the fixed limits, labelled with the one decimal they need.
+  EXPECT_DOUBLE_EQ(frame.y.step, 0.2);
+  for (const char* label : {">0.0<", ">0.2<", ">0.4<", ">0.6<", ">0.8<", ">1.0<"})
     EXPECT_NE(svg.find(label), std::string::npos) << label;
-  EXPECT_EQ(svg.find(">1.25<"), std::string::npos);
+  EXPECT_EQ(svg.find(">1.2<"), std::string::npos);
+  EXPECT_EQ(svg.find(">0.20<"), std::string::npos);
 }
 
 TEST(LinePlotSvg, UnknownValuesBreakTheLine) {
@@ -91,6 +93,23 @@ TEST(HistogramSvg, TallestBarFillsTheAxis) {
             std::string::npos);
   EXPECT_NE(svg.find("x1=\"297.00\""), std::string::npos);  // the marker at 0.5
   EXPECT_EQ(Count(svg, "<rect x=\""), 4 + 1);  // four bars and the frame
+}
+
+TEST(HistogramSvg, LogAxisIsLabelledWithPowersOfTen) {
+  // Confidences 20, 300, 300, 5000 as log10, in decades 1 .. 4.
+  const std::vector<double> exponents = {std::log10(20.0), std::log10(300.0), std::log10(300.0),
+                                         std::log10(5000.0)};
+  const Histogram h = MakeHistogram(exponents, 3, 1, 4);
+  EXPECT_EQ(h.counts, (std::vector<long long>{1, 2, 1}));
+  PlotOptions options;
+  options.x_log10 = true;
+  options.x_lo = 1, options.x_hi = 4;
+  const std::string svg = HistogramSvg(h, options);
+  for (const char* label : {">10<", ">100<", ">1000<", ">10000<"})
+    EXPECT_NE(svg.find(label), std::string::npos) << label;
+  // The exponents themselves are not shown (the y axis has decimals: 0.0 .. 2.0).
+  EXPECT_EQ(svg.find(">3<"), std::string::npos);
+  EXPECT_EQ(svg.find(">4<"), std::string::npos);
 }
 
 TEST(XmlEscape, EscapesMarkup) {
