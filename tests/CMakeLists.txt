@@ -19,7 +19,6 @@ find_program(CHROMIUM_EXECUTABLE chromium)
 if(NOT CHROMIUM_EXECUTABLE)
   message(WARNING "chromium not found: the report's render test will be skipped")
 endif()
-list(APPEND MESHCAP_TEST_ENV MESHCAP_CHROMIUM=${CHROMIUM_EXECUTABLE})
 set(MESHCAP_report_TEST_PROPERTIES FIXTURES_REQUIRED report_sample TIMEOUT 300)
 add_test(NAME report.sample_run
          COMMAND $<TARGET_FILE:meshcap_cli> run ${PROJECT_SOURCE_DIR}/blend_samples/cesium_walk
@@ -41,9 +40,17 @@ foreach(dir IN LISTS native_dirs)
   target_compile_definitions(meshcap_${module}_test PRIVATE
                              MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(meshcap_${module}_test PRIVATE meshcap GTest::gtest GTest::gtest_main)
+  if(module STREQUAL "report")  # paths as definitions: see the ENVIRONMENT note below
+    target_compile_definitions(meshcap_report_test PRIVATE
+                               MESHCAP_BUILD_DIR="${PROJECT_BINARY_DIR}"
+                               MESHCAP_CLI="$<TARGET_FILE:meshcap_cli>"
+                               MESHCAP_CHROMIUM="${CHROMIUM_EXECUTABLE}")
+  endif()
+  # Module properties first: gtest_discover_tests flattens the ENVIRONMENT list into separate
+  # words (only its first variable reaches the tests), which would shift any pair after it.
   gtest_discover_tests(meshcap_${module}_test TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}"
-                                  ${MESHCAP_${module}_TEST_PROPERTIES})
+                       PROPERTIES ${MESHCAP_${module}_TEST_PROPERTIES}
+                                  ENVIRONMENT "${MESHCAP_TEST_ENV}")
 endforeach()
 
 file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)

@@ -12,9 +12,11 @@ namespace meshcap::python {
 void BindReport(py::module_& m) {
   m.def(
       "write_report",
-      [](const std::filesystem::path& out, const std::filesystem::path& ground_truth,
-         const std::filesystem::path& html) {
-        const std::filesystem::path page = html.empty() ? out / "report.html" : html;
+      // Paths as strings: an empty pathlib.Path would arrive as "." (the working folder).
+      [](const std::filesystem::path& out, const std::string& ground_truth,
+         const std::string& html) {
+        const std::filesystem::path page =
+            html.empty() ? out / "report.html" : std::filesystem::path(html);
         ReportData data;
         size_t bytes = 0;
         {
@@ -26,8 +28,7 @@ void BindReport(py::module_& m) {
                         py::arg("ground_truth") = data.ground_truth.has_value(),
                         py::arg("note") = data.ground_truth_note);
       },
-      py::arg("out"), py::kw_only(), py::arg("ground_truth") = std::filesystem::path(),
-      py::arg("html") = std::filesystem::path(),
+      py::arg("out"), py::kw_only(), py::arg("ground_truth") = "", py::arg("html") = "",
       "meshcap report: writes OUT/report.html (or `html`) from OUT's tracks.npz, anim.pc2, "
       "metrics.json and run.json; ground_truth: a ground_truth/ folder (default: the "
       "capture's). Returns dict path, bytes, ground_truth (used or not), note");

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <iostream>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -21,10 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path BuildDir() {
-  const char* dir = std::getenv("MESHCAP_BUILD_DIR");
-  return dir ? fs::path(dir) : fs::current_path();
-}
+fs::path BuildDir() { return MESHCAP_BUILD_DIR; }
 
 fs::path SampleOut() { return BuildDir() / "report" / "cesium_walk"; }
 
@@ -131,11 +129,10 @@ TEST_F(SampleReport, PageShowsTheSummaryRowPlotsAndPictures) {
 }
 
 TEST_F(SampleReport, ReportCommandRegeneratesTheSamePage) {
-  const char* cli = std::getenv("MESHCAP_CLI");
-  ASSERT_NE(cli, nullptr);
+  const std::string cli = MESHCAP_CLI;
   const fs::path html = BuildDir() / "report" / "regenerated.html";
   fs::remove(html);
-  const std::string command = std::string(cli) + " report " + SampleOut().string() + " -o " +
+  const std::string command = cli + " report " + SampleOut().string() + " -o " +
                               html.string() + " > " + (BuildDir() / "report" / "report_cli.log").string();
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
   const std::string again = ReadText(html), first = ReadText(SampleOut() / "report.html");
@@ -160,15 +157,15 @@ TEST_F(SampleReport, GroundTruthAskedForButMissingIsAnError) {
 // Done-when of issue 9: the page opens in headless Chromium, every image decodes with a size,
 // and the screenshot (kept as build/report/report_screenshot.png) shows the plots.
 TEST_F(SampleReport, RendersInHeadlessChromiumWithEveryImageLoaded) {
-  const char* chromium = std::getenv("MESHCAP_CHROMIUM");
-  if (!chromium || !*chromium || std::string(chromium).find("NOTFOUND") != std::string::npos)
+  const std::string chromium = MESHCAP_CHROMIUM;
+  if (chromium.empty() || chromium.find("NOTFOUND") != std::string::npos)
     GTEST_SKIP() << "chromium not installed (scripts/setup.sh installs it)";
   const fs::path dir = BuildDir() / "report";
   const fs::path profile = testing::ScratchDir("report_chromium_profile");
   const fs::path screenshot = dir / "report_screenshot.png", dom = dir / "report_dom.html";
   fs::remove(screenshot), fs::remove(dom);
   const std::string base =
-      std::string(chromium) +
+      chromium +
       " --headless --no-sandbox --disable-gpu --disable-background-networking"
       " --disable-component-update --disable-sync --no-first-run --hide-scrollbars"
       " --virtual-time-budget=5000 --user-data-dir=" + profile.string();
@@ -208,7 +205,15 @@ TEST_F(SampleReport, RendersInHeadlessChromiumWithEveryImageLoaded) {
   };
   EXPECT_GT(pixels_near(180, 119, 31), 300);
   EXPECT_GT(pixels_near(168, 120, 76), 2000);
-  EXPECT_GT(pixels_near(0, 0, 255), 300);
+  // The reprojected model is tinted and outlined in red: clearly red pixels (red above both
+  // other channels by 60) exist only there; the sample's subject is white, blue and green.
+  std::vector<cv::Mat> bgr;
+  cv::split(shot, bgr);
+  cv::Mat red_over = bgr[2] - cv::max(bgr[0], bgr[1]);  // saturates at 0
+  const int reddish = cv::countNonZero(red_over > 60);
+  std::cout << "screenshot: " << pixels_near(180, 119, 31) << " overlap-line pixels, "
+            << pixels_near(168, 120, 76) << " histogram pixels, " << reddish << " red pixels\n";
+  EXPECT_GT(reddish, 5000);
 }
 
 }  // namespace
