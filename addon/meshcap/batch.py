@@ -3,6 +3,7 @@ a .blend and render a preview strip (input frame | animated scan, for a few fram
 
   blender -b --python-expr "import meshcap.batch; meshcap.batch.main()" -- \
       --capture CAPTURE --save OUT.blend [--scan SCAN] [--frames a:b] [--preview OUT.png]
+      [--mesh-cache [PC2]]
 
 (with the add-on installed and enabled; scripts/blender_batch.py also installs it from a zip).
 """
@@ -23,6 +24,9 @@ def parse_args(argv=None):
     parser.add_argument("--frames", help="capture frames a:b to process (default all)")
     parser.add_argument("--cache", help="tracking cache folder (default next to the .blend)")
     parser.add_argument("--flow", choices=("fast", "brox"), default="fast")
+    parser.add_argument("--mesh-cache", nargs="?", const="", default=None, metavar="PC2",
+                        help="bake to a PC2 file played by a Mesh Cache modifier instead of "
+                             "shape keys (default file: next to the .blend)")
     parser.add_argument("--preview", help="PNG strip: input frames above the animated scan")
     parser.add_argument("--preview-camera", default=None, help="camera of the preview")
     parser.add_argument("--preview-frames", type=int, default=4, help="frames in the strip")
@@ -54,6 +58,9 @@ def main(argv=None):
     settings.flow = args.flow
     if args.cache:
         settings.cache_dir = os.path.abspath(args.cache)
+    if args.mesh_cache is not None:
+        settings.bake_mode = "MESH_CACHE"
+        settings.pc2_path = os.path.abspath(args.mesh_cache) if args.mesh_cache else ""
     if args.frames:
         a, b = args.frames.split(":")
         settings.use_frame_range = True

@@ -1,6 +1,6 @@
 """Import, capture, track, align and bake in a real Blender: one MeshCap shape key per frame,
-the evaluated mesh equals the CLI's anim.pc2 on the same input, re-baking keeps other keys, bad
-input is reported."""
+the evaluated mesh equals the CLI's anim.pc2 on the same input, re-baking keeps other keys, the
+PC2 + Mesh Cache bake plays the same motion, bad input is reported."""
 
 import os
 import subprocess
@@ -14,7 +14,7 @@ import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 harness.install_addon()
-from meshcap.blender import pipeline_ops  # noqa: E402
+from meshcap.blender import mesh_cache, pipeline_ops  # noqa: E402
 
 FRAMES = (0, 8)
 WORK = tempfile.mkdtemp(prefix="meshcap_e2e_")
@@ -57,10 +57,7 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     keys = [k.name for k in scan.data.shape_keys.key_blocks]
     assert keys == ["Basis"] + [f"MeshCap {f:04d}" for f in range(*FRAMES)], keys
     assert len(expected) == FRAMES[1] - FRAMES[0]
-    worst = 0.0
-    for row, frame in enumerate(range(*FRAMES)):
-        bpy.context.scene.frame_set(frame + settings.frame_offset)
-        worst = max(worst, float(np.abs(harness.evaluated_world(scan) - expected[row]).max()))
+    worst, from_keys = _played(scan, expected)
     print(f"MeshCap test: largest difference to the CLI's anim.pc2 {worst:.2e} m")
     assert worst < 1e-5, worst
 
@@ -81,6 +78,46 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     assert settings.trajectories > 0 and settings.baked_frames == len(expected)
     assert settings.scan is not None and len(settings.scan.data.shape_keys.key_blocks) == len(keys)
     assert pipeline_ops.track_store.load()["positions"].shape[0] == len(expected)
+
+    # PC2 + Mesh Cache: the same motion at every frame, MeshCap's keys gone, the artist's key and
+    # modifier kept; the file lands next to the .blend.
+    scan = settings.scan
+    user = scan.modifiers.new("Artist Displace", "DISPLACE")
+    user.strength = 0.0
+    settings.bake_mode, settings.pc2_path = "MESH_CACHE", "//anim_meshcap.pc2"
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    assert [k.name for k in scan.data.shape_keys.key_blocks] == ["Basis", "Smile"]
+    assert [m.name for m in scan.modifiers] == [mesh_cache.MODIFIER, "Artist Displace"]
+    assert os.path.isfile(os.path.join(WORK, "anim_meshcap.pc2"))
+    worst, from_cache = _played(scan, expected)
+    print(f"MeshCap test: Mesh Cache bake vs anim.pc2 {worst:.2e} m, vs the shape keys "
+          f"{np.abs(from_cache - from_keys).max():.2e} m")
+    assert worst < 1e-5 and np.abs(from_cache - from_keys).max() < 1e-5, worst
+    assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
+    bpy.ops.wm.save_mainfile()
+    bpy.ops.wm.open_mainfile(filepath=path)
+    settings = bpy.context.scene.meshcap
+    worst, _ = _played(settings.scan, expected)
+    assert worst < 1e-5, worst
+
+    # And back: shape keys again, MeshCap's modifier removed, the artist's stays.
+    settings.bake_mode = "SHAPE_KEYS"
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    scan = settings.scan
+    assert [m.name for m in scan.modifiers] == ["Artist Displace"]
+    assert len(scan.data.shape_keys.key_blocks) == len(keys)
+    assert _played(scan, expected)[0] < 1e-5
+
+
+def _played(scan, expected):
+    """(largest difference to `expected` over the frames, the evaluated world frames)."""
+    offset = bpy.context.scene.meshcap.frame_offset
+    played = []
+    for frame in range(*FRAMES):
+        bpy.context.scene.frame_set(frame + offset)
+        played.append(harness.evaluated_world(scan))
+    played = np.stack(played)
+    return float(np.abs(played - expected).max()), played
 
 
 def test_bake_before_tracking_is_reported():

@@ -74,6 +74,9 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         layout.operator("meshcap.align_scan", icon="ORIENTATION_GLOBAL")
         layout.prop(settings, "t_dist")
         layout.prop(settings, "weight")
+        layout.prop(settings, "bake_mode")
+        if settings.bake_mode == "MESH_CACHE":
+            layout.prop(settings, "pc2_path")
         layout.operator("meshcap.bake", icon="SHAPEKEY_DATA")
         if settings.baked_frames:
             layout.label(text=f"{settings.baked_frames} frames, {settings.selected} constraints",

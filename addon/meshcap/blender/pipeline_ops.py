@@ -15,7 +15,7 @@ from mathutils import Matrix
 
 from ..core import jobs
 from ..core import tracks as track_core
-from . import shape_keys, track_store
+from . import mesh_cache, shape_keys, track_store
 
 
 def _native():
@@ -205,7 +205,8 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
 
 class MESHCAP_OT_bake(bpy.types.Operator):
     """Deform the scan through every tracked frame (Laplacian deformation, paper section 5)
-    and store one shape key per frame; re-baking replaces only MeshCap's keys"""
+    and store one shape key per frame (or a PC2 file and a Mesh Cache modifier); re-baking
+    replaces only MeshCap's keys or modifier"""
 
     bl_idname = "meshcap.bake"
     bl_label = "Bake"
@@ -232,7 +233,18 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         except (ValueError, RuntimeError) as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
-        shape_keys.bake_frames(obj, tracks["frames"], result["vertices"], settings.frame_offset)
+        try:
+            if settings.bake_mode == "MESH_CACHE":
+                path = mesh_cache.bake_frames(obj, tracks["frames"], result["vertices"],
+                                              settings.frame_offset, settings.pc2_path)
+                shape_keys.remove_meshcap_keys(obj)
+            else:
+                shape_keys.bake_frames(obj, tracks["frames"], result["vertices"],
+                                       settings.frame_offset)
+                mesh_cache.remove(obj)
+        except (ValueError, OSError) as error:
+            self.report({"ERROR"}, f"MeshCap: cannot bake '{obj.name}': {error}")
+            return {"CANCELLED"}
         stored = track_store.tracks_object()
         stored["meshcap_selected"] = [int(s) for s in result["selected"]]
         stored.data.attributes["selected"].data.foreach_set(
@@ -246,8 +258,15 @@ class MESHCAP_OT_bake(bpy.types.Operator):
 
 
 def baked_world_frames(obj, frames):
-    """The baked shape keys of `frames` in world coordinates, [F, V, 3]."""
+    """The baked shape keys (or Mesh Cache samples) of `frames` in world coordinates."""
     M = np.array(obj.matrix_world)
+    cached = mesh_cache.baked_local_frames(obj)
+    if cached is not None:
+        if len(cached) != len(frames):
+            raise ValueError(f"'{obj.name}': the Mesh Cache file has {len(cached)} frames, the "
+                             f"tracks {len(frames)} (bake again)")
+        return np.stack([shape_keys.bake.local_to_world(c, M) for c in cached]).astype(
+            np.float32)
     keys = obj.data.shape_keys.key_blocks
     count = len(obj.data.vertices)
     out = np.empty((len(frames), count, 3), dtype=np.float32)
@@ -274,7 +293,8 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
         folder = _capture(context, self)
         obj = scan_object(context)
         tracks = track_store.load()
-        if folder is None or tracks is None or obj.data.shape_keys is None:
+        baked = obj.data.shape_keys is not None or mesh_cache.meshcap_modifier(obj) is not None
+        if folder is None or tracks is None or not baked:
             self.report({"ERROR"}, "MeshCap: bake before evaluating")
             return {"CANCELLED"}
         V, F = scan_arrays(obj)

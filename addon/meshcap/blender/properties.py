@@ -70,6 +70,17 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     weight: FloatProperty(
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
+    bake_mode: EnumProperty(
+        name="Bake To", default="SHAPE_KEYS",
+        items=[("SHAPE_KEYS", "Shape Keys", "One shape key per frame, keyframed"),
+               ("MESH_CACHE", "PC2 + Mesh Cache",
+                "A PC2 file played by a Mesh Cache modifier: for very long sequences")],
+        description="Where Bake stores the motion (switching removes the other one's MeshCap "
+                    "data)")
+    pc2_path: StringProperty(
+        name="PC2 File", subtype="FILE_PATH",
+        description="Point cache of a Mesh Cache bake; // is relative to the .blend; empty = "
+                    "//<scan>_meshcap.pc2")
 
     # ---- results (kept in the .blend)
     trajectories: IntProperty(name="Trajectories")
