@@ -12,6 +12,7 @@
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "python/bindings.h"
+#include "python/progress.h"
 #include "silhouette/silhouette.h"
 #include "silhouette/visual_hull.h"
 #include "util/error.h"
@@ -60,9 +61,9 @@ struct PyExtractor {
 
 ProgressCallback WithGil(const py::object& progress) {
   if (progress.is_none()) return nullptr;
-  return [progress](const Progress& p) {
+  return [held = HoldUnderGil(progress)](const Progress& p) {
     py::gil_scoped_acquire acquire;
-    return progress(p.stage, p.fraction).cast<bool>();
+    return (*held)(p.stage, p.fraction).cast<bool>();
   };
 }
 

@@ -3,11 +3,23 @@
 
 #include <pybind11/pybind11.h>
 
+#include <memory>
 #include <optional>
 
 #include "util/progress.h"
 
 namespace meshcap::python {
+
+// The callable behind a shared_ptr whose last owner drops it under the GIL. The core copies
+// its ProgressCallback with the GIL released (ProgressReporter's constructor, worker threads);
+// a py::object captured by value would change a Python refcount there, without the GIL.
+inline std::shared_ptr<const pybind11::object> HoldUnderGil(const pybind11::object& object) {
+  return std::shared_ptr<const pybind11::object>(
+      new pybind11::object(object), [](const pybind11::object* held) {
+        pybind11::gil_scoped_acquire acquire;
+        delete held;
+      });
+}
 
 // progress(dict(stage, camera, frame, fraction)) -> None/True to go on, False to cancel. The
 // callback takes the GIL only for the call; a Python exception inside it cancels the run and is
@@ -15,10 +27,10 @@ namespace meshcap::python {
 inline ProgressCallback WrapProgress(const pybind11::object& progress,
                                      std::optional<pybind11::error_already_set>* error) {
   if (progress.is_none()) return {};
-  return [progress, error](const Progress& p) {
+  return [held = HoldUnderGil(progress), error](const Progress& p) {
     pybind11::gil_scoped_acquire acquire;
     try {
-      pybind11::object answer = progress(pybind11::dict(
+      pybind11::object answer = (*held)(pybind11::dict(
           pybind11::arg("stage") = p.stage, pybind11::arg("camera") = p.camera,
           pybind11::arg("frame") = p.frame, pybind11::arg("fraction") = p.fraction));
       return answer.is_none() || answer.cast<bool>();
