@@ -61,11 +61,9 @@ else()
 endif()
 
 # Blender's real UI under a virtual display: the panel draws, Track shows progress, Esc cancels;
-# the screenshot stays in build/ui/meshcap_panel.png as the test's artifact.
-# Opt-in (-DMESHCAP_UI_TESTS=ON): it crashed Blender once in six runs under full CI load
-# (segfault right after Import Capture, not reproduced alone or in pairs); until that is found
-# it stays out of the default run.
-option(MESHCAP_UI_TESTS "Run the Blender UI test under xvfb-run" OFF)
+# the screenshot stays in build/ui/meshcap_panel.png as the test's artifact, the step log (and,
+# should Blender die, every Python thread's stack) in the test output.
+option(MESHCAP_UI_TESTS "Run the Blender UI test under xvfb-run" ON)
 find_program(XVFB_RUN xvfb-run)
 if(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE AND XVFB_RUN)
   set(profile ${PROJECT_BINARY_DIR}/blender_profiles/ui)
@@ -77,4 +75,6 @@ if(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE AND XVFB_RUN)
                    --python ${CMAKE_CURRENT_SOURCE_DIR}/ui/ui_track_cancel.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(ui.track_cancel PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}" TIMEOUT 600)
+elseif(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE)
+  message(WARNING "xvfb-run not found (scripts/setup.sh installs it): the UI test will not run")
 endif()

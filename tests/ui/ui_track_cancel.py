@@ -3,9 +3,15 @@
 the background with a progress bar, Esc cancels it; a screenshot of the panel is saved.
 Exits 0 on success, 1 otherwise."""
 
+import faulthandler
 import os
+import shutil
 import sys
+import time
 import traceback
+
+# Blender's own crash report has no backtrace in this build: dump every Python thread's stack.
+faulthandler.enable(all_threads=True)
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "blender"))
 import harness  # noqa: E402
@@ -14,6 +20,12 @@ import bpy  # noqa: E402
 
 OUT = os.environ.get("MESHCAP_UI_OUT", os.path.join(harness.SOURCE_DIR, "build", "ui"))
 state = {"step": 0, "seen_progress": 0.0, "ticks": 0, "failed": None}
+START = time.monotonic()
+
+
+def log(text):
+    """Flushed at once: if Blender dies, the log shows how far the test got."""
+    print(f"MeshCap UI test {time.monotonic() - START:6.1f} s: {text}", flush=True)
 
 
 def view3d():
@@ -29,7 +41,7 @@ def step():
         return _step()
     except Exception:  # report and quit: a timer's exception would only be printed
         state["failed"] = traceback.format_exc()
-        print(state["failed"])
+        log(state["failed"])
         bpy.ops.wm.quit_blender()
         return None
 
@@ -41,6 +53,7 @@ def _step():
         window.event_simulate(type="ESC", value="PRESS")  # close the splash screen
         window.event_simulate(type="ESC", value="RELEASE")
         harness.install_addon()
+        log("add-on installed, splash closed")
         settings = bpy.context.scene.meshcap
         area.spaces.active.show_region_ui = True
         state["step"] = 0.5
@@ -57,13 +70,18 @@ def _step():
         settings = bpy.context.scene.meshcap
         settings.capture_dir = harness.SAMPLE
         bpy.ops.meshcap.import_capture(directory=harness.SAMPLE)
-        settings.cache_dir = os.path.join(OUT, "cache")
+        # A fresh cache every run: resuming an earlier run's could finish before Esc.
+        cache = os.path.join(OUT, "cache")
+        shutil.rmtree(cache, ignore_errors=True)
+        settings.cache_dir = cache
+        log("MeshCap tab clicked, capture imported")
         state["step"] = 1
         return 1.0
     settings = bpy.context.scene.meshcap
     if state["step"] == 1:
         with bpy.context.temp_override(window=window, area=area):
             bpy.ops.meshcap.track("INVOKE_DEFAULT")
+        log("Track invoked")
         state["step"] = 2
         return 0.5
     if state["step"] == 2:
@@ -72,6 +90,7 @@ def _step():
             os.makedirs(OUT, exist_ok=True)
             with bpy.context.temp_override(window=window, area=area):
                 bpy.ops.screen.screenshot(filepath=os.path.join(OUT, "meshcap_panel.png"))
+            log(f"screenshot at {settings.progress:.0f}%, pressing Esc")
             window.event_simulate(type="ESC", value="PRESS")
             window.event_simulate(type="ESC", value="RELEASE")
             state["step"] = 3
@@ -84,9 +103,8 @@ def _step():
                 raise RuntimeError("Esc did not cancel tracking")
             return 0.2
         assert "cancelled" in settings.status, settings.status
-        print(f"MeshCap UI test: progress seen {state['seen_progress']:.0f}%, status "
-              f"'{settings.status}'")
-        print("1 passed, 0 failed")
+        log(f"progress seen {state['seen_progress']:.0f}%, status '{settings.status}'")
+        print("1 passed, 0 failed", flush=True)
         bpy.ops.wm.quit_blender()
         return None
     return None
