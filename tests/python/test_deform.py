@@ -1,6 +1,7 @@
 """The deformation bindings without Blender: scan I/O, measures, selection, LaplacianDeformer."""
 import math
 import os
+import sys
 import time
 
 import numpy as np
@@ -70,6 +71,30 @@ def test_sequence_solve_reports_progress_and_cancels():
         deformer.solve_sequence(P, C, progress=lambda p: False)
     with pytest.raises(ValueError):
         deformer.solve(P[0][:2], C[0][:2])
+
+
+def test_progress_callable_is_released_after_the_call():
+    """The core copies its callback with the GIL released; the binding holds the callable
+    behind one owner that drops it under the GIL: no reference is leaked or lost."""
+    V, F = _cylinder()
+    _, targets = _core.select_constraints(V, np.ones(len(V)), V, t_dist=0.3)
+    deformer = _core.LaplacianDeformer(_core.DeformOptions())
+    deformer.precompute(V, F, list(targets))
+    P = np.repeat(V[targets][None], 3, axis=0)
+    C = np.ones((3, len(targets)))
+
+    def go_on(p):
+        return True
+
+    def stop(p):
+        return False
+
+    before = sys.getrefcount(go_on), sys.getrefcount(stop)
+    for _ in range(5):
+        deformer.solve_sequence(P, C, progress=go_on)
+        with pytest.raises(_core.CancelledError):
+            deformer.solve_sequence(P, C, progress=stop)
+    assert (sys.getrefcount(go_on), sys.getrefcount(stop)) == before
 
 
 def test_measures_and_mesh_io_round_trip(tmp_path):
