@@ -233,10 +233,12 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         except (ValueError, RuntimeError) as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
+        where = "as shape keys"
         try:
             if settings.bake_mode == "MESH_CACHE":
                 path = mesh_cache.bake_frames(obj, tracks["frames"], result["vertices"],
                                               settings.frame_offset, settings.pc2_path)
+                where = f"into {path}"
                 shape_keys.remove_meshcap_keys(obj)
             else:
                 shape_keys.bake_frames(obj, tracks["frames"], result["vertices"],
@@ -253,7 +255,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         settings.selected = len(result["tracks"])
         settings.baked_frames = len(tracks["frames"])
         self.report({"INFO"}, f"MeshCap: baked {len(tracks['frames'])} frames on '{obj.name}' "
-                    f"with {len(result['tracks'])} constraints")
+                    f"{where} with {len(result['tracks'])} constraints")
         return {"FINISHED"}
 
 
