@@ -78,3 +78,12 @@ def test_uneven_frames_are_refused():
         pc2.frame_mapping([0, 1, 3], 1)
     with pytest.raises(ValueError, match="no frames"):
         pc2.frame_mapping([], 1)
+
+
+def test_batch_mesh_cache_option():
+    from meshcap import batch
+
+    base = ["--capture", "c", "--save", "o.blend"]
+    assert batch.parse_args(base).mesh_cache is None  # shape keys
+    assert batch.parse_args(base + ["--mesh-cache"]).mesh_cache == ""  # next to the .blend
+    assert batch.parse_args(base + ["--mesh-cache", "a.pc2"]).mesh_cache == "a.pc2"
