@@ -98,4 +98,26 @@ def test_import_scan_keeps_world_coordinates():
     assert np.abs(co - vertices).max() < 1e-5
 
 
+def test_cameras_show_their_frames_as_background_in_step_with_the_timeline():
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    capture = core.open_capture(harness.SAMPLE)
+    scene = bpy.context.scene
+    for source in capture.cameras:
+        data = bpy.data.objects[source.name].data
+        assert data.show_background_images
+        assert len(data.background_images) == 1, len(data.background_images)
+        background = data.background_images[0]
+        assert bpy.path.abspath(background.image.filepath) == str(source.frames[0])
+        assert background.image.source == "SEQUENCE"
+        assert background.image_user.frame_duration == capture.frame_count
+    # Capture frame f shows at scene frame offset + f (the default offset is 1).
+    user = bpy.data.objects["cam05"].data.background_images[0].image_user
+    for capture_frame in (0, 7, capture.frame_count - 1):
+        scene.frame_set(scene.meshcap.frame_offset + capture_frame)
+        assert user.frame_current == capture_frame, (capture_frame, user.frame_current)
+    # A second import replaces the backgrounds instead of stacking them.
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    assert len(bpy.data.objects["cam05"].data.background_images) == 1
+
+
 harness.run(dict(globals()))

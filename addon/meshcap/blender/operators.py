@@ -52,6 +52,36 @@ def create_camera(scene, collection, camera):
     return obj, settings
 
 
+def attach_background(camera_object, source, frame_count, scene_start):
+    """The camera's frames (image sequence) or video as its background image, so the artist can
+    look through the camera at the capture; capture frame f shows at scene frame scene_start + f.
+    Returns the image, or None when the camera has no frames to show."""
+    data = camera_object.data
+    is_video = source.kind == _native().FrameSourceKind.VIDEO
+    path = str(source.video) if is_video else (str(source.frames[0]) if source.frames else "")
+    if not path:
+        return None
+    image = bpy.data.images.load(path, check_existing=True)
+    data.background_images.clear()  # MeshCap's own cameras: a re-import replaces them
+    background = data.background_images.new()
+    background.image = image
+    background.frame_method = "FIT"
+    background.alpha = 1.0
+    user = background.image_user
+    user.frame_duration = frame_count
+    user.use_auto_refresh = True
+    if is_video:
+        image.source = "MOVIE"
+        user.frame_start, user.frame_offset = scene_start, 0
+    else:
+        mapping = blender_camera.sequence_frame_offset(path, scene_start)
+        if mapping is not None and frame_count > 1:
+            image.source = "SEQUENCE"
+            user.frame_start, user.frame_offset = mapping["frame_start"], mapping["frame_offset"]
+    data.show_background_images = True
+    return image
+
+
 class MESHCAP_OT_import_capture(bpy.types.Operator):
     """Read a capture folder: one Blender camera per calibrated camera, scene fps, frame range
     and render resolution"""
@@ -84,8 +114,12 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
 
         collection = _camera_collection(scene)
         first = None
+        offset = scene.meshcap.frame_offset
+        sources = {source.name: source for source in capture.cameras}
         for camera in capture.calibration.cameras:
             obj, settings = create_camera(scene, collection, camera)
+            if camera.name in sources:
+                attach_background(obj, sources[camera.name], capture.frame_count, offset)
             if settings["focal_mismatch"] > 0.005:
                 self.report({"WARNING"}, f"MeshCap: camera '{camera.name}': fx and fy differ by "
                             f"{100 * settings['focal_mismatch']:.1f}%, Blender uses fx")
@@ -99,7 +133,6 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
         fps = capture.calibration.fps
         scene.render.fps = max(1, round(fps))
         scene.render.fps_base = scene.render.fps / fps
-        offset = scene.meshcap.frame_offset
         scene.frame_start = offset
         scene.frame_end = offset + capture.frame_count - 1
 

@@ -5,6 +5,8 @@ Blender: the camera object's local -Z looks forward, +Y is up; shift is measured
 sensor's fitted dimension, positive shift_x moves the frame right (the principal point left).
 """
 
+import os
+
 import numpy as np
 
 SENSOR_WIDTH_MM = 36.0
@@ -62,3 +64,16 @@ def project(K, R, t, points):
     p = (np.asarray(R) @ np.asarray(points, dtype=float).T).T + np.asarray(t).reshape(1, 3)
     uv = (np.asarray(K) @ (p / p[:, 2:3]).T).T
     return uv[:, :2]
+
+
+def sequence_frame_offset(first_file, scene_start):
+    """ImageUser settings that show capture frame f at scene frame scene_start + f, for an image
+    sequence whose first file is `first_file` (Blender numbers a sequence by the last run of digits
+    in the file name and shows number (scene frame - frame_start + 1 + frame_offset)). Returns
+    dict frame_start, frame_offset, or None when the name holds no number (no sequence)."""
+    import re
+
+    digits = re.findall(r"\d+", os.path.splitext(os.path.basename(first_file))[0])
+    if not digits:
+        return None
+    return {"frame_start": scene_start, "frame_offset": int(digits[-1]) - 1}
