@@ -65,7 +65,17 @@ class Plane {
     stride_ = width + 2;
     const size_t n = static_cast<size_t>(height + 2) * stride_;
     if (data_->size() < n) data_->resize(n);
-    Zero();
+    ZeroBorder();
+  }
+  // Every kernel writes the whole interior before reading it; only the border must be zero.
+  void ZeroBorder() {
+    float* d = data_->data();
+    std::fill_n(d, stride_, 0.0f);
+    std::fill_n(d + static_cast<size_t>(height_ + 1) * stride_, stride_, 0.0f);
+    for (int y = 1; y <= height_; ++y) {
+      d[static_cast<size_t>(y) * stride_] = 0.0f;
+      d[static_cast<size_t>(y) * stride_ + width_ + 1] = 0.0f;
+    }
   }
   void Zero() { std::fill_n(data_->data(), static_cast<size_t>(height_ + 2) * stride_, 0.0f); }
   float* row(int y) { return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1; }
@@ -103,19 +113,11 @@ inline void CubicWeights(float t, float* w) {
   w[3] = 0.5f * t3 - 0.5f * t2;
 }
 
-// 5-point central difference, (1, -8, 0, 8, -1) / 12.
-void Derivatives(const cv::Mat& image, cv::Mat* dx, cv::Mat* dy) {
-  static const cv::Mat kDiff =
-      (cv::Mat_<float>(1, 5) << 1.f / 12, -8.f / 12, 0.f, 8.f / 12, -1.f / 12);
-  static const cv::Mat kOne = (cv::Mat_<float>(1, 1) << 1.f);
-  if (dx) cv::sepFilter2D(image, *dx, CV_32F, kDiff, kOne, {-1, -1}, 0, cv::BORDER_REPLICATE);
-  if (dy) cv::sepFilter2D(image, *dy, CV_32F, kOne, kDiff, {-1, -1}, 0, cv::BORDER_REPLICATE);
-}
-
 // ---- Row kernels: contiguous float rows, no bounds checks (the planes have a zero border),
-// compiled for AVX2/FMA and baseline x86-64 (picked at load time).
+// compiled for x86-64-v3 (AVX2, FMA) and baseline x86-64, picked at load time by ISA level
+// ("arch=haswell" would be picked only on that exact CPU model).
 #if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
-#define MESHCAP_ROW_KERNEL __attribute__((target_clones("arch=haswell", "default")))
+#define MESHCAP_ROW_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define MESHCAP_ROW_KERNEL
 #endif
@@ -127,6 +129,86 @@ inline float InvSqrt(float x) {
   y = y * (1.5f - 0.5f * x * y * y);
   y = y * (1.5f - 0.5f * x * y * y);
   return y;
+}
+
+// 5-point central differences (1, -8, 0, 8, -1) / 12 along x of row c and along y from rows
+// m2, m1, (c), p1, p2; borders replicate. dx or dy may be null.
+MESHCAP_ROW_KERNEL void DiffRow(int w, const float* __restrict m2, const float* __restrict m1,
+                                const float* __restrict c, const float* __restrict p1,
+                                const float* __restrict p2, float* __restrict dx,
+                                float* __restrict dy) {
+  constexpr float k1 = 8.0f / 12, k2 = 1.0f / 12;
+  if (dy) {
+    for (int x = 0; x < w; ++x) dy[x] = k1 * (p1[x] - m1[x]) - k2 * (p2[x] - m2[x]);
+  }
+  if (!dx) return;
+  auto at = [&](int x) { return c[std::clamp(x, 0, w - 1)]; };
+  const int lo = std::min(2, w), hi = std::max(lo, w - 2);
+  for (int x = 0; x < lo; ++x) dx[x] = k1 * (at(x + 1) - at(x - 1)) - k2 * (at(x + 2) - at(x - 2));
+  for (int x = lo; x < hi; ++x) dx[x] = k1 * (c[x + 1] - c[x - 1]) - k2 * (c[x + 2] - c[x - 2]);
+  for (int x = hi; x < w; ++x) dx[x] = k1 * (at(x + 1) - at(x - 1)) - k2 * (at(x + 2) - at(x - 2));
+}
+
+// Derivatives of a CV_32F image into dx, dy (either may be null; allocated if needed).
+void Derivatives(const cv::Mat& image, cv::Mat* dx, cv::Mat* dy) {
+  const int w = image.cols, h = image.rows;
+  if (dx) dx->create(h, w, CV_32F);
+  if (dy) dy->create(h, w, CV_32F);
+  ForRows(h, w, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      auto row = [&](int r) { return image.ptr<float>(std::clamp(r, 0, h - 1)); };
+      DiffRow(w, row(y - 2), row(y - 1), row(y), row(y + 1), row(y + 2),
+              dx ? dx->ptr<float>(y) : nullptr, dy ? dy->ptr<float>(y) : nullptr);
+    }
+  });
+}
+
+constexpr int kMaxChannels = 3;
+
+// One row of the bicubic warp of the planes (c channels, row step `step` floats) to
+// (x + u, y + v), clamped to the image; weight = inv_c inside the image, 0 outside.
+MESHCAP_ROW_KERNEL void WarpRow(int w, int h, int y, int c, float inv_c, const float* __restrict u,
+                                const float* __restrict v, const float* const* planes, size_t step,
+                                float* __restrict weight, float* const* out) {
+  const float max_x = float(w - 1), max_y = float(h - 1);
+  const int top_x = std::max(w - 2, 0), top_y = std::max(h - 2, 0);
+  for (int x = 0; x < w; ++x) {
+    const float px = x + u[x], py = y + v[x];
+    weight[x] = px >= 0 && px <= max_x && py >= 0 && py <= max_y ? inv_c : 0.0f;
+    const float cx = std::clamp(px, 0.0f, max_x), cy = std::clamp(py, 0.0f, max_y);
+    const int ix = std::min(int(cx), top_x), iy = std::min(int(cy), top_y);
+    float wx[4], wy[4];
+    CubicWeights(cx - ix, wx);
+    CubicWeights(cy - iy, wy);
+    if (ix >= 1 && iy >= 1 && ix + 2 < w && iy + 2 < h) {
+      // All 16 taps inside: no clamping.
+      const size_t offset = (iy - 1) * step + (ix - 1);
+      for (int ch = 0; ch < c; ++ch) {
+        const float* p = planes[ch] + offset;
+        float sum = 0.0f;
+        for (int r = 0; r < 4; ++r, p += step) {
+          sum += wy[r] * (wx[0] * p[0] + wx[1] * p[1] + wx[2] * p[2] + wx[3] * p[3]);
+        }
+        out[ch][x] = sum;
+      }
+      continue;
+    }
+    int cols[4];
+    size_t rows[4];
+    for (int k = 0; k < 4; ++k) {
+      cols[k] = std::clamp(ix + k - 1, 0, w - 1);
+      rows[k] = std::clamp(iy + k - 1, 0, h - 1) * step;
+    }
+    for (int ch = 0; ch < c; ++ch) {
+      float sum = 0.0f;
+      for (int r = 0; r < 4; ++r) {
+        const float* p = planes[ch] + rows[r];
+        sum += wy[r] * (wx[0] * p[cols[0]] + wx[1] * p[cols[1]] + wx[2] * p[cols[2]] +
+                        wx[3] * p[cols[3]]);
+      }
+      out[ch][x] = sum;
+    }
+  }
 }
 
 // Robust data weights Psi'(s^2) = 1/sqrt(s^2 + eps^2) of the grey-value (J) and gradient (G)
@@ -276,10 +358,12 @@ class BroxSolver {
   }
 
   // Runs all warps at one level, updating u, v (planes of the level's size).
-  void SolveLevel(const Level& level, Plane& u, Plane& v) {
+  void SolveLevel(const Level& level, Plane& u, Plane& v, int sor_sweeps) {
     const int w = level.width(), h = level.height();
     for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) p->Reset(w, h);
-    for (Plane& p : j_) p.Reset(w, h);
+    if (!DirectData()) {
+      for (Plane& p : j_) p.Reset(w, h);
+    }
     for (int outer = 0; outer < o_.outer_iterations; ++outer) {
       BuildTensors(level, u, v);
       du_.Zero();
@@ -287,7 +371,7 @@ class BroxSolver {
       for (int inner = 0; inner < o_.inner_iterations; ++inner) {
         Linearise(level, u, v);
         Coefficients(u, v);
-        for (int sweep = 0; sweep < o_.sor_iterations; ++sweep) {
+        for (int sweep = 0; sweep < sor_sweeps; ++sweep) {
           for (int colour = 0; colour < 2; ++colour) Sor(colour);
         }
       }
@@ -328,36 +412,14 @@ class BroxSolver {
     weight_ = ws_.Image(kScratch + 4 * role, h, w);
     const float inv_c = 1.0f / c;
     // Bicubic warp of b to x + u(x); weight_ = 1/C where x + u(x) is inside the image, else 0.
+    const float* planes[kMaxChannels];
+    for (int ch = 0; ch < c; ++ch) planes[ch] = level.b[ch].ptr<float>(0);
+    const size_t step = level.b[0].step1();
     ForRows(h, w, [&](int y0, int y1) {
+      float* out[kMaxChannels];
       for (int y = y0; y < y1; ++y) {
-        const float* pu = u.row(y);
-        const float* pv = v.row(y);
-        float* pweight = weight_.ptr<float>(y);
-        for (int x = 0; x < w; ++x) {
-          const float px = x + pu[x], py = y + pv[x];
-          pweight[x] = px >= 0 && px <= w - 1 && py >= 0 && py <= h - 1 ? inv_c : 0.0f;
-          const float cx = std::clamp(px, 0.0f, float(w - 1));
-          const float cy = std::clamp(py, 0.0f, float(h - 1));
-          const int ix = std::min(int(cx), std::max(w - 2, 0));
-          const int iy = std::min(int(cy), std::max(h - 2, 0));
-          float wxk[4], wyk[4];
-          CubicWeights(cx - ix, wxk);
-          CubicWeights(cy - iy, wyk);
-          int cols[4], rows[4];
-          for (int k = 0; k < 4; ++k) {
-            cols[k] = std::clamp(ix + k - 1, 0, w - 1);
-            rows[k] = std::clamp(iy + k - 1, 0, h - 1);
-          }
-          for (int ch = 0; ch < c; ++ch) {
-            float sum = 0.0f;
-            for (int r = 0; r < 4; ++r) {
-              const float* src = level.b[ch].ptr<float>(rows[r]);
-              sum += wyk[r] * (wxk[0] * src[cols[0]] + wxk[1] * src[cols[1]] +
-                               wxk[2] * src[cols[2]] + wxk[3] * src[cols[3]]);
-            }
-            wb_[ch].ptr<float>(y)[x] = sum;
-          }
-        }
+        for (int ch = 0; ch < c; ++ch) out[ch] = wb_[ch].ptr<float>(y);
+        WarpRow(w, h, y, c, inv_c, u.row(y), v.row(y), planes, step, weight_.ptr<float>(y), out);
       }
     });
     for (int ch = 0; ch < c; ++ch) {
@@ -371,21 +433,41 @@ class BroxSolver {
     }
     const bool normalise = o_.zeta > 0;
     const float k = normalise ? 1.0f : 0.0f, z = normalise ? float(o_.zeta * o_.zeta) : 1.0f;
+    const float eps2 = float(o_.epsilon * o_.epsilon), gamma = float(o_.gamma);
     ForRows(h, w, [&](int y0, int y1) {
+      // DirectData(): the tensors of a row go to scratch rows, straight into DataRow.
+      thread_local std::vector<float> scratch;
+      float* t[14];
+      if (DirectData()) {
+        if (scratch.size() < 14 * static_cast<size_t>(w)) scratch.resize(14 * w);
+        for (int i = 0; i < 14; ++i) t[i] = scratch.data() + static_cast<size_t>(i) * w;
+        std::fill_n(t[12], 2 * w, 0.0f);
+      }
       for (int y = y0; y < y1; ++y) {
+        if (!DirectData()) {
+          for (int i = 0; i < 12; ++i) t[i] = j_[i].row(y);
+        }
         for (int ch = 0; ch < c; ++ch) {
           auto kernel = ch == 0 ? TensorRow<false> : TensorRow<true>;
           kernel(w, k, z, weight_.ptr<float>(y), level.a[ch].ptr<float>(y),
                  level.ax[ch].ptr<float>(y), level.ay[ch].ptr<float>(y), wb_[ch].ptr<float>(y),
                  wbx_[ch].ptr<float>(y), wby_[ch].ptr<float>(y), ix_[ch].ptr<float>(y),
                  iy_[ch].ptr<float>(y), ixx_[ch].ptr<float>(y), ixy_[ch].ptr<float>(y),
-                 iyy_[ch].ptr<float>(y), j_[0].row(y), j_[1].row(y), j_[2].row(y), j_[3].row(y),
-                 j_[4].row(y), j_[5].row(y), j_[6].row(y), j_[7].row(y), j_[8].row(y), j_[9].row(y),
-                 j_[10].row(y), j_[11].row(y));
+                 iyy_[ch].ptr<float>(y), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8],
+                 t[9], t[10], t[11]);
+        }
+        if (DirectData()) {
+          // t[12], t[13]: the zero increment.
+          DataRow(w, eps2, gamma, t, t[12], t[13], inv1_.row(y), a12_.row(y), inv2_.row(y),
+                  r1_.row(y), r2_.row(y));
         }
       }
     });
   }
+
+  // One linearisation per warp on one channel: the data weights at the zero increment are
+  // computed with the tensors (BuildTensors), which then need not be stored.
+  bool DirectData() const { return o_.inner_iterations == 1 && channels_ == 1; }
 
   // Robust data weights at the current increment -> a11 (in inv1_), a12, a22 (in inv2_),
   // b1 (in r1_), b2 (in r2_); flow-driven smoothness weights -> wx_ (edge x, x+1), wy_ (y, y+1).
@@ -395,10 +477,12 @@ class BroxSolver {
     const float gamma = float(o_.gamma);
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
-        const float* j[12];
-        for (int k = 0; k < 12; ++k) j[k] = j_[k].row(y);
-        DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y), inv2_.row(y),
-                r1_.row(y), r2_.row(y));
+        if (!DirectData()) {
+          const float* j[12];
+          for (int k = 0; k < 12; ++k) j[k] = j_[k].row(y);
+          DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y),
+                  inv2_.row(y), r1_.row(y), r2_.row(y));
+        }
         const int next = y == h - 1 ? y : y + 1;
         SmoothnessRow(w, eps2, y == h - 1, u.row(y), du_.row(y), v.row(y), dv_.row(y), u.row(next),
                       du_.row(next), v.row(next), dv_.row(next), level.edge.ptr<float>(y),
@@ -466,17 +550,23 @@ void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa
     Derivatives(level.a[ch], &level.ax[ch], &level.ay[ch]);
   }
   level.edge = LevelImage(ws, index, 4, 0, size);
-  for (int y = 0; y < level.height(); ++y) {
-    float* e = level.edge.ptr<float>(y);
-    for (int x = 0; x < level.width(); ++x) {
-      float g2 = 0;
-      for (int ch = 0; ch < c; ++ch) {
-        const float gx = level.ax[ch].ptr<float>(y)[x], gy = level.ay[ch].ptr<float>(y)[x];
-        g2 += gx * gx + gy * gy;
+  const float scale = float(-kappa / std::sqrt(double(c)));
+  ForRows(level.height(), level.width(), [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      float* e = level.edge.ptr<float>(y);
+      for (int x = 0; x < level.width(); ++x) {
+        float g2 = 0;
+        for (int ch = 0; ch < c; ++ch) {
+          const float gx = level.ax[ch].ptr<float>(y)[x], gy = level.ay[ch].ptr<float>(y)[x];
+          g2 += gx * gx + gy * gy;
+        }
+        e[x] = scale * std::sqrt(g2);
       }
-      e[x] = float(alpha * std::exp(-kappa * std::sqrt(g2 / c)));
+      cv::Mat row(1, level.width(), CV_32F, e);
+      cv::exp(row, row);  // vectorised, unlike std::exp in the loop
+      row *= alpha;
     }
-  }
+  });
 }
 
 void Resample(const cv::Mat& flow_component, Plane& out, double scale) {
@@ -488,7 +578,7 @@ void Resample(const cv::Mat& flow_component, Plane& out, double scale) {
 }  // namespace
 
 cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
-                 const cv::Mat& init, double coarsest_scale) {
+                 const cv::Mat& init, double coarsest_scale, int coarse_sor_iterations) {
   const int width = a.cols, height = a.rows;
   // Level sizes from the full resolution, so rounding does not drift.
   std::vector<cv::Size> sizes = {a.size()};
@@ -508,16 +598,21 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     planes.resize(c);
     for (int ch = 0; ch < c; ++ch) planes[ch] = LevelImage(ws, 0, role, ch, a.size());
     const cv::Mat& image = role == 0 ? a : b;
-    for (int ch = 0; ch < c; ++ch) {
-      if (image.depth() == CV_32F) {
-        cv::extractChannel(image, planes[ch], ch);
-      } else {
-        cv::Mat bytes;
-        cv::extractChannel(image, bytes, ch);
-        bytes.convertTo(planes[ch], CV_32F);
-      }
-      Smooth(planes[ch], options.sigma, planes[ch]);
+    thread_local std::vector<cv::Mat> split;
+    if (c == 1) {
+      split.assign(1, image);
+    } else {
+      cv::split(image, split);
     }
+    for (int ch = 0; ch < c; ++ch) {
+      if (options.sigma > 0 && image.depth() == CV_32F) {
+        Smooth(split[ch], options.sigma, planes[ch]);
+      } else {
+        split[ch].convertTo(planes[ch], CV_32F);
+        Smooth(planes[ch], options.sigma, planes[ch]);
+      }
+    }
+    if (c == 1) split.clear();
   }
   // Anti-aliasing before each reduction (continuous scale-space step for factor eta).
   const double sigma_down = 0.6 * std::sqrt(1.0 / (options.eta * options.eta) - 1.0);
@@ -554,20 +649,51 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
         cv::extractChannel(init, parts[1], 1);
         Resample(parts[0], u, double(sizes[l].width) / width);
         Resample(parts[1], v, double(sizes[l].height) / height);
+      } else {
+        u.Zero();
+        v.Zero();
       }
     } else {
       Resample(u_prev, u, double(sizes[l].width) / sizes[l + 1].width);
       Resample(v_prev, v, double(sizes[l].height) / sizes[l + 1].height);
     }
-    solver.SolveLevel(level, u, v);
+    const bool coarse = l > 0 && coarse_sor_iterations > 0;
+    solver.SolveLevel(level, u, v, coarse ? coarse_sor_iterations : options.sor_iterations);
+    if (l == 0) break;  // u, v hold the result
     u_prev = ws.Image(kFlowPrev, sizes[l].height, sizes[l].width);
     v_prev = ws.Image(kFlowPrev + 1, sizes[l].height, sizes[l].width);
     u.mat().copyTo(u_prev);
     v.mat().copyTo(v_prev);
   }
-  cv::Mat flow;
-  cv::merge(std::vector<cv::Mat>{u_prev, v_prev}, flow);
+  cv::Mat flow = PooledFlow(a.size());
+  ForRows(height, width, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      const float* pu = u.row(y);
+      const float* pv = v.row(y);
+      float* out = flow.ptr<float>(y);
+      for (int x = 0; x < width; ++x) {
+        out[2 * x] = pu[x];
+        out[2 * x + 1] = pv[x];
+      }
+    }
+  });
   return flow;
+}
+
+cv::Mat PooledFlow(cv::Size size) {
+  thread_local cv::Mat pool[4];
+  // Free: only the pool refers to it (the reference count is 1).
+  auto is_free = [](const cv::Mat& m) { return m.empty() || (m.u && m.u->refcount == 1); };
+  for (cv::Mat& m : pool) {
+    if (!m.empty() && m.size() == size && is_free(m)) return m;
+  }
+  for (cv::Mat& m : pool) {
+    if (is_free(m)) {
+      m.create(size, CV_32FC2);
+      return m;
+    }
+  }
+  return cv::Mat(size, CV_32FC2);
 }
 
 }  // namespace meshcap::flow_internal

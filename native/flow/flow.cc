@@ -53,18 +53,15 @@ cv::Mat ToFloat(const cv::Mat& image, const char* name) {
                image.depth(), ")");
 }
 
-cv::Mat ToGrey8(const cv::Mat& image) {
-  cv::Mat grey = image;
-  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  if (grey.depth() != CV_8U) {
-    cv::Mat out;
-    grey.convertTo(out, CV_8U);
-    return out;
-  }
-  return grey;
+// Grey of `image` at its own depth: a header on it for one channel, else into *scratch.
+cv::Mat Grey(const cv::Mat& image, cv::Mat* scratch) {
+  if (image.channels() == 1) return image;
+  cv::cvtColor(image, *scratch, cv::COLOR_BGR2GRAY);
+  return *scratch;
 }
 
-cv::Mat DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o) {
+// DIS flow of the 8-bit grey images into *flow.
+void DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o, cv::Mat* flow) {
   // One DIS per thread and preset, so its buffers are reused from one frame pair to the next.
   thread_local cv::Ptr<cv::DISOpticalFlow> cached[3];
   if (!cached[o.dis_preset]) cached[o.dis_preset] = cv::DISOpticalFlow::create(o.dis_preset);
@@ -82,9 +79,44 @@ cv::Mat DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o) {
   dis->setVariationalRefinementAlpha(float(o.dis_refinement_alpha));
   dis->setVariationalRefinementDelta(float(o.dis_refinement_delta));
   dis->setVariationalRefinementGamma(float(o.dis_refinement_gamma));
-  cv::Mat flow;
-  dis->calc(ToGrey8(a), ToGrey8(b), flow);
-  return flow;
+  // DIS starts from a flow of the right size and type that it is given: give it none.
+  flow->release();
+  dis->calc(a, b, *flow);
+}
+
+// kFast: DIS on 8-bit grey, then the kBrox refinement (grey or colour).
+cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options) {
+  // Per-thread scratch: every fresh page costs a fault, a visible share of a 15 ms flow.
+  thread_local cv::Mat grey_a, grey_b, bytes_a, bytes_b;
+  cv::Mat initial;
+  const cv::Mat ga = Grey(a, &grey_a), gb = Grey(b, &grey_b);
+  cv::Mat ba = ga, bb = gb;
+  if (ga.depth() != CV_8U) {
+    ga.convertTo(bytes_a, CV_8U);
+    gb.convertTo(bytes_b, CV_8U);
+    ba = bytes_a;
+    bb = bytes_b;
+  }
+  DisFlow(ba, bb, options, &initial);
+  if (options.fast_brox_warps == 0) {
+    cv::Mat out = flow_internal::PooledFlow(a.size());
+    initial.copyTo(out);
+    return out;
+  }
+  FlowOptions refine = options;
+  refine.outer_iterations = options.fast_brox_warps;
+  refine.inner_iterations = 1;
+  refine.sor_iterations = options.fast_brox_sor_iterations;
+  refine.median_size = 0;
+  refine.alpha = options.fast_brox_alpha;
+  refine.eta = options.fast_brox_eta;
+  refine.omega = options.fast_brox_omega;
+  if (options.fast_brox_colour) {
+    return flow_internal::BroxFlow(a, b, refine, initial, options.fast_brox_coarsest,
+                                   options.fast_brox_coarse_sor_iterations);
+  }
+  return flow_internal::BroxFlow(ga, gb, refine, initial, options.fast_brox_coarsest,
+                                 options.fast_brox_coarse_sor_iterations);
 }
 
 }  // namespace
@@ -111,7 +143,11 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
       {"edge_kappa", &o->edge_kappa},
       {"dis_refinement_alpha", &o->dis_refinement_alpha},
       {"dis_refinement_delta", &o->dis_refinement_delta},
-      {"dis_refinement_gamma", &o->dis_refinement_gamma}};
+      {"dis_refinement_gamma", &o->dis_refinement_gamma},
+      {"fast_brox_coarsest", &o->fast_brox_coarsest},
+      {"fast_brox_alpha", &o->fast_brox_alpha},
+      {"fast_brox_eta", &o->fast_brox_eta},
+      {"fast_brox_omega", &o->fast_brox_omega}};
   const std::pair<const char*, int*> ints[] = {
       {"min_size", &o->min_size},
       {"outer_iterations", &o->outer_iterations},
@@ -125,7 +161,8 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
       {"dis_gradient_iterations", &o->dis_gradient_iterations},
       {"dis_refinement_iterations", &o->dis_refinement_iterations},
       {"fast_brox_warps", &o->fast_brox_warps},
-      {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations}};
+      {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations},
+      {"fast_brox_coarse_sor_iterations", &o->fast_brox_coarse_sor_iterations}};
   if (name == "fast_brox_colour") {
     if (value != 0 && value != 1) ThrowInvalid("FlowOptions.fast_brox_colour must be 0 or 1");
     o->fast_brox_colour = value != 0;
@@ -160,7 +197,11 @@ bool FlowOptions::Check(std::string* error) const {
                                      {edge_kappa, "edge_kappa"},
                                      {dis_refinement_alpha, "dis_refinement_alpha"},
                                      {dis_refinement_delta, "dis_refinement_delta"},
-                                     {dis_refinement_gamma, "dis_refinement_gamma"}}) {
+                                     {dis_refinement_gamma, "dis_refinement_gamma"},
+                                     {fast_brox_coarsest, "fast_brox_coarsest"},
+                                     {fast_brox_alpha, "fast_brox_alpha"},
+                                     {fast_brox_eta, "fast_brox_eta"},
+                                     {fast_brox_omega, "fast_brox_omega"}}) {
     if (!Finite(value)) return Fail(error, Concat("FlowOptions.", field, " is not finite"));
   }
   if (backend != FlowBackend::kBrox && backend != FlowBackend::kFast) {
@@ -207,9 +248,26 @@ bool FlowOptions::Check(std::string* error) const {
   if (dis_patch_size > 0 && dis_patch_stride > dis_patch_size) {
     return Fail(error, "FlowOptions.dis_patch_stride must not exceed dis_patch_size");
   }
-  if (fast_brox_warps < 0 || fast_brox_sor_iterations < 1) {
+  if (fast_brox_warps < 0 || fast_brox_sor_iterations < 1 || fast_brox_coarse_sor_iterations < 1) {
     return Fail(error,
-                "FlowOptions.fast_brox_warps must be >= 0 and fast_brox_sor_iterations >= 1");
+                "FlowOptions.fast_brox_warps must be >= 0, fast_brox_sor_iterations and "
+                "fast_brox_coarse_sor_iterations >= 1");
+  }
+  if (!(fast_brox_coarsest > 0 && fast_brox_coarsest <= 1)) {
+    return Fail(error, Concat("FlowOptions.fast_brox_coarsest must be in (0, 1] (got ",
+                              fast_brox_coarsest, ")"));
+  }
+  if (fast_brox_alpha <= 0) {
+    return Fail(error,
+                Concat("FlowOptions.fast_brox_alpha must be > 0 (got ", fast_brox_alpha, ")"));
+  }
+  if (!(fast_brox_eta > 0.5 && fast_brox_eta < 1)) {
+    return Fail(error,
+                Concat("FlowOptions.fast_brox_eta must be in (0.5, 1) (got ", fast_brox_eta, ")"));
+  }
+  if (!(fast_brox_omega > 0 && fast_brox_omega < 2)) {
+    return Fail(
+        error, Concat("FlowOptions.fast_brox_omega must be in (0, 2) (got ", fast_brox_omega, ")"));
   }
   if (dis_refinement_iterations < 0) {
     return Fail(error, "FlowOptions.dis_refinement_iterations must be >= 0");
@@ -233,27 +291,12 @@ cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& optio
   if (a.cols < 2 || a.rows < 2) ThrowInvalid("ComputeFlow: images must be at least 2x2 pixels");
   CheckImage(a, "a");
   CheckImage(b, "b");
-  const cv::Mat& fa = a;
-  const cv::Mat& fb = b;
   // DIS needs a few patches per side; tiny images go to the Brox solver instead.
   constexpr int kMinDisSide = 16;
   if (options.backend == FlowBackend::kFast && std::min(a.cols, a.rows) >= kMinDisSide) {
-    const cv::Mat initial = DisFlow(a, b, options);
-    if (options.fast_brox_warps == 0) return initial;
-    FlowOptions refine = options;
-    refine.outer_iterations = options.fast_brox_warps;
-    refine.inner_iterations = 1;
-    refine.sor_iterations = options.fast_brox_sor_iterations;
-    refine.median_size = 0;
-    if (options.fast_brox_colour || fa.channels() == 1) {
-      return flow_internal::BroxFlow(fa, fb, refine, initial, 1.0);
-    }
-    cv::Mat ga, gb;
-    cv::cvtColor(fa, ga, cv::COLOR_BGR2GRAY);
-    cv::cvtColor(fb, gb, cv::COLOR_BGR2GRAY);
-    return flow_internal::BroxFlow(ga, gb, refine, initial, 1.0);
+    return FastFlow(a, b, options);
   }
-  return flow_internal::BroxFlow(fa, fb, options);
+  return flow_internal::BroxFlow(a, b, options);
 }
 
 bool FlowValidityOptions::Check(std::string* error) const {

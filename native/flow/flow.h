@@ -13,9 +13,9 @@
 //          term. Runs on all OpenCV worker threads (cv::parallel_for_). Its buffers are kept
 //          per calling thread between calls (about 70 floats per pixel of the largest image seen
 //          for colour), so that a sequence of frame pairs does not re-allocate them.
-//   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) with its variational refinement, on grey,
-//          then (optionally) a warp or two of the kBrox model at full resolution. Images with
-//          a side below 16 px, too small for DIS, use kBrox.
+//   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) on grey at quarter resolution, then one
+//          warp per level of the kBrox model on a three-level pyramid up to full resolution.
+//          Images with a side below 16 px, too small for DIS, use kBrox.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -64,27 +64,39 @@ struct FlowOptions {
   // Median filter of the flow after every warp (Sun et al., CVPR 2010): 0 off, 3 or 5 [px].
   int median_size = 5;
 
-  // ---- kFast (cv::DISOpticalFlow; grey input).
+  // ---- kFast (cv::DISOpticalFlow; grey input), tuned on the Middlebury pairs for speed.
   // DIS preset the fields below start from: 0 ultrafast, 1 fast, 2 medium.
-  int dis_preset = 2;
+  int dis_preset = 0;
   // Finest pyramid scale DIS computes (0 = full resolution); -1 keeps the preset's.
-  int dis_finest_scale = 1;
+  int dis_finest_scale = 2;
   // Patch size and stride [px]; -1 keeps the preset's.
   int dis_patch_size = 8;
-  int dis_patch_stride = 3;
+  int dis_patch_stride = 5;
   // Gradient-descent iterations per patch; -1 keeps the preset's.
-  int dis_gradient_iterations = 25;
-  // Variational refinement iterations per scale (0 disables the refinement).
-  int dis_refinement_iterations = 5;
+  int dis_gradient_iterations = 12;
+  // DIS's own variational refinement iterations per scale (0 disables it; the kBrox refinement
+  // below does better for the time).
+  int dis_refinement_iterations = 0;
   // Variational refinement weights: smoothness, colour constancy, gradient constancy.
   double dis_refinement_alpha = 20.0;
   double dis_refinement_delta = 5.0;
   double dis_refinement_gamma = 10.0;
-  // After DIS, this many warps of the kBrox model (alpha, gamma, epsilon, zeta, edge_kappa,
-  // sigma, omega as above) at full resolution only; 0 = DIS alone.
+  // After DIS, this many warps per level of the kBrox model (gamma, epsilon, zeta, edge_kappa,
+  // sigma as above; alpha, eta, omega its own below) on a short pyramid from
+  // fast_brox_coarsest up to full resolution; 0 = DIS alone.
   int fast_brox_warps = 1;
-  // Red-black SOR sweeps per warp of that refinement (one fixed-point iteration per warp).
-  int fast_brox_sor_iterations = 4;
+  // Red-black SOR sweeps per warp of that refinement (one fixed-point iteration per warp), at
+  // full resolution and on the coarser levels (cheap there, and they carry the flow further).
+  int fast_brox_sor_iterations = 3;
+  int fast_brox_coarse_sor_iterations = 9;
+  // Coarsest scale of that refinement's pyramid, in (0, 1]: 1 refines at full resolution only;
+  // smaller values start on coarser levels, where DIS's quarter-resolution flow is still good.
+  double fast_brox_coarsest = 0.2;
+  // Smoothness weight, pyramid factor (0.5 < eta < 1) and SOR relaxation of that refinement
+  // (a few sweeps converge further with less smoothing and more relaxation than kBrox's).
+  double fast_brox_alpha = 7.0;
+  double fast_brox_eta = 0.55;
+  double fast_brox_omega = 1.8;
   // Refine on all colour channels (true) or on grey (false, about twice as fast).
   bool fast_brox_colour = false;
 

@@ -186,6 +186,9 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
     << f.dis_finest_scale << ',' << f.dis_patch_size << ',' << f.dis_patch_stride << ','
     << f.dis_gradient_iterations << ',' << f.dis_refinement_iterations << ','
     << f.dis_refinement_alpha << ',' << f.dis_refinement_delta << ',' << f.dis_refinement_gamma
+    << ',' << f.fast_brox_warps << ',' << f.fast_brox_sor_iterations << ','
+    << f.fast_brox_coarse_sor_iterations << ',' << f.fast_brox_coarsest << ',' << f.fast_brox_alpha
+    << ',' << f.fast_brox_eta << ',' << f.fast_brox_omega << ',' << f.fast_brox_colour
     << ";valid:" << o.flow_validity.max_fb_error << ',' << o.flow_validity.max_warp_error
     << ";track:" << o.duplicate_px << ',' << o.snap_to_redetections << ',' << o.flow_margin_px
     << ";frames:" << frame_begin << ',' << frame_end;
