@@ -269,8 +269,10 @@ void RunFlowEval(const EvalArgs& args) {
                          {"cpu_seconds", sum_cpu[name]}};
   }
   if (sum_seconds.count("brox") && sum_seconds.count("fast")) {
+    // CPU seconds too: on a shared machine the wall clock of either can wait for other work.
     std::cout << std::setprecision(1) << "fast is " << sum_seconds["brox"] / sum_seconds["fast"]
-              << "x faster than brox; AEPE fast/brox = " << std::setprecision(2)
+              << "x faster than brox (CPU " << sum_cpu["brox"] / sum_cpu["fast"]
+              << "x); AEPE fast/brox = " << std::setprecision(2)
               << sum_errors["fast"].aepe / sum_errors["brox"].aepe << "\n";
   }
 

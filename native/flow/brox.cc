@@ -18,6 +18,10 @@
 #include <unordered_map>
 #include <vector>
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "util/error.h"
 
 namespace meshcap::flow_internal {
@@ -169,10 +173,10 @@ constexpr int kMaxChannels = 3;
 // (x + u, y + v), clamped to the image; weight = inv_c inside the image, 0 outside.
 MESHCAP_ROW_KERNEL void WarpRow(int w, int h, int y, int c, float inv_c, const float* __restrict u,
                                 const float* __restrict v, const float* const* planes, size_t step,
-                                float* __restrict weight, float* const* out) {
+                                float* __restrict weight, float* const* out, int x0, int x1) {
   const float max_x = float(w - 1), max_y = float(h - 1);
   const int top_x = std::max(w - 2, 0), top_y = std::max(h - 2, 0);
-  for (int x = 0; x < w; ++x) {
+  for (int x = x0; x < x1; ++x) {
     const float px = x + u[x], py = y + v[x];
     weight[x] = px >= 0 && px <= max_x && py >= 0 && py <= max_y ? inv_c : 0.0f;
     const float cx = std::clamp(px, 0.0f, max_x), cy = std::clamp(py, 0.0f, max_y);
@@ -210,6 +214,77 @@ MESHCAP_ROW_KERNEL void WarpRow(int w, int h, int y, int c, float inv_c, const f
     }
   }
 }
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#define MESHCAP_HAVE_AVX2_WARP 1
+// Cubic weights of CubicWeights for 8 offsets at once.
+__attribute__((target("avx2,fma"))) inline void CubicWeights8(__m256 t, __m256* k) {
+  const __m256 t2 = _mm256_mul_ps(t, t), t3 = _mm256_mul_ps(t2, t);
+  const __m256 half = _mm256_set1_ps(0.5f);
+  k[0] = _mm256_sub_ps(_mm256_fmadd_ps(_mm256_set1_ps(-0.5f), t3, t2), _mm256_mul_ps(half, t));
+  k[1] = _mm256_fmadd_ps(_mm256_set1_ps(1.5f), t3,
+                         _mm256_fmadd_ps(_mm256_set1_ps(-2.5f), t2, _mm256_set1_ps(1.0f)));
+  k[2] = _mm256_fmadd_ps(_mm256_set1_ps(-1.5f), t3,
+                         _mm256_fmadd_ps(_mm256_set1_ps(2.0f), t2, _mm256_mul_ps(half, t)));
+  k[3] = _mm256_mul_ps(half, _mm256_sub_ps(t3, t2));
+}
+
+// WarpRow for one channel, 8 pixels at a time with gathers where all 16 taps of the 8 are
+// inside the image (the scalar WarpRow does the rest). Same arithmetic as the scalar path up
+// to rounding.
+__attribute__((target("avx2,fma"))) void WarpRowGrey8(int w, int h, int y, float inv_c,
+                                                      const float* __restrict u,
+                                                      const float* __restrict v,
+                                                      const float* plane, size_t step,
+                                                      float* __restrict weight,
+                                                      float* __restrict out) {
+  const __m256 max_x = _mm256_set1_ps(float(w - 1)), max_y = _mm256_set1_ps(float(h - 1));
+  const __m256 zero = _mm256_setzero_ps(), in_weight = _mm256_set1_ps(inv_c);
+  const __m256i one = _mm256_set1_epi32(1), lim_x = _mm256_set1_epi32(w - 3),
+                lim_y = _mm256_set1_epi32(h - 3), istep = _mm256_set1_epi32(int(step));
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7), fy0 = _mm256_set1_ps(float(y));
+  const float* const row_p = plane;
+  float* const out_row = out;
+  int x = 0;
+  for (; x + 8 <= w; x += 8) {
+    const __m256 px = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(float(x)), lane),
+                                    _mm256_loadu_ps(u + x));
+    const __m256 py = _mm256_add_ps(fy0, _mm256_loadu_ps(v + x));
+    const __m256 inside =
+        _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(px, zero, _CMP_GE_OQ),
+                                    _mm256_cmp_ps(px, max_x, _CMP_LE_OQ)),
+                      _mm256_and_ps(_mm256_cmp_ps(py, zero, _CMP_GE_OQ),
+                                    _mm256_cmp_ps(py, max_y, _CMP_LE_OQ)));
+    const __m256 cx = _mm256_min_ps(_mm256_max_ps(px, zero), max_x);
+    const __m256 cy = _mm256_min_ps(_mm256_max_ps(py, zero), max_y);
+    const __m256i ix = _mm256_cvttps_epi32(cx), iy = _mm256_cvttps_epi32(cy);
+    // Interior: 1 <= ix <= w - 3 and 1 <= iy <= h - 3 (then ix <= w - 2 needs no clamp).
+    const __m256i bad = _mm256_or_si256(
+        _mm256_or_si256(_mm256_cmpgt_epi32(one, ix), _mm256_cmpgt_epi32(ix, lim_x)),
+        _mm256_or_si256(_mm256_cmpgt_epi32(one, iy), _mm256_cmpgt_epi32(iy, lim_y)));
+    if (!_mm256_testz_si256(bad, bad)) {
+      WarpRow(w, h, y, 1, inv_c, u, v, &row_p, step, weight, &out_row, x, x + 8);
+      continue;
+    }
+    _mm256_storeu_ps(weight + x, _mm256_and_ps(inside, in_weight));
+    __m256 kx[4], ky[4];
+    CubicWeights8(_mm256_sub_ps(cx, _mm256_cvtepi32_ps(ix)), kx);
+    CubicWeights8(_mm256_sub_ps(cy, _mm256_cvtepi32_ps(iy)), ky);
+    __m256i base = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(iy, one), istep),
+                                    _mm256_sub_epi32(ix, one));
+    __m256 sum = zero;
+    for (int r = 0; r < 4; ++r, base = _mm256_add_epi32(base, istep)) {
+      __m256 row = _mm256_mul_ps(kx[0], _mm256_i32gather_ps(plane, base, 4));
+      row = _mm256_fmadd_ps(kx[1], _mm256_i32gather_ps(plane + 1, base, 4), row);
+      row = _mm256_fmadd_ps(kx[2], _mm256_i32gather_ps(plane + 2, base, 4), row);
+      row = _mm256_fmadd_ps(kx[3], _mm256_i32gather_ps(plane + 3, base, 4), row);
+      sum = _mm256_fmadd_ps(ky[r], row, sum);
+    }
+    _mm256_storeu_ps(out + x, sum);
+  }
+  if (x < w) WarpRow(w, h, y, 1, inv_c, u, v, &row_p, step, weight, &out_row, x, w);
+}
+#endif
 
 // Robust data weights Psi'(s^2) = 1/sqrt(s^2 + eps^2) of the grey-value (J) and gradient (G)
 // tensors at the increment (du, dv) and the resulting 2x2 system a, right-hand side b.
@@ -415,11 +490,24 @@ class BroxSolver {
     const float* planes[kMaxChannels];
     for (int ch = 0; ch < c; ++ch) planes[ch] = level.b[ch].ptr<float>(0);
     const size_t step = level.b[0].step1();
+#ifdef MESHCAP_HAVE_AVX2_WARP
+    // One channel (the kFast refinement): gathers, 8 pixels at a time. Offsets are int32.
+    static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    const bool grey_avx2 = avx2 && c == 1 && static_cast<double>(h) * step < 2e9;
+#endif
     ForRows(h, w, [&](int y0, int y1) {
       float* out[kMaxChannels];
       for (int y = y0; y < y1; ++y) {
         for (int ch = 0; ch < c; ++ch) out[ch] = wb_[ch].ptr<float>(y);
-        WarpRow(w, h, y, c, inv_c, u.row(y), v.row(y), planes, step, weight_.ptr<float>(y), out);
+#ifdef MESHCAP_HAVE_AVX2_WARP
+        if (grey_avx2) {
+          WarpRowGrey8(w, h, y, inv_c, u.row(y), v.row(y), planes[0], step,
+                       weight_.ptr<float>(y), out[0]);
+          continue;
+        }
+#endif
+        WarpRow(w, h, y, c, inv_c, u.row(y), v.row(y), planes, step, weight_.ptr<float>(y), out,
+                0, w);
       }
     });
     for (int ch = 0; ch < c; ++ch) {

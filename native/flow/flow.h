@@ -94,7 +94,7 @@ struct FlowOptions {
   double fast_brox_coarsest = 0.2;
   // Smoothness weight, pyramid factor (0.5 < eta < 1) and SOR relaxation of that refinement
   // (a few sweeps converge further with less smoothing and more relaxation than kBrox's).
-  double fast_brox_alpha = 7.0;
+  double fast_brox_alpha = 8.0;
   double fast_brox_eta = 0.55;
   double fast_brox_omega = 1.8;
   // Refine on all colour channels (true) or on grey (false, about twice as fast).

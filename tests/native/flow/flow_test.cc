@@ -110,7 +110,7 @@ TEST_P(FlowBackends, RecoversASmoothSyntheticWarp) {
   ASSERT_EQ(flow.size(), a.size());
   const double aepe = SyntheticAepe(flow, 8);
   RecordProperty("aepe", std::to_string(aepe));
-  // Flow magnitudes are 0.5-3 px; measured: brox 0.023, fast 0.029.
+  // Flow magnitudes are 0.5-3 px; measured: brox 0.023, fast 0.041.
   EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.035 : 0.045) << FlowBackendName(GetParam());
 }
 
@@ -139,7 +139,7 @@ TEST_P(FlowBackends, RubberWhaleIsAccurate) {
   const cv::Mat truth = ReadFlo(dir / "flow10.flo");
   const double aepe = MiddleburyAepe(ComputeFlow(a, b, Options(GetParam())), truth);
   RecordProperty("aepe", std::to_string(aepe));
-  // Measured: brox 0.088 px, fast 0.156 px (OpenCV DeepFlow: 0.120, DIS medium: 0.216).
+  // Measured: brox 0.088 px, fast 0.172 px (OpenCV DeepFlow: 0.120, DIS medium: 0.216).
   EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.10 : 0.18) << FlowBackendName(GetParam());
 }
 
