@@ -10,3 +10,7 @@ target_compile_definitions(meshcap_track_bench PRIVATE MESHCAP_SOURCE_DIR="${PRO
 add_executable(meshcap_silhouette_bench silhouette_bench.cc)
 target_link_libraries(meshcap_silhouette_bench PRIVATE meshcap)
 target_compile_definitions(meshcap_silhouette_bench PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(meshcap_silhouette_iou silhouette_iou.cc)
+target_link_libraries(meshcap_silhouette_iou PRIVATE meshcap)
+target_compile_definitions(meshcap_silhouette_iou PRIVATE MESHCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

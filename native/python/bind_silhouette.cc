@@ -91,6 +91,8 @@ void BindSilhouette(py::module_& m) {
       .def_readwrite("background_refine_passes", &SilhouetteOptions::background_refine_passes)
       .def_readwrite("background_refine_dilation",
                      &SilhouetteOptions::background_refine_dilation)
+      .def_readwrite("background_quantile", &SilhouetteOptions::background_quantile)
+      .def_readwrite("background_min_free", &SilhouetteOptions::background_min_free)
       .def("check", [](const SilhouetteOptions& o) {
         std::string error;
         if (!o.Check(&error)) throw std::invalid_argument(error);

@@ -42,6 +42,10 @@ bool SilhouetteOptions::Check(std::string* error) const {
     return fail("background_samples must be in [3, 255]");
   if (background_refine_passes < 0 || background_refine_passes > 5)
     return fail("background_refine_passes must be in [0, 5]");
+  if (!(background_quantile >= 0 && background_quantile <= 1))
+    return fail("background_quantile must be in [0, 1]");
+  if (!(background_min_free >= 0 && background_min_free <= 1))
+    return fail("background_min_free must be in [0, 1]");
   if (background_refine_dilation < 0 || background_refine_dilation > 50)
     return fail("background_refine_dilation must be in [0, 50] pixels");
   return true;
@@ -100,7 +104,13 @@ BackgroundModel MakeBackgroundModel(const cv::Mat& plate, const SilhouetteOption
 
 cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
                        const cv::Mat& fallback) {
+  return TemporalQuantile(frames, exclude, fallback, 0.5);
+}
+
+cv::Mat TemporalQuantile(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
+                         const cv::Mat& fallback, double quantile) {
   if (frames.empty()) ThrowInvalid("TemporalMedian: no frames");
+  if (!(quantile >= 0 && quantile <= 1)) ThrowInvalid("TemporalQuantile: quantile not in [0, 1]");
   const cv::Size size = frames.front().size();
   for (const cv::Mat& frame : frames) {
     CheckFrame(frame, "TemporalMedian frame");
@@ -138,7 +148,9 @@ cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv:
             for (int c = 0; c < 3; ++c) values[c].push_back(f[i][x][c]);
         }
         for (int c = 0; c < 3; ++c) {
-          auto middle = values[c].begin() + values[c].size() / 2;
+          auto middle = values[c].begin() +
+                        std::min(values[c].size() - 1,
+                                 static_cast<size_t>(quantile * values[c].size()));
           std::nth_element(values[c].begin(), middle, values[c].end());
           o[x][c] = *middle;
         }
@@ -387,6 +399,56 @@ std::string SilhouetteExtractor::Source(int camera) const {
   return source.background ? "plate" : "estimated";
 }
 
+cv::Mat FillUnknown(const cv::Mat& image, const cv::Mat& known) {
+  if (image.empty() || image.type() != CV_8UC3 || known.size() != image.size() ||
+      known.type() != CV_8U)
+    ThrowInvalid("FillUnknown: expected a CV_8UC3 image and a CV_8U mask of its size");
+  if (cv::countNonZero(known) == 0) return image.clone();
+  // Push: weighted averages of the known pixels at halving resolutions. Pull: from the
+  // coarsest level up, each level's unknown pixels take the (upsampled) level below, its known
+  // ones stay. Smooth fill, linear in the image size.
+  std::vector<cv::Mat> colour(1), weight(1);
+  image.convertTo(colour[0], CV_32FC3);
+  known.convertTo(weight[0], CV_32F, 1.0 / 255);
+  cv::Mat w3;
+  cv::merge(std::vector<cv::Mat>{weight[0], weight[0], weight[0]}, w3);
+  colour[0] = colour[0].mul(w3);  // premultiplied by the weight
+  while (std::min(colour.back().cols, colour.back().rows) > 2) {
+    cv::Mat c, w;
+    cv::pyrDown(colour.back(), c);
+    cv::pyrDown(weight.back(), w);
+    colour.push_back(c);
+    weight.push_back(w);
+  }
+  auto normalised = [](const cv::Mat& c, const cv::Mat& w, cv::Mat* out) {
+    out->create(c.size(), CV_32FC3);
+    for (int y = 0; y < c.rows; ++y)
+      for (int x = 0; x < c.cols; ++x) {
+        const float wx = w.at<float>(y, x);
+        out->at<cv::Vec3f>(y, x) = wx > 1e-6f ? c.at<cv::Vec3f>(y, x) / wx : cv::Vec3f(0, 0, 0);
+      }
+  };
+  cv::Mat filled;
+  normalised(colour.back(), weight.back(), &filled);
+  for (int level = static_cast<int>(colour.size()) - 2; level >= 0; --level) {
+    cv::Mat coarse;
+    cv::pyrUp(filled, coarse, colour[level].size());
+    cv::Mat fine;
+    normalised(colour[level], weight[level], &fine);
+    // Blend by the level's weight (1 where fully known): known pixels keep their own colour.
+    for (int y = 0; y < fine.rows; ++y)
+      for (int x = 0; x < fine.cols; ++x) {
+        const float w = std::min(1.0f, weight[level].at<float>(y, x) * (level == 0 ? 1.0f : 2.0f));
+        fine.at<cv::Vec3f>(y, x) = w * fine.at<cv::Vec3f>(y, x) + (1 - w) * coarse.at<cv::Vec3f>(y, x);
+      }
+    filled = fine;
+  }
+  cv::Mat out;
+  filled.convertTo(out, CV_8UC3);
+  image.copyTo(out, known);
+  return out;
+}
+
 BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
   const int frames = capture_.frame_count;
   const int samples = std::min(options_.background_samples, frames);
@@ -399,15 +461,33 @@ BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
   cv::Mat median = TemporalMedian(images, {}, {});
   const cv::Size size = median.size();
   const int dilation = ScaledRadius(options_.background_refine_dilation, size, options_);
+  // A pixel is seen free when no (dilated) silhouette covers it; with fewer free samples than
+  // this its median is not trusted.
+  const int min_free =
+      std::max(2, static_cast<int>(std::ceil(options_.background_min_free * samples)));
   for (int pass = 0; pass < options_.background_refine_passes; ++pass) {
     const BackgroundModel model = MakeBackgroundModel(median, options_);
     std::vector<cv::Mat> exclude;
+    cv::Mat covered(size, CV_8U, cv::Scalar(0)), free_count(size, CV_8U, cv::Scalar(0));
     for (const cv::Mat& image : images) {
       cv::Mat silhouette = ComputeSilhouette(image, model, options_);
       if (dilation > 0) cv::dilate(silhouette, silhouette, Disk(dilation));
+      covered |= silhouette;
+      cv::add(free_count, cv::Scalar(1), free_count, ~silhouette);
       exclude.push_back(silhouette);
     }
-    median = TemporalMedian(images, exclude, median);
+    // A subject that stays on the spot leaves its torso in the median, and the torso then
+    // matches it in every frame: only the moving parts are found, around it. Whatever those
+    // enclose (holes of their union, of any size) is taken for subject too, and every pixel
+    // not seen free often enough is filled from the background around it.
+    cv::Mat enclosed = covered.clone();
+    cv::Mat flood = covered.clone();
+    cv::copyMakeBorder(flood, flood, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::floodFill(flood, cv::Point(0, 0), cv::Scalar(255));
+    enclosed |= ~flood(cv::Rect(1, 1, size.width, size.height));
+    cv::Mat known = (free_count >= min_free) & ~(enclosed & ~covered);
+    median = TemporalQuantile(images, exclude, median, options_.background_quantile);
+    median = FillUnknown(median, known);
   }
   BackgroundModel model = MakeBackgroundModel(median, options_);
   model.estimated = true;

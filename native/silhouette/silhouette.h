@@ -88,11 +88,22 @@ struct SilhouetteOptions {
   // Default 25.
   int background_samples = 25;
   // Re-estimates after excluding each sample's (dilated) silhouette from the median, so a
-  // subject that stands still part of the time leaves the estimate. Passes, default 1.
-  int background_refine_passes = 1;
+  // subject that stands still part of the time leaves the estimate; pixels never seen free
+  // enough (see background_min_free), and whatever the moving parts enclose, are filled from
+  // the background around them. Passes, default 5 (on the sample, mean IoU 0.73 after one pass,
+  // 0.83 after three, 0.905 after five).
+  int background_refine_passes = 5;
   // Dilation of the silhouettes excluded in a refinement pass, pixels at 320 (scaled as above).
   // Default 3.
   int background_refine_dilation = 3;
+  // Quantile of a pixel's free samples taken for its background in the refinement passes. Above
+  // the median: a foot's contact shadow, present while the foot stands, is darker than the floor
+  // and should not become the background. Default 0.65.
+  double background_quantile = 0.65;
+  // Fraction of the samples in which a pixel must be seen free (outside every dilated
+  // silhouette) for its own samples to be trusted; otherwise it is filled from the free
+  // background around it. Default 0.4.
+  double background_min_free = 0.4;
 
   bool Check(std::string* error) const;
 };
@@ -114,6 +125,14 @@ BackgroundModel MakeBackgroundModel(const cv::Mat& plate, const SilhouetteOption
 // median.
 cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
                        const cv::Mat& fallback);
+
+// `image` (CV_8UC3) with the pixels where `known` (CV_8U, same size) is zero filled smoothly from
+// the known ones around them (push-pull over an image pyramid). All unknown: returned as is.
+cv::Mat FillUnknown(const cv::Mat& image, const cv::Mat& known);
+
+// As TemporalMedian, with the given quantile (0.5: the median) of each pixel's unexcluded values.
+cv::Mat TemporalQuantile(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
+                         const cv::Mat& fallback, double quantile);
 
 // Raw per-pixel classification of one frame against a background model: CV_8U, 255 = subject.
 cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,

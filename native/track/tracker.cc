@@ -162,7 +162,8 @@ std::string SilhouetteKey(const SilhouetteOptions& o) {
     << o.open_radius << ',' << o.close_radius << ',' << o.scale_with_resolution << ','
     << o.min_component_fraction << ',' << o.min_component_area << ',' << o.max_hole_fraction
     << ',' << o.min_silhouette_area << ',' << o.background_samples << ','
-    << o.background_refine_passes << ',' << o.background_refine_dilation;
+    << o.background_refine_passes << ',' << o.background_refine_dilation << ','
+    << o.background_quantile << ',' << o.background_min_free;
   return s.str();
 }
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -134,6 +136,78 @@ TEST(Silhouette, TemporalMedianRecoversTheBackgroundBehindAMovingSubject) {
   double worst;
   cv::minMaxLoc(error.reshape(1), nullptr, &worst);
   EXPECT_LE(worst, 12);
+}
+
+TEST(Silhouette, FillUnknownContinuesASmoothBackgroundIntoAHole) {
+  // A linear ramp, unknown in a 30 x 40 block: the fill follows the ramp within a few levels.
+  cv::Mat image(120, 120, CV_8UC3), known(120, 120, CV_8U, cv::Scalar(255));
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 120; ++x) image.at<cv::Vec3b>(y, x) = cv::Vec3b(60 + x, 100 + y / 2, 150);
+  const cv::Mat truth = image.clone();
+  const cv::Rect hole(45, 40, 30, 40);
+  image(hole).setTo(cv::Scalar(255, 0, 255));  // the subject, to be replaced
+  known(hole).setTo(0);
+  const cv::Mat filled = FillUnknown(image, known);
+  cv::Mat error;
+  cv::absdiff(filled, truth, error);
+  double worst;
+  cv::minMaxLoc(error.reshape(1), nullptr, &worst);
+  EXPECT_LE(worst, 12);                     // smooth fill: near the ramp everywhere
+  EXPECT_LT(cv::mean(error(hole))[0], 4.0);
+  cv::absdiff(filled, image, error);        // known pixels unchanged
+  error(hole).setTo(0);
+  EXPECT_EQ(cv::countNonZero(error.reshape(1)), 0);
+}
+
+// The subject stays on the spot (its body covers the same pixels in every frame) and only a
+// limb moves around it: a plain temporal median keeps the body in the background; the refined
+// estimate (what the moving parts enclose is filled from around) finds it.
+TEST(Silhouette, EstimatedBackgroundOfASubjectOnTheSpot) {
+  const cv::Mat plate = Plate();
+  const cv::Point centre(80, 80);
+  std::vector<cv::Mat> frames, truths;
+  for (int i = 0; i < 24; ++i) {
+    cv::Mat truth(kSize, kSize, CV_8U, cv::Scalar(0));
+    cv::ellipse(truth, centre, cv::Size(18, 45), 0, 0, 360, cv::Scalar(255), cv::FILLED);
+    const double angle = i * CV_PI / 12;
+    const cv::Point limb = centre + cv::Point(static_cast<int>(std::lround(32 * std::cos(angle))),
+                                              static_cast<int>(std::lround(58 * std::sin(angle))));
+    cv::circle(truth, limb, 9, cv::Scalar(255), cv::FILLED);
+    frames.push_back(Frame(plate, truth, cv::Mat::zeros(plate.size(), CV_8U), 20 + i));
+    truths.push_back(truth);
+  }
+  // Through the extractor: a capture folder with these frames and no plate.
+  const fs::path root = testing::ScratchDir("on_the_spot");
+  Calibration calibration;
+  Camera camera;
+  camera.name = "cam0";
+  camera.width = camera.height = kSize;
+  camera.K << 200, 0, 79.5, 0, 200, 79.5, 0, 0, 1;
+  camera.t << 0, 0, 3;
+  calibration.cameras.push_back(camera);
+  fs::create_directories(root / "cameras" / "cam0");
+  for (size_t f = 0; f < frames.size(); ++f) {
+    char file[32];
+    std::snprintf(file, sizeof(file), "%06zu.png", f);
+    cv::imwrite((root / "cameras" / "cam0" / file).string(), frames[f]);
+  }
+  WriteCalibrationJson(calibration, root / "calibration.json");
+  const Capture capture = OpenCapture(root);
+  auto mean_iou = [&](const SilhouetteOptions& options) {
+    FrameReader reader(capture);
+    SilhouetteExtractor extractor(capture, reader, options);
+    double sum = 0;
+    for (size_t f = 0; f < frames.size(); ++f)
+      sum += MaskIoU(extractor.Compute(0, static_cast<int>(f)), truths[f]);
+    return sum / frames.size();
+  };
+  SilhouetteOptions plain;
+  plain.background_refine_passes = 0;
+  const double before = mean_iou(plain), after = mean_iou({});
+  std::cout << "on the spot: IoU " << before << " (plain median), " << after << " (refined)\n";
+  EXPECT_LT(before, 0.3);  // the body is background: only the limb is found
+  EXPECT_GT(after, 0.9);   // measured 0.924
+
 }
 
 // A capture folder of the synthetic scene: the subject walks across, camera 0 has a plate,
@@ -285,20 +359,26 @@ class SampleSilhouettes : public ::testing::Test {
   fs::path root_;
 };
 
-// Measured 0.900-0.936 per camera (mean 0.922). The brief's target is 0.97: at 320 pixels a
-// one-pixel shift of the true mask already scores 0.929, and the shaded undersides of the white
-// limbs have the floor's colour; see the report.
+// Measured 0.900-0.936 per camera (mean 0.922; bench/meshcap_silhouette_iou prints them). The
+// brief's target is 0.97: at 320 pixels a one-pixel shift of the true mask already scores 0.93,
+// and the shaded sides of the white limbs have the floor's colour (interior pixels missed).
 TEST_F(SampleSilhouettes, WithPlatesEveryCameraReachesTheMeasuredIoU) {
   const std::vector<double> iou = MeanIoU(true);
   for (size_t c = 0; c < iou.size(); ++c) EXPECT_GE(iou[c], 0.89) << "camera " << c;
 }
 
 // The sample's subject walks on the spot: head and torso never uncover the background, so a
-// temporal median cannot see it there (measured 0.59-0.73, mean 0.66). The estimate's accuracy
-// with a subject that moves is asserted on synthetic data above (>= 0.98).
+// plain temporal median keeps them (0.59-0.73 per camera, mean 0.66). The refined estimate fills
+// what the moving limbs enclose from the background around: measured 0.872-0.929 per camera,
+// mean 0.905.
 TEST_F(SampleSilhouettes, WithEstimatedBackgroundsEveryCameraReachesTheMeasuredIoU) {
   const std::vector<double> iou = MeanIoU(false);
-  for (size_t c = 0; c < iou.size(); ++c) EXPECT_GE(iou[c], 0.55) << "camera " << c;
+  double mean = 0;
+  for (size_t c = 0; c < iou.size(); ++c) {
+    EXPECT_GE(iou[c], 0.86) << "camera " << c;
+    mean += iou[c] / iou.size();
+  }
+  EXPECT_GE(mean, 0.895);
 }
 
 }  // namespace

@@ -1,0 +1,182 @@
+// meshcap_silhouette_iou: mean IoU of our silhouettes against a capture's exact masks
+// (ground_truth/masks/<camera>/<frame>.png), per camera, with the clean plates and with the
+// background estimated from the video (plates ignored). Targets (issue 3): >= 0.97 in every
+// camera with plates, >= 0.90 with the estimate.
+//
+//   meshcap_silhouette_iou [CAPTURE] [--plates-only | --estimated-only] [--dump DIR]
+//                          [--set NAME=VALUE ...]
+//
+// --dump writes DIR/<mode>/<camera>_<frame>.png: green = both, red = ours only (too wide),
+// blue = truth only (missed), over the frame darkened. --set overrides a SilhouetteOptions field
+// (e.g. --set boundary_alpha=0.55), to try parameters without rebuilding.
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "io/capture.h"
+#include "io/frame_reader.h"
+#include "silhouette/silhouette.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+bool SetOption(meshcap::SilhouetteOptions* o, const std::string& assignment) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string name = assignment.substr(0, eq);
+  const double v = std::atof(assignment.c_str() + eq + 1);
+  std::map<std::string, double*> doubles = {
+      {"blur_sigma", &o->blur_sigma},
+      {"min_difference", &o->min_difference},
+      {"chroma_threshold", &o->chroma_threshold},
+      {"shadow_min_brightness", &o->shadow_min_brightness},
+      {"highlight_max_brightness", &o->highlight_max_brightness},
+      {"boundary_alpha", &o->boundary_alpha},
+      {"min_component_fraction", &o->min_component_fraction},
+      {"min_component_area", &o->min_component_area},
+      {"max_hole_fraction", &o->max_hole_fraction},
+      {"background_quantile", &o->background_quantile},
+      {"background_min_free", &o->background_min_free},
+  };
+  std::map<std::string, int*> ints = {
+      {"boundary_band", &o->boundary_band},
+      {"boundary_window", &o->boundary_window},
+      {"open_radius", &o->open_radius},
+      {"close_radius", &o->close_radius},
+      {"background_samples", &o->background_samples},
+      {"background_refine_passes", &o->background_refine_passes},
+      {"background_refine_dilation", &o->background_refine_dilation},
+  };
+  if (auto it = doubles.find(name); it != doubles.end()) *it->second = v;
+  else if (auto jt = ints.find(name); jt != ints.end()) *jt->second = static_cast<int>(v);
+  else return false;
+  return true;
+}
+
+cv::Mat Overlay(const cv::Mat& frame, const cv::Mat& ours, const cv::Mat& truth) {
+  cv::Mat out = frame * 0.5;
+  for (int y = 0; y < out.rows; ++y)
+    for (int x = 0; x < out.cols; ++x) {
+      const bool a = ours.at<uchar>(y, x) != 0, b = truth.at<uchar>(y, x) != 0;
+      cv::Vec3b& p = out.at<cv::Vec3b>(y, x);
+      if (a && b) p = cv::Vec3b(p[0], 160, p[2]);
+      else if (a) p = cv::Vec3b(0, 0, 255);
+      else if (b) p = cv::Vec3b(255, 0, 0);
+    }
+  cv::Mat big;
+  cv::resize(out, big, cv::Size(), 3, 3, cv::INTER_NEAREST);  // to see single pixels
+  return big;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fs::path root = fs::path(MESHCAP_SOURCE_DIR) / "blend_samples" / "cesium_walk";
+  bool plates = true, estimated = true;
+  fs::path dump;
+  meshcap::SilhouetteOptions options;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--plates-only")) estimated = false;
+    else if (!std::strcmp(argv[i], "--estimated-only")) plates = false;
+    else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) dump = argv[++i];
+    else if (!std::strcmp(argv[i], "--set") && i + 1 < argc) {
+      if (!SetOption(&options, argv[++i])) {
+        std::fprintf(stderr, "--set %s: unknown option or missing '='\n", argv[i]);
+        return 2;
+      }
+    } else if (argv[i][0] == '-') {
+      std::fprintf(stderr, "unknown argument %s\n", argv[i]);
+      return 2;
+    } else root = argv[i];
+  }
+  std::string error;
+  if (!options.Check(&error)) {
+    std::fprintf(stderr, "%s\n", error.c_str());
+    return 2;
+  }
+  if (!fs::is_directory(root / "ground_truth" / "masks")) {
+    std::fprintf(stderr, "%s: no ground_truth/masks folder\n", root.c_str());
+    return 2;
+  }
+
+  struct Mode {
+    const char* name;
+    bool use_plates;
+    double target;
+  };
+  std::vector<Mode> modes;
+  if (plates) modes.push_back({"plates", true, 0.97});
+  if (estimated) modes.push_back({"estimated", false, 0.90});
+  std::vector<std::vector<double>> results;
+  std::vector<std::string> names;
+  int frames = 0;
+  for (const Mode& mode : modes) {
+    const auto start = std::chrono::steady_clock::now();
+    meshcap::Capture capture = meshcap::OpenCapture(root, {.trim = true});
+    if (!mode.use_plates)
+      for (meshcap::CameraSource& source : capture.cameras) source.background.reset();
+    meshcap::FrameReader reader(capture);
+    meshcap::SilhouetteExtractor extractor(capture, reader, options);
+    frames = capture.frame_count;
+    std::vector<double> iou(capture.cameras.size(), 0.0);
+    names.clear();
+    for (size_t c = 0; c < capture.cameras.size(); ++c) {
+      names.push_back(capture.cameras[c].name);
+      if (!dump.empty()) fs::create_directories(dump / mode.name);
+      for (int f = 0; f < frames; ++f) {
+        char file[32];
+        std::snprintf(file, sizeof(file), "%06d.png", f);
+        const fs::path truth_file = root / "ground_truth" / "masks" / capture.cameras[c].name / file;
+        const cv::Mat truth = cv::imread(truth_file.string(), cv::IMREAD_GRAYSCALE);
+        if (truth.empty()) {
+          std::fprintf(stderr, "%s: cannot read the ground-truth mask (camera '%s', frame %d)\n",
+                       truth_file.c_str(), capture.cameras[c].name.c_str(), f);
+          return 1;
+        }
+        const cv::Mat ours = extractor.Compute(static_cast<int>(c), f);
+        iou[c] += meshcap::MaskIoU(ours, truth > 127);
+        if (!dump.empty()) {
+          char out[64];
+          std::snprintf(out, sizeof(out), "%s_%06d.png", capture.cameras[c].name.c_str(), f);
+          cv::imwrite((dump / mode.name / out).string(),
+                      Overlay(reader.Frame(static_cast<int>(c), f), ours, truth > 127));
+        }
+      }
+      iou[c] /= frames;
+    }
+    results.push_back(iou);
+    std::fprintf(stderr, "%s: %.1f s\n", mode.name,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+
+  std::printf("Silhouette IoU vs %s/ground_truth/masks, mean over %d frames\n",
+              root.filename().c_str(), frames);
+  std::printf("%-8s", "camera");
+  for (const Mode& mode : modes) std::printf(" %10s", mode.name);
+  std::printf("\n");
+  for (size_t c = 0; c < names.size(); ++c) {
+    std::printf("%-8s", names[c].c_str());
+    for (const auto& iou : results) std::printf(" %10.4f", iou[c]);
+    std::printf("\n");
+  }
+  int failed = 0;
+  for (size_t m = 0; m < modes.size(); ++m) {
+    double lo = 1, sum = 0;
+    for (double v : results[m]) {
+      lo = std::min(lo, v);
+      sum += v;
+    }
+    const bool met = lo >= modes[m].target;
+    failed += !met;
+    std::printf("%-10s mean %.4f  min %.4f  target >= %.2f in every camera: %s\n", modes[m].name,
+                sum / results[m].size(), lo, modes[m].target, met ? "met" : "NOT met");
+  }
+  return 0;
+}
