@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
 #include <string>
@@ -113,6 +114,21 @@ int main(int argc, char** argv) {
   std::printf("background model (plate blur + reciprocals): %.1f ms once per camera\n", model_ms);
   std::printf("ratio meshcap / MOG2: %.2fx   target >= 50 silhouettes/s: %s (%.1f)\n",
               full / peer, full >= 50 ? "met" : "NOT met", full);
+
+  // Quality at this size: against the exact masks, enlarged the same way as the frames.
+  const std::filesystem::path truth_dir = root / "ground_truth" / "masks" / capture.cameras[0].name;
+  if (fs::is_directory(truth_dir)) {
+    double sum = 0;
+    for (int f = 0; f < frames; ++f) {
+      char file[32];
+      std::snprintf(file, sizeof(file), "%06d.png", f);
+      cv::Mat truth = cv::imread((truth_dir / file).string(), cv::IMREAD_GRAYSCALE), big_truth;
+      cv::resize(truth, big_truth, size, 0, 0, cv::INTER_LINEAR);
+      sum += meshcap::MaskIoU(meshcap::ComputeSilhouette(big[f], model, options), big_truth > 127);
+    }
+    std::printf("mean IoU at %dx%d vs the enlarged exact masks (camera %s): %.4f\n", size.width,
+                size.height, capture.cameras[0].name.c_str(), sum / frames);
+  }
 
   // Visual hull of frame 0 at the sample's own resolution.
   meshcap::SilhouetteExtractor extractor(capture, reader);

@@ -82,6 +82,36 @@ TEST(Silhouette, SubjectIsFoundAndItsShadowIsNot) {
   EXPECT_LT(cv::countNonZero(silhouette & shadow), 40);
 }
 
+// Large frames are cleaned on a reduced mask (components, holes) with the outline kept at full
+// resolution: an 800-pixel scene gives the accuracy of the small one, its specks go and its
+// small holes are filled.
+TEST(Silhouette, LargeFramesAreCleanedLikeSmallOnes) {
+  const cv::Point centre(70, 95);
+  const cv::Mat small_truth = SubjectMask(centre);
+  const cv::Mat small_shadow = Shadow(centre) & ~small_truth;
+  cv::Mat plate, frame, truth, shadow;
+  const cv::Size size(800, 800);
+  cv::resize(Plate(), plate, size, 0, 0, cv::INTER_LINEAR);
+  cv::resize(small_truth, truth, size, 0, 0, cv::INTER_LINEAR);
+  truth = truth > 127;
+  cv::resize(small_shadow, shadow, size, 0, 0, cv::INTER_NEAREST);
+  cv::resize(Frame(Plate(), small_truth, small_shadow, 3), frame, size, 0, 0, cv::INTER_LINEAR);
+  // A speck far away, and a small hole in the body (the plate shows through).
+  cv::rectangle(frame, cv::Rect(700, 60, 4, 4), cv::Scalar(0, 0, 255), cv::FILLED);
+  const cv::Rect hole(340, 420, 6, 6);
+  plate(hole).copyTo(frame(hole));
+  const SilhouetteOptions options;
+  const cv::Mat silhouette =
+      ComputeSilhouette(frame, MakeBackgroundModel(plate, options), options);
+  EXPECT_GT(MaskIoU(silhouette, truth), 0.99);
+  EXPECT_EQ(cv::countNonZero(silhouette(cv::Rect(690, 50, 24, 24))), 0);
+  EXPECT_EQ(cv::countNonZero(silhouette(hole)), hole.area());
+  // The shadow stays out but for the outline where it meets the feet, a few pixels wide here.
+  const int shadow_area = cv::countNonZero(shadow);
+  ASSERT_GT(shadow_area, 10000);
+  EXPECT_LT(cv::countNonZero(silhouette & shadow), shadow_area / 20);
+}
+
 TEST(Silhouette, ADarkerPixelWithTheSameChromaticityIsShadowButADifferentHueIsNot) {
   const SilhouetteOptions options;
   cv::Mat plate(1, 3, CV_8UC3, cv::Scalar(170, 175, 180));
