@@ -166,7 +166,6 @@ int main(int argc, char** argv) {
     for (const auto& iou : results) std::printf(" %10.4f", iou[c]);
     std::printf("\n");
   }
-  int failed = 0;
   for (size_t m = 0; m < modes.size(); ++m) {
     double lo = 1, sum = 0;
     for (double v : results[m]) {
@@ -174,7 +173,6 @@ int main(int argc, char** argv) {
       sum += v;
     }
     const bool met = lo >= modes[m].target;
-    failed += !met;
     std::printf("%-10s mean %.4f  min %.4f  target >= %.2f in every camera: %s\n", modes[m].name,
                 sum / results[m].size(), lo, modes[m].target, met ? "met" : "NOT met");
   }

@@ -16,7 +16,7 @@ for name in "${want[@]}"; do
   echo "== $name"
   case "$name" in
     flow) "$BUILD_DIR/bin/meshcap" flow-eval --json "$OUT/flow.json" ;;
-    silhouette) "$BUILD_DIR/bench/meshcap_silhouette_bench" ;;
+    silhouette) "$BUILD_DIR/bench/meshcap_silhouette_bench" && "$BUILD_DIR/bench/meshcap_silhouette_iou" ;;
     track) "$BUILD_DIR/bench/meshcap_track_bench" 4 fast ;;
     deform) "$BUILD_DIR/bench/meshcap_deform_bench" --frames 100 ;;
     blender)

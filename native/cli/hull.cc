@@ -64,9 +64,12 @@ void AddHullCommand(CLI::App& app) {
       ->required();
   command->add_option("--voxel", args->options.voxel_size, "Voxel edge, metres (default 0.01)");
   command->add_option("--footprint", args->options.footprint,
-                      "Voxel footprint in the silhouette test, 0..1 (default 0.5)");
+                      "Voxel footprint in the silhouette test, 0..1 (default 0)");
   command->add_option("--slack", args->options.pixel_slack,
-                      "Pixel slack of the silhouette test (default 1)");
+                      "Pixel slack of the silhouette test (default 0)");
+  command->add_option("--max-misses", args->options.max_misses,
+                      "Cameras that may see a voxel outside their silhouette before it is carved "
+                      "(default 0; 1 keeps limbs one view misses, with a larger hull)");
   command->add_option("--smooth", args->options.surface_smoothing,
                       "Smoothing passes before marching cubes (default 1)");
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");

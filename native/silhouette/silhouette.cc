@@ -63,7 +63,7 @@ int ScaledRadius(int radius, const cv::Size& size, const SilhouetteOptions& opti
 // than the work itself at 1004x1004.
 struct Scratch {
   cv::Mat raw, labels, stats, centroids, morph;
-  cv::Mat outer, inner, colour, inner_f, inner3, weighted, sum_colour, sum_weight;
+  cv::Mat outer, inner, colour, sum_colour, sum_weight;
   cv::Mat closed, small, small_clean, small_band, band;
 };
 Scratch& ThreadScratch() {
@@ -210,9 +210,14 @@ cv::Mat ClassifyPixels(const cv::Mat& frame, const BackgroundModel& background,
   return raw;
 }
 
+namespace {
+void CleanReduced(const cv::Mat& raw, const SilhouetteOptions& options, cv::Mat* mask);
+}  // namespace
+
 cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options) {
+  if (raw.empty() || raw.type() != CV_8U) ThrowInvalid("CleanSilhouette: expected a CV_8U mask");
   cv::Mat mask;
-  CleanInto(raw, options, &mask);
+  CleanReduced(raw, options, &mask);
   return mask;
 }
 
@@ -303,6 +308,10 @@ void CleanInto(const cv::Mat& raw, const SilhouetteOptions& options, cv::Mat* ou
 
 void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, cv::Mat* mask) {
+  CheckFrame(frame, "RefineBoundary frame");
+  if (mask->size() != frame.size() || mask->type() != CV_8U ||
+      background.colour.size() != frame.size())
+    ThrowInvalid("RefineBoundary: mask, frame and background differ in size or type");
   const int band = ScaledRadius(options.boundary_band, frame.size(), options);
   if (band == 0 || cv::countNonZero(*mask) == 0) return;
   const int window = ScaledRadius(options.boundary_window, frame.size(), options);
@@ -317,20 +326,17 @@ void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
   cv::Mat &outer = scratch.outer, &inner = scratch.inner;
   cv::dilate(roi, outer, Disk(band));
   cv::erode(roi, inner, Disk(band), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(255));
-  // Mean interior colour per window: box sums of colour * inner and of inner.
-  cv::Mat& colour = scratch.colour;
-  frame(box).convertTo(colour, CV_32FC3);
-  cv::Mat& inner_f = scratch.inner_f;
-  inner.convertTo(inner_f, CV_32F, 1.0 / 255);
-  cv::Mat& weighted = scratch.weighted;
-  cv::Mat& inner3 = scratch.inner3;
-  cv::merge(std::vector<cv::Mat>{inner_f, inner_f, inner_f}, inner3);
-  cv::multiply(colour, inner3, weighted);
+  // Mean interior colour per window: box sums of the interior's colours (8-bit, zero outside it)
+  // and of the interior mask (255 per pixel).
+  cv::Mat& masked = scratch.colour;
+  masked.create(box.size(), CV_8UC3);
+  masked.setTo(cv::Scalar::all(0));
+  frame(box).copyTo(masked, inner);
   const cv::Size ksize(2 * window + 1, 2 * window + 1);
   cv::Mat &sum_colour = scratch.sum_colour, &sum_weight = scratch.sum_weight;
-  cv::boxFilter(weighted, sum_colour, CV_32F, ksize, cv::Point(-1, -1), false,
+  cv::boxFilter(masked, sum_colour, CV_32F, ksize, cv::Point(-1, -1), false,
                 cv::BORDER_CONSTANT);
-  cv::boxFilter(inner_f, sum_weight, CV_32F, ksize, cv::Point(-1, -1), false,
+  cv::boxFilter(inner, sum_weight, CV_32F, ksize, cv::Point(-1, -1), false,
                 cv::BORDER_CONSTANT);
   const float alpha_min = static_cast<float>(options.boundary_alpha);
   const float min_contrast2 = static_cast<float>(options.min_difference * options.min_difference);
@@ -339,18 +345,20 @@ void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
   for (int y = 0; y < box.height; ++y) {
     const uchar* o = outer.ptr<uchar>(y);
     const uchar* in = inner.ptr<uchar>(y);
-    const cv::Vec3f* c = colour.ptr<cv::Vec3f>(y);
+    const cv::Vec3b* c = frame.ptr<cv::Vec3b>(y + box.y) + box.x;
     const cv::Vec3f* b = background.colour.ptr<cv::Vec3f>(y + box.y) + box.x;
     const cv::Vec3f* sc = sum_colour.ptr<cv::Vec3f>(y);
     const float* sw = sum_weight.ptr<float>(y);
     uchar* r = refined.ptr<uchar>(y);
     for (int x = 0; x < box.width; ++x) {
-      if (!o[x] || in[x] || sw[x] < 0.5f) continue;  // not in the band, or no interior nearby
-      const cv::Vec3f f = sc[x] / sw[x];
+      // sw counts 255 per interior pixel
+      if (!o[x] || in[x] || sw[x] < 127.5f) continue;  // not in the band, or no interior nearby
+      const cv::Vec3f f = sc[x] * (255.0f / sw[x]);
       const cv::Vec3f fb = f - b[x];
       const float contrast2 = fb.dot(fb);
       if (contrast2 < min_contrast2) continue;  // subject looks like the background: keep
-      const float alpha = (c[x] - b[x]).dot(fb) / contrast2;
+      const cv::Vec3f colour(c[x][0], c[x][1], c[x][2]);
+      const float alpha = (colour - b[x]).dot(fb) / contrast2;
       r[x] = alpha >= alpha_min ? 255 : 0;
     }
   }
