@@ -4,8 +4,11 @@
 // camera with plates, >= 0.90 with the estimate.
 //
 //   meshcap_silhouette_iou [CAPTURE] [--plates-only | --estimated-only] [--dump DIR]
-//                          [--set NAME=VALUE ...]
+//                          [--set NAME=VALUE ...] [--hull]
 //
+// --hull also carves the visual hull (1 cm voxels) of every third frame from the silhouettes with
+// plates and prints the share of ground_truth/vertices.npy within a voxel of it and its volume
+// over the true mesh's (scan.obj's faces), for max_misses 0 and 1 (targets: 99 %, within 40 %).
 // --dump writes DIR/<mode>/<camera>_<frame>.png: green = both, red = ours only (too wide),
 // blue = truth only (missed), over the frame darkened. --set overrides a SilhouetteOptions field
 // (e.g. --set boundary_alpha=0.55), to try parameters without rebuilding.
@@ -21,7 +24,10 @@
 
 #include "io/capture.h"
 #include "io/frame_reader.h"
+#include "io/npy.h"
+#include "mesh/mesh_io.h"
 #include "silhouette/silhouette.h"
+#include "silhouette/visual_hull.h"
 
 namespace {
 
@@ -75,17 +81,59 @@ cv::Mat Overlay(const cv::Mat& frame, const cv::Mat& ours, const cv::Mat& truth)
   return big;
 }
 
+void HullReport(const fs::path& root, const meshcap::SilhouetteOptions& options) {
+  const meshcap::NpyArray npy = meshcap::ReadNpy(root / "ground_truth" / "vertices.npy");
+  const std::vector<float> all = npy.ToFloat();
+  const meshcap::TriangleMesh scan = meshcap::ReadTriangleMesh(root / "scan.obj");
+  const size_t count = npy.shape[1];
+  if (static_cast<size_t>(scan.V.rows()) != count) {
+    std::fprintf(stderr, "scan.obj has %ld vertices, vertices.npy %zu: no hull report\n",
+                 static_cast<long>(scan.V.rows()), count);
+    return;
+  }
+  const meshcap::Capture capture = meshcap::OpenCapture(root, {.trim = true});
+  meshcap::FrameReader reader(capture);
+  meshcap::SilhouetteExtractor extractor(capture, reader, options);
+  std::printf("Visual hull from the silhouettes with plates, 1 cm voxels, every third frame\n");
+  for (int misses : {0, 1}) {
+    double sum = 0, lo = 1, ratio_lo = 1e9, ratio_hi = 0;
+    int n = 0;
+    for (int f = 0; f < capture.frame_count; f += 3) {
+      meshcap::VisualHullOptions hull_options;
+      hull_options.max_misses = misses;
+      const meshcap::VisualHull hull = meshcap::CarveVisualHull(extractor, f, hull_options);
+      Eigen::MatrixXd V(count, 3);
+      for (size_t v = 0; v < count; ++v)
+        for (int a = 0; a < 3; ++a) V(v, a) = all[(f * count + v) * 3 + a];
+      int inside = 0;
+      for (Eigen::Index v = 0; v < V.rows(); ++v)
+        inside += hull.Contains(V.row(v).transpose(), hull_options.voxel_size);
+      const double share = inside / static_cast<double>(count);
+      const double ratio = hull.volume / std::abs(meshcap::SurfaceVolume(V, scan.F));
+      sum += share;
+      lo = std::min(lo, share);
+      ratio_lo = std::min(ratio_lo, ratio);
+      ratio_hi = std::max(ratio_hi, ratio);
+      ++n;
+    }
+    std::printf("max_misses %d: vertices within a voxel mean %.1f %% (min %.1f %%), volume "
+                "%.2f-%.2fx the true mesh's; target >= 99 %% and within 40 %%\n",
+                misses, 100 * sum / n, 100 * lo, ratio_lo, ratio_hi);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   fs::path root = fs::path(MESHCAP_SOURCE_DIR) / "blend_samples" / "cesium_walk";
-  bool plates = true, estimated = true;
+  bool plates = true, estimated = true, hull = false;
   fs::path dump;
   meshcap::SilhouetteOptions options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--plates-only")) estimated = false;
     else if (!std::strcmp(argv[i], "--estimated-only")) plates = false;
     else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) dump = argv[++i];
+    else if (!std::strcmp(argv[i], "--hull")) hull = true;
     else if (!std::strcmp(argv[i], "--set") && i + 1 < argc) {
       if (!SetOption(&options, argv[++i])) {
         std::fprintf(stderr, "--set %s: unknown option or missing '='\n", argv[i]);
@@ -176,5 +224,6 @@ int main(int argc, char** argv) {
     std::printf("%-10s mean %.4f  min %.4f  target >= %.2f in every camera: %s\n", modes[m].name,
                 sum / results[m].size(), lo, modes[m].target, met ? "met" : "NOT met");
   }
+  if (hull) HullReport(root, options);
   return 0;
 }
