@@ -90,8 +90,8 @@ struct SilhouetteOptions {
   // Re-estimates after excluding each sample's (dilated) silhouette from the median, so a
   // subject that stands still part of the time leaves the estimate; pixels never seen free
   // enough (see background_min_free), and whatever the moving parts enclose, are filled from
-  // the background around them. Passes, default 5 (on the sample, mean IoU 0.73 after one pass,
-  // 0.83 after three, 0.905 after five).
+  // the background around them. Passes, default 5 (on the sample, mean IoU 0.63 with none, 0.79
+  // after one pass, 0.88 after three, 0.905 after five).
   int background_refine_passes = 5;
   // Dilation of the silhouettes excluded in a refinement pass, pixels at 320 (scaled as above).
   // Default 3.
