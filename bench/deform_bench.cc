@@ -1,9 +1,11 @@
 // Per-frame speed of the Laplacian deformation (paper section 5) on a scan of >= 50k triangles
 // with 50 constraints, next to the published figures (ANCHORS.md), in one run.
 //
-//   meshcap_deform_bench [scan.obj] [--frames N]
+//   meshcap_deform_bench [scan.obj] [--frames N] [--triangles N] [--anchors N] [--json OUT]
 // Without a scan it uses blend_samples/cesium_walk/scan.obj when present, else a synthetic
-// human-sized cylinder. The scan is midpoint-subdivided until it has >= 50k triangles.
+// human-sized cylinder. The scan is midpoint-subdivided until it has >= 50k triangles; with
+// --triangles N until it has >= N, then decimated (OpenMesh, quadric error) to N, so scaling
+// runs get the sizes they ask for.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,10 +13,15 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include "deform/constraint_selection.h"
 #include "deform/laplacian_deformer.h"
@@ -22,11 +29,40 @@
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
 
+#include "bench_util.h"
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
+}
+
+// Collapses edges by quadric error until `target` triangles remain (a scan of the wanted size).
+void Decimate(int target, Eigen::MatrixXd* V, Eigen::MatrixXi* F) {
+  using Mesh = OpenMesh::TriMesh_ArrayKernelT<>;
+  Mesh mesh;
+  std::vector<Mesh::VertexHandle> handles;
+  for (int i = 0; i < V->rows(); ++i)
+    handles.push_back(mesh.add_vertex(Mesh::Point((*V)(i, 0), (*V)(i, 1), (*V)(i, 2))));
+  for (int f = 0; f < F->rows(); ++f)
+    mesh.add_face(handles[(*F)(f, 0)], handles[(*F)(f, 1)], handles[(*F)(f, 2)]);
+  OpenMesh::Decimater::DecimaterT<Mesh> decimater(mesh);
+  OpenMesh::Decimater::ModQuadricT<Mesh>::Handle quadric;
+  decimater.add(quadric);
+  decimater.initialize();
+  decimater.decimate_to_faces(0, target);
+  mesh.garbage_collection();
+  V->resize(mesh.n_vertices(), 3);
+  for (const auto& v : mesh.vertices()) {
+    const Mesh::Point& p = mesh.point(v);
+    V->row(v.idx()) << p[0], p[1], p[2];
+  }
+  F->resize(mesh.n_faces(), 3);
+  for (const auto& f : mesh.faces()) {
+    int k = 0;
+    for (const auto& v : f.vertices()) (*F)(f.idx(), k++) = v.idx();
+  }
 }
 
 }  // namespace
@@ -46,9 +82,16 @@ int Run(int argc, char** argv) {
   using namespace meshcap;
   std::string scan_path;
   int frames = 200;
+  int triangles = 0;  // 0: subdivide to >= 50k, no decimation
+  int anchors = 50;
+  std::string json_path;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--frames" && i + 1 < argc) frames = std::max(1, std::atoi(argv[++i]));
+    else if (arg == "--triangles" && i + 1 < argc) triangles = std::max(100, std::atoi(argv[++i]));
+    else if (arg == "--anchors" && i + 1 < argc) anchors = std::max(3, std::atoi(argv[++i]));
+    else if (arg == "--json" && i + 1 < argc) json_path = argv[++i];
+    else if (arg.rfind("--", 0) == 0) throw std::invalid_argument("unknown option " + arg);
     else scan_path = arg;
   }
   const std::filesystem::path sample =
@@ -70,7 +113,7 @@ int Run(int argc, char** argv) {
     name = "cylinder";
   }
   int levels = 0;
-  while (F.rows() < 50000) {
+  while (F.rows() < (triangles > 0 ? triangles : 50000)) {
     Eigen::MatrixXd V2;
     Eigen::MatrixXi F2;
     MidpointSubdivide(V, F, &V2, &F2);
@@ -78,24 +121,32 @@ int Run(int argc, char** argv) {
     F = std::move(F2);
     ++levels;
   }
+  const long long subdivided_triangles = F.rows();
+  const auto decimate_start = Clock::now();
+  if (triangles > 0 && F.rows() > triangles * 1.01) Decimate(triangles, &V, &F);
+  const double decimate_seconds = Seconds(decimate_start, Clock::now());
 
-  // About 50 constraints: bisect T_DIST over the scan's own vertices.
+  // About `anchors` constraints: bisect T_DIST over the scan's own vertices.
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(V.rows());
   double lo = 0.01, hi = 1.0;
   ConstraintSelection selection;
   for (int it = 0; it < 30; ++it) {
     const double mid = 0.5 * (lo + hi);
     selection = SelectConstraints(V, ones, V, {.t_dist = mid, .seed = 1});
-    if (selection.tracks.size() == 50) break;
-    (selection.tracks.size() > 50 ? lo : hi) = mid;
+    if (static_cast<int>(selection.tracks.size()) == anchors) break;
+    (static_cast<int>(selection.tracks.size()) > anchors ? lo : hi) = mid;
   }
   const std::vector<int>& targets = selection.target_vertices;
   const int h = static_cast<int>(targets.size());
   Eigen::MatrixXd reference(h, 3);
   for (int k = 0; k < h; ++k) reference.row(k) = V.row(targets[k]);
 
-  std::printf("mesh %s x%d subdivision: %lld vertices, %lld triangles, %d constraints\n",
-              name.c_str(), levels, (long long)V.rows(), (long long)F.rows(), h);
+  std::printf("mesh %s x%d subdivision%s: %lld vertices, %lld triangles, %d constraints\n",
+              name.c_str(), levels,
+              subdivided_triangles != F.rows()
+                  ? (" (" + std::to_string(subdivided_triangles) + " triangles), decimated").c_str()
+                  : "",
+              (long long)V.rows(), (long long)F.rows(), h);
 
   LaplacianDeformer deformer;
   const auto t0 = Clock::now();
@@ -169,6 +220,20 @@ int Run(int argc, char** argv) {
               (1.0 / varying) / paper_fps, blender_ms / (varying * 1e3),
               blender_ms * (F.rows() / 112000.0) / (varying * 1e3),
               1.0 / varying >= 200 ? "met" : "NOT met");
+  const double peak_mib = meshcap::bench::PeakRssMiB();
+  std::printf("peak memory (maxrss) %.0f MiB\n", peak_mib);
   std::printf("(checksum %.6f)\n", checksum);
+  if (!json_path.empty()) {
+    const nlohmann::json out = {
+        {"mesh", name}, {"vertices", V.rows()}, {"triangles", F.rows()},
+        {"subdivision_levels", levels}, {"decimate_s", decimate_seconds}, {"constraints", h},
+        {"frames", frames}, {"precompute_s", Seconds(t0, t1)},
+        {"ms_per_frame", 1e3 * varying}, {"fps", 1.0 / varying},
+        {"ms_per_frame_equal_confidence", 1e3 * equal}, {"target_fps", 200.0},
+        {"paper_fps", paper_fps}, {"peak_rss_mib", peak_mib}};
+    std::ofstream file(json_path);
+    if (!file) throw std::invalid_argument(json_path + ": cannot write");
+    file << out.dump(2) << "\n";
+  }
   return 0;
 }

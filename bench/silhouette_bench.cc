@@ -2,11 +2,13 @@
 // frames upscaled), next to OpenCV's MOG2 background subtractor on the same frames, and the
 // visual hull's time per frame. Target: >= 50 silhouettes/s.
 //
-//   meshcap_silhouette_bench [CAPTURE] [--seconds S]
+//   meshcap_silhouette_bench [CAPTURE] [--seconds S] [--json OUT.json]
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
@@ -43,8 +45,10 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   fs::path root = fs::path(MESHCAP_SOURCE_DIR) / "blend_samples" / "cesium_walk";
   double budget = 3.0;
+  std::string json_path;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc) budget = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc) json_path = argv[++i];
     else root = argv[i];
   }
   const meshcap::Capture capture = meshcap::OpenCapture(root, {.trim = true});
@@ -114,6 +118,13 @@ int main(int argc, char** argv) {
   std::printf("ratio meshcap / MOG2: %.2fx   target >= 50 silhouettes/s: %s (%.1f)\n",
               full / peer, full >= 50 ? "met" : "NOT met", full);
 
+  nlohmann::json out = {{"width", size.width}, {"height", size.height},
+                        {"threads", threads}, {"per_second", full},
+                        {"classify_per_second", classify}, {"clean_per_second", clean},
+                        {"refine_per_second", refine}, {"per_second_one_thread", single},
+                        {"mog2_per_second", peer}, {"background_model_ms", model_ms},
+                        {"target_per_second", 50.0}};
+
   // Visual hull of frame 0 at the sample's own resolution.
   meshcap::SilhouetteExtractor extractor(capture, reader);
   std::vector<cv::Mat> silhouettes;
@@ -130,6 +141,15 @@ int main(int argc, char** argv) {
                 reader.camera_count(), capture.calibration.cameras[0].width,
                 capture.calibration.cameras[0].height, voxel, 1000 / rate,
                 static_cast<long long>(hull.occupied), static_cast<long>(hull.F.rows()));
+    out["visual_hull_ms"][std::to_string(voxel)] = 1000 / rate;
+  }
+  if (!json_path.empty()) {
+    std::ofstream file(json_path);
+    if (!file) {
+      std::fprintf(stderr, "meshcap_silhouette_bench: %s: cannot write\n", json_path.c_str());
+      return 2;
+    }
+    file << out.dump(2) << "\n";
   }
   return 0;
 }
