@@ -126,13 +126,17 @@ int Run(int argc, char** argv) {
   if (triangles > 0 && F.rows() > triangles * 1.01) Decimate(triangles, &V, &F);
   const double decimate_seconds = Seconds(decimate_start, Clock::now());
 
-  // About `anchors` constraints: bisect T_DIST over the scan's own vertices.
-  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(V.rows());
+  // About `anchors` constraints: bisect T_DIST over a few hundred of the scan's own vertices as
+  // stand-in tracks (their closest-vertex search is brute force, #tracks x #V).
+  const int stride = std::max<int>(1, static_cast<int>(V.rows() / 600));
+  Eigen::MatrixXd candidates((V.rows() + stride - 1) / stride, 3);
+  for (Eigen::Index i = 0; i < candidates.rows(); ++i) candidates.row(i) = V.row(i * stride);
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(candidates.rows());
   double lo = 0.01, hi = 1.0;
   ConstraintSelection selection;
   for (int it = 0; it < 30; ++it) {
     const double mid = 0.5 * (lo + hi);
-    selection = SelectConstraints(V, ones, V, {.t_dist = mid, .seed = 1});
+    selection = SelectConstraints(candidates, ones, V, {.t_dist = mid, .seed = 1});
     if (static_cast<int>(selection.tracks.size()) == anchors) break;
     (static_cast<int>(selection.tracks.size()) > anchors ? lo : hi) = mid;
   }

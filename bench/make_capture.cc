@@ -18,13 +18,20 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
       const bool has_value = i + 1 < argc;
-      if (arg == "--size" && has_value) options.size = std::atoi(argv[++i]);
-      else if (arg == "--frames" && has_value) options.frames = std::atoi(argv[++i]);
-      else if (arg == "--cameras" && has_value) options.cameras = ParseIndexList(argv[++i]);
-      else if (arg.rfind("--", 0) == 0) throw std::invalid_argument("unknown option " + arg);
-      else if (source.empty()) source = arg;
-      else if (out.empty()) out = arg;
-      else throw std::invalid_argument("unexpected argument " + arg);
+      if (arg == "--size" && has_value)
+        options.size = std::atoi(argv[++i]);
+      else if (arg == "--frames" && has_value)
+        options.frames = std::atoi(argv[++i]);
+      else if (arg == "--cameras" && has_value)
+        options.cameras = ParseIndexList(argv[++i]);
+      else if (arg.rfind("--", 0) == 0)
+        throw std::invalid_argument("unknown option " + arg);
+      else if (source.empty())
+        source = arg;
+      else if (out.empty())
+        out = arg;
+      else
+        throw std::invalid_argument("unexpected argument " + arg);
     }
     if (source.empty() || out.empty()) {
       std::fprintf(stderr,

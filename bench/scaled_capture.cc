@@ -54,7 +54,8 @@ cv::Mat Resized(const cv::Mat& image, cv::Size size) {
 
 void WriteBytes(const fs::path& path, const std::vector<uchar>& bytes) {
   std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
   if (!out) throw std::invalid_argument(path.string() + ": cannot write");
 }
 
@@ -70,8 +71,8 @@ void WriteScaledCapture(const fs::path& source, const fs::path& out,
   for (int c : cameras) {
     if (c >= reader.camera_count()) {
       throw std::invalid_argument(source.string() + ": camera index " + std::to_string(c) +
-                                  " but the capture has " +
-                                  std::to_string(reader.camera_count()) + " cameras");
+                                  " but the capture has " + std::to_string(reader.camera_count()) +
+                                  " cameras");
     }
   }
   if (cameras.size() < 2) throw std::invalid_argument("a capture needs at least two cameras");
@@ -90,9 +91,9 @@ void WriteScaledCapture(const fs::path& source, const fs::path& out,
     const std::string name = camera["name"];
     const int width = camera["width"], height = camera["height"];
     const int out_width = options.size > 0 ? options.size : width;
-    const int out_height =
-        options.size > 0 ? static_cast<int>(std::lround(double(height) * out_width / width))
-                         : height;
+    const int out_height = options.size > 0
+                               ? static_cast<int>(std::lround(double(height) * out_width / width))
+                               : height;
     const double sx = double(out_width) / width, sy = double(out_height) / height;
     // Pixel centres at integers: x' = s (x + 0.5) - 0.5.
     for (int col = 0; col < 3; ++col) {

@@ -13,6 +13,7 @@ Standard library only (Debian's python3), so it runs before anything else is ins
 """
 
 import argparse
+import collections
 import datetime
 import json
 import math
@@ -47,10 +48,14 @@ class Failed(Exception):
     pass
 
 
+Measured = collections.namedtuple("Measured", "wall_s peak_rss_mib cpu_s")
+
+
 def run(cmd, log_path, echo=True, keep=None, env=None):
     """Runs `cmd` as its own process, copying its output to `log_path` (and to the terminal when
-    `echo`, only lines for which `keep(line)` is true if given). Returns (wall seconds, peak RSS
-    of that process in MiB) from wait4, so every run reports its own maximum."""
+    `echo`, only lines for which `keep(line)` is true if given). Returns its wall seconds, peak
+    RSS in MiB and CPU seconds (user + system, less disturbed by a busy machine than wall time),
+    from wait4, so every run reports its own maximum."""
     start = time.perf_counter()
     with open(log_path, "w") as log:
         log.write("$ " + " ".join(cmd) + "\n")
@@ -69,7 +74,7 @@ def run(cmd, log_path, echo=True, keep=None, env=None):
     if process.returncode != 0:
         raise Failed(f"{' '.join(cmd)} exited with {process.returncode}; last lines:\n"
                      + "".join(tail) + f"(whole output: {log_path})")
-    return seconds, usage.ru_maxrss / 1024.0
+    return Measured(seconds, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime)
 
 
 def read_json(path):
@@ -101,7 +106,7 @@ class Context:
 
 def bench_flow(ctx):
     json_path = ctx.path("flow.json")
-    seconds, rss = run([ctx.cli, "flow-eval", "--json", json_path], ctx.path("flow.log"))
+    seconds, rss, _ = run([ctx.cli, "flow-eval", "--json", json_path], ctx.path("flow.log"))
     data = read_json(json_path)
     data["wall_s"], data["peak_rss_mib"] = seconds, rss
     return data
@@ -109,7 +114,7 @@ def bench_flow(ctx):
 
 def bench_silhouette(ctx):
     json_path = ctx.path("silhouette.json")
-    seconds, rss = run([ctx.bench("meshcap_silhouette_bench"), "--json", json_path],
+    seconds, rss, _ = run([ctx.bench("meshcap_silhouette_bench"), "--json", json_path],
                        ctx.path("silhouette.log"))
     data = read_json(json_path)
     data["wall_s"], data["peak_rss_mib"] = seconds, rss
@@ -118,7 +123,7 @@ def bench_silhouette(ctx):
 
 def bench_track(ctx, frames=4):
     json_path = ctx.path("track.json")
-    seconds, rss = run([ctx.bench("meshcap_track_bench"), str(frames), "fast", "--json",
+    seconds, rss, _ = run([ctx.bench("meshcap_track_bench"), str(frames), "fast", "--json",
                         json_path], ctx.path("track.log"))
     data = read_json(json_path)
     data["wall_s"], data["process_peak_rss_mib"] = seconds, rss
@@ -127,7 +132,7 @@ def bench_track(ctx, frames=4):
 
 def bench_deform(ctx):
     json_path = ctx.path("deform.json")
-    seconds, rss = run([ctx.bench("meshcap_deform_bench"), "--frames", "100", "--json",
+    seconds, rss, _ = run([ctx.bench("meshcap_deform_bench"), "--frames", "100", "--json",
                         json_path], ctx.path("deform.log"))
     data = read_json(json_path)
     data["wall_s"] = seconds
@@ -147,9 +152,9 @@ def bench_blender(ctx):
                    os.path.join(ctx.build, zips[-1]), "--only-install"],
         ctx.path("blender_install.log"), echo=False, env=env)
     json_path = ctx.path("deform_vs_blender.json")
-    seconds, rss = run(blender + [os.path.join(ROOT, "bench", "blender_laplacian_bench.py"), "--",
-                                  "--json", json_path], ctx.path("blender.log"),
-                       keep=lambda line: line.startswith("MeshCap bench"), env=env)
+    bench = os.path.join(ROOT, "bench", "blender_laplacian_bench.py")
+    seconds, rss, _ = run(blender + [bench, "--", "--json", json_path], ctx.path("blender.log"),
+                          keep=lambda line: line.startswith("MeshCap bench"), env=env)
     data = read_json(json_path)
     data["wall_s"], data["peak_rss_mib"] = seconds, rss
     return data
@@ -158,7 +163,7 @@ def bench_blender(ctx):
 def bench_accuracy(ctx):
     out = ctx.path("accuracy")
     shutil.rmtree(out, ignore_errors=True)
-    run_s, run_rss = run([ctx.cli, "run", SAMPLE, "-o", out, "--quiet"],
+    run_s, run_rss, _ = run([ctx.cli, "run", SAMPLE, "-o", out, "--quiet"],
                          ctx.path("accuracy_run.log"))
     run([ctx.cli, "eval", out, "--ground-truth", os.path.join(SAMPLE, "ground_truth")],
         ctx.path("accuracy_eval.log"))
@@ -285,9 +290,13 @@ def summary_rows(results):
         rows.append(row("sample: mean volume change (VOL)", f"{100 * a['volume_change']:.1f}%",
                         f"paper WALK {100 * vol:.1f}%", a["volume_change"] / vol, "<= 2%",
                         a["volume_change"] <= 0.02, a["volume_change"], vol))
-        rows.append(row("sample: triangle quality (QLT)", f"{a['triangle_quality']:.3f}",
-                        f"paper WALK {qlt:.2f}", a["triangle_quality"] / qlt, "<= 0.02",
-                        a["triangle_quality"] <= 0.02, a["triangle_quality"], qlt))
+        # The scan's own triangles are far from equilateral (about 0.5 on the sample), so the
+        # paper's 0.01-0.10 can only be a change: the mean |quality - the scan's| per triangle.
+        change = a["triangle_quality_change"]
+        rows.append(row("sample: triangle quality change (QLT)", f"{change:.3f} (absolute "
+                        f"{a['triangle_quality']:.3f}, scan {a['scan_triangle_quality']:.3f})",
+                        f"paper WALK {qlt:.2f}", change / qlt, "<= 0.02", change <= 0.02,
+                        change, qlt))
         error = a["vertex_error"]
         rows.append(row("sample: mean vertex error", f"{100 * error['mean']:.2f} cm",
                         "paper 1.0-2.2 cm", error["mean"] / 0.022, "<= 2 cm",
@@ -330,9 +339,9 @@ def table1_markdown(accuracy):
     error = a["vertex_error"]
     lines.append([f"**MeshCap, {os.path.basename(a['capture'])}** ({a['frames']} frames)",
                   a["features"], f"{a['mean_confidence']:.2f}", f"{100 * a['overlap']:.1f}%",
-                  f"{100 * a['volume_change']:.1f}%", f"{a['triangle_quality']:.3f}",
+                  f"{100 * a['volume_change']:.1f}%", f"{a['triangle_quality_change']:.3f}",
                   f"{100 * error['mean']:.2f} / {100 * error['p95']:.2f} cm"])
-    return markdown_table(["SEQ", "FEAT", "CV [1/m]", "OVLP", "VOL", "QLT",
+    return markdown_table(["SEQ", "FEAT", "CV [1/m]", "OVLP", "VOL", "QLT (change)",
                            "vertex error mean / p95"], lines)
 
 
@@ -392,30 +401,30 @@ def scaling_capture_run(ctx, size, frames, cameras, keep):
     run(command, ctx.path("scaling", name + "_make.log"), echo=False)
     out = capture + "_out"
     shutil.rmtree(out, ignore_errors=True)
-    wall, rss = run([ctx.cli, "run", capture, "-o", out, "--quiet"],
-                    ctx.path("scaling", name + "_run.log"), echo=False)
+    wall, rss, cpu = run([ctx.cli, "run", capture, "-o", out, "--quiet"],
+                         ctx.path("scaling", name + "_run.log"), echo=False)
     timing = read_json(os.path.join(out, "metrics.json"))["timing"]
     result = {"frames": frames, "cameras": cameras, "size": size, "wall_s": wall,
-              "peak_rss_mib": rss, "timing_s": timing}
+              "cpu_s": cpu, "peak_rss_mib": rss, "timing_s": timing}
     if not keep:
         shutil.rmtree(capture, ignore_errors=True)
         shutil.rmtree(out, ignore_errors=True)
     print(f"  {frames:4d} frames x {cameras} cameras at {size}px: track {timing['track']:7.1f} s "
           f"({timing['track'] / frames:.2f} s/frame), deform {timing['deform']:6.2f} s, "
-          f"run {wall:6.1f} s, peak {rss:6.0f} MiB")
+          f"run {wall:6.1f} s (CPU {cpu:6.1f} s), peak {rss:6.0f} MiB")
     sys.stdout.flush()
     return result
 
 
 def scaling_mesh_run(ctx, triangles, frames):
     json_path = ctx.path("scaling", f"mesh_{triangles}.json")
-    wall, rss = run([ctx.bench("meshcap_deform_bench"), "--triangles", str(triangles),
-                     "--frames", str(frames), "--json", json_path],
-                    ctx.path("scaling", f"mesh_{triangles}.log"), echo=False)
+    wall, rss, cpu = run([ctx.bench("meshcap_deform_bench"), "--triangles", str(triangles),
+                          "--frames", str(frames), "--json", json_path],
+                         ctx.path("scaling", f"mesh_{triangles}.log"), echo=False)
     data = read_json(json_path)
     result = {"triangles": data["triangles"], "vertices": data["vertices"],
               "precompute_s": data["precompute_s"], "ms_per_frame": data["ms_per_frame"],
-              "wall_s": wall, "peak_rss_mib": rss}
+              "wall_s": wall, "cpu_s": cpu, "peak_rss_mib": rss}
     print(f"  {data['triangles']:7d} triangles: precompute {data['precompute_s']:6.2f} s, "
           f"{data['ms_per_frame']:7.2f} ms/frame, peak {rss:6.0f} MiB")
     sys.stdout.flush()
@@ -444,6 +453,7 @@ def bench_scaling(ctx, size, frames_list, cameras_list, triangles_list, keep=Fal
             "track_s": fit_growth(sizes, [r["timing_s"]["track"] for r in runs]),
             "deform_s": fit_growth(sizes, [r["timing_s"]["deform"] for r in runs]),
             "run_s": fit_growth(sizes, [r["wall_s"] for r in runs]),
+            "run_cpu_s": fit_growth(sizes, [r["cpu_s"] for r in runs]),
             "peak_rss": fit_growth(sizes, [r["peak_rss_mib"] for r in runs]),
             "peak_rss_line_mib": fit_line(sizes, [r["peak_rss_mib"] for r in runs]),
         }
@@ -479,7 +489,8 @@ def scaling_markdown(scaling):
             t = r["timing_s"]
             lines.append([f"{r['frames']} frames x {r['cameras']} cameras, {size}px",
                           f"{t['track']:.1f} s ({t['track'] / r['frames']:.2f} s/frame)",
-                          f"{t['deform']:.2f} s", f"{r['wall_s']:.1f} s",
+                          f"{t['deform']:.2f} s",
+                          f"{r['wall_s']:.1f} s (CPU {r['cpu_s']:.1f} s)",
                           f"{r['peak_rss_mib']:.0f} MiB"])
         fit = block["fit"]
         line = fit["peak_rss_line_mib"]
@@ -487,9 +498,10 @@ def scaling_markdown(scaling):
         if line["rate"] is not None:
             memory += f"; {line['intercept']:.0f} MiB + {line['rate']:.1f} MiB per {unit[:-1]}"
         lines.append([f"growth with {unit}", slope_text(fit["track_s"]),
-                      slope_text(fit["deform_s"]), slope_text(fit["run_s"]), memory])
-    table = markdown_table(["input", "tracking (fast)", "deformation", "whole run", "peak RSS"],
-                           lines)
+                      slope_text(fit["deform_s"]),
+                      slope_text(fit["run_s"]) + "; CPU " + slope_text(fit["run_cpu_s"]), memory])
+    table = markdown_table(
+        ["input", "tracking (fast)", "deformation", "whole `meshcap run`", "peak RSS"], lines)
     mesh_lines = []
     for r in scaling["mesh"]["runs"]:
         mesh_lines.append([f"{r['triangles']:,} triangles ({r['vertices']:,} vertices)",
@@ -598,8 +610,10 @@ def main(argv=None):
         markdown += "\n" + table1_markdown(measured["accuracy"])
     with open(ctx.path("summary.md"), "w") as f:
         f.write(markdown)
-    print("\n== summary (markdown, also in " + os.path.relpath(ctx.path("summary.md"), ROOT) + ")")
-    print(markdown)
+    if rows:
+        print("\n== summary (markdown, also in " + os.path.relpath(ctx.path("summary.md"), ROOT)
+              + ")")
+        print(markdown)
     if "scaling" in measured:
         table = scaling_markdown(measured["scaling"])
         with open(ctx.path("scaling.md"), "w") as f:

@@ -12,21 +12,20 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/optflow.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "bench_util.h"
 #include "feature/sift.h"
 #include "flow/flow.h"
 #include "io/capture.h"
 #include "io/frame_reader.h"
+#include "scaled_capture.h"
 #include "silhouette/silhouette.h"
 #include "track/tracker.h"
-
-#include "bench_util.h"
-#include "scaled_capture.h"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -55,12 +54,18 @@ int Run(int argc, char** argv) {
   int positional = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    if (arg == "--size" && i + 1 < argc) size = std::atoi(argv[++i]);
-    else if (arg == "--json" && i + 1 < argc) json_path = argv[++i];
-    else if (arg == "--capture" && i + 1 < argc) given_capture = argv[++i];
-    else if (arg == "brox" || arg == "fast") flow = arg;
-    else if (positional++ == 0) frames = std::atoi(arg.c_str());
-    else throw std::invalid_argument("unexpected argument " + arg);
+    if (arg == "--size" && i + 1 < argc)
+      size = std::atoi(argv[++i]);
+    else if (arg == "--json" && i + 1 < argc)
+      json_path = argv[++i];
+    else if (arg == "--capture" && i + 1 < argc)
+      given_capture = argv[++i];
+    else if (arg == "brox" || arg == "fast")
+      flow = arg;
+    else if (positional++ == 0)
+      frames = std::atoi(arg.c_str());
+    else
+      throw std::invalid_argument("unexpected argument " + arg);
   }
   if (frames < 2) throw std::invalid_argument("frames must be at least 2");
   const fs::path source = fs::path(MESHCAP_SOURCE_DIR) / "blend_samples" / "cesium_walk";
@@ -78,9 +83,9 @@ int Run(int argc, char** argv) {
               frames, size, opened.calibration.cameras[0].height,
               given_capture.empty() ? "the sample upscaled" : dir.c_str(), flow.c_str(),
               cv::getNumThreads());
-  nlohmann::json out = {{"cameras", cameras}, {"frames", frames}, {"width", size},
-                        {"height", opened.calibration.cameras[0].height}, {"flow", flow},
-                        {"threads", cv::getNumThreads()}};
+  nlohmann::json out = {{"cameras", cameras}, {"frames", frames},
+                        {"width", size},      {"height", opened.calibration.cameras[0].height},
+                        {"flow", flow},       {"threads", cv::getNumThreads()}};
 
   // Single-image figures, each next to its OpenCV peer on the same frame (pair) in this run.
   {
@@ -98,8 +103,10 @@ int Run(int argc, char** argv) {
       return Seconds(start, Clock::now());
     };
     Features features, full;
-    const double sift_sil = timed([&] { features = DetectFeatures(a, sil, TrackOptions{}.features); });
-    const double sift_full = timed([&] { full = DetectFeatures(a, cv::Mat(), TrackOptions{}.features); });
+    const double sift_sil =
+        timed([&] { features = DetectFeatures(a, sil, TrackOptions{}.features); });
+    const double sift_full =
+        timed([&] { full = DetectFeatures(a, cv::Mat(), TrackOptions{}.features); });
     std::vector<cv::KeyPoint> keypoints;
     const double sift_cv = timed([&] {
       cv::Mat descriptors;
@@ -115,15 +122,15 @@ int Run(int argc, char** argv) {
     flow_s["dis"] = timed([&] {
       cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)->calc(grey_a, grey_b, u);
     });
-    flow_s["deepflow"] = timed([&] { cv::optflow::createOptFlow_DeepFlow()->calc(grey_a, grey_b, u); });
-    flow_s["farneback"] = timed([&] {
-      cv::calcOpticalFlowFarneback(grey_a, grey_b, u, 0.5, 3, 15, 3, 5, 1.2, 0);
-    });
-    const std::string title = "one " + std::to_string(a.cols) + "x" + std::to_string(a.rows) +
-                              " frame of camera 0";
+    flow_s["deepflow"] =
+        timed([&] { cv::optflow::createOptFlow_DeepFlow()->calc(grey_a, grey_b, u); });
+    flow_s["farneback"] =
+        timed([&] { cv::calcOpticalFlowFarneback(grey_a, grey_b, u, 0.5, 3, 15, 3, 5, 1.2, 0); });
+    const std::string title =
+        "one " + std::to_string(a.cols) + "x" + std::to_string(a.rows) + " frame of camera 0";
     std::printf("%-40s %8s %-24s %8s\n", title.c_str(), "ours [s]", "peer [s]", "ratio");
-    std::printf("%-40s %8.3f %-24s %8s   (%d keypoints)\n", "SIFT inside the silhouette",
-                sift_sil, "", "", features.size());
+    std::printf("%-40s %8.3f %-24s %8s   (%d keypoints)\n", "SIFT inside the silhouette", sift_sil,
+                "", "", features.size());
     auto line = [](const char* what, double ours, const char* peer, double theirs) {
       char peer_text[64];
       std::snprintf(peer_text, sizeof(peer_text), "%s %.3f", peer, theirs);
@@ -140,10 +147,12 @@ int Run(int argc, char** argv) {
                            {"sift_whole_keypoints", full.size()},
                            {"sift_opencv_s", sift_cv},
                            {"sift_opencv_keypoints", keypoints.size()},
-                           {"flow_pair", {{"fast_s", flow_s["fast"]}, {"brox_s", flow_s["brox"]},
-                                          {"dis_s", flow_s["dis"]},
-                                          {"deepflow_s", flow_s["deepflow"]},
-                                          {"farneback_s", flow_s["farneback"]}}}};
+                           {"flow_pair",
+                            {{"fast_s", flow_s["fast"]},
+                             {"brox_s", flow_s["brox"]},
+                             {"dis_s", flow_s["dis"]},
+                             {"deepflow_s", flow_s["deepflow"]},
+                             {"farneback_s", flow_s["farneback"]}}}};
   }
 
   // The whole tracker; stage times from the progress reports.

@@ -54,7 +54,8 @@ def _results(brox_aepe, fast_seconds, fps, blender_fps, overlap):
                     "blender_fps": blender_fps},
         "accuracy": {"capture": "blend_samples/cesium_walk", "frames": 24, "features": 170,
                      "constraints": 16, "mean_confidence": 400.0, "overlap": overlap,
-                     "volume_change": 0.01, "triangle_quality": 0.015,
+                     "volume_change": 0.01, "triangle_quality": 0.5,
+                     "triangle_quality_change": 0.015, "scan_triangle_quality": 0.49,
                      "vertex_error": {"mean": 0.08, "p95": 0.2, "max": 0.3},
                      "all_tracks": {"count": 500, "mean": 0.01, "median": 0.0066,
                                     "p95": 0.032, "max": 0.1}},
@@ -74,6 +75,7 @@ def test_summary_decides_met_and_missed_from_the_targets():
     blender = next(r for r in rows if r["figure"].startswith("deformation in Blender"))
     assert blender["ratio"] == pytest.approx(75.0 / 6.9) and blender["met"] is True
     assert by_name["sample: multi-view overlap (OVLP)"]["met"] is True
+    assert by_name["sample: triangle quality change (QLT)"]["met"] is True  # 0.015, not 0.5
     assert by_name["sample: trajectories (FEAT)"]["met"] is False
     assert by_name["sample: mean vertex error"]["met"] is False
     assert by_name["sample: track error, p95"]["met"] is False  # 3.2 cm > 3 cm
