@@ -184,6 +184,7 @@ int Run(int argc, char** argv) {
     uniform.push_back(Eigen::VectorXd::Constant(h, 60.0));
   }
   double checksum = 0;
+  double cpu_per_frame = 0;  // of the last run [s]
   auto run = [&](const std::vector<Eigen::VectorXd>& conf) {
     deformer.Solve(positions[0], conf[0]);  // warm-up
     const auto a = Clock::now();
@@ -199,6 +200,7 @@ int Run(int argc, char** argv) {
     }
     const double per_frame = Seconds(a, Clock::now()) / frames;
     const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC / frames;
+    cpu_per_frame = cpu;
     std::printf("  wall %.2f ms/frame, process CPU %.2f ms/frame\n", 1e3 * per_frame, 1e3 * cpu);
     std::printf("  stages [ms]: rotations %.2f, quaternion field + rotated d %.2f, "
                 "back-substitution %.2f, small system + N^2 S r %.2f\n",
@@ -207,6 +209,7 @@ int Run(int argc, char** argv) {
     return per_frame;
   };
   const double varying = run(confidences);
+  const double varying_cpu = cpu_per_frame;
   const double equal = run(uniform);
   const double blender_ms = 225.0;  // Blender 3.4 Laplacian Deform, 112k triangles, 50 anchors
   const double paper_fps = 5.0;     // paper, 20k-50k triangles
@@ -233,6 +236,7 @@ int Run(int argc, char** argv) {
         {"subdivision_levels", levels}, {"decimate_s", decimate_seconds}, {"constraints", h},
         {"frames", frames}, {"precompute_s", Seconds(t0, t1)},
         {"ms_per_frame", 1e3 * varying}, {"fps", 1.0 / varying},
+        {"cpu_ms_per_frame", 1e3 * varying_cpu},
         {"ms_per_frame_equal_confidence", 1e3 * equal}, {"target_fps", 200.0},
         {"paper_fps", paper_fps}, {"peak_rss_mib", peak_mib}};
     std::ofstream file(json_path);

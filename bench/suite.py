@@ -353,14 +353,17 @@ def fit_growth(sizes, values):
     doubling of the size (2 ** slope)."""
     points = [(math.log(s), math.log(v)) for s, v in zip(sizes, values) if s > 0 and v > 0]
     if len(points) < 2:
-        return {"slope": None, "per_doubling": None}
+        return {"slope": None, "per_doubling": None, "steps": []}
     mx = sum(p[0] for p in points) / len(points)
     my = sum(p[1] for p in points) / len(points)
     sxx = sum((p[0] - mx) ** 2 for p in points)
     if sxx == 0:
-        return {"slope": None, "per_doubling": None}
+        return {"slope": None, "per_doubling": None, "steps": []}
     slope = sum((p[0] - mx) * (p[1] - my) for p in points) / sxx
-    return {"slope": slope, "per_doubling": 2.0 ** slope}
+    # Between neighbouring sizes, per doubling: a fixed cost shows as steps rising towards 2.
+    steps = [math.exp((b[1] - a[1]) * math.log(2) / (b[0] - a[0]))
+             for a, b in zip(points, points[1:]) if b[0] != a[0]]
+    return {"slope": slope, "per_doubling": 2.0 ** slope, "steps": steps}
 
 
 def fit_line(sizes, values):
@@ -424,28 +427,44 @@ def scaling_mesh_run(ctx, triangles, frames):
     data = read_json(json_path)
     result = {"triangles": data["triangles"], "vertices": data["vertices"],
               "precompute_s": data["precompute_s"], "ms_per_frame": data["ms_per_frame"],
+              "cpu_ms_per_frame": data.get("cpu_ms_per_frame"),
               "wall_s": wall, "cpu_s": cpu, "peak_rss_mib": rss}
     print(f"  {data['triangles']:7d} triangles: precompute {data['precompute_s']:6.2f} s, "
-          f"{data['ms_per_frame']:7.2f} ms/frame, peak {rss:6.0f} MiB")
+          f"{data['ms_per_frame']:7.2f} ms/frame (CPU {data.get('cpu_ms_per_frame', 0):.2f}), "
+          f"peak {rss:6.0f} MiB")
     sys.stdout.flush()
     return result
 
 
-def bench_scaling(ctx, size, frames_list, cameras_list, triangles_list, keep=False):
+def bench_scaling(ctx, size, frames_list, cameras_list, triangles_list, parts, previous,
+                  keep=False):
+    """Runs the `parts` (frames, cameras, mesh) asked for; the others' runs come from `previous`
+    (the last results), so one part can be re-measured and all fits recomputed."""
     os.makedirs(ctx.path("scaling"), exist_ok=True)
+    previous = previous or {}
     base_frames = min(frames_list)
-    print(f"captures: the sample ({os.path.relpath(SAMPLE, ROOT)}, 24 frames x 8 cameras at "
-          f"320x320) resized to {size}x{size} and extended by ping-pong, written to "
-          f"{os.path.relpath(ctx.path('scaling'), ROOT)}/")
-    by_frames, by_cameras = [], []
-    for frames in frames_list:
-        by_frames.append(scaling_capture_run(ctx, size, frames, max(cameras_list), keep))
-    for cameras in cameras_list:
-        if cameras == max(cameras_list):
-            by_cameras.append(by_frames[frames_list.index(base_frames)])
-        else:
-            by_cameras.append(scaling_capture_run(ctx, size, base_frames, cameras, keep))
-    by_mesh = [scaling_mesh_run(ctx, t, 100) for t in triangles_list]
+    if "frames" in parts or "cameras" in parts:
+        print(f"captures: the sample ({os.path.relpath(SAMPLE, ROOT)}, 24 frames x 8 cameras at "
+              f"320x320) at {size}x{size}, extended by ping-pong, written to "
+              f"{os.path.relpath(ctx.path('scaling'), ROOT)}/ and removed after each run")
+    if "frames" in parts:
+        by_frames = [scaling_capture_run(ctx, size, frames, max(cameras_list), keep)
+                     for frames in frames_list]
+    else:
+        by_frames = previous.get("frames", {}).get("runs", [])
+    if "cameras" in parts:
+        by_cameras = []
+        for cameras in cameras_list:
+            reuse = [r for r in by_frames if r["frames"] == base_frames
+                     and r["cameras"] == cameras and r["size"] == size]
+            by_cameras.append(reuse[0] if reuse else
+                              scaling_capture_run(ctx, size, base_frames, cameras, keep))
+    else:
+        by_cameras = previous.get("cameras", {}).get("runs", [])
+    if "mesh" in parts:
+        by_mesh = [scaling_mesh_run(ctx, t, 100) for t in triangles_list]
+    else:
+        by_mesh = previous.get("mesh", {}).get("runs", [])
 
     def fits(runs, key):
         sizes = [r[key] for r in runs]
@@ -467,6 +486,8 @@ def bench_scaling(ctx, size, frames_list, cameras_list, triangles_list, keep=Fal
         "cameras": {"runs": by_cameras, "fit": fits(by_cameras, "cameras")},
         "mesh": {"runs": by_mesh, "fit": {
             "ms_per_frame": fit_growth(mesh_sizes, [r["ms_per_frame"] for r in by_mesh]),
+            "cpu_ms_per_frame": fit_growth(mesh_sizes,
+                                           [r.get("cpu_ms_per_frame") or 0 for r in by_mesh]),
             "precompute_s": fit_growth(mesh_sizes, [r["precompute_s"] for r in by_mesh]),
             "peak_rss": fit_growth(mesh_sizes, [r["peak_rss_mib"] for r in by_mesh]),
             "peak_rss_line_mib": fit_line(mesh_sizes, [r["peak_rss_mib"] for r in by_mesh])}},
@@ -476,8 +497,9 @@ def bench_scaling(ctx, size, frames_list, cameras_list, triangles_list, keep=Fal
 def slope_text(fit):
     if fit["slope"] is None:
         return "-"
-    return f"{fit['per_doubling']:.2f}x per doubling (slope {fit['slope']:.2f}, " \
-           f"{growth_words(fit['slope'])})"
+    steps = ", ".join(f"{x:.2f}x" for x in fit.get("steps", []))
+    return (f"{fit['per_doubling']:.2f}x per doubling, slope {fit['slope']:.2f} "
+            f"({growth_words(fit['slope'])}; steps {steps})")
 
 
 def scaling_markdown(scaling):
@@ -504,16 +526,21 @@ def scaling_markdown(scaling):
         ["input", "tracking (fast)", "deformation", "whole `meshcap run`", "peak RSS"], lines)
     mesh_lines = []
     for r in scaling["mesh"]["runs"]:
+        cpu = r.get("cpu_ms_per_frame")
         mesh_lines.append([f"{r['triangles']:,} triangles ({r['vertices']:,} vertices)",
-                           f"{r['precompute_s']:.2f} s", f"{r['ms_per_frame']:.2f} ms",
+                           f"{r['precompute_s']:.2f} s",
+                           f"{r['ms_per_frame']:.2f} ms" + (f" (CPU {cpu:.2f} ms)" if cpu else ""),
                            f"{r['peak_rss_mib']:.0f} MiB"])
     fit = scaling["mesh"]["fit"]
     line = fit["peak_rss_line_mib"]
     memory = slope_text(fit["peak_rss"])
     if line["rate"] is not None:
         memory += f"; {line['intercept']:.0f} MiB + {1000 * line['rate']:.2f} MiB per 1k triangles"
-    mesh_lines.append(["growth with triangles", slope_text(fit["precompute_s"]),
-                       slope_text(fit["ms_per_frame"]), memory])
+    per_frame = slope_text(fit["ms_per_frame"])
+    if fit.get("cpu_ms_per_frame", {}).get("slope") is not None:
+        per_frame += "; CPU " + slope_text(fit["cpu_ms_per_frame"])
+    mesh_lines.append(["growth with triangles", slope_text(fit["precompute_s"]), per_frame,
+                       memory])
     table += "\n" + markdown_table(
         ["mesh (50 constraints, 100 frames)", "precompute", "per frame", "peak RSS"], mesh_lines)
     return table
@@ -554,6 +581,9 @@ def main(argv=None):
     parser.add_argument("--scaling-frames", default="50,100,200")
     parser.add_argument("--scaling-cameras", default="4,6,8")
     parser.add_argument("--scaling-triangles", default="10000,50000,200000")
+    parser.add_argument("--scaling-parts", default="frames,cameras,mesh",
+                        help="which scaling series to measure now (the others are kept from "
+                             "the last results.json; empty: only recompute the fits)")
     parser.add_argument("--keep", action="store_true", help="keep the scaling captures")
     args = parser.parse_args(argv)
     names = args.names or SUITE
@@ -580,7 +610,9 @@ def main(argv=None):
                 data = bench_scaling(
                     ctx, args.scaling_size, [int(x) for x in args.scaling_frames.split(",")],
                     [int(x) for x in args.scaling_cameras.split(",")],
-                    [int(x) for x in args.scaling_triangles.split(",")], args.keep)
+                    [int(x) for x in args.scaling_triangles.split(",")],
+                    [p for p in args.scaling_parts.split(",") if p],
+                    results["benchmarks"].get("scaling"), args.keep)
             elif name == "track":
                 data = bench_track(ctx, args.track_frames)
             else:
@@ -602,9 +634,12 @@ def main(argv=None):
     results["summary"] = rows
     write_json(results_path, results)
     m = results["machine"]
+    load = m.get("load_average")
     heading = (f"Measured {datetime.date.today().isoformat()} on {m.get('cores')} cores "
                f"({m.get('cpu', '?')}), {m.get('memory_gib', '?')} GiB, Debian "
-               f"{m.get('debian', '?')}; ratio = MeshCap / peer.\n\n")
+               f"{m.get('debian', '?')}"
+               + (f", load average {load[0]:.1f} at the start" if load else "")
+               + "; ratio = MeshCap / peer.\n\n")
     markdown = heading + summary_markdown(rows)
     if "accuracy" in measured:
         markdown += "\n" + table1_markdown(measured["accuracy"])
