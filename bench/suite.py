@@ -605,6 +605,7 @@ def main(argv=None):
         print(f"== {name}")
         sys.stdout.flush()
         t0 = time.perf_counter()
+        load_at_start = os.getloadavg()[0]
         try:
             if name == "scaling":
                 data = bench_scaling(
@@ -624,6 +625,8 @@ def main(argv=None):
         data["measured_at"] = datetime.datetime.now(datetime.timezone.utc).isoformat(
             timespec="seconds")
         data["benchmark_s"] = time.perf_counter() - t0
+        # Other jobs on the machine slow wall times down: keep the load each figure ran under.
+        data["load_average"] = [load_at_start, os.getloadavg()[0]]
         results["benchmarks"][name] = data
         write_json(ctx.path(name + ".json"), data)
         print(f"  ({data['benchmark_s']:.0f} s)")
@@ -634,11 +637,12 @@ def main(argv=None):
     results["summary"] = rows
     write_json(results_path, results)
     m = results["machine"]
-    load = m.get("load_average")
+    loads = [x for name, data in measured.items() if name != "scaling"
+             for x in data.get("load_average", [])]
     heading = (f"Measured {datetime.date.today().isoformat()} on {m.get('cores')} cores "
                f"({m.get('cpu', '?')}), {m.get('memory_gib', '?')} GiB, Debian "
                f"{m.get('debian', '?')}"
-               + (f", load average {load[0]:.1f} at the start" if load else "")
+               + (f", load average {min(loads):.0f}-{max(loads):.0f}" if loads else "")
                + "; ratio = MeshCap / peer.\n\n")
     markdown = heading + summary_markdown(rows)
     if "accuracy" in measured:
