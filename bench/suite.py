@@ -642,7 +642,9 @@ def main(argv=None):
     heading = (f"Measured {datetime.date.today().isoformat()} on {m.get('cores')} cores "
                f"({m.get('cpu', '?')}), {m.get('memory_gib', '?')} GiB, Debian "
                f"{m.get('debian', '?')}"
-               + (f", load average {min(loads):.0f}-{max(loads):.0f}" if loads else "")
+               + (f", load average {min(loads):.0f}" if loads else "")
+               + (f"-{max(loads):.0f}" if loads and round(max(loads)) > round(min(loads))
+                  else "")
                + "; ratio = MeshCap / peer.\n\n")
     markdown = heading + summary_markdown(rows)
     if "accuracy" in measured:
