@@ -35,13 +35,6 @@ PointError Summarise(std::vector<double> distances) {
   return error;
 }
 
-const NpyArray& Member(const std::vector<std::pair<std::string, NpyArray>>& arrays,
-                       const std::string& name, const fs::path& file) {
-  for (const auto& [key, array] : arrays)
-    if (key == name) return array;
-  ThrowInvalid(file.string(), ": no array '", name, "'");
-}
-
 }  // namespace
 
 PointError MeasureTrackError(const std::vector<float>& positions, const std::vector<int>& frames,
@@ -77,9 +70,9 @@ EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
 
   const fs::path tracks_file = out_dir / "tracks.npz";
   const auto arrays = ReadNpz(tracks_file);
-  const NpyArray& frames_npy = Member(arrays, "frames", tracks_file);
-  const NpyArray& positions_npy = Member(arrays, "positions", tracks_file);
-  const NpyArray& selected_npy = Member(arrays, "selected", tracks_file);
+  const NpyArray& frames_npy = NpzMember(arrays, "frames", tracks_file);
+  const NpyArray& positions_npy = NpzMember(arrays, "positions", tracks_file);
+  const NpyArray& selected_npy = NpzMember(arrays, "selected", tracks_file);
   std::vector<int> frames(frames_npy.size());
   std::memcpy(frames.data(), frames_npy.bytes.data(), frames.size() * 4);
   for (int f : frames)

@@ -250,4 +250,11 @@ std::vector<std::pair<std::string, NpyArray>> ReadNpz(const fs::path& path) {
   return arrays;
 }
 
+const NpyArray& NpzMember(const std::vector<std::pair<std::string, NpyArray>>& arrays,
+                          const std::string& name, const std::filesystem::path& file) {
+  for (const auto& [key, array] : arrays)
+    if (key == name) return array;
+  ThrowInvalid(file.string(), ": no array '", name, "'");
+}
+
 }  // namespace meshcap

@@ -32,5 +32,9 @@ void WriteNpz(const std::filesystem::path& path,
               const std::vector<std::pair<std::string, NpyArray>>& arrays);
 // Reads every member of an uncompressed .npz (as written by WriteNpz or numpy.savez).
 std::vector<std::pair<std::string, NpyArray>> ReadNpz(const std::filesystem::path& path);
+// The array called `name` of an archive read from `file`; throws std::invalid_argument naming
+// the file when it is missing.
+const NpyArray& NpzMember(const std::vector<std::pair<std::string, NpyArray>>& arrays,
+                          const std::string& name, const std::filesystem::path& file);
 
 }  // namespace meshcap

@@ -73,13 +73,6 @@ RunMetrics ParseMetrics(const nlohmann::json& json, const fs::path& file) {
   return m;
 }
 
-const NpyArray& Member(const std::vector<std::pair<std::string, NpyArray>>& arrays,
-                       const std::string& name, const fs::path& file) {
-  for (const auto& [key, array] : arrays)
-    if (key == name) return array;
-  ThrowInvalid(file.string(), ": no array '", name, "'");
-}
-
 std::string Fixed(double value, int decimals) {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, value);
@@ -364,10 +357,10 @@ ReportData LoadReportData(const fs::path& out_dir, const fs::path& ground_truth)
   const fs::path tracks_file = out_dir / "tracks.npz";
   if (!fs::exists(tracks_file)) ThrowInvalid(tracks_file.string(), ": missing");
   const auto arrays = ReadNpz(tracks_file);
-  const NpyArray& frames = Member(arrays, "frames", tracks_file);
-  const NpyArray& positions = Member(arrays, "positions", tracks_file);
-  const NpyArray& confidence = Member(arrays, "confidence", tracks_file);
-  const NpyArray& selected = Member(arrays, "selected", tracks_file);
+  const NpyArray& frames = NpzMember(arrays, "frames", tracks_file);
+  const NpyArray& positions = NpzMember(arrays, "positions", tracks_file);
+  const NpyArray& confidence = NpzMember(arrays, "confidence", tracks_file);
+  const NpyArray& selected = NpzMember(arrays, "selected", tracks_file);
   if (frames.dtype != "<i4" || frames.shape.size() != 1)
     ThrowInvalid(tracks_file.string(), ": 'frames' must be int32 [F]");
   const size_t F = frames.shape[0];

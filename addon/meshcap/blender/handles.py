@@ -28,7 +28,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 from ..core import bake, edits
 from ..core import tracks as track_core
-from . import pipeline_ops, track_store
+from . import operators, pipeline_ops, track_store
 
 COLLECTION = "MeshCap Handles"
 HANDLE_MESH = "MeshCap Handle"
@@ -87,18 +87,9 @@ def _handle_mesh():
     return mesh
 
 
-def _collection(scene):
-    collection = bpy.data.collections.get(COLLECTION)
-    if collection is None:
-        collection = bpy.data.collections.new(COLLECTION)
-    if collection.name not in scene.collection.children:
-        scene.collection.children.link(collection)
-    return collection
-
-
 def _new_handle(scene, name, vertex, reference, order, track=-1):
     obj = bpy.data.objects.new(name, _handle_mesh())
-    _collection(scene).objects.link(obj)
+    operators.ensure_collection(scene, COLLECTION).objects.link(obj)
     obj["meshcap_vertex"] = int(vertex)
     obj["meshcap_reference"] = [float(x) for x in reference]
     obj["meshcap_track"] = int(track)
@@ -386,7 +377,7 @@ def _links_object(scene):
         obj.hide_select = True
         obj.show_in_front = True
         obj.color = (1.0, 0.6, 0.1, 1.0)
-        _collection(scene).objects.link(obj)
+        operators.ensure_collection(scene, COLLECTION).objects.link(obj)
     return obj
 
 

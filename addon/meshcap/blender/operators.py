@@ -19,10 +19,11 @@ def _native():
     return _core
 
 
-def _camera_collection(scene):
-    collection = bpy.data.collections.get(CAMERA_COLLECTION)
+def ensure_collection(scene, name):
+    """The collection `name`, created and linked to the scene when missing."""
+    collection = bpy.data.collections.get(name)
     if collection is None:
-        collection = bpy.data.collections.new(CAMERA_COLLECTION)
+        collection = bpy.data.collections.new(name)
     if collection.name not in scene.collection.children:
         scene.collection.children.link(collection)
     return collection
@@ -112,7 +113,7 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
         for warning in capture.warnings:
             self.report({"WARNING"}, f"MeshCap: {warning}")
 
-        collection = _camera_collection(scene)
+        collection = ensure_collection(scene, CAMERA_COLLECTION)
         first = None
         offset = scene.meshcap.frame_offset
         sources = {source.name: source for source in capture.cameras}
