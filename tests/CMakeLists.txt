@@ -61,6 +61,8 @@ foreach(test IN LISTS python_tests)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python.${name} PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}")
 endforeach()
+# It measures the fit on the sample's own tracking run.
+set_tests_properties(python.test_silhouette_fit PROPERTIES FIXTURES_REQUIRED report_sample)
 
 if(BLENDER_EXECUTABLE)
   file(GLOB blender_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_*.py)

@@ -670,6 +670,10 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
         scene.meshcap_edit.last_solve_ms = elapsed
         scene.meshcap_edit.last_solve_frames = len(rows)
         update_display(scene)
+        stored = track_store.tracks_object()
+        if stored is not None and stored.get("meshcap_fit"):
+            self.report({"WARNING"}, "MeshCap: the bake used the silhouette fit; re-solved "
+                        "frames follow the constraints only (re-bake to fit them again)")
         self.report({"INFO"}, f"MeshCap: re-solved {len(rows)} frames in {elapsed:.0f} ms")
         return {"FINISHED"}
 

@@ -74,6 +74,9 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         layout.operator("meshcap.align_scan", icon="ORIENTATION_GLOBAL")
         layout.prop(settings, "t_dist")
         layout.prop(settings, "weight")
+        layout.prop(settings, "fit")
+        if settings.fit:
+            layout.prop(settings, "fit_weight")
         layout.prop(settings, "bake_mode")
         if settings.bake_mode == "MESH_CACHE":
             layout.prop(settings, "pc2_path")

@@ -227,9 +227,12 @@ class MESHCAP_OT_bake(bpy.types.Operator):
             return {"CANCELLED"}
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
+        # The silhouette fit reads the capture's silhouettes.
+        capture = bpy.path.abspath(settings.capture_dir) if settings.fit else None
         try:
             result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],
-                                             tracks["frames"], **settings.pipeline_options())
+                                             tracks["frames"], capture=capture,
+                                             **settings.pipeline_options())
         except (ValueError, RuntimeError) as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
@@ -249,6 +252,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
             return {"CANCELLED"}
         stored = track_store.tracks_object()
         stored["meshcap_selected"] = [int(s) for s in result["selected"]]
+        stored["meshcap_fit"] = bool(settings.fit)
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]

@@ -70,6 +70,15 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     weight: FloatProperty(
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
+    fit: BoolProperty(
+        name="Silhouette Fit", default=False,
+        description="Beyond the paper: after each frame's feature solve, pull the mesh back into "
+                    "that frame's visual hull where it leaves it (limbs no trajectory reached "
+                    "follow the silhouettes; volume may change more)")
+    fit_weight: FloatProperty(
+        name="Fit Weight", default=0.3, min=0.01, soft_max=10.0,
+        description="Positional weight of a visual-hull point in the silhouette fit (the "
+                    "tracks hold theirs at Weight)")
     bake_mode: EnumProperty(
         name="Bake To", default="SHAPE_KEYS",
         items=[("SHAPE_KEYS", "Shape Keys", "One shape key per frame, keyframed"),
@@ -107,7 +116,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         """Keyword options for meshcap._core (run, align_scan, deform_tracks)."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "align": self.align, "voxel": self.voxel,
-                   "t_dist": self.t_dist, "weight": self.weight}
+                   "t_dist": self.t_dist, "weight": self.weight, "fit": self.fit,
+                   "fit_weight": self.fit_weight}
         if self.use_frame_range:
             options["frame_range"] = (self.frame_begin, self.frame_end)
         return options
