@@ -24,6 +24,8 @@ def parse_args(argv=None):
     parser.add_argument("--frames", help="capture frames a:b to process (default all)")
     parser.add_argument("--cache", help="tracking cache folder (default next to the .blend)")
     parser.add_argument("--flow", choices=("fast", "brox"), default="fast")
+    parser.add_argument("--fit", action="store_true",
+                        help="silhouette fit after the feature solve (the panel's Silhouette Fit)")
     parser.add_argument("--mesh-cache", nargs="?", const="", default=None, metavar="PC2",
                         help="bake to a PC2 file played by a Mesh Cache modifier instead of "
                              "shape keys (default file: next to the .blend)")
@@ -56,6 +58,7 @@ def main(argv=None):
     settings = scene.meshcap
     settings.capture_dir = capture
     settings.flow = args.flow
+    settings.fit = args.fit
     if args.cache:
         settings.cache_dir = os.path.abspath(args.cache)
     if args.mesh_cache is not None:
