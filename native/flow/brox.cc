@@ -96,10 +96,14 @@ class Plane {
 
 // Runs body(y0, y1) over row blocks on the OpenCV threads; small images stay on this thread,
 // where the thread hand-off would cost more than the work.
+// True on a thread that solves one row band of a split level (SolveSplit): it has the band to
+// itself, so its passes run serially.
+thread_local bool t_serial_rows = false;
+
 template <typename Body>
 void ForRows(int height, int width, const Body& body) {
   const int threads = std::max(1, cv::getNumThreads());
-  if (threads == 1 || static_cast<long>(width) * height < 12000) {
+  if (t_serial_rows || threads == 1 || static_cast<long>(width) * height < 12000) {
     body(0, height);
     return;
   }
@@ -417,6 +421,9 @@ struct Level {
   std::vector<cv::Mat> a, b;    // grey levels
   std::vector<cv::Mat> ax, ay;  // gradient of a
   cv::Mat edge;                 // alpha * exp(-kappa |grad a|): smoothness weight per pixel
+  // A row band of a level (SolveSplit): a, ax, ay, edge hold rows row0.. of the level, b the
+  // whole of it (the warp samples anywhere).
+  int row0 = 0;
   int width() const { return a[0].cols; }
   int height() const { return a[0].rows; }
 };
@@ -490,10 +497,11 @@ class BroxSolver {
     const float* planes[kMaxChannels];
     for (int ch = 0; ch < c; ++ch) planes[ch] = level.b[ch].ptr<float>(0);
     const size_t step = level.b[0].step1();
+    const int b_height = level.b[0].rows, row0 = level.row0;
 #ifdef MESHCAP_HAVE_AVX2_WARP
     // One channel (the kFast refinement): gathers, 8 pixels at a time. Offsets are int32.
     static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    const bool grey_avx2 = avx2 && c == 1 && static_cast<double>(h) * step < 2e9;
+    const bool grey_avx2 = avx2 && c == 1 && static_cast<double>(b_height) * step < 2e9;
 #endif
     ForRows(h, w, [&](int y0, int y1) {
       float* out[kMaxChannels];
@@ -501,13 +509,13 @@ class BroxSolver {
         for (int ch = 0; ch < c; ++ch) out[ch] = wb_[ch].ptr<float>(y);
 #ifdef MESHCAP_HAVE_AVX2_WARP
         if (grey_avx2) {
-          WarpRowGrey8(w, h, y, inv_c, u.row(y), v.row(y), planes[0], step,
+          WarpRowGrey8(w, b_height, row0 + y, inv_c, u.row(y), v.row(y), planes[0], step,
                        weight_.ptr<float>(y), out[0]);
           continue;
         }
 #endif
-        WarpRow(w, h, y, c, inv_c, u.row(y), v.row(y), planes, step, weight_.ptr<float>(y), out,
-                0, w);
+        WarpRow(w, b_height, row0 + y, c, inv_c, u.row(y), v.row(y), planes, step,
+                weight_.ptr<float>(y), out, 0, w);
       }
     });
     for (int ch = 0; ch < c; ++ch) {
@@ -657,6 +665,62 @@ void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa
   });
 }
 
+// Solves rows [r0, r1) of `level` on this thread as a level of its own, rows [r0 - overlap,
+// r1 + overlap) with a free (Neumann) border where the band is cut, and writes rows [r0, r1) of
+// the result into u, v; the other rows of u, v are read only.
+void SolveBand(const Level& level, int r0, int r1, int overlap, Plane& u, Plane& v,
+               int sor_sweeps, const FlowOptions& options) {
+  const int h = level.height(), w = level.width();
+  const int s0 = std::max(0, r0 - overlap), s1 = std::min(h, r1 + overlap);
+  Level band;
+  band.row0 = s0;
+  band.b = level.b;
+  for (const cv::Mat& m : level.a) band.a.push_back(m.rowRange(s0, s1));
+  for (const cv::Mat& m : level.ax) band.ax.push_back(m.rowRange(s0, s1));
+  for (const cv::Mat& m : level.ay) band.ay.push_back(m.rowRange(s0, s1));
+  band.edge = level.edge.rowRange(s0, s1);
+  const bool serial = t_serial_rows;
+  t_serial_rows = true;
+  Workspace& ws = ThreadWorkspace();
+  BroxSolver solver(options, int(level.a.size()), ws);
+  Plane bu, bv;
+  bu.Bind(&ws.Buffer(kPlanes + 60));
+  bv.Bind(&ws.Buffer(kPlanes + 61));
+  bu.Reset(w, s1 - s0);
+  bv.Reset(w, s1 - s0);
+  for (int y = s0; y < s1; ++y) {
+    std::copy_n(u.row(y), w, bu.row(y - s0));
+    std::copy_n(v.row(y), w, bv.row(y - s0));
+  }
+  solver.SolveLevel(band, bu, bv, sor_sweeps);
+  for (int y = r0; y < r1; ++y) {
+    std::copy_n(bu.row(y - s0), w, u.row(y));
+    std::copy_n(bv.row(y - s0), w, v.row(y));
+  }
+  t_serial_rows = serial;
+}
+
+// The level in two row bands, one per thread, joined once: far fewer hand-offs than one per
+// pass, which is what a 10 ms flow spends its second core on. Bands overlap by `overlap` rows,
+// so the cut changes the flow only slightly (kFast only: kBrox solves the level whole).
+void SolveSplit(const Level& level, int overlap, Plane& u, Plane& v, int sor_sweeps,
+                const FlowOptions& options) {
+  const int h = level.height(), mid = h / 2;
+  if (cv::getNumThreads() < 2 || h < 4 * overlap) {
+    SolveBand(level, 0, h, 0, u, v, sor_sweeps, options);
+    return;
+  }
+  // Two stripes: if no worker takes the second, this thread solves both in turn.
+  cv::parallel_for_(
+      cv::Range(0, 2),
+      [&](const cv::Range& range) {
+        for (int i = range.start; i < range.end; ++i) {
+          SolveBand(level, i == 0 ? 0 : mid, i == 0 ? mid : h, overlap, u, v, sor_sweeps, options);
+        }
+      },
+      2);
+}
+
 void Resample(const cv::Mat& flow_component, Plane& out, double scale) {
   cv::Mat dst = out.mat();
   cv::resize(flow_component, dst, dst.size(), 0, 0, cv::INTER_LINEAR);
@@ -666,7 +730,8 @@ void Resample(const cv::Mat& flow_component, Plane& out, double scale) {
 }  // namespace
 
 cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
-                 const cv::Mat& init, double coarsest_scale, int coarse_sor_iterations) {
+                 const cv::Mat& init, double coarsest_scale, int coarse_sor_iterations,
+                 int split_overlap) {
   const int width = a.cols, height = a.rows;
   // Level sizes from the full resolution, so rounding does not drift.
   std::vector<cv::Size> sizes = {a.size()};
@@ -746,7 +811,12 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
       Resample(v_prev, v, double(sizes[l].height) / sizes[l + 1].height);
     }
     const bool coarse = l > 0 && coarse_sor_iterations > 0;
-    solver.SolveLevel(level, u, v, coarse ? coarse_sor_iterations : options.sor_iterations);
+    const int sweeps = coarse ? coarse_sor_iterations : options.sor_iterations;
+    if (split_overlap > 0) {
+      SolveSplit(level, split_overlap, u, v, sweeps, options);
+    } else {
+      solver.SolveLevel(level, u, v, sweeps);
+    }
     if (l == 0) break;  // u, v hold the result
     u_prev = ws.Image(kFlowPrev, sizes[l].height, sizes[l].width);
     v_prev = ws.Image(kFlowPrev + 1, sizes[l].height, sizes[l].width);

@@ -11,10 +11,12 @@ namespace meshcap::flow_internal {
 // already checked. init: optional CV_32FC2 flow at full resolution to start from; with it, the
 // pyramid stops at first_level_max_scale (coarsest level at least this fraction of the image),
 // as a refinement. coarse_sor_iterations > 0: SOR sweeps below full resolution (instead of
-// options.sor_iterations). Returns the CV_32FC2 flow a -> b.
+// options.sor_iterations). split_overlap > 0: each level is solved as two row bands on two
+// threads that overlap by this many rows (approximate; faster for small images). Returns the
+// CV_32FC2 flow a -> b.
 cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
                  const cv::Mat& init = cv::Mat(), double coarsest_scale = 0.0,
-                 int coarse_sor_iterations = 0);
+                 int coarse_sor_iterations = 0, int split_overlap = 0);
 
 // A CV_32FC2 matrix of `size` for a result, reusing one that an earlier call on this thread
 // returned once its caller has let go of it (fresh pages cost a fault each).

@@ -113,10 +113,12 @@ cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options)
   refine.omega = options.fast_brox_omega;
   if (options.fast_brox_colour) {
     return flow_internal::BroxFlow(a, b, refine, initial, options.fast_brox_coarsest,
-                                   options.fast_brox_coarse_sor_iterations);
+                                   options.fast_brox_coarse_sor_iterations,
+                                   options.fast_split_overlap);
   }
   return flow_internal::BroxFlow(ga, gb, refine, initial, options.fast_brox_coarsest,
-                                 options.fast_brox_coarse_sor_iterations);
+                                 options.fast_brox_coarse_sor_iterations,
+                                 options.fast_split_overlap);
 }
 
 }  // namespace
@@ -162,7 +164,8 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
       {"dis_refinement_iterations", &o->dis_refinement_iterations},
       {"fast_brox_warps", &o->fast_brox_warps},
       {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations},
-      {"fast_brox_coarse_sor_iterations", &o->fast_brox_coarse_sor_iterations}};
+      {"fast_brox_coarse_sor_iterations", &o->fast_brox_coarse_sor_iterations},
+      {"fast_split_overlap", &o->fast_split_overlap}};
   if (name == "fast_brox_colour") {
     if (value != 0 && value != 1) ThrowInvalid("FlowOptions.fast_brox_colour must be 0 or 1");
     o->fast_brox_colour = value != 0;
@@ -252,6 +255,10 @@ bool FlowOptions::Check(std::string* error) const {
     return Fail(error,
                 "FlowOptions.fast_brox_warps must be >= 0, fast_brox_sor_iterations and "
                 "fast_brox_coarse_sor_iterations >= 1");
+  }
+  if (fast_split_overlap < 0) {
+    return Fail(error, Concat("FlowOptions.fast_split_overlap must be >= 0 (got ",
+                              fast_split_overlap, ")"));
   }
   if (!(fast_brox_coarsest > 0 && fast_brox_coarsest <= 1)) {
     return Fail(error, Concat("FlowOptions.fast_brox_coarsest must be in (0, 1] (got ",

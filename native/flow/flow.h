@@ -99,6 +99,10 @@ struct FlowOptions {
   double fast_brox_omega = 1.8;
   // Refine on all colour channels (true) or on grey (false, about twice as fast).
   bool fast_brox_colour = false;
+  // Each level of that refinement as two row bands, one per thread, overlapping by this many
+  // rows [px] and joined once per level; 0 solves each level whole (its passes split over the
+  // threads one by one: exact, but at ~10 ms a pair the hand-offs eat the second core).
+  int fast_split_overlap = 12;
 
   // Returns false and says why (naming the field) when a value is out of range or not finite.
   bool Check(std::string* error) const;
