@@ -14,6 +14,10 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <atomic>
+#include <exception>
+#include <thread>
+#include <functional>
 #include <opencv2/imgproc.hpp>
 #include <unordered_map>
 #include <vector>
@@ -666,10 +670,11 @@ void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa
 }
 
 // Solves rows [r0, r1) of `level` on this thread as a level of its own, rows [r0 - overlap,
-// r1 + overlap) with a free (Neumann) border where the band is cut, and writes rows [r0, r1) of
-// the result into u, v; the other rows of u, v are read only.
-void SolveBand(const Level& level, int r0, int r1, int overlap, Plane& u, Plane& v,
-               int sor_sweeps, const FlowOptions& options) {
+// r1 + overlap) with a free (Neumann) border where the band is cut, starting from u, v (read
+// only: the other band reads them at the same time), and writes rows [r0, r1) of the result
+// into out_u, out_v.
+void SolveBand(const Level& level, int r0, int r1, int overlap, const Plane& u, const Plane& v,
+               Plane& out_u, Plane& out_v, int sor_sweeps, const FlowOptions& options) {
   const int h = level.height(), w = level.width();
   const int s0 = std::max(0, r0 - overlap), s1 = std::min(h, r1 + overlap);
   Level band;
@@ -694,20 +699,21 @@ void SolveBand(const Level& level, int r0, int r1, int overlap, Plane& u, Plane&
   }
   solver.SolveLevel(band, bu, bv, sor_sweeps);
   for (int y = r0; y < r1; ++y) {
-    std::copy_n(bu.row(y - s0), w, u.row(y));
-    std::copy_n(bv.row(y - s0), w, v.row(y));
+    std::copy_n(bu.row(y - s0), w, out_u.row(y));
+    std::copy_n(bv.row(y - s0), w, out_v.row(y));
   }
   t_serial_rows = serial;
 }
 
 // The level in two row bands, one per thread, joined once: far fewer hand-offs than one per
 // pass, which is what a 10 ms flow spends its second core on. Bands overlap by `overlap` rows,
-// so the cut changes the flow only slightly (kFast only: kBrox solves the level whole).
-void SolveSplit(const Level& level, int overlap, Plane& u, Plane& v, int sor_sweeps,
-                const FlowOptions& options) {
+// so the cut changes the flow only slightly (kFast only: kBrox solves the level whole). The
+// result goes to out_u, out_v (level-sized planes other than u, v).
+void SolveSplit(const Level& level, int overlap, const Plane& u, const Plane& v, Plane& out_u,
+                Plane& out_v, int sor_sweeps, const FlowOptions& options) {
   const int h = level.height(), mid = h / 2;
   if (cv::getNumThreads() < 2 || h < 4 * overlap) {
-    SolveBand(level, 0, h, 0, u, v, sor_sweeps, options);
+    SolveBand(level, 0, h, 0, u, v, out_u, out_v, sor_sweeps, options);
     return;
   }
   // Two stripes: if no worker takes the second, this thread solves both in turn.
@@ -715,7 +721,8 @@ void SolveSplit(const Level& level, int overlap, Plane& u, Plane& v, int sor_swe
       cv::Range(0, 2),
       [&](const cv::Range& range) {
         for (int i = range.start; i < range.end; ++i) {
-          SolveBand(level, i == 0 ? 0 : mid, i == 0 ? mid : h, overlap, u, v, sor_sweeps, options);
+          SolveBand(level, i == 0 ? 0 : mid, i == 0 ? mid : h, overlap, u, v, out_u, out_v,
+                    sor_sweeps, options);
         }
       },
       2);
@@ -729,9 +736,12 @@ void Resample(const cv::Mat& flow_component, Plane& out, double scale) {
 
 }  // namespace
 
-cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
-                 const cv::Mat& init, double coarsest_scale, int coarse_sor_iterations,
-                 int split_overlap) {
+namespace {
+
+// The image pyramid of a and b with the derivatives and edge weights of every level, on `ws`.
+// refine: the flow starts from a given one, so the pyramid stops at coarsest_scale.
+void BuildPyramid(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options, bool refine,
+                  double coarsest_scale, Workspace& ws, std::vector<Level>& levels) {
   const int width = a.cols, height = a.rows;
   // Level sizes from the full resolution, so rounding does not drift.
   std::vector<cv::Size> sizes = {a.size()};
@@ -739,13 +749,12 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     const double scale = std::pow(options.eta, l);
     const cv::Size size(int(std::lround(width * scale)), int(std::lround(height * scale)));
     if (std::min(size.width, size.height) < options.min_size) break;
-    if (!init.empty() && scale < coarsest_scale) break;
+    if (refine && scale < coarsest_scale) break;
     sizes.push_back(size);
   }
   if (sizes.size() * 64 > kLevels) ThrowInvalid("BroxFlow: too many pyramid levels");
-  Workspace& ws = ThreadWorkspace();
   const int c = a.channels();
-  std::vector<Level> levels(sizes.size());
+  levels.assign(sizes.size(), Level());
   for (int role = 0; role < 2; ++role) {
     std::vector<cv::Mat>& planes = role == 0 ? levels[0].a : levels[0].b;
     planes.resize(c);
@@ -775,7 +784,7 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
       std::vector<cv::Mat>& coarser = role == 0 ? levels[l].a : levels[l].b;
       coarser.resize(c);
       for (int ch = 0; ch < c; ++ch) {
-        // The finer level's edge buffer is free until that level is solved: use it as scratch.
+        // The finer level's edge buffer is free until FillDerivativesAndEdges: scratch.
         cv::Mat blurred = LevelImage(ws, int(l) - 1, 4, 0, sizes[l - 1]);
         Smooth(finer[ch], sigma_down, blurred);
         coarser[ch] = LevelImage(ws, int(l), role, ch, sizes[l]);
@@ -783,15 +792,28 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
       }
     }
   }
+  for (size_t l = 0; l < sizes.size(); ++l) {
+    FillDerivativesAndEdges(levels[l], int(l), options.alpha, options.edge_kappa, ws);
+  }
+}
 
+// Coarse-to-fine solve over the pyramid, from init (CV_32FC2, full resolution) if given.
+cv::Mat SolvePyramid(std::vector<Level>& levels, const FlowOptions& options, const cv::Mat& init,
+                     int coarse_sor_iterations, int split_overlap, Workspace& ws) {
+  const int c = int(levels[0].a.size());
+  const int width = levels[0].width(), height = levels[0].height();
+  std::vector<cv::Size> sizes;
+  for (const Level& level : levels) sizes.emplace_back(level.width(), level.height());
   BroxSolver solver(options, c, ws);
   Plane u, v;
   u.Bind(&ws.Buffer(kPlanes + 62));
   v.Bind(&ws.Buffer(kPlanes + 63));
+  Plane split_u, split_v;  // results of SolveSplit (its bands read u, v while they write)
+  split_u.Bind(&ws.Buffer(kPlanes + 58));
+  split_v.Bind(&ws.Buffer(kPlanes + 59));
   cv::Mat u_prev, v_prev;
   for (int l = int(sizes.size()) - 1; l >= 0; --l) {
     Level& level = levels[l];
-    FillDerivativesAndEdges(level, l, options.alpha, options.edge_kappa, ws);
     u.Reset(sizes[l].width, sizes[l].height);
     v.Reset(sizes[l].width, sizes[l].height);
     if (l == int(sizes.size()) - 1) {
@@ -813,7 +835,11 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     const bool coarse = l > 0 && coarse_sor_iterations > 0;
     const int sweeps = coarse ? coarse_sor_iterations : options.sor_iterations;
     if (split_overlap > 0) {
-      SolveSplit(level, split_overlap, u, v, sweeps, options);
+      split_u.Reset(sizes[l].width, sizes[l].height);
+      split_v.Reset(sizes[l].width, sizes[l].height);
+      SolveSplit(level, split_overlap, u, v, split_u, split_v, sweeps, options);
+      std::swap(u, split_u);
+      std::swap(v, split_v);
     } else {
       solver.SolveLevel(level, u, v, sweeps);
     }
@@ -823,7 +849,7 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     u.mat().copyTo(u_prev);
     v.mat().copyTo(v_prev);
   }
-  cv::Mat flow = PooledFlow(a.size());
+  cv::Mat flow = PooledFlow(sizes[0]);
   ForRows(height, width, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
       const float* pu = u.row(y);
@@ -836,6 +862,60 @@ cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
     }
   });
   return flow;
+}
+
+}  // namespace
+
+cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
+                 const cv::Mat& init, double coarsest_scale, int coarse_sor_iterations,
+                 int split_overlap) {
+  Workspace& ws = ThreadWorkspace();
+  std::vector<Level> levels;
+  BuildPyramid(a, b, options, !init.empty(), coarsest_scale, ws, levels);
+  return SolvePyramid(levels, options, init, coarse_sor_iterations, split_overlap, ws);
+}
+
+cv::Mat BroxRefine(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
+                   const std::function<cv::Mat()>& make_init, double coarsest_scale,
+                   int coarse_sor_iterations, int split_overlap) {
+  Workspace& ws = ThreadWorkspace();
+  std::vector<Level> levels;
+  cv::Mat init;
+  // The pyramid does not depend on the initial flow: build it on the second core meanwhile.
+  // make_init runs on this thread (its per-thread state then follows this thread's calls, as
+  // without the split); both run serially inside (OpenCV runs nested parallel loops serially).
+  // If no worker takes the other stripe, this thread builds the pyramid afterwards.
+  const std::thread::id caller = std::this_thread::get_id();
+  std::atomic<bool> init_claimed{false}, pyramid_claimed{false};
+  std::exception_ptr init_failure, pyramid_failure;
+  const auto guarded = [](std::exception_ptr* failure, const auto& fn) {
+    const bool serial = t_serial_rows;
+    t_serial_rows = true;
+    try {
+      fn();
+    } catch (...) {
+      *failure = std::current_exception();
+    }
+    t_serial_rows = serial;
+  };
+  const auto pyramid = [&] { BuildPyramid(a, b, options, true, coarsest_scale, ws, levels); };
+  cv::parallel_for_(
+      cv::Range(0, 2),
+      [&](const cv::Range& range) {
+        for (int i = range.start; i < range.end; ++i) {
+          if (std::this_thread::get_id() == caller) {
+            if (!init_claimed.exchange(true)) guarded(&init_failure, [&] { init = make_init(); });
+          } else if (!pyramid_claimed.exchange(true)) {
+            guarded(&pyramid_failure, pyramid);
+          }
+        }
+      },
+      2);
+  if (!init_claimed.exchange(true)) guarded(&init_failure, [&] { init = make_init(); });
+  if (!pyramid_claimed.exchange(true)) guarded(&pyramid_failure, pyramid);
+  const std::exception_ptr failure = init_failure ? init_failure : pyramid_failure;
+  if (failure) std::rethrow_exception(failure);
+  return SolvePyramid(levels, options, init, coarse_sor_iterations, split_overlap, ws);
 }
 
 cv::Mat PooledFlow(cv::Size size) {

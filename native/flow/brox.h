@@ -1,6 +1,7 @@
 // The kBrox backend (see flow.h). Internal to the flow module.
 #pragma once
 
+#include <functional>
 #include <opencv2/core.hpp>
 
 #include "flow/flow.h"
@@ -17,6 +18,12 @@ namespace meshcap::flow_internal {
 cv::Mat BroxFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
                  const cv::Mat& init = cv::Mat(), double coarsest_scale = 0.0,
                  int coarse_sor_iterations = 0, int split_overlap = 0);
+
+// BroxFlow from the flow make_init() returns (CV_32FC2, full resolution), which it computes on
+// one thread while it builds the pyramid on another.
+cv::Mat BroxRefine(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options,
+                   const std::function<cv::Mat()>& make_init, double coarsest_scale,
+                   int coarse_sor_iterations, int split_overlap);
 
 // A CV_32FC2 matrix of `size` for a result, reusing one that an earlier call on this thread
 // returned once its caller has let go of it (fresh pages cost a fault each).

@@ -84,11 +84,11 @@ void DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o, cv::Mat* 
   dis->calc(a, b, *flow);
 }
 
-// kFast: DIS on 8-bit grey, then the kBrox refinement (grey or colour).
+// kFast: DIS on 8-bit grey, then the kBrox refinement (grey or colour), whose pyramid is built
+// while DIS runs.
 cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options) {
-  // Per-thread scratch: every fresh page costs a fault, a visible share of a 15 ms flow.
+  // Per-thread scratch: every fresh page costs a fault, a visible share of a 10 ms flow.
   thread_local cv::Mat grey_a, grey_b, bytes_a, bytes_b;
-  cv::Mat initial;
   const cv::Mat ga = Grey(a, &grey_a), gb = Grey(b, &grey_b);
   cv::Mat ba = ga, bb = gb;
   if (ga.depth() != CV_8U) {
@@ -97,8 +97,9 @@ cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options)
     ba = bytes_a;
     bb = bytes_b;
   }
-  DisFlow(ba, bb, options, &initial);
   if (options.fast_brox_warps == 0) {
+    cv::Mat initial;
+    DisFlow(ba, bb, options, &initial);
     cv::Mat out = flow_internal::PooledFlow(a.size());
     initial.copyTo(out);
     return out;
@@ -111,14 +112,16 @@ cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options)
   refine.alpha = options.fast_brox_alpha;
   refine.eta = options.fast_brox_eta;
   refine.omega = options.fast_brox_omega;
-  if (options.fast_brox_colour) {
-    return flow_internal::BroxFlow(a, b, refine, initial, options.fast_brox_coarsest,
+  const auto dis = [&] {
+    cv::Mat initial;
+    DisFlow(ba, bb, options, &initial);
+    return initial;
+  };
+  const bool colour = options.fast_brox_colour;
+  return flow_internal::BroxRefine(colour ? a : ga, colour ? b : gb, refine, dis,
+                                   options.fast_brox_coarsest,
                                    options.fast_brox_coarse_sor_iterations,
                                    options.fast_split_overlap);
-  }
-  return flow_internal::BroxFlow(ga, gb, refine, initial, options.fast_brox_coarsest,
-                                 options.fast_brox_coarse_sor_iterations,
-                                 options.fast_split_overlap);
 }
 
 }  // namespace

@@ -70,7 +70,8 @@ TEST_F(SampleReport, SummaryMatchesMetricsJsonAndTheGroundTruth) {
   EXPECT_NEAR(s.triangle_quality_change, summary["triangle_quality_change"].get<double>(), 1e-12);
   EXPECT_GT(s.features, 0);
   // A sane run, not a quality target: the sample's 16 constraints leave the arms to the
-  // rotation field (0.54 with the old fast flow, 0.42 with the current one).
+  // rotation field (0.54 with the old fast flow, 0.42 with DIS + Brox warps, 0.355 with those
+  // warps solved in two row bands: the tracks move with small flow changes).
   EXPECT_GT(s.overlap, 0.35);
 
   // The sample has ground truth: the pooled vertex error, recomputed here from the files.
