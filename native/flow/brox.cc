@@ -672,9 +672,10 @@ void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa
 // Solves rows [r0, r1) of `level` on this thread as a level of its own, rows [r0 - overlap,
 // r1 + overlap) with a free (Neumann) border where the band is cut, starting from u, v (read
 // only: the other band reads them at the same time), and writes rows [r0, r1) of the result
-// into out_u, out_v.
+// into out_u, out_v, or with `flow` (CV_32FC2 of the level's size) into that.
 void SolveBand(const Level& level, int r0, int r1, int overlap, const Plane& u, const Plane& v,
-               Plane& out_u, Plane& out_v, int sor_sweeps, const FlowOptions& options) {
+               Plane& out_u, Plane& out_v, cv::Mat* flow, int sor_sweeps,
+               const FlowOptions& options) {
   const int h = level.height(), w = level.width();
   const int s0 = std::max(0, r0 - overlap), s1 = std::min(h, r1 + overlap);
   Level band;
@@ -699,6 +700,16 @@ void SolveBand(const Level& level, int r0, int r1, int overlap, const Plane& u, 
   }
   solver.SolveLevel(band, bu, bv, sor_sweeps);
   for (int y = r0; y < r1; ++y) {
+    if (flow) {
+      const float* pu = bu.row(y - s0);
+      const float* pv = bv.row(y - s0);
+      float* out = flow->ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        out[2 * x] = pu[x];
+        out[2 * x + 1] = pv[x];
+      }
+      continue;
+    }
     std::copy_n(bu.row(y - s0), w, out_u.row(y));
     std::copy_n(bv.row(y - s0), w, out_v.row(y));
   }
@@ -708,12 +719,12 @@ void SolveBand(const Level& level, int r0, int r1, int overlap, const Plane& u, 
 // The level in two row bands, one per thread, joined once: far fewer hand-offs than one per
 // pass, which is what a 10 ms flow spends its second core on. Bands overlap by `overlap` rows,
 // so the cut changes the flow only slightly (kFast only: kBrox solves the level whole). The
-// result goes to out_u, out_v (level-sized planes other than u, v).
+// result goes to out_u, out_v (level-sized planes other than u, v) or, given, to flow.
 void SolveSplit(const Level& level, int overlap, const Plane& u, const Plane& v, Plane& out_u,
-                Plane& out_v, int sor_sweeps, const FlowOptions& options) {
+                Plane& out_v, cv::Mat* flow, int sor_sweeps, const FlowOptions& options) {
   const int h = level.height(), mid = h / 2;
   if (cv::getNumThreads() < 2 || h < 4 * overlap) {
-    SolveBand(level, 0, h, 0, u, v, out_u, out_v, sor_sweeps, options);
+    SolveBand(level, 0, h, 0, u, v, out_u, out_v, flow, sor_sweeps, options);
     return;
   }
   // Two stripes: if no worker takes the second, this thread solves both in turn.
@@ -721,7 +732,7 @@ void SolveSplit(const Level& level, int overlap, const Plane& u, const Plane& v,
       cv::Range(0, 2),
       [&](const cv::Range& range) {
         for (int i = range.start; i < range.end; ++i) {
-          SolveBand(level, i == 0 ? 0 : mid, i == 0 ? mid : h, overlap, u, v, out_u, out_v,
+          SolveBand(level, i == 0 ? 0 : mid, i == 0 ? mid : h, overlap, u, v, out_u, out_v, flow,
                     sor_sweeps, options);
         }
       },
@@ -837,7 +848,13 @@ cv::Mat SolvePyramid(std::vector<Level>& levels, const FlowOptions& options, con
     if (split_overlap > 0) {
       split_u.Reset(sizes[l].width, sizes[l].height);
       split_v.Reset(sizes[l].width, sizes[l].height);
-      SolveSplit(level, split_overlap, u, v, split_u, split_v, sweeps, options);
+      if (l == 0) {
+        // The bands write the result straight into it.
+        cv::Mat flow = PooledFlow(sizes[0]);
+        SolveSplit(level, split_overlap, u, v, split_u, split_v, &flow, sweeps, options);
+        return flow;
+      }
+      SolveSplit(level, split_overlap, u, v, split_u, split_v, nullptr, sweeps, options);
       std::swap(u, split_u);
       std::swap(v, split_v);
     } else {
