@@ -14,7 +14,9 @@
 //          per calling thread between calls (about 70 floats per pixel of the largest image seen
 //          for colour), so that a sequence of frame pairs does not re-allocate them.
 //   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) on grey at quarter resolution, then one
-//          warp per level of the kBrox model on a three-level pyramid up to full resolution.
+//          warp per level of the kBrox model on a three-level pyramid up to full resolution,
+//          built while DIS runs; each level is solved as two overlapping row bands, one per
+//          thread.
 //          Images with a side below 16 px, too small for DIS, use kBrox.
 #pragma once
 
