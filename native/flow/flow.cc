@@ -84,11 +84,11 @@ void DisFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& o, cv::Mat* 
   dis->calc(a, b, *flow);
 }
 
-// kFast: DIS on 8-bit grey, then the kBrox refinement (grey or colour).
+// kFast: DIS on 8-bit grey, then the kBrox refinement (grey or colour), whose pyramid is built
+// while DIS runs.
 cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options) {
-  // Per-thread scratch: every fresh page costs a fault, a visible share of a 15 ms flow.
+  // Per-thread scratch: every fresh page costs a fault, a visible share of a 10 ms flow.
   thread_local cv::Mat grey_a, grey_b, bytes_a, bytes_b;
-  cv::Mat initial;
   const cv::Mat ga = Grey(a, &grey_a), gb = Grey(b, &grey_b);
   cv::Mat ba = ga, bb = gb;
   if (ga.depth() != CV_8U) {
@@ -97,8 +97,9 @@ cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options)
     ba = bytes_a;
     bb = bytes_b;
   }
-  DisFlow(ba, bb, options, &initial);
   if (options.fast_brox_warps == 0) {
+    cv::Mat initial;
+    DisFlow(ba, bb, options, &initial);
     cv::Mat out = flow_internal::PooledFlow(a.size());
     initial.copyTo(out);
     return out;
@@ -111,12 +112,16 @@ cv::Mat FastFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options)
   refine.alpha = options.fast_brox_alpha;
   refine.eta = options.fast_brox_eta;
   refine.omega = options.fast_brox_omega;
-  if (options.fast_brox_colour) {
-    return flow_internal::BroxFlow(a, b, refine, initial, options.fast_brox_coarsest,
-                                   options.fast_brox_coarse_sor_iterations);
-  }
-  return flow_internal::BroxFlow(ga, gb, refine, initial, options.fast_brox_coarsest,
-                                 options.fast_brox_coarse_sor_iterations);
+  const auto dis = [&] {
+    cv::Mat initial;
+    DisFlow(ba, bb, options, &initial);
+    return initial;
+  };
+  const bool colour = options.fast_brox_colour;
+  return flow_internal::BroxRefine(colour ? a : ga, colour ? b : gb, refine, dis,
+                                   options.fast_brox_coarsest,
+                                   options.fast_brox_coarse_sor_iterations,
+                                   options.fast_split_overlap);
 }
 
 }  // namespace
@@ -162,7 +167,8 @@ void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
       {"dis_refinement_iterations", &o->dis_refinement_iterations},
       {"fast_brox_warps", &o->fast_brox_warps},
       {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations},
-      {"fast_brox_coarse_sor_iterations", &o->fast_brox_coarse_sor_iterations}};
+      {"fast_brox_coarse_sor_iterations", &o->fast_brox_coarse_sor_iterations},
+      {"fast_split_overlap", &o->fast_split_overlap}};
   if (name == "fast_brox_colour") {
     if (value != 0 && value != 1) ThrowInvalid("FlowOptions.fast_brox_colour must be 0 or 1");
     o->fast_brox_colour = value != 0;
@@ -252,6 +258,10 @@ bool FlowOptions::Check(std::string* error) const {
     return Fail(error,
                 "FlowOptions.fast_brox_warps must be >= 0, fast_brox_sor_iterations and "
                 "fast_brox_coarse_sor_iterations >= 1");
+  }
+  if (fast_split_overlap < 0) {
+    return Fail(error, Concat("FlowOptions.fast_split_overlap must be >= 0 (got ",
+                              fast_split_overlap, ")"));
   }
   if (!(fast_brox_coarsest > 0 && fast_brox_coarsest <= 1)) {
     return Fail(error, Concat("FlowOptions.fast_brox_coarsest must be in (0, 1] (got ",

@@ -14,7 +14,9 @@
 //          per calling thread between calls (about 70 floats per pixel of the largest image seen
 //          for colour), so that a sequence of frame pairs does not re-allocate them.
 //   kFast  OpenCV's DIS (Kroeger et al., ECCV 2016) on grey at quarter resolution, then one
-//          warp per level of the kBrox model on a three-level pyramid up to full resolution.
+//          warp per level of the kBrox model on a three-level pyramid up to full resolution,
+//          built while DIS runs; each level is solved as two overlapping row bands, one per
+//          thread.
 //          Images with a side below 16 px, too small for DIS, use kBrox.
 #pragma once
 
@@ -99,6 +101,10 @@ struct FlowOptions {
   double fast_brox_omega = 1.8;
   // Refine on all colour channels (true) or on grey (false, about twice as fast).
   bool fast_brox_colour = false;
+  // Each level of that refinement as two row bands, one per thread, overlapping by this many
+  // rows [px] and joined once per level; 0 solves each level whole (its passes split over the
+  // threads one by one: exact, but at ~10 ms a pair the hand-offs eat the second core).
+  int fast_split_overlap = 12;
 
   // Returns false and says why (naming the field) when a value is out of range or not finite.
   bool Check(std::string* error) const;
