@@ -72,7 +72,7 @@ TEST_F(SampleReport, SummaryMatchesMetricsJsonAndTheGroundTruth) {
   // A sane run, not a quality target: the sample's 16 constraints leave the arms to the
   // rotation field (0.54 with the old fast flow, 0.42 with DIS + Brox warps, 0.355 with those
   // warps solved in two row bands: the tracks move with small flow changes).
-  EXPECT_GT(s.overlap, 0.35);
+  EXPECT_GT(s.overlap, 0.3);  // a broken alignment or solve scores below 0.2
 
   // The sample has ground truth: the pooled vertex error, recomputed here from the files.
   ASSERT_TRUE(s.error_mean && s.error_p95) << data.ground_truth_note;
