@@ -159,6 +159,8 @@ int Run(int argc, char** argv) {
   std::printf("precompute: %.3f s (%d solver vertices after welding, Laplacian factor "
               "non-zeros %.2fM)\n",
               Seconds(t0, t1), deformer.solver_vertex_count(), deformer.factor_nonzeros() / 1e6);
+  std::printf("solve threads %d, back-substitution on both threads %.0f%%\n",
+              deformer.solve_threads(), 100.0 * deformer.parallel_back_substitution());
 
   // Frames: a rotating, translating and bending set of points, with varying confidences.
   const Eigen::Vector3d centre = V.colwise().mean().transpose();

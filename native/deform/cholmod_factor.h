@@ -1,5 +1,9 @@
 // A sparse Cholesky factor (CHOLMOD, simplicial LDL^T) that is computed once and back-substituted many
-// times with reused workspace, for the per-frame solves.
+// times with reused workspace, for the per-frame solves. Three right-hand sides (the per-frame
+// case) go through our own triangular solves over a copy of the factor, split over two threads
+// along the elimination tree: two disjoint subtrees in parallel, their common ancestors alone
+// (forward solve bottom-up, back-substitution top-down; each thread only gathers from its own
+// subtree and the shared top, so no locks). Other counts use cholmod_solve2.
 #pragma once
 
 #include <memory>
@@ -8,6 +12,8 @@
 #include <Eigen/SparseCore>
 
 namespace meshcap {
+
+class ThreadPair;
 
 class CholmodFactor {
  public:
@@ -22,7 +28,10 @@ class CholmodFactor {
   // when A is not positive definite.
   void Compute(const Eigen::SparseMatrix<double>& A);
   // X = A^-1 B, B  n x k. Not thread-safe (shared workspace): one factor per thread.
-  void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X);
+  // threads (optional) splits a 3-column solve over two threads.
+  void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPair* threads = nullptr);
+  // The share of the factor's work that runs on two threads in parallel (0..1; benchmarks).
+  double parallel_fraction() const;
   int rows() const { return rows_; }
   // Non-zeros of the factor (for reports and benchmarks).
   double factor_nonzeros() const;

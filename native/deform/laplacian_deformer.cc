@@ -4,11 +4,13 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <thread>
 #include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "deform/dense_kernels.h"
 #include "deform/point_rotations.h"
 #include "mesh/geometry.h"
 #include "mesh/triangle_mesh.h"
@@ -21,6 +23,9 @@ namespace {
 // Added to the Euclidean distance between points on different components, so the MST joins
 // components only where it must.
 constexpr double kDisconnectedPenalty = 1e3;  // [m]
+
+// Solver vertices from which the per-frame work is split over two threads.
+constexpr int kThreadedVertices = 8192;
 
 // Rotates v by the unit quaternion (w, x, y, z): v + 2w (u x v) + 2 u x (u x v).
 inline Eigen::Vector3d Rotate(const Eigen::Vector4d& q, const Eigen::Vector3d& v) {
@@ -43,6 +48,7 @@ bool DeformOptions::Check(std::string* error) const {
     return fail("DeformOptions.rotation_hops must be in 1..16");
   if (!(bridge_weight > 0) || !std::isfinite(bridge_weight))
     return fail("DeformOptions.bridge_weight must be > 0");
+  if (threads < 0 || threads > 2) return fail("DeformOptions.threads must be 0 (automatic), 1 or 2");
   if (!(weld_distance >= 0) || !std::isfinite(weld_distance))
     return fail("DeformOptions.weld_distance must be >= 0 metres");
   return true;
@@ -216,8 +222,17 @@ void LaplacianDeformer::PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::
   ApplyPseudoInverse(&NS);  // now N^2 S
   G_.resize(h_count, h_count);
   for (int h = 0; h < h_count; ++h) G_.row(h) = NS.row(targets[h]);
-  Y_ = NS.cast<float>();
-  basis_ = harmonic_.basis().cast<float>();
+  Y_ = PackPanels(NS);
+  basis_ = PackPanels(harmonic_.basis());
+  planes_.resize(PanelRows(n), 4);
+  const bool two = options_.threads == 2 ||
+                   (options_.threads == 0 && n >= kThreadedVertices &&
+                    std::thread::hardware_concurrency() >= 2);
+  if (two) {
+    if (!threads_) threads_ = std::make_unique<ThreadPair>();
+  } else {
+    threads_.reset();
+  }
 
   // MST over the points with edge-graph distances between their target vertices.
   Eigen::MatrixXd weights = EdgeGraphDistances(V, F, targets, targets);
@@ -395,21 +410,22 @@ Eigen::MatrixXd LaplacianDeformer::SolveWeighted(const Eigen::MatrixXd& position
   const auto t0 = Clock::now();
   EstimatePointRotations(positions, valid);
   const auto t1 = Clock::now();
-  // Fused per vertex: q_i = sum_j basis_ij Q_j (float, 4-wide), normalise, rotate d_i.
-  const Eigen::Matrix<float, 4, Eigen::Dynamic> Qt = point_rotations_.transpose().cast<float>();
+  // q_i = sum_j basis_ij Q_j (float), then per vertex normalise and rotate d_i.
+  Eigen::Matrix<float, 4, Eigen::Dynamic> Qt = point_rotations_.transpose().cast<float>();
   rotations_.resize(n, 4);
   rotated_d_.resize(n, 3);
-  for (int i = 0; i < n; ++i) {
-    const float* b = basis_.data() + size_t(i) * h_count;
-    Eigen::Vector4f acc = Eigen::Vector4f::Zero();
-    for (int j = 0; j < h_count; ++j) acc += b[j] * Qt.col(j);
-    Eigen::Vector4d q = acc.cast<double>();
-    const double norm = q.norm();
-    q = norm > 1e-12 ? Eigen::Vector4d(q / norm) : Eigen::Vector4d(1, 0, 0, 0);
-    rotations_.row(i) = q.transpose();
-    // (d) rotated differential coordinates.
-    rotated_d_.row(i) = Rotate(q, d_.row(i).transpose()).transpose();
-  }
+  ForRows(n, [&](int begin, int end) {
+    Product4(basis_.data(), h_count, Qt.data(), begin, PanelRows(end), planes_.data(),
+             planes_.rows());
+    for (int i = begin; i < end; ++i) {
+      Eigen::Vector4d q(planes_(i, 0), planes_(i, 1), planes_(i, 2), planes_(i, 3));
+      const double norm = q.norm();
+      q = norm > 1e-12 ? Eigen::Vector4d(q / norm) : Eigen::Vector4d(1, 0, 0, 0);
+      rotations_.row(i) = q.transpose();
+      // (d) rotated differential coordinates.
+      rotated_d_.row(i) = Rotate(q, d_.row(i).transpose()).transpose();
+    }
+  });
   const auto t2 = Clock::now();
   // (e) a = N d'.
   solution_ = rotated_d_;
@@ -446,17 +462,29 @@ void LaplacianDeformer::MeetPoints(const Eigen::MatrixXd& p, const Eigen::Vector
     rhs.row(a) = w2[h] * (solution_.row(targets_[h]) - p.row(h));
   }
   const Eigen::MatrixXd x = system.partialPivLu().solve(rhs);
-  // v = N d' - Y r + E alpha, fused per vertex (r padded to 4 floats).
+  // v = N d' - Y r + E alpha (r padded to 4 floats).
   Eigen::Matrix<float, 4, Eigen::Dynamic> Rt =
       Eigen::Matrix<float, 4, Eigen::Dynamic>::Zero(4, h_count);
   for (int a = 0; a < a_count; ++a) Rt.col(active[a]).head<3>() = x.row(a).transpose().cast<float>();
-  for (int i = 0; i < n; ++i) {
-    const float* y = Y_.data() + size_t(i) * h_count;
-    Eigen::Vector4f acc = Eigen::Vector4f::Zero();
-    for (int j = 0; j < h_count; ++j) acc += y[j] * Rt.col(j);
-    solution_.row(i) += x.row(a_count + vertex_component_[i]) -
-                        acc.head<3>().cast<double>().transpose();
+  ForRows(n, [&](int begin, int end) {
+    Product4(Y_.data(), h_count, Rt.data(), begin, PanelRows(end), planes_.data(), planes_.rows());
+    for (int i = begin; i < end; ++i)
+      for (int c = 0; c < 3; ++c)
+        solution_(i, c) += x(a_count + vertex_component_[i], c) - double(planes_(i, c));
+  });
+}
+
+template <typename Part>
+void LaplacianDeformer::ForRows(int n, const Part& part) {
+  if (!threads_) {
+    part(0, n);
+    return;
   }
+  const int half = static_cast<int>(PanelRows(n / 2));  // whole panels for the first half
+  threads_->Run([&](int side) {
+    const int begin = side == 0 ? 0 : std::min(half, n), end = side == 0 ? std::min(half, n) : n;
+    if (begin < end) part(begin, end);
+  });
 }
 
 Eigen::MatrixXd LaplacianDeformer::SolvePositions(const Eigen::MatrixXd& rest,
@@ -505,7 +533,7 @@ void LaplacianDeformer::RemoveComponentMeans(Eigen::MatrixXd* X) const {
 void LaplacianDeformer::ApplyPseudoInverse(Eigen::MatrixXd* X) {
   RemoveComponentMeans(X);
   Eigen::MatrixXd Y;
-  factor_.Solve(*X, &Y);
+  factor_.Solve(*X, &Y, threads_.get());
   RemoveComponentMeans(&Y);
   *X = std::move(Y);
 }

@@ -42,6 +42,7 @@
 // tree neighbour).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,7 @@
 
 #include "deform/cholmod_factor.h"
 #include "deform/harmonic_interpolation.h"
+#include "deform/thread_pair.h"
 #include "util/progress.h"
 
 namespace meshcap {
@@ -85,6 +87,10 @@ struct DeformOptions {
   // each seam vertex several times, which would cut the Laplacian into pieces); welded copies
   // get identical outputs, still in the input's vertex order. 0 = no welding. Default 1e-6.
   double weld_distance = 1e-6;
+  // Threads of the per-frame solve: 0 = two on a machine with >= 2 cores for meshes of >= 8,192
+  // solver vertices (below, handing work over costs more than it saves), 1 or 2 = that many.
+  // Results agree to rounding (~1e-15 m). Default 0.
+  int threads = 0;
 
   bool Check(std::string* error) const;
 };
@@ -140,6 +146,10 @@ class LaplacianDeformer {
   int bridges() const { return bridges_; }
   const DeformTimings& last_timings() const { return timings_; }
   double factor_nonzeros() const { return factor_.factor_nonzeros(); }  // of K
+  // Threads of the per-frame solve (1 or 2) and the share of the back-substitution that runs
+  // on both (for benchmarks).
+  int solve_threads() const { return threads_ ? 2 : 1; }
+  double parallel_back_substitution() const { return threads_ ? factor_.parallel_fraction() : 0; }
   // Per-vertex unit quaternions (w, x, y, z) of the last Solve, #V x 4.
   Eigen::MatrixXd last_rotations() const { return Expand(rotations_); }
   // Per-point quaternions (w, x, y, z) of the last Solve, H x 4, hemisphere-consistent.
@@ -170,7 +180,6 @@ class LaplacianDeformer {
   Eigen::SparseMatrix<double> L_;
   Eigen::MatrixXd d_;  // #V x 3
   HarmonicInterpolator harmonic_;
-  using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   // Applies N = L^+ in place: project out the component means, solve with K, project again.
   void ApplyPseudoInverse(Eigen::MatrixXd* X);
   void RemoveComponentMeans(Eigen::MatrixXd* X) const;
@@ -178,8 +187,15 @@ class LaplacianDeformer {
   Eigen::VectorXi vertex_component_;  // #V, after bridging
   Eigen::VectorXd component_size_;    // #components
   CholmodFactor factor_;              // of K
-  RowMatrixXf basis_;                 // #V x H harmonic basis (float: memory-bound product)
-  RowMatrixXf Y_;                     // #V x H, N^2 S
+  // Float in 16-row panels (the products stream them once per frame; dense_kernels.h).
+  std::vector<float> basis_;          // #V x H harmonic basis
+  std::vector<float> Y_;              // #V x H, N^2 S
+  // The second thread of the per-frame loops and back-substitution (null on one core or on
+  // small meshes, where handing work over costs more than it saves).
+  std::unique_ptr<ThreadPair> threads_;
+  // Runs part(begin, end) over rows [0, n), split in two when threads_ is set.
+  template <typename Part>
+  void ForRows(int n, const Part& part);
   Eigen::MatrixXd G_;                 // H x H, S^T N^2 S
   std::vector<std::pair<int, int>> tree_;
   std::vector<std::vector<int>> adjacent_;  // tree adjacency
@@ -188,6 +204,7 @@ class LaplacianDeformer {
   DeformTimings timings_;
   // Per-solve scratch.
   Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, solution_;
+  Eigen::MatrixXf planes_;  // PanelRows(#V) x 4, outputs of the products
 };
 
 }  // namespace meshcap

@@ -168,6 +168,7 @@ void BindDeform(py::module_& m) {
       .def_readwrite("keep_offsets", &DeformOptions::keep_offsets)
       .def_readwrite("bridge_weight", &DeformOptions::bridge_weight)
       .def_readwrite("weld_distance", &DeformOptions::weld_distance)
+      .def_readwrite("threads", &DeformOptions::threads)
       .def("check", [](const DeformOptions& o) {
         std::string error;
         return o.Check(&error) ? std::string() : error;

@@ -153,15 +153,19 @@ TEST(LaplacianDeformer, SolveWeightedIsSolveWithItsWeightsAndPinsEditedPoints) {
                std::invalid_argument);
 }
 
-TEST(LaplacianDeformer, MatchesADirectSolveOfEquationThree) {
+// Eq. 3 solved directly, against the deformer on `threads` threads.
+void ExpectDirectSolveOfEquationThree(int level, int threads) {
   // With no rotation (translation only) d' = d, so v solves (L^T L + A^T A) v = L^T d + A^T A p.
-  const TriangleMesh body = MakeIcosphere(0.5, 2);
+  const TriangleMesh body = MakeIcosphere(0.5, level);
   const std::vector<int> targets = {0, 5, 17, 40, 77, 120};
   Eigen::MatrixXd P = Rows(body.V, targets).rowwise() + Eigen::RowVector3d(0.1, 0, 0);
   P(3, 2) += 0.05;  // one point moves more: a translation-only but non-rigid target set
   const Eigen::VectorXd confidence = (Eigen::VectorXd(6) << 1, 2, 0.5, 1, 3, 1).finished();
-  LaplacianDeformer deformer({.weight = 5.0, .confidence_scale = 1.0, .rotation_hops = 1});
+  LaplacianDeformer deformer(
+      {.weight = 5.0, .confidence_scale = 1.0, .rotation_hops = 1, .threads = threads});
   deformer.Precompute(body.V, body.F, targets);
+  ASSERT_EQ(deformer.solve_threads(), threads);
+  if (threads == 2 && level >= 4) EXPECT_GT(deformer.parallel_back_substitution(), 0.5);
   const Eigen::MatrixXd V = deformer.Solve(P, confidence);
   // Rotations are not exactly identity here (the points do not move rigidly), so compare with
   // the rotated differential coordinates the deformer used.
@@ -184,6 +188,41 @@ TEST(LaplacianDeformer, MatchesADirectSolveOfEquationThree) {
   // The reduced solve stores N^2 S in float: agreement to ~1e-8 m.
   EXPECT_LT((V - expected).cwiseAbs().maxCoeff(), 1e-7);
   EXPECT_GT((V - body.V).cwiseAbs().maxCoeff(), 0.05);
+}
+
+TEST(LaplacianDeformer, MatchesADirectSolveOfEquationThree) { ExpectDirectSolveOfEquationThree(2, 1); }
+
+TEST(LaplacianDeformer, MatchesADirectSolveOfEquationThreeOnTwoThreads) {
+  ExpectDirectSolveOfEquationThree(2, 2);
+  ExpectDirectSolveOfEquationThree(4, 2);  // 2,562 vertices: the tree-split back-substitution
+  ExpectDirectSolveOfEquationThree(4, 1);
+}
+
+TEST(LaplacianDeformer, OneAndTwoThreadsAgreeOnSeveralComponentsAndSolvePositions) {
+  // A bent body plus a far sphere without targets (bridged): both paths, same numbers.
+  const TriangleMesh body = Body();
+  const TriangleMesh sphere = MakeIcosphere(0.2, 3);
+  Eigen::MatrixXd V(body.V.rows() + sphere.V.rows(), 3);
+  V << body.V, sphere.V.rowwise() + Eigen::RowVector3d(1.0, 0, 0.5);
+  Eigen::MatrixXi F(body.F.rows() + sphere.F.rows(), 3);
+  F << body.F, sphere.F.array() + int(body.V.rows());
+  const std::vector<int> targets = SpreadTargets(body.V, 0.15);
+  const Eigen::MatrixXd P = Rows(Bent(body.V, 0.7), targets);
+  Eigen::VectorXd confidence(targets.size());
+  for (int k = 0; k < confidence.size(); ++k) confidence[k] = 1.0 + 0.5 * std::sin(k);
+  EXPECT_THROW(LaplacianDeformer({.threads = 3}), std::invalid_argument);
+  LaplacianDeformer one({.threads = 1}), two({.threads = 2});
+  one.Precompute(V, F, targets);
+  two.Precompute(V, F, targets);
+  ASSERT_EQ(two.solve_threads(), 2);
+  ASSERT_EQ(two.bridges(), 1);
+  const Eigen::MatrixXd a = one.Solve(P, confidence), b = two.Solve(P, confidence);
+  EXPECT_GT((a - V).cwiseAbs().maxCoeff(), 0.05);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-9);
+  const Eigen::VectorXd w = Eigen::VectorXd::Constant(targets.size(), 3.0);
+  EXPECT_LT((one.SolvePositions(a, P, w) - two.SolvePositions(a, P, w)).cwiseAbs().maxCoeff(),
+            1e-9);
+  EXPECT_LT((one.SolveWeighted(P, w) - two.SolveWeighted(P, w)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST(LaplacianDeformer, DefectiveMeshesGiveFiniteResultsAndMoveRigidly) {

@@ -1,0 +1,114 @@
+// The two-thread pieces of the per-frame solve: the thread pair, the panel product and the
+// 3-column triangular solves split along the elimination tree.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <stdexcept>
+
+#include <Eigen/SparseCholesky>
+
+#include "deform/cholmod_factor.h"
+#include "deform/dense_kernels.h"
+#include "deform/thread_pair.h"
+#include "mesh/geometry.h"
+#include "mesh/primitives.h"
+#include "util/error.h"
+
+namespace meshcap {
+namespace {
+
+TEST(ThreadPair, RunsBothPartsAndRethrows) {
+  ThreadPair threads;
+  for (int round = 0; round < 100; ++round) {
+    std::atomic<int> mask{0};
+    threads.Run([&](int side) { mask |= 1 << side; });
+    ASSERT_EQ(mask.load(), 3) << "round " << round;
+  }
+  EXPECT_THROW(threads.Run([](int side) {
+                 if (side == 1) throw std::runtime_error("worker");
+               }),
+               std::runtime_error);
+  EXPECT_THROW(threads.Run([](int side) {
+                 if (side == 0) throw std::runtime_error("caller");
+               }),
+               std::runtime_error);
+  int sum = 0;
+  threads.Run([&](int side) {
+    if (side == 0) sum += 1;
+  });
+  EXPECT_EQ(sum, 1);  // still usable after an exception
+}
+
+TEST(DenseKernels, PanelProductMatchesEigen) {
+  const int n = 75, h = 13;  // n not a whole number of panels
+  const Eigen::MatrixXd M = Eigen::MatrixXd::Random(n, h);
+  const Eigen::MatrixXd Q = Eigen::MatrixXd::Random(h, 4);
+  const std::vector<float> panels = PackPanels(M);
+  const Eigen::Matrix<float, 4, Eigen::Dynamic> Qt = Q.transpose().cast<float>();
+  const int64_t rows = PanelRows(n);
+  ASSERT_EQ(rows, 80);
+  Eigen::MatrixXf out = Eigen::MatrixXf::Constant(rows, 4, 7.0f);
+  Product4(panels.data(), h, Qt.data(), 0, 16, out.data(), rows);
+  Product4(panels.data(), h, Qt.data(), 16, rows, out.data(), rows);
+  const Eigen::MatrixXd expected = M * Q;
+  EXPECT_LT((out.topRows(n).cast<double>() - expected).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_EQ(out.bottomRows(rows - n).cwiseAbs().maxCoeff(), 0.0f);  // zero padding
+}
+
+// K = L + delta e_0 e_0^T of a sphere: the deformer's factored matrix.
+Eigen::SparseMatrix<double> PinnedLaplacian(int level) {
+  const TriangleMesh sphere = MakeIcosphere(0.5, level);
+  Eigen::SparseMatrix<double> K = CotangentLaplacian(sphere.V, sphere.F);
+  K.coeffRef(0, 0) += 1.0;
+  return K;
+}
+
+TEST(CholmodFactor, ThreeColumnSolvesOnOneAndTwoThreadsMatchADirectSolve) {
+  const Eigen::SparseMatrix<double> K = PinnedLaplacian(4);  // 2,562 vertices
+  CholmodFactor factor;
+  factor.Compute(K);
+  // A mesh's elimination tree splits well: most of the work runs on both threads.
+  EXPECT_GT(factor.parallel_fraction(), 0.5);
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(K.rows(), 3);
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct(K);
+  const Eigen::MatrixXd expected = direct.solve(B);
+  const double scale = expected.cwiseAbs().maxCoeff();
+  Eigen::MatrixXd one, two, wide;
+  factor.Solve(B, &one);
+  ThreadPair threads;
+  factor.Solve(B, &two, &threads);
+  EXPECT_LT((one - expected).cwiseAbs().maxCoeff(), 1e-9 * scale);
+  EXPECT_LT((two - expected).cwiseAbs().maxCoeff(), 1e-9 * scale);
+  EXPECT_LT((two - one).cwiseAbs().maxCoeff(), 1e-12 * scale);
+  // Other column counts go through CHOLMOD's own solve.
+  Eigen::MatrixXd B4(K.rows(), 4);
+  B4 << B, B.col(0);
+  factor.Solve(B4, &wide, &threads);
+  EXPECT_LT((wide.leftCols(3) - expected).cwiseAbs().maxCoeff(), 1e-9 * scale);
+  EXPECT_THROW(factor.Solve(Eigen::MatrixXd::Zero(5, 3), &one), std::invalid_argument);
+}
+
+TEST(CholmodFactor, DisconnectedBlocksSplitWithoutATop) {
+  // Two independent spheres: two elimination trees, one per thread.
+  const Eigen::SparseMatrix<double> A = PinnedLaplacian(3);
+  const int n = static_cast<int>(A.rows());
+  std::vector<Eigen::Triplet<double>> triplets;
+  for (int k = 0; k < A.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, k); it; ++it) {
+      triplets.emplace_back(it.row(), it.col(), it.value());
+      triplets.emplace_back(it.row() + n, it.col() + n, it.value());
+    }
+  Eigen::SparseMatrix<double> K(2 * n, 2 * n);
+  K.setFromTriplets(triplets.begin(), triplets.end());
+  CholmodFactor factor;
+  factor.Compute(K);
+  EXPECT_GT(factor.parallel_fraction(), 0.95);
+  Eigen::MatrixXd B = Eigen::MatrixXd::Random(2 * n, 3);
+  Eigen::MatrixXd X;
+  ThreadPair threads;
+  factor.Solve(B, &X, &threads);
+  EXPECT_LT((K * X - B).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+}  // namespace
+}  // namespace meshcap
