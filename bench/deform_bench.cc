@@ -187,7 +187,7 @@ int Run(int argc, char** argv) {
   }
   double checksum = 0;
   double cpu_per_frame = 0;  // of the last run [s]
-  auto run = [&](const std::vector<Eigen::VectorXd>& conf) {
+  auto run = [&](LaplacianDeformer& deformer, const std::vector<Eigen::VectorXd>& conf) {
     deformer.Solve(positions[0], conf[0]);  // warm-up
     const auto a = Clock::now();
     const std::clock_t cpu0 = std::clock();
@@ -210,9 +210,23 @@ int Run(int argc, char** argv) {
                 1e3 * sum.back_substitution / frames, 1e3 * sum.update / frames);
     return per_frame;
   };
-  const double varying = run(confidences);
+  std::printf("varying confidences, %d thread%s:\n", deformer.solve_threads(),
+              deformer.solve_threads() > 1 ? "s" : "");
+  const int threads = deformer.solve_threads();
+  const double varying = run(deformer, confidences);
   const double varying_cpu = cpu_per_frame;
-  const double equal = run(uniform);
+  std::printf("equal confidences:\n");
+  const double equal = run(deformer, uniform);
+  // The same frames on one thread (the machine is shared: tells a busy second core apart).
+  double single = varying;
+  if (threads > 1) {
+    DeformOptions one_thread;
+    one_thread.threads = 1;
+    LaplacianDeformer single_deformer(one_thread);
+    single_deformer.Precompute(V, F, targets);
+    std::printf("varying confidences, 1 thread:\n");
+    single = run(single_deformer, confidences);
+  }
   const double blender_ms = 225.0;  // Blender 3.4 Laplacian Deform, 112k triangles, 50 anchors
   const double paper_fps = 5.0;     // paper, 20k-50k triangles
   std::printf("\n%-46s %10s %10s\n", "per-frame solve", "ms/frame", "fps");
@@ -220,6 +234,8 @@ int Run(int argc, char** argv) {
               1.0 / varying);
   std::printf("%-46s %10.2f %10.1f\n", "meshcap, equal confidences", equal * 1e3,
               1.0 / equal);
+  std::printf("%-46s %10.2f %10.1f\n", "meshcap, varying confidences, 1 thread", single * 1e3,
+              1.0 / single);
   std::printf("%-46s %10.2f %10.1f\n", "paper (20k-50k triangles, Pentium IV)", 1e3 / paper_fps,
               paper_fps);
   std::printf("%-46s %10.2f %10.1f\n", "Blender Laplacian Deform (112k tri, ANCHORS)", blender_ms,
@@ -239,7 +255,9 @@ int Run(int argc, char** argv) {
         {"frames", frames}, {"precompute_s", Seconds(t0, t1)},
         {"ms_per_frame", 1e3 * varying}, {"fps", 1.0 / varying},
         {"cpu_ms_per_frame", 1e3 * varying_cpu},
-        {"ms_per_frame_equal_confidence", 1e3 * equal}, {"target_fps", 200.0},
+        {"ms_per_frame_equal_confidence", 1e3 * equal},
+        {"ms_per_frame_one_thread", 1e3 * single}, {"solve_threads", threads},
+        {"target_fps", 200.0},
         {"paper_fps", paper_fps}, {"peak_rss_mib", peak_mib}};
     std::ofstream file(json_path);
     if (!file) throw std::invalid_argument(json_path + ": cannot write");

@@ -373,7 +373,7 @@ void CholmodFactor::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPa
     for (int k = 0; k < rows_; ++k)
       for (int c = 0; c < 3; ++c) w[3 * k + c] = B(t.perm[k], c);
     if (threads && t.parallel_fraction > 0.2) {
-      threads->Run([&](int side) {
+      threads->Run(2, [&](int side) {
         std::fill(t.top_sums[side].begin(), t.top_sums[side].end(), 0.0);
         t.Forward(t.part_groups[side], t.top_sums[side].data());
       });
@@ -382,7 +382,7 @@ void CholmodFactor::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPa
           w[3 * size_t(t.top[k]) + c] -= t.top_sums[0][3 * k + c] + t.top_sums[1][3 * k + c];
       t.Forward(t.top_groups, nullptr);
       t.Backward(t.top_groups);
-      threads->Run([&](int side) { t.Backward(t.part_groups[side]); });
+      threads->Run(2, [&](int side) { t.Backward(t.part_groups[side]); });
     } else {
       // One thread: the same three sets in a dependency-respecting order.
       t.Forward(t.part_groups[0], nullptr);

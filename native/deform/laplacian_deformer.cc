@@ -480,9 +480,11 @@ void LaplacianDeformer::ForRows(int n, const Part& part) {
     part(0, n);
     return;
   }
-  const int half = static_cast<int>(PanelRows(n / 2));  // whole panels for the first half
-  threads_->Run([&](int side) {
-    const int begin = side == 0 ? 0 : std::min(half, n), end = side == 0 ? std::min(half, n) : n;
+  // Chunks claimed by whichever thread is free, so a late worker delays nothing.
+  constexpr int kChunks = 8;
+  const int chunk = static_cast<int>(PanelRows((n + kChunks - 1) / kChunks));
+  threads_->Run(kChunks, [&](int k) {
+    const int begin = std::min(n, k * chunk), end = std::min(n, (k + 1) * chunk);
     if (begin < end) part(begin, end);
   });
 }

@@ -31,8 +31,11 @@
 //         sides), two dense #V x H products and an (H + #components)^2 LU: confidences change
 //         freely per frame with no refactorisation and no low-rank update at all, and the
 //         bi-Laplacian L^T L (whose factor is ~2-4x denser) is never factored. N^2 S and the
-//         harmonic basis are stored in float (these products are memory-bound): results agree
-//         with a double-precision solve of eq. 3 to ~1e-8 m.
+//         harmonic basis are stored in float, in 16-row panels (dense_kernels.h; these products
+//         are memory-bound): results agree with a double-precision solve of eq. 3 to ~1e-8 m.
+// Two threads (DeformOptions.threads): the products of (c) and MeetPoints split by rows, the
+// back-substitution along the factor's elimination tree (cholmod_factor.h); 74,752 triangles
+// and 50 points take ~3 ms per frame on 2 cores (~5 ms on one).
 // Translation: L^T L has the constants in its null space (alpha above); the positional rows fix
 // them, since every component holds a target, directly or through a bridge.
 //
@@ -193,7 +196,7 @@ class LaplacianDeformer {
   // The second thread of the per-frame loops and back-substitution (null on one core or on
   // small meshes, where handing work over costs more than it saves).
   std::unique_ptr<ThreadPair> threads_;
-  // Runs part(begin, end) over rows [0, n), split in two when threads_ is set.
+  // Runs part(begin, end) over rows [0, n), in chunks over both threads when threads_ is set.
   template <typename Part>
   void ForRows(int n, const Part& part);
   Eigen::MatrixXd G_;                 // H x H, S^T N^2 S

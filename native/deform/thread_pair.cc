@@ -7,10 +7,10 @@
 namespace meshcap {
 
 namespace {
-// Spin this long for the next task before sleeping: a frame issues several tasks a fraction of
-// a millisecond apart, and waking a sleeping thread costs tens of microseconds.
-// Spinning pauses rather than yields: sched_yield hands the core to any other runnable process
-// (a niced compiler) for its whole time slice, milliseconds, longer than the task.
+// Spin this long for the next Run before sleeping: a frame issues several a fraction of a
+// millisecond apart, and waking a sleeping thread costs tens of microseconds. Spinning pauses
+// rather than yields: sched_yield hands the core to any other runnable process for its whole
+// time slice, milliseconds, longer than the task.
 constexpr auto kSpin = std::chrono::microseconds(200);
 }  // namespace
 
@@ -26,52 +26,65 @@ ThreadPair::~ThreadPair() {
   worker_.join();
 }
 
-void ThreadPair::Run(const std::function<void(int)>& part) {
-  unsigned generation;
+void ThreadPair::Work(uint32_t generation) {
+  for (;;) {
+    uint64_t claim = next_.load(std::memory_order_acquire);
+    int index;
+    for (;;) {
+      if (uint32_t(claim >> 32) != generation) return;
+      index = int(uint32_t(claim));
+      if (index >= count_) return;
+      if (next_.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel)) break;
+    }
+    try {
+      (*task_)(index);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex_);
+      if (!error_) error_ = std::current_exception();
+    }
+    done_.fetch_add(1, std::memory_order_acq_rel);
+  }
+}
+
+void ThreadPair::Run(int count, const std::function<void(int)>& task) {
+  if (count <= 0) return;
+  uint32_t generation;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    task_ = &part;
+    task_ = &task;
+    count_.store(count);
     error_ = nullptr;
-    generation = generation_.fetch_add(1) + 1;
+    done_.store(0);
+    generation = generation_.load() + 1;
+    next_.store(uint64_t(generation) << 32, std::memory_order_release);
+    generation_.store(generation, std::memory_order_release);
   }
   wake_.notify_one();
-  std::exception_ptr own;
-  try {
-    part(0);
-  } catch (...) {
-    own = std::current_exception();
-  }
-  // The worker's half takes about as long as ours: spin, then give way if it was descheduled.
+  Work(generation);
+  // Only tasks the worker is running remain.
   const auto spin_end = std::chrono::steady_clock::now() + 4 * kSpin;
-  while (finished_.load(std::memory_order_acquire) != generation) {
+  while (done_.load(std::memory_order_acquire) != count) {
     if (std::chrono::steady_clock::now() < spin_end) _mm_pause();
     else std::this_thread::yield();
   }
   if (error_) std::rethrow_exception(error_);
-  if (own) std::rethrow_exception(own);
 }
 
 void ThreadPair::Loop() {
-  unsigned seen = 0;
+  uint32_t seen = 0;
   for (;;) {
     const auto spin_end = std::chrono::steady_clock::now() + kSpin;
     while (generation_.load(std::memory_order_acquire) == seen &&
            std::chrono::steady_clock::now() < spin_end)
       _mm_pause();
-    const std::function<void(int)>* task;
+    uint32_t generation;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait(lock, [&] { return generation_.load() != seen; });
       if (stop_) return;
-      seen = generation_.load();
-      task = task_;
+      generation = seen = generation_.load();
     }
-    try {
-      (*task)(1);
-    } catch (...) {
-      error_ = std::current_exception();
-    }
-    finished_.store(seen, std::memory_order_release);
+    Work(generation);
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <stdexcept>
+#include <vector>
 
 #include <Eigen/SparseCholesky>
 
@@ -17,26 +18,24 @@
 namespace meshcap {
 namespace {
 
-TEST(ThreadPair, RunsBothPartsAndRethrows) {
+TEST(ThreadPair, RunsEveryTaskOnceAndRethrows) {
   ThreadPair threads;
-  for (int round = 0; round < 100; ++round) {
-    std::atomic<int> mask{0};
-    threads.Run([&](int side) { mask |= 1 << side; });
-    ASSERT_EQ(mask.load(), 3) << "round " << round;
+  for (int round = 0; round < 200; ++round) {
+    const int count = 1 + round % 9;
+    std::vector<std::atomic<int>> runs(count);
+    threads.Run(count, [&](int k) { runs[k]++; });
+    for (int k = 0; k < count; ++k) ASSERT_EQ(runs[k].load(), 1) << "round " << round;
   }
-  EXPECT_THROW(threads.Run([](int side) {
-                 if (side == 1) throw std::runtime_error("worker");
-               }),
-               std::runtime_error);
-  EXPECT_THROW(threads.Run([](int side) {
-                 if (side == 0) throw std::runtime_error("caller");
-               }),
-               std::runtime_error);
-  int sum = 0;
-  threads.Run([&](int side) {
-    if (side == 0) sum += 1;
-  });
-  EXPECT_EQ(sum, 1);  // still usable after an exception
+  for (int thrower = 0; thrower < 4; ++thrower)
+    EXPECT_THROW(threads.Run(4, [&](int k) {
+                   if (k == thrower) throw std::runtime_error("task");
+                 }),
+                 std::runtime_error);
+  std::atomic<int> sum{0};
+  threads.Run(3, [&](int k) { sum += k + 1; });
+  EXPECT_EQ(sum.load(), 6);  // still usable after an exception
+  threads.Run(0, [&](int) { sum = -1; });
+  EXPECT_EQ(sum.load(), 6);
 }
 
 TEST(DenseKernels, PanelProductMatchesEigen) {
