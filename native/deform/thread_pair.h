@@ -31,7 +31,6 @@ class ThreadPair {
   // Claims and runs tasks of `generation` until none is left.
   void Work(uint32_t generation);
 
-  std::thread worker_;
   std::mutex mutex_;
   std::condition_variable wake_;
   const std::function<void(int)>* task_ = nullptr;
@@ -43,6 +42,7 @@ class ThreadPair {
   std::mutex error_mutex_;
   std::exception_ptr error_;
   bool stop_ = false;
+  std::thread worker_;  // last: it starts running Loop() once constructed
 };
 
 }  // namespace meshcap
