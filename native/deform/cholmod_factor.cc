@@ -25,11 +25,14 @@ struct TriangularSolver {
   std::vector<double> col_val;
   std::vector<double> pre, post;            // x_j = (y_j pre_j - sum) post_j; forward scale post
   std::vector<double> forward_scale;
-  std::vector<int> part[2], top;            // increasing column order
-  std::vector<int> part_groups[2], top_groups;
+  // Parts: disjoint sets of subtrees, tasks that either thread claims (more parts than threads,
+  // so a thread that starts late on a shared machine takes fewer).
+  static constexpr int kParts = 6;
+  std::vector<int> part[kParts], top;       // increasing column order
+  std::vector<int> part_groups[kParts], top_groups;
   std::vector<int> col_split;               // per column: its entries from here on are top rows
   std::vector<int> top_position;            // per row: index in top, or -1
-  std::vector<double> top_sums[2];          // per thread: 3 x top.size() partial sums
+  std::vector<double> top_sums[kParts];     // per part: 3 x top.size() partial sums
   double parallel_fraction = 0;
   std::vector<double> work;                 // n x 3 interleaved
 
@@ -156,19 +159,23 @@ void TriangularSolver::Split(const std::vector<double>& weight, const std::vecto
   std::vector<char> in_top(n, 0);
   std::vector<int> frontier;
   run(best_step, &in_top, &frontier);
-  std::vector<int> owner(n, 2);
-  double half[2] = {0, 0};
-  for (int v : frontier) {  // heaviest first
-    const int side = half[0] <= half[1] ? 0 : 1;
-    half[side] += subtree[v];
-    owner[v] = side;
+  std::vector<int> owner(n, -1);
+  double bins[kParts] = {};
+  for (int v : frontier) {  // heaviest first, into the lightest part
+    const int b = static_cast<int>(std::min_element(bins, bins + kParts) - bins);
+    bins[b] += subtree[v];
+    owner[v] = b;
   }
   for (int j = n - 1; j >= 0; --j)
-    if (!in_top[j] && owner[j] == 2 && parent[j] >= 0) owner[j] = owner[parent[j]];
+    if (!in_top[j] && owner[j] < 0 && parent[j] >= 0) owner[j] = owner[parent[j]];
   for (auto& p : part) p.clear();
   top.clear();
-  for (int j = 0; j < n; ++j) (owner[j] == 2 ? top : part[owner[j]]).push_back(j);
-  parallel_fraction = total > 0 ? 2.0 * std::min(half[0], half[1]) / total : 0.0;
+  double parallel = 0;
+  for (int j = 0; j < n; ++j) {
+    (owner[j] < 0 ? top : part[owner[j]]).push_back(j);
+    if (owner[j] >= 0) parallel += weight[j];
+  }
+  parallel_fraction = total > 0 ? parallel / total : 0.0;
   top_position.assign(n, -1);
   for (size_t k = 0; k < top.size(); ++k) top_position[top[k]] = static_cast<int>(k);
   col_split.resize(n);
@@ -180,7 +187,7 @@ void TriangularSolver::Split(const std::vector<double>& weight, const std::vecto
       if (top_position[col_row[r]] < 0) throw Error("CHOLMOD: unexpected factor pattern");
   }
   for (auto& sums : top_sums) sums.assign(3 * top.size(), 0.0);
-  for (int side = 0; side < 2; ++side) part_groups[side] = Groups(part[side], parent);
+  for (int b = 0; b < kParts; ++b) part_groups[b] = Groups(part[b], parent);
   top_groups = Groups(top, parent);
 }
 
@@ -373,24 +380,26 @@ void CholmodFactor::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPa
     for (int k = 0; k < rows_; ++k)
       for (int c = 0; c < 3; ++c) w[3 * k + c] = B(t.perm[k], c);
     if (threads && t.parallel_fraction > 0.2) {
-      threads->Run(2, [&](int side) {
-        std::fill(t.top_sums[side].begin(), t.top_sums[side].end(), 0.0);
-        t.Forward(t.part_groups[side], t.top_sums[side].data());
+      constexpr int kParts = TriangularSolver::kParts;
+      threads->Run(kParts, [&](int b) {
+        std::fill(t.top_sums[b].begin(), t.top_sums[b].end(), 0.0);
+        t.Forward(t.part_groups[b], t.top_sums[b].data());
       });
       for (size_t k = 0; k < t.top.size(); ++k)
-        for (int c = 0; c < 3; ++c)
-          w[3 * size_t(t.top[k]) + c] -= t.top_sums[0][3 * k + c] + t.top_sums[1][3 * k + c];
+        for (int c = 0; c < 3; ++c) {
+          double sum = 0;
+          for (int b = 0; b < kParts; ++b) sum += t.top_sums[b][3 * k + c];
+          w[3 * size_t(t.top[k]) + c] -= sum;
+        }
       t.Forward(t.top_groups, nullptr);
       t.Backward(t.top_groups);
-      threads->Run(2, [&](int side) { t.Backward(t.part_groups[side]); });
+      threads->Run(kParts, [&](int b) { t.Backward(t.part_groups[b]); });
     } else {
       // One thread: the same three sets in a dependency-respecting order.
-      t.Forward(t.part_groups[0], nullptr);
-      t.Forward(t.part_groups[1], nullptr);
+      for (const auto& groups : t.part_groups) t.Forward(groups, nullptr);
       t.Forward(t.top_groups, nullptr);
       t.Backward(t.top_groups);
-      t.Backward(t.part_groups[1]);
-      t.Backward(t.part_groups[0]);
+      for (const auto& groups : t.part_groups) t.Backward(groups);
     }
     X->resize(B.rows(), 3);
     for (int k = 0; k < rows_; ++k)

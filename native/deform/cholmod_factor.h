@@ -1,9 +1,9 @@
 // A sparse Cholesky factor (CHOLMOD, simplicial LDL^T) that is computed once and back-substituted many
 // times with reused workspace, for the per-frame solves. Three right-hand sides (the per-frame
 // case) go through our own triangular solves over a copy of the factor, split over two threads
-// along the elimination tree: two disjoint subtrees in parallel, their common ancestors alone
-// (forward solve bottom-up, back-substitution top-down; each thread only gathers from its own
-// subtree and the shared top, so no locks). Other counts use cholmod_solve2.
+// along the elimination tree: disjoint sets of subtrees in parallel, their common ancestors
+// ("top") alone (forward solve bottom-up, back-substitution top-down; a part writes only its own
+// rows and private sums for the top, so no locks). Other counts use cholmod_solve2.
 #pragma once
 
 #include <memory>
@@ -30,7 +30,7 @@ class CholmodFactor {
   // X = A^-1 B, B  n x k. Not thread-safe (shared workspace): one factor per thread.
   // threads (optional) splits a 3-column solve over two threads.
   void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPair* threads = nullptr);
-  // The share of the factor's work that runs on two threads in parallel (0..1; benchmarks).
+  // The share of the factor's work in the parallel phase (outside the top; 0..1; benchmarks).
   double parallel_fraction() const;
   int rows() const { return rows_; }
   // Non-zeros of the factor (for reports and benchmarks).
