@@ -20,8 +20,8 @@
 namespace meshcap {
 
 struct SilhouetteFitOptions {
-  // Off is the paper's method. Opt-in: on the sample it lowers the mean vertex error by about a
-  // quarter and raises the overlap from 0.54 to 0.71, but the volume change grows (limbs pulled
+  // Off is the paper's method. Opt-in: on the sample it halves the mean vertex error and
+  // doubles the overlap (0.36 -> 0.70), but the volume change grows (1.9% -> 19%: limbs pulled
   // in from one side flatten). Default off.
   bool enabled = false;
   // [m] spacing of the fit vertices on the scan. Default 0.04.
