@@ -26,17 +26,9 @@ MAX_WIDTH = 1100  # [px] of the saved images
 state = {"step": 0, "failed": None, "done": False}
 
 
-def view3d():
-    for window in bpy.context.window_manager.windows:
-        for area in window.screen.areas:
-            if area.type == "VIEW_3D":
-                return window, area
-    raise RuntimeError("no 3D viewport")
-
-
 def shoot(name, area):
     """Screenshot of the window, cropped to the 3D viewport (with its sidebar), downscaled."""
-    window, _ = view3d()
+    window, _ = harness.view3d()
     raw = os.path.join(WORK, "window.png")
     with bpy.context.temp_override(window=window, area=area):
         bpy.ops.screen.screenshot(filepath=raw)
@@ -105,22 +97,15 @@ def step():
 
 
 def _step():
-    window, area = view3d()
+    window, area = harness.view3d()
     if state["step"] == 0:
-        window.event_simulate(type="ESC", value="PRESS")  # the splash screen
-        window.event_simulate(type="ESC", value="RELEASE")
+        harness.close_splash(window)
         harness.install_addon()
         area.spaces.active.show_region_ui = True
         state["step"] = 1
         return 1.0
     if state["step"] == 1:
-        # The sidebar's MeshCap tab (Item, Tool, View, MeshCap), clicked as the UI test does.
-        region = next(r for r in area.regions if r.type == "UI")
-        x = region.x + region.width - 10
-        y = region.y + region.height - 20 - 46 * 3 - 30
-        window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
-        window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
-        window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+        harness.click_meshcap_tab(window, area)
         for name in ("Cube", "Light", "Camera"):
             if name in bpy.data.objects:
                 bpy.data.objects.remove(bpy.data.objects[name])

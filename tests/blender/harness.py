@@ -29,6 +29,31 @@ def install_addon():
     return os.path.join(scripts, "addons", "meshcap")
 
 
+def view3d():
+    """The (window, area) of the first 3D viewport of the real UI (xvfb-run)."""
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                return window, area
+    raise RuntimeError("no 3D viewport")
+
+
+def close_splash(window):
+    window.event_simulate(type="ESC", value="PRESS")
+    window.event_simulate(type="ESC", value="RELEASE")
+
+
+def click_meshcap_tab(window, area):
+    """Clicks the sidebar's fourth tab (Item, Tool, View, MeshCap) as a user would: tabs sit at
+    the region's right edge, about 46 px apart from the top, in the factory layout."""
+    region = next(r for r in area.regions if r.type == "UI")
+    x = region.x + region.width - 10
+    y = region.y + region.height - 20 - 46 * 3 - 30
+    window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+    window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+    window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+
+
 def evaluated_world(obj):
     """The evaluated mesh (modifiers, shape keys) in world coordinates, #V x 3."""
     import numpy as np

@@ -28,14 +28,6 @@ def log(text):
     print(f"MeshCap UI test {time.monotonic() - START:6.1f} s: {text}", flush=True)
 
 
-def view3d():
-    for window in bpy.context.window_manager.windows:
-        for area in window.screen.areas:
-            if area.type == "VIEW_3D":
-                return window, area
-    raise RuntimeError("no 3D viewport")
-
-
 def step():
     try:
         return _step()
@@ -47,11 +39,10 @@ def step():
 
 
 def _step():
-    window, area = view3d()
+    window, area = harness.view3d()
     state["ticks"] += 1
     if state["step"] == 0:
-        window.event_simulate(type="ESC", value="PRESS")  # close the splash screen
-        window.event_simulate(type="ESC", value="RELEASE")
+        harness.close_splash(window)
         harness.install_addon()
         log("add-on installed, splash closed")
         settings = bpy.context.scene.meshcap
@@ -59,14 +50,7 @@ def _step():
         state["step"] = 0.5
         return 1.0
     if state["step"] == 0.5:
-        # Click the sidebar's fourth tab (Item, Tool, View, MeshCap) as a user would: tabs sit
-        # at the region's right edge, about 46 px apart from the top, in the factory layout.
-        region = next(r for r in area.regions if r.type == "UI")
-        x = region.x + region.width - 10
-        y = region.y + region.height - 20 - 46 * 3 - 30
-        window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
-        window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
-        window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+        harness.click_meshcap_tab(window, area)
         settings = bpy.context.scene.meshcap
         settings.capture_dir = harness.SAMPLE
         bpy.ops.meshcap.import_capture(directory=harness.SAMPLE)
