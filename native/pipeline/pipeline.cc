@@ -47,12 +47,6 @@ class Stopwatch {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
-std::vector<cv::Mat> SilhouettesAt(SilhouetteExtractor& extractor, int cameras, int frame) {
-  std::vector<cv::Mat> silhouettes(cameras);
-  for (int c = 0; c < cameras; ++c) silhouettes[c] = extractor.Compute(c, frame);
-  return silhouettes;
-}
-
 void CheckOptions(const PipelineOptions& options) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid("options: ", error);
@@ -66,10 +60,8 @@ Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMe
   if (frame < 0 || frame >= capture.frame_count)
     ThrowInvalid(capture.root.string(), ": frame ", frame, " is outside the capture's ",
                  capture.frame_count, " frames");
-  FrameReader reader(capture);
-  SilhouetteExtractor extractor(capture, reader, options.track.silhouettes);
-  const std::vector<cv::Mat> silhouettes =
-      SilhouettesAt(extractor, static_cast<int>(capture.cameras.size()), frame);
+  FrameSilhouettes frame_silhouettes(capture, options.track.silhouettes);
+  const std::vector<cv::Mat>& silhouettes = frame_silhouettes.At(frame);
   Eigen::MatrixXd hull_points;
   if (options.align.mode != AlignMode::kNone) {
     const VisualHull hull =
@@ -85,7 +77,9 @@ FrameSilhouettes::FrameSilhouettes(const Capture& capture, const SilhouetteOptio
 
 const std::vector<cv::Mat>& FrameSilhouettes::At(int frame) {
   if (frame != frame_) {
-    silhouettes_ = SilhouettesAt(extractor_, static_cast<int>(capture_.cameras.size()), frame);
+    silhouettes_.resize(capture_.cameras.size());
+    for (size_t c = 0; c < silhouettes_.size(); ++c)
+      silhouettes_[c] = extractor_.Compute(static_cast<int>(c), frame);
     frame_ = frame;
   }
   return silhouettes_;

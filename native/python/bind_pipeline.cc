@@ -133,15 +133,12 @@ void BindPipeline(py::module_& m) {
         std::vector<FrameMetrics> out;
         {
           py::gil_scoped_release release;
-          FrameReader reader(capture);
-          SilhouetteExtractor extractor(capture, reader);
+          FrameSilhouettes frame_silhouettes(capture, SilhouetteOptions{});
           for (py::ssize_t row = 0; row < frames.shape(0); ++row) {
             const int frame = frames.at(row);
             if (frame < 0 || frame >= capture.frame_count)
               ThrowInvalid("frame ", frame, " is outside the capture");
-            std::vector<cv::Mat> silhouettes;
-            for (size_t c = 0; c < capture.cameras.size(); ++c)
-              silhouettes.push_back(extractor.Compute(static_cast<int>(c), frame));
+            const std::vector<cv::Mat>& silhouettes = frame_silhouettes.At(frame);
             Eigen::MatrixXd V(scan.rows(), 3);
             for (Eigen::Index i = 0; i < V.rows(); ++i)
               for (int k = 0; k < 3; ++k) V(i, k) = vertices.at(row, i, k);
