@@ -104,10 +104,15 @@ class Plane {
 // itself, so its passes run serially.
 thread_local bool t_serial_rows = false;
 
+// True when ForRows runs its body once over all rows on this thread.
+inline bool SerialRows(int height, int width) {
+  return t_serial_rows || cv::getNumThreads() <= 1 || static_cast<long>(width) * height < 12000;
+}
+
 template <typename Body>
 void ForRows(int height, int width, const Body& body) {
   const int threads = std::max(1, cv::getNumThreads());
-  if (t_serial_rows || threads == 1 || static_cast<long>(width) * height < 12000) {
+  if (SerialRows(height, width)) {
     body(0, height);
     return;
   }
@@ -278,19 +283,97 @@ __attribute__((target("avx2,fma"))) void WarpRowGrey8(int w, int h, int y, float
     __m256 kx[4], ky[4];
     CubicWeights8(_mm256_sub_ps(cx, _mm256_cvtepi32_ps(ix)), kx);
     CubicWeights8(_mm256_sub_ps(cy, _mm256_cvtepi32_ps(iy)), ky);
-    __m256i base = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(iy, one), istep),
+    const __m256i base = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(iy, one), istep),
                                     _mm256_sub_epi32(ix, one));
+    // The 4 taps of a row are contiguous: one 4-float load per pixel and row, transposed to
+    // one vector per tap (gathers of single floats cost several times more).
+    alignas(32) int32_t offsets[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(offsets), base);
     __m256 sum = zero;
-    for (int r = 0; r < 4; ++r, base = _mm256_add_epi32(base, istep)) {
-      __m256 row = _mm256_mul_ps(kx[0], _mm256_i32gather_ps(plane, base, 4));
-      row = _mm256_fmadd_ps(kx[1], _mm256_i32gather_ps(plane + 1, base, 4), row);
-      row = _mm256_fmadd_ps(kx[2], _mm256_i32gather_ps(plane + 2, base, 4), row);
-      row = _mm256_fmadd_ps(kx[3], _mm256_i32gather_ps(plane + 3, base, 4), row);
+    for (int r = 0; r < 4; ++r) {
+      const float* p = plane + static_cast<size_t>(r) * step;
+      const __m256 t0 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + offsets[0])),
+                                             _mm_loadu_ps(p + offsets[4]), 1);
+      const __m256 t1 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + offsets[1])),
+                                             _mm_loadu_ps(p + offsets[5]), 1);
+      const __m256 t2 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + offsets[2])),
+                                             _mm_loadu_ps(p + offsets[6]), 1);
+      const __m256 t3 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + offsets[3])),
+                                             _mm_loadu_ps(p + offsets[7]), 1);
+      const __m256 u0 = _mm256_unpacklo_ps(t0, t1), u1 = _mm256_unpackhi_ps(t0, t1);
+      const __m256 u2 = _mm256_unpacklo_ps(t2, t3), u3 = _mm256_unpackhi_ps(t2, t3);
+      __m256 row = _mm256_mul_ps(kx[0], _mm256_shuffle_ps(u0, u2, _MM_SHUFFLE(1, 0, 1, 0)));
+      row = _mm256_fmadd_ps(kx[1], _mm256_shuffle_ps(u0, u2, _MM_SHUFFLE(3, 2, 3, 2)), row);
+      row = _mm256_fmadd_ps(kx[2], _mm256_shuffle_ps(u1, u3, _MM_SHUFFLE(1, 0, 1, 0)), row);
+      row = _mm256_fmadd_ps(kx[3], _mm256_shuffle_ps(u1, u3, _MM_SHUFFLE(3, 2, 3, 2)), row);
       sum = _mm256_fmadd_ps(ky[r], row, sum);
     }
     _mm256_storeu_ps(out + x, sum);
   }
   if (x < w) WarpRow(w, h, y, 1, inv_c, u, v, &row_p, step, weight, &out_row, x, w);
+}
+
+// [prev[7], cur[0..6]]: SorRow8's left neighbours from registers (loading them would read
+// across the previous step's store, which stalls store-to-load forwarding).
+__attribute__((target("avx2,fma"))) inline __m256 ShiftInLeft(__m256 prev, __m256 cur) {
+  const __m256 mid = _mm256_permute2f128_ps(prev, cur, 0x21);
+  return _mm256_castsi256_ps(
+      _mm256_alignr_epi8(_mm256_castps_si256(cur), _mm256_castps_si256(mid), 12));
+}
+
+// SorRow (below) 8 pixels at a time: all lanes computed from contiguous loads, the other
+// colour's lanes stored back unchanged (strided loads and stores of every other float cost
+// more than the discarded half).
+__attribute__((target("avx2,fma"))) void SorRow8(
+    int w, int first, float omega, const float* __restrict wx, const float* __restrict wy,
+    const float* __restrict wyu, const float* __restrict r1, const float* __restrict r2,
+    const float* __restrict a12, const float* __restrict i1, const float* __restrict i2,
+    float* du, const float* __restrict duu, const float* __restrict dud, float* dv,
+    const float* __restrict dvu, const float* __restrict dvd) {
+  const __m256 om = _mm256_set1_ps(omega);
+  // Lanes x with x % 2 == first (x a multiple of 8 at each step).
+  const __m256 update = _mm256_castsi256_ps(
+      first == 0 ? _mm256_setr_epi32(-1, 0, -1, 0, -1, 0, -1, 0)
+                 : _mm256_setr_epi32(0, -1, 0, -1, 0, -1, 0, -1));
+  __m256 du_prev = _mm256_set1_ps(du[-1]), dv_prev = _mm256_set1_ps(dv[-1]);
+  int x = 0;
+  for (; x + 8 <= w; x += 8) {
+    const __m256 du_old = _mm256_loadu_ps(du + x), dv_old = _mm256_loadu_ps(dv + x);
+    const __m256 wl = _mm256_loadu_ps(wx + x - 1), wr = _mm256_loadu_ps(wx + x);
+    const __m256 wup = _mm256_loadu_ps(wyu + x), wdn = _mm256_loadu_ps(wy + x);
+    __m256 nu = _mm256_fmadd_ps(wl, ShiftInLeft(du_prev, du_old), _mm256_loadu_ps(r1 + x));
+    nu = _mm256_fmadd_ps(wr, _mm256_loadu_ps(du + x + 1), nu);
+    nu = _mm256_fmadd_ps(wup, _mm256_loadu_ps(duu + x), nu);
+    nu = _mm256_fmadd_ps(wdn, _mm256_loadu_ps(dud + x), nu);
+    __m256 nv = _mm256_fmadd_ps(wl, ShiftInLeft(dv_prev, dv_old), _mm256_loadu_ps(r2 + x));
+    nv = _mm256_fmadd_ps(wr, _mm256_loadu_ps(dv + x + 1), nv);
+    nv = _mm256_fmadd_ps(wup, _mm256_loadu_ps(dvu + x), nv);
+    nv = _mm256_fmadd_ps(wdn, _mm256_loadu_ps(dvd + x), nv);
+    const __m256 c = _mm256_loadu_ps(a12 + x);
+    const __m256 du_new = _mm256_fmadd_ps(
+        om, _mm256_fmsub_ps(_mm256_loadu_ps(i1 + x), _mm256_fnmadd_ps(c, dv_old, nu), du_old),
+        du_old);
+    const __m256 du_out = _mm256_blendv_ps(du_old, du_new, update);
+    const __m256 dv_new = _mm256_fmadd_ps(
+        om, _mm256_fmsub_ps(_mm256_loadu_ps(i2 + x), _mm256_fnmadd_ps(c, du_out, nv), dv_old),
+        dv_old);
+    const __m256 dv_out = _mm256_blendv_ps(dv_old, dv_new, update);
+    _mm256_storeu_ps(du + x, du_out);
+    _mm256_storeu_ps(dv + x, dv_out);
+    // The lanes that read a left neighbour update only where it keeps its old value: no
+    // dependency on this step's arithmetic.
+    du_prev = du_old;
+    dv_prev = dv_old;
+  }
+  for (x += (x + first) & 1 ? 1 : 0; x < w; x += 2) {
+    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
+    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
+    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
+    const float du_old = du[x], dv_old = dv[x];
+    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
+    du[x] = du_new;
+    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
+  }
 }
 #endif
 
@@ -420,6 +503,19 @@ MESHCAP_ROW_KERNEL void TensorRow(int w, float k, float z, const float* __restri
   }
 }
 
+MESHCAP_ROW_KERNEL void AverageRow(int w, const float* __restrict a, const float* __restrict b,
+                                   float* __restrict out) {
+  for (int x = 0; x < w; ++x) out[x] = 0.5f * a[x] + 0.5f * b[x];
+}
+
+MESHCAP_ROW_KERNEL void AddRow(int w, const float* __restrict du, const float* __restrict dv,
+                               float* __restrict u, float* __restrict v) {
+  for (int x = 0; x < w; ++x) {
+    u[x] += du[x];
+    v[x] += dv[x];
+  }
+}
+
 // One pyramid level; images are planar, one CV_32F matrix per colour channel.
 struct Level {
   std::vector<cv::Mat> a, b;    // grey levels
@@ -451,6 +547,21 @@ class BroxSolver {
       for (Plane& p : j_) p.Reset(w, h);
     }
     for (int outer = 0; outer < o_.outer_iterations; ++outer) {
+      if (DirectData()) {
+        // One linearisation: the linear system in one pass over the rows, and with the rows on
+        // this thread all sweeps (and u += du) in another.
+        LinearSystemDirect(level, u, v);
+        if (SerialRows(h, w)) {
+          SorWavefront(sor_sweeps, &u, &v);
+        } else {
+          for (int sweep = 0; sweep < sor_sweeps; ++sweep) {
+            for (int colour = 0; colour < 2; ++colour) Sor(colour);
+          }
+          AddIncrement(u, v);
+        }
+        if (o_.median_size >= 3) MedianFlow(u, v);
+        continue;
+      }
       BuildTensors(level, u, v);
       du_.Zero();
       dv_.Zero();
@@ -461,26 +572,8 @@ class BroxSolver {
           for (int colour = 0; colour < 2; ++colour) Sor(colour);
         }
       }
-      ForRows(h, w, [&](int y0, int y1) {
-        for (int y = y0; y < y1; ++y) {
-          float* pu = u.row(y);
-          float* pv = v.row(y);
-          const float* pdu = du_.row(y);
-          const float* pdv = dv_.row(y);
-          for (int x = 0; x < w; ++x) {
-            pu[x] += pdu[x];
-            pv[x] += pdv[x];
-          }
-        }
-      });
-      if (o_.median_size >= 3) {
-        median_ = ws_.Image(kScratch + 4 * 9, h, w);
-        for (Plane* p : {&u, &v}) {
-          p->mat().copyTo(median_);
-          cv::Mat out = p->mat();
-          cv::medianBlur(median_, out, o_.median_size);
-        }
-      }
+      AddIncrement(u, v);
+      if (o_.median_size >= 3) MedianFlow(u, v);
     }
   }
 
@@ -533,20 +626,10 @@ class BroxSolver {
     }
     const bool normalise = o_.zeta > 0;
     const float k = normalise ? 1.0f : 0.0f, z = normalise ? float(o_.zeta * o_.zeta) : 1.0f;
-    const float eps2 = float(o_.epsilon * o_.epsilon), gamma = float(o_.gamma);
     ForRows(h, w, [&](int y0, int y1) {
-      // DirectData(): the tensors of a row go to scratch rows, straight into DataRow.
-      thread_local std::vector<float> scratch;
-      float* t[14];
-      if (DirectData()) {
-        if (scratch.size() < 14 * static_cast<size_t>(w)) scratch.resize(14 * w);
-        for (int i = 0; i < 14; ++i) t[i] = scratch.data() + static_cast<size_t>(i) * w;
-        std::fill_n(t[12], 2 * w, 0.0f);
-      }
+      float* t[12];
       for (int y = y0; y < y1; ++y) {
-        if (!DirectData()) {
-          for (int i = 0; i < 12; ++i) t[i] = j_[i].row(y);
-        }
+        for (int i = 0; i < 12; ++i) t[i] = j_[i].row(y);
         for (int ch = 0; ch < c; ++ch) {
           auto kernel = ch == 0 ? TensorRow<false> : TensorRow<true>;
           kernel(w, k, z, weight_.ptr<float>(y), level.a[ch].ptr<float>(y),
@@ -556,17 +639,152 @@ class BroxSolver {
                  iyy_[ch].ptr<float>(y), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8],
                  t[9], t[10], t[11]);
         }
-        if (DirectData()) {
-          // t[12], t[13]: the zero increment.
-          DataRow(w, eps2, gamma, t, t[12], t[13], inv1_.row(y), a12_.row(y), inv2_.row(y),
-                  r1_.row(y), r2_.row(y));
-        }
       }
     });
   }
 
+  // DirectData(): warp, motion tensors, data weights at the zero increment, smoothness weights
+  // and SOR coefficients row by row in one pass (du = dv = 0 on the way). The images between
+  // the steps live in rings of kRing rows: the 5-point stencils, applied twice, look 4 rows
+  // ahead. Whole-plane passes, one per step, streamed every plane through memory instead.
+  void LinearSystemDirect(const Level& level, const Plane& u, const Plane& v) {
+    const int w = level.width(), h = level.height();
+    const float* planes[1] = {level.b[0].ptr<float>(0)};
+    const size_t step = level.b[0].step1();
+    const int b_height = level.b[0].rows, row0 = level.row0;
+#ifdef MESHCAP_HAVE_AVX2_WARP
+    static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    const bool grey_avx2 = avx2 && static_cast<double>(b_height) * step < 2e9;
+#endif
+    const bool normalise = o_.zeta > 0;
+    const float k = normalise ? 1.0f : 0.0f, z = normalise ? float(o_.zeta * o_.zeta) : 1.0f;
+    const float eps2 = float(o_.epsilon * o_.epsilon), gamma = float(o_.gamma);
+    ForRows(h, w, [&](int y0, int y1) {
+      constexpr int kRing = 8;
+      // Rings: warped b, its weight, its x and y gradient, the averaged gradient ix, iy. Rows:
+      // ixx, ixy, iyy, the 12 tensors, a zero row, and the smoothness weights of row y0 - 1.
+      enum { kWarped, kWeight, kBx, kBy, kIx, kIy, kRings };
+      thread_local std::vector<float> store;
+      const size_t n = (size_t(kRings) * kRing + 18) * size_t(w);
+      if (store.size() < n) store.resize(n);
+      float* const base = store.data();
+      const auto ring = [&](int which, int row) {
+        return base + (size_t(which) * kRing + (row & (kRing - 1))) * w;
+      };
+      float* const rows = base + size_t(kRings) * kRing * w;
+      float *const ixx = rows, *const ixy = rows + w, *const iyy = rows + 2 * w;
+      float* t[12];
+      for (int i = 0; i < 12; ++i) t[i] = rows + size_t(3 + i) * w;
+      float* const zero = rows + size_t(15) * w;
+      float *const wx_up = rows + size_t(16) * w, *const wy_up = rows + size_t(17) * w;
+      std::fill_n(zero, w, 0.0f);
+      const auto clamp = [&](int r) { return std::clamp(r, 0, h - 1); };
+      int next_warp = std::max(0, y0 - 4), next_grad = std::max(0, y0 - 2);
+      const auto warp_to = [&](int last) {
+        for (; next_warp <= last; ++next_warp) {
+          const int y = next_warp;
+          float* out = ring(kWarped, y);
+#ifdef MESHCAP_HAVE_AVX2_WARP
+          if (grey_avx2) {
+            WarpRowGrey8(w, b_height, row0 + y, 1.0f, u.row(y), v.row(y), planes[0], step,
+                         ring(kWeight, y), out);
+            continue;
+          }
+#endif
+          WarpRow(w, b_height, row0 + y, 1, 1.0f, u.row(y), v.row(y), planes, step,
+                  ring(kWeight, y), &out, 0, w);
+        }
+      };
+      const auto grad_to = [&](int last) {
+        for (; next_grad <= last; ++next_grad) {
+          const int y = next_grad;
+          warp_to(std::min(h - 1, y + 2));
+          float *bx = ring(kBx, y), *by = ring(kBy, y);
+          DiffRow(w, ring(kWarped, clamp(y - 2)), ring(kWarped, clamp(y - 1)), ring(kWarped, y),
+                  ring(kWarped, clamp(y + 1)), ring(kWarped, clamp(y + 2)), bx, by);
+          // Gradient averaged with a's (symmetric linearisation).
+          AverageRow(w, level.ax[0].ptr<float>(y), bx, ring(kIx, y));
+          AverageRow(w, level.ay[0].ptr<float>(y), by, ring(kIy, y));
+        }
+      };
+      if (y0 > 0) {
+        // The smoothness weights of the row above the block (another block's), for its wy.
+        SmoothnessRow(w, eps2, false, u.row(y0 - 1), zero, v.row(y0 - 1), zero, u.row(y0),
+                      zero, v.row(y0), zero, level.edge.ptr<float>(y0 - 1), wx_up, wy_up);
+      }
+      for (int y = y0; y < y1; ++y) {
+        grad_to(std::min(h - 1, y + 2));
+        DiffRow(w, ring(kIx, clamp(y - 2)), ring(kIx, clamp(y - 1)), ring(kIx, y),
+                ring(kIx, clamp(y + 1)), ring(kIx, clamp(y + 2)), ixx, ixy);
+        DiffRow(w, ring(kIy, clamp(y - 2)), ring(kIy, clamp(y - 1)), ring(kIy, y),
+                ring(kIy, clamp(y + 1)), ring(kIy, clamp(y + 2)), nullptr, iyy);
+        TensorRow<false>(w, k, z, ring(kWeight, y), level.a[0].ptr<float>(y),
+                         level.ax[0].ptr<float>(y), level.ay[0].ptr<float>(y), ring(kWarped, y),
+                         ring(kBx, y), ring(kBy, y), ring(kIx, y), ring(kIy, y), ixx, ixy, iyy,
+                         t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10], t[11]);
+        DataRow(w, eps2, gamma, t, zero, zero, inv1_.row(y), a12_.row(y), inv2_.row(y),
+                r1_.row(y), r2_.row(y));
+        const int next = y == h - 1 ? y : y + 1;
+        SmoothnessRow(w, eps2, y == h - 1, u.row(y), zero, v.row(y), zero, u.row(next), zero,
+                      v.row(next), zero, level.edge.ptr<float>(y), wx_.row(y), wy_.row(y));
+        CoefficientRow(w, wx_.row(y), wy_.row(y), y > y0 || y0 == 0 ? wy_.row(y - 1) : wy_up, u.row(y),
+                       u.row(y - 1), u.row(y + 1), v.row(y), v.row(y - 1), v.row(y + 1),
+                       r1_.row(y), r2_.row(y), inv1_.row(y), inv2_.row(y));
+        std::fill_n(du_.row(y), w, 0.0f);
+        std::fill_n(dv_.row(y), w, 0.0f);
+      }
+    });
+  }
+
+  // `sweeps` red-black SOR sweeps in one pass over the rows (a wavefront: sweep s runs 2 rows
+  // behind sweep s - 1, so every row it reads is final for the sweep before and untouched by
+  // its own), the rows in use staying in cache; then u += du, v += dv. Same result as the
+  // sweeps one after the other. On one thread.
+  void SorWavefront(int sweeps, Plane* u, Plane* v) {
+    const int w = du_.width(), h = du_.height();
+    const float omega = float(o_.omega);
+#ifdef MESHCAP_HAVE_AVX2_WARP
+    static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    const auto kernel = avx2 ? SorRow8 : SorRow;
+#else
+    const auto kernel = SorRow;
+#endif
+    const auto half = [&](int y, int colour) {
+      kernel(w, (y + colour) & 1, omega, wx_.row(y), wy_.row(y), wy_.row(y - 1), r1_.row(y),
+             r2_.row(y), a12_.row(y), inv1_.row(y), inv2_.row(y), du_.row(y), du_.row(y - 1),
+             du_.row(y + 1), dv_.row(y), dv_.row(y - 1), dv_.row(y + 1));
+    };
+    for (int y = 0; y < h + 2 * sweeps; ++y) {
+      for (int s = 0; s < sweeps; ++s) {
+        const int red = y - 2 * s, black = red - 1;
+        if (red >= 0 && red < h) half(red, 0);
+        if (black >= 0 && black < h) half(black, 1);
+      }
+      // Rows below y - 2 * sweeps are final.
+      const int done = y - 2 * sweeps;
+      if (done >= 0 && done < h) AddRow(w, du_.row(done), dv_.row(done), u->row(done), v->row(done));
+    }
+  }
+
+  void AddIncrement(Plane& u, Plane& v) {
+    const int w = u.width(), h = u.height();
+    ForRows(h, w, [&](int y0, int y1) {
+      for (int y = y0; y < y1; ++y) AddRow(w, du_.row(y), dv_.row(y), u.row(y), v.row(y));
+    });
+  }
+
+  void MedianFlow(Plane& u, Plane& v) {
+    const int w = u.width(), h = u.height();
+    median_ = ws_.Image(kScratch + 4 * 9, h, w);
+    for (Plane* p : {&u, &v}) {
+      p->mat().copyTo(median_);
+      cv::Mat out = p->mat();
+      cv::medianBlur(median_, out, o_.median_size);
+    }
+  }
+
   // One linearisation per warp on one channel: the data weights at the zero increment are
-  // computed with the tensors (BuildTensors), which then need not be stored.
+  // computed with the tensors (LinearSystemDirect), which then need not be stored.
   bool DirectData() const { return o_.inner_iterations == 1 && channels_ == 1; }
 
   // Robust data weights at the current increment -> a11 (in inv1_), a12, a22 (in inv2_),
@@ -577,12 +795,10 @@ class BroxSolver {
     const float gamma = float(o_.gamma);
     ForRows(h, w, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
-        if (!DirectData()) {
-          const float* j[12];
-          for (int k = 0; k < 12; ++k) j[k] = j_[k].row(y);
-          DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y),
-                  inv2_.row(y), r1_.row(y), r2_.row(y));
-        }
+        const float* j[12];
+        for (int k = 0; k < 12; ++k) j[k] = j_[k].row(y);
+        DataRow(w, eps2, gamma, j, du_.row(y), dv_.row(y), inv1_.row(y), a12_.row(y),
+                inv2_.row(y), r1_.row(y), r2_.row(y));
         const int next = y == h - 1 ? y : y + 1;
         SmoothnessRow(w, eps2, y == h - 1, u.row(y), du_.row(y), v.row(y), dv_.row(y), u.row(next),
                       du_.row(next), v.row(next), dv_.row(next), level.edge.ptr<float>(y),
