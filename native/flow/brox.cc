@@ -313,6 +313,19 @@ __attribute__((target("avx2,fma"))) void WarpRowGrey8(int w, int h, int y, float
   if (x < w) WarpRow(w, h, y, 1, inv_c, u, v, &row_p, step, weight, &out_row, x, w);
 }
 
+// EdgeRow on one channel, 8 pixels at a time; returns the pixels done.
+__attribute__((target("avx"))) int EdgeRowGrey8(int w, float scale, const float* gx,
+                                                const float* gy, float* e) {
+  const __m256 s = _mm256_set1_ps(scale);
+  int x = 0;
+  for (; x + 8 <= w; x += 8) {
+    const __m256 a = _mm256_loadu_ps(gx + x), b = _mm256_loadu_ps(gy + x);
+    const __m256 g2 = _mm256_add_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b));
+    _mm256_storeu_ps(e + x, _mm256_mul_ps(s, _mm256_sqrt_ps(g2)));
+  }
+  return x;
+}
+
 // [prev[7], cur[0..6]]: SorRow8's left neighbours from registers (loading them would read
 // across the previous step's store, which stalls store-to-load forwarding).
 __attribute__((target("avx2,fma"))) inline __m256 ShiftInLeft(__m256 prev, __m256 cur) {
@@ -501,6 +514,26 @@ MESHCAP_ROW_KERNEL void TensorRow(int w, float k, float z, const float* __restri
       t6[x] = s6, t7[x] = s7, t8[x] = s8, t9[x] = s9, t10[x] = s10, t11[x] = s11;
     }
   }
+}
+
+// scale * |gradient| over the channels.
+MESHCAP_ROW_KERNEL void EdgeRow(int w, int c, float scale, const float* const* gx,
+                                const float* const* gy, float* __restrict e) {
+  int x = 0;
+#ifdef MESHCAP_HAVE_AVX2_WARP
+  // std::sqrt does not vectorise (errno); its argument is >= 0 here.
+  static const bool avx = __builtin_cpu_supports("avx");
+  if (avx && c == 1) x = EdgeRowGrey8(w, scale, gx[0], gy[0], e);
+#endif
+  for (; x < w; ++x) {
+    float g2 = 0;
+    for (int ch = 0; ch < c; ++ch) g2 += gx[ch][x] * gx[ch][x] + gy[ch][x] * gy[ch][x];
+    e[x] = scale * std::sqrt(g2);
+  }
+}
+
+MESHCAP_ROW_KERNEL void ScaleRow(int n, float scale, float* __restrict p) {
+  for (int i = 0; i < n; ++i) p[i] *= scale;
 }
 
 MESHCAP_ROW_KERNEL void AverageRow(int w, const float* __restrict a, const float* __restrict b,
@@ -867,21 +900,21 @@ void FillDerivativesAndEdges(Level& level, int index, double alpha, double kappa
   }
   level.edge = LevelImage(ws, index, 4, 0, size);
   const float scale = float(-kappa / std::sqrt(double(c)));
-  ForRows(level.height(), level.width(), [&](int y0, int y1) {
+  const int w = level.width();
+  ForRows(level.height(), w, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
-      float* e = level.edge.ptr<float>(y);
-      for (int x = 0; x < level.width(); ++x) {
-        float g2 = 0;
-        for (int ch = 0; ch < c; ++ch) {
-          const float gx = level.ax[ch].ptr<float>(y)[x], gy = level.ay[ch].ptr<float>(y)[x];
-          g2 += gx * gx + gy * gy;
-        }
-        e[x] = scale * std::sqrt(g2);
+      const float* gx[kMaxChannels];
+      const float* gy[kMaxChannels];
+      for (int ch = 0; ch < c; ++ch) {
+        gx[ch] = level.ax[ch].ptr<float>(y);
+        gy[ch] = level.ay[ch].ptr<float>(y);
       }
-      cv::Mat row(1, level.width(), CV_32F, e);
-      cv::exp(row, row);  // vectorised, unlike std::exp in the loop
-      row *= alpha;
+      EdgeRow(w, c, scale, gx, gy, level.edge.ptr<float>(y));
     }
+    // The edge image is continuous: one call for the block (vectorised, unlike std::exp).
+    cv::Mat block = level.edge.rowRange(y0, y1);
+    cv::exp(block, block);
+    ScaleRow(w * (y1 - y0), float(alpha), block.ptr<float>(0));
   });
 }
 
