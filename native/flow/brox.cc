@@ -86,8 +86,18 @@ class Plane {
     }
   }
   void Zero() { std::fill_n(data_->data(), static_cast<size_t>(height_ + 2) * stride_, 0.0f); }
-  float* row(int y) { return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1; }
-  const float* row(int y) const { return data_->data() + static_cast<size_t>(y + 1) * stride_ + 1; }
+  float* row(int y) { return data_->data() + offset_ + static_cast<size_t>(y + 1) * stride_ + 1; }
+  const float* row(int y) const {
+    return data_->data() + offset_ + static_cast<size_t>(y + 1) * stride_ + 1;
+  }
+  // Rows [first, first + rows) as a plane of their own (shares the data; read only: its
+  // border rows are the neighbouring rows, so only kernels that weigh them by 0 may read them).
+  Plane View(int first, int rows) const {
+    Plane view = *this;
+    view.offset_ += static_cast<size_t>(first) * stride_;
+    view.height_ = rows;
+    return view;
+  }
   // Header on the interior (shares the data).
   cv::Mat mat() { return cv::Mat(height_, width_, CV_32F, row(0), stride_ * sizeof(float)); }
   int width() const { return width_; }
@@ -95,6 +105,7 @@ class Plane {
 
  private:
   int width_ = 0, height_ = 0, stride_ = 0;
+  size_t offset_ = 0;  // of row -1, in floats
   std::vector<float>* data_ = nullptr;
 };
 
@@ -585,7 +596,8 @@ class BroxSolver {
         // this thread all sweeps (and u += du) in another.
         LinearSystemDirect(level, u, v);
         if (SerialRows(h, w)) {
-          SorWavefront(sor_sweeps, &u, &v);
+          SorWavefront(sor_sweeps,
+                       [&](int y) { AddRow(w, du_.row(y), dv_.row(y), u.row(y), v.row(y)); });
         } else {
           for (int sweep = 0; sweep < sor_sweeps; ++sweep) {
             for (int colour = 0; colour < 2; ++colour) Sor(colour);
@@ -608,6 +620,23 @@ class BroxSolver {
       AddIncrement(u, v);
       if (o_.median_size >= 3) MedianFlow(u, v);
     }
+  }
+
+  // Whether SolveWarpInto can solve a level of this size: one warp, no median, DirectData(),
+  // on this thread.
+  bool CanSolveWarpInto(int w, int h) const {
+    return DirectData() && o_.outer_iterations == 1 && o_.median_size < 3 && SerialRows(h, w);
+  }
+
+  // SolveLevel for CanSolveWarpInto: u, v are only read; each row y of the result goes to
+  // sink(y, u, du, v, dv) (the result is u + du, v + dv).
+  template <typename Sink>
+  void SolveWarpInto(const Level& level, const Plane& u, const Plane& v, int sor_sweeps,
+                     const Sink& sink) {
+    const int w = level.width(), h = level.height();
+    for (Plane* p : {&du_, &dv_, &wx_, &wy_, &r1_, &r2_, &a12_, &inv1_, &inv2_}) p->Reset(w, h);
+    LinearSystemDirect(level, u, v);
+    SorWavefront(sor_sweeps, [&](int y) { sink(y, u.row(y), du_.row(y), v.row(y), dv_.row(y)); });
   }
 
  private:
@@ -771,9 +800,10 @@ class BroxSolver {
 
   // `sweeps` red-black SOR sweeps in one pass over the rows (a wavefront: sweep s runs 2 rows
   // behind sweep s - 1, so every row it reads is final for the sweep before and untouched by
-  // its own), the rows in use staying in cache; then u += du, v += dv. Same result as the
-  // sweeps one after the other. On one thread.
-  void SorWavefront(int sweeps, Plane* u, Plane* v) {
+  // its own), the rows in use staying in cache; done_row(y) once row y of du, dv is final.
+  // Same result as the sweeps one after the other. On one thread.
+  template <typename Done>
+  void SorWavefront(int sweeps, const Done& done_row) {
     const int w = du_.width(), h = du_.height();
     const float omega = float(o_.omega);
 #ifdef MESHCAP_HAVE_AVX2_WARP
@@ -795,7 +825,7 @@ class BroxSolver {
       }
       // Rows below y - 2 * sweeps are final.
       const int done = y - 2 * sweeps;
-      if (done >= 0 && done < h) AddRow(w, du_.row(done), dv_.row(done), u->row(done), v->row(done));
+      if (done >= 0 && done < h) done_row(done);
     }
   }
 
@@ -938,6 +968,30 @@ void SolveBand(const Level& level, int r0, int r1, int overlap, const Plane& u, 
   t_serial_rows = true;
   Workspace& ws = ThreadWorkspace();
   BroxSolver solver(options, int(level.a.size()), ws);
+  if (solver.CanSolveWarpInto(w, s1 - s0)) {
+    // The band's rows of u, v in place, the result straight to its destination.
+    solver.SolveWarpInto(band, u.View(s0, s1 - s0), v.View(s0, s1 - s0), sor_sweeps,
+                         [&](int y, const float* pu, const float* pdu, const float* pv,
+                             const float* pdv) {
+                           const int row = y + s0;
+                           if (row < r0 || row >= r1) return;
+                           if (flow) {
+                             float* out = flow->ptr<float>(row);
+                             for (int x = 0; x < w; ++x) {
+                               out[2 * x] = pu[x] + pdu[x];
+                               out[2 * x + 1] = pv[x] + pdv[x];
+                             }
+                             return;
+                           }
+                           float *ou = out_u.row(row), *ov = out_v.row(row);
+                           for (int x = 0; x < w; ++x) {
+                             ou[x] = pu[x] + pdu[x];
+                             ov[x] = pv[x] + pdv[x];
+                           }
+                         });
+    t_serial_rows = serial;
+    return;
+  }
   Plane bu, bv;
   bu.Bind(&ws.Buffer(kPlanes + 60));
   bv.Bind(&ws.Buffer(kPlanes + 61));
@@ -1074,16 +1128,30 @@ cv::Mat SolvePyramid(std::vector<Level>& levels, const FlowOptions& options, con
   cv::Mat u_prev, v_prev;
   for (int l = int(sizes.size()) - 1; l >= 0; --l) {
     Level& level = levels[l];
+    const bool split = split_overlap > 0;
+    if (split && l < int(sizes.size()) - 1) {
+      // Split levels leave their result in split_u, split_v: the next level starts from it
+      // there, with no copy.
+      u_prev = split_u.mat();
+      v_prev = split_v.mat();
+    }
     u.Reset(sizes[l].width, sizes[l].height);
     v.Reset(sizes[l].width, sizes[l].height);
     if (l == int(sizes.size()) - 1) {
       if (!init.empty()) {
-        cv::Mat parts[2] = {ws.Image(kFlowPrev, height, width),
-                            ws.Image(kFlowPrev + 1, height, width)};
-        cv::extractChannel(init, parts[0], 0);
-        cv::extractChannel(init, parts[1], 1);
-        Resample(parts[0], u, double(sizes[l].width) / width);
-        Resample(parts[1], v, double(sizes[l].height) / height);
+        // Both components in one resize, then split and scaled.
+        cv::Mat small = ws.Image(kFlowPrev, sizes[l].height, 2 * sizes[l].width).reshape(2);
+        cv::resize(init, small, sizes[l], 0, 0, cv::INTER_LINEAR);
+        const float sx = float(double(sizes[l].width) / width);
+        const float sy = float(double(sizes[l].height) / height);
+        for (int y = 0; y < sizes[l].height; ++y) {
+          const float* in = small.ptr<float>(y);
+          float *pu = u.row(y), *pv = v.row(y);
+          for (int x = 0; x < sizes[l].width; ++x) {
+            pu[x] = in[2 * x] * sx;
+            pv[x] = in[2 * x + 1] * sy;
+          }
+        }
       } else {
         u.Zero();
         v.Zero();
@@ -1094,7 +1162,7 @@ cv::Mat SolvePyramid(std::vector<Level>& levels, const FlowOptions& options, con
     }
     const bool coarse = l > 0 && coarse_sor_iterations > 0;
     const int sweeps = coarse ? coarse_sor_iterations : options.sor_iterations;
-    if (split_overlap > 0) {
+    if (split) {
       split_u.Reset(sizes[l].width, sizes[l].height);
       split_v.Reset(sizes[l].width, sizes[l].height);
       if (l == 0) {
@@ -1104,8 +1172,7 @@ cv::Mat SolvePyramid(std::vector<Level>& levels, const FlowOptions& options, con
         return flow;
       }
       SolveSplit(level, split_overlap, u, v, split_u, split_v, nullptr, sweeps, options);
-      std::swap(u, split_u);
-      std::swap(v, split_v);
+      continue;
     } else {
       solver.SolveLevel(level, u, v, sweeps);
     }
