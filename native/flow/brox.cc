@@ -324,6 +324,58 @@ __attribute__((target("avx2,fma"))) void WarpRowGrey8(int w, int h, int y, float
   if (x < w) WarpRow(w, h, y, 1, inv_c, u, v, &row_p, step, weight, &out_row, x, w);
 }
 
+// SorRow8 with 16 lanes (AVX-512F; masked stores, so no blends).
+__attribute__((target("avx512f"))) void SorRow16(
+    int w, int first, float omega, const float* __restrict wx, const float* __restrict wy,
+    const float* __restrict wyu, const float* __restrict r1, const float* __restrict r2,
+    const float* __restrict a12, const float* __restrict i1, const float* __restrict i2,
+    float* du, const float* __restrict duu, const float* __restrict dud, float* dv,
+    const float* __restrict dvu, const float* __restrict dvd) {
+  const __m512 om = _mm512_set1_ps(omega);
+  const __mmask16 update = first == 0 ? 0x5555 : 0xAAAA;
+  const __m512i shift =
+      _mm512_setr_epi32(15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30);
+  __m512 du_prev = _mm512_set1_ps(du[-1]), dv_prev = _mm512_set1_ps(dv[-1]);
+  int x = 0;
+  for (; x + 16 <= w; x += 16) {
+    const __m512 du_old = _mm512_loadu_ps(du + x), dv_old = _mm512_loadu_ps(dv + x);
+    const __m512 wl = _mm512_loadu_ps(wx + x - 1), wr = _mm512_loadu_ps(wx + x);
+    const __m512 wup = _mm512_loadu_ps(wyu + x), wdn = _mm512_loadu_ps(wy + x);
+    // [prev[15], cur[0..14]], as ShiftInLeft.
+    const __m512 du_left = _mm512_permutex2var_ps(du_prev, shift, du_old);
+    const __m512 dv_left = _mm512_permutex2var_ps(dv_prev, shift, dv_old);
+    __m512 nu = _mm512_fmadd_ps(wl, du_left, _mm512_loadu_ps(r1 + x));
+    nu = _mm512_fmadd_ps(wr, _mm512_loadu_ps(du + x + 1), nu);
+    nu = _mm512_fmadd_ps(wup, _mm512_loadu_ps(duu + x), nu);
+    nu = _mm512_fmadd_ps(wdn, _mm512_loadu_ps(dud + x), nu);
+    __m512 nv = _mm512_fmadd_ps(wl, dv_left, _mm512_loadu_ps(r2 + x));
+    nv = _mm512_fmadd_ps(wr, _mm512_loadu_ps(dv + x + 1), nv);
+    nv = _mm512_fmadd_ps(wup, _mm512_loadu_ps(dvu + x), nv);
+    nv = _mm512_fmadd_ps(wdn, _mm512_loadu_ps(dvd + x), nv);
+    const __m512 c = _mm512_loadu_ps(a12 + x);
+    const __m512 du_new = _mm512_fmadd_ps(
+        om, _mm512_fmsub_ps(_mm512_loadu_ps(i1 + x), _mm512_fnmadd_ps(c, dv_old, nu), du_old),
+        du_old);
+    const __m512 du_out = _mm512_mask_blend_ps(update, du_old, du_new);
+    const __m512 dv_new = _mm512_fmadd_ps(
+        om, _mm512_fmsub_ps(_mm512_loadu_ps(i2 + x), _mm512_fnmadd_ps(c, du_out, nv), dv_old),
+        dv_old);
+    _mm512_mask_storeu_ps(du + x, update, du_new);
+    _mm512_mask_storeu_ps(dv + x, update, dv_new);
+    du_prev = du_old;
+    dv_prev = dv_old;
+  }
+  for (x += (x + first) & 1 ? 1 : 0; x < w; x += 2) {
+    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
+    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
+    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
+    const float du_old = du[x], dv_old = dv[x];
+    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
+    du[x] = du_new;
+    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
+  }
+}
+
 // EdgeRow on one channel, 8 pixels at a time; returns the pixels done.
 __attribute__((target("avx"))) int EdgeRowGrey8(int w, float scale, const float* gx,
                                                 const float* gy, float* e) {
@@ -560,6 +612,39 @@ MESHCAP_ROW_KERNEL void AddRow(int w, const float* __restrict du, const float* _
   }
 }
 
+// TensorRow<false> and DataRow at the zero increment in one: there the residuals are the
+// tensors' last entries (J33, G33), so only the five products the system needs are formed.
+MESHCAP_ROW_KERNEL void TensorDataRow(int w, float k, float z, float eps2, float gamma,
+                                      const float* __restrict weight, const float* __restrict pa,
+                                      const float* __restrict pax, const float* __restrict pay,
+                                      const float* __restrict pb, const float* __restrict pbx,
+                                      const float* __restrict pby, const float* __restrict pix,
+                                      const float* __restrict piy, const float* __restrict pxx,
+                                      const float* __restrict pxy, const float* __restrict pyy,
+                                      float* __restrict a11, float* __restrict a12,
+                                      float* __restrict a22, float* __restrict b1,
+                                      float* __restrict b2) {
+  for (int x = 0; x < w; ++x) {
+    const float m = weight[x];
+    const float gx = pix[x], gy = piy[x], gz = pb[x] - pa[x];
+    const float hxx = pxx[x], hxy = pxy[x], hyy = pyy[x];
+    const float gxz = pbx[x] - pax[x], gyz = pby[x] - pay[x];
+    const float nd = m / (k * (gx * gx + gy * gy) + z);
+    const float nx = m / (k * (hxx * hxx + hxy * hxy) + z);
+    const float ny = m / (k * (hxy * hxy + hyy * hyy) + z);
+    const float sd = nd * gz * gz, sg = nx * gxz * gxz + ny * gyz * gyz;
+    // Data weights folded into the normalisations.
+    const float d = nd * InvSqrt((sd > 0.0f ? sd : 0.0f) + eps2);
+    const float wg = gamma * InvSqrt((sg > 0.0f ? sg : 0.0f) + eps2);
+    const float gx_ = wg * nx, gy_ = wg * ny;
+    a11[x] = d * gx * gx + gx_ * hxx * hxx + gy_ * hxy * hxy;
+    a12[x] = d * gx * gy + gx_ * hxx * hxy + gy_ * hxy * hyy;
+    a22[x] = d * gy * gy + gx_ * hxy * hxy + gy_ * hyy * hyy;
+    b1[x] = d * gx * gz + gx_ * hxx * gxz + gy_ * hxy * gyz;
+    b2[x] = d * gy * gz + gx_ * hxy * gxz + gy_ * hyy * gyz;
+  }
+}
+
 // One pyramid level; images are planar, one CV_32F matrix per colour channel.
 struct Level {
   std::vector<cv::Mat> a, b;    // grey levels
@@ -724,10 +809,10 @@ class BroxSolver {
     ForRows(h, w, [&](int y0, int y1) {
       constexpr int kRing = 8;
       // Rings: warped b, its weight, its x and y gradient, the averaged gradient ix, iy. Rows:
-      // ixx, ixy, iyy, the 12 tensors, a zero row, and the smoothness weights of row y0 - 1.
+      // ixx, ixy, iyy, a zero row, and the smoothness weights of row y0 - 1.
       enum { kWarped, kWeight, kBx, kBy, kIx, kIy, kRings };
       thread_local std::vector<float> store;
-      const size_t n = (size_t(kRings) * kRing + 18) * size_t(w);
+      const size_t n = (size_t(kRings) * kRing + 6) * size_t(w);
       if (store.size() < n) store.resize(n);
       float* const base = store.data();
       const auto ring = [&](int which, int row) {
@@ -735,10 +820,8 @@ class BroxSolver {
       };
       float* const rows = base + size_t(kRings) * kRing * w;
       float *const ixx = rows, *const ixy = rows + w, *const iyy = rows + 2 * w;
-      float* t[12];
-      for (int i = 0; i < 12; ++i) t[i] = rows + size_t(3 + i) * w;
-      float* const zero = rows + size_t(15) * w;
-      float *const wx_up = rows + size_t(16) * w, *const wy_up = rows + size_t(17) * w;
+      float* const zero = rows + size_t(3) * w;
+      float *const wx_up = rows + size_t(4) * w, *const wy_up = rows + size_t(5) * w;
       std::fill_n(zero, w, 0.0f);
       const auto clamp = [&](int r) { return std::clamp(r, 0, h - 1); };
       int next_warp = std::max(0, y0 - 4), next_grad = std::max(0, y0 - 2);
@@ -780,12 +863,10 @@ class BroxSolver {
                 ring(kIx, clamp(y + 1)), ring(kIx, clamp(y + 2)), ixx, ixy);
         DiffRow(w, ring(kIy, clamp(y - 2)), ring(kIy, clamp(y - 1)), ring(kIy, y),
                 ring(kIy, clamp(y + 1)), ring(kIy, clamp(y + 2)), nullptr, iyy);
-        TensorRow<false>(w, k, z, ring(kWeight, y), level.a[0].ptr<float>(y),
-                         level.ax[0].ptr<float>(y), level.ay[0].ptr<float>(y), ring(kWarped, y),
-                         ring(kBx, y), ring(kBy, y), ring(kIx, y), ring(kIy, y), ixx, ixy, iyy,
-                         t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10], t[11]);
-        DataRow(w, eps2, gamma, t, zero, zero, inv1_.row(y), a12_.row(y), inv2_.row(y),
-                r1_.row(y), r2_.row(y));
+        TensorDataRow(w, k, z, eps2, gamma, ring(kWeight, y), level.a[0].ptr<float>(y),
+                      level.ax[0].ptr<float>(y), level.ay[0].ptr<float>(y), ring(kWarped, y),
+                      ring(kBx, y), ring(kBy, y), ring(kIx, y), ring(kIy, y), ixx, ixy, iyy,
+                      inv1_.row(y), a12_.row(y), inv2_.row(y), r1_.row(y), r2_.row(y));
         const int next = y == h - 1 ? y : y + 1;
         SmoothnessRow(w, eps2, y == h - 1, u.row(y), zero, v.row(y), zero, u.row(next), zero,
                       v.row(next), zero, level.edge.ptr<float>(y), wx_.row(y), wy_.row(y));
@@ -808,7 +889,8 @@ class BroxSolver {
     const float omega = float(o_.omega);
 #ifdef MESHCAP_HAVE_AVX2_WARP
     static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    const auto kernel = avx2 ? SorRow8 : SorRow;
+    static const bool avx512 = __builtin_cpu_supports("avx512f");
+    const auto kernel = avx512 ? SorRow16 : avx2 ? SorRow8 : SorRow;
 #else
     const auto kernel = SorRow;
 #endif
