@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <sys/resource.h>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -178,20 +179,30 @@ std::vector<std::pair<std::string, Method>> Methods(const EvalArgs& args) {
   return chosen;
 }
 
-// Best of `repeat` runs [s wall clock], and the flow of the last; *cpu: process CPU seconds of
-// that run (all threads), which the other users of a shared machine disturb less.
+// Process CPU seconds so far, all threads (getrusage: user + system).
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return double(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         1e-6 * double(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
+
+// Best of `repeat` runs [s wall clock], and the flow of the last; *cpu: the least process CPU
+// seconds of one of those runs (all threads; taken on its own, since the run with the best
+// wall clock need not be the one the machine's other work disturbed least).
 double Time(const Method& method, const cv::Mat& a, const cv::Mat& b, int repeat, cv::Mat* flow,
             double* cpu = nullptr) {
-  double best = 1e30;
+  double best = 1e30, best_cpu = 1e30;
   for (int i = 0; i < repeat; ++i) {
-    const std::clock_t cpu_start = std::clock();
+    const double cpu_start = ProcessCpuSeconds();
     const auto start = std::chrono::steady_clock::now();
     *flow = method(a, b);
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (wall < best && cpu) *cpu = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+    best_cpu = std::min(best_cpu, ProcessCpuSeconds() - cpu_start);
     best = std::min(best, wall);
   }
+  if (cpu) *cpu = best_cpu;
   return best;
 }
 

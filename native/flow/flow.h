@@ -75,7 +75,7 @@ struct FlowOptions {
   int dis_patch_size = 8;
   int dis_patch_stride = 5;
   // Gradient-descent iterations per patch; -1 keeps the preset's.
-  int dis_gradient_iterations = 12;
+  int dis_gradient_iterations = 8;
   // DIS's own variational refinement iterations per scale (0 disables it; the kBrox refinement
   // below does better for the time).
   int dis_refinement_iterations = 0;
