@@ -63,32 +63,39 @@ enum Key : int {
   kLevels = 1024,   // + 64 * level + 4 * role + channel (pyramid images)
 };
 
-// A float plane with a one-pixel zero border, on a workspace buffer.
+// A float plane with a (at least) one-pixel zero border, on a workspace buffer. Rows start on
+// 64-byte boundaries: the SOR kernels' full-width loads then do not straddle cache lines.
 class Plane {
  public:
   void Bind(std::vector<float>* storage) { data_ = storage; }
   void Reset(int width, int height) {
     width_ = width;
     height_ = height;
-    stride_ = width + 2;
-    const size_t n = static_cast<size_t>(height + 2) * stride_;
+    // kPad floats before each row (its left border is the last), the right border after it.
+    stride_ = (width + kPad + 1 + kAlign - 1) / kAlign * kAlign;
+    const size_t n = static_cast<size_t>(height + 2) * stride_ + kAlign;
     if (data_->size() < n) data_->resize(n);
+    const uintptr_t address = reinterpret_cast<uintptr_t>(data_->data());
+    offset_ = ((address + 4 * kAlign - 1) / (4 * kAlign) * (4 * kAlign) - address) / 4;
     ZeroBorder();
   }
   // Every kernel writes the whole interior before reading it; only the border must be zero.
   void ZeroBorder() {
-    float* d = data_->data();
-    std::fill_n(d, stride_, 0.0f);
-    std::fill_n(d + static_cast<size_t>(height_ + 1) * stride_, stride_, 0.0f);
-    for (int y = 1; y <= height_; ++y) {
-      d[static_cast<size_t>(y) * stride_] = 0.0f;
-      d[static_cast<size_t>(y) * stride_ + width_ + 1] = 0.0f;
+    std::fill_n(row(-1) - 1, width_ + 2, 0.0f);
+    std::fill_n(row(height_) - 1, width_ + 2, 0.0f);
+    for (int y = 0; y < height_; ++y) {
+      row(y)[-1] = 0.0f;
+      row(y)[width_] = 0.0f;
     }
   }
-  void Zero() { std::fill_n(data_->data(), static_cast<size_t>(height_ + 2) * stride_, 0.0f); }
-  float* row(int y) { return data_->data() + offset_ + static_cast<size_t>(y + 1) * stride_ + 1; }
+  void Zero() {
+    for (int y = -1; y <= height_; ++y) std::fill_n(row(y) - 1, width_ + 2, 0.0f);
+  }
+  float* row(int y) {
+    return data_->data() + offset_ + static_cast<size_t>(y + 1) * stride_ + kPad;
+  }
   const float* row(int y) const {
-    return data_->data() + offset_ + static_cast<size_t>(y + 1) * stride_ + 1;
+    return data_->data() + offset_ + static_cast<size_t>(y + 1) * stride_ + kPad;
   }
   // Rows [first, first + rows) as a plane of their own (shares the data; read only: its
   // border rows are the neighbouring rows, so only kernels that weigh them by 0 may read them).
@@ -104,8 +111,9 @@ class Plane {
   int height() const { return height_; }
 
  private:
+  static constexpr int kAlign = 16, kPad = 16;  // floats
   int width_ = 0, height_ = 0, stride_ = 0;
-  size_t offset_ = 0;  // of row -1, in floats
+  size_t offset_ = 0;  // of row -1's start, in floats
   std::vector<float>* data_ = nullptr;
 };
 
