@@ -612,6 +612,26 @@ MESHCAP_ROW_KERNEL void AverageRow(int w, const float* __restrict a, const float
   for (int x = 0; x < w; ++x) out[x] = 0.5f * a[x] + 0.5f * b[x];
 }
 
+// out = interleaved (u + du, v + dv): a row of a CV_32FC2 flow.
+MESHCAP_ROW_KERNEL void FlowRow(int w, const float* __restrict u, const float* __restrict du,
+                                const float* __restrict v, const float* __restrict dv,
+                                float* __restrict out) {
+  for (int x = 0; x < w; ++x) {
+    out[2 * x] = u[x] + du[x];
+    out[2 * x + 1] = v[x] + dv[x];
+  }
+}
+
+// out = u + du, and for v.
+MESHCAP_ROW_KERNEL void SumRow(int w, const float* __restrict u, const float* __restrict du,
+                               const float* __restrict v, const float* __restrict dv,
+                               float* __restrict out_u, float* __restrict out_v) {
+  for (int x = 0; x < w; ++x) {
+    out_u[x] = u[x] + du[x];
+    out_v[x] = v[x] + dv[x];
+  }
+}
+
 MESHCAP_ROW_KERNEL void AddRow(int w, const float* __restrict du, const float* __restrict dv,
                                float* __restrict u, float* __restrict v) {
   for (int x = 0; x < w; ++x) {
@@ -1066,17 +1086,9 @@ void SolveBand(const Level& level, int r0, int r1, int overlap, const Plane& u, 
                            const int row = y + s0;
                            if (row < r0 || row >= r1) return;
                            if (flow) {
-                             float* out = flow->ptr<float>(row);
-                             for (int x = 0; x < w; ++x) {
-                               out[2 * x] = pu[x] + pdu[x];
-                               out[2 * x + 1] = pv[x] + pdv[x];
-                             }
-                             return;
-                           }
-                           float *ou = out_u.row(row), *ov = out_v.row(row);
-                           for (int x = 0; x < w; ++x) {
-                             ou[x] = pu[x] + pdu[x];
-                             ov[x] = pv[x] + pdv[x];
+                             FlowRow(w, pu, pdu, pv, pdv, flow->ptr<float>(row));
+                           } else {
+                             SumRow(w, pu, pdu, pv, pdv, out_u.row(row), out_v.row(row));
                            }
                          });
     t_serial_rows = serial;
