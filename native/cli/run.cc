@@ -46,7 +46,8 @@ void Run(RunArgs& args) {
     overlap += frame.overlap, volume += std::abs(frame.volume_change);
   const double n = std::max<size_t>(1, result.metrics.frames.size());
   std::cout << std::fixed << std::setprecision(3) << "trajectories " << result.metrics.features
-            << ", constraints " << result.metrics.selected << ", mean confidence "
+            << ", constraints " << result.metrics.selected << " ("
+            << result.deform.late_constraints << " late), mean confidence "
             << std::setprecision(1) << result.metrics.mean_confidence << " 1/m, alignment overlap "
             << std::setprecision(3) << result.alignment.overlap << ", mean overlap "
             << overlap / n << ", mean |volume change| " << volume / n << "\n";
@@ -95,6 +96,13 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--fit-tolerance", o.fit.tolerance,
                       "Silhouette fit: distance outside the hull still taken as inside [m]")
+      ->capture_default_str();
+  command->add_option("--late-tracks", o.late_tracks,
+                      "Constrain trajectories that start after the first frame too (two passes): "
+                      "1 on, 0 off (the paper's method)")
+      ->capture_default_str();
+  command->add_option("--late-rounds", o.late_rounds,
+                      "Late trajectories: association rounds (each one more pass)")
       ->capture_default_str();
   command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
   command->add_flag("!--no-report", o.report, "Do not write report.html");

@@ -59,7 +59,8 @@ bool ConstraintSelectionOptions::Check(std::string* error) const {
 
 ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
                                       const Eigen::VectorXd& confidence, const Eigen::MatrixXd& V,
-                                      const ConstraintSelectionOptions& options) {
+                                      const ConstraintSelectionOptions& options,
+                                      const std::vector<int>& known_vertices) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid(error);
   if (positions.cols() != 3) ThrowInvalid("SelectConstraints: positions must be N x 3");
@@ -67,6 +68,11 @@ ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
     ThrowInvalid("SelectConstraints: ", confidence.size(), " confidences for ", positions.rows(),
                  " points");
   if (V.cols() != 3 || V.rows() == 0) ThrowInvalid("SelectConstraints: V must be #V x 3, #V > 0");
+  if (!known_vertices.empty() && known_vertices.size() != size_t(positions.rows()))
+    ThrowInvalid("SelectConstraints: ", known_vertices.size(), " known vertices for ",
+                 positions.rows(), " points");
+  for (int v : known_vertices)
+    if (v >= V.rows()) ThrowInvalid("SelectConstraints: known vertex ", v, " of ", V.rows());
 
   ConstraintSelection result;
   const int n = static_cast<int>(positions.rows());
@@ -76,10 +82,15 @@ ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
   for (int i = 0; i < n; ++i) {
     if (!positions.row(i).allFinite() || !std::isfinite(confidence[i]) || !(confidence[i] > 0))
       continue;
-    Eigen::Index vertex = 0;
-    const double d2 = (V.rowwise() - positions.row(i)).rowwise().squaredNorm().minCoeff(&vertex);
-    closest[i] = static_cast<int>(vertex);
-    closest_distance[i] = std::sqrt(d2);
+    if (!known_vertices.empty() && known_vertices[i] >= 0) {
+      closest[i] = known_vertices[i];
+      closest_distance[i] = (V.row(closest[i]) - positions.row(i)).norm();
+    } else {
+      Eigen::Index vertex = 0;
+      const double d2 = (V.rowwise() - positions.row(i)).rowwise().squaredNorm().minCoeff(&vertex);
+      closest[i] = static_cast<int>(vertex);
+      closest_distance[i] = std::sqrt(d2);
+    }
     if (options.max_vertex_distance > 0 && closest_distance[i] > options.max_vertex_distance) {
       ++result.dropped_far;
       continue;

@@ -37,9 +37,12 @@ struct ConstraintSelection {
 
 // positions  N x 3 point positions at the reference frame [m] (rows with a non-finite
 // coordinate are unknown); confidence  N (<= 0 or non-finite = unknown); V  #V x 3 scan
-// vertices at the reference frame. Throws std::invalid_argument for bad shapes or options.
+// vertices at the reference frame. known_vertices (empty, or N: >= 0 = that point's target
+// vertex is already known, e.g. from a pose at another frame; -1 = the closest). Throws
+// std::invalid_argument for bad shapes or options.
 ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
                                       const Eigen::VectorXd& confidence, const Eigen::MatrixXd& V,
-                                      const ConstraintSelectionOptions& options = {});
+                                      const ConstraintSelectionOptions& options = {},
+                                      const std::vector<int>& known_vertices = {});
 
 }  // namespace meshcap

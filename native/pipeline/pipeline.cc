@@ -1,5 +1,7 @@
 #include "pipeline/pipeline.h"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -29,6 +31,9 @@ bool PipelineOptions::Check(std::string* error) const {
   if (!fit.Check(&why)) return *error = "fit: " + why, false;
   if (!(missing_weight >= 0 && missing_weight <= 1))
     return *error = "missing_weight must be in [0, 1]", false;
+  if (late_window < 1) return *error = "late_window must be >= 1 frame", false;
+  if (late_rounds < 1 || late_rounds > 10) return *error = "late_rounds must be in 1..10", false;
+  if (!(late_max_distance > 0)) return *error = "late_max_distance must be > 0 metres", false;
   return true;
 }
 
@@ -85,6 +90,148 @@ const std::vector<cv::Mat>& FrameSilhouettes::At(int frame) {
   return silhouettes_;
 }
 
+namespace {
+
+// A fixed constraint set: trajectory ids, their target vertices and reference positions.
+struct Constraints {
+  std::vector<int> tracks, vertices;
+  Eigen::MatrixXd reference;  // H x 3
+};
+
+// Reads TrackResult's flat arrays.
+struct TrackView {
+  const TrackResult& tracks;
+  int N;
+  Eigen::Vector3d Position(int row, int n) const {
+    const float* p = tracks.positions.data() + (static_cast<size_t>(row) * N + n) * 3;
+    return Eigen::Vector3d(p[0], p[1], p[2]);
+  }
+  double Confidence(int row, int n) const {
+    return static_cast<double>(tracks.confidence[static_cast<size_t>(row) * N + n]);
+  }
+  bool Known(int row, int n) const { return Position(row, n).allFinite() && Confidence(row, n) > 0; }
+};
+
+// Solves every frame with one constraint set. A constraint unknown at a frame holds its last
+// known position at missing_weight times its last confidence; before its first known frame it
+// has weight 0. `on_frame(row, V_t)`; progress fractions run over [begin, end].
+void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackView& view,
+               const PipelineOptions& options, const Constraints& set, bool fit,
+               FrameSilhouettes* silhouettes,
+               const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
+               ProgressReporter& reporter, double begin, double end) {
+  const int frames = static_cast<int>(view.tracks.frames.size());
+  const int H = static_cast<int>(set.tracks.size());
+  LaplacianDeformer deformer(options.deform);
+  deformer.Precompute(V, F, set.vertices, set.reference);
+  std::unique_ptr<SilhouetteFitter> fitter;
+  if (fit && silhouettes)
+    fitter = std::make_unique<SilhouetteFitter>(V, F, set.vertices, options.fit, options.deform);
+
+  Eigen::MatrixXd points = set.reference, held = set.reference;
+  Eigen::VectorXd weights(H), held_confidence = Eigen::VectorXd::Zero(H);
+  for (int row = 0; row < frames; ++row) {
+    for (int h = 0; h < H; ++h) {
+      const int n = set.tracks[h];
+      if (view.Known(row, n)) {
+        points.row(h) = held.row(h) = view.Position(row, n);
+        weights[h] = held_confidence[h] = view.Confidence(row, n);
+      } else {
+        points.row(h) = held.row(h);
+        weights[h] = options.missing_weight * held_confidence[h];
+      }
+    }
+    Eigen::MatrixXd V_t = deformer.Solve(points, weights);
+    if (fitter) {
+      const VisualHull hull = CarveVisualHull(
+          silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
+      V_t = fitter->Fit(V_t, hull);
+    }
+    on_frame(row, V_t);
+    reporter.Report({"deform", "", view.tracks.frames[row],
+                     begin + (end - begin) * (row + 1.0) / frames});
+  }
+}
+
+// Chooses the vertex of a late trajectory: among the vertices of the first pass nearest to it
+// at its first frame, the one with the least mean distance over its first `window` known
+// frames, and its offset at the first frame.
+class LateAssociation {
+ public:
+  static constexpr int kCandidates = 16;
+  LateAssociation(const TrackView& view, int window) : view_(view), window_(window) {
+    const int frames = static_cast<int>(view.tracks.frames.size());
+    first_.assign(view.N, -1);
+    for (int n = 0; n < view.N; ++n)
+      for (int row = 0; row < frames && first_[n] < 0; ++row)
+        if (view.Known(row, n)) first_[n] = row;
+    state_.resize(view.N);
+  }
+  void Reset() { state_.assign(view_.N, State()); }
+  bool IsLate(int n) const { return first_[n] > 0; }
+  bool AnyLate() const {
+    for (int f : first_)
+      if (f > 0) return true;
+    return false;
+  }
+  // Feeds the first pass's vertices at `row`.
+  void Observe(int row, const Eigen::MatrixXd& V_t) {
+    for (int n = 0; n < view_.N; ++n) {
+      if (!IsLate(n) || row < first_[n] || !view_.Known(row, n)) continue;
+      State& s = state_[n];
+      if (s.frames >= window_) continue;
+      const Eigen::RowVector3d p = view_.Position(row, n).transpose();
+      if (s.frames == 0) {
+        const Eigen::VectorXd d2 = (V_t.rowwise() - p).rowwise().squaredNorm();
+        std::vector<int> ids(d2.size());
+        for (int i = 0; i < static_cast<int>(ids.size()); ++i) ids[i] = i;
+        const int k = std::min<int>(kCandidates, static_cast<int>(ids.size()));
+        std::partial_sort(ids.begin(), ids.begin() + k, ids.end(),
+                          [&](int a, int b) { return d2[a] < d2[b]; });
+        ids.resize(k);
+        s.candidates = ids;
+        s.cost.assign(k, 0.0);
+        s.offsets.resize(k, 3);
+        for (int c = 0; c < k; ++c) s.offsets.row(c) = p - V_t.row(ids[c]);
+      }
+      for (size_t c = 0; c < s.candidates.size(); ++c)
+        s.cost[c] += (V_t.row(s.candidates[c]) - p).norm();
+      ++s.frames;
+    }
+  }
+  // Vertex (-1 = none) and offset of trajectory n.
+  int Vertex(int n, double max_distance, Eigen::RowVector3d* offset) const {
+    const State& s = state_[n];
+    if (s.candidates.empty()) return -1;
+    const size_t best = std::min_element(s.cost.begin(), s.cost.end()) - s.cost.begin();
+    if (s.cost[best] > max_distance * s.frames) return -1;
+    *offset = s.offsets.row(best);
+    return s.candidates[best];
+  }
+  int first(int n) const { return first_[n]; }
+
+ private:
+  struct State {
+    std::vector<int> candidates;
+    std::vector<double> cost;
+    Eigen::MatrixXd offsets;
+    int frames = 0;
+  };
+  const TrackView& view_;
+  int window_;
+  std::vector<int> first_;
+  std::vector<State> state_;
+};
+
+Constraints Chosen(const ConstraintSelection& selection, const Eigen::MatrixXd& reference) {
+  Constraints set{selection.tracks, selection.target_vertices,
+                  Eigen::MatrixXd(selection.tracks.size(), 3)};
+  for (size_t h = 0; h < set.tracks.size(); ++h) set.reference.row(h) = reference.row(set.tracks[h]);
+  return set;
+}
+
+}  // namespace
+
 DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const TrackResult& tracks, const PipelineOptions& options,
                             const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
@@ -93,65 +240,57 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   const int frames = static_cast<int>(tracks.frames.size());
   const int N = tracks.trajectory_count;
   if (frames == 0 || N == 0) throw Error("deformation: there are no tracks to follow");
-  auto position = [&](int row, int n) {
-    const float* p = tracks.positions.data() + (static_cast<size_t>(row) * N + n) * 3;
-    return Eigen::Vector3d(p[0], p[1], p[2]);
-  };
-  auto confidence = [&](int row, int n) {
-    return static_cast<double>(tracks.confidence[static_cast<size_t>(row) * N + n]);
-  };
+  const TrackView view{tracks, N};
 
   Eigen::MatrixXd reference(N, 3);
   Eigen::VectorXd reference_confidence(N);
   for (int n = 0; n < N; ++n) {
-    reference.row(n) = position(0, n);
-    reference_confidence[n] = confidence(0, n);
+    reference.row(n) = view.Position(0, n);
+    reference_confidence[n] = view.Confidence(0, n);
   }
   DeformResult result;
   result.selection = SelectConstraints(reference, reference_confidence, V, options.selection);
-  const std::vector<int>& chosen = result.selection.tracks;
-  if (chosen.empty())
+  if (result.selection.tracks.empty())
     throw Error(Concat("deformation: no track is known at the first processed frame (",
                        tracks.frames.front(), "); start the frame range where the subject is seen"));
-  result.selected.assign(N, false);
-  for (int n : chosen) result.selected[n] = true;
-
-  const int H = static_cast<int>(chosen.size());
-  Eigen::MatrixXd reference_points(H, 3);
-  for (int h = 0; h < H; ++h) reference_points.row(h) = reference.row(chosen[h]);
-  LaplacianDeformer deformer(options.deform);
-  deformer.Precompute(V, F, result.selection.target_vertices, reference_points);
-
-  std::unique_ptr<SilhouetteFitter> fitter;
-  if (silhouettes && options.fit.enabled)
-    fitter = std::make_unique<SilhouetteFitter>(V, F, result.selection.target_vertices,
-                                                options.fit, options.deform);
 
   ProgressReporter reporter(progress);
-  Eigen::MatrixXd points = reference_points, held = reference_points;
-  Eigen::VectorXd weights(H), held_confidence(H);
-  for (int h = 0; h < H; ++h) held_confidence[h] = reference_confidence[chosen[h]];
-  for (int row = 0; row < frames; ++row) {
-    for (int h = 0; h < H; ++h) {
-      const Eigen::Vector3d p = position(row, chosen[h]);
-      const double c = confidence(row, chosen[h]);
-      if (p.allFinite() && c > 0) {
-        points.row(h) = held.row(h) = p;
-        weights[h] = held_confidence[h] = c;
-      } else {
-        points.row(h) = held.row(h);
-        weights[h] = options.missing_weight * held_confidence[h];
+  LateAssociation late(view, options.late_window);
+  if (options.late_tracks && late.AnyLate()) {
+    // Each association round solves with the current constraints (hull-fitted, for the pose
+    // only) and re-attaches every late trajectory to that pose.
+    const int rounds = std::max(1, options.late_rounds);
+    for (int round = 0; round < rounds; ++round) {
+      late.Reset();
+      SolvePass(V, F, view, options, Chosen(result.selection, reference), true, silhouettes,
+                [&](int row, const Eigen::MatrixXd& V_t) { late.Observe(row, V_t); }, reporter,
+                round / (rounds + 1.0), (round + 1) / (rounds + 1.0));
+      std::vector<int> known_vertices(N, -1);
+      for (int n = 0; n < N; ++n) {
+        if (!late.IsLate(n)) continue;
+        Eigen::RowVector3d offset;
+        const int vertex = late.Vertex(n, options.late_max_distance, &offset);
+        reference_confidence[n] = 0;  // not a candidate unless attached this round
+        if (vertex < 0) continue;
+        known_vertices[n] = vertex;
+        reference.row(n) = V.row(vertex) + offset;
+        reference_confidence[n] = view.Confidence(late.first(n), n);
       }
+      result.selection =
+          SelectConstraints(reference, reference_confidence, V, options.selection, known_vertices);
     }
-    Eigen::MatrixXd V_t = deformer.Solve(points, weights);
-    if (fitter) {
-      const VisualHull hull =
-          CarveVisualHull(silhouettes->cameras(), silhouettes->At(tracks.frames[row]), options.hull);
-      V_t = fitter->Fit(V_t, hull);
-    }
-    on_frame(row, V_t);
-    reporter.Report({"deform", "", tracks.frames[row], (row + 1.0) / frames});
+    const Constraints set = Chosen(result.selection, reference);
+    for (int n : set.tracks) result.late_constraints += late.IsLate(n) ? 1 : 0;
+    result.reference_positions = set.reference;
+    SolvePass(V, F, view, options, set, options.fit.enabled, silhouettes, on_frame, reporter,
+              rounds / (rounds + 1.0), 1);
+  } else {
+    const Constraints set = Chosen(result.selection, reference);
+    result.reference_positions = set.reference;
+    SolvePass(V, F, view, options, set, options.fit.enabled, silhouettes, on_frame, reporter, 0, 1);
   }
+  result.selected.assign(N, false);
+  for (int n : result.selection.tracks) result.selected[n] = true;
   return result;
 }
 
@@ -229,6 +368,13 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
                       {"icp_rms", result.alignment.icp_rms}};
   run["selected_tracks"] = result.deform.selection.tracks;
   run["target_vertices"] = result.deform.selection.target_vertices;
+  std::vector<std::array<double, 3>> references;
+  for (Eigen::Index h = 0; h < result.deform.reference_positions.rows(); ++h)
+    references.push_back({result.deform.reference_positions(h, 0),
+                          result.deform.reference_positions(h, 1),
+                          result.deform.reference_positions(h, 2)});
+  run["reference_positions"] = references;
+  run["late_constraints"] = result.deform.late_constraints;
   run["warnings"] = tracks.stats.warnings;
   std::ofstream(out_dir / "run.json") << run.dump(2) << "\n";
 

@@ -38,6 +38,23 @@ struct PipelineOptions {
   // this fraction of its last confidence, so the body part it pins does not float free.
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.
   double missing_weight = 0.05;
+  // Beyond the paper, which constrains only trajectories known at the reference frame: a first
+  // pass deforms the scan with those (fitted to each frame's visual hull when silhouettes are
+  // given, whatever `fit` says, since only its pose is used); every trajectory that starts later
+  // is attached to the vertex of that pass nearest to it over its first late_window frames;
+  // constraints are then chosen among all trajectories and the sequence is solved again. A late
+  // constraint is unknown (weight 0) before its first frame. On the sample this lets the limbs,
+  // whose tracks mostly start after frame 0, be driven at all. Default true.
+  bool late_tracks = true;
+  // Frames of a late trajectory (from its first) over which its vertex is chosen, by least mean
+  // distance to the first pass. Default 4.
+  int late_window = 4;
+  // Association rounds: each solves the sequence once more with the constraints chosen so far
+  // and attaches the late trajectories to that pose. Default 2.
+  int late_rounds = 2;
+  // [m] a late trajectory farther than this (mean over late_window) from every vertex of the
+  // pass is not attached: that pass has the body part somewhere else. Default 0.1.
+  double late_max_distance = 0.1;
   bool measure = true;  // metrics.json needs every camera's silhouette at every frame
   bool report = true;   // OUT/report.html (report/report.h), from the files just written
   bool Check(std::string* error) const;
@@ -68,12 +85,17 @@ class FrameSilhouettes {
 struct DeformResult {
   ConstraintSelection selection;  // tracks used, their target vertices
   std::vector<bool> selected;     // N, SPEC's `selected`
+  // H x 3, each constraint's position at the reference frame (a late trajectory's is where
+  // its vertex carries it back to, from the first pass).
+  Eigen::MatrixXd reference_positions;
+  int late_constraints = 0;       // of the selection, trajectories unknown at the reference
 };
 
 // Deforms the aligned scan (V world metres, F) through every processed frame of `tracks`; the
 // reference is the first processed frame. `on_frame(row, V_t)` receives each frame in order.
 // With `silhouettes` and options.fit.enabled, each frame is refined against its visual hull
-// (silhouette_fit.h). Throws meshcap::Error when no track is known at the reference frame.
+// (silhouette_fit.h). With options.late_tracks, two passes (see there); on_frame gets the
+// second. Throws meshcap::Error when no track is known at the reference frame.
 DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const TrackResult& tracks, const PipelineOptions& options,
                             const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,

@@ -50,6 +50,8 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "missing_weight") o.missing_weight = value.cast<double>();
     else if (key == "fit") o.fit.enabled = value.cast<bool>();
     else if (key == "fit_weight") o.fit.weight = value.cast<double>();
+    else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
+    else if (key == "late_rounds") o.late_rounds = value.cast<int>();
     else ThrowInvalid("unknown option '", key, "'");
   }
   std::string error;
@@ -116,7 +118,9 @@ void BindPipeline(py::module_& m) {
                         py::arg("t_dist") = o.selection.t_dist,
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
                         py::arg("missing_weight") = o.missing_weight,
-                        py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight);
+                        py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
+                        py::arg("late_tracks") = o.late_tracks,
+                        py::arg("late_rounds") = o.late_rounds);
       },
       "The C++ defaults of the pipeline's options (the add-on's properties mirror them)");
 
@@ -176,7 +180,7 @@ void BindPipeline(py::module_& m) {
       py::arg("progress") = py::none(),
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
-      "align, voxel, weight, missing_weight, fit, fit_weight");
+      "align, voxel, weight, missing_weight, fit, fit_weight, late_tracks, late_rounds");
 
   m.def(
       "align_scan",
@@ -227,15 +231,22 @@ void BindPipeline(py::module_& m) {
         });
         py::array_t<bool> selected(static_cast<py::ssize_t>(result.selected.size()));
         for (size_t n = 0; n < result.selected.size(); ++n) selected.mutable_at(n) = result.selected[n];
+        const Eigen::MatrixXd& R = result.reference_positions;
+        py::array_t<double> references({static_cast<py::ssize_t>(R.rows()), py::ssize_t(3)});
+        for (Eigen::Index h = 0; h < R.rows(); ++h)
+          for (int k = 0; k < 3; ++k) references.mutable_at(h, k) = R(h, k);
         return py::dict(py::arg("vertices") = out, py::arg("selected") = selected,
                         py::arg("tracks") = result.selection.tracks,
-                        py::arg("target_vertices") = result.selection.target_vertices);
+                        py::arg("target_vertices") = result.selection.target_vertices,
+                        py::arg("reference_positions") = references,
+                        py::arg("late_constraints") = result.late_constraints);
       },
       py::arg("V"), py::arg("F"), py::arg("positions"), py::arg("confidence"), py::arg("frames"),
       py::kw_only(), py::arg("capture") = py::none(), py::arg("progress") = py::none(),
       "Select constraints (T_DIST) and deform the aligned scan through every frame of the "
       "tracks (with capture= and fit=True, each frame is then fitted to its visual hull): dict vertices float32 [F, V, 3] world, selected bool [N], tracks, "
-      "target_vertices");
+      "target_vertices, reference_positions [H, 3] (each constraint at the reference frame), "
+      "late_constraints (how many of them start later)");
 }
 
 }  // namespace meshcap::python

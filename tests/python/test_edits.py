@@ -31,6 +31,15 @@ def test_held_tracks_hold_the_last_known_position_with_reduced_confidence():
     assert c[:, 0].tolist() == [200, 10, 10, 300]
 
 
+def test_a_late_track_has_weight_zero_at_its_first_known_position_before_it_starts():
+    positions = np.full((4, 1, 3), np.nan, dtype=np.float32)
+    positions[2:, 0] = [[1, 2, 3], [4, 5, 6]]
+    confidence = np.array([[0], [0], [150], [250]], dtype=np.float32)
+    p, c = edits.held_tracks(positions, confidence, [0], missing_weight=0.05)
+    assert p[:, 0].tolist() == [[1, 2, 3], [1, 2, 3], [1, 2, 3], [4, 5, 6]]
+    assert c[:, 0].tolist() == [0, 0, 150, 250]
+
+
 def test_unedited_frame_plans_the_bake_and_an_edit_pins_with_the_edit_weight():
     handles = _handles()
     plan = edits.plan_frame(handles, 4)

@@ -1,6 +1,7 @@
-"""The silhouette fit (`fit=True`, `meshcap run --fit 1`) on the sample's own tracking run (the
-ctest fixture report.sample_run writes it): it must raise the multi-view overlap and lower the
-error against the ground truth, and without it deform_tracks reproduces the CLI's anim.pc2."""
+"""The deformation beyond the paper on the sample's own tracking run (the ctest fixture
+report.sample_run writes it): the silhouette fit (`fit=True`, `meshcap run --fit 1`) and the
+late tracks (`late_tracks`, on by default) must each raise the multi-view overlap and lower the
+error against the ground truth; with the capture, deform_tracks reproduces the CLI's anim.pc2."""
 
 import json
 import os
@@ -48,15 +49,41 @@ def _scores(run, vertices):
             float(np.linalg.norm(vertices - truth, axis=2).mean()))
 
 
-def test_without_the_fit_the_binding_reproduces_the_cli(run):
-    assert np.abs(_deform(run) - _read_pc2(os.path.join(RUN, "anim.pc2"))).max() < 1e-5
+def test_with_the_capture_the_binding_reproduces_the_cli(run):
+    cli = _read_pc2(os.path.join(RUN, "anim.pc2"))
+    assert np.abs(_deform(run, capture=SAMPLE) - cli).max() < 1e-5
     # fit=True needs the capture's silhouettes; without a capture it is skipped.
-    assert np.array_equal(_deform(run, fit=True), _deform(run))
+    assert np.array_equal(_deform(run, fit=True, late_tracks=False),
+                          _deform(run, late_tracks=False))
 
 
 def test_the_fit_raises_the_overlap_and_lowers_the_error(run):
-    plain_overlap, plain_error = _scores(run, _deform(run))
-    fit_overlap, fit_error = _scores(run, _deform(run, capture=SAMPLE, fit=True))
-    # Measured: overlap 0.42 -> 0.69, mean vertex error 9.7 -> 6.3 cm.
+    plain_overlap, plain_error = _scores(run, _deform(run, late_tracks=False))
+    fit_overlap, fit_error = _scores(run, _deform(run, capture=SAMPLE, fit=True,
+                                                  late_tracks=False))
+    # Measured: overlap 0.36 -> 0.70, mean vertex error 10.9 -> 5.6 cm.
     assert fit_overlap > plain_overlap + 0.15, (plain_overlap, fit_overlap)
     assert fit_error < 0.8 * plain_error, (plain_error, fit_error)
+
+
+def test_late_tracks_drive_the_limbs(run):
+    V, F, tracks = run
+    paper = _deform(run, late_tracks=False)
+    result = _core.deform_tracks(V, F, tracks["positions"], tracks["confidence"],
+                                 tracks["frames"], capture=SAMPLE)
+    paper_overlap, paper_error = _scores(run, paper)
+    late_overlap, late_error = _scores(run, result["vertices"])
+    # Measured: overlap 0.36 -> 0.62, mean vertex error 10.9 -> 5.2 cm; 13 of 36 constraints
+    # start after frame 0.
+    assert late_overlap > paper_overlap + 0.15, (paper_overlap, late_overlap)
+    assert late_error < 0.7 * paper_error, (paper_error, late_error)
+    chosen = np.array(result["tracks"])
+    known = np.isfinite(tracks["positions"][0, chosen]).all(axis=1) & (
+        tracks["confidence"][0, chosen] > 0)
+    assert 5 <= result["late_constraints"] == np.count_nonzero(~known)
+    references = result["reference_positions"]
+    # A constraint known at frame 0 starts where it was tracked; a late one beside its vertex.
+    assert np.abs(references[known] - tracks["positions"][0, chosen[known]]).max() < 1e-6
+    offsets = np.linalg.norm(references[~known] - V[np.array(result["target_vertices"])[~known]],
+                             axis=1)
+    assert offsets.max() < 0.1, offsets

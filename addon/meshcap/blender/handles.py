@@ -142,10 +142,14 @@ def create_handles(scene):
     tracks = track_store.load(tracks_obj)
     settings = scene.meshcap
     held, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0)
+    # A late trajectory's reference position comes from the bake (it is unknown at row 0).
+    references = np.asarray(tracks_obj.get("meshcap_references", []), dtype=np.float64)
+    references = (references.reshape(-1, 3) if references.size == 3 * len(chosen)
+                  else held[0])
     remove_handles()
     frames = tracks["frames"] + settings.frame_offset
     for order, (track, vertex) in enumerate(zip(chosen, targets)):
-        obj = _new_handle(scene, f"MeshCap Handle {track:05d}", vertex, held[0, order], order,
+        obj = _new_handle(scene, f"MeshCap Handle {track:05d}", vertex, references[order], order,
                           track)
         _key_trajectory(obj, frames, held[:, order].astype(np.float32))
         obj.location = held[_current_row(scene, tracks["frames"]), order]

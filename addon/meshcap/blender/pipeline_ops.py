@@ -227,8 +227,10 @@ class MESHCAP_OT_bake(bpy.types.Operator):
             return {"CANCELLED"}
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
-        # The silhouette fit reads the capture's silhouettes.
-        capture = bpy.path.abspath(settings.capture_dir) if settings.fit else None
+        # The silhouette fit and the late tracks' first pass read the capture's silhouettes.
+        capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
+        if not settings.fit and not os.path.isdir(capture):
+            capture = None  # the late tracks' first pass then goes without the hull fit
         try:
             result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],
                                              tracks["frames"], capture=capture,
@@ -256,6 +258,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]
+        stored["meshcap_references"] = [float(x) for x in
+                                        np.asarray(result["reference_positions"]).ravel()]
         stored.data.attributes["selected"].data.foreach_set(
             "value", result["selected"].astype(np.float32))
         settings.scan = obj

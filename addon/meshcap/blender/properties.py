@@ -70,6 +70,12 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     weight: FloatProperty(
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
+    late_tracks: BoolProperty(
+        name="Late Tracks", default=True,
+        description="Beyond the paper: trajectories that start after the first frame become "
+                    "constraints too (attached to the scan through a first pass fitted to the "
+                    "silhouettes), so limbs first seen later are driven. Off: the paper's "
+                    "method, only trajectories known at the first frame")
     fit: BoolProperty(
         name="Silhouette Fit", default=False,
         description="Beyond the paper: after each frame's feature solve, pull the mesh back into "
@@ -117,7 +123,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "align": self.align, "voxel": self.voxel,
                    "t_dist": self.t_dist, "weight": self.weight, "fit": self.fit,
-                   "fit_weight": self.fit_weight}
+                   "fit_weight": self.fit_weight, "late_tracks": self.late_tracks}
         if self.use_frame_range:
             options["frame_range"] = (self.frame_begin, self.frame_end)
         return options

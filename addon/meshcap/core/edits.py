@@ -69,15 +69,19 @@ class FramePlan:
 def held_tracks(positions, confidence, chosen, missing_weight):
     """The bake's constraint inputs for the selected tracks `chosen` (as meshcap._core's
     DeformToTracks builds them): unknown positions hold the last known one and take
-    missing_weight times its confidence. positions [F, N, 3], confidence [F, N] ->
-    (F, H, 3) float64 positions and (F, H) confidences."""
+    missing_weight times its confidence; before a track's first known row (a late track) its
+    confidence is 0 and its position the first known one (so a handle has somewhere to be).
+    positions [F, N, 3], confidence [F, N] -> (F, H, 3) float64 positions and (F, H)
+    confidences."""
     positions = np.asarray(positions, dtype=np.float32)[:, chosen]
     confidence = np.asarray(confidence, dtype=np.float32)[:, chosen]
     F, H = confidence.shape
     out_p = np.empty((F, H, 3))
     out_c = np.empty((F, H))
-    held_p = positions[0].astype(np.float64)
-    held_c = confidence[0].astype(np.float64)
+    known_rows = np.isfinite(positions).all(axis=2) & (confidence > 0)
+    first = np.argmax(known_rows, axis=0)
+    held_p = positions[first, np.arange(H)].astype(np.float64)
+    held_c = np.zeros(H)
     for row in range(F):
         p = positions[row].astype(np.float64)
         c = confidence[row].astype(np.float64)

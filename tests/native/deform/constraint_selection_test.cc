@@ -78,5 +78,23 @@ TEST(SelectConstraints, SkipsUnknownAndFarPoints) {
   EXPECT_THROW(SelectConstraints(P, confidence, V, {.t_dist = 0}), std::invalid_argument);
 }
 
+TEST(SelectConstraints, KnownVerticesOverrideTheClosest) {
+  // Point 1 lies beside vertex 1 but is known to belong to vertex 2 (e.g. attached from a pose
+  // at a later frame); point 0 takes its closest vertex.
+  Eigen::MatrixXd P(2, 3);
+  P << 0, 0, 0, 1.01, 0, 0;
+  const Eigen::VectorXd confidence = Eigen::VectorXd::Ones(2);
+  const Eigen::MatrixXd V = (Eigen::MatrixXd(3, 3) << 0, 0, 0, 1, 0, 0, 1.5, 0, 0).finished();
+  const auto selection = SelectConstraints(P, confidence, V, {.t_dist = 0.1}, {-1, 2});
+  ASSERT_EQ(selection.tracks.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    const int point = selection.tracks[k];
+    EXPECT_EQ(selection.target_vertices[k], point == 0 ? 0 : 2);
+    EXPECT_NEAR(selection.vertex_distances[k], point == 0 ? 0.0 : 0.49, 1e-12);
+  }
+  EXPECT_THROW(SelectConstraints(P, confidence, V, {.t_dist = 0.1}, {0}), std::invalid_argument);
+  EXPECT_THROW(SelectConstraints(P, confidence, V, {.t_dist = 0.1}, {0, 3}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace meshcap
