@@ -4,11 +4,13 @@
 // camera with plates, >= 0.90 with the estimate.
 //
 //   meshcap_silhouette_iou [CAPTURE] [--plates-only | --estimated-only] [--dump DIR]
-//                          [--set NAME=VALUE ...] [--hull]
+//                          [--set NAME=VALUE ...] [--hull [--hull-slack PX]
+//                          [--hull-footprint F]] [--breakdown]
 //
 // --hull also carves the visual hull (1 cm voxels) of every third frame from the silhouettes with
 // plates and prints the share of ground_truth/vertices.npy within a voxel of it and its volume
 // over the true mesh's (scan.obj's faces), for max_misses 0 and 1 (targets: 99 %, within 40 %).
+// --breakdown prints, per camera, where the wrong pixels are (see Breakdown).
 // --dump writes DIR/<mode>/<camera>_<frame>.png: green = both, red = ours only (too wide),
 // blue = truth only (missed), over the frame darkened. --set overrides a SilhouetteOptions field
 // (e.g. --set boundary_alpha=0.55), to try parameters without rebuilding.
@@ -45,6 +47,8 @@ bool SetOption(meshcap::SilhouetteOptions* o, const std::string& assignment) {
       {"shadow_min_brightness", &o->shadow_min_brightness},
       {"highlight_max_brightness", &o->highlight_max_brightness},
       {"boundary_alpha", &o->boundary_alpha},
+      {"outline_sigma", &o->outline_sigma},
+      {"outline_level", &o->outline_level},
       {"min_component_fraction", &o->min_component_fraction},
       {"min_component_area", &o->min_component_area},
       {"max_hole_fraction", &o->max_hole_fraction},
@@ -81,7 +85,48 @@ cv::Mat Overlay(const cv::Mat& frame, const cv::Mat& ours, const cv::Mat& truth)
   return big;
 }
 
-void HullReport(const fs::path& root, const meshcap::SilhouetteOptions& options) {
+// Where the wrong pixels are: false positives (ours only) by their distance to the true
+// silhouette, false negatives (truth only) by their distance to the true background, each also
+// split by whether the raw colour test already had them wrong (colour model) or the clean-up and
+// outline refinement made them wrong, and by height in the subject's box (lowest fifth: feet and
+// their shadows).
+struct Breakdown {
+  // [fp/fn][distance bucket 0: <= 1 px, 1: <= 3 px, 2: > 3 px]
+  double count[2][3] = {};
+  double raw_wrong[2] = {};  // of all fp / fn, how many the raw colour test had wrong
+  double low[2] = {};        // in the lowest fifth of the true box
+  int images = 0;
+  void Add(const cv::Mat& ours, const cv::Mat& truth, const cv::Mat& raw) {
+    cv::Mat dist_out, dist_in;
+    cv::distanceTransform(~truth, dist_out, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // to truth
+    cv::distanceTransform(truth, dist_in, cv::DIST_L2, cv::DIST_MASK_PRECISE);    // to outside
+    const cv::Rect box = cv::boundingRect(truth);
+    const int low_row = box.y + box.height * 4 / 5;
+    for (int y = 0; y < ours.rows; ++y)
+      for (int x = 0; x < ours.cols; ++x) {
+        const bool a = ours.at<uchar>(y, x) != 0, b = truth.at<uchar>(y, x) != 0;
+        if (a == b) continue;
+        const int kind = a ? 0 : 1;
+        const float d = a ? dist_out.at<float>(y, x) : dist_in.at<float>(y, x);
+        count[kind][d <= 1.5f ? 0 : d <= 3.5f ? 1 : 2] += 1;
+        if ((raw.at<uchar>(y, x) != 0) != b) raw_wrong[kind] += 1;
+        if (y >= low_row) low[kind] += 1;
+      }
+    ++images;
+  }
+  void Print(const char* name) const {
+    const double n = std::max(images, 1);
+    std::printf("%-8s FP %5.0f (<=1px %4.0f, 2-3px %4.0f, >3px %4.0f; raw %4.0f, low %4.0f)  "
+                "FN %5.0f (<=1px %4.0f, 2-3px %4.0f, >3px %4.0f; raw %4.0f, low %4.0f)\n",
+                name, (count[0][0] + count[0][1] + count[0][2]) / n, count[0][0] / n,
+                count[0][1] / n, count[0][2] / n, raw_wrong[0] / n, low[0] / n,
+                (count[1][0] + count[1][1] + count[1][2]) / n, count[1][0] / n, count[1][1] / n,
+                count[1][2] / n, raw_wrong[1] / n, low[1] / n);
+  }
+};
+
+void HullReport(const fs::path& root, const meshcap::SilhouetteOptions& options,
+                const meshcap::VisualHullOptions& base_hull_options) {
   const meshcap::NpyArray npy = meshcap::ReadNpy(root / "ground_truth" / "vertices.npy");
   const std::vector<float> all = npy.ToFloat();
   const meshcap::TriangleMesh scan = meshcap::ReadTriangleMesh(root / "scan.obj");
@@ -99,7 +144,7 @@ void HullReport(const fs::path& root, const meshcap::SilhouetteOptions& options)
     double sum = 0, lo = 1, ratio_lo = 1e9, ratio_hi = 0;
     int n = 0;
     for (int f = 0; f < capture.frame_count; f += 3) {
-      meshcap::VisualHullOptions hull_options;
+      meshcap::VisualHullOptions hull_options = base_hull_options;
       hull_options.max_misses = misses;
       const meshcap::VisualHull hull = meshcap::CarveVisualHull(extractor, f, hull_options);
       Eigen::MatrixXd V(count, 3);
@@ -126,14 +171,20 @@ void HullReport(const fs::path& root, const meshcap::SilhouetteOptions& options)
 
 int main(int argc, char** argv) {
   fs::path root = fs::path(MESHCAP_SOURCE_DIR) / "blend_samples" / "cesium_walk";
-  bool plates = true, estimated = true, hull = false;
+  bool plates = true, estimated = true, hull = false, breakdown = false;
   fs::path dump;
   meshcap::SilhouetteOptions options;
+  meshcap::VisualHullOptions hull_options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--plates-only")) estimated = false;
     else if (!std::strcmp(argv[i], "--estimated-only")) plates = false;
     else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) dump = argv[++i];
     else if (!std::strcmp(argv[i], "--hull")) hull = true;
+    else if (!std::strcmp(argv[i], "--breakdown")) breakdown = true;
+    else if (!std::strcmp(argv[i], "--hull-slack") && i + 1 < argc)
+      hull_options.pixel_slack = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--hull-footprint") && i + 1 < argc)
+      hull_options.footprint = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--set") && i + 1 < argc) {
       if (!SetOption(&options, argv[++i])) {
         std::fprintf(stderr, "--set %s: unknown option or missing '='\n", argv[i]);
@@ -175,7 +226,9 @@ int main(int argc, char** argv) {
     frames = capture.frame_count;
     std::vector<double> iou(capture.cameras.size(), 0.0);
     names.clear();
+    Breakdown total;
     for (size_t c = 0; c < capture.cameras.size(); ++c) {
+      Breakdown camera_breakdown;
       names.push_back(capture.cameras[c].name);
       if (!dump.empty()) fs::create_directories(dump / mode.name);
       for (int f = 0; f < frames; ++f) {
@@ -190,6 +243,13 @@ int main(int argc, char** argv) {
         }
         const cv::Mat ours = extractor.Compute(static_cast<int>(c), f);
         iou[c] += meshcap::MaskIoU(ours, truth > 127);
+        if (breakdown) {
+          const cv::Mat raw = meshcap::ClassifyPixels(reader.Frame(static_cast<int>(c), f),
+                                                      extractor.Background(static_cast<int>(c)),
+                                                      options);
+          camera_breakdown.Add(ours, truth > 127, raw);
+          total.Add(ours, truth > 127, raw);
+        }
         if (!dump.empty()) {
           char out[64];
           std::snprintf(out, sizeof(out), "%s_%06d.png", capture.cameras[c].name.c_str(), f);
@@ -198,7 +258,12 @@ int main(int argc, char** argv) {
         }
       }
       iou[c] /= frames;
+      if (breakdown) {
+        if (c == 0) std::printf("Wrong pixels per image, %s (mean over frames)\n", mode.name);
+        camera_breakdown.Print(capture.cameras[c].name.c_str());
+      }
     }
+    if (breakdown) total.Print("all");
     results.push_back(iou);
     std::fprintf(stderr, "%s: %.1f s\n", mode.name,
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -224,6 +289,12 @@ int main(int argc, char** argv) {
     std::printf("%-10s mean %.4f  min %.4f  target >= %.2f in every camera: %s\n", modes[m].name,
                 sum / results[m].size(), lo, modes[m].target, met ? "met" : "NOT met");
   }
-  if (hull) HullReport(root, options);
+  if (hull) {
+    if (!hull_options.Check(&error)) {
+      std::fprintf(stderr, "%s\n", error.c_str());
+      return 2;
+    }
+    HullReport(root, options, hull_options);
+  }
   return 0;
 }

@@ -36,6 +36,9 @@ bool SilhouetteOptions::Check(std::string* error) const {
   if (boundary_band < 0 || boundary_band > 20)
     return fail("boundary_band must be in [0, 20] pixels");
   if (!(boundary_alpha > 0 && boundary_alpha < 1)) return fail("boundary_alpha must be in (0, 1)");
+  if (!(outline_sigma >= 0 && outline_sigma <= 20))
+    return fail("outline_sigma must be in [0, 20] pixels");
+  if (!(outline_level > 0 && outline_level < 1)) return fail("outline_level must be in (0, 1)");
   if (boundary_window < 1 || boundary_window > 50)
     return fail("boundary_window must be in [1, 50] pixels");
   if (background_samples < 3 || background_samples > 255)
@@ -365,6 +368,27 @@ void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
   refined.copyTo(roi);
 }
 
+void SmoothOutline(const SilhouetteOptions& options, cv::Mat* mask) {
+  if (mask->empty() || mask->type() != CV_8U) ThrowInvalid("SmoothOutline: expected a CV_8U mask");
+  if (options.outline_sigma <= 0 || cv::countNonZero(*mask) == 0) return;
+  const double scale = options.scale_with_resolution
+                           ? std::max(mask->cols, mask->rows) / 320.0 : 1.0;
+  const double sigma = options.outline_sigma * scale;
+  const int radius = static_cast<int>(std::ceil(3 * sigma));
+  // Only the subject's box (plus the kernel) can change. 8-bit smoothing: OpenCV's fixed-point
+  // path, several times faster than float, and a 1/255 step is fine for a threshold.
+  cv::Rect box = cv::boundingRect(*mask);
+  box = cv::Rect(box.x - radius - 1, box.y - radius - 1, box.width + 2 * radius + 2,
+                 box.height + 2 * radius + 2) &
+        cv::Rect(0, 0, mask->cols, mask->rows);
+  cv::Mat roi = (*mask)(box);
+  Scratch& scratch = ThreadScratch();
+  cv::GaussianBlur(roi, scratch.morph, cv::Size(2 * radius + 1, 2 * radius + 1), sigma, sigma,
+                   cv::BORDER_REPLICATE);
+  cv::threshold(scratch.morph, roi, std::min(254.0, 255.0 * options.outline_level), 255,
+                cv::THRESH_BINARY);
+}
+
 namespace {
 
 // CleanInto for large images: the components and holes are found on the (closed) raw mask
@@ -415,6 +439,7 @@ cv::Mat ComputeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   ClassifyInto(frame, background, options, &scratch.raw);
   CleanReduced(scratch.raw, options, &mask);
   RefineBoundary(frame, background, options, &mask);
+  SmoothOutline(options, &mask);
   return mask;
 }
 
@@ -517,12 +542,17 @@ BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
   // this its median is not trusted.
   const int min_free =
       std::max(2, static_cast<int>(std::ceil(options_.background_min_free * samples)));
+  // The passes exclude the unsmoothed silhouettes: the smoothing's fraction of a pixel is
+  // lost in the dilation anyway, and the estimate is sensitive to what is excluded (on the
+  // sample, smoothed exclusions cost one camera 0.06 IoU).
+  SilhouetteOptions pass_options = options_;
+  pass_options.outline_sigma = 0;
   for (int pass = 0; pass < options_.background_refine_passes; ++pass) {
     const BackgroundModel model = MakeBackgroundModel(median, options_);
     std::vector<cv::Mat> exclude;
     cv::Mat covered(size, CV_8U, cv::Scalar(0)), free_count(size, CV_8U, cv::Scalar(0));
     for (const cv::Mat& image : images) {
-      cv::Mat silhouette = ComputeSilhouette(image, model, options_);
+      cv::Mat silhouette = ComputeSilhouette(image, model, pass_options);
       if (dilation > 0) cv::dilate(silhouette, silhouette, Disk(dilation));
       covered |= silhouette;
       cv::add(free_count, cv::Scalar(1), free_count, ~silhouette);

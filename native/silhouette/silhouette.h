@@ -61,6 +61,19 @@ struct SilhouetteOptions {
   // Half size of the window whose interior pixels give F, pixels (at 320, scaled). Default 2.
   int boundary_window = 2;
 
+  // --- outline smoothing (after the boundary refinement) ---
+  // The outline's pixel decisions are noisy (sensor or render noise, JPEG): each one alone
+  // errs on about a third of the outline pixels even when the mask is otherwise exact. The
+  // mask is Gaussian-smoothed with this sigma and re-thresholded at outline_level, which
+  // averages the decisions along the outline (a straight edge stays where it is, noise and
+  // one-pixel notches and bumps go). Pixels (at 320, scaled as the clean-up radii), 0 disables.
+  // Default 1 (on the sample: mean IoU 0.922 -> 0.930 with plates).
+  double outline_sigma = 1.0;
+  // Level of the smoothed mask (0..1) above which a pixel is subject. Above 0.5 moves the
+  // outline inward by a fraction of a pixel, against the outward spread of mixed outline
+  // pixels (taken for subject as soon as they differ from the background). Default 0.6.
+  double outline_level = 0.6;
+
   // --- clean-up (radii in pixels of a 320-pixel image, see scale_with_resolution) ---
   // Radius of the opening that removes isolated specks, pixels. 0 disables; specks are also
   // dropped by the component selection, and opening erodes thin limbs. Default 0.
@@ -146,7 +159,12 @@ cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options);
 void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, cv::Mat* mask);
 
-// Background subtraction of one BGR frame: ClassifyPixels, CleanSilhouette, RefineBoundary.
+// Gaussian smoothing and re-thresholding of the outline of `mask` (CV_8U 0/255, modified in
+// place), see SilhouetteOptions::outline_sigma.
+void SmoothOutline(const SilhouetteOptions& options, cv::Mat* mask);
+
+// Background subtraction of one BGR frame: ClassifyPixels, CleanSilhouette, RefineBoundary,
+// SmoothOutline.
 cv::Mat ComputeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
                           const SilhouetteOptions& options);
 

@@ -159,7 +159,7 @@ std::string SilhouetteKey(const SilhouetteOptions& o) {
   s << std::setprecision(17) << "sil:" << o.blur_sigma << ',' << o.min_difference << ','
     << o.chroma_threshold << ',' << o.shadow_min_brightness << ',' << o.highlight_max_brightness
     << ',' << o.boundary_band << ',' << o.boundary_alpha << ',' << o.boundary_window << ','
-    << o.open_radius << ',' << o.close_radius << ',' << o.scale_with_resolution << ','
+    << o.outline_sigma << ',' << o.outline_level << ',' << o.open_radius << ',' << o.close_radius << ',' << o.scale_with_resolution << ','
     << o.min_component_fraction << ',' << o.min_component_area << ',' << o.max_hole_fraction
     << ',' << o.min_silhouette_area << ',' << o.background_samples << ','
     << o.background_refine_passes << ',' << o.background_refine_dilation << ','
