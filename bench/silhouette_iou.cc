@@ -44,6 +44,7 @@ bool SetOption(meshcap::SilhouetteOptions* o, const std::string& assignment) {
       {"blur_sigma", &o->blur_sigma},
       {"min_difference", &o->min_difference},
       {"chroma_threshold", &o->chroma_threshold},
+      {"averaged_chroma_threshold", &o->averaged_chroma_threshold},
       {"shadow_min_brightness", &o->shadow_min_brightness},
       {"highlight_max_brightness", &o->highlight_max_brightness},
       {"boundary_alpha", &o->boundary_alpha},

@@ -76,6 +76,7 @@ void BindSilhouette(py::module_& m) {
       .def_readwrite("blur_sigma", &SilhouetteOptions::blur_sigma)
       .def_readwrite("min_difference", &SilhouetteOptions::min_difference)
       .def_readwrite("chroma_threshold", &SilhouetteOptions::chroma_threshold)
+      .def_readwrite("averaged_chroma_threshold", &SilhouetteOptions::averaged_chroma_threshold)
       .def_readwrite("shadow_min_brightness", &SilhouetteOptions::shadow_min_brightness)
       .def_readwrite("highlight_max_brightness", &SilhouetteOptions::highlight_max_brightness)
       .def_readwrite("boundary_band", &SilhouetteOptions::boundary_band)

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cstdint>
+#include <cstring>
 
 #include "util/error.h"
 
@@ -36,6 +38,8 @@ bool SilhouetteOptions::Check(std::string* error) const {
   if (boundary_band < 0 || boundary_band > 20)
     return fail("boundary_band must be in [0, 20] pixels");
   if (!(boundary_alpha > 0 && boundary_alpha < 1)) return fail("boundary_alpha must be in (0, 1)");
+  if (!(averaged_chroma_threshold >= 0 && averaged_chroma_threshold < 2))
+    return fail("averaged_chroma_threshold must be in [0, 2)");
   if (!(outline_sigma >= 0 && outline_sigma <= 20))
     return fail("outline_sigma must be in [0, 20] pixels");
   if (!(outline_level > 0 && outline_level < 1)) return fail("outline_level must be in (0, 1)");
@@ -68,6 +72,7 @@ struct Scratch {
   cv::Mat raw, labels, stats, centroids, morph;
   cv::Mat outer, inner, colour, sum_colour, sum_weight;
   cv::Mat closed, small, small_clean, small_band, band;
+  cv::Mat averaged_colour, averaged_found;
 };
 Scratch& ThreadScratch() {
   thread_local Scratch scratch;
@@ -90,6 +95,28 @@ void CheckFrame(const cv::Mat& frame, const char* what) {
     ThrowInvalid(what, ": expected a CV_8UC3 (BGR) image");
 }
 
+// Reduction factor of the averaged chromaticity test: images are reduced to about 320 pixels.
+int AveragingFactor(const cv::Size& size, const SilhouetteOptions& options) {
+  return options.scale_with_resolution ? std::max(1, std::max(size.width, size.height) / 320) : 1;
+}
+
+// Colour averaged over factor x factor blocks, then over 3x3 of those (CV_32FC3). The blocks
+// tile the image's top left (width / factor by height / factor blocks): an integer reduction
+// is OpenCV's fast path, several times faster than a fractional one.
+void AveragedColour(const cv::Mat& image, int factor, cv::Mat* out) {
+  cv::Mat reduced;
+  if (factor > 1) {
+    const cv::Size small(image.cols / factor, image.rows / factor);
+    cv::resize(image(cv::Rect(0, 0, small.width * factor, small.height * factor)), reduced, small,
+               0, 0, cv::INTER_AREA);
+  } else {
+    reduced = image;
+  }
+  reduced.convertTo(*out, CV_32F);
+  cv::boxFilter(*out, *out, CV_32F, cv::Size(3, 3), cv::Point(-1, -1), true,
+                cv::BORDER_REPLICATE);
+}
+
 }  // namespace
 
 BackgroundModel MakeBackgroundModel(const cv::Mat& plate, const SilhouetteOptions& options) {
@@ -102,6 +129,15 @@ BackgroundModel MakeBackgroundModel(const cv::Mat& plate, const SilhouetteOption
     const cv::Vec3f* b = model.colour.ptr<cv::Vec3f>(y);
     float* inv = model.inv_norm2.ptr<float>(y);
     for (int x = 0; x < plate.cols; ++x) inv[x] = 1.0f / std::max(b[x].dot(b[x]), 1.0f);
+  }
+  if (options.averaged_chroma_threshold > 0) {
+    AveragedColour(blurred, AveragingFactor(plate.size(), options), &model.averaged);
+    model.averaged_inv_norm2.create(model.averaged.size(), CV_32F);
+    for (int y = 0; y < model.averaged.rows; ++y) {
+      const cv::Vec3f* b = model.averaged.ptr<cv::Vec3f>(y);
+      float* inv = model.averaged_inv_norm2.ptr<float>(y);
+      for (int x = 0; x < model.averaged.cols; ++x) inv[x] = 1.0f / std::max(b[x].dot(b[x]), 1.0f);
+    }
   }
   return model;
 }
@@ -166,6 +202,55 @@ cv::Mat TemporalQuantile(const std::vector<cv::Mat>& frames, const std::vector<c
 
 namespace {
 
+// The chromaticity test again on colours averaged over 3x3 pixels at 320 (3x3 blocks of
+// factor x factor pixels above; SilhouetteOptions::averaged_chroma_threshold); its
+// detections, eroded by a block (the averaging spreads them outward), are added to `raw`.
+void AddAveragedChroma(const cv::Mat& frame, const BackgroundModel& background,
+                       const SilhouetteOptions& options, cv::Mat* raw) {
+  Scratch& scratch = ThreadScratch();
+  const int factor = AveragingFactor(frame.size(), options);
+  AveragedColour(frame, factor, &scratch.averaged_colour);
+  const cv::Mat& avg = scratch.averaged_colour;
+  if (avg.size() != background.averaged.size())
+    ThrowInvalid("AddAveragedChroma: background model built for another size");
+  const float min_d2 = static_cast<float>(0.25 * options.min_difference * options.min_difference);
+  const float chroma2 =
+      static_cast<float>(options.averaged_chroma_threshold * options.averaged_chroma_threshold);
+  const float a_max = static_cast<float>(1.0 + 1.5 * options.averaged_chroma_threshold);
+  cv::Mat& found = scratch.averaged_found;
+  found.create(avg.size(), CV_8U);
+  for (int y = 0; y < avg.rows; ++y) {
+    const float* in = avg.ptr<float>(y);
+    const float* b = background.averaged.ptr<float>(y);
+    const float* inv = background.averaged_inv_norm2.ptr<float>(y);
+    uchar* out = found.ptr<uchar>(y);
+    for (int x = 0; x < avg.cols; ++x) {
+      const float i0 = in[3 * x], i1 = in[3 * x + 1], i2 = in[3 * x + 2];
+      const float b0 = b[3 * x], b1 = b[3 * x + 1], b2 = b[3 * x + 2];
+      const float d0 = i0 - b0, d1 = i1 - b1, d2 = i2 - b2;
+      const float dot = i0 * b0 + i1 * b1 + i2 * b2;
+      const float a = dot * inv[x];
+      const float cd2 = (i0 * i0 + i1 * i1 + i2 * i2 - a * dot) * inv[x];
+      out[x] = d0 * d0 + d1 * d1 + d2 * d2 >= min_d2 && (cd2 > chroma2 || a > a_max) ? 255 : 0;
+    }
+  }
+  cv::erode(found, found, Disk(1));
+  if (cv::countNonZero(found) == 0) return;
+  if (factor == 1) {
+    *raw |= found;
+    return;
+  }
+  // Few detections: set their blocks directly rather than enlarging the whole mask.
+  for (int y = 0; y < found.rows; ++y) {
+    const uchar* f = found.ptr<uchar>(y);
+    for (int x = 0; x < found.cols; ++x) {
+      if (!f[x]) continue;
+      for (int dy = 0; dy < factor; ++dy)
+        std::memset(raw->ptr<uchar>(y * factor + dy) + x * factor, 255, factor);
+    }
+  }
+}
+
 void ClassifyInto(const cv::Mat& frame, const BackgroundModel& background,
                   const SilhouetteOptions& options, cv::Mat* out) {
   CheckFrame(frame, "frame");
@@ -199,6 +284,9 @@ void ClassifyInto(const cv::Mat& frame, const BackgroundModel& background,
       }
     }
   });
+  if (!background.estimated && options.averaged_chroma_threshold > 0 &&
+      !background.averaged.empty())
+    AddAveragedChroma(frame, background, options, &raw);
 }
 
 // CleanSilhouette into `mask` (which may be `raw` itself).
@@ -526,6 +614,84 @@ cv::Mat FillUnknown(const cv::Mat& image, const cv::Mat& known) {
   return out;
 }
 
+cv::Mat FillAlongStructure(const cv::Mat& image, const cv::Mat& known) {
+  const cv::Mat smooth = FillUnknown(image, known);  // checks the arguments
+  const int w = image.cols, h = image.rows;
+  // For every unknown pixel, the known pixels that end its run of unknown pixels along its row
+  // (left, right) and its column (up, down); -1 where the run reaches the image's edge.
+  cv::Mat left(image.size(), CV_32S), right(image.size(), CV_32S), up(image.size(), CV_32S),
+      down(image.size(), CV_32S);
+  for (int y = 0; y < h; ++y) {
+    const uchar* k = known.ptr<uchar>(y);
+    int last = -1;
+    for (int x = 0; x < w; ++x) {
+      if (k[x]) last = x;
+      left.at<int>(y, x) = last;
+    }
+    last = -1;
+    for (int x = w - 1; x >= 0; --x) {
+      if (k[x]) last = x;
+      right.at<int>(y, x) = last;
+    }
+  }
+  for (int x = 0; x < w; ++x) {
+    int last = -1;
+    for (int y = 0; y < h; ++y) {
+      if (known.at<uchar>(y, x)) last = y;
+      up.at<int>(y, x) = last;
+    }
+    last = -1;
+    for (int y = h - 1; y >= 0; --y) {
+      if (known.at<uchar>(y, x)) last = y;
+      down.at<int>(y, x) = last;
+    }
+  }
+  // Each direction interpolates linearly between its two ends and is trusted by how well they
+  // agree: along a horizon (a floor meeting a backdrop) the row's ends match and the column's
+  // do not, so the fill keeps the edge instead of blurring it. 8-bit colour distance; the
+  // offset keeps both directions when both ends agree to the noise.
+  constexpr float kNoise = 4.0f;
+  cv::Mat out = image.clone();
+  for (int y = 0; y < h; ++y) {
+    const uchar* k = known.ptr<uchar>(y);
+    cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < w; ++x) {
+      if (k[x]) continue;
+      cv::Vec3f sum(0, 0, 0);
+      float weight = 0;
+      auto direction = [&](const cv::Vec3b& a, const cv::Vec3b& b, float t) {
+        const cv::Vec3f fa(a[0], a[1], a[2]), fb(b[0], b[1], b[2]);
+        const float mismatch = static_cast<float>(cv::norm(fa - fb));
+        const float wd = 1.0f / ((mismatch + kNoise) * (mismatch + kNoise));
+        sum += wd * ((1 - t) * fa + t * fb);
+        weight += wd;
+      };
+      const int l = left.at<int>(y, x), r = right.at<int>(y, x);
+      if (l >= 0 && r >= 0)
+        direction(image.at<cv::Vec3b>(y, l), image.at<cv::Vec3b>(y, r),
+                  static_cast<float>(x - l) / (r - l));
+      const int u = up.at<int>(y, x), d = down.at<int>(y, x);
+      if (u >= 0 && d >= 0)
+        direction(image.at<cv::Vec3b>(u, x), image.at<cv::Vec3b>(d, x),
+                  static_cast<float>(y - u) / (d - u));
+      if (weight == 0) {
+        o[x] = smooth.at<cv::Vec3b>(y, x);  // open to the image's edge both ways
+        continue;
+      }
+      const cv::Vec3f v = sum / weight;
+      o[x] = cv::Vec3b(cv::saturate_cast<uchar>(v[0]), cv::saturate_cast<uchar>(v[1]),
+                       cv::saturate_cast<uchar>(v[2]));
+    }
+  }
+  // A run's two ends are single noisy pixels: a 3x3 median over the filled pixels removes the
+  // one-pixel streaks they leave along rows and columns (on the sample +0.005 IoU in the worst
+  // camera) and keeps the edges.
+  cv::Mat median;
+  cv::medianBlur(out, median, 3);
+  median.copyTo(out, ~known);
+  return out;
+}
+
 BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
   const int frames = capture_.frame_count;
   const int samples = std::min(options_.background_samples, frames);
@@ -548,7 +714,8 @@ BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
   SilhouetteOptions pass_options = options_;
   pass_options.outline_sigma = 0;
   for (int pass = 0; pass < options_.background_refine_passes; ++pass) {
-    const BackgroundModel model = MakeBackgroundModel(median, options_);
+    BackgroundModel model = MakeBackgroundModel(median, options_);
+    model.estimated = true;
     std::vector<cv::Mat> exclude;
     cv::Mat covered(size, CV_8U, cv::Scalar(0)), free_count(size, CV_8U, cv::Scalar(0));
     for (const cv::Mat& image : images) {
@@ -569,7 +736,7 @@ BackgroundModel SilhouetteExtractor::EstimateBackground(int camera) {
     enclosed |= ~flood(cv::Rect(1, 1, size.width, size.height));
     cv::Mat known = (free_count >= min_free) & ~(enclosed & ~covered);
     median = TemporalQuantile(images, exclude, median, options_.background_quantile);
-    median = FillUnknown(median, known);
+    median = FillAlongStructure(median, known);
   }
   BackgroundModel model = MakeBackgroundModel(median, options_);
   model.estimated = true;

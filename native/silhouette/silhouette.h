@@ -48,6 +48,15 @@ struct SilhouetteOptions {
   // Default 1.03.
   double highlight_max_brightness = 1.03;
 
+  // Chromaticity distortion above which a pixel is subject when measured on colours averaged
+  // over a 3x3 box (at 320, scaled): averaging nine pixels cuts the noise threefold, so a
+  // threshold well under chroma_threshold finds faintly tinted surfaces (the shaded undersides
+  // of the sample's limbs) that the per-pixel test leaves for the floor. Its detections are
+  // eroded by the box's radius, the brightness limit is 1 + 1.5 x this, and the noise floor
+  // half of min_difference. Used only with a plate: an estimated background errs by more than
+  // this. 0 disables. Default 0.007 (on the sample: worst camera IoU 0.907 -> 0.917).
+  double averaged_chroma_threshold = 0.007;
+
   // --- boundary (sub-pixel) refinement ---
   // Pixels within this distance of the silhouette's outline are re-decided by their coverage:
   // alpha = (I - B) . (F - B) / |F - B|^2 with F the mean colour of the subject's interior nearby;
@@ -115,8 +124,10 @@ struct SilhouetteOptions {
   double background_quantile = 0.65;
   // Fraction of the samples in which a pixel must be seen free (outside every dilated
   // silhouette) for its own samples to be trusted; otherwise it is filled from the free
-  // background around it. Default 0.4.
-  double background_min_free = 0.4;
+  // background around it (FillAlongStructure): a few free samples may still hold a shadow or
+  // a missed limb, the fill along the background's structure is the better guess. Default 0.6
+  // (on the sample, worst camera IoU 0.898 at 0.4, 0.906-0.913 from 0.5 to 0.7).
+  double background_min_free = 0.6;
 
   bool Check(std::string* error) const;
 };
@@ -126,6 +137,9 @@ struct SilhouetteOptions {
 struct BackgroundModel {
   cv::Mat colour;    // CV_32FC3 blurred background, BGR
   cv::Mat inv_norm2;  // CV_32F 1 / |B|^2 (|B| clamped below at 1)
+  // colour box-averaged for SilhouetteOptions::averaged_chroma_threshold (empty when it is 0),
+  // and its 1 / |B|^2
+  cv::Mat averaged, averaged_inv_norm2;
   bool estimated = false;  // true when estimated from the video (no plate)
 };
 
@@ -142,6 +156,12 @@ cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv:
 // `image` (CV_8UC3) with the pixels where `known` (CV_8U, same size) is zero filled smoothly from
 // the known ones around them (push-pull over an image pyramid). All unknown: returned as is.
 cv::Mat FillUnknown(const cv::Mat& image, const cv::Mat& known);
+
+// As FillUnknown, but each unknown pixel is interpolated along its row and its column between
+// the known pixels that end its run, the two weighted by how well their ends agree: a straight
+// edge of the background (a horizon) crossing the unknown region is continued rather than
+// blurred. Pixels whose row and column both reach the image's edge take FillUnknown's value.
+cv::Mat FillAlongStructure(const cv::Mat& image, const cv::Mat& known);
 
 // As TemporalMedian, with the given quantile (0.5: the median) of each pixel's unexcluded values.
 cv::Mat TemporalQuantile(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,

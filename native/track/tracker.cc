@@ -163,7 +163,8 @@ std::string SilhouetteKey(const SilhouetteOptions& o) {
     << o.min_component_fraction << ',' << o.min_component_area << ',' << o.max_hole_fraction
     << ',' << o.min_silhouette_area << ',' << o.background_samples << ','
     << o.background_refine_passes << ',' << o.background_refine_dilation << ','
-    << o.background_quantile << ',' << o.background_min_free;
+    << o.background_quantile << ',' << o.background_min_free << ','
+    << o.averaged_chroma_threshold;
   return s.str();
 }
 
