@@ -463,6 +463,16 @@ void SmoothOutline(const SilhouetteOptions& options, cv::Mat* mask) {
                            ? std::max(mask->cols, mask->rows) / 320.0 : 1.0;
   const double sigma = options.outline_sigma * scale;
   const int radius = static_cast<int>(std::ceil(3 * sigma));
+  // A straight edge thresholded at level L moves inward by sigma * z(L) (z: the standard normal
+  // quantile). The mixed pixels it compensates are one pixel wide at any resolution, so the
+  // move is kept at its 320-pixel size in pixels: the level is adjusted as sigma grows.
+  auto normal_cdf = [](double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); };
+  double lo = -8, hi = 8;  // z(outline_level) by bisection
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (normal_cdf(mid) < options.outline_level ? lo : hi) = mid;
+  }
+  const double level = normal_cdf(0.5 * (lo + hi) / scale);
   // Only the subject's box (plus the kernel) can change. 8-bit smoothing: OpenCV's fixed-point
   // path, several times faster than float, and a 1/255 step is fine for a threshold.
   cv::Rect box = cv::boundingRect(*mask);
@@ -473,7 +483,7 @@ void SmoothOutline(const SilhouetteOptions& options, cv::Mat* mask) {
   Scratch& scratch = ThreadScratch();
   cv::GaussianBlur(roi, scratch.morph, cv::Size(2 * radius + 1, 2 * radius + 1), sigma, sigma,
                    cv::BORDER_REPLICATE);
-  cv::threshold(scratch.morph, roi, std::min(254.0, 255.0 * options.outline_level), 255,
+  cv::threshold(scratch.morph, roi, std::min(254.0, 255.0 * level), 255,
                 cv::THRESH_BINARY);
 }
 

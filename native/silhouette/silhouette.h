@@ -79,8 +79,10 @@ struct SilhouetteOptions {
   // Default 1 (on the sample: mean IoU 0.922 -> 0.930 with plates).
   double outline_sigma = 1.0;
   // Level of the smoothed mask (0..1) above which a pixel is subject. Above 0.5 moves the
-  // outline inward by a fraction of a pixel, against the outward spread of mixed outline
-  // pixels (taken for subject as soon as they differ from the background). Default 0.6.
+  // outline inward by a fraction of a pixel (0.25 px at the defaults), against the outward
+  // spread of mixed outline pixels (taken for subject as soon as they differ from the
+  // background); at other resolutions the level is adjusted so that the move stays that many
+  // pixels (the mixed pixels stay one pixel wide). Default 0.6.
   double outline_level = 0.6;
 
   // --- clean-up (radii in pixels of a 320-pixel image, see scale_with_resolution) ---

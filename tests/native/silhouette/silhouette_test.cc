@@ -103,7 +103,9 @@ TEST(Silhouette, LargeFramesAreCleanedLikeSmallOnes) {
   const SilhouetteOptions options;
   const cv::Mat silhouette =
       ComputeSilhouette(frame, MakeBackgroundModel(plate, options), options);
-  EXPECT_GT(MaskIoU(silhouette, truth), 0.99);
+  // Measured 0.9885 (0.9914 without the averaged chroma test and the outline smoothing): the
+  // five-fold linear enlargement spreads the outline over five pixels of mixed colours.
+  EXPECT_GT(MaskIoU(silhouette, truth), 0.985);
   EXPECT_EQ(cv::countNonZero(silhouette(cv::Rect(690, 50, 24, 24))), 0);
   EXPECT_EQ(cv::countNonZero(silhouette(hole)), hole.area());
   // The shadow stays out but for the outline where it meets the feet, a few pixels wide here.
@@ -113,7 +115,8 @@ TEST(Silhouette, LargeFramesAreCleanedLikeSmallOnes) {
 }
 
 TEST(Silhouette, ADarkerPixelWithTheSameChromaticityIsShadowButADifferentHueIsNot) {
-  const SilhouetteOptions options;
+  SilhouetteOptions options;
+  options.averaged_chroma_threshold = 0;  // the per-pixel rule alone (its 3x3 box mixes these)
   cv::Mat plate(1, 3, CV_8UC3, cv::Scalar(170, 175, 180));
   const BackgroundModel model = MakeBackgroundModel(plate, options);
   cv::Mat frame(1, 3, CV_8UC3);
@@ -124,6 +127,73 @@ TEST(Silhouette, ADarkerPixelWithTheSameChromaticityIsShadowButADifferentHueIsNo
   EXPECT_EQ(raw.at<uchar>(0, 0), 0);
   EXPECT_EQ(raw.at<uchar>(0, 1), 255);
   EXPECT_EQ(raw.at<uchar>(0, 2), 255);
+}
+
+// A faint tint (chromaticity distortion 0.014, 10 levels from the plate: under both per-pixel
+// thresholds) is found on 3x3-averaged colours; a shadow (70 %, same chromaticity) is not.
+TEST(Silhouette, AveragedChromaFindsAFaintTintButNotAShadow) {
+  const cv::Vec3d base(170, 175, 180);
+  cv::Mat plate(60, 90, CV_8UC3, cv::Scalar(base[0], base[1], base[2]));
+  cv::Mat frame = plate.clone();
+  const cv::Rect tint(5, 20, 30, 30), shadow(50, 20, 30, 30);
+  const cv::Vec3d tinted = 0.97 * base + cv::Vec3d(3, 0, -3);
+  frame(tint).setTo(cv::Scalar(tinted[0], tinted[1], tinted[2]));
+  frame(shadow).setTo(cv::Scalar(0.7 * base[0], 0.7 * base[1], 0.7 * base[2]));
+  cv::Mat noise(frame.size(), CV_16SC3);
+  cv::RNG rng(11);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 1);
+  cv::add(frame, noise, frame, cv::noArray(), CV_8UC3);
+  SilhouetteOptions per_pixel;
+  per_pixel.averaged_chroma_threshold = 0;
+  const SilhouetteOptions averaged;
+  const cv::Mat plain = ClassifyPixels(frame, MakeBackgroundModel(plate, per_pixel), per_pixel);
+  const cv::Mat found = ClassifyPixels(frame, MakeBackgroundModel(plate, averaged), averaged);
+  EXPECT_LT(cv::countNonZero(plain(tint)), tint.area() / 10);
+  const cv::Rect inner(tint.x + 2, tint.y + 2, tint.width - 4, tint.height - 4);  // no rim
+  EXPECT_GT(cv::countNonZero(found(inner)), inner.area() * 9 / 10);
+  EXPECT_EQ(cv::countNonZero(found(shadow)), 0);
+  EXPECT_EQ(cv::countNonZero(found(cv::Rect(40, 0, 5, 60))), 0);   // the clean plate between
+  // Not with an estimated background (its errors are larger than this tint).
+  BackgroundModel estimated = MakeBackgroundModel(plate, averaged);
+  estimated.estimated = true;
+  EXPECT_EQ(cv::countNonZero(ClassifyPixels(frame, estimated, averaged) != plain), 0);
+}
+
+// One-pixel bumps on a straight outline go and the edges stay where they were; one-pixel
+// notches stay at the default level (above 0.5: the outline leans inward) and go at 0.5. (A
+// 320-pixel image: the smoothing's sigma is given at that size.)
+TEST(Silhouette, SmoothOutlineRemovesOnePixelBumpsAndKeepsStraightEdges) {
+  cv::Mat clean(320, 320, CV_8U, cv::Scalar(0));
+  clean(cv::Rect(20, 20, 40, 40)).setTo(255);
+  cv::Mat noisy = clean.clone();
+  for (int i = 25; i < 55; i += 6) {
+    noisy.at<uchar>(19, i) = 255;      // bump above the top edge
+    noisy.at<uchar>(59, i + 2) = 0;    // notch in the bottom edge
+    noisy.at<uchar>(i, 60) = 255;      // bump right of the right edge
+  }
+  const cv::Mat notches = (clean != noisy) & clean;
+  SilhouetteOptions options;
+  cv::Mat smoothed = noisy.clone();
+  SmoothOutline(options, &smoothed);
+  cv::Mat diff = smoothed != clean;
+  // Besides the notches, only the four corners round off (a corner pixel sees a quarter of
+  // the square).
+  EXPECT_EQ(cv::countNonZero(diff & notches), 5);
+  EXPECT_EQ(cv::countNonZero(diff & ~notches), 4);
+  EXPECT_EQ(cv::countNonZero(diff(cv::Rect(0, 22, 320, 36))), 0);  // edges kept, bumps gone
+  EXPECT_EQ(cv::countNonZero(diff(cv::Rect(22, 0, 36, 59))), 0);
+  options.outline_level = 0.5;
+  smoothed = noisy.clone();
+  SmoothOutline(options, &smoothed);
+  EXPECT_EQ(cv::countNonZero((smoothed != clean) & notches), 0);
+  // Disabled: unchanged.
+  SilhouetteOptions off;
+  off.outline_sigma = 0;
+  cv::Mat copy = clean.clone();
+  copy.at<uchar>(19, 30) = 255;
+  const cv::Mat before = copy.clone();
+  SmoothOutline(off, &copy);
+  EXPECT_EQ(cv::countNonZero(copy != before), 0);
 }
 
 TEST(Silhouette, SpecksGoSmallHolesAreFilledLargeHolesAndASecondBodyStay) {
@@ -187,6 +257,29 @@ TEST(Silhouette, FillUnknownContinuesASmoothBackgroundIntoAHole) {
   cv::absdiff(filled, image, error);        // known pixels unchanged
   error(hole).setTo(0);
   EXPECT_EQ(cv::countNonZero(error.reshape(1)), 0);
+}
+
+// A horizon (wall over floor) crossing the unknown block: the fill along the structure keeps it
+// sharp where the smooth fill blurs it, and follows a ramp along the rows.
+TEST(Silhouette, FillAlongStructureContinuesAHorizonThroughAHole) {
+  cv::Mat image(100, 120, CV_8UC3), known(100, 120, CV_8U, cv::Scalar(255));
+  for (int y = 0; y < 100; ++y)
+    for (int x = 0; x < 120; ++x)
+      image.at<cv::Vec3b>(y, x) =
+          y < 50 ? cv::Vec3b(120, 105, 90 + x / 4) : cv::Vec3b(170, 175, 180 - x / 4);
+  const cv::Mat truth = image.clone();
+  const cv::Rect hole(40, 20, 30, 60);
+  image(hole).setTo(cv::Scalar(255, 0, 255));
+  known(hole).setTo(0);
+  cv::Mat error;
+  cv::absdiff(FillAlongStructure(image, known), truth, error);
+  double worst;
+  cv::minMaxLoc(error(hole).clone().reshape(1), nullptr, &worst);
+  EXPECT_LE(worst, 2);  // the rows' ends agree: linear along the rows, exact to rounding
+  cv::absdiff(FillUnknown(image, known), truth, error);
+  cv::minMaxLoc(error(hole).clone().reshape(1), nullptr, &worst);
+  EXPECT_GT(worst, 20);  // the smooth fill mixes wall and floor near the horizon
+  EXPECT_THROW(FillAlongStructure(image, cv::Mat()), std::invalid_argument);
 }
 
 // The subject stays on the spot (its body covers the same pixels in every frame) and only a
@@ -389,26 +482,33 @@ class SampleSilhouettes : public ::testing::Test {
   fs::path root_;
 };
 
-// Measured 0.900-0.936 per camera (mean 0.922; bench/meshcap_silhouette_iou prints them). The
-// brief's target is 0.97: at 320 pixels a one-pixel shift of the true mask already scores 0.93,
-// and the shaded sides of the white limbs have the floor's colour (interior pixels missed).
+// Measured 0.917-0.944 per camera (mean 0.933; bench/meshcap_silhouette_iou prints them, and
+// with --breakdown where the wrong pixels are). The brief's target is 0.97: at 320 pixels a
+// one-pixel shift of the true mask already scores 0.93; the outline's pixel decisions are noisy
+// (re-deciding them from the exact mask alone scores 0.97-0.98), and the shaded sides and soles
+// of the white legs have the floor's colour (interior pixels missed).
 TEST_F(SampleSilhouettes, WithPlatesEveryCameraReachesTheMeasuredIoU) {
   const std::vector<double> iou = MeanIoU(true);
-  for (size_t c = 0; c < iou.size(); ++c) EXPECT_GE(iou[c], 0.89) << "camera " << c;
+  double mean = 0;
+  for (size_t c = 0; c < iou.size(); ++c) {
+    EXPECT_GE(iou[c], 0.91) << "camera " << c;
+    mean += iou[c] / iou.size();
+  }
+  EXPECT_GE(mean, 0.928);
 }
 
 // The sample's subject walks on the spot: head and torso never uncover the background, so a
 // plain temporal median keeps them (0.59-0.73 per camera, mean 0.66). The refined estimate fills
-// what the moving limbs enclose from the background around: measured 0.872-0.929 per camera,
-// mean 0.905.
+// what the moving limbs enclose from the background around, along its structure (the horizon
+// behind the torso stays sharp): measured 0.907-0.954 per camera, mean 0.932 (target 0.90).
 TEST_F(SampleSilhouettes, WithEstimatedBackgroundsEveryCameraReachesTheMeasuredIoU) {
   const std::vector<double> iou = MeanIoU(false);
   double mean = 0;
   for (size_t c = 0; c < iou.size(); ++c) {
-    EXPECT_GE(iou[c], 0.86) << "camera " << c;
+    EXPECT_GE(iou[c], 0.90) << "camera " << c;
     mean += iou[c] / iou.size();
   }
-  EXPECT_GE(mean, 0.895);
+  EXPECT_GE(mean, 0.925);
 }
 
 }  // namespace

@@ -291,9 +291,11 @@ TEST_F(SampleVisualHull, FromTheExactMasksContainsTheTrueVerticesWithANearVolume
   }
 }
 
-// The whole step 1 + hull, from the computed silhouettes: measured ratio 1.10 / 1.19 and 96.4 %
-// / 93.3 % of the vertices within a voxel. The brief asks for 99 %: the vertices lost are on the
-// shaded undersides of the legs, which the silhouettes miss (see the silhouette tests).
+// The whole step 1 + hull, from the computed silhouettes: measured ratio 1.08 / 1.18 and 95.4 %
+// / 92.9 % of the vertices within a voxel. The brief asks for 99 %: the vertices lost are on the
+// soles and shaded undersides of the legs, which the silhouettes miss in one or more cameras
+// (2-10 px deep; a uniform 2-pixel slack still keeps only 97 % and makes the hull 1.6x the true
+// volume: meshcap_silhouette_iou --hull --hull-slack 2).
 TEST_F(SampleVisualHull, FromComputedSilhouettesKeepsMostVerticesWithANearVolume) {
   const Capture capture = OpenCapture(root_);
   FrameReader reader(capture);
