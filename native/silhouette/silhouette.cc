@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/core/utility.hpp>
-#include <opencv2/imgproc.hpp>
 #include <cstdint>
 #include <cstring>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "util/error.h"
 
