@@ -48,6 +48,15 @@ struct SilhouetteOptions {
   // Default 1.03.
   double highlight_max_brightness = 1.03;
 
+  // Chromaticity distortion above which a pixel is subject when measured on colours averaged
+  // over a 3x3 box (at 320, scaled): averaging nine pixels cuts the noise threefold, so a
+  // threshold well under chroma_threshold finds faintly tinted surfaces (the shaded undersides
+  // of the sample's limbs) that the per-pixel test leaves for the floor. Its detections are
+  // eroded by the box's radius, the brightness limit is 1 + 1.5 x this, and the noise floor
+  // half of min_difference. Used only with a plate: an estimated background errs by more than
+  // this. 0 disables. Default 0.007 (on the sample: worst camera IoU 0.907 -> 0.917).
+  double averaged_chroma_threshold = 0.007;
+
   // --- boundary (sub-pixel) refinement ---
   // Pixels within this distance of the silhouette's outline are re-decided by their coverage:
   // alpha = (I - B) . (F - B) / |F - B|^2 with F the mean colour of the subject's interior nearby;
@@ -60,6 +69,21 @@ struct SilhouetteOptions {
   double boundary_alpha = 0.6;
   // Half size of the window whose interior pixels give F, pixels (at 320, scaled). Default 2.
   int boundary_window = 2;
+
+  // --- outline smoothing (after the boundary refinement) ---
+  // The outline's pixel decisions are noisy (sensor or render noise, JPEG): each one alone
+  // errs on about a third of the outline pixels even when the mask is otherwise exact. The
+  // mask is Gaussian-smoothed with this sigma and re-thresholded at outline_level, which
+  // averages the decisions along the outline (a straight edge stays where it is, noise and
+  // one-pixel notches and bumps go). Pixels (at 320, scaled as the clean-up radii), 0 disables.
+  // Default 1 (on the sample: mean IoU 0.922 -> 0.930 with plates).
+  double outline_sigma = 1.0;
+  // Level of the smoothed mask (0..1) above which a pixel is subject. Above 0.5 moves the
+  // outline inward by a fraction of a pixel (0.25 px at the defaults), against the outward
+  // spread of mixed outline pixels (taken for subject as soon as they differ from the
+  // background); at other resolutions the level is adjusted so that the move stays that many
+  // pixels (the mixed pixels stay one pixel wide). Default 0.6.
+  double outline_level = 0.6;
 
   // --- clean-up (radii in pixels of a 320-pixel image, see scale_with_resolution) ---
   // Radius of the opening that removes isolated specks, pixels. 0 disables; specks are also
@@ -102,8 +126,10 @@ struct SilhouetteOptions {
   double background_quantile = 0.65;
   // Fraction of the samples in which a pixel must be seen free (outside every dilated
   // silhouette) for its own samples to be trusted; otherwise it is filled from the free
-  // background around it. Default 0.4.
-  double background_min_free = 0.4;
+  // background around it (FillAlongStructure): a few free samples may still hold a shadow or
+  // a missed limb, the fill along the background's structure is the better guess. Default 0.6
+  // (on the sample, worst camera IoU 0.898 at 0.4, 0.906-0.913 from 0.5 to 0.7).
+  double background_min_free = 0.6;
 
   bool Check(std::string* error) const;
 };
@@ -113,6 +139,9 @@ struct SilhouetteOptions {
 struct BackgroundModel {
   cv::Mat colour;    // CV_32FC3 blurred background, BGR
   cv::Mat inv_norm2;  // CV_32F 1 / |B|^2 (|B| clamped below at 1)
+  // colour box-averaged for SilhouetteOptions::averaged_chroma_threshold (empty when it is 0),
+  // and its 1 / |B|^2
+  cv::Mat averaged, averaged_inv_norm2;
   bool estimated = false;  // true when estimated from the video (no plate)
 };
 
@@ -130,6 +159,12 @@ cv::Mat TemporalMedian(const std::vector<cv::Mat>& frames, const std::vector<cv:
 // the known ones around them (push-pull over an image pyramid). All unknown: returned as is.
 cv::Mat FillUnknown(const cv::Mat& image, const cv::Mat& known);
 
+// As FillUnknown, but each unknown pixel is interpolated along its row and its column between
+// the known pixels that end its run, the two weighted by how well their ends agree: a straight
+// edge of the background (a horizon) crossing the unknown region is continued rather than
+// blurred. Pixels whose row and column both reach the image's edge take FillUnknown's value.
+cv::Mat FillAlongStructure(const cv::Mat& image, const cv::Mat& known);
+
 // As TemporalMedian, with the given quantile (0.5: the median) of each pixel's unexcluded values.
 cv::Mat TemporalQuantile(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& exclude,
                          const cv::Mat& fallback, double quantile);
@@ -146,7 +181,12 @@ cv::Mat CleanSilhouette(const cv::Mat& raw, const SilhouetteOptions& options);
 void RefineBoundary(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, cv::Mat* mask);
 
-// Background subtraction of one BGR frame: ClassifyPixels, CleanSilhouette, RefineBoundary.
+// Gaussian smoothing and re-thresholding of the outline of `mask` (CV_8U 0/255, modified in
+// place), see SilhouetteOptions::outline_sigma.
+void SmoothOutline(const SilhouetteOptions& options, cv::Mat* mask);
+
+// Background subtraction of one BGR frame: ClassifyPixels, CleanSilhouette, RefineBoundary,
+// SmoothOutline.
 cv::Mat ComputeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
                           const SilhouetteOptions& options);
 
