@@ -110,6 +110,11 @@ struct TrackView {
     return static_cast<double>(tracks.confidence[static_cast<size_t>(row) * N + n]);
   }
   bool Known(int row, int n) const { return Position(row, n).allFinite() && Confidence(row, n) > 0; }
+  int FirstKnown(int n) const {  // -1 = never
+    for (int row = 0; row < static_cast<int>(tracks.frames.size()); ++row)
+      if (Known(row, n)) return row;
+    return -1;
+  }
 };
 
 // Solves every frame with one constraint set. A constraint unknown at a frame holds its last
@@ -141,7 +146,23 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
         weights[h] = options.missing_weight * held_confidence[h];
       }
     }
-    Eigen::MatrixXd V_t = deformer.Solve(points, weights);
+    Eigen::MatrixXd V_t;
+    try {
+      V_t = deformer.Solve(points, weights);
+    } catch (const Error&) {
+      // A mesh component whose points are all late (not started yet): they hold their first
+      // known positions at missing_weight so that component stays put until they start.
+      bool held_any = false;
+      for (int h = 0; h < H; ++h) {
+        const int first = view.FirstKnown(set.tracks[h]);
+        if (weights[h] > 0 || first <= row) continue;
+        points.row(h) = view.Position(first, set.tracks[h]);
+        weights[h] = options.missing_weight * view.Confidence(first, set.tracks[h]);
+        held_any = held_any || weights[h] > 0;
+      }
+      if (!held_any) throw;
+      V_t = deformer.Solve(points, weights);
+    }
     if (fitter) {
       const VisualHull hull = CarveVisualHull(
           silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
@@ -160,11 +181,8 @@ class LateAssociation {
  public:
   static constexpr int kCandidates = 16;
   LateAssociation(const TrackView& view, int window) : view_(view), window_(window) {
-    const int frames = static_cast<int>(view.tracks.frames.size());
-    first_.assign(view.N, -1);
-    for (int n = 0; n < view.N; ++n)
-      for (int row = 0; row < frames && first_[n] < 0; ++row)
-        if (view.Known(row, n)) first_[n] = row;
+    first_.resize(view.N);
+    for (int n = 0; n < view.N; ++n) first_[n] = view.FirstKnown(n);
     state_.resize(view.N);
   }
   void Reset() { state_.assign(view_.N, State()); }
