@@ -84,14 +84,46 @@ Features DetectFeatures(const cv::Mat& image, const cv::Mat& silhouette,
 
   features.descriptors.create(static_cast<int>(order.size()), 128, CV_32F);
   features.points.reserve(order.size());
+  const Eigen::Vector2f bias = SiftLocationBias();
   features.sizes.reserve(order.size());
   for (size_t i = 0; i < order.size(); ++i) {
     const cv::KeyPoint& k = keypoints[order[i]];
-    features.points.emplace_back(k.pt.x + box.x, k.pt.y + box.y);
+    features.points.emplace_back(k.pt.x + box.x - bias.x(), k.pt.y + box.y - bias.y());
     features.sizes.push_back(k.size);
     descriptors.row(order[i]).copyTo(features.descriptors.row(static_cast<int>(i)));
   }
   return features;
+}
+
+Eigen::Vector2f SiftLocationBias() {
+  static const Eigen::Vector2f bias = [] {
+    // Blobs of several sizes at positions off the pixel grid; the mean offset of the nearest
+    // keypoint (the defaults' SIFT; the offset does not depend on the blob's scale).
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int found = 0;
+    const cv::Ptr<cv::SIFT> sift = cv::SIFT::create(0, 3, 0.01, 10, 1.6);
+    for (int k = 0; k < 12; ++k) {
+      const double cx = 40.3 + 0.37 * k, cy = 41.1 + 0.29 * k, sigma = 2.0 + 0.5 * (k % 4);
+      cv::Mat image(96, 96, CV_8U);
+      for (int y = 0; y < image.rows; ++y)
+        for (int x = 0; x < image.cols; ++x) {
+          const double r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+          image.at<uchar>(y, x) =
+              cv::saturate_cast<uchar>(40 + 180 * std::exp(-r2 / (2 * sigma * sigma)));
+        }
+      std::vector<cv::KeyPoint> keypoints;
+      sift->detect(image, keypoints);
+      double best = 2.0;
+      Eigen::Vector2d offset;
+      for (const cv::KeyPoint& p : keypoints) {
+        const double d = std::hypot(p.pt.x - cx, p.pt.y - cy);
+        if (d < best) best = d, offset = Eigen::Vector2d(p.pt.x - cx, p.pt.y - cy);
+      }
+      if (best < 2.0) sum += offset, ++found;
+    }
+    return found >= 6 ? Eigen::Vector2f((sum / found).cast<float>()) : Eigen::Vector2f::Zero();
+  }();
+  return bias;
 }
 
 namespace {

@@ -52,6 +52,12 @@ struct Features {
 Features DetectFeatures(const cv::Mat& image, const cv::Mat& silhouette,
                         const FeatureOptions& options);
 
+// The systematic offset of OpenCV's SIFT keypoints from the true blob centres, measured once on a
+// synthetic Gaussian blob at a known sub-pixel position [px] (OpenCV 4.6 places them about
+// (+0.25, +0.25) off, from how it doubles the image for its first octave). DetectFeatures
+// subtracts it, so a keypoint is where the feature is in the pixel convention above.
+Eigen::Vector2f SiftLocationBias();
+
 // A compact binary form (for the on-disk cache). ReadFeatures throws std::invalid_argument naming
 // the file when it is missing, truncated or not a feature file.
 void WriteFeatures(const std::string& path, const Features& features);

@@ -172,7 +172,7 @@ std::string FeatureKey(const FeatureOptions& o) {
   std::ostringstream s;
   s << std::setprecision(17) << "sift:" << o.max_features << ',' << o.octave_layers << ','
     << o.contrast_threshold << ',' << o.edge_threshold << ',' << o.sigma << ','
-    << o.mask_dilation_px;
+    << o.mask_dilation_px << ",bias:" << SiftLocationBias().x() << ',' << SiftLocationBias().y();
   return s.str();
 }
 

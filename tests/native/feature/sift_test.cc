@@ -42,11 +42,13 @@ TEST(DetectFeatures, KeepsOnlyKeypointsInsideTheDilatedMaskAndAtMostMaxFeatures)
   ASSERT_GT(features.size(), 200);
   EXPECT_EQ(features.descriptors.rows, features.size());
   EXPECT_EQ(features.descriptors.cols, 128);
+  // OpenCV tests the mask at its own keypoint positions, SiftLocationBias() from ours.
+  const Eigen::Vector2f bias = SiftLocationBias();
   for (const Eigen::Vector2f& p : features.points) {
-    EXPECT_GE(p.x(), box.x - 4.5f);
-    EXPECT_LE(p.x(), box.br().x - 1 + 4.5f);
-    EXPECT_GE(p.y(), box.y - 4.5f);
-    EXPECT_LE(p.y(), box.br().y - 1 + 4.5f);
+    EXPECT_GE(p.x() + bias.x(), box.x - 4.5f);
+    EXPECT_LE(p.x() + bias.x(), box.br().x - 1 + 4.5f);
+    EXPECT_GE(p.y() + bias.y(), box.y - 4.5f);
+    EXPECT_LE(p.y() + bias.y(), box.br().y - 1 + 4.5f);
   }
   // Without a mask the image has many more; max_features keeps the strongest.
   const Features all = DetectFeatures(image, cv::Mat(), FeatureOptions{});
@@ -82,6 +84,36 @@ TEST(DetectFeatures, KeypointsFollowAnIntegerShiftOfTheImage) {
   }
   ASSERT_GT(compared, 300);
   EXPECT_GT(close, 0.8 * compared);
+}
+
+// Dots of a known sub-pixel position (a 5 x 5 grid of Gaussian blobs, sigma 2.5 px): each
+// keypoint lands on its dot's centre, OpenCV's own offset removed.
+TEST(DetectFeatures, KeypointsAreAtTheBlobCentres) {
+  const Eigen::Vector2f bias = SiftLocationBias();
+  EXPECT_LT(bias.norm(), 1.0f);  // OpenCV 4.6: (0.25, 0.25)
+  cv::Mat image(200, 200, CV_8U, cv::Scalar(40));
+  std::vector<Eigen::Vector2d> centres;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j) centres.emplace_back(30.2 + 35 * j + 0.13 * i, 30.7 + 35 * i);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      double v = 40;
+      for (const Eigen::Vector2d& c : centres)
+        v += 180 * std::exp(-((x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y())) / 12.5);
+      image.at<uchar>(y, x) = cv::saturate_cast<uchar>(v);
+    }
+  FeatureOptions options;
+  options.mask_dilation_px = -1;
+  const Features features = DetectFeatures(image, cv::Mat(), options);
+  int matched = 0;
+  double worst = 0;
+  for (const Eigen::Vector2d& c : centres) {
+    double best = 1e9;
+    for (const Eigen::Vector2f& p : features.points) best = std::min(best, (p.cast<double>() - c).norm());
+    if (best < 1.5) ++matched, worst = std::max(worst, best);
+  }
+  EXPECT_EQ(matched, 25);
+  EXPECT_LT(worst, 0.08);
 }
 
 TEST(Features, WriteThenReadGivesTheSameKeypoints) {
