@@ -50,6 +50,10 @@ SilhouetteFitter::SilhouetteFitter(const Eigen::MatrixXd& V, const Eigen::Matrix
   deformer_.Precompute(V, F, targets);
 }
 
+namespace {
+constexpr double kIdleWeight = 1e-3;  // of options.weight
+}  // namespace
+
 Eigen::MatrixXd SilhouetteFitter::Fit(const Eigen::MatrixXd& V_t, const VisualHull& hull) {
   const int T = static_cast<int>(track_targets_.size());
   const int H = T + fit_vertex_count();
@@ -92,8 +96,12 @@ Eigen::MatrixXd SilhouetteFitter::Fit(const Eigen::MatrixXd& V_t, const VisualHu
         ++outside;
       } else if (engaged[h]) {
         positions.row(h) = p.transpose();
+      } else {
+        positions.row(h) = start.row(fit_vertices_[h - T]);
       }
-      weights[h] = engaged[h] ? options_.weight : 0.0;
+      // An idle fit point holds the start faintly: a mesh part with no track and nothing
+      // outside stays where it is instead of leaving its solve undetermined.
+      weights[h] = engaged[h] ? options_.weight : kIdleWeight * options_.weight;
     }
     if (round == 0) last_outside_ = outside;
     if (outside == 0) break;

@@ -61,7 +61,7 @@ def test_the_fit_raises_the_overlap_and_lowers_the_error(run):
     plain_overlap, plain_error = _scores(run, _deform(run, late_tracks=False))
     fit_overlap, fit_error = _scores(run, _deform(run, capture=SAMPLE, fit=True,
                                                   late_tracks=False))
-    # Measured: overlap 0.50 -> 0.67, mean vertex error 8.2 -> 6.5 cm (these move by a few
+    # Measured: overlap 0.50 -> 0.68, mean vertex error 8.2 -> 5.6 cm (these move by a few
     # hundredths with small changes of the flow or the silhouettes).
     assert fit_overlap > plain_overlap + 0.1, (plain_overlap, fit_overlap)
     assert fit_error < 0.85 * plain_error, (plain_error, fit_error)
@@ -74,7 +74,7 @@ def test_late_tracks_drive_the_limbs(run):
                                  tracks["frames"], capture=SAMPLE)
     paper_overlap, paper_error = _scores(run, paper)
     late_overlap, late_error = _scores(run, result["vertices"])
-    # Measured: overlap 0.50 -> 0.63, mean vertex error 8.2 -> 4.8 cm; 22 of 35 constraints
+    # Measured: overlap 0.50 -> 0.65, mean vertex error 8.2 -> 5.3 cm; 20 of 32 constraints
     # start after frame 0.
     assert late_overlap > paper_overlap + 0.08, (paper_overlap, late_overlap)
     assert late_error < 0.8 * paper_error, (paper_error, late_error)
