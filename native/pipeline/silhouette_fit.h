@@ -20,9 +20,9 @@
 namespace meshcap {
 
 struct SilhouetteFitOptions {
-  // Off is the paper's method. Opt-in: on the sample it halves the mean vertex error and
-  // doubles the overlap (0.36 -> 0.70), but the volume change grows (1.9% -> 19%: limbs pulled
-  // in from one side flatten). Default off.
+  // Off is the paper's method. Opt-in: on the sample (late tracks off) mean vertex error
+  // 8.2 -> 5.6 cm and overlap 0.50 -> 0.68, but the volume change grows (15.6% -> 22.7%: limbs
+  // pulled in from one side flatten). Default off.
   bool enabled = false;
   // [m] spacing of the fit vertices on the scan. Default 0.04.
   double spacing = 0.04;

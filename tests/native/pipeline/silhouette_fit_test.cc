@@ -11,6 +11,7 @@
 #include "io/calibration.h"
 #include "io/npy.h"
 #include "mesh/mesh_io.h"
+#include "mesh/primitives.h"
 #include "test_support.h"
 
 namespace meshcap {
@@ -76,6 +77,39 @@ TEST(SilhouetteFit, PullsADisplacedHandBackIntoTheSilhouettes) {
   for (int i = 0; i < V_true.rows(); ++i)
     if (V_true(i, 1) < y_max - 0.3) rest += (fitted.row(i) - V_true.row(i)).norm(), ++rest_count;
   EXPECT_LT(rest / rest_count, 0.01);
+}
+
+// Two separate spheres; the only track is on A, and the hull cuts A's top off while holding all
+// of B: A's top is pulled down, and B (no track, nothing outside) stays exactly where it is.
+TEST(SilhouetteFit, APartWithNoTrackAndNothingOutsideStaysPut) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 2);
+  const int n = static_cast<int>(sphere.V.rows()), f = static_cast<int>(sphere.F.rows());
+  Eigen::MatrixXd V(2 * n, 3);
+  Eigen::MatrixXi F(2 * f, 3);
+  V << sphere.V, sphere.V.rowwise() + Eigen::RowVector3d(2, 0, 0);
+  F << sphere.F, sphere.F.array() + n;
+  VisualHull hull;
+  hull.voxel_size = 0.02;
+  hull.origin = Eigen::Vector3d(-0.5, -0.5, -0.5);
+  hull.dims = Eigen::Vector3i(151, 51, 51);
+  hull.occupancy.assign(size_t(hull.dims.prod()), 0);
+  std::vector<Eigen::Vector3d> surface;
+  for (int k = 0; k < hull.dims.z(); ++k)
+    for (int j = 0; j < hull.dims.y(); ++j)
+      for (int i = 0; i < hull.dims.x(); ++i) {
+        const Eigen::Vector3d c = hull.origin + hull.voxel_size * Eigen::Vector3d(i, j, k);
+        const bool keep = c.x() > 1 || c.z() < 0.15;  // A's top carved away
+        hull.occupancy[i + hull.dims.x() * (j + hull.dims.y() * k)] = keep;
+        if (keep && c.x() < 1 && c.z() > 0.13) surface.push_back(c);
+      }
+  hull.V.resize(static_cast<int>(surface.size()), 3);
+  for (size_t i = 0; i < surface.size(); ++i) hull.V.row(static_cast<int>(i)) = surface[i];
+
+  SilhouetteFitter fitter(V, F, {0}, SilhouetteFitOptions{.enabled = true}, DeformOptions{});
+  const Eigen::MatrixXd fitted = fitter.Fit(V, hull);
+  EXPECT_GT(fitter.last_outside(), 0);
+  EXPECT_LT(fitted.topRows(n).col(2).maxCoeff(), V.topRows(n).col(2).maxCoeff() - 0.05);
+  EXPECT_LT((fitted.bottomRows(n) - V.bottomRows(n)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST(SilhouetteFit, RejectsBadOptions) {
