@@ -106,7 +106,10 @@ class Context:
 
 def bench_flow(ctx):
     json_path = ctx.path("flow.json")
-    seconds, rss, _ = run([ctx.cli, "flow-eval", "--json", json_path], ctx.path("flow.log"))
+    # Least of 3 repeats per pair: the first call of a backend also pays its one-off set-up
+    # (allocations, thread start), which a tracker's thousands of calls do not.
+    seconds, rss, _ = run([ctx.cli, "flow-eval", "--repeat", "3", "--json", json_path],
+                          ctx.path("flow.log"))
     data = read_json(json_path)
     data["wall_s"], data["peak_rss_mib"] = seconds, rss
     return data
