@@ -247,6 +247,35 @@ MESHCAP_ROW_KERNEL void WarpRow(int w, int h, int y, int c, float inv_c, const f
   }
 }
 
+// Red-black SOR on one row from column `begin`: the pixels x >= begin with x % 2 == first are
+// updated; their four neighbours all have the other colour, which this half-sweep leaves
+// untouched. (begin > 0: the tail of a vector kernel's row.)
+MESHCAP_ROW_KERNEL void SorRowFrom(int begin, int w, int first, float omega,
+                                   const float* __restrict wx, const float* __restrict wy,
+                                   const float* __restrict wyu, const float* __restrict r1,
+                                   const float* __restrict r2, const float* __restrict a12,
+                                   const float* __restrict i1, const float* __restrict i2,
+                                   float* __restrict du, const float* __restrict duu,
+                                   const float* __restrict dud, float* __restrict dv,
+                                   const float* __restrict dvu, const float* __restrict dvd) {
+  for (int x = begin + ((begin + first) & 1); x < w; x += 2) {
+    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
+    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
+    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
+    const float du_old = du[x], dv_old = dv[x];
+    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
+    du[x] = du_new;
+    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
+  }
+}
+
+void SorRow(int w, int first, float omega, const float* wx, const float* wy, const float* wyu,
+            const float* r1, const float* r2, const float* a12, const float* i1, const float* i2,
+            float* du, const float* duu, const float* dud, float* dv, const float* dvu,
+            const float* dvd) {
+  SorRowFrom(0, w, first, omega, wx, wy, wyu, r1, r2, a12, i1, i2, du, duu, dud, dv, dvu, dvd);
+}
+
 #if defined(__GNUC__) && defined(__x86_64__)
 #define MESHCAP_HAVE_AVX2_WARP 1
 // Cubic weights of CubicWeights for 8 offsets at once.
@@ -373,15 +402,7 @@ __attribute__((target("avx512f"))) void SorRow16(
     du_prev = du_old;
     dv_prev = dv_old;
   }
-  for (x += (x + first) & 1 ? 1 : 0; x < w; x += 2) {
-    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
-    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
-    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
-    const float du_old = du[x], dv_old = dv[x];
-    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
-    du[x] = du_new;
-    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
-  }
+  SorRowFrom(x, w, first, omega, wx, wy, wyu, r1, r2, a12, i1, i2, du, duu, dud, dv, dvu, dvd);
 }
 
 // EdgeRow on one channel, 8 pixels at a time; returns the pixels done.
@@ -449,15 +470,7 @@ __attribute__((target("avx2,fma"))) void SorRow8(
     du_prev = du_old;
     dv_prev = dv_old;
   }
-  for (x += (x + first) & 1 ? 1 : 0; x < w; x += 2) {
-    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
-    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
-    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
-    const float du_old = du[x], dv_old = dv[x];
-    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
-    du[x] = du_new;
-    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
-  }
+  SorRowFrom(x, w, first, omega, wx, wy, wyu, r1, r2, a12, i1, i2, du, duu, dud, dv, dvu, dvd);
 }
 #endif
 
@@ -522,29 +535,6 @@ MESHCAP_ROW_KERNEL void CoefficientRow(int w, const float* __restrict wx,
             wdn * (vd[x] - v[x]);
     i1[x] = 1.0f / (i1[x] + s + 1e-9f);
     i2[x] = 1.0f / (i2[x] + s + 1e-9f);
-  }
-}
-
-// Red-black SOR on one row: the pixels x = first, first + 2, ... are updated; their four
-// neighbours all have the other colour, which this half-sweep leaves untouched.
-MESHCAP_ROW_KERNEL void SorRow(int w, int first, float omega, const float* __restrict wx,
-                               const float* __restrict wy, const float* __restrict wyu,
-                               const float* __restrict r1, const float* __restrict r2,
-                               const float* __restrict a12, const float* __restrict i1,
-                               const float* __restrict i2, float* __restrict du,
-                               const float* __restrict duu, const float* __restrict dud,
-                               float* __restrict dv, const float* __restrict dvu,
-                               const float* __restrict dvd) {
-  const int n = (w - first + 1) / 2;
-  for (int k = 0; k < n; ++k) {
-    const int x = first + 2 * k;
-    const float wl = wx[x - 1], wr = wx[x], wup = wyu[x], wdn = wy[x];
-    const float nu = r1[x] + wl * du[x - 1] + wr * du[x + 1] + wup * duu[x] + wdn * dud[x];
-    const float nv = r2[x] + wl * dv[x - 1] + wr * dv[x + 1] + wup * dvu[x] + wdn * dvd[x];
-    const float du_old = du[x], dv_old = dv[x];
-    const float du_new = du_old + omega * (i1[x] * (nu - a12[x] * dv_old) - du_old);
-    du[x] = du_new;
-    dv[x] = dv_old + omega * (i2[x] * (nv - a12[x] * du_new) - dv_old);
   }
 }
 
