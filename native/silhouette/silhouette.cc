@@ -202,6 +202,19 @@ cv::Mat TemporalQuantile(const std::vector<cv::Mat>& frames, const std::vector<c
 
 namespace {
 
+// The colour model at one pixel against its background colour b (3 floats), inv = 1 / |B|^2:
+// the squared difference |I - B|^2, the brightness ratio a = (I . B) / |B|^2 and the squared
+// chromaticity distortion |I - aB|^2 / |B|^2 = (|I|^2 - a (I . B)) / |B|^2.
+struct ColourDistortion {
+  float diff2, a, chroma2;
+};
+inline ColourDistortion Distortion(float i0, float i1, float i2, const float* b, float inv) {
+  const float d0 = i0 - b[0], d1 = i1 - b[1], d2 = i2 - b[2];
+  const float dot = i0 * b[0] + i1 * b[1] + i2 * b[2];
+  const float a = dot * inv;
+  return {d0 * d0 + d1 * d1 + d2 * d2, a, (i0 * i0 + i1 * i1 + i2 * i2 - a * dot) * inv};
+}
+
 // The chromaticity test again on colours averaged over 3x3 pixels at 320 (3x3 blocks of
 // factor x factor pixels above; SilhouetteOptions::averaged_chroma_threshold); its
 // detections, eroded by a block (the averaging spreads them outward), are added to `raw`.
@@ -225,13 +238,9 @@ void AddAveragedChroma(const cv::Mat& frame, const BackgroundModel& background,
     const float* inv = background.averaged_inv_norm2.ptr<float>(y);
     uchar* out = found.ptr<uchar>(y);
     for (int x = 0; x < avg.cols; ++x) {
-      const float i0 = in[3 * x], i1 = in[3 * x + 1], i2 = in[3 * x + 2];
-      const float b0 = b[3 * x], b1 = b[3 * x + 1], b2 = b[3 * x + 2];
-      const float d0 = i0 - b0, d1 = i1 - b1, d2 = i2 - b2;
-      const float dot = i0 * b0 + i1 * b1 + i2 * b2;
-      const float a = dot * inv[x];
-      const float cd2 = (i0 * i0 + i1 * i1 + i2 * i2 - a * dot) * inv[x];
-      out[x] = d0 * d0 + d1 * d1 + d2 * d2 >= min_d2 && (cd2 > chroma2 || a > a_max) ? 255 : 0;
+      const ColourDistortion c =
+          Distortion(in[3 * x], in[3 * x + 1], in[3 * x + 2], b + 3 * x, inv[x]);
+      out[x] = c.diff2 >= min_d2 && (c.chroma2 > chroma2 || c.a > a_max) ? 255 : 0;
     }
   }
   cv::erode(found, found, Disk(1));
@@ -271,15 +280,9 @@ void ClassifyInto(const cv::Mat& frame, const BackgroundModel& background,
       const float* inv = background.inv_norm2.ptr<float>(y);
       uchar* out = raw.ptr<uchar>(y);
       for (int x = 0; x < frame.cols; ++x) {
-        const float i0 = in[3 * x], i1 = in[3 * x + 1], i2 = in[3 * x + 2];
-        const float b0 = b[3 * x], b1 = b[3 * x + 1], b2 = b[3 * x + 2];
-        const float d0 = i0 - b0, d1 = i1 - b1, d2 = i2 - b2;
-        const float diff2 = d0 * d0 + d1 * d1 + d2 * d2;
-        const float dot = i0 * b0 + i1 * b1 + i2 * b2;
-        const float a = dot * inv[x];
-        // |I - aB|^2 / |B|^2 = (|I|^2 - a * (I . B)) / |B|^2
-        const float cd2 = (i0 * i0 + i1 * i1 + i2 * i2 - a * dot) * inv[x];
-        const bool subject = diff2 >= min_d2 && (cd2 > chroma2 || a < a_min || a > a_max);
+        const ColourDistortion c =
+          Distortion(in[3 * x], in[3 * x + 1], in[3 * x + 2], b + 3 * x, inv[x]);
+        const bool subject = c.diff2 >= min_d2 && (c.chroma2 > chroma2 || c.a < a_min || c.a > a_max);
         out[x] = subject ? 255 : 0;
       }
     }
