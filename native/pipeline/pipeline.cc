@@ -1,7 +1,6 @@
 #include "pipeline/pipeline.h"
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -51,6 +50,17 @@ class Stopwatch {
  private:
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
+
+// A matrix as a JSON list of its rows.
+nlohmann::json RowsJson(const Eigen::MatrixXd& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
 
 void CheckOptions(const PipelineOptions& options) {
   std::string error;
@@ -277,7 +287,7 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   if (options.late_tracks && late.AnyLate()) {
     // Each association round solves with the current constraints (hull-fitted, for the pose
     // only) and re-attaches every late trajectory to that pose.
-    const int rounds = std::max(1, options.late_rounds);
+    const int rounds = options.late_rounds;
     for (int round = 0; round < rounds; ++round) {
       late.Reset();
       SolvePass(V, F, view, options, Chosen(result.selection, reference), true, silhouettes,
@@ -378,20 +388,13 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
   run["capture"] = fs::absolute(capture_dir).string();
   run["scan"] = fs::absolute(scan_path).string();
   run["frames"] = frames;
-  run["alignment"] = {{"R", {{result.alignment.R(0, 0), result.alignment.R(0, 1), result.alignment.R(0, 2)},
-                             {result.alignment.R(1, 0), result.alignment.R(1, 1), result.alignment.R(1, 2)},
-                             {result.alignment.R(2, 0), result.alignment.R(2, 1), result.alignment.R(2, 2)}}},
+  run["alignment"] = {{"R", RowsJson(result.alignment.R)},
                       {"t", {result.alignment.t.x(), result.alignment.t.y(), result.alignment.t.z()}},
                       {"overlap", result.alignment.overlap},
                       {"icp_rms", result.alignment.icp_rms}};
   run["selected_tracks"] = result.deform.selection.tracks;
   run["target_vertices"] = result.deform.selection.target_vertices;
-  std::vector<std::array<double, 3>> references;
-  for (Eigen::Index h = 0; h < result.deform.reference_positions.rows(); ++h)
-    references.push_back({result.deform.reference_positions(h, 0),
-                          result.deform.reference_positions(h, 1),
-                          result.deform.reference_positions(h, 2)});
-  run["reference_positions"] = references;
+  run["reference_positions"] = RowsJson(result.deform.reference_positions);
   run["late_constraints"] = result.deform.late_constraints;
   run["warnings"] = tracks.stats.warnings;
   std::ofstream(out_dir / "run.json") << run.dump(2) << "\n";

@@ -231,14 +231,10 @@ void BindPipeline(py::module_& m) {
         });
         py::array_t<bool> selected(static_cast<py::ssize_t>(result.selected.size()));
         for (size_t n = 0; n < result.selected.size(); ++n) selected.mutable_at(n) = result.selected[n];
-        const Eigen::MatrixXd& R = result.reference_positions;
-        py::array_t<double> references({static_cast<py::ssize_t>(R.rows()), py::ssize_t(3)});
-        for (Eigen::Index h = 0; h < R.rows(); ++h)
-          for (int k = 0; k < 3; ++k) references.mutable_at(h, k) = R(h, k);
         return py::dict(py::arg("vertices") = out, py::arg("selected") = selected,
                         py::arg("tracks") = result.selection.tracks,
                         py::arg("target_vertices") = result.selection.target_vertices,
-                        py::arg("reference_positions") = references,
+                        py::arg("reference_positions") = result.reference_positions,
                         py::arg("late_constraints") = result.late_constraints);
       },
       py::arg("V"), py::arg("F"), py::arg("positions"), py::arg("confidence"), py::arg("frames"),
