@@ -2,6 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include "io/calibration.h"
+#include "io/npy.h"
+#include "mesh/mesh_io.h"
+#include "test_support.h"
+
 namespace meshcap {
 namespace {
 
@@ -26,6 +33,47 @@ TEST(RasterizeSilhouette, SquareCoversTheExpectedPixels) {
   EXPECT_EQ(mask.at<uint8_t>(76, 76), 255);
   EXPECT_EQ(mask.at<uint8_t>(73, 100), 0);
   EXPECT_EQ(mask.at<uint8_t>(100, 127), 0);
+}
+
+// Exactly the pixels whose centres are inside: a square from 75.3 to 124.6 px covers the
+// centres 76..124 (49 x 49), not the pixels its outline only touches.
+TEST(RasterizeSilhouette, CoversExactlyThePixelCentresInside) {
+  const double lo = (75.3 - 100) / 50, hi = (124.6 - 100) / 50;  // at 2 m, f = 100
+  Eigen::MatrixXd V(4, 3);
+  V << lo, lo, 2, hi, lo, 2, hi, hi, 2, lo, hi, 2;
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 0, 2, 3;
+  const cv::Mat mask = RasterizeSilhouette(FrontCamera(), V, F);
+  EXPECT_EQ(cv::countNonZero(mask), 49 * 49);
+  EXPECT_EQ(mask.at<uint8_t>(76, 76), 255);
+  EXPECT_EQ(mask.at<uint8_t>(124, 124), 255);
+  EXPECT_EQ(mask.at<uint8_t>(75, 100), 0);
+  EXPECT_EQ(mask.at<uint8_t>(100, 125), 0);
+  // Clockwise faces (seen from the back) cover the same pixels.
+  F << 0, 2, 1, 0, 3, 2;
+  EXPECT_EQ(cv::countNonZero(RasterizeSilhouette(FrontCamera(), V, F) != mask), 0);
+}
+
+// The sample's ground-truth mesh against the renderer's own masks (Cycles, coverage > 0.5):
+// every camera within 0.3% of the area (measured: at most 14 of ~10,000 pixels differ; the
+// old fillConvexPoly raster had ~480 extra).
+TEST(RasterizeSilhouette, MatchesTheRenderedMasksOfTheSample) {
+  const auto dir = testing::SampleCapture();
+  const MeshReadResult scan = ReadMesh(dir / "scan.obj");
+  const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
+  const std::vector<float> data = truth.ToFloat();
+  const int n = static_cast<int>(truth.shape[1]), frame = 12;
+  Eigen::MatrixXd V(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) V(i, k) = data[(size_t(frame) * n + i) * 3 + k];
+  for (const Camera& camera : ReadCalibrationJson(dir / "calibration.json").cameras) {
+    const cv::Mat mask =
+        cv::imread((dir / "ground_truth" / "masks" / camera.name / "000012.png").string(),
+                   cv::IMREAD_GRAYSCALE) > 127;
+    const cv::Mat model = RasterizeSilhouette(camera, V, scan.mesh.F);
+    const int differ = cv::countNonZero(mask != model);
+    EXPECT_LT(differ, 0.003 * cv::countNonZero(mask)) << camera.name;
+  }
 }
 
 TEST(RasterizeSilhouette, TrianglesBehindTheCameraAreSkipped) {
