@@ -5,7 +5,6 @@
 #include <deque>
 #include <limits>
 #include <thread>
-#include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -73,46 +72,11 @@ void LaplacianDeformer::Precompute(const Eigen::MatrixXd& V, const Eigen::Matrix
     if (is_target[t]) ThrowInvalid("LaplacianDeformer: target vertex ", t, " listed twice");
     is_target[t] = 1;
   }
-  // Weld coincident vertices (UV-seam duplicates) for the solver: a hash grid of cell size
-  // weld_distance, each vertex joins the first earlier representative within the distance.
+  // Weld coincident vertices (UV-seam duplicates) for the solver.
   input_vertex_count_ = n;
   input_targets_ = targets;
-  weld_.resize(n);
   std::vector<int> representatives;
-  if (options_.weld_distance > 0) {
-    const double cell = options_.weld_distance;
-    auto key = [](int64_t x, int64_t y, int64_t z) {
-      return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
-    };
-    std::unordered_map<int64_t, std::vector<int>> grid;
-    for (int i = 0; i < n; ++i) {
-      const int64_t cx = int64_t(std::floor(V(i, 0) / cell)), cy = int64_t(std::floor(V(i, 1) / cell)),
-                    cz = int64_t(std::floor(V(i, 2) / cell));
-      int found = -1;
-      for (int dx = -1; dx <= 1 && found < 0; ++dx)
-        for (int dy = -1; dy <= 1 && found < 0; ++dy)
-          for (int dz = -1; dz <= 1 && found < 0; ++dz) {
-            const auto it = grid.find(key(cx + dx, cy + dy, cz + dz));
-            if (it == grid.end()) continue;
-            for (int r : it->second)
-              if ((V.row(i) - V.row(representatives[r])).norm() <= options_.weld_distance) {
-                found = r;
-                break;
-              }
-          }
-      if (found >= 0) {
-        weld_[i] = found;
-      } else {
-        weld_[i] = static_cast<int>(representatives.size());
-        grid[key(cx, cy, cz)].push_back(weld_[i]);
-        representatives.push_back(i);
-      }
-    }
-  } else {
-    for (int i = 0; i < n; ++i) weld_[i] = i;
-    representatives.resize(n);
-    for (int i = 0; i < n; ++i) representatives[i] = i;
-  }
+  weld_ = WeldVertices(V, options_.weld_distance, &representatives);
   Eigen::MatrixXd V_welded(representatives.size(), 3);
   for (size_t r = 0; r < representatives.size(); ++r) V_welded.row(r) = V.row(representatives[r]);
   Eigen::MatrixXi F_welded(F.rows(), 3);

@@ -6,6 +6,7 @@
 #include <map>
 #include <numeric>
 #include <queue>
+#include <unordered_map>
 #include <utility>
 
 #include <Eigen/Geometry>
@@ -241,6 +242,49 @@ void MidpointSubdivide(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Eigen
   V_out->resize(points.size(), 3);
   for (size_t i = 0; i < points.size(); ++i) V_out->row(i) = points[i];
   *F_out = std::move(out);
+}
+
+std::vector<int> WeldVertices(const Eigen::MatrixXd& V, double distance,
+                              std::vector<int>* representatives) {
+  const int n = static_cast<int>(V.rows());
+  std::vector<int> weld(n);
+  representatives->clear();
+  if (!(distance > 0)) {
+    for (int i = 0; i < n; ++i) weld[i] = i;
+    representatives->assign(weld.begin(), weld.end());
+    return weld;
+  }
+  // A hash grid of cell size `distance`: each vertex joins the first earlier representative
+  // within the distance.
+  auto key = [](int64_t x, int64_t y, int64_t z) {
+    return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
+  };
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  for (int i = 0; i < n; ++i) {
+    const int64_t cx = int64_t(std::floor(V(i, 0) / distance)),
+                  cy = int64_t(std::floor(V(i, 1) / distance)),
+                  cz = int64_t(std::floor(V(i, 2) / distance));
+    int found = -1;
+    for (int dx = -1; dx <= 1 && found < 0; ++dx)
+      for (int dy = -1; dy <= 1 && found < 0; ++dy)
+        for (int dz = -1; dz <= 1 && found < 0; ++dz) {
+          const auto it = grid.find(key(cx + dx, cy + dy, cz + dz));
+          if (it == grid.end()) continue;
+          for (int r : it->second)
+            if ((V.row(i) - V.row((*representatives)[r])).norm() <= distance) {
+              found = r;
+              break;
+            }
+        }
+    if (found >= 0) {
+      weld[i] = found;
+    } else {
+      weld[i] = static_cast<int>(representatives->size());
+      grid[key(cx, cy, cz)].push_back(weld[i]);
+      representatives->push_back(i);
+    }
+  }
+  return weld;
 }
 
 }  // namespace meshcap

@@ -55,6 +55,12 @@ Eigen::MatrixXd EdgeGraphDistances(const Eigen::MatrixXd& V, const Eigen::Matrix
                                    const std::vector<int>& sources,
                                    const std::vector<int>& targets);
 
+// Merges vertices closer than `distance` [m] (UV-seam copies); 0 merges none. Returns #V ids
+// of the merged vertices (0..count-1, in order of first appearance) and sets *representatives
+// to the input vertex standing for each.
+std::vector<int> WeldVertices(const Eigen::MatrixXd& V, double distance,
+                              std::vector<int>* representatives);
+
 // Splits every triangle into 4 at its edge midpoints (shared midpoints are merged). Used to make
 // dense test and benchmark meshes.
 void MidpointSubdivide(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Eigen::MatrixXd* V_out,
