@@ -97,6 +97,20 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--fit-tolerance", o.fit.tolerance,
                       "Silhouette fit: distance outside the hull still taken as inside [m]")
       ->capture_default_str();
+  command->add_option("--contour", o.contour.enabled,
+                      "Contour fit: outlines pulled onto the silhouettes after the feature solve "
+                      "(1 on, 0 off: the paper's method)")
+      ->capture_default_str();
+  command->add_option("--contour-iterations", o.contour.iterations, "Contour fit: rounds per frame")
+      ->capture_default_str();
+  command->add_option("--contour-search", o.contour.search,
+                      "Contour fit: farthest the silhouette boundary is sought [px]")
+      ->capture_default_str();
+  command->add_option("--contour-weight", o.contour.weight, "Contour fit: weight of a rim point")
+      ->capture_default_str();
+  command->add_option("--contour-rim", o.contour.rim_cosine,
+                      "Contour fit: largest |cos| between a rim vertex's normal and its ray")
+      ->capture_default_str();
   command->add_option("--late-tracks", o.late_tracks,
                       "Constrain trajectories that start after the first frame too (two passes): "
                       "1 on, 0 off (the paper's method)")

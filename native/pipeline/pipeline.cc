@@ -28,6 +28,7 @@ bool PipelineOptions::Check(std::string* error) const {
   if (!selection.Check(&why)) return *error = "selection: " + why, false;
   if (!deform.Check(&why)) return *error = "deform: " + why, false;
   if (!fit.Check(&why)) return *error = "fit: " + why, false;
+  if (!contour.Check(&why)) return *error = "contour: " + why, false;
   if (!(missing_weight >= 0 && missing_weight <= 1))
     return *error = "missing_weight must be in [0, 1]", false;
   if (late_window < 1) return *error = "late_window must be >= 1 frame", false;
@@ -132,7 +133,7 @@ struct TrackView {
 // has weight 0. `on_frame(row, V_t)`; progress fractions run over [begin, end].
 void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackView& view,
                const PipelineOptions& options, const Constraints& set, bool fit,
-               FrameSilhouettes* silhouettes,
+               bool contour_fit, FrameSilhouettes* silhouettes,
                const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
                ProgressReporter& reporter, double begin, double end) {
   const int frames = static_cast<int>(view.tracks.frames.size());
@@ -142,6 +143,10 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
   std::unique_ptr<SilhouetteFitter> fitter;
   if (fit && silhouettes)
     fitter = std::make_unique<SilhouetteFitter>(V, F, set.vertices, options.fit, options.deform);
+  std::unique_ptr<ContourFitter> contour;
+  if (contour_fit && silhouettes)
+    contour = std::make_unique<ContourFitter>(V, F, set.vertices, options.contour,
+                                              options.deform.weld_distance);
 
   Eigen::MatrixXd points = set.reference, held = set.reference;
   Eigen::VectorXd weights(H), held_confidence = Eigen::VectorXd::Zero(H);
@@ -178,6 +183,8 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
           silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
       V_t = fitter->Fit(V_t, hull);
     }
+    if (contour)
+      V_t = contour->Fit(V_t, silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]));
     on_frame(row, V_t);
     reporter.Report({"deform", "", view.tracks.frames[row],
                      begin + (end - begin) * (row + 1.0) / frames});
@@ -286,11 +293,13 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   LateAssociation late(view, options.late_window);
   if (options.late_tracks && late.AnyLate()) {
     // Each association round solves with the current constraints (hull-fitted, for the pose
-    // only) and re-attaches every late trajectory to that pose.
+    // only; the contour fit, ~5x the cost of a solve, is kept for the final pass) and
+    // re-attaches every late trajectory to that pose.
     const int rounds = options.late_rounds;
     for (int round = 0; round < rounds; ++round) {
       late.Reset();
-      SolvePass(V, F, view, options, Chosen(result.selection, reference), true, silhouettes,
+      SolvePass(V, F, view, options, Chosen(result.selection, reference), true, false,
+                silhouettes,
                 [&](int row, const Eigen::MatrixXd& V_t) { late.Observe(row, V_t); }, reporter,
                 round / (rounds + 1.0), (round + 1) / (rounds + 1.0));
       std::vector<int> known_vertices(N, -1);
@@ -310,12 +319,13 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     const Constraints set = Chosen(result.selection, reference);
     for (int n : set.tracks) result.late_constraints += late.IsLate(n) ? 1 : 0;
     result.reference_positions = set.reference;
-    SolvePass(V, F, view, options, set, options.fit.enabled, silhouettes, on_frame, reporter,
-              rounds / (rounds + 1.0), 1);
+    SolvePass(V, F, view, options, set, options.fit.enabled, options.contour.enabled, silhouettes,
+              on_frame, reporter, rounds / (rounds + 1.0), 1);
   } else {
     const Constraints set = Chosen(result.selection, reference);
     result.reference_positions = set.reference;
-    SolvePass(V, F, view, options, set, options.fit.enabled, silhouettes, on_frame, reporter, 0, 1);
+    SolvePass(V, F, view, options, set, options.fit.enabled, options.contour.enabled, silhouettes,
+              on_frame, reporter, 0, 1);
   }
   result.selected.assign(N, false);
   for (int n : result.selection.tracks) result.selected[n] = true;

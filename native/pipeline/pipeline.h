@@ -19,6 +19,7 @@
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
+#include "pipeline/contour_fit.h"
 #include "pipeline/silhouette_fit.h"
 #include "silhouette/silhouette.h"
 #include "silhouette/visual_hull.h"
@@ -34,6 +35,7 @@ struct PipelineOptions {
   ConstraintSelectionOptions selection;   // T_DIST
   DeformOptions deform;                   // positional weight c, confidence weighting
   SilhouetteFitOptions fit;               // pulls each frame back into its visual hull
+  ContourFitOptions contour;              // pulls each frame's outlines onto the silhouettes
   // A constraint whose track is unknown at a frame holds its last known position, weighted by
   // this fraction of its last confidence, so the body part it pins does not float free.
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.

@@ -50,6 +50,8 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "missing_weight") o.missing_weight = value.cast<double>();
     else if (key == "fit") o.fit.enabled = value.cast<bool>();
     else if (key == "fit_weight") o.fit.weight = value.cast<double>();
+    else if (key == "contour") o.contour.enabled = value.cast<bool>();
+    else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
     else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
     else if (key == "late_rounds") o.late_rounds = value.cast<int>();
     else ThrowInvalid("unknown option '", key, "'");
@@ -104,9 +106,52 @@ auto WithProgress(const py::object& progress, Call call) {
   }
 }
 
+// A capture's silhouettes (frame by frame, the last one kept) for re-applying the contour fit
+// to frames solved again in Blender.
+class PyContourFit {
+ public:
+  PyContourFit(const std::filesystem::path& capture_dir, const PipelineOptions& options)
+      : options_(options),
+        capture_(OpenCapture(capture_dir)),
+        silhouettes_(capture_, options.track.silhouettes) {}
+  Eigen::MatrixXd Fit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                      const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame) {
+    if (frame < 0 || frame >= capture_.frame_count)
+      ThrowInvalid(capture_.root.string(), ": frame ", frame, " is outside the capture's ",
+                   capture_.frame_count, " frames");
+    ContourFitter fitter(V, F, held, options_.contour, options_.deform.weld_distance);
+    return fitter.Fit(V_t, silhouettes_.cameras(), silhouettes_.At(frame));
+  }
+
+ private:
+  PipelineOptions options_;
+  Capture capture_;
+  FrameSilhouettes silhouettes_;
+};
+
 }  // namespace
 
 void BindPipeline(py::module_& m) {
+  py::class_<PyContourFit>(m, "ContourFit",
+                           "The contour fit of one solved frame against a capture's silhouettes")
+      .def(py::init([](const std::filesystem::path& capture, const py::kwargs& kwargs) {
+             return std::make_unique<PyContourFit>(capture, OptionsFromKwargs(kwargs));
+           }),
+           py::arg("capture"),
+           "Options as keywords, as for run (contour_iterations, ...; the silhouettes' too)")
+      .def(
+          "fit",
+          [](PyContourFit& self, const ArrayD& V, const ArrayI& F, const std::vector<int>& held,
+             const ArrayD& V_t, int frame) {
+            const Eigen::MatrixXd Vm = Matrix3(V, "V"), Vt = Matrix3(V_t, "V_t");
+            const Eigen::MatrixXi Fm = Faces(F);
+            py::gil_scoped_release release;
+            return self.Fit(Vm, Fm, held, Vt, frame);
+          },
+          py::arg("V"), py::arg("F"), py::arg("held"), py::arg("V_t"), py::arg("frame"),
+          "V_t (the solve of capture frame `frame` of the aligned scan V, F) with its outlines "
+          "pulled onto that frame's silhouettes; `held` vertices stay");
+
   m.def(
       "defaults",
       [] {
@@ -119,6 +164,8 @@ void BindPipeline(py::module_& m) {
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
                         py::arg("missing_weight") = o.missing_weight,
                         py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
+                        py::arg("contour") = o.contour.enabled,
+                        py::arg("contour_iterations") = o.contour.iterations,
                         py::arg("late_tracks") = o.late_tracks,
                         py::arg("late_rounds") = o.late_rounds);
       },
@@ -180,7 +227,8 @@ void BindPipeline(py::module_& m) {
       py::arg("progress") = py::none(),
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
-      "align, voxel, weight, missing_weight, fit, fit_weight, late_tracks, late_rounds");
+      "align, voxel, weight, missing_weight, fit, fit_weight, contour, contour_iterations, "
+      "late_tracks, late_rounds");
 
   m.def(
       "align_scan",
@@ -207,7 +255,8 @@ void BindPipeline(py::module_& m) {
          const py::kwargs& kwargs) {
         const PipelineOptions options = OptionsFromKwargs(kwargs);
         const TrackResult tracks = TracksFromArrays(positions, confidence, frames);
-        // The silhouette fit needs the capture's silhouettes; without a capture it is skipped.
+        // The silhouette and contour fits need the capture's silhouettes; without a capture
+        // they are skipped.
         std::optional<Capture> capture;
         std::optional<FrameSilhouettes> silhouettes;
         if (!capture_dir.is_none()) {
@@ -240,7 +289,8 @@ void BindPipeline(py::module_& m) {
       py::arg("V"), py::arg("F"), py::arg("positions"), py::arg("confidence"), py::arg("frames"),
       py::kw_only(), py::arg("capture") = py::none(), py::arg("progress") = py::none(),
       "Select constraints (T_DIST) and deform the aligned scan through every frame of the "
-      "tracks (with capture= and fit=True, each frame is then fitted to its visual hull): dict vertices float32 [F, V, 3] world, selected bool [N], tracks, "
+      "tracks (with capture=, each frame's outlines are fitted to its silhouettes when "
+      "contour=True, the default, and to its visual hull when fit=True): dict vertices float32 [F, V, 3] world, selected bool [N], tracks, "
       "target_vertices, reference_positions [H, 3] (each constraint at the reference frame), "
       "late_constraints (how many of them start later)");
 }

@@ -18,6 +18,7 @@ session in _DEFORMERS, keyed on the scan's geometry and the constraint set, so r
 is one back-substitution."""
 
 import hashlib
+import os
 import time
 from collections import OrderedDict
 
@@ -303,6 +304,29 @@ def deformer_for(V, F, handles, plan, weight, scan_key=None):
 
 def clear_cache():
     _DEFORMERS.clear()
+    _CONTOUR_FITS.clear()
+
+
+_CONTOUR_FITS = OrderedDict()  # (capture folder, options) -> native ContourFit (silhouettes)
+
+
+def contour_fit_for(settings):
+    """The native contour fit of the bake's capture and options, or None when the bake had none
+    (Contour Fit off, or no capture folder: the bake then skipped it too)."""
+    if not settings.contour:
+        return None
+    capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
+    if not os.path.isdir(capture):
+        return None
+    options = settings.pipeline_options()
+    options.pop("frame_range", None)
+    key = (capture, tuple(sorted(options.items())))
+    fit = _CONTOUR_FITS.get(key)
+    if fit is None:
+        fit = _CONTOUR_FITS[key] = _native().ContourFit(capture, **options)
+        while len(_CONTOUR_FITS) > 2:
+            _CONTOUR_FITS.popitem(last=False)
+    return fit
 
 
 def solve_rows(scene, rows, state=None):
@@ -314,6 +338,7 @@ def solve_rows(scene, rows, state=None):
     handles, tracks, bad = state or read_state(scene)
     V, F = pipeline_ops.scan_arrays(scan)
     scan_key = _scan_key(V, F, settings.weight)
+    contour = contour_fit_for(settings)
     out = {}
     for row in rows:
         plan = edits.plan_frame(handles, row, edit.blend_window, bad)
@@ -324,6 +349,9 @@ def solve_rows(scene, rows, state=None):
             base = deformer.weights(plan.positions, plan.confidence)
             weights = edits.final_weights(plan, base, edits.edit_weight(base, edit.edit_weight))
             out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())
+            if contour is not None:  # as the bake did; the handles stay where they were put
+                held = [handles[i].target_vertex for i in plan.handles]
+                out[row] = contour.fit(V, F, held, out[row], int(tracks["frames"][row]))
         except (ValueError, RuntimeError) as error:
             raise ValueError(f"frame {int(tracks['frames'][row])}: {error}") from error
     return out

@@ -76,6 +76,11 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
                     "constraints too (attached to the scan through a first pass fitted to the "
                     "silhouettes), so limbs first seen later are driven. Off: the paper's "
                     "method, only trajectories known at the first frame")
+    contour: BoolProperty(
+        name="Contour Fit", default=True,
+        description="Beyond the paper: after each frame's feature solve, pull the mesh's outline "
+                    "in every camera onto that camera's silhouette, inwards and outwards (the "
+                    "track constraints stay). Off: the paper's method")
     fit: BoolProperty(
         name="Silhouette Fit", default=False,
         description="Beyond the paper: after each frame's feature solve, pull the mesh back into "
@@ -123,7 +128,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "align": self.align, "voxel": self.voxel,
                    "t_dist": self.t_dist, "weight": self.weight, "fit": self.fit,
-                   "fit_weight": self.fit_weight, "late_tracks": self.late_tracks}
+                   "fit_weight": self.fit_weight, "contour": self.contour,
+                   "late_tracks": self.late_tracks}
         if self.use_frame_range:
             options["frame_range"] = (self.frame_begin, self.frame_end)
         return options

@@ -1,0 +1,234 @@
+#include "pipeline/contour_fit.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
+#include "camera/rasterize.h"
+#include "mesh/geometry.h"
+#include "mesh/triangle_mesh.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+bool ContourFitOptions::Check(std::string* error) const {
+  auto fail = [&](const char* message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (iterations < 1 || iterations > 20) return fail("contour iterations must be in 1..20");
+  if (!(search > 0) || !std::isfinite(search)) return fail("contour search must be > 0 pixels");
+  if (!(rim_cosine > 0 && rim_cosine < 1)) return fail("contour rim_cosine must be in (0, 1)");
+  if (!(weight > 0) || !std::isfinite(weight)) return fail("contour weight must be > 0");
+  if (!(track_weight > 0) || !std::isfinite(track_weight))
+    return fail("contour track_weight must be > 0");
+  return true;
+}
+
+namespace {
+
+// Keeps the system definite on mesh parts with no target at all; far below any real weight.
+constexpr double kRegularisation = 1e-8;
+constexpr double kStep = 0.5;        // [px] of the boundary search
+constexpr double kOutlineReach = 2.0;  // [px] farthest a rim vertex may be from the outline
+constexpr double kMaxStep = 2.0;     // [px] largest move asked of a rim vertex per round
+constexpr double kMaskBlur = 0.7;    // [px] sigma: a sub-pixel boundary from a binary mask
+
+Eigen::MatrixXd VertexNormals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(V.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::RowVector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const Eigen::RowVector3d n = (b - a).cross(c - a);  // area-weighted
+    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += n;
+  }
+  for (Eigen::Index i = 0; i < N.rows(); ++i) {
+    const double length = N.row(i).norm();
+    if (length > 0) N.row(i) /= length;
+  }
+  return N;
+}
+
+// Bilinear sample of a CV_32F image; outside the image reads 0 (no subject).
+double Sample(const cv::Mat& image, const Eigen::Vector2d& p) {
+  const double x = p.x(), y = p.y();
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const double fx = x - x0, fy = y - y0;
+  auto at = [&](int u, int v) -> double {
+    if (u < 0 || v < 0 || u >= image.cols || v >= image.rows) return 0.0;
+    return image.at<float>(v, u);
+  };
+  return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) +
+         fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+}
+
+// 0..1, the 0.5 level a sub-pixel boundary.
+cv::Mat SoftMask(const cv::Mat& mask) {
+  cv::Mat soft;
+  cv::Mat(mask != 0).convertTo(soft, CV_32F, 1.0 / 255);
+  cv::GaussianBlur(soft, soft, cv::Size(0, 0), kMaskBlur);
+  return soft;
+}
+
+// Signed offset [px] along m from p to the silhouette's 0.5 level, nearest first in the
+// direction the value at p says (inside: outwards, outside: inwards); false if not within reach.
+bool BoundaryOffset(const cv::Mat& silhouette, const Eigen::Vector2d& p, const Eigen::Vector2d& m,
+                    double reach, double* offset) {
+  const double f0 = Sample(silhouette, p) - 0.5;
+  const double direction = f0 > 0 ? 1.0 : -1.0;
+  double s_prev = 0, f_prev = f0;
+  for (double s = kStep; s <= reach + 1e-9; s += kStep) {
+    const double f = Sample(silhouette, p + direction * s * m) - 0.5;
+    if ((f > 0) != (f0 > 0)) {
+      const double crossing = s_prev + (s - s_prev) * f_prev / (f_prev - f);
+      *offset = direction * crossing;
+      return true;
+    }
+    s_prev = s;
+    f_prev = f;
+  }
+  return false;
+}
+
+}  // namespace
+
+ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                             const std::vector<int>& held, const ContourFitOptions& options,
+                             double weld_distance)
+    : options_(options) {
+  std::string error;
+  if (!options_.Check(&error)) ThrowInvalid("contour fit: ", error);
+  ValidateMesh(V, F, "contour fit: scan");
+  weld_ = WeldVertices(V, weld_distance, &representatives_);
+  Eigen::MatrixXd V_welded(representatives_.size(), 3);
+  for (size_t r = 0; r < representatives_.size(); ++r) V_welded.row(r) = V.row(representatives_[r]);
+  F_welded_.resize(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) F_welded_(f, c) = weld_[F(f, c)];
+  for (int h : held) {
+    if (h < 0 || h >= V.rows()) ThrowInvalid("contour fit: held vertex ", h, " outside the scan");
+    held_.push_back(weld_[h]);
+  }
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(V_welded, F_welded_);
+  LtL_ = L.transpose() * L;
+}
+
+Eigen::MatrixXd ContourFitter::SolveDisplacement(const std::vector<RimTarget>& rims,
+                                                 const Eigen::VectorXd& held_weight) {
+  // Unknowns interleaved (3i + k): |L u|^2 per coordinate, w^2 (n . u_i - d)^2 per rim
+  // observation (it says nothing about the other two directions: the vertex may slide along
+  // its ray and along the outline; pinning those instead made repeated rounds drift), and
+  // w^2 |u_i|^2 per held vertex.
+  const Eigen::Index n = LtL_.rows();
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(3 * LtL_.nonZeros() + 3 * n + 9 * rims.size());
+  for (Eigen::Index col = 0; col < LtL_.outerSize(); ++col)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL_, col); it; ++it)
+      for (int k = 0; k < 3; ++k)
+        entries.emplace_back(3 * it.row() + k, 3 * it.col() + k, it.value());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double diagonal = held_weight[i] * held_weight[i] + kRegularisation;
+    for (int k = 0; k < 3; ++k) entries.emplace_back(3 * i + k, 3 * i + k, diagonal);
+  }
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * n);
+  const double w2 = options_.weight * options_.weight;
+  for (const RimTarget& rim : rims)
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c)
+        entries.emplace_back(3 * rim.vertex + r, 3 * rim.vertex + c,
+                             w2 * rim.direction[r] * rim.direction[c]);
+      rhs[3 * rim.vertex + r] += w2 * rim.distance * rim.direction[r];
+    }
+  Eigen::SparseMatrix<double> A(3 * n, 3 * n);
+  A.setFromTriplets(entries.begin(), entries.end());
+  factor_.Compute(A);
+  Eigen::MatrixXd x;
+  factor_.Solve(rhs, &x);
+  return x.reshaped(3, n).transpose();
+}
+
+Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
+                                   const std::vector<cv::Mat>& silhouettes) {
+  if (V_t.rows() != static_cast<Eigen::Index>(weld_.size()) || V_t.cols() != 3)
+    ThrowInvalid("contour fit: expected ", weld_.size(), " x 3 vertices");
+  if (silhouettes.size() != cameras.size())
+    ThrowInvalid("contour fit: ", silhouettes.size(), " silhouettes for ", cameras.size(),
+                 " cameras");
+  std::vector<cv::Mat> soft(cameras.size());
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    if (silhouettes[c].empty()) continue;  // a camera without a silhouette abstains
+    if (silhouettes[c].rows != cameras[c].height || silhouettes[c].cols != cameras[c].width)
+      ThrowInvalid("contour fit: camera ", cameras[c].name, "'s silhouette is ",
+                   silhouettes[c].cols, "x", silhouettes[c].rows, ", calibration says ",
+                   cameras[c].width, "x", cameras[c].height);
+    soft[c] = SoftMask(silhouettes[c]);
+  }
+
+  const Eigen::Index n = static_cast<Eigen::Index>(representatives_.size());
+  Eigen::MatrixXd V(n, 3);
+  for (Eigen::Index r = 0; r < n; ++r) V.row(r) = V_t.row(representatives_[r]);
+  std::vector<char> is_held(n, 0);
+  Eigen::VectorXd held_weight = Eigen::VectorXd::Zero(n);
+  for (int h : held_) is_held[h] = 1, held_weight[h] = options_.track_weight;
+
+  last_rim_points_ = 0;
+  last_mean_offset_ = 0;
+  for (int round = 0; round < options_.iterations; ++round) {
+    const Eigen::MatrixXd normals = VertexNormals(V, F_welded_);
+    std::vector<RimTarget> rims;
+    double offset_sum = 0;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      if (soft[c].empty()) continue;
+      const Camera& camera = cameras[c];
+      const cv::Mat model = SoftMask(RasterizeSilhouette(camera, V, F_welded_));
+      const Eigen::Vector3d centre = camera.Center();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        if (is_held[i]) continue;
+        const Eigen::Vector3d v = V.row(i).transpose(), normal = normals.row(i).transpose();
+        if (normal.squaredNorm() == 0) continue;
+        const Eigen::Vector3d ray = (v - centre).normalized();
+        if (std::abs(normal.dot(ray)) > options_.rim_cosine) continue;
+        Eigen::Vector2d p, p_out;
+        if (!camera.Project(v, &p) || !camera.InImage(p)) continue;
+        // The outward direction in the image: the projection of a short step along the normal.
+        const double step = 1e-3 * std::max(1.0, (v - centre).norm());
+        if (!camera.Project(v + step * normal, &p_out)) continue;
+        Eigen::Vector2d m = p_out - p;
+        if (m.norm() < 1e-9) continue;
+        m.normalize();
+        // The mesh's own outline near the vertex (not hidden behind another part of it), and
+        // the silhouette's: the vertex moves by their difference. Measuring both the same way
+        // cancels the rasterisation's bias and the vertex's distance from the outline.
+        double outline, boundary;
+        if (!BoundaryOffset(model, p, m, kOutlineReach, &outline)) continue;
+        if (!BoundaryOffset(soft[c], p, m, options_.search, &boundary)) continue;
+        // One round moves at most kMaxStep: far, conflicting pulls (a limb whose outline
+        // meets another part's) settle over the rounds instead of crumpling the surface.
+        const double offset = std::clamp(boundary - outline, -kMaxStep, kMaxStep);
+        // The image's outline normal in 3D at the vertex (one pixel's step at its depth): the
+        // observation fixes the vertex's motion along it only, not along the ray or the outline.
+        const Eigen::Vector3d direction = camera.RayDirection(p + m);
+        const double along = camera.R.row(2).dot(direction);
+        if (!(along > 1e-9)) continue;
+        const Eigen::Vector3d pixel_step =
+            centre + direction * (camera.PointInCamera(v).z() / along) - v;
+        const double pixel_size = pixel_step.norm();
+        if (!(pixel_size > 0)) continue;
+        rims.push_back({static_cast<int>(i), pixel_step / pixel_size, offset * pixel_size});
+        offset_sum += std::abs(offset);
+      }
+    }
+    if (round == 0) {
+      last_rim_points_ = static_cast<int>(rims.size());
+      last_mean_offset_ = rims.empty() ? 0 : offset_sum / rims.size();
+    }
+    if (rims.empty()) break;
+    V += SolveDisplacement(rims, held_weight);
+  }
+  Eigen::MatrixXd out(V_t.rows(), 3);
+  for (Eigen::Index i = 0; i < V_t.rows(); ++i) out.row(i) = V.row(weld_[i]);
+  return out;
+}
+
+}  // namespace meshcap

@@ -1,0 +1,175 @@
+// The contour fit: outlines pulled onto silhouettes, outwards and inwards, to sub-pixel
+// accuracy; held vertices stay; on the sample a displaced hand is brought back.
+#include "pipeline/contour_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgcodecs.hpp>
+
+#include "camera/rasterize.h"
+#include "deform/constraint_selection.h"
+#include "io/calibration.h"
+#include "io/npy.h"
+#include "mesh/mesh_io.h"
+#include "mesh/primitives.h"
+#include "test_support.h"
+
+namespace meshcap {
+namespace {
+
+// Cameras on a ring of radius 3 m at heights -1, 0, +1 m, looking at the origin (world Z up).
+std::vector<Camera> Ring() {
+  std::vector<Camera> cameras;
+  for (int k = 0; k < 9; ++k) {
+    const double angle = 2 * M_PI * k / 9, height = (k % 3) - 1.0;
+    const Eigen::Vector3d centre(3 * std::cos(angle), 3 * std::sin(angle), height);
+    const Eigen::Vector3d forward = -centre.normalized();
+    const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
+    const Eigen::Vector3d down = forward.cross(right);
+    Camera camera;
+    camera.name = "cam" + std::to_string(k);
+    camera.width = camera.height = 320;
+    camera.K << 500, 0, 159.5, 0, 500, 159.5, 0, 0, 1;
+    camera.R.row(0) = right.transpose();
+    camera.R.row(1) = down.transpose();
+    camera.R.row(2) = forward.transpose();
+    camera.t = -camera.R * centre;
+    cameras.push_back(camera);
+  }
+  return cameras;
+}
+
+std::vector<cv::Mat> Render(const std::vector<Camera>& cameras, const Eigen::MatrixXd& V,
+                            const Eigen::MatrixXi& F) {
+  std::vector<cv::Mat> masks;
+  for (const Camera& camera : cameras) masks.push_back(RasterizeSilhouette(camera, V, F));
+  return masks;
+}
+
+double MeanRadius(const Eigen::MatrixXd& V) { return V.rowwise().norm().mean(); }
+
+// A sphere fitted to the silhouettes of a larger and of a smaller one: the outline moves out
+// and in, and the radius comes within a few millimetres (a pixel is 6 mm here), where the
+// starting error was 15 mm.
+TEST(ContourFit, GrowsAndShrinksASphereOntoItsSilhouettes) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 3);
+  const std::vector<Camera> cameras = Ring();
+  for (double truth : {0.315, 0.285}) {
+    const std::vector<cv::Mat> masks = Render(cameras, sphere.V * (truth / 0.3), sphere.F);
+    ContourFitter fitter(sphere.V, sphere.F, {}, ContourFitOptions{.iterations = 6});
+    const Eigen::MatrixXd fitted = fitter.Fit(sphere.V, cameras, masks);
+    EXPECT_GT(fitter.last_rim_points(), 100);
+    EXPECT_NEAR(fitter.last_mean_offset(), 0.015 * 500 / 3, 1.0);  // ~2.5 px off at first
+    EXPECT_NEAR(MeanRadius(fitted), truth, 0.003) << "true radius " << truth;
+    // Still a sphere: no vertex far from the mean radius.
+    const Eigen::ArrayXd radius = fitted.rowwise().norm().array();
+    EXPECT_LT((radius - radius.mean()).abs().maxCoeff(), 0.012);
+  }
+}
+
+// Held vertices (the track constraints) stay where the feature solve put them, and a sphere
+// already on its silhouettes hardly moves.
+TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 3);
+  const std::vector<Camera> cameras = Ring();
+  const std::vector<cv::Mat> exact = Render(cameras, sphere.V, sphere.F);
+  ContourFitter still(sphere.V, sphere.F, {}, ContourFitOptions{});
+  const Eigen::MatrixXd unchanged = still.Fit(sphere.V, cameras, exact);
+  EXPECT_LT(still.last_mean_offset(), 0.5);
+  EXPECT_LT((unchanged - sphere.V).rowwise().norm().mean(), 0.002);
+
+  const std::vector<cv::Mat> larger = Render(cameras, sphere.V * 1.05, sphere.F);
+  const std::vector<int> held = {0, 5, 17};
+  ContourFitter fitter(sphere.V, sphere.F, held, ContourFitOptions{});
+  const Eigen::MatrixXd fitted = fitter.Fit(sphere.V, cameras, larger);
+  for (int h : held) EXPECT_LT((fitted.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
+  EXPECT_GT(MeanRadius(fitted), 0.3 + 0.01);
+}
+
+Eigen::MatrixXd TruthAt(const NpyArray& truth, const std::vector<float>& data, int t) {
+  const int n = static_cast<int>(truth.shape[1]);
+  Eigen::MatrixXd V(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) V(i, k) = data[(size_t(t) * n + i) * 3 + k];
+  return V;
+}
+
+// The sample's exact masks at frame 12, a hand shifted 3 cm sideways (within the search
+// reach): the fit brings it most of the way back and leaves the rest of the body in place.
+TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
+  const auto dir = testing::SampleCapture();
+  const MeshReadResult scan = ReadMesh(dir / "scan.obj");
+  const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
+  const std::vector<float> data = truth.ToFloat();
+  const int frame = 12;
+  const Eigen::MatrixXd reference = TruthAt(truth, data, 0), V_true = TruthAt(truth, data, frame);
+  const Calibration calibration = ReadCalibrationJson(dir / "calibration.json");
+  std::vector<cv::Mat> masks;
+  char name[32];
+  std::snprintf(name, sizeof name, "%06d.png", frame);
+  for (const Camera& camera : calibration.cameras)
+    masks.push_back(cv::imread((dir / "ground_truth" / "masks" / camera.name / name).string(),
+                               cv::IMREAD_GRAYSCALE));
+
+  const double y_max = V_true.col(1).maxCoeff();
+  std::vector<int> hand;
+  Eigen::MatrixXd V_wrong = V_true;
+  for (int i = 0; i < V_true.rows(); ++i)
+    if (V_true(i, 1) > y_max - 0.12) {
+      hand.push_back(i);
+      V_wrong(i, 1) += 0.03;
+    }
+  ASSERT_GT(hand.size(), 20u);
+  // Track constraints held where they are, none on the hand (as when no trajectory reached it).
+  std::vector<int> tracks;
+  for (int v : SelectConstraints(reference, Eigen::VectorXd::Ones(reference.rows()), reference,
+                                 {.t_dist = 0.2})
+                   .target_vertices)
+    if (V_true(v, 1) < y_max - 0.3) tracks.push_back(v);
+  ContourFitter fitter(reference, scan.mesh.F, tracks, ContourFitOptions{.iterations = 8});
+  const Eigen::MatrixXd fitted = fitter.Fit(V_wrong, calibration.cameras, masks);
+  double before = 0, after = 0;
+  for (int i : hand) {
+    before += (V_wrong.row(i) - V_true.row(i)).norm();
+    after += (fitted.row(i) - V_true.row(i)).norm();
+  }
+  before /= hand.size();
+  after /= hand.size();
+  EXPECT_NEAR(before, 0.03, 1e-9);
+  EXPECT_LT(after, 0.5 * before) << "mean hand error " << after << " m";
+  double rest = 0;
+  int rest_count = 0;
+  for (int i = 0; i < V_true.rows(); ++i)
+    if (V_true(i, 1) < y_max - 0.3) rest += (fitted.row(i) - V_true.row(i)).norm(), ++rest_count;
+  EXPECT_LT(rest / rest_count, 0.005);
+}
+
+TEST(ContourFit, RejectsBadOptionsAndInputs) {
+  std::string error;
+  EXPECT_FALSE((ContourFitOptions{.iterations = 0}).Check(&error));
+  EXPECT_NE(error.find("iterations"), std::string::npos);
+  EXPECT_FALSE((ContourFitOptions{.search = 0}).Check(&error));
+  EXPECT_FALSE((ContourFitOptions{.rim_cosine = 1.5}).Check(&error));
+  EXPECT_FALSE((ContourFitOptions{.weight = 0}).Check(&error));
+  EXPECT_TRUE(ContourFitOptions{}.Check(&error));
+
+  const TriangleMesh sphere = MakeIcosphere(0.3, 1);
+  EXPECT_THROW(ContourFitter(sphere.V, sphere.F, {9999}, ContourFitOptions{}),
+               std::invalid_argument);
+  ContourFitter fitter(sphere.V, sphere.F, {}, ContourFitOptions{});
+  const std::vector<Camera> cameras = Ring();
+  std::vector<cv::Mat> masks = Render(cameras, sphere.V, sphere.F);
+  masks[2] = cv::Mat::zeros(100, 100, CV_8U);
+  try {
+    fitter.Fit(sphere.V, cameras, masks);
+    FAIL() << "a silhouette of the wrong size was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("cam2"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace meshcap
