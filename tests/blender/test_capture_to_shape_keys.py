@@ -19,6 +19,9 @@ from meshcap.blender import mesh_cache, pipeline_ops  # noqa: E402
 
 FRAMES = (0, 8)
 SAME_AS_CLI = 1e-4  # [m] a bake equals the CLI run (see the first test)
+# [m] mean vertex difference with the contour fit on: its rim and pixel decisions are discrete,
+# so the float32 rounding can move a few rim vertices by a millimetre (max measured 1.2e-3 m)
+CONTOUR_AS_CLI = 2e-4
 WORK = tempfile.mkdtemp(prefix="meshcap_e2e_")
 CACHE = os.path.join(WORK, "cache")
 CLI_OUT = os.path.join(WORK, "cli")
@@ -42,12 +45,19 @@ def _fresh_scene():
     return settings
 
 
+def _cli_run(out, *options):
+    subprocess.run([os.environ["MESHCAP_CLI"], "run", harness.SAMPLE, "-o", out, "--frames",
+                    f"{FRAMES[0]}:{FRAMES[1]}", "--cache", CACHE, "-q", *options], check=True)
+    return _read_pc2(os.path.join(out, "anim.pc2"))
+
+
 def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
-    subprocess.run([os.environ["MESHCAP_CLI"], "run", harness.SAMPLE, "-o", CLI_OUT, "--frames",
-                    f"{FRAMES[0]}:{FRAMES[1]}", "--cache", CACHE, "-q"], check=True)
-    expected = _read_pc2(os.path.join(CLI_OUT, "anim.pc2"))
+    # The exact comparison without the contour fit (its discrete decisions, see CONTOUR_AS_CLI);
+    # with it, at the end.
+    expected = _cli_run(CLI_OUT, "--contour", "0")
 
     settings = _fresh_scene()
+    settings.contour = False
     assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
     assert bpy.ops.meshcap.import_scan(filepath=os.path.join(harness.SAMPLE, "scan.obj")) == {
         "FINISHED"}
@@ -123,6 +133,17 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     assert [m.name for m in scan.modifiers] == ["Artist Displace"]
     assert len(scan.data.shape_keys.key_blocks) == len(keys)
     assert _played(scan, expected)[0] < SAME_AS_CLI
+
+    # The default bake, with the contour fit, against the CLI's default run.
+    with_contour = _cli_run(os.path.join(WORK, "cli_contour"))
+    assert np.abs(with_contour - expected).max() > 1e-3  # the fit did something
+    settings.contour = True
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    _, played = _played(settings.scan, with_contour)
+    mean = float(np.linalg.norm(played - with_contour, axis=2).mean())
+    print(f"MeshCap test: contour-fitted bake vs the CLI's: mean {mean:.2e} m, "
+          f"max {np.abs(played - with_contour).max():.2e} m")
+    assert mean < CONTOUR_AS_CLI, mean
 
 
 def _played(scan, expected):
