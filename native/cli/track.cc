@@ -87,10 +87,34 @@ void AddTrackCommand(CLI::App& app) {
   command->add_option("--epipolar-px", o.matching.max_epipolar_px,
                       "Largest epipolar distance of a match [px]")
       ->capture_default_str();
+  command->add_option("--guided", o.matching.guided,
+                      "Epipolar-guided matching: 1 on, 0 off (the paper's: whole image, then "
+                      "the epipolar test)")
+      ->capture_default_str();
+  command->add_option("--visibility-slack", o.visibility_slack_m,
+                      "Drop correspondences with the visual hull in front of them beyond this "
+                      "[m] (0 = off)")
+      ->capture_default_str();
   command->add_option("--max-features", o.features.max_features,
                       "SIFT keypoints per camera and frame (0 = all)")
       ->capture_default_str();
+  command->add_option("--corners", o.features.corners,
+                      "Extra corner keypoints (upright SIFT descriptors) per camera and frame "
+                      "(0 = none)")
+      ->capture_default_str();
+  command->add_option("--corner-quality", o.features.corner_quality,
+                      "Corner response relative to the strongest")
+      ->capture_default_str();
+  command->add_option("--corner-size", o.features.corner_size_px,
+                      "Descriptor size of a corner keypoint [px]")
+      ->capture_default_str();
   command->add_option("--contrast", o.features.contrast_threshold, "SIFT contrast threshold")
+      ->capture_default_str();
+  command->add_option("--fb-error", o.flow_validity.max_fb_error,
+                      "Flow validity: largest forward-backward error [px]")
+      ->capture_default_str();
+  command->add_option("--warp-error", o.flow_validity.max_warp_error,
+                      "Flow validity: largest warp error [grey levels]")
       ->capture_default_str();
   command->add_option("--merge-distance", o.merge_distance_m,
                       "Merge trajectories closer than this [m] (0 = keep apart)")

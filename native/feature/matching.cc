@@ -92,6 +92,79 @@ std::vector<std::pair<int, int>> MatchingPairs(const std::vector<Camera>& camera
   return pairs;
 }
 
+namespace {
+
+// Guided mode: the epipolar band decides who competes. distances: #a by #b squared L2.
+std::vector<FeatureMatch> MatchGuided(const Features& a, const Camera& camera_a,
+                                      const Features& b, const Camera& camera_b,
+                                      const cv::Mat& distances, const MatchOptions& options) {
+  const Eigen::Matrix3d F = FundamentalMatrix(camera_a, camera_b);
+  std::vector<Eigen::Vector3d> xa(a.size()), xb(b.size());
+  std::vector<double> inv_la(b.size()), inv_lb(a.size());  // 1 / |line normal|
+  for (int i = 0; i < a.size(); ++i) {
+    const Eigen::Vector2d p = IdealPixel(camera_a, a.points[i].cast<double>());
+    xa[i] = Eigen::Vector3d(p.x(), p.y(), 1.0);
+    inv_lb[i] = 1.0 / std::max((F * xa[i]).head<2>().norm(), 1e-300);
+  }
+  for (int j = 0; j < b.size(); ++j) {
+    const Eigen::Vector2d p = IdealPixel(camera_b, b.points[j].cast<double>());
+    xb[j] = Eigen::Vector3d(p.x(), p.y(), 1.0);
+    inv_la[j] = 1.0 / std::max((F.transpose() * xb[j]).head<2>().norm(), 1e-300);
+  }
+  struct Best {
+    int index = -1;
+    float first = INFINITY, second = INFINITY;  // squared distances on the band
+    float epipolar = 0;
+  };
+  std::vector<Best> ab(a.size());
+  std::vector<float> off_band(a.size(), INFINITY);  // nearest off the band, per keypoint of a
+  std::vector<int> best_in_a(b.size(), -1);
+  std::vector<float> best_in_a_distance(b.size(), INFINITY);
+  const double limit = options.max_epipolar_px;
+  for (int i = 0; i < a.size(); ++i) {
+    const Eigen::RowVector3d lb = (F * xa[i]).transpose();
+    const float* row = distances.ptr<float>(i);
+    Best& n = ab[i];
+    for (int j = 0; j < b.size(); ++j) {
+      const float d = row[j];
+      const double residual = std::abs(lb * xb[j]);
+      const double epipolar = residual * std::max(inv_lb[i], inv_la[j]);
+      if (!(epipolar <= limit)) {
+        off_band[i] = std::min(off_band[i], d);
+        continue;
+      }
+      if (d < n.first) {
+        n.second = n.first, n.first = d, n.index = j, n.epipolar = static_cast<float>(epipolar);
+      } else if (d < n.second) {
+        n.second = d;
+      }
+      if (d < best_in_a_distance[j]) best_in_a_distance[j] = d, best_in_a[j] = i;
+    }
+  }
+  std::vector<FeatureMatch> matches;
+  std::vector<int> used_b(b.size(), -1);
+  for (int ia = 0; ia < a.size(); ++ia) {
+    const Best& n = ab[ia];
+    if (n.index < 0) continue;
+    const float second = std::isfinite(n.second) ? n.second : off_band[ia];
+    if (!std::isfinite(second)) continue;
+    const float ratio = std::sqrt(n.first) / std::max(std::sqrt(second), 1e-12f);
+    if (!(ratio < options.ratio)) continue;
+    const int ib = n.index;
+    if (options.mutual && best_in_a[ib] != ia) continue;
+    FeatureMatch match{ia, ib, ratio, n.epipolar};
+    if (used_b[ib] >= 0) {
+      if (matches[used_b[ib]].ratio > ratio) matches[used_b[ib]] = match;
+      continue;
+    }
+    used_b[ib] = static_cast<int>(matches.size());
+    matches.push_back(match);
+  }
+  return matches;
+}
+
+}  // namespace
+
 std::vector<FeatureMatch> MatchFeatures(const Features& a, const Camera& camera_a,
                                         const Features& b, const Camera& camera_b,
                                         const MatchOptions& options) {
@@ -105,6 +178,7 @@ std::vector<FeatureMatch> MatchFeatures(const Features& a, const Camera& camera_
   cv::Mat distances;  // #a by #b CV_32F squared Euclidean distances
   cv::batchDistance(a.descriptors, b.descriptors, distances, CV_32F, cv::noArray(),
                     cv::NORM_L2SQR);
+  if (options.guided) return MatchGuided(a, camera_a, b, camera_b, distances, options);
   struct Nearest {
     int index = -1;
     float first = INFINITY, second = INFINITY;

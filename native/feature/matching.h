@@ -31,6 +31,13 @@ struct MatchOptions {
   // Camera pairs are matched only when the angle between their viewing directions towards the
   // subject (the point closest to all optical axes) is at most this [degrees]. Default 95.
   double max_pair_angle_deg = 95.0;
+  // Epipolar-guided matching: for each keypoint of a, only the keypoints of b within
+  // max_epipolar_px of its epipolar line compete (nearest, second nearest for T_MATCH, and the
+  // mutual check among the keypoints of a whose lines pass near b's). With a single candidate
+  // on the line, the nearest keypoint off the line stands in for the second nearest. Far more
+  // right matches pass the ratio test than when the whole image competes. Default false (the
+  // paper's matching: nearest neighbour over the whole image, then the epipolar test).
+  bool guided = false;
 
   bool Check(std::string* error) const;
 };
@@ -62,8 +69,9 @@ Eigen::Vector3d RigFocus(const std::vector<Camera>& cameras);
 std::vector<std::pair<int, int>> MatchingPairs(const std::vector<Camera>& cameras,
                                                const MatchOptions& options);
 
-// Matches the features of camera a with those of camera b. Each keypoint of a appears at most
-// once, each of b at most once. Throws std::invalid_argument for bad options.
+// Matches the features of camera a with those of camera b (options.guided picks the mode). Each
+// keypoint of a appears at most once, each of b at most once. Throws std::invalid_argument for
+// bad options.
 std::vector<FeatureMatch> MatchFeatures(const Features& a, const Camera& camera_a,
                                         const Features& b, const Camera& camera_b,
                                         const MatchOptions& options);

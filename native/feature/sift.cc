@@ -25,6 +25,14 @@ bool FeatureOptions::Check(std::string* error) const {
     return fail("edge_threshold must be >= 1");
   if (!(sigma > 0 && sigma < 10)) return fail("sigma must be in (0, 10) px");
   if (mask_dilation_px > 200) return fail("mask_dilation_px must be <= 200 px");
+  if (corners < 0) return fail("corners must be >= 0 (0 = none)");
+  if (!(corner_quality > 0 && corner_quality < 1)) return fail("corner_quality must be in (0, 1)");
+  if (!(corner_min_distance_px >= 0 && corner_min_distance_px <= 100))
+    return fail("corner_min_distance_px must be in [0, 100] px");
+  if (!(corner_size_px >= 2 && corner_size_px <= 200))
+    return fail("corner_size_px must be in [2, 200] px");
+  if (corner_margin_px < 0 || corner_margin_px > 100)
+    return fail("corner_margin_px must be in [0, 100] px");
   return true;
 }
 
@@ -82,15 +90,50 @@ Features DetectFeatures(const cv::Mat& image, const cv::Mat& silhouette,
   if (options.max_features > 0 && static_cast<int>(order.size()) > options.max_features)
     order.resize(options.max_features);
 
-  features.descriptors.create(static_cast<int>(order.size()), 128, CV_32F);
-  features.points.reserve(order.size());
+  // Corners: upright descriptors at given positions (no DoG detection, no location bias).
+  std::vector<cv::KeyPoint> corner_keypoints;
+  cv::Mat corner_descriptors;
+  if (options.corners > 0) {
+    cv::Mat inner;
+    if (!silhouette.empty()) {
+      const int r = options.corner_margin_px;
+      if (r > 0)
+        cv::erode(silhouette(box), inner,
+                  cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+      else
+        inner = silhouette(box);
+    }
+    std::vector<cv::Point2f> corners;
+    if (inner.empty() || cv::countNonZero(inner) > 0) {
+      cv::goodFeaturesToTrack(grey(box), corners, options.corners, options.corner_quality,
+                              options.corner_min_distance_px, inner, 3);
+    }
+    if (!corners.empty()) {
+      cv::cornerSubPix(grey(box), corners, cv::Size(2, 2), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+      for (const cv::Point2f& c : corners)
+        corner_keypoints.emplace_back(c, static_cast<float>(options.corner_size_px), 0.0f);
+      sift->compute(grey(box), corner_keypoints, corner_descriptors);
+    }
+  }
+
+  const int total = static_cast<int>(order.size() + corner_keypoints.size());
+  features.descriptors.create(total, 128, CV_32F);
+  features.points.reserve(total);
   const Eigen::Vector2f bias = SiftLocationBias();
-  features.sizes.reserve(order.size());
+  features.sizes.reserve(total);
   for (size_t i = 0; i < order.size(); ++i) {
     const cv::KeyPoint& k = keypoints[order[i]];
     features.points.emplace_back(k.pt.x + box.x - bias.x(), k.pt.y + box.y - bias.y());
     features.sizes.push_back(k.size);
     descriptors.row(order[i]).copyTo(features.descriptors.row(static_cast<int>(i)));
+  }
+  for (size_t i = 0; i < corner_keypoints.size(); ++i) {
+    const cv::KeyPoint& k = corner_keypoints[i];
+    features.points.emplace_back(k.pt.x + box.x, k.pt.y + box.y);
+    features.sizes.push_back(k.size);
+    corner_descriptors.row(static_cast<int>(i))
+        .copyTo(features.descriptors.row(static_cast<int>(order.size() + i)));
   }
   return features;
 }

@@ -31,6 +31,24 @@ struct FeatureOptions {
   // rounded position lies outside it are dropped. Default 3. Negative disables the mask.
   int mask_dilation_px = 3;
 
+  // Extra keypoints: up to this many Shi-Tomasi corners per camera and frame (cv::
+  // goodFeaturesToTrack, sub-pixel refined), each with an upright SIFT descriptor of size
+  // corner_size_px, appended after the SIFT keypoints. The Cesium Man's smooth texture gives
+  // few DoG extrema; corners of its texture are many more, and epipolar-guided matching
+  // (MatchOptions::guided) tells them apart. 0 = none (the paper's: SIFT only). Default 0.
+  int corners = 0;
+  // Smallest corner response kept, relative to the image's strongest (cv::goodFeaturesToTrack
+  // qualityLevel, dimensionless). Default 0.005.
+  double corner_quality = 0.005;
+  // Smallest distance between two corners [px]. Default 3.
+  double corner_min_distance_px = 3.0;
+  // Descriptor size of a corner keypoint (cv::KeyPoint::size, the neighbourhood's diameter)
+  // [px]. Default 12.
+  double corner_size_px = 12.0;
+  // Corners are taken only this far inside the silhouette: on the outline they are where the
+  // subject meets the background, a different 3D point in every view [px]. Default 3.
+  int corner_margin_px = 3;
+
   // Returns false and names the field when a value is out of range.
   bool Check(std::string* error) const;
 };

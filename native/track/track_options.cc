@@ -15,6 +15,8 @@ bool TrackOptions::Check(std::string* error) const {
   if (!flow.Check(&nested)) return fail("flow: " + nested);
   if (!flow_validity.Check(&nested)) return fail("flow_validity: " + nested);
   if (!silhouettes.Check(&nested)) return fail("silhouettes: " + nested);
+  if (!(visibility_slack_m >= 0 && visibility_slack_m <= 1))
+    return fail("visibility_slack_m must be in [0, 1] m (0 = off)");
   if (!(duplicate_px >= 0 && duplicate_px <= 50)) return fail("duplicate_px must be in [0, 50] px");
   if (flow_margin_px > 10000) return fail("flow_margin_px must be <= 10000 px");
   if (!(t_conf >= 0 && std::isfinite(t_conf))) return fail("t_conf must be >= 0 (1/m)");

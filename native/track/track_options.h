@@ -25,6 +25,13 @@ struct TrackOptions {
   // Background subtraction (the silhouettes restrict features and flow, and give T_SIL).
   SilhouetteOptions silhouettes;
 
+  // A new correspondence is dropped when the subject's visual hull (from the silhouettes of its
+  // frame) lies between its triangulated point and either of its two cameras, farther than this
+  // from the point [m]: the point is hidden behind the visible surface, so the match is wrong
+  // (such matches lie on their epipolar lines and pass T_CONF). Covers the hull's bulge over
+  // the true surface. 0 disables (the paper's method). Default 0.
+  double visibility_slack_m = 0;
+
   // ---- 2D tracking
   // A correspondence found at frame t whose two pixels both lie within this distance of an
   // alive track of the same camera pair is the same feature found again (not a new track) [px].

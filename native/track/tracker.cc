@@ -24,6 +24,7 @@
 #include "io/frame_reader.h"
 #include "io/npy.h"
 #include "track/triangulation.h"
+#include "track/visibility.h"
 #include "util/error.h"
 
 namespace fs = std::filesystem;
@@ -172,7 +173,9 @@ std::string FeatureKey(const FeatureOptions& o) {
   std::ostringstream s;
   s << std::setprecision(17) << "sift:" << o.max_features << ',' << o.octave_layers << ','
     << o.contrast_threshold << ',' << o.edge_threshold << ',' << o.sigma << ','
-    << o.mask_dilation_px << ",bias:" << SiftLocationBias().x() << ',' << SiftLocationBias().y();
+    << o.mask_dilation_px << ",corners:" << o.corners << ',' << o.corner_quality << ','
+    << o.corner_min_distance_px << ',' << o.corner_size_px << ',' << o.corner_margin_px
+    << ",bias:" << SiftLocationBias().x() << ',' << SiftLocationBias().y();
   return s.str();
 }
 
@@ -180,7 +183,8 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
   const FlowOptions& f = o.flow;
   std::ostringstream s;
   s << std::setprecision(17) << "match:" << o.matching.ratio << ',' << o.matching.mutual << ','
-    << o.matching.max_epipolar_px << ',' << o.matching.max_pair_angle_deg << ";flow:"
+    << o.matching.max_epipolar_px << ',' << o.matching.max_pair_angle_deg << ','
+    << o.matching.guided << ";flow:"
     << FlowBackendName(f.backend) << ',' << f.alpha << ',' << f.gamma << ',' << f.eta << ','
     << f.min_size << ',' << f.outer_iterations << ',' << f.inner_iterations << ','
     << f.sor_iterations << ',' << f.omega << ',' << f.epsilon << ',' << f.sigma << ',' << f.zeta
@@ -193,6 +197,7 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
     << ',' << f.fast_brox_eta << ',' << f.fast_brox_omega << ',' << f.fast_brox_colour
     << ";valid:" << o.flow_validity.max_fb_error << ',' << o.flow_validity.max_warp_error
     << ";track:" << o.duplicate_px << ',' << o.snap_to_redetections << ',' << o.flow_margin_px
+    << ',' << o.visibility_slack_m
     << ";frames:" << frame_begin << ',' << frame_end;
   return s.str();
 }
@@ -398,6 +403,10 @@ class Tracker {
 
   Features GetFeatures(int camera, int t);
   void Births(int t, const std::vector<Features>& features);
+  // The correspondence's point has the visual hull in front of it towards camera a or b
+  // (TrackOptions::visibility_slack_m).
+  bool HiddenByHull(const Eigen::Vector2f& pa, int a, const Eigen::Vector2f& pb, int b,
+                    const std::vector<cv::Mat>& masks) const;
   // Moves the pixels `from` of camera `camera` from processed frame a to b (b = a +- 1) with the
   // flow a -> b; lost pixels become NaN.
   void Propagate(int camera, int a, int b, const std::vector<Eigen::Vector2f>& from,
@@ -453,14 +462,32 @@ Features Tracker::GetFeatures(int camera, int t) {
   return features;
 }
 
+bool Tracker::HiddenByHull(const Eigen::Vector2f& pa, int a, const Eigen::Vector2f& pb, int b,
+                           const std::vector<cv::Mat>& masks) const {
+  const RayIntersection x =
+      IntersectPixels(cameras_[a], pa.cast<double>(), cameras_[b], pb.cast<double>());
+  if (!x.valid) return false;  // T_CONF decides
+  const double slack = options_.visibility_slack_m, step = 0.005, reach = 2.0;
+  return HullInFront(x.point, cameras_[a], cameras_, masks, slack, reach, step) ||
+         HullInFront(x.point, cameras_[b], cameras_, masks, slack, reach, step);
+}
+
 void Tracker::Births(int t, const std::vector<Features>& features) {
   const int pair_count = static_cast<int>(pairs_.size());
   std::vector<std::vector<FeatureMatch>> matches(pair_count);
+  std::vector<cv::Mat> masks;
+  if (options_.visibility_slack_m > 0)
+    for (int k = 0; k < K(); ++k) masks.push_back(silhouettes_->Get(k, CaptureFrame(t)));
   ParallelFor(pair_count, Threads(), [&](int p) {
     reporter_.ThrowIfCancelled();
     const auto [a, b] = pairs_[p];
     matches[p] = MatchFeatures(features[a], cameras_[a], features[b], cameras_[b],
                                options_.matching);
+    if (!masks.empty())
+      std::erase_if(matches[p], [&](const FeatureMatch& m) {
+        return HiddenByHull(features[a].points[m.index_a], a, features[b].points[m.index_b], b,
+                            masks);
+      });
   });
 
   // Alive tracks at t, per pair, hashed by their first pixel.
