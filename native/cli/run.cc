@@ -72,6 +72,19 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--flow", args->flow, "Flow backend: brox or fast")->capture_default_str();
   command->add_option("--t-match", o.track.matching.ratio, "T_MATCH: SIFT distance ratio")
       ->capture_default_str();
+  command->add_option("--guided", o.track.matching.guided,
+                      "Epipolar-guided matching: 1 on, 0 off (the paper's)")
+      ->capture_default_str();
+  command->add_option("--corners", o.track.features.corners,
+                      "Extra corner keypoints per camera and frame (0 = none)")
+      ->capture_default_str();
+  command->add_option("--visibility-slack", o.track.visibility_slack_m,
+                      "Drop correspondences with the visual hull in front of them beyond this "
+                      "[m] (0 = off)")
+      ->capture_default_str();
+  command->add_option("--fb-error", o.track.flow_validity.max_fb_error,
+                      "Flow validity: largest forward-backward error [px]")
+      ->capture_default_str();
   command->add_option("--t-conf", o.track.t_conf, "T_CONF: minimum confidence [1/m]")
       ->capture_default_str();
   command->add_option("--t-sil", o.track.tr_sil_fraction,

@@ -35,9 +35,10 @@ struct MatchOptions {
   // max_epipolar_px of its epipolar line compete (nearest, second nearest for T_MATCH, and the
   // mutual check among the keypoints of a whose lines pass near b's). With a single candidate
   // on the line, the nearest keypoint off the line stands in for the second nearest. Far more
-  // right matches pass the ratio test than when the whole image competes. Default false (the
-  // paper's matching: nearest neighbour over the whole image, then the epipolar test).
-  bool guided = false;
+  // right matches pass the ratio test than when the whole image competes (640 px studio: 19,145
+  // correspondences instead of 1,469). Default true; false is the paper's matching (nearest
+  // neighbour over the whole image, then the epipolar test).
+  bool guided = true;
 
   bool Check(std::string* error) const;
 };

@@ -35,11 +35,12 @@ struct FeatureOptions {
   // goodFeaturesToTrack, sub-pixel refined), each with an upright SIFT descriptor of size
   // corner_size_px, appended after the SIFT keypoints. The Cesium Man's smooth texture gives
   // few DoG extrema; corners of its texture are many more, and epipolar-guided matching
-  // (MatchOptions::guided) tells them apart. 0 = none (the paper's: SIFT only). Default 0.
-  int corners = 0;
+  // (MatchOptions::guided) tells them apart (640 px studio: about 1,200 corners per image beside
+  // 400 SIFT keypoints). 0 = none (the paper's: SIFT only). Default 4000.
+  int corners = 4000;
   // Smallest corner response kept, relative to the image's strongest (cv::goodFeaturesToTrack
-  // qualityLevel, dimensionless). Default 0.005.
-  double corner_quality = 0.005;
+  // qualityLevel, dimensionless). Default 0.001.
+  double corner_quality = 0.001;
   // Smallest distance between two corners [px]. Default 3.
   double corner_min_distance_px = 3.0;
   // Descriptor size of a corner keypoint (cv::KeyPoint::size, the neighbourhood's diameter)

@@ -19,11 +19,13 @@ bool HullInFront(const Eigen::Vector3d& point, const Camera& camera,
       const cv::Mat& mask = masks[k];
       if (mask.empty()) continue;
       Eigen::Vector2d pixel;
-      if (!cameras[k].Project(x, &pixel)) continue;
+      if (!cameras[k].Project(x, &pixel)) {
+        inside = false;
+        break;
+      }
       const int u = static_cast<int>(std::lround(pixel.x())),
                 v = static_cast<int>(std::lround(pixel.y()));
-      if (u < 0 || v < 0 || u >= mask.cols || v >= mask.rows) continue;
-      inside = mask.at<uint8_t>(v, u) != 0;
+      inside = u >= 0 && v >= 0 && u < mask.cols && v < mask.rows && mask.at<uint8_t>(v, u) != 0;
     }
     if (inside) return true;
   }

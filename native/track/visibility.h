@@ -16,8 +16,9 @@ namespace meshcap {
 // True when some point of the segment from `point` towards `camera`'s centre, at distances
 // [slack, reach] from `point` (sampled every `step`) [m], projects into every silhouette of
 // `masks` (one CV_8UC1 per camera of `cameras`, non-zero = subject), i.e. lies in the visual
-// hull. A camera whose image does not contain the sample does not constrain it (the hull is
-// unbounded there), nor does an empty mask.
+// hull. A sample outside a camera's image (or behind it) is outside the hull: the subject is
+// in every view of a capture, and near the cameras the other views do not see the ray. An empty
+// mask does not constrain.
 bool HullInFront(const Eigen::Vector3d& point, const Camera& camera,
                  const std::vector<Camera>& cameras, const std::vector<cv::Mat>& masks,
                  double slack, double reach, double step);

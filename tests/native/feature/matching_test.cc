@@ -165,6 +165,86 @@ TEST(MatchFeatures, EpipolarRatioAndMutualChecksRejectWhatTheyShould) {
   EXPECT_EQ(MatchFeatures(fa, a, fb, b, no_epipolar).size(), static_cast<size_t>(n - 1));
 }
 
+// Guided matching on synthetic cameras with known correspondences. Every point of a has in b its
+// true partner, an unrelated keypoint 30 px along its epipolar line, and a near-twin descriptor
+// 25 px across the line (repeated texture): over the whole image the twin fails the ratio test
+// for every point; on the line the partner competes only with the unrelated keypoint, and every
+// match is the true one.
+TEST(MatchFeatures, GuidedMatchingFindsTheTruePartnersThatTheWholeImageRatioTestLoses) {
+  const Camera a = LookAt({3, 0, 1.5}, {0, 0, 1}, true);
+  const Camera b = LookAt({2.1, 2.1, 1.5}, {0, 0, 1}, true);
+  const Eigen::Matrix3d F = FundamentalMatrix(a, b);
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  std::normal_distribution<float> noise(0, 1);
+  const int n = 30;
+  Features fa, fb;
+  fa.descriptors.create(n, 128, CV_32F);
+  fb.descriptors.create(3 * n, 128, CV_32F);
+  fb.points.resize(3 * n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d X(u(random), u(random), 1 + u(random));
+    Eigen::Vector2d pa, pb;
+    ASSERT_TRUE(a.Project(X, &pa) && b.Project(X, &pb));
+    fa.points.push_back(pa.cast<float>());
+    fb.points[i] = pb.cast<float>();
+    // Directions across and along the epipolar line, in b's ideal pixels (distortion is mild
+    // over 30 px: the along-line point stays well inside the 1.5 px band, checked below).
+    const Eigen::Vector2d ia = IdealPixel(a, pa);
+    const Eigen::Vector2d normal = (F * Eigen::Vector3d(ia.x(), ia.y(), 1)).head<2>().normalized();
+    fb.points[n + i] = (pb + 25.0 * normal).cast<float>();
+    fb.points[2 * n + i] = (pb + 30.0 * Eigen::Vector2d(-normal.y(), normal.x())).cast<float>();
+    for (int d = 0; d < 128; ++d) {
+      const float v = 50 + 20 * noise(random);
+      fa.descriptors.at<float>(i, d) = v;
+      fb.descriptors.at<float>(i, d) = v + noise(random);
+      fb.descriptors.at<float>(n + i, d) = v + 0.9f * noise(random);
+      fb.descriptors.at<float>(2 * n + i, d) = 50 + 20 * noise(random);
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d ia = IdealPixel(a, fa.points[i].cast<double>());
+    ASSERT_LT(EpipolarDistance(F, ia, IdealPixel(b, fb.points[2 * n + i].cast<double>())), 1.0);
+    ASSERT_GT(EpipolarDistance(F, ia, IdealPixel(b, fb.points[n + i].cast<double>())), 20.0);
+  }
+
+  MatchOptions whole;  // the paper's: the twin is the nearest, off the line
+  EXPECT_EQ(MatchFeatures(fa, a, fb, b, whole).size(), 0u);
+
+  MatchOptions guided;
+  guided.guided = true;
+  const std::vector<FeatureMatch> matches = MatchFeatures(fa, a, fb, b, guided);
+  EXPECT_EQ(matches.size(), static_cast<size_t>(n));
+  for (const FeatureMatch& m : matches) {
+    EXPECT_EQ(m.index_b, m.index_a);
+    EXPECT_LT(m.ratio, 0.2f);  // against the unrelated keypoint on the line
+    EXPECT_NEAR(m.epipolar_px,
+                EpipolarDistance(F, IdealPixel(a, fa.points[m.index_a].cast<double>()),
+                                 IdealPixel(b, fb.points[m.index_b].cast<double>())),
+                1e-3);
+    EXPECT_LE(m.epipolar_px, guided.max_epipolar_px);
+  }
+
+  // Point 0 alone on its line (unrelated keypoint moved away): the nearest off the line, its
+  // twin, stands in for the second nearest (nearer than the partner): rejected.
+  Features lone = fb;
+  lone.points[2 * n] = Eigen::Vector2f(-1000, -1000);
+  // Point 1 with a twin on its line: ambiguous, rejected too.
+  Features twin = fb;
+  twin.descriptors = fb.descriptors.clone();  // cv::Mat copies share their data
+  twin.points[2 * n + 1] = fb.points[2 * n + 1];
+  fb.descriptors.row(n + 1).copyTo(twin.descriptors.row(2 * n + 1));
+  for (const auto& [features, rejected] : {std::pair{&lone, 0}, std::pair{&twin, 1}}) {
+    const std::vector<FeatureMatch> fewer = MatchFeatures(fa, a, *features, b, guided);
+    EXPECT_EQ(fewer.size(), static_cast<size_t>(n - 1)) << "point " << rejected;
+    for (const FeatureMatch& m : fewer) {
+
+      EXPECT_NE(m.index_a, rejected);
+      EXPECT_EQ(m.index_b, m.index_a);
+    }
+  }
+}
+
 TEST(MatchOptions, BadValuesAreNamed) {
   std::string error;
   MatchOptions bad;

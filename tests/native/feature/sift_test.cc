@@ -116,6 +116,54 @@ TEST(DetectFeatures, KeypointsAreAtTheBlobCentres) {
   EXPECT_LT(worst, 0.08);
 }
 
+// Corner keypoints on an area-sampled checkerboard whose grid is off the pixels by a known
+// sub-pixel amount: each corner lies on a true junction, the SIFT keypoints before them are
+// unchanged, and the silhouette margin keeps corners off its outline.
+TEST(DetectFeatures, CornerKeypointsLieOnTheTrueJunctions) {
+  const double ox = 8.3, oy = 8.6, square = 16;
+  cv::Mat image(160, 160, CV_8U);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      double sum = 0;
+      for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 8; ++j) {
+          const double xs = x - 0.5 + (i + 0.5) / 8 - ox, ys = y - 0.5 + (j + 0.5) / 8 - oy;
+          sum += ((static_cast<int>(std::floor(xs / square)) +
+                   static_cast<int>(std::floor(ys / square))) & 1) ? 200 : 50;
+        }
+      image.at<uchar>(y, x) = cv::saturate_cast<uchar>(sum / 64);
+    }
+  cv::Mat silhouette = cv::Mat::zeros(image.size(), CV_8U);
+  silhouette(cv::Rect(20, 20, 120, 120)).setTo(255);
+  FeatureOptions options;
+  const Features sift = DetectFeatures(image, silhouette, options);
+  options.corners = 500;
+  const Features all = DetectFeatures(image, silhouette, options);
+  ASSERT_GT(all.size(), sift.size());
+  for (int i = 0; i < sift.size(); ++i) ASSERT_EQ(all.points[i], sift.points[i]);
+  // Junctions whose nearest pixel is in the silhouette less the margin, [23, 136]: the corner is
+  // found at that pixel, then refined.
+  int inside = 0;
+  for (int k = 0; k < 10; ++k)
+    for (int l = 0; l < 10; ++l) {
+      const double x = ox + square * k, y = oy + square * l;
+      inside += std::lround(x) >= 23 && std::lround(x) <= 136 && std::lround(y) >= 23 &&
+                std::lround(y) <= 136;
+    }
+  double worst = 0;
+  for (int i = sift.size(); i < all.size(); ++i) {
+    const Eigen::Vector2f p = all.points[i];
+    const double dx = std::remainder(p.x() - ox, square), dy = std::remainder(p.y() - oy, square);
+    worst = std::max(worst, std::hypot(dx, dy));
+    EXPECT_GE(std::min({p.x(), p.y()}), 23 - 1.0f);
+    EXPECT_LE(std::max({p.x(), p.y()}), 136 + 1.0f);
+    EXPECT_EQ(all.sizes[i], static_cast<float>(options.corner_size_px));
+    EXPECT_GT(cv::norm(all.descriptors.row(i)), 0.0);
+  }
+  EXPECT_EQ(all.size() - sift.size(), inside);
+  EXPECT_LT(worst, 0.1);
+}
+
 TEST(Features, WriteThenReadGivesTheSameKeypoints) {
   const Features features = DetectFeatures(Graffiti("graf3.png"), cv::Mat(), {.max_features = 50});
   const auto path = testing::ScratchDir("features") / "f.bin";
