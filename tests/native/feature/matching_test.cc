@@ -209,6 +209,7 @@ TEST(MatchFeatures, GuidedMatchingFindsTheTruePartnersThatTheWholeImageRatioTest
   }
 
   MatchOptions whole;  // the paper's: the twin is the nearest, off the line
+  whole.guided = false;
   EXPECT_EQ(MatchFeatures(fa, a, fb, b, whole).size(), 0u);
 
   MatchOptions guided;

@@ -37,6 +37,7 @@ TEST(DetectFeatures, KeepsOnlyKeypointsInsideTheDilatedMaskAndAtMostMaxFeatures)
   const cv::Rect box(200, 150, 300, 250);
   mask(box).setTo(255);
   FeatureOptions options;
+  options.corners = 0;  // SIFT keypoints only (corners carry no location bias)
   options.mask_dilation_px = 4;
   const Features features = DetectFeatures(image, mask, options);
   ASSERT_GT(features.size(), 200);
@@ -51,9 +52,10 @@ TEST(DetectFeatures, KeepsOnlyKeypointsInsideTheDilatedMaskAndAtMostMaxFeatures)
     EXPECT_LE(p.y() + bias.y(), box.br().y - 1 + 4.5f);
   }
   // Without a mask the image has many more; max_features keeps the strongest.
-  const Features all = DetectFeatures(image, cv::Mat(), FeatureOptions{});
+  const Features all = DetectFeatures(image, cv::Mat(), {.corners = 0});
   EXPECT_GT(all.size(), features.size() * 2);
   options = {};
+  options.corners = 0;
   options.max_features = 100;
   EXPECT_EQ(DetectFeatures(image, cv::Mat(), options).size(), 100);
 }
@@ -136,6 +138,7 @@ TEST(DetectFeatures, CornerKeypointsLieOnTheTrueJunctions) {
   cv::Mat silhouette = cv::Mat::zeros(image.size(), CV_8U);
   silhouette(cv::Rect(20, 20, 120, 120)).setTo(255);
   FeatureOptions options;
+  options.corners = 0;
   const Features sift = DetectFeatures(image, silhouette, options);
   options.corners = 500;
   const Features all = DetectFeatures(image, silhouette, options);
