@@ -29,7 +29,8 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
                double t_sil, double tr_sil, double sil_consistency, double epipolar_px, const std::string& flow,
                std::optional<std::pair<int, int>> frames, const std::string& cache_dir,
                int max_features, double contrast_threshold, double merge_distance,
-               bool multi_view, int threads, int flow_margin, const py::object& progress) {
+               bool multi_view, int threads, int flow_margin, bool guided, int corners,
+               double visibility_slack, double max_fb_error, const py::object& progress) {
   TrackOptions options;
   options.matching.ratio = t_match;
   options.t_conf = t_conf;
@@ -45,6 +46,10 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   options.multi_view = multi_view;
   options.threads = threads;
   options.flow_margin_px = flow_margin;
+  options.matching.guided = guided;
+  options.features.corners = corners;
+  options.visibility_slack_m = visibility_slack;
+  options.flow_validity.max_fb_error = max_fb_error;
   TrackRunOptions run;
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
@@ -99,6 +104,9 @@ void BindTrack(py::module_& m) {
         py::arg("contrast_threshold") = d.features.contrast_threshold,
         py::arg("merge_distance") = d.merge_distance_m, py::arg("multi_view") = d.multi_view,
         py::arg("threads") = d.threads, py::arg("flow_margin") = d.flow_margin_px,
+        py::arg("guided") = d.matching.guided, py::arg("corners") = d.features.corners,
+        py::arg("visibility_slack") = d.visibility_slack_m,
+        py::arg("max_fb_error") = d.flow_validity.max_fb_error,
         py::arg("progress") = py::none(),
         "Hybrid SIFT + flow 3D point tracking (paper section 4). Returns a dict: positions "
         "float32 [F, N, 3] (NaN unknown), confidence float32 [F, N] (1/m, 0 unknown), frames "

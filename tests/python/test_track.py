@@ -36,6 +36,20 @@ def test_track_returns_spec_arrays_and_reports_progress():
     assert r["cameras"].shape == (N, 2) and (r["cameras"][:, 0] < r["cameras"][:, 1]).all()
 
 
+def test_guided_matching_with_corners_finds_more_correspondences():
+    paper = _core.track(SAMPLE, frames=(0, 3))
+    dense = _core.track(SAMPLE, frames=(0, 3), guided=True, corners=4000, visibility_slack=0.04)
+    # Measured on frames 0..2: keypoints 4,211 -> 10,270, correspondences 196 -> 822 (the guided
+    # matching keeps most of the gain), trajectories 58 -> 182.
+    assert dense["stats"]["features"] > 2 * paper["stats"]["features"]
+    assert dense["stats"]["correspondences"] > 3 * paper["stats"]["correspondences"]
+    assert dense["confidence"].shape[1] > 1.5 * paper["confidence"].shape[1]
+    with pytest.raises(ValueError, match="visibility_slack_m"):
+        _core.track(SAMPLE, frames=(0, 3), visibility_slack=-1.0)
+    with pytest.raises(ValueError, match="corners"):
+        _core.track(SAMPLE, frames=(0, 3), corners=-1)
+
+
 def test_callback_returning_false_cancels_and_the_cache_resumes():
     with tempfile.TemporaryDirectory() as cache:
         calls = []
