@@ -32,13 +32,16 @@ def _tracks(corrupt=None):
     return sample_tracks.make_tracks(GROUND_TRUTH, corrupt=corrupt, bad_frames=BAD_FRAMES)
 
 
-def _baked_scene(corrupt=False):
+def _baked_scene(corrupt=False, contour=False):
     """A baked scene with handles; with `corrupt`, the constraint furthest along +x (a hand) is
-    corrupted over BAD_FRAMES (the selection only sees frame 0, so it does not change)."""
+    corrupted over BAD_FRAMES (the selection only sees frame 0, so it does not change). The
+    contour fit is off unless asked: these tests compare solves exactly, and the fit's discrete
+    rim decisions would turn rounding into tenths of a millimetre."""
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     settings = scene.meshcap
     settings.capture_dir = harness.SAMPLE
+    settings.contour = contour
     assert bpy.ops.meshcap.import_scan(
         filepath=os.path.join(harness.SAMPLE, "scan.obj")) == {"FINISHED"}
     tracks, ids = _tracks()
@@ -90,6 +93,21 @@ def test_resolving_unedited_frames_reproduces_the_bake():
     worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
     print(f"MeshCap test: re-solve of unedited frames vs the bake: {worst:.2e} m")
     assert worst < 1e-6, worst
+
+
+def test_resolving_applies_the_contour_fit_as_the_bake_did():
+    scene, _, _ = _baked_scene(contour=True)
+    scan = scene.meshcap.scan
+    baked = _keys(scan)
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    again = _keys(scan)
+    mean = np.mean([np.linalg.norm((again[k] - baked[k]).reshape(-1, 3), axis=1).mean()
+                    for k in baked])
+    worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
+    print(f"MeshCap test: contour-fitted re-solve vs the bake: mean {mean:.2e} m, "
+          f"max {worst:.2e} m")
+    # Without the fit on the re-solve they would differ by centimetres (the fit's own size).
+    assert mean < 2e-5 and worst < 2e-3, (mean, worst)
 
 
 def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():

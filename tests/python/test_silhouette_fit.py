@@ -57,10 +57,28 @@ def test_with_the_capture_the_binding_reproduces_the_cli(run):
                           _deform(run, late_tracks=False))
 
 
+def _volume_change(run, vertices):
+    V, F, tracks = run
+    metrics = _core.measure_frames(SAMPLE, V, F, vertices, tracks["frames"])
+    return float(np.mean([abs(m["volume_change"]) for m in metrics]))
+
+
+def test_the_contour_fit_raises_the_overlap_and_keeps_the_volume(run):
+    plain = _deform(run, capture=SAMPLE, contour=False)
+    fitted = _deform(run, capture=SAMPLE)  # the default
+    plain_overlap, plain_error = _scores(run, plain)
+    fitted_overlap, fitted_error = _scores(run, fitted)
+    # Measured (same constraints): overlap 0.65 -> 0.72, volume change 10.6% -> 6.1%, mean
+    # vertex error 5.3 -> 5.05 cm.
+    assert fitted_overlap > plain_overlap + 0.04, (plain_overlap, fitted_overlap)
+    assert _volume_change(run, fitted) < 0.8 * _volume_change(run, plain)
+    assert fitted_error < 1.02 * plain_error, (plain_error, fitted_error)
+
+
 def test_the_fit_raises_the_overlap_and_lowers_the_error(run):
     plain_overlap, plain_error = _scores(run, _deform(run, late_tracks=False))
     fit_overlap, fit_error = _scores(run, _deform(run, capture=SAMPLE, fit=True,
-                                                  late_tracks=False))
+                                                  late_tracks=False, contour=False))
     # Measured: overlap 0.50 -> 0.68, mean vertex error 8.2 -> 5.6 cm (these move by a few
     # hundredths with small changes of the flow or the silhouettes).
     assert fit_overlap > plain_overlap + 0.1, (plain_overlap, fit_overlap)
@@ -71,7 +89,7 @@ def test_late_tracks_drive_the_limbs(run):
     V, F, tracks = run
     paper = _deform(run, late_tracks=False)
     result = _core.deform_tracks(V, F, tracks["positions"], tracks["confidence"],
-                                 tracks["frames"], capture=SAMPLE)
+                                 tracks["frames"], capture=SAMPLE, contour=False)
     paper_overlap, paper_error = _scores(run, paper)
     late_overlap, late_error = _scores(run, result["vertices"])
     # Measured: overlap 0.50 -> 0.65, mean vertex error 8.2 -> 5.3 cm; 20 of 32 constraints
