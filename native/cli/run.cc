@@ -77,6 +77,18 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--t-sil", o.track.tr_sil_fraction,
                       "TR_SIL as a fraction of frames x cameras")
       ->capture_default_str();
+  command->add_option("--patch-refine", o.track.patch_refine,
+                      "Beyond the paper: align each flow step of a track with a small window: "
+                      "1 on, 0 off (the flow alone)")
+      ->capture_default_str();
+  command->add_option("--patch-anchor", o.track.patch_anchor,
+                      "Beyond the paper: align each tracked pixel with its first frame's window: "
+                      "1 on, 0 off")
+      ->capture_default_str();
+  command->add_option("--cross-view", o.track.cross_view_refine,
+                      "Beyond the paper: move the second camera's pixel along its epipolar line "
+                      "to the first camera's window before triangulating: 1 on, 0 off")
+      ->capture_default_str();
   command->add_option("--t-dist", o.selection.t_dist, "T_DIST: constraint spacing [m]")
       ->capture_default_str();
   command->add_option("--weight", o.deform.weight, "Positional weight c of the constraints")

@@ -92,6 +92,18 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--contrast", o.features.contrast_threshold, "SIFT contrast threshold")
       ->capture_default_str();
+  command->add_option("--patch-refine", o.patch_refine,
+                      "Beyond the paper: align each flow step of a track with a small window: "
+                      "1 on, 0 off (the flow alone)")
+      ->capture_default_str();
+  command->add_option("--patch-anchor", o.patch_anchor,
+                      "Beyond the paper: align each tracked pixel with its first frame's window: "
+                      "1 on, 0 off")
+      ->capture_default_str();
+  command->add_option("--cross-view", o.cross_view_refine,
+                      "Beyond the paper: move the second camera's pixel along its epipolar line "
+                      "to the first camera's window before triangulating: 1 on, 0 off")
+      ->capture_default_str();
   command->add_option("--merge-distance", o.merge_distance_m,
                       "Merge trajectories closer than this [m] (0 = keep apart)")
       ->capture_default_str();

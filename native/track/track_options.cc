@@ -15,6 +15,8 @@ bool TrackOptions::Check(std::string* error) const {
   if (!flow.Check(&nested)) return fail("flow: " + nested);
   if (!flow_validity.Check(&nested)) return fail("flow_validity: " + nested);
   if (!silhouettes.Check(&nested)) return fail("silhouettes: " + nested);
+  if (!patch.Check(&nested)) return fail("patch: " + nested);
+  if (!(patch_sigma >= 0 && patch_sigma <= 10)) return fail("patch_sigma must be in [0, 10] px");
   if (!(duplicate_px >= 0 && duplicate_px <= 50)) return fail("duplicate_px must be in [0, 50] px");
   if (flow_margin_px > 10000) return fail("flow_margin_px must be <= 10000 px");
   if (!(t_conf >= 0 && std::isfinite(t_conf))) return fail("t_conf must be >= 0 (1/m)");

@@ -8,6 +8,7 @@
 #include "feature/sift.h"
 #include "flow/flow.h"
 #include "silhouette/silhouette.h"
+#include "track/patch_align.h"
 
 namespace meshcap {
 
@@ -35,6 +36,28 @@ struct TrackOptions {
   // Flow is computed on the bounding box of the two frames' silhouettes grown by this margin
   // [px]; negative = whole image. Default 24.
   int flow_margin_px = 24;
+  // Beyond the paper, measured on the sample (320 px) against its ground truth: the flow moves
+  // tracks by 0.90 of the true image motion (-0.22 px median per 2-4 px step, most near the
+  // outline), and the two SIFT pixels of a correspondence lean apart along their epipolar lines
+  // (+0.6 px median, positive in each of the 15 camera pairs with tracks), which puts the point
+  // triangulated behind the surface (-3.5 mm median at birth). The alignments below attack these;
+  // none improved the sample at 320 px, where a 9 x 9 window aligns to +-0.47 px median
+  // (docs/track_drift.md), so all are off by default (the paper's method).
+  //
+  // Each flow step of a track is refined by aligning the subject's pixels (silhouette of the
+  // step's first frame) around it in a small window (track/patch_align.h). Default false.
+  bool patch_refine = false;
+  // ... then against the track's own first frame (the SIFT pixel where it was found), so the
+  // errors of the steps do not add up along the track. Default false.
+  bool patch_anchor = false;
+  // Before triangulating, each frame's pixel in the pair's second camera is moved along its
+  // epipolar line to where the first camera's window matches (track/patch_align.h, AlignOnLine),
+  // so both rays meet on the surface point the first camera sees. Default false.
+  bool cross_view_refine = false;
+  // The window, iterations and acceptance tests of these alignments.
+  PatchAlignOptions patch;
+  // Gaussian smoothing of the grey images the alignment works on [px]. Default 1.
+  double patch_sigma = 1.0;
 
   // ---- 3D trajectories
   // T_CONF: a 3D position is dropped when its confidence cv = 1 / ray distance is below this

@@ -23,6 +23,7 @@
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "io/npy.h"
+#include "track/patch_align.h"
 #include "track/triangulation.h"
 #include "util/error.h"
 
@@ -49,6 +50,9 @@ struct Track2D {
   int First() const { return birth - static_cast<int>(side[0].before.size()); }
   int Last() const { return birth + static_cast<int>(side[0].after.size()) - 1; }
   const Eigen::Vector2f& At(int s, int t) const {
+    return t >= birth ? side[s].after[t - birth] : side[s].before[birth - 1 - t];
+  }
+  Eigen::Vector2f& At(int s, int t) {
     return t >= birth ? side[s].after[t - birth] : side[s].before[birth - 1 - t];
   }
 };
@@ -193,6 +197,9 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
     << ',' << f.fast_brox_eta << ',' << f.fast_brox_omega << ',' << f.fast_brox_colour
     << ";valid:" << o.flow_validity.max_fb_error << ',' << o.flow_validity.max_warp_error
     << ";track:" << o.duplicate_px << ',' << o.snap_to_redetections << ',' << o.flow_margin_px
+    << ";patch:" << o.patch_refine << ',' << o.patch_anchor << ',' << o.patch.radius << ',' << o.patch.iterations << ','
+    << o.patch.max_shift_px << ',' << o.patch.min_texture << ',' << o.patch.max_rms << ','
+    << o.patch.min_mask_fraction << ',' << o.patch_sigma
     << ";frames:" << frame_begin << ',' << frame_end;
   return s.str();
 }
@@ -387,6 +394,7 @@ class Tracker {
                                           FeatureKey(options.features),
                                           TrackingKey(options, run.frame_begin, run.frame_end));
     silhouettes_ = std::make_unique<SilhouetteStore>(extractor_, capture_, *cache_);
+    templates_.resize(cameras_.size());
   }
 
   TrackResult Run();
@@ -400,14 +408,18 @@ class Tracker {
   void Births(int t, const std::vector<Features>& features);
   // Moves the pixels `from` of camera `camera` from processed frame a to b (b = a +- 1) with the
   // flow a -> b; lost pixels become NaN.
+  // who[i] = (track, side) of from[i] (for the anchor templates).
   void Propagate(int camera, int a, int b, const std::vector<Eigen::Vector2f>& from,
-                 std::vector<Eigen::Vector2f>* to);
+                 const std::vector<std::pair<int, int>>& who, std::vector<Eigen::Vector2f>* to);
+  const PatchTemplate& AnchorTemplate(int camera, int track, int side);
   void ForwardSweep();
   void BackwardSweep();
   void Checkpoint() {
     if (cache_->enabled()) SaveState(cache_->StatePath(), cache_->tracking_key(), state_);
   }
   TrackResult Build3D();
+  // TrackOptions::cross_view_refine on a copy of the 2D tracks (the cache keeps the flow's).
+  void RefineCrossView(std::vector<Track2D>* tracks, TrackResult::Stats* stats);
   void Report(const std::string& stage, int camera, int t, double fraction) {
     reporter_.Report({stage, camera >= 0 ? cameras_[camera].name : std::string(),
                       t >= 0 ? CaptureFrame(t) : -1, fraction});
@@ -426,6 +438,11 @@ class Tracker {
   std::unique_ptr<SilhouetteStore> silhouettes_;
   TrackState state_;
   bool resumed_ = false;
+  // Per camera: (track * 2 + side) -> the window at the track's birth; each camera's map is
+  // touched only by the thread working on that camera.
+  std::vector<std::unordered_map<long long, PatchTemplate>> templates_;
+  // Counts of this run's sweeps (a resumed part is not counted), for TrackResult::Stats.
+  std::atomic<long long> flow_steps_{0}, patch_refined_{0}, anchor_refined_{0};
 };
 
 Features Tracker::GetFeatures(int camera, int t) {
@@ -515,7 +532,32 @@ void Tracker::Births(int t, const std::vector<Features>& features) {
   }
 }
 
+const PatchTemplate& Tracker::AnchorTemplate(int camera, int track_index, int side) {
+  auto& map = templates_[camera];
+  const long long key = track_index * 2LL + side;
+  auto it = map.find(key);
+  if (it != map.end()) return it->second;
+  const Track2D& track = state_.tracks[track_index];
+  const Eigen::Vector2f pixel = track.side[side].after.front();
+  const cv::Mat image = reader_.Frame(camera, CaptureFrame(track.birth));
+  const cv::Mat sil = silhouettes_->Get(camera, CaptureFrame(track.birth));
+  // A crop wide enough for the window, its gradients and the smoothing kernel.
+  const int m = options_.patch.radius + 3 + static_cast<int>(std::ceil(3 * options_.patch_sigma));
+  const cv::Rect box =
+      cv::Rect(static_cast<int>(std::floor(pixel.x())) - m, static_cast<int>(std::floor(pixel.y())) - m,
+               2 * m + 2, 2 * m + 2) &
+      cv::Rect(0, 0, image.cols, image.rows);
+  PatchTemplate patch;
+  if (box.area() > 0) {
+    const Eigen::Vector2f origin(static_cast<float>(box.x), static_cast<float>(box.y));
+    patch = MakePatchTemplate(AlignmentImage(image(box).clone(), options_.patch_sigma),
+                              sil(box).clone(), pixel - origin, options_.patch);
+  }
+  return map.emplace(key, std::move(patch)).first->second;
+}
+
 void Tracker::Propagate(int camera, int a, int b, const std::vector<Eigen::Vector2f>& from,
+                        const std::vector<std::pair<int, int>>& who,
                         std::vector<Eigen::Vector2f>* to) {
   to->assign(from.size(), Eigen::Vector2f(kLost, kLost));
   if (from.empty()) return;
@@ -545,11 +587,30 @@ void Tracker::Propagate(int camera, int a, int b, const std::vector<Eigen::Vecto
   const cv::Mat valid = FlowValidityMask(forward, backward, crop_a, crop_b,
                                          options_.flow_validity, sil_b(box).clone());
   const Eigen::Vector2f origin(static_cast<float>(box.x), static_cast<float>(box.y));
+  cv::Mat grey_a, grey_b, mask_a;
+  if (options_.patch_refine) {
+    grey_a = AlignmentImage(crop_a, options_.patch_sigma);
+    mask_a = sil_a(box).clone();
+  }
+  if (options_.patch_refine || options_.patch_anchor)
+    grey_b = AlignmentImage(crop_b, options_.patch_sigma);
   const float max_x = image_b.cols - 0.5f, max_y = image_b.rows - 0.5f;
   for (size_t i = 0; i < from.size(); ++i) {
     const Eigen::Vector2f q = from[i] - origin;
     if (!InsideMask(valid, q)) continue;
-    const Eigen::Vector2f next = from[i] + SampleFlow(forward, q.x(), q.y());
+    Eigen::Vector2f next = from[i] + SampleFlow(forward, q.x(), q.y());
+    ++flow_steps_;
+    if (options_.patch_refine) {
+      const PatchAlignResult refined =
+          AlignPatch(grey_a, mask_a, q, grey_b, next - origin, options_.patch);
+      if (refined.ok) next = refined.point + origin, ++patch_refined_;
+    }
+    if (options_.patch_anchor) {
+      const PatchAlignResult anchored = AlignTemplate(
+          AnchorTemplate(camera, who[i].first, who[i].second), grey_b, next - origin,
+          options_.patch);
+      if (anchored.ok) next = anchored.point + origin, ++anchor_refined_;
+    }
     if (!(next.x() > -0.5f && next.y() > -0.5f && next.x() < max_x && next.y() < max_y))
       continue;
     if (!InsideMask(sil_b, next)) continue;
@@ -590,7 +651,7 @@ void Tracker::ForwardSweep() {
       ParallelFor(K(), Threads(), [&](int k) {
         reporter_.ThrowIfCancelled();
         next[k] = GetFeatures(k, t + 1);
-        Propagate(k, t, t + 1, from[k], &to[k]);
+        Propagate(k, t, t + 1, from[k], who[k], &to[k]);
         Report("track forward", k, t + 1, (t + 1.0) / F);
       });
       // Commit only now, so that a cancelled step leaves the state of the previous one.
@@ -642,7 +703,7 @@ void Tracker::BackwardSweep() {
       }
       ParallelFor(K(), Threads(), [&](int k) {
         reporter_.ThrowIfCancelled();
-        Propagate(k, t, t - 1, from[k], &to[k]);
+        Propagate(k, t, t - 1, from[k], who[k], &to[k]);
         Report("track backward", k, t - 1, (F - t) / static_cast<double>(F - 1));
       });
       std::unordered_map<long long, Eigen::Vector2f> moved;
@@ -688,6 +749,47 @@ struct Trajectory {
   const Eigen::Vector3f& At(int t) const { return points[t - first]; }
 };
 
+void Tracker::RefineCrossView(std::vector<Track2D>* tracks, TrackResult::Stats* stats) {
+  const int F = frame_count_;
+  for (int t = 0; t < F; ++t) {
+    std::vector<int> alive;
+    for (int i = 0; i < static_cast<int>(tracks->size()); ++i)
+      if ((*tracks)[i].First() <= t && t <= (*tracks)[i].Last()) alive.push_back(i);
+    if (alive.empty()) continue;
+    std::vector<cv::Mat> grey(K()), masks(K());
+    ParallelFor(K(), Threads(), [&](int k) {
+      reporter_.ThrowIfCancelled();
+      grey[k] = AlignmentImage(reader_.Frame(k, CaptureFrame(t)), options_.patch_sigma);
+      masks[k] = silhouettes_->Get(k, CaptureFrame(t));
+    });
+    std::vector<uint8_t> moved(alive.size(), 0);
+    ParallelFor(static_cast<int>(alive.size()), Threads(), [&](int j) {
+      Track2D& track = (*tracks)[alive[j]];
+      const int a = pairs_[track.pair].first, b = pairs_[track.pair].second;
+      const Eigen::Vector2f pa = track.At(0, t), pb = track.At(1, t);
+      const RayIntersection x = IntersectPixels(cameras_[a], pa.cast<double>(), cameras_[b],
+                                                pb.cast<double>());
+      if (!x.valid) return;
+      // The epipolar line of pa in b, through the images of two points on ray a either side of
+      // the current depth (lens distortion makes it a curve; 5 cm either side it is straight).
+      const Eigen::Vector3d centre = cameras_[a].Center();
+      const Eigen::Vector3d direction = cameras_[a].RayDirection(pa.cast<double>());
+      const double depth = (x.point - centre).dot(direction);
+      Eigen::Vector2d near_pixel, far_pixel;
+      if (!cameras_[b].Project(centre + (depth - 0.05) * direction, &near_pixel) ||
+          !cameras_[b].Project(centre + (depth + 0.05) * direction, &far_pixel))
+        return;
+      const PatchAlignResult r = AlignOnLine(
+          grey[a], masks[a], pa, grey[b], pb, near_pixel.cast<float>(),
+          (far_pixel - near_pixel).cast<float>(), options_.patch);
+      if (r.ok && InsideMask(masks[b], r.point)) track.At(1, t) = r.point, moved[j] = 1;
+    });
+    stats->cross_view_steps += static_cast<long long>(alive.size());
+    for (uint8_t m : moved) stats->cross_view_refined += m;
+    Report("refine across views", -1, t, (t + 1.0) / F);
+  }
+}
+
 TrackResult Tracker::Build3D() {
   const int F = frame_count_;
   TrackResult result;
@@ -698,19 +800,32 @@ TrackResult Tracker::Build3D() {
   result.stats.resumed = resumed_;
   for (int t = 0; t < F; ++t) result.frames.push_back(CaptureFrame(t));
 
+  std::vector<Track2D> tracks = state_.tracks;
+  if (options_.cross_view_refine) RefineCrossView(&tracks, &result.stats);
+
   // Pseudo-intersection per frame; T_CONF.
   std::vector<Trajectory> trajectories;
-  trajectories.reserve(state_.tracks.size());
-  for (int i = 0; i < static_cast<int>(state_.tracks.size()); ++i) {
-    const Track2D& track = state_.tracks[i];
+  trajectories.reserve(tracks.size());
+  for (int i = 0; i < static_cast<int>(tracks.size()); ++i) {
+    const Track2D& track = tracks[i];
     const Camera& ca = cameras_[pairs_[track.pair].first];
     const Camera& cb = cameras_[pairs_[track.pair].second];
     Trajectory trajectory;
     trajectory.track = i;
     trajectory.first = track.First();
     for (int t = track.First(); t <= track.Last(); ++t) {
-      const RayIntersection x = IntersectPixels(ca, track.At(0, t).cast<double>(), cb,
-                                                track.At(1, t).cast<double>());
+      RayIntersection x = IntersectPixels(ca, track.At(0, t).cast<double>(), cb,
+                                          track.At(1, t).cast<double>());
+      if (options_.cross_view_refine) {
+        // The refined rays meet by construction; how far apart the tracked ones were still
+        // says how much the position can be trusted (T_CONF, the deformation's weights).
+        const Track2D& tracked = state_.tracks[i];
+        const RayIntersection before = IntersectPixels(ca, tracked.At(0, t).cast<double>(), cb,
+                                                       tracked.At(1, t).cast<double>());
+        x.ray_distance = before.ray_distance;
+        x.confidence = before.confidence;
+        x.valid = x.valid && before.valid;
+      }
       if (x.valid && x.confidence >= options_.t_conf) {
         trajectory.points.push_back(x.point.cast<float>());
         trajectory.confidence.push_back(static_cast<float>(x.confidence));
@@ -828,7 +943,7 @@ TrackResult Tracker::Build3D() {
   long long confidence_count = 0;
   for (int n = 0; n < N; ++n) {
     const std::vector<int>& members = clusters[n];
-    const Track2D& rep_track = state_.tracks[trajectories[members[0]].track];
+    const Track2D& rep_track = tracks[trajectories[members[0]].track];
     result.cameras.push_back({pairs_[rep_track.pair].first, pairs_[rep_track.pair].second});
     result.merged_tracks.push_back(static_cast<int>(members.size()));
     for (int t = 0; t < F; ++t) {
@@ -844,7 +959,7 @@ TrackResult Tracker::Build3D() {
         weight += c;
         best = std::max(best, static_cast<double>(c));
         if (options_.multi_view) {
-          const Track2D& track = state_.tracks[x.track];
+          const Track2D& track = tracks[x.track];
           for (int s = 0; s < 2; ++s) {
             const int camera = s == 0 ? pairs_[track.pair].first : pairs_[track.pair].second;
             auto& entry = pixels[camera];
@@ -892,6 +1007,9 @@ TrackResult Tracker::Run() {
                        " camera pairs): relax T_MATCH (--t-match), the epipolar threshold or the "
                        "SIFT contrast threshold, or check the silhouettes"));
   TrackResult result = Build3D();
+  result.stats.flow_steps = flow_steps_.load();
+  result.stats.patch_refined = patch_refined_.load();
+  result.stats.anchor_refined = anchor_refined_.load();
   if (result.trajectory_count == 0)
     throw Error(Concat("no 3D trajectory passed the filters (", result.stats.tracks_2d,
                        " 2D tracks, ", result.stats.tracks_confident, " with positions above "

@@ -62,6 +62,14 @@ struct TrackResult {
     long long tracks_2d = 0;        // new tracks (correspondences that were not re-detections)
     long long tracks_confident = 0; // with positions passing T_CONF, median above the minimum
     long long tracks_silhouette = 0;  // ... and passing TR_SIL and min_silhouette_consistency
+    // This run's sweeps (0 for the parts resumed from the cache): pixels moved by the flow, and
+    // of them those moved by TrackOptions::patch_refine and patch_anchor.
+    long long flow_steps = 0;
+    long long patch_refined = 0;
+    long long anchor_refined = 0;
+    // TrackOptions::cross_view_refine: (track, frame) pixels tried, and moved.
+    long long cross_view_steps = 0;
+    long long cross_view_refined = 0;
     double tr_sil = 0;              // the TR_SIL used (count of frame x camera projections)
     double mean_confidence = 0;     // over all known positions of the output [1/m]
     bool resumed = false;           // 2D tracking state came from the cache
