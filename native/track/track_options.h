@@ -40,19 +40,24 @@ struct TrackOptions {
   // tracks by 0.90 of the true image motion (-0.22 px median per 2-4 px step, most near the
   // outline), and the two SIFT pixels of a correspondence lean apart along their epipolar lines
   // (+0.6 px median, positive in each of the 15 camera pairs with tracks), which puts the point
-  // triangulated behind the surface (-3.5 mm median at birth). The alignments below attack these;
-  // none improved the sample at 320 px, where a 9 x 9 window aligns to +-0.47 px median
-  // (docs/track_drift.md), so all are off by default (the paper's method).
+  // triangulated behind the surface (-3.5 mm median at birth). The alignments below attack
+  // these; a 9 x 9 window aligns to +-0.47 px median there (docs/track_drift.md).
   //
   // Each flow step of a track is refined by aligning the subject's pixels (silhouette of the
-  // step's first frame) around it in a small window (track/patch_align.h). Default false.
+  // step's first frame) around it in a small window (track/patch_align.h). Sample: mean vertex
+  // error 53.0 -> 49.5 mm, volume change unchanged. Default false.
   bool patch_refine = false;
-  // ... then against the track's own first frame (the SIFT pixel where it was found), so the
-  // errors of the steps do not add up along the track. Default false.
-  bool patch_anchor = false;
+  // Each flow step is aligned against the track's own first frame (the SIFT pixel where it was
+  // found), so the errors of the steps do not add up along the track. Sample (meshcap run):
+  // mean vertex error 53.0 -> 43.1 mm, |volume change| 10.6% -> 9.1%, selected tracks' p95 to
+  // the surface 30.3 -> 26.9 mm; better at T_DIST 0.13 and 0.17 too. false = the flow alone
+  // (the paper). Default true.
+  bool patch_anchor = true;
   // Before triangulating, each frame's pixel in the pair's second camera is moved along its
   // epipolar line to where the first camera's window matches (track/patch_align.h, AlignOnLine),
-  // so both rays meet on the surface point the first camera sees. Default false.
+  // so both rays meet on the surface point the first camera sees (the confidence stays that of
+  // the tracked pixels). Sample: 53.0 -> 51.1 mm but |volume change| 10.6% -> 14.6%. Default
+  // false.
   bool cross_view_refine = false;
   // The window, iterations and acceptance tests of these alignments.
   PatchAlignOptions patch;

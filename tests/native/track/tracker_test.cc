@@ -191,6 +191,30 @@ TEST(TrackSample, NewThreeDThresholdsReuseTheCachedTwoDTracks) {
   EXPECT_LT(known, known_default);
 }
 
+// The first-frame anchor (TrackOptions::patch_anchor) on 8 frames of the sample: it moves most
+// flow steps (measured 61% on the whole sample), and turning it off is a new 2D tracking key, so
+// the cached 2D tracks of the other setting are not reused.
+TEST(TrackSample, ThePatchAnchorMovesMostStepsAndIsPartOfTheCacheKey) {
+  TrackRunOptions run;
+  run.frame_end = 8;
+  run.cache_dir = testing::ScratchDir("track_anchor_cache");
+  const TrackResult anchored = TrackCapture(testing::SampleCapture(), TrackOptions{}, run);
+  EXPECT_FALSE(anchored.stats.resumed);
+  ASSERT_GT(anchored.stats.flow_steps, 1000);
+  EXPECT_EQ(anchored.stats.patch_refined, 0);
+  EXPECT_GT(anchored.stats.anchor_refined, 0.4 * anchored.stats.flow_steps);
+  EXPECT_LT(anchored.stats.anchor_refined, 0.95 * anchored.stats.flow_steps);
+  TrackOptions flow_alone;
+  flow_alone.patch_anchor = false;
+  const TrackResult plain = TrackCapture(testing::SampleCapture(), flow_alone, run);
+  EXPECT_FALSE(plain.stats.resumed);
+  EXPECT_EQ(plain.stats.anchor_refined, 0);
+  EXPECT_GT(plain.stats.flow_steps, 1000);
+  // The same correspondences (same SIFT), different positions after the first frame.
+  EXPECT_EQ(plain.stats.correspondences, anchored.stats.correspondences);
+  EXPECT_NE(plain.positions, anchored.positions);
+}
+
 // A textured square floating beside the subject, painted into cameras 0 and 1 (with their masks
 // covering it, as a segmentation error would): SIFT matches it and flow tracks it, but its 3D
 // position projects outside the silhouettes of most other cameras, so T_SIL removes it.
