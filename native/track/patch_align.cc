@@ -73,8 +73,8 @@ PatchTemplate MakePatchTemplate(const cv::Mat& reference, const cv::Mat& referen
       // outline would mix in the background.
       if (!reference_mask.empty()) {
         const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
-        bool inside = ix >= 1 && iy >= 1 && ix + 1 < reference_mask.cols &&
-                      iy + 1 < reference_mask.rows;
+        bool inside =
+            ix >= 1 && iy >= 1 && ix + 1 < reference_mask.cols && iy + 1 < reference_mask.rows;
         for (int my = -1; inside && my <= 1; ++my)
           for (int mx = -1; inside && mx <= 1; ++mx)
             inside = reference_mask.at<uint8_t>(iy + my, ix + mx) != 0;

@@ -40,9 +40,9 @@ struct PatchAlignOptions {
 
 struct PatchAlignResult {
   Eigen::Vector2f point = Eigen::Vector2f::Constant(NAN);  // refined pixel in `target`
-  bool ok = false;        // false: flat window, too few mask pixels, diverged or too far
-  double rms = NAN;       // RMS residual at the end [grey levels]
-  double min_texture = 0; // the window's smallest structure-tensor eigenvalue per pixel
+  bool ok = false;         // false: flat window, too few mask pixels, diverged or too far
+  double rms = NAN;        // RMS residual at the end [grey levels]
+  double min_texture = 0;  // the window's smallest structure-tensor eigenvalue per pixel
   int iterations = 0;
 };
 

@@ -197,9 +197,9 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
     << ',' << f.fast_brox_eta << ',' << f.fast_brox_omega << ',' << f.fast_brox_colour
     << ";valid:" << o.flow_validity.max_fb_error << ',' << o.flow_validity.max_warp_error
     << ";track:" << o.duplicate_px << ',' << o.snap_to_redetections << ',' << o.flow_margin_px
-    << ";patch:" << o.patch_refine << ',' << o.patch_anchor << ',' << o.patch.radius << ',' << o.patch.iterations << ','
-    << o.patch.max_shift_px << ',' << o.patch.min_texture << ',' << o.patch.max_rms << ','
-    << o.patch.min_mask_fraction << ',' << o.patch_sigma
+    << ";patch:" << o.patch_refine << ',' << o.patch_anchor << ',' << o.patch.radius << ','
+    << o.patch.iterations << ',' << o.patch.max_shift_px << ',' << o.patch.min_texture << ','
+    << o.patch.max_rms << ',' << o.patch.min_mask_fraction << ',' << o.patch_sigma
     << ";frames:" << frame_begin << ',' << frame_end;
   return s.str();
 }
@@ -543,10 +543,10 @@ const PatchTemplate& Tracker::AnchorTemplate(int camera, int track_index, int si
   const cv::Mat sil = silhouettes_->Get(camera, CaptureFrame(track.birth));
   // A crop wide enough for the window, its gradients and the smoothing kernel.
   const int m = options_.patch.radius + 3 + static_cast<int>(std::ceil(3 * options_.patch_sigma));
+  const int x0 = static_cast<int>(std::floor(pixel.x())) - m;
+  const int y0 = static_cast<int>(std::floor(pixel.y())) - m;
   const cv::Rect box =
-      cv::Rect(static_cast<int>(std::floor(pixel.x())) - m, static_cast<int>(std::floor(pixel.y())) - m,
-               2 * m + 2, 2 * m + 2) &
-      cv::Rect(0, 0, image.cols, image.rows);
+      cv::Rect(x0, y0, 2 * m + 2, 2 * m + 2) & cv::Rect(0, 0, image.cols, image.rows);
   PatchTemplate patch;
   if (box.area() > 0) {
     const Eigen::Vector2f origin(static_cast<float>(box.x), static_cast<float>(box.y));

@@ -1,9 +1,9 @@
+#include "track/patch_align.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <opencv2/core.hpp>
-
-#include "track/patch_align.h"
 
 namespace meshcap {
 namespace {
@@ -23,8 +23,8 @@ cv::Mat Render(int size, const Eigen::Vector2d& shift, bool moving_disc = false,
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
       const bool inside = !moving_disc || (Eigen::Vector2d(x, y) - centre - shift).norm() < radius;
-      image.at<float>(y, x) = inside ? Texture(x - shift.x(), y - shift.y())
-                                     : Texture(0.8 * y + 5, 1.3 * x - 7);
+      image.at<float>(y, x) =
+          inside ? Texture(x - shift.x(), y - shift.y()) : Texture(0.8 * y + 5, 1.3 * x - 7);
     }
   return image;
 }
@@ -99,8 +99,8 @@ TEST(AlignTemplate, OneTemplateFollowsItsPointThroughSeveralFrames) {
   ASSERT_TRUE(patch.usable);
   EXPECT_EQ(patch.window, 81);
   EXPECT_EQ(patch.texels.size(), 81u);
-  for (const Eigen::Vector2d shift : {Eigen::Vector2d(0.4, 0.1), Eigen::Vector2d(1.9, -0.8),
-                                      Eigen::Vector2d(-2.6, 1.4)}) {
+  for (const Eigen::Vector2d shift :
+       {Eigen::Vector2d(0.4, 0.1), Eigen::Vector2d(1.9, -0.8), Eigen::Vector2d(-2.6, 1.4)}) {
     const cv::Mat frame = Render(64, shift);
     const Eigen::Vector2f truth = point + shift.cast<float>();
     const PatchAlignResult r =
@@ -121,8 +121,8 @@ TEST(AlignOnLine, KeepsOnlyTheMoveAlongTheLine) {
   const Eigen::Vector2f normal(-direction.y(), direction.x());
   // The line through the true pixel: the result is the true pixel.
   const Eigen::Vector2f guess = truth + 0.6f * direction + 0.3f * normal;
-  PatchAlignResult r = AlignOnLine(a, cv::Mat(), point, b, guess, truth - 3.0f * direction,
-                                   direction, {});
+  PatchAlignResult r =
+      AlignOnLine(a, cv::Mat(), point, b, guess, truth - 3.0f * direction, direction, {});
   ASSERT_TRUE(r.ok);
   EXPECT_NEAR((r.point - truth).norm(), 0.0, 0.03);
   // A line 0.3 px beside it: the foot of the perpendicular from the true pixel.

@@ -198,14 +198,16 @@ TEST(TrackSample, ThePatchAnchorMovesMostStepsAndIsPartOfTheCacheKey) {
   TrackRunOptions run;
   run.frame_end = 8;
   run.cache_dir = testing::ScratchDir("track_anchor_cache");
-  const TrackResult anchored = TrackCapture(testing::SampleCapture(), TrackOptions{}, run);
+  TrackOptions anchor;
+  anchor.patch_anchor = true;
+  const TrackResult anchored = TrackCapture(testing::SampleCapture(), anchor, run);
   EXPECT_FALSE(anchored.stats.resumed);
   ASSERT_GT(anchored.stats.flow_steps, 1000);
   EXPECT_EQ(anchored.stats.patch_refined, 0);
   EXPECT_GT(anchored.stats.anchor_refined, 0.4 * anchored.stats.flow_steps);
   EXPECT_LT(anchored.stats.anchor_refined, 0.95 * anchored.stats.flow_steps);
-  TrackOptions flow_alone;
-  flow_alone.patch_anchor = false;
+  const TrackOptions flow_alone;  // the default: the paper's flow alone
+  ASSERT_FALSE(flow_alone.patch_anchor);
   const TrackResult plain = TrackCapture(testing::SampleCapture(), flow_alone, run);
   EXPECT_FALSE(plain.stats.resumed);
   EXPECT_EQ(plain.stats.anchor_refined, 0);
