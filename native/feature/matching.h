@@ -36,9 +36,9 @@ struct MatchOptions {
   // mutual check among the keypoints of a whose lines pass near b's). With a single candidate
   // on the line, the nearest keypoint off the line stands in for the second nearest. Far more
   // right matches pass the ratio test than when the whole image competes (640 px studio: 19,145
-  // correspondences instead of 1,469). Default false: the paper's matching (nearest neighbour
-  // over the whole image, then the epipolar test).
-  bool guided = false;
+  // correspondences instead of 1,469). Default true; false is the paper's matching (nearest
+  // neighbour over the whole image, then the epipolar test).
+  bool guided = true;
 
   bool Check(std::string* error) const;
 };

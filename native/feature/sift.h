@@ -36,9 +36,8 @@ struct FeatureOptions {
   // corner_size_px, appended after the SIFT keypoints. The Cesium Man's smooth texture gives
   // few DoG extrema; corners of its texture are many more, and epipolar-guided matching
   // (MatchOptions::guided) tells them apart (640 px studio: about 1,200 corners per image beside
-  // 400 SIFT keypoints; 4000 is the recommended cap). 0 = none (the paper's: SIFT only).
-  // Default 0.
-  int corners = 0;
+  // 400 SIFT keypoints). 0 = none (the paper's: SIFT only). Default 4000.
+  int corners = 4000;
   // Smallest corner response kept, relative to the image's strongest (cv::goodFeaturesToTrack
   // qualityLevel, dimensionless). Default 0.001.
   double corner_quality = 0.001;

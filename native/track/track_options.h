@@ -24,8 +24,9 @@ struct TrackOptions {
   // The paper's per-pixel flow test (forward-backward consistency and warp error). On the 640 px
   // studio nearly every lost track fails it (not the silhouette); with guided matching, corners
   // and the visibility test, max_fb_error 1.5 px keeps 1,025 instead of 915 trajectories
-  // spanning >= 80% of the frames at the same surface error (p95 2.4 cm).
-  FlowValidityOptions flow_validity;
+  // spanning >= 80% of the frames at the same surface error (p95 2.4 cm). Default 1.5 px here
+  // (FlowValidityOptions' own default, 1 px, is the paper-faithful setting).
+  FlowValidityOptions flow_validity{.max_fb_error = 1.5};
   // Background subtraction (the silhouettes restrict features and flow, and give T_SIL).
   SilhouetteOptions silhouettes;
 
@@ -33,10 +34,10 @@ struct TrackOptions {
   // frame) lies between its triangulated point and either of its two cameras, farther than this
   // from the point [m]: the point is hidden behind the visible surface, so the match is wrong
   // (such matches lie on their epipolar lines and pass T_CONF). Covers the hull's bulge over
-  // the true surface. 0 disables (the paper's method). Default 0; 0.04 recommended with guided
-  // matching (640 px studio, guided SIFT matches: 0.02 keeps 316 long trajectories, p95 to the
-  // surface 1.5 cm; 0.04 keeps 434, 2.0 cm; off, 706 with 6.4 cm).
-  double visibility_slack_m = 0;
+  // the true surface. 0 disables (the paper's method). Default 0.04 (640 px studio, guided SIFT
+  // matches: 0.02 keeps 316 long trajectories, p95 to the surface 1.5 cm; 0.04 keeps 434,
+  // 2.0 cm; off, 706 with 6.4 cm).
+  double visibility_slack_m = 0.04;
 
   // ---- 2D tracking
   // A correspondence found at frame t whose two pixels both lie within this distance of an
