@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/hal.hpp>
 
 #include "util/error.h"
 
@@ -94,10 +95,17 @@ std::vector<std::pair<int, int>> MatchingPairs(const std::vector<Camera>& camera
 
 namespace {
 
-// Guided mode: the epipolar band decides who competes. distances: #a by #b squared L2.
+float SquaredDistance(const cv::Mat& a, int i, const cv::Mat& b, int j) {
+  return cv::hal::normL2Sqr_(a.ptr<float>(i), b.ptr<float>(j), a.cols);
+}
+
+// Guided mode: the epipolar band decides who competes. Descriptor distances are computed only
+// for the pairs on the band (a few per keypoint instead of all #a x #b: at 1004 px with
+// corners the full matrix was ~70% of tracking), and a keypoint's whole row only when it has
+// a single candidate on the band (its second nearest is then the nearest off the band).
 std::vector<FeatureMatch> MatchGuided(const Features& a, const Camera& camera_a,
                                       const Features& b, const Camera& camera_b,
-                                      const cv::Mat& distances, const MatchOptions& options) {
+                                      const MatchOptions& options) {
   const Eigen::Matrix3d F = FundamentalMatrix(camera_a, camera_b);
   std::vector<Eigen::Vector3d> xa(a.size()), xb(b.size());
   std::vector<double> inv_la(b.size()), inv_lb(a.size());  // 1 / |line normal|
@@ -121,18 +129,24 @@ std::vector<FeatureMatch> MatchGuided(const Features& a, const Camera& camera_a,
   std::vector<int> best_in_a(b.size(), -1);
   std::vector<float> best_in_a_distance(b.size(), INFINITY);
   const double limit = options.max_epipolar_px;
+  std::vector<char> on_band(b.size());
   for (int i = 0; i < a.size(); ++i) {
     const Eigen::RowVector3d lb = (F * xa[i]).transpose();
-    const float* row = distances.ptr<float>(i);
     Best& n = ab[i];
+    int candidates = 0;
     for (int j = 0; j < b.size(); ++j) {
-      const float d = row[j];
-      const double residual = std::abs(lb * xb[j]);
-      const double epipolar = residual * std::max(inv_lb[i], inv_la[j]);
-      if (!(epipolar <= limit)) {
-        off_band[i] = std::min(off_band[i], d);
+      const double epipolar = std::abs(lb * xb[j]) * std::max(inv_lb[i], inv_la[j]);
+      on_band[j] = epipolar <= limit;
+      candidates += on_band[j];
+    }
+    for (int j = 0; j < b.size(); ++j) {
+      if (!on_band[j]) {
+        if (candidates == 1)
+          off_band[i] = std::min(off_band[i], SquaredDistance(a.descriptors, i, b.descriptors, j));
         continue;
       }
+      const float d = SquaredDistance(a.descriptors, i, b.descriptors, j);
+      const double epipolar = std::abs(lb * xb[j]) * std::max(inv_lb[i], inv_la[j]);
       if (d < n.first) {
         n.second = n.first, n.first = d, n.index = j, n.epipolar = static_cast<float>(epipolar);
       } else if (d < n.second) {
@@ -173,12 +187,12 @@ std::vector<FeatureMatch> MatchFeatures(const Features& a, const Camera& camera_
   std::vector<FeatureMatch> matches;
   if (a.size() < 1 || b.size() < 2) return matches;
 
+  if (options.guided) return MatchGuided(a, camera_a, b, camera_b, options);
   // One distance matrix serves both directions (nearest two a -> b, nearest b -> a): half the
   // work of two knnMatch calls. Squared L2 compared, ratio on the square roots.
   cv::Mat distances;  // #a by #b CV_32F squared Euclidean distances
   cv::batchDistance(a.descriptors, b.descriptors, distances, CV_32F, cv::noArray(),
                     cv::NORM_L2SQR);
-  if (options.guided) return MatchGuided(a, camera_a, b, camera_b, distances, options);
   struct Nearest {
     int index = -1;
     float first = INFINITY, second = INFINITY;
