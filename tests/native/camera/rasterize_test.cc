@@ -7,6 +7,7 @@
 #include "io/calibration.h"
 #include "io/npy.h"
 #include "mesh/mesh_io.h"
+#include "pipeline/sample_truth.h"
 #include "test_support.h"
 
 namespace meshcap {
@@ -62,17 +63,13 @@ TEST(RasterizeSilhouette, MatchesTheRenderedMasksOfTheSample) {
   const MeshReadResult scan = ReadMesh(dir / "scan.obj");
   const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
   const std::vector<float> data = truth.ToFloat();
-  const int n = static_cast<int>(truth.shape[1]), frame = 12;
-  Eigen::MatrixXd V(n, 3);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) V(i, k) = data[(size_t(frame) * n + i) * 3 + k];
-  for (const Camera& camera : ReadCalibrationJson(dir / "calibration.json").cameras) {
-    const cv::Mat mask =
-        cv::imread((dir / "ground_truth" / "masks" / camera.name / "000012.png").string(),
-                   cv::IMREAD_GRAYSCALE) > 127;
-    const cv::Mat model = RasterizeSilhouette(camera, V, scan.mesh.F);
-    const int differ = cv::countNonZero(mask != model);
-    EXPECT_LT(differ, 0.003 * cv::countNonZero(mask)) << camera.name;
+  const Eigen::MatrixXd V = testing::TruthAt(truth, data, 12);
+  const std::vector<Camera> cameras = ReadCalibrationJson(dir / "calibration.json").cameras;
+  const std::vector<cv::Mat> masks = testing::TruthMasks(dir, cameras, 12);
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const cv::Mat mask = masks[c] > 127;
+    const cv::Mat model = RasterizeSilhouette(cameras[c], V, scan.mesh.F);
+    EXPECT_LT(cv::countNonZero(mask != model), 0.003 * cv::countNonZero(mask)) << cameras[c].name;
   }
 }
 

@@ -15,6 +15,7 @@
 #include "io/npy.h"
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
+#include "pipeline/sample_truth.h"
 #include "test_support.h"
 
 namespace meshcap {
@@ -89,14 +90,6 @@ TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
   EXPECT_GT(MeanRadius(fitted), 0.3 + 0.01);
 }
 
-Eigen::MatrixXd TruthAt(const NpyArray& truth, const std::vector<float>& data, int t) {
-  const int n = static_cast<int>(truth.shape[1]);
-  Eigen::MatrixXd V(n, 3);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) V(i, k) = data[(size_t(t) * n + i) * 3 + k];
-  return V;
-}
-
 // The sample's exact masks at frame 12, a hand shifted 3 cm sideways (within the search
 // reach): the fit brings it most of the way back and leaves the rest of the body in place.
 TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
@@ -105,14 +98,10 @@ TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
   const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
   const std::vector<float> data = truth.ToFloat();
   const int frame = 12;
-  const Eigen::MatrixXd reference = TruthAt(truth, data, 0), V_true = TruthAt(truth, data, frame);
+  const Eigen::MatrixXd reference = testing::TruthAt(truth, data, 0),
+                        V_true = testing::TruthAt(truth, data, frame);
   const Calibration calibration = ReadCalibrationJson(dir / "calibration.json");
-  std::vector<cv::Mat> masks;
-  char name[32];
-  std::snprintf(name, sizeof name, "%06d.png", frame);
-  for (const Camera& camera : calibration.cameras)
-    masks.push_back(cv::imread((dir / "ground_truth" / "masks" / camera.name / name).string(),
-                               cv::IMREAD_GRAYSCALE));
+  const std::vector<cv::Mat> masks = testing::TruthMasks(dir, calibration.cameras, frame);
 
   const double y_max = V_true.col(1).maxCoeff();
   std::vector<int> hand;

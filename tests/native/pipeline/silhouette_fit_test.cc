@@ -12,18 +12,11 @@
 #include "io/npy.h"
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
+#include "pipeline/sample_truth.h"
 #include "test_support.h"
 
 namespace meshcap {
 namespace {
-
-Eigen::MatrixXd TruthAt(const NpyArray& truth, const std::vector<float>& data, int t) {
-  const int n = static_cast<int>(truth.shape[1]);
-  Eigen::MatrixXd V(n, 3);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) V(i, k) = data[(size_t(t) * n + i) * 3 + k];
-  return V;
-}
 
 TEST(SilhouetteFit, PullsADisplacedHandBackIntoTheSilhouettes) {
   const auto dir = testing::SampleCapture();
@@ -31,14 +24,10 @@ TEST(SilhouetteFit, PullsADisplacedHandBackIntoTheSilhouettes) {
   const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
   const std::vector<float> data = truth.ToFloat();
   const int frame = 12;
-  const Eigen::MatrixXd reference = TruthAt(truth, data, 0), V_true = TruthAt(truth, data, frame);
+  const Eigen::MatrixXd reference = testing::TruthAt(truth, data, 0),
+                        V_true = testing::TruthAt(truth, data, frame);
   const Calibration calibration = ReadCalibrationJson(dir / "calibration.json");
-  std::vector<cv::Mat> masks;
-  char name[32];
-  std::snprintf(name, sizeof name, "%06d.png", frame);
-  for (const Camera& camera : calibration.cameras)
-    masks.push_back(cv::imread((dir / "ground_truth" / "masks" / camera.name / name).string(),
-                               cv::IMREAD_GRAYSCALE));
+  const std::vector<cv::Mat> masks = testing::TruthMasks(dir, calibration.cameras, frame);
   const VisualHull hull = CarveVisualHull(calibration.cameras, masks);
 
   // The feature solve got everything right but one hand, shifted 8 cm sideways (as when no
