@@ -37,8 +37,9 @@ def test_track_returns_spec_arrays_and_reports_progress():
 
 
 def test_guided_matching_with_corners_finds_more_correspondences():
-    paper = _core.track(SAMPLE, frames=(0, 3))
-    dense = _core.track(SAMPLE, frames=(0, 3), guided=True, corners=4000, visibility_slack=0.04)
+    paper = _core.track(SAMPLE, frames=(0, 3), guided=False, corners=0, visibility_slack=0.0,
+                        max_fb_error=1.0)
+    dense = _core.track(SAMPLE, frames=(0, 3))  # the defaults: guided, corners, visibility
     # Measured on frames 0..2: keypoints 4,211 -> 10,270, correspondences 196 -> 822 (the guided
     # matching keeps most of the gain), trajectories 58 -> 182.
     assert dense["stats"]["features"] > 2 * paper["stats"]["features"]
