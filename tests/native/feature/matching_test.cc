@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "test_cameras.h"
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <opencv2/core.hpp>
@@ -19,13 +21,7 @@ Camera LookAt(const Eigen::Vector3d& centre, const Eigen::Vector3d& target, bool
   camera.height = 480;
   camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
   if (distorted) camera.dist << -0.2, 0.05, 0.001, -0.001, 0.0;
-  const Eigen::Vector3d z = (target - centre).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  camera.R.row(0) = x.transpose();
-  camera.R.row(1) = y.transpose();
-  camera.R.row(2) = z.transpose();
-  camera.t = -camera.R * centre;
+  testing::LookAt(centre, target, &camera);
   return camera;
 }
 

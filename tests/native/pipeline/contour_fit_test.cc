@@ -16,6 +16,7 @@
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
 #include "pipeline/sample_truth.h"
+#include "test_cameras.h"
 #include "test_support.h"
 
 namespace meshcap {
@@ -27,17 +28,11 @@ std::vector<Camera> Ring() {
   for (int k = 0; k < 9; ++k) {
     const double angle = 2 * M_PI * k / 9, height = (k % 3) - 1.0;
     const Eigen::Vector3d centre(3 * std::cos(angle), 3 * std::sin(angle), height);
-    const Eigen::Vector3d forward = -centre.normalized();
-    const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
-    const Eigen::Vector3d down = forward.cross(right);
     Camera camera;
     camera.name = "cam" + std::to_string(k);
     camera.width = camera.height = 320;
     camera.K << 500, 0, 159.5, 0, 500, 159.5, 0, 0, 1;
-    camera.R.row(0) = right.transpose();
-    camera.R.row(1) = down.transpose();
-    camera.R.row(2) = forward.transpose();
-    camera.t = -camera.R * centre;
+    testing::LookAt(centre, Eigen::Vector3d::Zero(), &camera);
     cameras.push_back(camera);
   }
   return cameras;

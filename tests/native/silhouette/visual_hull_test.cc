@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_cameras.h"
+
 #include <Eigen/Geometry>
 #include <fstream>
 #include <map>
@@ -76,18 +78,12 @@ std::vector<Camera> Ring(double k1 = 0) {
     const double angle = 2 * M_PI * c / 8;
     const Eigen::Vector3d centre(4 * std::cos(angle), 4 * std::sin(angle), 1.3);
     const Eigen::Vector3d target(0, 0, 0.9);
-    const Eigen::Vector3d z = (target - centre).normalized();
-    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-    const Eigen::Vector3d y = z.cross(x);
     Camera camera;
     camera.name = "cam" + std::to_string(c);
     camera.width = camera.height = 320;
     camera.K << 450, 0, 159.5, 0, 450, 159.5, 0, 0, 1;
     camera.dist[0] = k1;
-    camera.R.row(0) = x.transpose();
-    camera.R.row(1) = y.transpose();
-    camera.R.row(2) = z.transpose();
-    camera.t = -camera.R * centre;
+    testing::LookAt(centre, target, &camera);
     cameras.push_back(camera);
   }
   return cameras;

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "test_cameras.h"
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <opencv2/core.hpp>
@@ -14,13 +16,7 @@ Camera LookAtOrigin(const Eigen::Vector3d& centre) {
   Camera camera;
   camera.width = camera.height = 200;
   camera.K << 300, 0, 99.5, 0, 300, 99.5, 0, 0, 1;
-  const Eigen::Vector3d z = (-centre).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  camera.R.row(0) = x.transpose();
-  camera.R.row(1) = y.transpose();
-  camera.R.row(2) = z.transpose();
-  camera.t = -camera.R * centre;
+  testing::LookAt(centre, Eigen::Vector3d::Zero(), &camera);
   return camera;
 }
 
