@@ -164,12 +164,15 @@ void BindPipeline(py::module_& m) {
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
                         py::arg("missing_weight") = o.missing_weight,
                         py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
+                        py::arg("guided") = o.track.matching.guided,
+                        py::arg("corners") = o.track.features.corners,
                         py::arg("contour") = o.contour.enabled,
                         py::arg("contour_iterations") = o.contour.iterations,
                         py::arg("late_tracks") = o.late_tracks,
                         py::arg("late_rounds") = o.late_rounds);
       },
-      "The C++ defaults of the pipeline's options (the add-on's properties mirror them)");
+      "The C++ defaults of the pipeline's options (the add-on's properties mirror them; guided "
+      "and corners are options of track())");
 
   m.def(
       "measure_frames",

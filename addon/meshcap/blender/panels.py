@@ -41,6 +41,8 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         column.prop(settings, "t_match")
         column.prop(settings, "t_conf", text="T_CONF (1/m)")
         column.prop(settings, "t_sil")
+        layout.prop(settings, "guided")
+        layout.prop(settings, "corners")
         layout.prop(settings, "flow")
         row = layout.row(align=True, heading="Frames")
         row.prop(settings, "use_frame_range", text="")

@@ -39,6 +39,15 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="TR_SIL", default=0.3, min=0.0, max=1.0, subtype="FACTOR",
         description="Silhouette consistency: a trajectory is kept when the count of its "
                     "projections inside silhouettes (frames x cameras) exceeds this fraction")
+    guided: BoolProperty(
+        name="Guided Matching", default=True,
+        description="Beyond the paper: only keypoints near a keypoint's epipolar line compete in "
+                    "its ratio test, so many more right matches pass. Off: the paper's matching "
+                    "over the whole image")
+    corners: IntProperty(
+        name="Corners", default=4000, min=0, max=20000,
+        description="Beyond the paper: up to this many corner keypoints per camera and frame "
+                    "beside SIFT's (smooth textures give SIFT few); 0 = SIFT only, the paper's")
     flow: EnumProperty(
         name="Flow", default="fast",
         items=[("fast", "Fast (DIS)", "OpenCV DIS with variational refinement"),
@@ -118,7 +127,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     def track_options(self):
         """Keyword options for meshcap._core.track."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
-                   "flow": self.flow}
+                   "flow": self.flow, "guided": self.guided, "corners": self.corners}
         if self.use_frame_range:
             options["frames"] = (self.frame_begin, self.frame_end)
         return options
