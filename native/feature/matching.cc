@@ -129,26 +129,24 @@ std::vector<FeatureMatch> MatchGuided(const Features& a, const Camera& camera_a,
   std::vector<int> best_in_a(b.size(), -1);
   std::vector<float> best_in_a_distance(b.size(), INFINITY);
   const double limit = options.max_epipolar_px;
-  std::vector<char> on_band(b.size());
+  std::vector<double> epipolar(b.size());  // of keypoint i of a to each keypoint of b [px]
   for (int i = 0; i < a.size(); ++i) {
     const Eigen::RowVector3d lb = (F * xa[i]).transpose();
     Best& n = ab[i];
     int candidates = 0;
     for (int j = 0; j < b.size(); ++j) {
-      const double epipolar = std::abs(lb * xb[j]) * std::max(inv_lb[i], inv_la[j]);
-      on_band[j] = epipolar <= limit;
-      candidates += on_band[j];
+      epipolar[j] = std::abs(lb * xb[j]) * std::max(inv_lb[i], inv_la[j]);
+      candidates += epipolar[j] <= limit;
     }
     for (int j = 0; j < b.size(); ++j) {
-      if (!on_band[j]) {
+      if (!(epipolar[j] <= limit)) {
         if (candidates == 1)
           off_band[i] = std::min(off_band[i], SquaredDistance(a.descriptors, i, b.descriptors, j));
         continue;
       }
       const float d = SquaredDistance(a.descriptors, i, b.descriptors, j);
-      const double epipolar = std::abs(lb * xb[j]) * std::max(inv_lb[i], inv_la[j]);
       if (d < n.first) {
-        n.second = n.first, n.first = d, n.index = j, n.epipolar = static_cast<float>(epipolar);
+        n.second = n.first, n.first = d, n.index = j, n.epipolar = static_cast<float>(epipolar[j]);
       } else if (d < n.second) {
         n.second = d;
       }

@@ -168,9 +168,8 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
   const Eigen::Index n = static_cast<Eigen::Index>(representatives_.size());
   Eigen::MatrixXd V(n, 3);
   for (Eigen::Index r = 0; r < n; ++r) V.row(r) = V_t.row(representatives_[r]);
-  std::vector<char> is_held(n, 0);
-  Eigen::VectorXd held_weight = Eigen::VectorXd::Zero(n);
-  for (int h : held_) is_held[h] = 1, held_weight[h] = options_.track_weight;
+  Eigen::VectorXd held_weight = Eigen::VectorXd::Zero(n);  // > 0 = held, never a rim target
+  for (int h : held_) held_weight[h] = options_.track_weight;
 
   last_rim_points_ = 0;
   last_mean_offset_ = 0;
@@ -184,7 +183,7 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
       const cv::Mat model = SoftMask(RasterizeSilhouette(camera, V, F_welded_));
       const Eigen::Vector3d centre = camera.Center();
       for (Eigen::Index i = 0; i < n; ++i) {
-        if (is_held[i]) continue;
+        if (held_weight[i] > 0) continue;
         const Eigen::Vector3d v = V.row(i).transpose(), normal = normals.row(i).transpose();
         if (normal.squaredNorm() == 0) continue;
         const Eigen::Vector3d ray = (v - centre).normalized();

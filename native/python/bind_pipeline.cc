@@ -119,11 +119,21 @@ class PyContourFit {
     if (frame < 0 || frame >= capture_.frame_count)
       ThrowInvalid(capture_.root.string(), ": frame ", frame, " is outside the capture's ",
                    capture_.frame_count, " frames");
-    ContourFitter fitter(V, F, held, options_.contour, options_.deform.weld_distance);
-    return fitter.Fit(V_t, silhouettes_.cameras(), silhouettes_.At(frame));
+    // Re-solving many frames keeps the scan and (mostly) the handles: the welded Laplacian is
+    // built again only when they change.
+    if (!fitter_ || held != held_ || V.rows() != V_.rows() || F.rows() != F_.rows() || V != V_ ||
+        F != F_) {
+      fitter_.emplace(V, F, held, options_.contour, options_.deform.weld_distance);
+      held_ = held, V_ = V, F_ = F;
+    }
+    return fitter_->Fit(V_t, silhouettes_.cameras(), silhouettes_.At(frame));
   }
 
  private:
+  std::optional<ContourFitter> fitter_;
+  std::vector<int> held_;
+  Eigen::MatrixXd V_;
+  Eigen::MatrixXi F_;
   PipelineOptions options_;
   Capture capture_;
   FrameSilhouettes silhouettes_;

@@ -115,20 +115,14 @@ TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
     if (V_true(v, 1) < y_max - 0.3) tracks.push_back(v);
   ContourFitter fitter(reference, scan.mesh.F, tracks, ContourFitOptions{.iterations = 8});
   const Eigen::MatrixXd fitted = fitter.Fit(V_wrong, calibration.cameras, masks);
-  double before = 0, after = 0;
-  for (int i : hand) {
-    before += (V_wrong.row(i) - V_true.row(i)).norm();
-    after += (fitted.row(i) - V_true.row(i)).norm();
-  }
-  before /= hand.size();
-  after /= hand.size();
+  const double before = testing::MeanDistance(V_wrong, V_true, hand),
+               after = testing::MeanDistance(fitted, V_true, hand);
   EXPECT_NEAR(before, 0.03, 1e-9);
   EXPECT_LT(after, 0.5 * before) << "mean hand error " << after << " m";
-  double rest = 0;
-  int rest_count = 0;
+  std::vector<int> rest;
   for (int i = 0; i < V_true.rows(); ++i)
-    if (V_true(i, 1) < y_max - 0.3) rest += (fitted.row(i) - V_true.row(i)).norm(), ++rest_count;
-  EXPECT_LT(rest / rest_count, 0.005);
+    if (V_true(i, 1) < y_max - 0.3) rest.push_back(i);
+  EXPECT_LT(testing::MeanDistance(fitted, V_true, rest), 0.005);
 }
 
 TEST(ContourFit, RejectsBadOptionsAndInputs) {

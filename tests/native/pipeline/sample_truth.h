@@ -21,6 +21,14 @@ inline Eigen::MatrixXd TruthAt(const NpyArray& truth, const std::vector<float>& 
   return V;
 }
 
+// Mean distance between the rows `ids` of A and B [m].
+inline double MeanDistance(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                           const std::vector<int>& ids) {
+  double sum = 0;
+  for (int i : ids) sum += (A.row(i) - B.row(i)).norm();
+  return ids.empty() ? 0 : sum / ids.size();
+}
+
 // ground_truth/masks/<camera>/<frame>.png of every camera, grey.
 inline std::vector<cv::Mat> TruthMasks(const std::filesystem::path& capture,
                                        const std::vector<Camera>& cameras, int frame) {

@@ -49,23 +49,17 @@ TEST(SilhouetteFit, PullsADisplacedHandBackIntoTheSilhouettes) {
                           DeformOptions{});
   const Eigen::MatrixXd fitted = fitter.Fit(V_wrong, hull);
   EXPECT_GT(fitter.last_outside(), 3);
-  double before = 0, after = 0;
-  for (int i : hand) {
-    before += (V_wrong.row(i) - V_true.row(i)).norm();
-    after += (fitted.row(i) - V_true.row(i)).norm();
-  }
-  before /= hand.size();
-  after /= hand.size();
+  const double before = testing::MeanDistance(V_wrong, V_true, hand),
+               after = testing::MeanDistance(fitted, V_true, hand);
   EXPECT_NEAR(before, 0.08, 1e-9);
   // The hull only says where the body is not: the part of the hand shifted into space the arm
   // occupied is inside it and is carried back only by its neighbours (measured: 8 -> 4.8 cm).
   EXPECT_LT(after, 0.65 * before) << "mean hand error " << after << " m";
   // The rest of the body, already inside the hull, stays within a centimetre on average.
-  double rest = 0;
-  int rest_count = 0;
+  std::vector<int> rest;
   for (int i = 0; i < V_true.rows(); ++i)
-    if (V_true(i, 1) < y_max - 0.3) rest += (fitted.row(i) - V_true.row(i)).norm(), ++rest_count;
-  EXPECT_LT(rest / rest_count, 0.01);
+    if (V_true(i, 1) < y_max - 0.3) rest.push_back(i);
+  EXPECT_LT(testing::MeanDistance(fitted, V_true, rest), 0.01);
 }
 
 // Two separate spheres; the only track is on A, and the hull cuts A's top off while holding all
