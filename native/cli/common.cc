@@ -22,6 +22,22 @@ void ParseFrameRange(const std::string& text, TrackRunOptions* run) {
   }
 }
 
+void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const char* flag) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos) ThrowInvalid(flag, " '", assignment, "': expected NAME=VALUE");
+  const std::string name = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  double value = 0;
+  try {
+    size_t used = 0;
+    value = std::stod(text, &used);
+    if (used != text.size()) throw std::invalid_argument("trailing characters");
+  } catch (const std::exception&) {
+    ThrowInvalid(flag, " ", name, ": '", text, "' is not a number");
+  }
+  SetFlowOption(options, name, value);
+}
+
 ProgressCallback StderrProgress() {
   struct State {
     std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();

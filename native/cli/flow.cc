@@ -21,6 +21,7 @@
 #include <tuple>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "io/flo.h"
 #include "util/error.h"
 
@@ -30,27 +31,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// --set NAME=VALUE: any numeric FlowOptions field by its C++ name.
-void ApplySetting(FlowOptions& o, const std::string& assignment) {
-  const size_t eq = assignment.find('=');
-  if (eq == std::string::npos) ThrowInvalid("--set '", assignment, "': expected NAME=VALUE");
-  const std::string name = assignment.substr(0, eq);
-  const std::string text = assignment.substr(eq + 1);
-  double value = 0;
-  try {
-    size_t used = 0;
-    value = std::stod(text, &used);
-    if (used != text.size()) throw std::invalid_argument("trailing characters");
-  } catch (const std::exception&) {
-    ThrowInvalid("--set ", name, ": '", text, "' is not a number");
-  }
-  SetFlowOption(&o, name, value);
-}
-
 FlowOptions MakeOptions(const std::string& backend, const std::vector<std::string>& sets) {
   FlowOptions options;
   options.backend = ParseFlowBackend(backend);
-  for (const std::string& s : sets) ApplySetting(options, s);
+  for (const std::string& s : sets) ApplyFlowSetting(&options, s, "--set");
   std::string error;
   if (!options.Check(&error)) ThrowInvalid(error);
   return options;

@@ -18,6 +18,7 @@ struct RunArgs {
   std::string out;
   std::string frames;
   std::string flow = "fast";
+  std::vector<std::string> flow_sets;
   std::string align = "auto";
   std::string cache;
   PipelineOptions options;
@@ -29,6 +30,7 @@ void Run(RunArgs& args) {
   ParseFrameRange(args.frames, &options.run);
   options.run.cache_dir = args.cache;
   options.track.flow.backend = ParseFlowBackend(args.flow);
+  for (const std::string& s : args.flow_sets) ApplyFlowSetting(&options.track.flow, s, "--flow-set");
   options.align.mode = ParseAlignMode(args.align);
   std::string scan = args.scan;
   if (scan.empty()) {
@@ -89,6 +91,12 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--t-sil", o.track.tr_sil_fraction,
                       "TR_SIL as a fraction of frames x cameras")
+      ->capture_default_str();
+  command->add_option("--flow-set", args->flow_sets,
+                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=2)");
+  command->add_option("--flow-subject", o.track.flow_subject_only,
+                      "Beyond the paper: flow between the subject's pixels alone (background "
+                      "set to grey): 1 on, 0 off (the paper's, the whole image)")
       ->capture_default_str();
   command->add_option("--patch-refine", o.track.patch_refine,
                       "Beyond the paper: align each flow step of a track with a small window: "

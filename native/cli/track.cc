@@ -18,6 +18,7 @@ struct TrackArgs {
   std::string out;
   std::string frames;
   std::string flow = "fast";
+  std::vector<std::string> flow_sets;
   std::string cache;
   TrackOptions options;
   bool quiet = false;
@@ -28,6 +29,7 @@ void RunTrack(TrackArgs& args) {
   ParseFrameRange(args.frames, &run);
   run.cache_dir = args.cache;
   args.options.flow.backend = ParseFlowBackend(args.flow);
+  for (const std::string& s : args.flow_sets) ApplyFlowSetting(&args.options.flow, s, "--flow-set");
 
   const ProgressCallback progress = args.quiet ? ProgressCallback() : StderrProgress();
   const TrackResult result = TrackCapture(args.capture, args.options, run, progress);
@@ -115,6 +117,12 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--warp-error", o.flow_validity.max_warp_error,
                       "Flow validity: largest warp error [grey levels]")
+      ->capture_default_str();
+  command->add_option("--flow-set", args->flow_sets,
+                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=2)");
+  command->add_option("--flow-subject", o.flow_subject_only,
+                      "Beyond the paper: flow between the subject's pixels alone (background "
+                      "set to grey): 1 on, 0 off (the paper's, the whole image)")
       ->capture_default_str();
   command->add_option("--patch-refine", o.patch_refine,
                       "Beyond the paper: align each flow step of a track with a small window: "

@@ -288,6 +288,15 @@ bool FlowOptions::Check(std::string* error) const {
   return true;
 }
 
+cv::Mat SubjectOnly(const cv::Mat& image, const cv::Mat& silhouette) {
+  if (silhouette.type() != CV_8UC1 || silhouette.size() != image.size())
+    ThrowInvalid("SubjectOnly: the silhouette must be CV_8UC1 of the image's size (", image.cols,
+                 " x ", image.rows, "), got ", silhouette.cols, " x ", silhouette.rows);
+  cv::Mat out = image.clone();
+  out.setTo(cv::Scalar::all(128), silhouette == 0);
+  return out;
+}
+
 cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid("ComputeFlow: ", error);

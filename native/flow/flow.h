@@ -123,6 +123,13 @@ void SetFlowOption(FlowOptions* options, const std::string& name, double value);
 // unsupported type, or options that fail Check (message names the field).
 cv::Mat ComputeFlow(const cv::Mat& a, const cv::Mat& b, const FlowOptions& options);
 
+// A copy of `image` (any type ComputeFlow takes) with every pixel where `silhouette` (CV_8UC1,
+// same size) is zero set to grey level 128. Flow between two such images of a moving subject
+// (each masked by its own frame's silhouette) is not pulled towards the static background's
+// zero motion near the outline: the flat grey carries no data term, so the smoothness there
+// follows the subject. Throws std::invalid_argument for a mask of the wrong size or type.
+cv::Mat SubjectOnly(const cv::Mat& image, const cv::Mat& silhouette);
+
 struct FlowValidityOptions {
   // Forward-backward consistency: |u_ab(x) + u_ba(x + u_ab(x))| must not exceed this [px].
   double max_fb_error = 1.0;

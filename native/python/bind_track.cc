@@ -30,7 +30,8 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
                std::optional<std::pair<int, int>> frames, const std::string& cache_dir,
                int max_features, double contrast_threshold, double merge_distance,
                bool multi_view, int threads, int flow_margin, bool guided, int corners,
-               double visibility_slack, double max_fb_error, const py::object& progress) {
+               double visibility_slack, double max_fb_error, bool flow_subject,
+               const py::object& progress) {
   TrackOptions options;
   options.matching.ratio = t_match;
   options.t_conf = t_conf;
@@ -50,6 +51,7 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   options.features.corners = corners;
   options.visibility_slack_m = visibility_slack;
   options.flow_validity.max_fb_error = max_fb_error;
+  options.flow_subject_only = flow_subject;
   TrackRunOptions run;
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
@@ -107,6 +109,7 @@ void BindTrack(py::module_& m) {
         py::arg("guided") = d.matching.guided, py::arg("corners") = d.features.corners,
         py::arg("visibility_slack") = d.visibility_slack_m,
         py::arg("max_fb_error") = d.flow_validity.max_fb_error,
+        py::arg("flow_subject") = d.flow_subject_only,
         py::arg("progress") = py::none(),
         "Hybrid SIFT + flow 3D point tracking (paper section 4). Returns a dict: positions "
         "float32 [F, N, 3] (NaN unknown), confidence float32 [F, N] (1/m, 0 unknown), frames "

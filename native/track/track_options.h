@@ -49,6 +49,14 @@ struct TrackOptions {
   // Flow is computed on the bounding box of the two frames' silhouettes grown by this margin
   // [px]; negative = whole image. Default 24.
   int flow_margin_px = 24;
+  // Beyond the paper: the flow of each step sees only the subject. Pixels outside each frame's
+  // silhouette are set to one grey level in both images (SubjectOnly, flow.h), so the static
+  // background's zero motion is not smoothed into the subject near its outline, where limbs are
+  // a few pixels wide. Sample (320 px), against the ground truth: the tracks' share of the true
+  // image motion 0.892 -> 0.911, lag on steps over 4 px -0.63 -> -0.49 px (mean); meshcap run
+  // mean vertex error 42.6 -> 36.6 mm over T_DIST 0.14/0.15/0.16, overlap 0.73 -> 0.79;
+  // 640 px: 37.8 -> 34.8 mm. Default true; false is the paper's (flow on the whole image).
+  bool flow_subject_only = true;
   // Beyond the paper, measured on the sample (320 px) against its ground truth: the flow moves
   // tracks by 0.90 of the true image motion (-0.22 px median per 2-4 px step, most near the
   // outline), and the two SIFT pixels of a correspondence lean apart along their epipolar lines

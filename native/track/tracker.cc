@@ -201,7 +201,7 @@ std::string TrackingKey(const TrackOptions& o, int frame_begin, int frame_end) {
     << ',' << f.fast_brox_eta << ',' << f.fast_brox_omega << ',' << f.fast_brox_colour
     << ";valid:" << o.flow_validity.max_fb_error << ',' << o.flow_validity.max_warp_error
     << ";track:" << o.duplicate_px << ',' << o.snap_to_redetections << ',' << o.flow_margin_px
-    << ',' << o.visibility_slack_m
+    << ',' << o.visibility_slack_m << ',' << o.flow_subject_only
     << ";patch:" << o.patch_refine << ',' << o.patch_anchor << ',' << o.patch.radius << ','
     << o.patch.iterations << ',' << o.patch.max_shift_px << ',' << o.patch.min_texture << ','
     << o.patch.max_rms << ',' << o.patch.min_mask_fraction << ',' << o.patch_sigma
@@ -608,7 +608,11 @@ void Tracker::Propagate(int camera, int a, int b, const std::vector<Eigen::Vecto
             cv::Rect(0, 0, image_a.cols, image_a.rows);
     }
   }
-  const cv::Mat crop_a = image_a(box).clone(), crop_b = image_b(box).clone();
+  cv::Mat crop_a = image_a(box).clone(), crop_b = image_b(box).clone();
+  if (options_.flow_subject_only) {
+    crop_a = SubjectOnly(crop_a, sil_a(box).clone());
+    crop_b = SubjectOnly(crop_b, sil_b(box).clone());
+  }
   const cv::Mat forward = ComputeFlow(crop_a, crop_b, options_.flow);
   const cv::Mat backward = ComputeFlow(crop_b, crop_a, options_.flow);
   const cv::Mat valid = FlowValidityMask(forward, backward, crop_a, crop_b,

@@ -44,6 +44,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         layout.prop(settings, "guided")
         layout.prop(settings, "corners")
         layout.prop(settings, "flow")
+        layout.prop(settings, "flow_subject")
         row = layout.row(align=True, heading="Frames")
         row.prop(settings, "use_frame_range", text="")
         sub = row.row(align=True)

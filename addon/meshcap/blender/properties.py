@@ -48,6 +48,11 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="Corners", default=4000, min=0, max=20000,
         description="Beyond the paper: up to this many corner keypoints per camera and frame "
                     "beside SIFT's (smooth textures give SIFT few); 0 = SIFT only, the paper's")
+    flow_subject: BoolProperty(
+        name="Subject-only Flow", default=True,
+        description="Beyond the paper: the flow sees only the subject (the background is set to "
+                    "grey), so a thin limb is not held back by the still background beside it. "
+                    "Off: flow on the whole image, the paper's")
     flow: EnumProperty(
         name="Flow", default="fast",
         items=[("fast", "Fast (DIS)", "OpenCV DIS with variational refinement"),
@@ -127,7 +132,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     def track_options(self):
         """Keyword options for meshcap._core.track."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
-                   "flow": self.flow, "guided": self.guided, "corners": self.corners}
+                   "flow": self.flow, "flow_subject": self.flow_subject, "guided": self.guided,
+                   "corners": self.corners}
         if self.use_frame_range:
             options["frames"] = (self.frame_begin, self.frame_end)
         return options
@@ -135,7 +141,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     def pipeline_options(self):
         """Keyword options for meshcap._core (run, align_scan, deform_tracks)."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
-                   "flow": self.flow, "align": self.align, "voxel": self.voxel,
+                   "flow": self.flow, "flow_subject": self.flow_subject, "align": self.align,
+                   "voxel": self.voxel,
                    "t_dist": self.t_dist, "weight": self.weight, "fit": self.fit,
                    "fit_weight": self.fit_weight, "contour": self.contour,
                    "late_tracks": self.late_tracks}

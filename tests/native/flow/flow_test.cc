@@ -122,6 +122,47 @@ TEST_P(FlowBackends, RecoversTheWarpOfAColourPair) {
   EXPECT_LT(aepe, GetParam() == FlowBackend::kBrox ? 0.035 : 0.045) << FlowBackendName(GetParam());
 }
 
+// A textured disc of radius 10 px moving 4 px right over a still textured background, like a
+// limb a few pixels wide at 320 px. Returns the mean x flow over the disc's pixels of a (the
+// whole disc is within 10 px of its outline); subject_only masks each image by its own disc.
+double DiscFlowX(FlowBackend backend, bool subject_only) {
+  const Texture subject(3), background(11);
+  const int w = 96, h = 80;
+  const double cx = 44, cy = 40, r = 10, shift = 4;
+  cv::Mat a(h, w, CV_8UC1), b(h, w, CV_8UC1), mask_a(h, w, CV_8UC1), mask_b(h, w, CV_8UC1);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const bool in_a = std::hypot(x - cx, y - cy) < r, in_b = std::hypot(x - cx - shift, y - cy) < r;
+      a.at<uchar>(y, x) = cv::saturate_cast<uchar>(in_a ? subject(x, y) : background(x, y));
+      b.at<uchar>(y, x) =
+          cv::saturate_cast<uchar>(in_b ? subject(x - shift, y) : background(x, y));
+      mask_a.at<uchar>(y, x) = in_a ? 255 : 0;
+      mask_b.at<uchar>(y, x) = in_b ? 255 : 0;
+    }
+  }
+  const cv::Mat flow = subject_only
+                           ? ComputeFlow(SubjectOnly(a, mask_a), SubjectOnly(b, mask_b),
+                                         Options(backend))
+                           : ComputeFlow(a, b, Options(backend));
+  double sum = 0;
+  int count = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (mask_a.at<uchar>(y, x)) sum += flow.at<cv::Vec2f>(y, x)[0], ++count;
+  return sum / count;
+}
+
+TEST_P(FlowBackends, SubjectOnlyFlowIsNotHeldBackByTheStillBackground) {
+  const double whole = DiscFlowX(GetParam(), false), subject = DiscFlowX(GetParam(), true);
+  RecordProperty("whole_image", std::to_string(whole));
+  RecordProperty("subject_only", std::to_string(subject));
+  std::printf("%s: disc's mean flow %.3f px on the whole image, %.3f px subject only (true 4)\n",
+              FlowBackendName(GetParam()), whole, subject);
+  // Measured: brox 3.52 -> 3.99 px, fast 2.78 -> 4.00 px.
+  EXPECT_LT(whole, 3.7);
+  EXPECT_NEAR(subject, 4.0, 0.1);
+}
+
 TEST_P(FlowBackends, IdenticalImagesGiveZeroFlow) {
   cv::Mat a, b;
   SyntheticPair(96, 80, 3, &a, &b);
@@ -208,6 +249,17 @@ TEST(FlowOptions, NonFiniteOrOutOfRangeParametersAreRejected) {
   options = Options(FlowBackend::kFast);
   options.dis_refinement_alpha = -std::numeric_limits<double>::infinity();
   ExpectInvalid([&] { ComputeFlow(a, a, options); }, "dis_refinement_alpha");
+}
+
+TEST(SubjectOnly, SetsTheBackgroundToGreyAndKeepsTheSubject) {
+  cv::Mat image(6, 8, CV_8UC3, cv::Scalar(10, 20, 30)), mask = cv::Mat::zeros(6, 8, CV_8UC1);
+  mask(cv::Rect(2, 1, 3, 2)).setTo(255);
+  const cv::Mat out = SubjectOnly(image, mask);
+  EXPECT_EQ(out.at<cv::Vec3b>(1, 2), cv::Vec3b(10, 20, 30));
+  EXPECT_EQ(out.at<cv::Vec3b>(0, 0), cv::Vec3b(128, 128, 128));
+  EXPECT_EQ(cv::countNonZero(out.reshape(1) == 128), (48 - 6) * 3);
+  EXPECT_EQ(image.at<cv::Vec3b>(0, 0), cv::Vec3b(10, 20, 30));  // the input is untouched
+  ExpectInvalid([&] { SubjectOnly(image, cv::Mat::zeros(6, 7, CV_8UC1)); }, "silhouette");
 }
 
 TEST(FlowBackendName, ParsesBothWaysAndRejectsUnknownNames) {
