@@ -110,6 +110,10 @@ void AddRunCommand(CLI::App& app) {
                       "Beyond the paper: move the second camera's pixel along its epipolar line "
                       "to the first camera's window before triangulating: 1 on, 0 off")
       ->capture_default_str();
+  command->add_option("--select-over-time", o.select_over_time,
+                      "Beyond the paper: choose constraints frame by frame among the "
+                      "trajectories known there: 1 on, 0 off (once, at the first frame)")
+      ->capture_default_str();
   command->add_option("--t-dist", o.selection.t_dist, "T_DIST: constraint spacing [m]")
       ->capture_default_str();
   command->add_option("--weight", o.deform.weight, "Positional weight c of the constraints")

@@ -60,7 +60,8 @@ bool ConstraintSelectionOptions::Check(std::string* error) const {
 ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
                                       const Eigen::VectorXd& confidence, const Eigen::MatrixXd& V,
                                       const ConstraintSelectionOptions& options,
-                                      const std::vector<int>& known_vertices) {
+                                      const std::vector<int>& known_vertices,
+                                      const std::vector<int>& preselected) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid(error);
   if (positions.cols() != 3) ThrowInvalid("SelectConstraints: positions must be N x 3");
@@ -108,14 +109,21 @@ ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
   std::vector<char> available(n, 0);
   for (int i : candidates) available[i] = 1;
   std::vector<char> vertex_taken(V.rows(), 0);
-  for (int seed_point : order) {
+  for (int p : preselected)
+    if (p < 0 || p >= n || !available[p])
+      ThrowInvalid("SelectConstraints: preselected point ", p, " is not a known point");
+  order.insert(order.begin(), preselected.begin(), preselected.end());
+  const size_t forced = preselected.size();
+  for (size_t k = 0; k < order.size(); ++k) {
+    const int seed_point = order[k];
     if (!available[seed_point]) continue;
     int best = seed_point;
-    grid.ForEachWithin(positions.row(seed_point), options.t_dist, [&](int id) {
-      if (available[id] && (confidence[id] > confidence[best] ||
-                            (confidence[id] == confidence[best] && id < best)))
-        best = id;
-    });
+    if (k >= forced)
+      grid.ForEachWithin(positions.row(seed_point), options.t_dist, [&](int id) {
+        if (available[id] && (confidence[id] > confidence[best] ||
+                              (confidence[id] == confidence[best] && id < best)))
+          best = id;
+      });
     grid.ForEachWithin(positions.row(best), options.t_dist, [&](int id) { available[id] = 0; });
     available[best] = 0;
     if (vertex_taken[closest[best]]) {

@@ -161,6 +161,19 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
         weights[h] = options.missing_weight * held_confidence[h];
       }
     }
+    if (options.select_over_time) {
+      // A held constraint with a live one within T_DIST has been taken over: it lets go (its
+      // stale position would turn the live one's tree edges).
+      for (int h = 0; h < H; ++h) {
+        if (view.Known(row, set.tracks[h])) continue;
+        for (int g = 0; g < H; ++g)
+          if (g != h && view.Known(row, set.tracks[g]) &&
+              (set.reference.row(g) - set.reference.row(h)).norm() <= options.selection.t_dist) {
+            weights[h] = 0;
+            break;
+          }
+      }
+    }
     Eigen::MatrixXd V_t;
     try {
       V_t = deformer.Solve(points, weights);
@@ -258,6 +271,56 @@ class LateAssociation {
   std::vector<State> state_;
 };
 
+// The constraint selection of DeformToTracks: at the reference frame only (the paper), or frame
+// by frame among the trajectories known there, the earlier choices kept (select_over_time).
+ConstraintSelection Select(const TrackView& view, const Eigen::MatrixXd& reference,
+                           const Eigen::VectorXd& reference_confidence, const Eigen::MatrixXd& V,
+                           const PipelineOptions& options, std::vector<int> known_vertices) {
+  if (!options.select_over_time)
+    return SelectConstraints(reference, reference_confidence, V, options.selection,
+                             known_vertices);
+  const int N = view.N, frames = static_cast<int>(view.tracks.frames.size());
+  // Closest vertices once, not per frame.
+  known_vertices.resize(N, -1);
+  for (int n = 0; n < N; ++n) {
+    if (known_vertices[n] >= 0 || !reference.row(n).allFinite()) continue;
+    Eigen::Index vertex = 0;
+    (V.rowwise() - reference.row(n)).rowwise().squaredNorm().minCoeff(&vertex);
+    known_vertices[n] = static_cast<int>(vertex);
+  }
+  // Two trajectories known at different frames may sit on the two copies of a seam vertex,
+  // which the deformer welds into one: a vertex counts as used by its welded id.
+  std::vector<int> representatives;
+  const std::vector<int> welded =
+      WeldVertices(V, options.deform.weld_distance, &representatives);
+  ConstraintSelection all;
+  std::vector<char> chosen(N, 0), vertex_used(representatives.size(), 0);
+  for (int row = 0; row < frames; ++row) {
+    Eigen::VectorXd confidence = reference_confidence;
+    std::vector<int> live_chosen;
+    for (int n = 0; n < N; ++n) {
+      if (!view.Known(row, n)) confidence[n] = 0;
+      else if (chosen[n] && confidence[n] > 0) live_chosen.push_back(n);
+    }
+    const ConstraintSelection at =
+        SelectConstraints(reference, confidence, V, options.selection, known_vertices, live_chosen);
+    for (size_t k = 0; k < at.tracks.size(); ++k) {
+      const int n = at.tracks[k], vertex = at.target_vertices[k];
+      if (chosen[n]) continue;
+      if (vertex_used[welded[vertex]]) {
+        ++all.dropped_shared_vertex;
+        continue;
+      }
+      chosen[n] = 1, vertex_used[welded[vertex]] = 1;
+      all.tracks.push_back(n);
+      all.target_vertices.push_back(vertex);
+      all.vertex_distances.push_back(at.vertex_distances[k]);
+    }
+    if (row == 0) all.dropped_far = at.dropped_far;
+  }
+  return all;
+}
+
 Constraints Chosen(const ConstraintSelection& selection, const Eigen::MatrixXd& reference) {
   Constraints set{selection.tracks, selection.target_vertices,
                   Eigen::MatrixXd(selection.tracks.size(), 3)};
@@ -284,7 +347,7 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     reference_confidence[n] = view.Confidence(0, n);
   }
   DeformResult result;
-  result.selection = SelectConstraints(reference, reference_confidence, V, options.selection);
+  result.selection = Select(view, reference, reference_confidence, V, options, {});
   if (result.selection.tracks.empty())
     throw Error(Concat("deformation: no track is known at the first processed frame (",
                        tracks.frames.front(), "); start the frame range where the subject is seen"));
@@ -314,7 +377,7 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
         reference_confidence[n] = view.Confidence(late.first(n), n);
       }
       result.selection =
-          SelectConstraints(reference, reference_confidence, V, options.selection, known_vertices);
+          Select(view, reference, reference_confidence, V, options, known_vertices);
     }
     const Constraints set = Chosen(result.selection, reference);
     for (int n : set.tracks) result.late_constraints += late.IsLate(n) ? 1 : 0;

@@ -57,6 +57,14 @@ struct PipelineOptions {
   // [m] a late trajectory farther than this (mean over late_window) from every vertex of the
   // pass is not attached: that pass has the body part somewhere else. Default 0.1.
   double late_max_distance = 0.1;
+  // Beyond the paper: constraints are chosen frame by frame among the trajectories known at that
+  // frame, keeping those chosen at earlier frames, so where a trajectory ends another one takes
+  // over; the paper chooses once, at the reference frame, and a body part whose trajectories all
+  // end is then only held. Every frame has T_DIST-spaced live constraints, and a held constraint
+  // with a live one within T_DIST lets go. Sample (mean over T_DIST 0.14/0.15/0.16): mean vertex
+  // error 36.6 -> 28.9 mm, p95 145 -> 79 mm, overlap 0.79 -> 0.86, with 61 instead of 39
+  // constraints. Default true.
+  bool select_over_time = true;
   bool measure = true;  // metrics.json needs every camera's silhouette at every frame
   bool report = true;   // OUT/report.html (report/report.h), from the files just written
   bool Check(std::string* error) const;

@@ -55,6 +55,7 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
     else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
     else if (key == "late_rounds") o.late_rounds = value.cast<int>();
+    else if (key == "select_over_time") o.select_over_time = value.cast<bool>();
     else ThrowInvalid("unknown option '", key, "'");
   }
   std::string error;
@@ -181,7 +182,8 @@ void BindPipeline(py::module_& m) {
                         py::arg("contour") = o.contour.enabled,
                         py::arg("contour_iterations") = o.contour.iterations,
                         py::arg("late_tracks") = o.late_tracks,
-                        py::arg("late_rounds") = o.late_rounds);
+                        py::arg("late_rounds") = o.late_rounds,
+                        py::arg("select_over_time") = o.select_over_time);
       },
       "The C++ defaults of the pipeline's options (the add-on's properties mirror them; guided "
       "and corners are options of track())");

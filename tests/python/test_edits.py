@@ -31,6 +31,21 @@ def test_held_tracks_hold_the_last_known_position_with_reduced_confidence():
     assert c[:, 0].tolist() == [200, 10, 10, 300]
 
 
+def test_a_held_track_lets_go_when_a_known_one_within_t_dist_takes_over():
+    # Track 0 ends after row 1; track 1 (0.1 m away) is known from row 1; track 2 is 1 m away.
+    positions = np.zeros((4, 3, 3), dtype=np.float32)
+    confidence = np.array([[100, 0, 100], [100, 200, 0], [0, 200, 0], [0, 200, 0]],
+                          dtype=np.float32)
+    positions[confidence == 0] = np.nan
+    references = [[0, 0, 0], [0.1, 0, 0], [1, 0, 0]]
+    _, c = edits.held_tracks(positions, confidence, [0, 1, 2], 0.05, references, 0.15)
+    assert c[:, 0].tolist() == [100, 100, 0, 0]  # taken over by track 1
+    assert c[:, 2].tolist() == [100, 5, 5, 5]  # nothing known near it: it holds
+    assert c[:, 1].tolist() == [0, 200, 200, 200]  # before its start a late track has weight 0
+    _, plain = edits.held_tracks(positions, confidence, [0, 1, 2], 0.05)
+    assert plain[:, 0].tolist() == [100, 100, 5, 5]
+
+
 def test_a_late_track_has_weight_zero_at_its_first_known_position_before_it_starts():
     positions = np.full((4, 1, 3), np.nan, dtype=np.float32)
     positions[2:, 0] = [[1, 2, 3], [4, 5, 6]]

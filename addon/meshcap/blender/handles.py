@@ -248,8 +248,11 @@ def read_state(scene):
         raise ValueError(f"handle '{stale[0]}' belongs to an earlier Track ({count} trajectories "
                          "now): Create Handles again")
     missing_weight = _native().defaults()["missing_weight"]
+    hand_over = float(tracks_obj.get("meshcap_hand_over", 0.0))
+    references = [obj["meshcap_reference"] for obj in objects if int(obj["meshcap_track"]) >= 0]
     held_p, held_c = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen,
-                                       missing_weight)
+                                       missing_weight, references if hand_over > 0 else None,
+                                       hand_over if hand_over > 0 else None)
     column = {track: i for i, track in enumerate(chosen)}
     handles = []
     for obj in objects:

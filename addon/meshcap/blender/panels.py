@@ -78,6 +78,7 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         layout.prop(settings, "t_dist")
         layout.prop(settings, "weight")
         layout.prop(settings, "late_tracks")
+        layout.prop(settings, "select_over_time")
         layout.prop(settings, "contour")
         layout.prop(settings, "fit")
         if settings.fit:

@@ -255,6 +255,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored = track_store.tracks_object()
         stored["meshcap_selected"] = [int(s) for s in result["selected"]]
         stored["meshcap_fit"] = bool(settings.fit)
+        # Constraints chosen over time hand over within T_DIST; the re-solve must do the same.
+        stored["meshcap_hand_over"] = float(settings.t_dist) if settings.select_over_time else 0.0
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]

@@ -84,6 +84,11 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     weight: FloatProperty(
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
+    select_over_time: BoolProperty(
+        name="Constraints Over Time", default=True,
+        description="Beyond the paper: constraints are chosen frame by frame among the "
+                    "trajectories known there, so where one ends another takes over. Off: the "
+                    "paper's choice, once at the first frame")
     late_tracks: BoolProperty(
         name="Late Tracks", default=True,
         description="Beyond the paper: trajectories that start after the first frame become "
@@ -145,7 +150,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
                    "voxel": self.voxel,
                    "t_dist": self.t_dist, "weight": self.weight, "fit": self.fit,
                    "fit_weight": self.fit_weight, "contour": self.contour,
-                   "late_tracks": self.late_tracks}
+                   "late_tracks": self.late_tracks, "select_over_time": self.select_over_time}
         if self.use_frame_range:
             options["frame_range"] = (self.frame_begin, self.frame_end)
         return options

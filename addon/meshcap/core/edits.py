@@ -66,11 +66,13 @@ class FramePlan:
     blended: list = field(default_factory=list)  # handles moved by a neighbouring edit
 
 
-def held_tracks(positions, confidence, chosen, missing_weight):
+def held_tracks(positions, confidence, chosen, missing_weight, references=None, t_dist=None):
     """The bake's constraint inputs for the selected tracks `chosen` (as meshcap._core's
     DeformToTracks builds them): unknown positions hold the last known one and take
     missing_weight times its confidence; before a track's first known row (a late track) its
     confidence is 0 and its position the first known one (so a handle has somewhere to be).
+    With references (H x 3 reference positions) and t_dist (constraints chosen over time), a
+    held constraint with a known one within t_dist of it lets go (confidence 0).
     positions [F, N, 3], confidence [F, N] -> (F, H, 3) float64 positions and (F, H)
     confidences."""
     positions = np.asarray(positions, dtype=np.float32)[:, chosen]
@@ -82,6 +84,10 @@ def held_tracks(positions, confidence, chosen, missing_weight):
     first = np.argmax(known_rows, axis=0)
     held_p = positions[first, np.arange(H)].astype(np.float64)
     held_c = np.zeros(H)
+    if references is not None and t_dist is not None:
+        references = np.asarray(references, dtype=np.float64).reshape(H, 3)
+        near = np.linalg.norm(references[:, None] - references[None, :], axis=2) <= t_dist
+        np.fill_diagonal(near, False)
     for row in range(F):
         p = positions[row].astype(np.float64)
         c = confidence[row].astype(np.float64)
@@ -90,6 +96,8 @@ def held_tracks(positions, confidence, chosen, missing_weight):
         held_c = np.where(known, c, held_c)
         out_p[row] = held_p
         out_c[row] = np.where(known, c, missing_weight * held_c)
+        if references is not None and t_dist is not None:
+            out_c[row][~known & (near & known[None, :]).any(axis=1)] = 0.0
     return out_p, out_c
 
 

@@ -1,9 +1,12 @@
 // DeformToTracks with late tracks on two separate spheres: sphere A is tracked from the first
 // frame, sphere B only by a trajectory that starts at frame 2. Everything moves up 0.1 m per
-// frame, so the exact answer is the scan translated by (0, 0, 0.1 t).
+// frame, so the exact answer is the scan translated by (0, 0, 0.1 t). Also the choice of
+// constraints over time (a hand-over between two trajectories) and preselected points.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "mesh/primitives.h"
 #include "pipeline/pipeline.h"
@@ -98,6 +101,85 @@ TEST(DeformToTracks, WithoutLateTracksOnlyTheFirstFramesTracksAreConstraints) {
   const Eigen::RowVector3d b_shift =
       frames[4].bottomRows(s.a_size).colwise().mean() - s.V.bottomRows(s.a_size).colwise().mean();
   EXPECT_LT((b_shift - Eigen::RowVector3d(0, 0, 0.4)).norm(), 1e-3);
+}
+
+// The vertex of sphere A nearest to vertex 0.
+int NeighbourOfVertex0(const TwoSpheres& s) {
+  Eigen::Index nearest = 0;
+  Eigen::VectorXd d2 = (s.V.topRows(s.a_size).rowwise() - s.V.row(0)).rowwise().squaredNorm();
+  d2[0] = INFINITY;
+  d2.minCoeff(&nearest);
+  return static_cast<int>(nearest);
+}
+
+// A hand-over on sphere A: track 0 is known at frames 0-2 only, track 1 (at the next vertex,
+// within T_DIST of it) from frame 1 on; track 2 drives sphere B throughout.
+TrackResult HandOverTracks(const TwoSpheres& s) {
+  struct Spec {
+    int vertex, first, last;
+    float confidence;
+  };
+  const Spec specs[3] = {{0, 0, 2, 600.0f}, {NeighbourOfVertex0(s), 1, kFrames - 1, 500.0f},
+                         {s.a_size + 7, 0, kFrames - 1, 500.0f}};
+  TrackResult tracks;
+  tracks.trajectory_count = 3;
+  for (int t = 0; t < kFrames; ++t) {
+    tracks.frames.push_back(t);
+    for (const Spec& spec : specs) {
+      const bool known = t >= spec.first && t <= spec.last;
+      const Eigen::RowVector3d p = s.V.row(spec.vertex) + Eigen::RowVector3d(0, 0, 0.1 * t);
+      for (int k = 0; k < 3; ++k) tracks.positions.push_back(known ? float(p[k]) : NAN);
+      tracks.confidence.push_back(known ? spec.confidence : 0.0f);
+    }
+  }
+  return tracks;
+}
+
+TEST(DeformToTracks, OverTimeAnEndedTrackIsTakenOverByTheNextOneThere) {
+  const TwoSpheres s = MakeTwoSpheres();
+  ASSERT_LT((s.V.row(0) - s.V.row(NeighbourOfVertex0(s))).norm(),
+            PipelineOptions().selection.t_dist);
+  const TrackResult tracks = HandOverTracks(s);
+  auto a_shift_at_last_frame = [&](bool over_time, DeformResult* result) {
+    PipelineOptions options;
+    options.select_over_time = over_time;
+    Eigen::MatrixXd last;
+    *result = DeformToTracks(s.V, s.F, tracks, options,
+                             [&](int row, const Eigen::MatrixXd& V_t) {
+                               if (row == kFrames - 1) last = V_t;
+                             });
+    return Eigen::RowVector3d(last.topRows(s.a_size).colwise().mean() -
+                              s.V.topRows(s.a_size).colwise().mean());
+  };
+  DeformResult once, over_time;
+  const Eigen::RowVector3d shift_once = a_shift_at_last_frame(false, &once);
+  const Eigen::RowVector3d shift_over_time = a_shift_at_last_frame(true, &over_time);
+  const Eigen::RowVector3d truth(0, 0, 0.1 * (kFrames - 1));
+  // Chosen once, the more confident track 0 wins sphere A and track 1 is never used: after
+  // frame 2, A only holds track 0's last position and lags.
+  EXPECT_TRUE(once.selected[0]);
+  EXPECT_FALSE(once.selected[1]);
+  EXPECT_GT((shift_once - truth).norm(), 0.1);
+  // Chosen over time, track 1 takes over where track 0 ended, and track 0 lets go.
+  EXPECT_TRUE(over_time.selected[0] && over_time.selected[1] && over_time.selected[2]);
+  EXPECT_EQ(over_time.late_constraints, 1);
+  EXPECT_LT((shift_over_time - truth).norm(), 5e-3);
+}
+
+TEST(SelectConstraints, PreselectedPointsAreTakenFirstAndRetireTheirNeighbours) {
+  // Points 0.05 m apart on a line; point 3 is preselected although point 2 is more confident.
+  Eigen::MatrixXd P(8, 3);
+  for (int i = 0; i < 8; ++i) P.row(i) << 0.05 * i, 0, 0;
+  Eigen::VectorXd confidence = Eigen::VectorXd::Ones(8);
+  confidence[2] = 10;
+  const ConstraintSelection plain = SelectConstraints(P, confidence, P, {.t_dist = 0.12});
+  EXPECT_NE(std::find(plain.tracks.begin(), plain.tracks.end(), 2), plain.tracks.end());
+  const ConstraintSelection forced = SelectConstraints(P, confidence, P, {.t_dist = 0.12}, {}, {3});
+  ASSERT_FALSE(forced.tracks.empty());
+  EXPECT_EQ(forced.tracks[0], 3);
+  for (int i : forced.tracks) EXPECT_TRUE(i == 3 || std::abs(i - 3) > 2) << i;
+  EXPECT_THROW(SelectConstraints(P, confidence, P, {.t_dist = 0.12}, {}, {9}),
+               std::invalid_argument);
 }
 
 }  // namespace
