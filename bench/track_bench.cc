@@ -114,7 +114,7 @@ int Run(int argc, char** argv) {
     });
     std::map<std::string, double> flow_s;
     for (const std::string backend : {"fast", "brox"}) {
-      FlowOptions flow_options;
+      FlowOptions flow_options = TrackOptions{}.flow;  // as the tracker runs it
       flow_options.backend = ParseFlowBackend(backend);
       flow_s[backend] = timed([&] { ComputeFlow(a, b, flow_options); });
     }

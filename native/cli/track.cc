@@ -119,7 +119,7 @@ void AddTrackCommand(CLI::App& app) {
                       "Flow validity: largest warp error [grey levels]")
       ->capture_default_str();
   command->add_option("--flow-set", args->flow_sets,
-                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=2)");
+                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=1)");
   command->add_option("--flow-subject", o.flow_subject_only,
                       "Beyond the paper: flow between the subject's pixels alone (background "
                       "set to grey): 1 on, 0 off (the paper's, the whole image)")

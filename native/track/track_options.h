@@ -19,8 +19,12 @@ struct TrackOptions {
   // camera pairs are matched.
   MatchOptions matching;
   // Dense flow used to follow every correspondence pixel in its own camera. Backend kFast (DIS)
-  // by default; kBrox is the paper's method (slower).
-  FlowOptions flow;
+  // by default; kBrox is the paper's method (slower). The tracker runs kFast with two Brox warps
+  // per level instead of FlowOptions' one (tuned for speed on Middlebury): the tracks then lag
+  // the true motion less (0.911 -> 0.933 of it on the sample) and meshcap run's mean vertex
+  // error drops 28.9 -> 26.4 mm on the sample (mean over T_DIST 0.14/0.15/0.16) and 27.4 ->
+  // 23.1 mm at 640 px, for about 10% more flow time at 1004 px (Middlebury AEPE 0.215 -> 0.176).
+  FlowOptions flow{.fast_brox_warps = 2};
   // The paper's per-pixel flow test (forward-backward consistency and warp error). On the 640 px
   // studio nearly every lost track fails it (not the silhouette); with guided matching, corners
   // and the visibility test, max_fb_error 1.5 px keeps 1,025 instead of 915 trajectories

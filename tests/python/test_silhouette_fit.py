@@ -68,9 +68,10 @@ def test_the_contour_fit_raises_the_overlap_and_keeps_the_volume(run):
     fitted = _deform(run, capture=SAMPLE)  # the default
     plain_overlap, plain_error = _scores(run, plain)
     fitted_overlap, fitted_error = _scores(run, fitted)
-    # Measured (same constraints): overlap 0.70 -> 0.76, mean vertex error 4.06 -> 3.70 cm.
-    # Flow on the whole image: 0.66 -> 0.73, volume change 8.1% -> 7.0%, 4.3 -> 4.06 cm; before
-    # guided matching and corners: 0.65 -> 0.72, 10.6% -> 6.1%, 5.3 -> 5.05 cm.
+    # Measured (same constraints): overlap 0.78 -> 0.85, volume change 9.3% -> 6.2%, mean vertex
+    # error 3.08 -> 2.86 cm. Flow on the whole image, constraints chosen once: 0.66 -> 0.73,
+    # 8.1% -> 7.0%, 4.3 -> 4.06 cm; before guided matching and corners: 0.65 -> 0.72,
+    # 10.6% -> 6.1%, 5.3 -> 5.05 cm.
     assert fitted_overlap > plain_overlap + 0.04, (plain_overlap, fitted_overlap)
     assert _volume_change(run, fitted) < 0.95 * _volume_change(run, plain)
     assert fitted_error < 1.02 * plain_error, (plain_error, fitted_error)
@@ -80,10 +81,11 @@ def test_the_fit_raises_the_overlap_and_lowers_the_error(run):
     plain_overlap, plain_error = _scores(run, _deform(run, late_tracks=False))
     fit_overlap, fit_error = _scores(run, _deform(run, capture=SAMPLE, fit=True,
                                                   late_tracks=False, contour=False))
-    # Measured: overlap 0.68 -> 0.75, mean vertex error 5.10 -> 5.07 cm (with the flow on the
-    # whole image: 0.63 -> 0.71, 5.6 -> 4.8 cm; the subject-only flow took most of that gain).
-    assert fit_overlap > plain_overlap + 0.05, (plain_overlap, fit_overlap)
-    assert fit_error < 1.02 * plain_error, (plain_error, fit_error)
+    # Measured: overlap 0.74 -> 0.77, mean vertex error 3.79 -> 3.55 cm (with the flow on the
+    # whole image and constraints chosen once: 0.63 -> 0.71, 5.6 -> 4.8 cm; the better tracks
+    # leave the fit less to do).
+    assert fit_overlap > plain_overlap + 0.015, (plain_overlap, fit_overlap)
+    assert fit_error < 0.98 * plain_error, (plain_error, fit_error)
 
 
 def test_late_tracks_drive_the_limbs(run):
@@ -93,9 +95,9 @@ def test_late_tracks_drive_the_limbs(run):
                                  tracks["frames"], capture=SAMPLE, contour=False)
     paper_overlap, paper_error = _scores(run, paper)
     late_overlap, late_error = _scores(run, result["vertices"])
-    # Measured: overlap 0.68 -> 0.70, mean vertex error 5.10 -> 4.06 cm (flow on the whole
-    # image: 0.63 -> 0.66, 5.6 -> 4.3 cm; before guided matching and corners, with far fewer
-    # tracks: 0.50 -> 0.65, 8.2 -> 5.3 cm).
+    # Measured: overlap 0.74 -> 0.78, mean vertex error 3.79 -> 3.08 cm (flow on the whole
+    # image, constraints chosen once: 0.63 -> 0.66, 5.6 -> 4.3 cm; before guided matching and
+    # corners, with far fewer tracks: 0.50 -> 0.65, 8.2 -> 5.3 cm).
     assert late_overlap > paper_overlap + 0.01, (paper_overlap, late_overlap)
     assert late_error < 0.85 * paper_error, (paper_error, late_error)
     chosen = np.array(result["tracks"])
@@ -108,3 +110,13 @@ def test_late_tracks_drive_the_limbs(run):
     offsets = np.linalg.norm(references[~known] - V[np.array(result["target_vertices"])[~known]],
                              axis=1)
     assert offsets.max() < 0.1, offsets
+
+
+def test_constraints_chosen_over_time_follow_the_limbs_further(run):
+    once = _deform(run, capture=SAMPLE, contour=False, select_over_time=False)
+    over_time = _deform(run, capture=SAMPLE, contour=False)  # the default
+    once_overlap, once_error = _scores(run, once)
+    over_time_overlap, over_time_error = _scores(run, over_time)
+    # Measured: overlap 0.72 -> 0.78, mean vertex error 3.85 -> 3.08 cm.
+    assert over_time_overlap > once_overlap + 0.03, (once_overlap, over_time_overlap)
+    assert over_time_error < 0.9 * once_error, (once_error, over_time_error)
