@@ -155,6 +155,12 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--late-rounds", o.late_rounds,
                       "Late trajectories: association rounds (each one more pass)")
       ->capture_default_str();
+  command->add_option("--late-window", o.late_window,
+                      "Late trajectories: frames over which each one's vertex is chosen")
+      ->capture_default_str();
+  command->add_option("--missing-weight", o.missing_weight,
+                      "Share of its last weight a constraint keeps where its track is unknown")
+      ->capture_default_str();
   command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
   command->add_flag("!--no-report", o.report, "Do not write report.html");
   command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
