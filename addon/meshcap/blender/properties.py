@@ -49,7 +49,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         description="Beyond the paper: up to this many corner keypoints per camera and frame "
                     "beside SIFT's (smooth textures give SIFT few); 0 = SIFT only, the paper's")
     flow_subject: BoolProperty(
-        name="Subject-only Flow", default=True,
+        name="Subject Flow", default=True,
         description="Beyond the paper: the flow sees only the subject (the background is set to "
                     "grey), so a thin limb is not held back by the still background beside it. "
                     "Off: flow on the whole image, the paper's")
@@ -85,7 +85,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
     select_over_time: BoolProperty(
-        name="Constraints Over Time", default=True,
+        name="Hand-over", default=True,
         description="Beyond the paper: constraints are chosen frame by frame among the "
                     "trajectories known there, so where one ends another takes over. Off: the "
                     "paper's choice, once at the first frame")
