@@ -179,14 +179,16 @@ void BindPipeline(py::module_& m) {
                         py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
                         py::arg("guided") = o.track.matching.guided,
                         py::arg("corners") = o.track.features.corners,
+                        py::arg("visibility_slack") = o.track.visibility_slack_m,
+                        py::arg("max_fb_error") = o.track.flow_validity.max_fb_error,
                         py::arg("contour") = o.contour.enabled,
                         py::arg("contour_iterations") = o.contour.iterations,
                         py::arg("late_tracks") = o.late_tracks,
                         py::arg("late_rounds") = o.late_rounds,
                         py::arg("select_over_time") = o.select_over_time);
       },
-      "The C++ defaults of the pipeline's options (the add-on's properties mirror them; guided "
-      "and corners are options of track())");
+      "The C++ defaults of the pipeline's options (the add-on's properties mirror them; guided, "
+      "corners, visibility_slack and max_fb_error are options of track())");
 
   m.def(
       "measure_frames",

@@ -43,6 +43,8 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         column.prop(settings, "t_sil")
         layout.prop(settings, "guided")
         layout.prop(settings, "corners")
+        layout.prop(settings, "visibility_slack")
+        layout.prop(settings, "max_fb_error")
         layout.prop(settings, "flow")
         layout.prop(settings, "flow_subject")
         row = layout.row(align=True, heading="Frames")

@@ -48,6 +48,16 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="Corners", default=4000, min=0, max=20000,
         description="Beyond the paper: up to this many corner keypoints per camera and frame "
                     "beside SIFT's (smooth textures give SIFT few); 0 = SIFT only, the paper's")
+    visibility_slack: FloatProperty(
+        name="Visibility", default=0.04, min=0.0, soft_max=0.2, subtype="DISTANCE",
+        unit="LENGTH",
+        description="Beyond the paper: a new match is dropped when the frame's visual hull lies "
+                    "between its point and one of its two cameras farther than this from the "
+                    "point (a wrong match lands inside the body); 0 = off, the paper's")
+    max_fb_error: FloatProperty(
+        name="FB Error", default=1.5, min=0.1, soft_max=5.0,
+        description="A track ends where the flow's forward-backward error exceeds this many "
+                    "pixels (the paper's flow test; 1 px is stricter and gives shorter tracks)")
     flow_subject: BoolProperty(
         name="Subject Flow", default=True,
         description="Beyond the paper: the flow sees only the subject (the background is set to "
@@ -138,7 +148,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         """Keyword options for meshcap._core.track."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "flow_subject": self.flow_subject, "guided": self.guided,
-                   "corners": self.corners}
+                   "corners": self.corners, "visibility_slack": self.visibility_slack,
+                   "max_fb_error": self.max_fb_error}
         if self.use_frame_range:
             options["frames"] = (self.frame_begin, self.frame_end)
         return options
