@@ -38,6 +38,57 @@ void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const
   SetFlowOption(options, name, value);
 }
 
+void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow) {
+  command->add_option("--flow", flow.backend, "Flow backend: brox (the paper's) or fast (DIS)")
+      ->capture_default_str();
+  command->add_option("--t-match", o.matching.ratio,
+                      "T_MATCH: SIFT distance-ratio threshold (lower = stricter)")
+      ->capture_default_str();
+  command->add_option("--t-conf", o.t_conf, "T_CONF: minimum confidence 1/ray distance [1/m]")
+      ->capture_default_str();
+  command->add_option("--t-sil", o.tr_sil_fraction,
+                      "TR_SIL as a fraction of frames x cameras (silhouette consistency)")
+      ->capture_default_str();
+  command->add_option("--guided", o.matching.guided,
+                      "Epipolar-guided matching: 1 on, 0 off (the paper's: whole image, then "
+                      "the epipolar test)")
+      ->capture_default_str();
+  command->add_option("--visibility-slack", o.visibility_slack_m,
+                      "Drop correspondences with the visual hull in front of them beyond this "
+                      "[m] (0 = off)")
+      ->capture_default_str();
+  command->add_option("--corners", o.features.corners,
+                      "Extra corner keypoints (upright SIFT descriptors) per camera and frame "
+                      "(0 = none)")
+      ->capture_default_str();
+  command->add_option("--fb-error", o.flow_validity.max_fb_error,
+                      "Flow validity: largest forward-backward error [px]")
+      ->capture_default_str();
+  command->add_option("--flow-set", flow.sets,
+                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=1)");
+  command->add_option("--flow-subject", o.flow_subject_only,
+                      "Beyond the paper: flow between the subject's pixels alone (background "
+                      "set to grey): 1 on, 0 off (the paper's, the whole image)")
+      ->capture_default_str();
+  command->add_option("--patch-refine", o.patch_refine,
+                      "Beyond the paper: align each flow step of a track with a small window: "
+                      "1 on, 0 off (the flow alone)")
+      ->capture_default_str();
+  command->add_option("--patch-anchor", o.patch_anchor,
+                      "Beyond the paper: align each tracked pixel with its first frame's window: "
+                      "1 on, 0 off")
+      ->capture_default_str();
+  command->add_option("--cross-view", o.cross_view_refine,
+                      "Beyond the paper: move the second camera's pixel along its epipolar line "
+                      "to the first camera's window before triangulating: 1 on, 0 off")
+      ->capture_default_str();
+}
+
+void ApplyFlowArguments(const FlowArguments& flow, TrackOptions* options) {
+  options->flow.backend = ParseFlowBackend(flow.backend);
+  for (const std::string& s : flow.sets) ApplyFlowSetting(&options->flow, s, "--flow-set");
+}
+
 ProgressCallback StderrProgress() {
   struct State {
     std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();

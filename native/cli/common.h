@@ -1,7 +1,9 @@
 // Helpers shared by the subcommands: frame ranges and progress on stderr.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <string>
+#include <vector>
 
 #include "flow/flow.h"
 #include "track/tracker.h"
@@ -15,6 +17,17 @@ void ParseFrameRange(const std::string& text, TrackRunOptions* run);
 // "NAME=VALUE": sets a numeric FlowOptions field by its C++ name (flow.h); `flag` names the
 // option in the error message.
 void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const char* flag);
+
+// The tracking options `meshcap run` and `meshcap track` share (the paper's thresholds, the
+// matching, the flow and its validity, the patch alignments), bound to `options`; the flow
+// backend's name and --flow-set assignments go to `flow` and `flow_sets`, which
+// ApplyFlowArguments turns into options.flow after parsing.
+struct FlowArguments {
+  std::string backend = "fast";
+  std::vector<std::string> sets;
+};
+void AddTrackingOptions(CLI::App* command, TrackOptions& options, FlowArguments& flow);
+void ApplyFlowArguments(const FlowArguments& flow, TrackOptions* options);
 
 // A callback that redraws one status line on stderr: stage, percent, camera, frame, seconds.
 ProgressCallback StderrProgress();

@@ -17,8 +17,7 @@ struct RunArgs {
   std::string scan;
   std::string out;
   std::string frames;
-  std::string flow = "fast";
-  std::vector<std::string> flow_sets;
+  FlowArguments flow;
   std::string align = "auto";
   std::string cache;
   PipelineOptions options;
@@ -29,8 +28,7 @@ void Run(RunArgs& args) {
   PipelineOptions& options = args.options;
   ParseFrameRange(args.frames, &options.run);
   options.run.cache_dir = args.cache;
-  options.track.flow.backend = ParseFlowBackend(args.flow);
-  for (const std::string& s : args.flow_sets) ApplyFlowSetting(&options.track.flow, s, "--flow-set");
+  ApplyFlowArguments(args.flow, &options.track);
   options.align.mode = ParseAlignMode(args.align);
   std::string scan = args.scan;
   if (scan.empty()) {
@@ -71,45 +69,7 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--scan", args->scan, "Scan to animate (default: the capture's scan)");
   command->add_option("-o,--out", args->out, "Output folder")->required();
   command->add_option("--frames", args->frames, "Frames a:b to process (a .. b-1), default all");
-  command->add_option("--flow", args->flow, "Flow backend: brox or fast")->capture_default_str();
-  command->add_option("--t-match", o.track.matching.ratio, "T_MATCH: SIFT distance ratio")
-      ->capture_default_str();
-  command->add_option("--guided", o.track.matching.guided,
-                      "Epipolar-guided matching: 1 on, 0 off (the paper's)")
-      ->capture_default_str();
-  command->add_option("--corners", o.track.features.corners,
-                      "Extra corner keypoints per camera and frame (0 = none)")
-      ->capture_default_str();
-  command->add_option("--visibility-slack", o.track.visibility_slack_m,
-                      "Drop correspondences with the visual hull in front of them beyond this "
-                      "[m] (0 = off)")
-      ->capture_default_str();
-  command->add_option("--fb-error", o.track.flow_validity.max_fb_error,
-                      "Flow validity: largest forward-backward error [px]")
-      ->capture_default_str();
-  command->add_option("--t-conf", o.track.t_conf, "T_CONF: minimum confidence [1/m]")
-      ->capture_default_str();
-  command->add_option("--t-sil", o.track.tr_sil_fraction,
-                      "TR_SIL as a fraction of frames x cameras")
-      ->capture_default_str();
-  command->add_option("--flow-set", args->flow_sets,
-                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=1)");
-  command->add_option("--flow-subject", o.track.flow_subject_only,
-                      "Beyond the paper: flow between the subject's pixels alone (background "
-                      "set to grey): 1 on, 0 off (the paper's, the whole image)")
-      ->capture_default_str();
-  command->add_option("--patch-refine", o.track.patch_refine,
-                      "Beyond the paper: align each flow step of a track with a small window: "
-                      "1 on, 0 off (the flow alone)")
-      ->capture_default_str();
-  command->add_option("--patch-anchor", o.track.patch_anchor,
-                      "Beyond the paper: align each tracked pixel with its first frame's window: "
-                      "1 on, 0 off")
-      ->capture_default_str();
-  command->add_option("--cross-view", o.track.cross_view_refine,
-                      "Beyond the paper: move the second camera's pixel along its epipolar line "
-                      "to the first camera's window before triangulating: 1 on, 0 off")
-      ->capture_default_str();
+  AddTrackingOptions(command, o.track, args->flow);
   command->add_option("--select-over-time", o.select_over_time,
                       "Beyond the paper: choose constraints frame by frame among the "
                       "trajectories known there: 1 on, 0 off (once, at the first frame)")

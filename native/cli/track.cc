@@ -17,8 +17,7 @@ struct TrackArgs {
   std::string capture;
   std::string out;
   std::string frames;
-  std::string flow = "fast";
-  std::vector<std::string> flow_sets;
+  FlowArguments flow;
   std::string cache;
   TrackOptions options;
   bool quiet = false;
@@ -28,8 +27,7 @@ void RunTrack(TrackArgs& args) {
   TrackRunOptions run;
   ParseFrameRange(args.frames, &run);
   run.cache_dir = args.cache;
-  args.options.flow.backend = ParseFlowBackend(args.flow);
-  for (const std::string& s : args.flow_sets) ApplyFlowSetting(&args.options.flow, s, "--flow-set");
+  ApplyFlowArguments(args.flow, &args.options);
 
   const ProgressCallback progress = args.quiet ? ProgressCallback() : StderrProgress();
   const TrackResult result = TrackCapture(args.capture, args.options, run, progress);
@@ -67,18 +65,9 @@ void AddTrackCommand(CLI::App& app) {
   command->add_option("capture", args->capture, "Capture folder")->required();
   command->add_option("-o,--out", args->out, "Output folder (receives tracks.npz)")->required();
   command->add_option("--frames", args->frames, "Frames a:b to process (a .. b-1), default all");
-  command->add_option("--flow", args->flow, "Flow backend: brox (the paper's) or fast (DIS)")
-      ->capture_default_str();
-  command->add_option("--t-match", o.matching.ratio,
-                      "T_MATCH: SIFT distance-ratio threshold (lower = stricter)")
-      ->capture_default_str();
-  command->add_option("--t-conf", o.t_conf, "T_CONF: minimum confidence 1/ray distance [1/m]")
-      ->capture_default_str();
+  AddTrackingOptions(command, o, args->flow);
   command->add_option("--median-conf", o.min_median_confidence,
                       "Drop trajectories whose median confidence is below this [1/m]")
-      ->capture_default_str();
-  command->add_option("--t-sil", o.tr_sil_fraction,
-                      "TR_SIL as a fraction of frames x cameras (silhouette consistency)")
       ->capture_default_str();
   command->add_option("--tr-sil", o.tr_sil,
                       "TR_SIL as an absolute count (overrides --t-sil when >= 0)")
@@ -89,20 +78,8 @@ void AddTrackCommand(CLI::App& app) {
   command->add_option("--epipolar-px", o.matching.max_epipolar_px,
                       "Largest epipolar distance of a match [px]")
       ->capture_default_str();
-  command->add_option("--guided", o.matching.guided,
-                      "Epipolar-guided matching: 1 on, 0 off (the paper's: whole image, then "
-                      "the epipolar test)")
-      ->capture_default_str();
-  command->add_option("--visibility-slack", o.visibility_slack_m,
-                      "Drop correspondences with the visual hull in front of them beyond this "
-                      "[m] (0 = off)")
-      ->capture_default_str();
   command->add_option("--max-features", o.features.max_features,
                       "SIFT keypoints per camera and frame (0 = all)")
-      ->capture_default_str();
-  command->add_option("--corners", o.features.corners,
-                      "Extra corner keypoints (upright SIFT descriptors) per camera and frame "
-                      "(0 = none)")
       ->capture_default_str();
   command->add_option("--corner-quality", o.features.corner_quality,
                       "Corner response relative to the strongest")
@@ -112,29 +89,8 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--contrast", o.features.contrast_threshold, "SIFT contrast threshold")
       ->capture_default_str();
-  command->add_option("--fb-error", o.flow_validity.max_fb_error,
-                      "Flow validity: largest forward-backward error [px]")
-      ->capture_default_str();
   command->add_option("--warp-error", o.flow_validity.max_warp_error,
                       "Flow validity: largest warp error [grey levels]")
-      ->capture_default_str();
-  command->add_option("--flow-set", args->flow_sets,
-                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=1)");
-  command->add_option("--flow-subject", o.flow_subject_only,
-                      "Beyond the paper: flow between the subject's pixels alone (background "
-                      "set to grey): 1 on, 0 off (the paper's, the whole image)")
-      ->capture_default_str();
-  command->add_option("--patch-refine", o.patch_refine,
-                      "Beyond the paper: align each flow step of a track with a small window: "
-                      "1 on, 0 off (the flow alone)")
-      ->capture_default_str();
-  command->add_option("--patch-anchor", o.patch_anchor,
-                      "Beyond the paper: align each tracked pixel with its first frame's window: "
-                      "1 on, 0 off")
-      ->capture_default_str();
-  command->add_option("--cross-view", o.cross_view_refine,
-                      "Beyond the paper: move the second camera's pixel along its epipolar line "
-                      "to the first camera's window before triangulating: 1 on, 0 off")
       ->capture_default_str();
   command->add_option("--merge-distance", o.merge_distance_m,
                       "Merge trajectories closer than this [m] (0 = keep apart)")

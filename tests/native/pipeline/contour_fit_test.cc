@@ -88,41 +88,20 @@ TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
 // The sample's exact masks at frame 12, a hand shifted 3 cm sideways (within the search
 // reach): the fit brings it most of the way back and leaves the rest of the body in place.
 TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
-  const auto dir = testing::SampleCapture();
-  const MeshReadResult scan = ReadMesh(dir / "scan.obj");
-  const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
-  const std::vector<float> data = truth.ToFloat();
-  const int frame = 12;
-  const Eigen::MatrixXd reference = testing::TruthAt(truth, data, 0),
-                        V_true = testing::TruthAt(truth, data, frame);
-  const Calibration calibration = ReadCalibrationJson(dir / "calibration.json");
-  const std::vector<cv::Mat> masks = testing::TruthMasks(dir, calibration.cameras, frame);
-
-  const double y_max = V_true.col(1).maxCoeff();
-  std::vector<int> hand;
-  Eigen::MatrixXd V_wrong = V_true;
-  for (int i = 0; i < V_true.rows(); ++i)
-    if (V_true(i, 1) > y_max - 0.12) {
-      hand.push_back(i);
-      V_wrong(i, 1) += 0.03;
-    }
-  ASSERT_GT(hand.size(), 20u);
+  const testing::DisplacedHand c = testing::MakeDisplacedHand(0.03);
+  ASSERT_GT(c.hand.size(), 20u);
   // Track constraints held where they are, none on the hand (as when no trajectory reached it).
+  const double y_max = c.truth.col(1).maxCoeff();
   std::vector<int> tracks;
-  for (int v : SelectConstraints(reference, Eigen::VectorXd::Ones(reference.rows()), reference,
-                                 {.t_dist = 0.2})
-                   .target_vertices)
-    if (V_true(v, 1) < y_max - 0.3) tracks.push_back(v);
-  ContourFitter fitter(reference, scan.mesh.F, tracks, ContourFitOptions{.iterations = 8});
-  const Eigen::MatrixXd fitted = fitter.Fit(V_wrong, calibration.cameras, masks);
-  const double before = testing::MeanDistance(V_wrong, V_true, hand),
-               after = testing::MeanDistance(fitted, V_true, hand);
+  for (int v : c.Constraints())
+    if (c.truth(v, 1) < y_max - 0.3) tracks.push_back(v);
+  ContourFitter fitter(c.reference, c.F, tracks, ContourFitOptions{.iterations = 8});
+  const Eigen::MatrixXd fitted = fitter.Fit(c.wrong, c.calibration.cameras, c.masks);
+  const double before = testing::MeanDistance(c.wrong, c.truth, c.hand),
+               after = testing::MeanDistance(fitted, c.truth, c.hand);
   EXPECT_NEAR(before, 0.03, 1e-9);
   EXPECT_LT(after, 0.5 * before) << "mean hand error " << after << " m";
-  std::vector<int> rest;
-  for (int i = 0; i < V_true.rows(); ++i)
-    if (V_true(i, 1) < y_max - 0.3) rest.push_back(i);
-  EXPECT_LT(testing::MeanDistance(fitted, V_true, rest), 0.005);
+  EXPECT_LT(testing::MeanDistance(fitted, c.truth, c.rest), 0.005);
 }
 
 TEST(ContourFit, RejectsBadOptionsAndInputs) {

@@ -8,7 +8,11 @@
 #include <vector>
 
 #include "camera/camera.h"
+#include "deform/constraint_selection.h"
+#include "io/calibration.h"
 #include "io/npy.h"
+#include "mesh/mesh_io.h"
+#include "test_support.h"
 
 namespace meshcap::testing {
 
@@ -39,6 +43,42 @@ inline std::vector<cv::Mat> TruthMasks(const std::filesystem::path& capture,
     masks.push_back(cv::imread((capture / "ground_truth" / "masks" / camera.name / name).string(),
                                cv::IMREAD_GRAYSCALE));
   return masks;
+}
+
+// The fit tests' case: the sample at `frame` where the feature solve got everything right but
+// one hand (the vertices within 12 cm of the largest y), shifted by `shift` along +y.
+struct DisplacedHand {
+  Eigen::MatrixXd reference, truth, wrong;  // frame 0, the true frame, the shifted frame
+  Eigen::MatrixXi F;
+  Calibration calibration;
+  std::vector<cv::Mat> masks;  // the renderer's, at `frame`
+  std::vector<int> hand;       // the shifted vertices
+  std::vector<int> rest;       // vertices more than 30 cm from the hand's end
+  // T_DIST 0.2 m constraint vertices of the reference (the track vertices of the fits).
+  std::vector<int> Constraints() const {
+    return SelectConstraints(reference, Eigen::VectorXd::Ones(reference.rows()), reference,
+                             {.t_dist = 0.2})
+        .target_vertices;
+  }
+};
+
+inline DisplacedHand MakeDisplacedHand(double shift, int frame = 12) {
+  const auto dir = SampleCapture();
+  const NpyArray npy = ReadNpy(dir / "ground_truth" / "vertices.npy");
+  const std::vector<float> data = npy.ToFloat();
+  DisplacedHand c;
+  c.F = ReadMesh(dir / "scan.obj").mesh.F;
+  c.reference = TruthAt(npy, data, 0);
+  c.truth = TruthAt(npy, data, frame);
+  c.calibration = ReadCalibrationJson(dir / "calibration.json");
+  c.masks = TruthMasks(dir, c.calibration.cameras, frame);
+  const double y_max = c.truth.col(1).maxCoeff();
+  c.wrong = c.truth;
+  for (int i = 0; i < c.truth.rows(); ++i) {
+    if (c.truth(i, 1) > y_max - 0.12) c.hand.push_back(i), c.wrong(i, 1) += shift;
+    if (c.truth(i, 1) < y_max - 0.3) c.rest.push_back(i);
+  }
+  return c;
 }
 
 }  // namespace meshcap::testing

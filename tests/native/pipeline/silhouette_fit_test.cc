@@ -19,47 +19,23 @@ namespace meshcap {
 namespace {
 
 TEST(SilhouetteFit, PullsADisplacedHandBackIntoTheSilhouettes) {
-  const auto dir = testing::SampleCapture();
-  const MeshReadResult scan = ReadMesh(dir / "scan.obj");
-  const NpyArray truth = ReadNpy(dir / "ground_truth" / "vertices.npy");
-  const std::vector<float> data = truth.ToFloat();
-  const int frame = 12;
-  const Eigen::MatrixXd reference = testing::TruthAt(truth, data, 0),
-                        V_true = testing::TruthAt(truth, data, frame);
-  const Calibration calibration = ReadCalibrationJson(dir / "calibration.json");
-  const std::vector<cv::Mat> masks = testing::TruthMasks(dir, calibration.cameras, frame);
-  const VisualHull hull = CarveVisualHull(calibration.cameras, masks);
-
   // The feature solve got everything right but one hand, shifted 8 cm sideways (as when no
-  // trajectory reached it): the vertices farthest along +y.
-  const double y_max = V_true.col(1).maxCoeff();
-  std::vector<int> hand;
-  Eigen::MatrixXd V_wrong = V_true;
-  for (int i = 0; i < V_true.rows(); ++i)
-    if (V_true(i, 1) > y_max - 0.12) {
-      hand.push_back(i);
-      V_wrong(i, 1) += 0.08;
-    }
-  ASSERT_GT(hand.size(), 20u);
-  const std::vector<int> tracks =
-      SelectConstraints(reference, Eigen::VectorXd::Ones(reference.rows()), reference,
-                        {.t_dist = 0.2})
-          .target_vertices;
-  SilhouetteFitter fitter(reference, scan.mesh.F, tracks, {.enabled = true, .iterations = 6, .weight = 1.0},
-                          DeformOptions{});
-  const Eigen::MatrixXd fitted = fitter.Fit(V_wrong, hull);
+  // trajectory reached it).
+  const testing::DisplacedHand c = testing::MakeDisplacedHand(0.08);
+  ASSERT_GT(c.hand.size(), 20u);
+  const VisualHull hull = CarveVisualHull(c.calibration.cameras, c.masks);
+  SilhouetteFitter fitter(c.reference, c.F, c.Constraints(),
+                          {.enabled = true, .iterations = 6, .weight = 1.0}, DeformOptions{});
+  const Eigen::MatrixXd fitted = fitter.Fit(c.wrong, hull);
   EXPECT_GT(fitter.last_outside(), 3);
-  const double before = testing::MeanDistance(V_wrong, V_true, hand),
-               after = testing::MeanDistance(fitted, V_true, hand);
+  const double before = testing::MeanDistance(c.wrong, c.truth, c.hand),
+               after = testing::MeanDistance(fitted, c.truth, c.hand);
   EXPECT_NEAR(before, 0.08, 1e-9);
   // The hull only says where the body is not: the part of the hand shifted into space the arm
   // occupied is inside it and is carried back only by its neighbours (measured: 8 -> 4.8 cm).
   EXPECT_LT(after, 0.65 * before) << "mean hand error " << after << " m";
   // The rest of the body, already inside the hull, stays within a centimetre on average.
-  std::vector<int> rest;
-  for (int i = 0; i < V_true.rows(); ++i)
-    if (V_true(i, 1) < y_max - 0.3) rest.push_back(i);
-  EXPECT_LT(testing::MeanDistance(fitted, V_true, rest), 0.01);
+  EXPECT_LT(testing::MeanDistance(fitted, c.truth, c.rest), 0.01);
 }
 
 // Two separate spheres; the only track is on A, and the hull cuts A's top off while holding all
