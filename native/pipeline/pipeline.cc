@@ -148,6 +148,15 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
     contour = std::make_unique<ContourFitter>(V, F, set.vertices, options.contour,
                                               options.deform.weld_distance);
 
+  // With constraints chosen over time, a held constraint with a live one within T_DIST has been
+  // taken over and lets go (its stale position would turn the live one's tree edges).
+  std::vector<std::vector<int>> taken_over_by(H);
+  if (options.select_over_time)
+    for (int h = 0; h < H; ++h)
+      for (int g = 0; g < H; ++g)
+        if (g != h &&
+            (set.reference.row(g) - set.reference.row(h)).norm() <= options.selection.t_dist)
+          taken_over_by[h].push_back(g);
   Eigen::MatrixXd points = set.reference, held = set.reference;
   Eigen::VectorXd weights(H), held_confidence = Eigen::VectorXd::Zero(H);
   for (int row = 0; row < frames; ++row) {
@@ -161,19 +170,13 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
         weights[h] = options.missing_weight * held_confidence[h];
       }
     }
-    if (options.select_over_time) {
-      // A held constraint with a live one within T_DIST has been taken over: it lets go (its
-      // stale position would turn the live one's tree edges).
-      for (int h = 0; h < H; ++h) {
-        if (view.Known(row, set.tracks[h])) continue;
-        for (int g = 0; g < H; ++g)
-          if (g != h && view.Known(row, set.tracks[g]) &&
-              (set.reference.row(g) - set.reference.row(h)).norm() <= options.selection.t_dist) {
+    for (int h = 0; h < H; ++h)
+      if (!view.Known(row, set.tracks[h]))
+        for (int g : taken_over_by[h])
+          if (view.Known(row, set.tracks[g])) {
             weights[h] = 0;
             break;
           }
-      }
-    }
     Eigen::MatrixXd V_t;
     try {
       V_t = deformer.Solve(points, weights);
