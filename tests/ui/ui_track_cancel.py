@@ -16,7 +16,11 @@ faulthandler.enable(all_threads=True)
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "blender"))
 import harness  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(__file__))
+import xvfb_screen  # noqa: E402
+
 import bpy  # noqa: E402
+import numpy as np  # noqa: E402
 
 OUT = os.environ.get("MESHCAP_UI_OUT", os.path.join(harness.SOURCE_DIR, "build", "ui"))
 state = {"step": 0, "seen_progress": 0.0, "ticks": 0, "failed": None}
@@ -71,9 +75,11 @@ def _step():
     if state["step"] == 2:
         state["seen_progress"] = max(state["seen_progress"], settings.progress)
         if settings.running and settings.progress > 0:
+            state.setdefault("progress_tick", state["ticks"])
+        # Two ticks later, once the panels have redrawn and slid to their new layout.
+        if settings.running and state["ticks"] >= state.get("progress_tick", 1e9) + 2:
             os.makedirs(OUT, exist_ok=True)
-            with bpy.context.temp_override(window=window, area=area):
-                bpy.ops.screen.screenshot(filepath=os.path.join(OUT, "meshcap_panel.png"))
+            screenshot(window, area, os.path.join(OUT, "meshcap_panel.png"))
             log(f"screenshot at {settings.progress:.0f}%, pressing Esc")
             window.event_simulate(type="ESC", value="PRESS")
             window.event_simulate(type="ESC", value="RELEASE")
@@ -92,6 +98,22 @@ def _step():
         bpy.ops.wm.quit_blender()
         return None
     return None
+
+
+def screenshot(window, area, path):
+    """From Xvfb's framebuffer file when the test runs under ctest (see xvfb_screen), else
+    Blender's own screenshot."""
+    fbdir = os.environ.get("MESHCAP_UI_FBDIR")
+    if not fbdir:
+        with bpy.context.temp_override(window=window, area=area):
+            bpy.ops.screen.screenshot(filepath=path)
+        return
+    rgb = xvfb_screen.save_screen(fbdir, path)
+    # The screen must show Blender's UI, not a blank or torn buffer: a 1600 x 900 image with
+    # many distinct colours.
+    if rgb.shape != (900, 1600, 3) or len(np.unique(rgb.reshape(-1, 3), axis=0)) < 50:
+        raise RuntimeError(f"the screen read from {fbdir} is {rgb.shape} with "
+                           f"{len(np.unique(rgb.reshape(-1, 3), axis=0))} colours")
 
 
 def on_exit():
