@@ -78,6 +78,14 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--weight", o.deform.weight, "Positional weight c of the constraints")
       ->capture_default_str();
+  command->add_option("--rigid-iterations", o.deform.rigid_iterations,
+                      "Beyond the paper: as-rigid-as-possible rounds after each frame's solve "
+                      "(0 = the paper's solve only)")
+      ->capture_default_str();
+  command->add_option("--preserve-volume", o.deform.preserve_volume,
+                      "Beyond the paper: scale each frame's differential coordinates to keep "
+                      "the scan's volume (1 on, 0 off)")
+      ->capture_default_str();
   command->add_option("--align", args->align, "Scan alignment: auto, pca or none")
       ->capture_default_str();
   command->add_option("--voxel", o.hull.voxel_size, "Visual hull voxel size [m]")

@@ -1,5 +1,6 @@
 #include "deform/laplacian_deformer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -8,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <Eigen/SVD>
 
 #include "deform/dense_kernels.h"
 #include "deform/point_rotations.h"
@@ -47,6 +49,8 @@ bool DeformOptions::Check(std::string* error) const {
     return fail("DeformOptions.rotation_hops must be in 1..16");
   if (!(bridge_weight > 0) || !std::isfinite(bridge_weight))
     return fail("DeformOptions.bridge_weight must be > 0");
+  if (rigid_iterations < 0 || rigid_iterations > 100)
+    return fail("DeformOptions.rigid_iterations must be in 0..100");
   if (threads < 0 || threads > 2) return fail("DeformOptions.threads must be 0 (automatic), 1 or 2");
   if (!(weld_distance >= 0) || !std::isfinite(weld_distance))
     return fail("DeformOptions.weld_distance must be >= 0 metres");
@@ -100,6 +104,8 @@ void LaplacianDeformer::PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::
   const int n = static_cast<int>(V.rows());
   const int h_count = static_cast<int>(targets.size());
   V_ = V;
+  F_ = F;
+  rest_volume_ = SignedVolume(V, F);
   targets_ = targets;
   if (reference_positions.size() == 0) {
     reference_.resize(h_count, 3);
@@ -401,8 +407,95 @@ Eigen::MatrixXd LaplacianDeformer::SolveWeighted(const Eigen::MatrixXd& position
       p.row(h) += Rotate(point_rotations_.row(h).transpose(), offsets_.row(h).transpose()).transpose();
   MeetPoints(p, w2);
   const auto t4 = Clock::now();
-  timings_ = {seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t3, t4)};
+  for (int round = 0; round < options_.rigid_iterations; ++round) {
+    FitLocalRotations();
+    solution_ = rotated_d_;
+    ApplyPseudoInverse(&solution_);
+    MeetPoints(p, w2);
+  }
+  if (options_.preserve_volume) ScaleToRestVolume(p, w2);
+  const auto t5 = Clock::now();
+  timings_ = {seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t3, t4), seconds(t4, t5)};
   return Expand(solution_);
+}
+
+void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2) {
+  // The solve is linear in the coordinates: v(s) = s a + b, with b the solution for d' = 0.
+  const Eigen::MatrixXd full = solution_;
+  solution_.setZero();
+  MeetPoints(p, w2);
+  const Eigen::MatrixXd b = solution_;
+  const Eigen::MatrixXd a = full - b;
+  // 6 volume(s) = sum over triangles of det(s a_0 + b_0, s a_1 + b_1, s a_2 + b_2), a cubic
+  // c[3] s^3 + .. + c[0], summed in one pass.
+  auto det = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& z) {
+    return x.dot(y.cross(z));
+  };
+  double c[4] = {0, 0, 0, 0};
+  for (int f = 0; f < F_.rows(); ++f) {
+    const Eigen::Vector3d a0 = a.row(F_(f, 0)), a1 = a.row(F_(f, 1)), a2 = a.row(F_(f, 2));
+    const Eigen::Vector3d b0 = b.row(F_(f, 0)), b1 = b.row(F_(f, 1)), b2 = b.row(F_(f, 2));
+    c[3] += det(a0, a1, a2);
+    c[2] += det(b0, a1, a2) + det(a0, b1, a2) + det(a0, a1, b2);
+    c[1] += det(a0, b1, b2) + det(b0, a1, b2) + det(b0, b1, a2);
+    c[0] += det(b0, b1, b2);
+  }
+  const double target = 6.0 * rest_volume_;
+  auto residual = [&](double s) { return ((c[3] * s + c[2]) * s + c[1]) * s + c[0] - target; };
+  auto slope = [&](double s) { return (3 * c[3] * s + 2 * c[2]) * s + c[1]; };
+  // Newton from s = 1, the paper's solve; kept within [0.5, 2] and only if it lowers the error.
+  double scale = 1.0;
+  for (int step = 0; step < 20; ++step) {
+    const double d = slope(scale);
+    if (!(std::abs(d) > 0)) break;
+    const double next = std::clamp(scale - residual(scale) / d, 0.5, 2.0);
+    if (std::abs(next - scale) < 1e-12) break;
+    scale = next;
+  }
+  volume_scale_ = std::abs(residual(scale)) < std::abs(residual(1.0)) ? scale : 1.0;
+  solution_ = volume_scale_ * a + b;
+}
+
+void LaplacianDeformer::FitLocalRotations() {
+  const int n = static_cast<int>(V_.rows());
+  local_rotations_.resize(n);
+  // L is symmetric: column i holds -w_ij for every neighbour j (bridges included).
+  std::vector<Eigen::Matrix3d> covariance(n);
+  ForRows(n, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it) {
+        if (it.row() == i) continue;
+        const Eigen::Vector3d rest = (V_.row(i) - V_.row(it.row())).transpose();
+        const Eigen::Vector3d now = (solution_.row(i) - solution_.row(it.row())).transpose();
+        S.noalias() -= it.value() * rest * now.transpose();
+      }
+      covariance[i] = S;
+    }
+  });
+  ForRows(n, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      const Eigen::Matrix3d& S = covariance[i];
+      // R = argmax tr(R S) over rotations: V U^T from S = U diag V^T, reflection removed.
+      Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d U = svd.matrixU();
+      if ((svd.matrixV() * U.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+      local_rotations_[i] = svd.matrixV() * U.transpose();
+    }
+  });
+  ForRows(n, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      Eigen::Vector3d d = Eigen::Vector3d::Zero();
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it) {
+        if (it.row() == i) continue;
+        const Eigen::Vector3d rest = (V_.row(i) - V_.row(it.row())).transpose();
+        d.noalias() -= 0.5 * it.value() * ((local_rotations_[i] + local_rotations_[it.row()]) * rest);
+      }
+      rotated_d_.row(i) = d.transpose();
+      const Eigen::Quaterniond q(local_rotations_[i]);
+      rotations_.row(i) << q.w(), q.x(), q.y(), q.z();
+    }
+  });
 }
 
 void LaplacianDeformer::MeetPoints(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2) {

@@ -90,6 +90,18 @@ struct DeformOptions {
   // each seam vertex several times, which would cut the Laplacian into pieces); welded copies
   // get identical outputs, still in the input's vertex order. 0 = no welding. Default 1e-6.
   double weld_distance = 1e-6;
+  // As-rigid-as-possible refinement (Sorkine & Alexa 2007) after the paper's solve: each round
+  // fits every vertex the rotation that best maps its cotangent-weighted edges at the scan onto
+  // the solved frame, rotates the differential coordinates by those rotations (averaged over
+  // each edge) and solves eq. 3 again with the same factor and weights. The harmonic quaternions
+  // blend the rotations of the limbs across a joint, and the solve meeting such inconsistent
+  // coordinates shrinks the mesh there; per-vertex fitted rotations keep every one-ring rigid.
+  // 0 = the paper's solve only. Default 0.
+  int rigid_iterations = 0;
+  // Scale the rotated differential coordinates of each frame by the one factor that gives the
+  // solved mesh the scan's volume (the solve is linear in them, so this costs one more small
+  // solve and a few volume sums). Default false.
+  bool preserve_volume = false;
   // Threads of the per-frame solve: 0 = two on a machine with >= 2 cores for meshes of >= 8,192
   // solver vertices (below, handing work over costs more than it saves), 1 or 2 = that many.
   // Results agree to rounding (~1e-15 m). Default 0.
@@ -104,6 +116,7 @@ struct DeformTimings {
   double interpolation = 0;      // (c, d) harmonic quaternions and rotated coordinates
   double back_substitution = 0;  // (e) N d', the sparse back-substitution
   double update = 0;             // (e) the small system and v = N d' - Y r + E alpha
+  double rigid = 0;              // the as-rigid-as-possible rounds, all stages
 };
 
 class LaplacianDeformer {
@@ -166,6 +179,12 @@ class LaplacianDeformer {
   // weights w2 (eq. 3 in reduced form).
   void MeetPoints(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2);
   void EstimatePointRotations(const Eigen::MatrixXd& positions, const std::vector<char>& valid);
+  // rotated_d_ (and rotations_) from each vertex's best-fit rotation of its edges at the scan
+  // onto solution_: one as-rigid-as-possible local step.
+  void FitLocalRotations();
+  // Replaces solution_ (solved for points p, squared weights w2) by s a + b with the scale s of
+  // the coordinates' part a that restores the rest volume.
+  void ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2);
   // Throws unless precomputed, positions H x 3 and `values` == H.
   void CheckFrame(const Eigen::MatrixXd& positions, Eigen::Index values, const char* what) const;
 
@@ -175,6 +194,9 @@ class LaplacianDeformer {
   std::vector<int> input_targets_;
   std::vector<int> weld_;  // input vertex -> solver vertex
   Eigen::MatrixXd V_;      // solver (welded) vertices
+  Eigen::MatrixXi F_;      // solver triangles
+  double rest_volume_ = 0;
+  double volume_scale_ = 1;  // of the last Solve
   std::vector<int> targets_;  // solver ids
   std::vector<int> target_component_;  // component (after bridging) of each target
   int components_ = 0;
@@ -207,6 +229,7 @@ class LaplacianDeformer {
   DeformTimings timings_;
   // Per-solve scratch.
   Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, solution_;
+  std::vector<Eigen::Matrix3d> local_rotations_;  // #V, of the last FitLocalRotations
   Eigen::MatrixXf planes_;  // PanelRows(#V) x 4, outputs of the products
 };
 

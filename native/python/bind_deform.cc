@@ -168,6 +168,8 @@ void BindDeform(py::module_& m) {
       .def_readwrite("keep_offsets", &DeformOptions::keep_offsets)
       .def_readwrite("bridge_weight", &DeformOptions::bridge_weight)
       .def_readwrite("weld_distance", &DeformOptions::weld_distance)
+      .def_readwrite("rigid_iterations", &DeformOptions::rigid_iterations)
+      .def_readwrite("preserve_volume", &DeformOptions::preserve_volume)
       .def_readwrite("threads", &DeformOptions::threads)
       .def("check", [](const DeformOptions& o) {
         std::string error;

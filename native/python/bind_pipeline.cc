@@ -48,6 +48,8 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "align") o.align.mode = ParseAlignMode(value.cast<std::string>());
     else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
     else if (key == "weight") o.deform.weight = value.cast<double>();
+    else if (key == "rigid_iterations") o.deform.rigid_iterations = value.cast<int>();
+    else if (key == "preserve_volume") o.deform.preserve_volume = value.cast<bool>();
     else if (key == "missing_weight") o.missing_weight = value.cast<double>();
     else if (key == "fit") o.fit.enabled = value.cast<bool>();
     else if (key == "fit_weight") o.fit.weight = value.cast<double>();
@@ -175,6 +177,8 @@ void BindPipeline(py::module_& m) {
                         py::arg("flow_subject") = o.track.flow_subject_only,
                         py::arg("t_dist") = o.selection.t_dist,
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
+                        py::arg("rigid_iterations") = o.deform.rigid_iterations,
+                        py::arg("preserve_volume") = o.deform.preserve_volume,
                         py::arg("missing_weight") = o.missing_weight,
                         py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
                         py::arg("guided") = o.track.matching.guided,

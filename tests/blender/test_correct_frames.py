@@ -32,7 +32,7 @@ def _tracks(corrupt=None):
     return sample_tracks.make_tracks(GROUND_TRUTH, corrupt=corrupt, bad_frames=BAD_FRAMES)
 
 
-def _baked_scene(corrupt=False, contour=False):
+def _baked_scene(corrupt=False, contour=False, rigid_iterations=0, preserve_volume=False):
     """A baked scene with handles; with `corrupt`, the constraint furthest along +x (a hand) is
     corrupted over BAD_FRAMES (the selection only sees frame 0, so it does not change). The
     contour fit is off unless asked: these tests compare solves exactly, and the fit's discrete
@@ -42,6 +42,7 @@ def _baked_scene(corrupt=False, contour=False):
     settings = scene.meshcap
     settings.capture_dir = harness.SAMPLE
     settings.contour = contour
+    settings.rigid_iterations, settings.preserve_volume = rigid_iterations, preserve_volume
     assert bpy.ops.meshcap.import_scan(
         filepath=os.path.join(harness.SAMPLE, "scan.obj")) == {"FINISHED"}
     tracks, ids = _tracks()
@@ -92,6 +93,22 @@ def test_resolving_unedited_frames_reproduces_the_bake():
     again = _keys(scan)
     worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
     print(f"MeshCap test: re-solve of unedited frames vs the bake: {worst:.2e} m")
+    assert worst < 1e-6, worst
+
+
+def test_resolving_uses_the_bakes_rigid_rounds_and_volume_scale():
+    plain = _keys(_baked_scene()[0].meshcap.scan)
+    scene, _, _ = _baked_scene(rigid_iterations=2, preserve_volume=True)
+    scan = scene.meshcap.scan
+    baked = _keys(scan)
+    # The options reach the bake: its frames differ from the paper's solve.
+    moved = max(float(np.abs(baked[k] - plain[k]).max()) for k in baked)
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    again = _keys(scan)
+    worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
+    print(f"MeshCap test: rigid + volume bake vs the paper's: {moved:.2e} m; its re-solve vs "
+          f"itself: {worst:.2e} m")
+    assert moved > 1e-3, moved
     assert worst < 1e-6, worst
 
 

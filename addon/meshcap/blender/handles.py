@@ -279,22 +279,24 @@ _DEFORMERS = OrderedDict()
 _MAX_DEFORMERS = 8
 
 
-def _scan_key(V, F, weight):
+def _scan_key(V, F, deform):
     digest = hashlib.sha1(V.tobytes())
     digest.update(np.ascontiguousarray(F).tobytes())
-    return digest.hexdigest(), float(weight)
+    return digest.hexdigest(), tuple(sorted(deform.items()))
 
 
-def deformer_for(V, F, handles, plan, weight, scan_key=None):
-    """The native deformer factored for this scan and this frame's constraint set (cached)."""
-    key = (scan_key or _scan_key(V, F, weight), edits.constraint_key(handles, plan))
+def deformer_for(V, F, handles, plan, deform, scan_key=None):
+    """The native deformer factored for this scan, its options (settings.deform_options()) and
+    this frame's constraint set (cached)."""
+    key = (scan_key or _scan_key(V, F, deform), edits.constraint_key(handles, plan))
     deformer = _DEFORMERS.get(key)
     if deformer is not None:
         _DEFORMERS.move_to_end(key)
         return deformer
     native = _native()
     options = native.DeformOptions()
-    options.weight = weight
+    for name, value in deform.items():
+        setattr(options, name, value)
     deformer = native.LaplacianDeformer(options)
     targets = [handles[i].target_vertex for i in plan.handles]
     reference = np.array([handles[i].reference for i in plan.handles], dtype=np.float64)
@@ -340,7 +342,8 @@ def solve_rows(scene, rows, state=None):
         raise ValueError("no baked scan: Bake first")
     handles, tracks, bad = state or read_state(scene)
     V, F = pipeline_ops.scan_arrays(scan)
-    scan_key = _scan_key(V, F, settings.weight)
+    deform = settings.deform_options()
+    scan_key = _scan_key(V, F, deform)
     contour = contour_fit_for(settings)
     out = {}
     for row in rows:
@@ -348,7 +351,7 @@ def solve_rows(scene, rows, state=None):
         if not plan.handles:
             raise ValueError(f"frame {int(tracks['frames'][row])}: every handle is muted")
         try:
-            deformer = deformer_for(V, F, handles, plan, settings.weight, scan_key)
+            deformer = deformer_for(V, F, handles, plan, deform, scan_key)
             base = deformer.weights(plan.positions, plan.confidence)
             weights = edits.final_weights(plan, base, edits.edit_weight(base, edit.edit_weight))
             out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())

@@ -79,6 +79,8 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         layout.operator("meshcap.align_scan", icon="ORIENTATION_GLOBAL")
         layout.prop(settings, "t_dist")
         layout.prop(settings, "weight")
+        layout.prop(settings, "rigid_iterations")
+        layout.prop(settings, "preserve_volume")
         layout.prop(settings, "late_tracks")
         layout.prop(settings, "select_over_time")
         layout.prop(settings, "contour")

@@ -94,6 +94,16 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     weight: FloatProperty(
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
+    rigid_iterations: IntProperty(
+        name="Rigid Rounds", default=0, min=0, max=100,
+        description="Beyond the paper: as-rigid-as-possible rounds after each frame's solve "
+                    "(each one-ring keeps its shape; less shrinking at the joints, about 2 ms "
+                    "per round on 3k vertices). 0: the paper's solve")
+    preserve_volume: BoolProperty(
+        name="Keep Volume", default=False,
+        description="Beyond the paper: scale each frame's rotated differential coordinates so "
+                    "the mesh keeps the scan's volume (limbs that a solve thins are inflated "
+                    "back, everywhere at once)")
     select_over_time: BoolProperty(
         name="Hand-over", default=True,
         description="Beyond the paper: constraints are chosen frame by frame among the "
@@ -154,12 +164,17 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
             options["frames"] = (self.frame_begin, self.frame_end)
         return options
 
+    def deform_options(self):
+        """The deformer's own options (the bake's and the re-solve's)."""
+        return {"weight": self.weight, "rigid_iterations": self.rigid_iterations,
+                "preserve_volume": self.preserve_volume}
+
     def pipeline_options(self):
         """Keyword options for meshcap._core (run, align_scan, deform_tracks)."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "flow_subject": self.flow_subject, "align": self.align,
                    "voxel": self.voxel,
-                   "t_dist": self.t_dist, "weight": self.weight, "fit": self.fit,
+                   "t_dist": self.t_dist, **self.deform_options(), "fit": self.fit,
                    "fit_weight": self.fit_weight, "contour": self.contour,
                    "late_tracks": self.late_tracks, "select_over_time": self.select_over_time}
         if self.use_frame_range:

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
@@ -335,6 +336,57 @@ TEST(LaplacianDeformer, SolvePositionsKeepsTheRestShapeAndMeetsHeavyPoints) {
   EXPECT_LT((deformer.SolvePositions(bent, points, skipped) - bent).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+// The body bent by 90 degrees at its middle with a few points on each half: the harmonic
+// rotations blend the two halves' rotations across the bend, and the solve shrinks the mesh there.
+struct BendCase {
+  TriangleMesh body = Body();
+  std::vector<int> targets = SpreadTargets(body.V, 0.35);
+  Eigen::MatrixXd truth = Bent(body.V, M_PI / 2);
+  Eigen::MatrixXd Solve(const DeformOptions& options) const {
+    LaplacianDeformer deformer(options);
+    deformer.Precompute(body.V, body.F, targets);
+    return deformer.Solve(Rows(truth, targets), Eigen::VectorXd::Ones(targets.size()));
+  }
+  double Error(const Eigen::MatrixXd& V) const { return (V - truth).rowwise().norm().mean(); }
+  double Volume(const Eigen::MatrixXd& V) const { return VolumeChange(body.V, V, body.F); }
+};
+
+TEST(LaplacianDeformer, RigidRoundsAndVolumeScaleUndoTheShrinkingAtABend) {
+  const BendCase bend;
+  const Eigen::MatrixXd paper = bend.Solve({});
+  const Eigen::MatrixXd rigid = bend.Solve({.rigid_iterations = 5});
+  const Eigen::MatrixXd volume = bend.Solve({.preserve_volume = true});
+  const Eigen::MatrixXd both = bend.Solve({.rigid_iterations = 5, .preserve_volume = true});
+  // The bend itself loses 0.45% (its 20 cm ramp folds the inner side).
+  EXPECT_NEAR(bend.Volume(bend.truth), -0.0045, 5e-4);
+  std::printf("bend: error paper %.2f / rigid %.2f / volume %.2f / both %.2f mm; volume change "
+              "%.2f / %.2f / %.2e / %.2e %%\n", 1e3 * bend.Error(paper), 1e3 * bend.Error(rigid),
+              1e3 * bend.Error(volume), 1e3 * bend.Error(both), 100 * bend.Volume(paper),
+              100 * bend.Volume(rigid), 100 * bend.Volume(volume), 100 * bend.Volume(both));
+  // Measured: error 42.4 / 37.5 / 43.9 / 38.5 mm, volume change -5.0 / -3.9 / 0 / 0 %.
+  EXPECT_LT(bend.Volume(paper), -0.04);
+  EXPECT_GT(bend.Volume(rigid), bend.Volume(paper) + 0.008);
+  EXPECT_NEAR(bend.Volume(volume), 0.0, 1e-9);
+  EXPECT_NEAR(bend.Volume(both), 0.0, 1e-9);
+  EXPECT_LT(bend.Error(rigid), bend.Error(paper) - 0.003);
+  EXPECT_LT(bend.Error(both), bend.Error(volume) - 0.003);
+}
+
+TEST(LaplacianDeformer, RigidRoundsAndVolumeScaleKeepIdentityAndRigidMotionsExact) {
+  const TriangleMesh body = Body();
+  const std::vector<int> targets = SpreadTargets(body.V, 0.2);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  const Eigen::RowVector3d t(0.4, -1.2, 0.25);
+  const Eigen::VectorXd confidence = Eigen::VectorXd::LinSpaced(targets.size(), 0.5, 2.0);
+  LaplacianDeformer deformer({.rigid_iterations = 3, .preserve_volume = true});
+  deformer.Precompute(body.V, body.F, targets);
+  EXPECT_LT((deformer.Solve(Rows(body.V, targets), confidence) - body.V).cwiseAbs().maxCoeff(),
+            1e-9);
+  const Eigen::MatrixXd V = deformer.Solve(RigidlyMoved(Rows(body.V, targets), R, t), confidence);
+  EXPECT_LT((V - RigidlyMoved(body.V, R, t)).rowwise().norm().maxCoeff(), 1e-8);
+}
+
 TEST(LaplacianDeformer, RejectsBadInput) {
   const TriangleMesh body = Body();
   LaplacianDeformer deformer;
@@ -350,6 +402,8 @@ TEST(LaplacianDeformer, RejectsBadInput) {
   std::string error;
   EXPECT_FALSE((DeformOptions{.rotation_hops = 0}).Check(&error));
   EXPECT_NE(error.find("rotation_hops"), std::string::npos);
+  EXPECT_FALSE((DeformOptions{.rigid_iterations = -1}).Check(&error));
+  EXPECT_NE(error.find("rigid_iterations"), std::string::npos);
 }
 
 TEST(LaplacianDeformer, SequenceReportsProgressAndCancels) {
