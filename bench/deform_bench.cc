@@ -199,15 +199,18 @@ int Run(int argc, char** argv) {
       sum.interpolation += t.interpolation;
       sum.back_substitution += t.back_substitution;
       sum.update += t.update;
+      sum.rigid += t.rigid;
     }
     const double per_frame = Seconds(a, Clock::now()) / frames;
     const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC / frames;
     cpu_per_frame = cpu;
     std::printf("  wall %.2f ms/frame, process CPU %.2f ms/frame\n", 1e3 * per_frame, 1e3 * cpu);
     std::printf("  stages [ms]: rotations %.2f, quaternion field + rotated d %.2f, "
-                "back-substitution %.2f, small system + N^2 S r %.2f\n",
+                "back-substitution %.2f, small system + N^2 S r %.2f, rigid rounds + volume "
+                "%.2f\n",
                 1e3 * sum.rotations / frames, 1e3 * sum.interpolation / frames,
-                1e3 * sum.back_substitution / frames, 1e3 * sum.update / frames);
+                1e3 * sum.back_substitution / frames, 1e3 * sum.update / frames,
+                1e3 * sum.rigid / frames);
     return per_frame;
   };
   std::printf("varying confidences, %d thread%s:\n", deformer.solve_threads(),
@@ -227,6 +230,11 @@ int Run(int argc, char** argv) {
     std::printf("varying confidences, 1 thread:\n");
     single = run(single_deformer, confidences);
   }
+  // The opt-in refinements (3 as-rigid-as-possible rounds and the volume scale), same frames.
+  LaplacianDeformer rigid_deformer({.rigid_iterations = 3, .preserve_volume = true});
+  rigid_deformer.Precompute(V, F, targets);
+  std::printf("varying confidences, 3 rigid rounds + volume scale:\n");
+  const double rigid = run(rigid_deformer, confidences);
   const double blender_ms = 225.0;  // Blender 3.4 Laplacian Deform, 112k triangles, 50 anchors
   const double paper_fps = 5.0;     // paper, 20k-50k triangles
   std::printf("\n%-46s %10s %10s\n", "per-frame solve", "ms/frame", "fps");
@@ -236,6 +244,8 @@ int Run(int argc, char** argv) {
               1.0 / equal);
   std::printf("%-46s %10.2f %10.1f\n", "meshcap, varying confidences, 1 thread", single * 1e3,
               1.0 / single);
+  std::printf("%-46s %10.2f %10.1f\n", "meshcap, + 3 rigid rounds + volume scale", rigid * 1e3,
+              1.0 / rigid);
   std::printf("%-46s %10.2f %10.1f\n", "paper (20k-50k triangles, Pentium IV)", 1e3 / paper_fps,
               paper_fps);
   std::printf("%-46s %10.2f %10.1f\n", "Blender Laplacian Deform (112k tri, ANCHORS)", blender_ms,
@@ -256,7 +266,8 @@ int Run(int argc, char** argv) {
         {"ms_per_frame", 1e3 * varying}, {"fps", 1.0 / varying},
         {"cpu_ms_per_frame", 1e3 * varying_cpu},
         {"ms_per_frame_equal_confidence", 1e3 * equal},
-        {"ms_per_frame_one_thread", 1e3 * single}, {"solve_threads", threads},
+        {"ms_per_frame_one_thread", 1e3 * single},
+        {"ms_per_frame_rigid3_volume", 1e3 * rigid}, {"solve_threads", threads},
         {"target_fps", 200.0},
         {"paper_fps", paper_fps}, {"peak_rss_mib", peak_mib}};
     std::ofstream file(json_path);

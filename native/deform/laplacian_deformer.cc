@@ -9,7 +9,6 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <Eigen/SVD>
 
 #include "deform/dense_kernels.h"
 #include "deform/point_rotations.h"
@@ -27,6 +26,12 @@ constexpr double kDisconnectedPenalty = 1e3;  // [m]
 
 // Solver vertices from which the per-frame work is split over two threads.
 constexpr int kThreadedVertices = 8192;
+
+// Iterations of the polar rotation fit per vertex and rigid round (warm-started: it changes little
+// between rounds).
+constexpr int kPolarSteps = 2;
+// Weight of a vertex's current rotation in its rigid fit, relative to its edge fan's.
+constexpr double kRotationPrior = 0.01;
 
 // Rotates v by the unit quaternion (w, x, y, z): v + 2w (u x v) + 2 u x (u x v).
 inline Eigen::Vector3d Rotate(const Eigen::Vector4d& q, const Eigen::Vector3d& v) {
@@ -105,6 +110,7 @@ void LaplacianDeformer::PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::
   const int h_count = static_cast<int>(targets.size());
   V_ = V;
   F_ = F;
+  rest_edges_.clear();  // built by the first rigid round
   rest_volume_ = SignedVolume(V, F);
   targets_ = targets;
   if (reference_positions.size() == 0) {
@@ -458,44 +464,66 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
 
 void LaplacianDeformer::FitLocalRotations() {
   const int n = static_cast<int>(V_.rows());
+  // L is symmetric: column i holds -w_ij for every neighbour j (bridges included). Its rest
+  // edges are kept in L's own order, and the frame is read row-major: the loops below visit
+  // each vertex's neighbours, which column-major #V x 3 matrices scatter over three far rows.
+  if (rest_edges_.empty()) {
+    rest_edges_.resize(L_.nonZeros());
+    for (int i = 0; i < n; ++i)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it)
+        rest_edges_[&it.value() - L_.valuePtr()] = (V_.row(i) - V_.row(it.row())).transpose();
+  }
+  const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> now = solution_;
   local_rotations_.resize(n);
-  // L is symmetric: column i holds -w_ij for every neighbour j (bridges included).
-  std::vector<Eigen::Matrix3d> covariance(n);
   ForRows(n, [&](int begin, int end) {
     for (int i = begin; i < end; ++i) {
-      Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+      // A = sum_j w_ij e_ij(now) e_ij(rest)^T; the rotation R minimising
+      // sum_j w_ij |e_ij(now) - R e_ij(rest)|^2 is the one nearest A. Found by the iteration of
+      // Mueller et al. 2016 ("A robust method to extract the rotational part of deformations")
+      // from the vertex's current rotation: a few cross products instead of a 3 x 3 SVD.
+      // Negative (obtuse) cotangent weights are left out of the fit, and the vertex's current
+      // rotation is added with 1% of the fan's weight: a one-ring that is flat, collinear or
+      // degenerate leaves A rank-deficient, its nearest rotation undetermined, and without the
+      // prior rounding (1e-7 m) turned such vertices by arbitrary angles (mm to cm on the sample).
+      Eigen::Quaterniond q(rotations_(i, 0), rotations_(i, 1), rotations_(i, 2), rotations_(i, 3));
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      double fan = 0;
       for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it) {
-        if (it.row() == i) continue;
-        const Eigen::Vector3d rest = (V_.row(i) - V_.row(it.row())).transpose();
-        const Eigen::Vector3d now = (solution_.row(i) - solution_.row(it.row())).transpose();
-        S.noalias() -= it.value() * rest * now.transpose();
+        if (it.row() == i || !(it.value() < 0)) continue;
+        const Eigen::Vector3d& rest = rest_edges_[&it.value() - L_.valuePtr()];
+        const Eigen::Vector3d edge = (now.row(i) - now.row(it.row())).transpose();
+        A.noalias() -= it.value() * edge * rest.transpose();
+        fan -= it.value() * rest.squaredNorm();
       }
-      covariance[i] = S;
-    }
-  });
-  ForRows(n, [&](int begin, int end) {
-    for (int i = begin; i < end; ++i) {
-      const Eigen::Matrix3d& S = covariance[i];
-      // R = argmax tr(R S) over rotations: V U^T from S = U diag V^T, reflection removed.
-      Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Eigen::Matrix3d U = svd.matrixU();
-      if ((svd.matrixV() * U.transpose()).determinant() < 0) U.col(2) = -U.col(2);
-      local_rotations_[i] = svd.matrixV() * U.transpose();
-    }
-  });
-  ForRows(n, [&](int begin, int end) {
-    for (int i = begin; i < end; ++i) {
-      Eigen::Vector3d d = Eigen::Vector3d::Zero();
-      for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it) {
-        if (it.row() == i) continue;
-        const Eigen::Vector3d rest = (V_.row(i) - V_.row(it.row())).transpose();
-        d.noalias() -= 0.5 * it.value() * ((local_rotations_[i] + local_rotations_[it.row()]) * rest);
+      A += kRotationPrior * fan * q.toRotationMatrix();
+      for (int step = 0; step < kPolarSteps; ++step) {
+        const Eigen::Matrix3d R = q.toRotationMatrix();
+        const Eigen::Vector3d torque =
+            R.col(0).cross(A.col(0)) + R.col(1).cross(A.col(1)) + R.col(2).cross(A.col(2));
+        const double stiffness =
+            std::abs(R.col(0).dot(A.col(0)) + R.col(1).dot(A.col(1)) + R.col(2).dot(A.col(2)));
+        const Eigen::Vector3d omega = torque / (stiffness + 1e-300);
+        const double angle = omega.norm();
+        if (!(angle > 1e-9)) break;
+        q = Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle)) * q;
+        q.normalize();
       }
-      rotated_d_.row(i) = d.transpose();
-      const Eigen::Quaterniond q(local_rotations_[i]);
+      local_rotations_[i] = q.toRotationMatrix();
       rotations_.row(i) << q.w(), q.x(), q.y(), q.z();
     }
   });
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> d(n, 3);
+  ForRows(n, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it)
+        if (it.row() != i)
+          sum.noalias() -= 0.5 * it.value() * ((local_rotations_[i] + local_rotations_[it.row()]) *
+                                               rest_edges_[&it.value() - L_.valuePtr()]);
+      d.row(i) = sum.transpose();
+    }
+  });
+  rotated_d_ = d;
 }
 
 void LaplacianDeformer::MeetPoints(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2) {

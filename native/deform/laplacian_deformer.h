@@ -230,6 +230,7 @@ class LaplacianDeformer {
   // Per-solve scratch.
   Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, solution_;
   std::vector<Eigen::Matrix3d> local_rotations_;  // #V, of the last FitLocalRotations
+  std::vector<Eigen::Vector3d> rest_edges_;       // v_i - v_j per non-zero of L (column i)
   Eigen::MatrixXf planes_;  // PanelRows(#V) x 4, outputs of the products
 };
 

@@ -64,8 +64,11 @@ def _volume_change(run, vertices):
 
 
 def test_the_contour_fit_raises_the_overlap_and_keeps_the_volume(run):
-    plain = _deform(run, capture=SAMPLE, contour=False)
-    fitted = _deform(run, capture=SAMPLE)  # the default
+    # The contour fit's own effect, on the paper's solve (the volume scale, on by default, would
+    # restore the volume of both).
+    paper_solve = dict(rigid_iterations=0, preserve_volume=False)
+    plain = _deform(run, capture=SAMPLE, contour=False, **paper_solve)
+    fitted = _deform(run, capture=SAMPLE, **paper_solve)
     plain_overlap, plain_error = _scores(run, plain)
     fitted_overlap, fitted_error = _scores(run, fitted)
     # Measured (same constraints): overlap 0.78 -> 0.85, volume change 9.3% -> 6.2%, mean vertex
@@ -75,6 +78,10 @@ def test_the_contour_fit_raises_the_overlap_and_keeps_the_volume(run):
     assert fitted_overlap > plain_overlap + 0.04, (plain_overlap, fitted_overlap)
     assert _volume_change(run, fitted) < 0.95 * _volume_change(run, plain)
     assert fitted_error < 1.02 * plain_error, (plain_error, fitted_error)
+    # The defaults (rigid rounds, volume scale): measured volume change 0.8%, error 2.77 cm.
+    default = _deform(run, capture=SAMPLE)
+    assert _volume_change(run, default) < 0.02, _volume_change(run, default)
+    assert _scores(run, default)[1] < 1.05 * fitted_error, (fitted_error, _scores(run, default))
 
 
 def test_the_fit_raises_the_overlap_and_lowers_the_error(run):

@@ -95,12 +95,12 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="Weight", default=10.0, min=0.01, soft_max=100.0,
         description="Positional weight c of the constraints (times their confidence)")
     rigid_iterations: IntProperty(
-        name="Rigid Rounds", default=0, min=0, max=100,
+        name="Rigid Rounds", default=3, min=0, max=100,
         description="Beyond the paper: as-rigid-as-possible rounds after each frame's solve "
                     "(each one-ring keeps its shape; less shrinking at the joints, about 2 ms "
                     "per round on 3k vertices). 0: the paper's solve")
     preserve_volume: BoolProperty(
-        name="Keep Volume", default=False,
+        name="Keep Volume", default=True,
         description="Beyond the paper: scale each frame's rotated differential coordinates so "
                     "the mesh keeps the scan's volume (limbs that a solve thins are inflated "
                     "back, everywhere at once)")
