@@ -35,8 +35,8 @@ struct PipelineOptions {
   ConstraintSelectionOptions selection;   // T_DIST
   // Positional weight c, confidence weighting. Beyond the paper, the pipeline's deformer adds 3
   // as-rigid-as-possible rounds and the volume scale (the paper's solve: 0 and false): over
-  // T_DIST 0.14-0.16 they take the volume change of the sample from 5.7-7.9% to 0.8-1.5% (640 px:
-  // ~8% to 0.5-1.7%) at the same mean vertex error.
+  // T_DIST 0.14-0.16 they take the volume change of the sample from 5.7-7.9% to 0.8-2.1% at the
+  // same mean vertex error (README, Measured).
   DeformOptions deform{.rigid_iterations = 3, .preserve_volume = true};
   SilhouetteFitOptions fit;               // pulls each frame back into its visual hull
   ContourFitOptions contour;              // pulls each frame's outlines onto the silhouettes

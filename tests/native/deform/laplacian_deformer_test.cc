@@ -363,7 +363,7 @@ TEST(LaplacianDeformer, RigidRoundsAndVolumeScaleUndoTheShrinkingAtABend) {
               "%.2f / %.2f / %.2e / %.2e %%\n", 1e3 * bend.Error(paper), 1e3 * bend.Error(rigid),
               1e3 * bend.Error(volume), 1e3 * bend.Error(both), 100 * bend.Volume(paper),
               100 * bend.Volume(rigid), 100 * bend.Volume(volume), 100 * bend.Volume(both));
-  // Measured: error 42.4 / 37.5 / 43.9 / 38.5 mm, volume change -5.0 / -3.9 / 0 / 0 %.
+  // Measured: error 42.4 / 37.2 / 43.9 / 38.2 mm, volume change -5.0 / -4.1 / 0 / 0 %.
   EXPECT_LT(bend.Volume(paper), -0.04);
   EXPECT_GT(bend.Volume(rigid), bend.Volume(paper) + 0.008);
   EXPECT_NEAR(bend.Volume(volume), 0.0, 1e-9);
