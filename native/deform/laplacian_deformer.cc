@@ -458,8 +458,8 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
     if (std::abs(next - scale) < 1e-12) break;
     scale = next;
   }
-  volume_scale_ = std::abs(residual(scale)) < std::abs(residual(1.0)) ? scale : 1.0;
-  solution_ = volume_scale_ * a + b;
+  if (!(std::abs(residual(scale)) < std::abs(residual(1.0)))) scale = 1.0;
+  solution_ = scale * a + b;
 }
 
 void LaplacianDeformer::FitLocalRotations() {

@@ -196,7 +196,6 @@ class LaplacianDeformer {
   Eigen::MatrixXd V_;      // solver (welded) vertices
   Eigen::MatrixXi F_;      // solver triangles
   double rest_volume_ = 0;
-  double volume_scale_ = 1;  // of the last Solve
   std::vector<int> targets_;  // solver ids
   std::vector<int> target_component_;  // component (after bridging) of each target
   int components_ = 0;
