@@ -113,6 +113,10 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--contour-weight", o.contour.weight, "Contour fit: weight of a rim point")
       ->capture_default_str();
+  command->add_option("--contour-track-weight", o.contour.track_weight,
+                      "Contour fit: weight holding each track constraint vertex where the "
+                      "feature solve put it")
+      ->capture_default_str();
   command->add_option("--contour-rim", o.contour.rim_cosine,
                       "Contour fit: largest |cos| between a rim vertex's normal and its ray")
       ->capture_default_str();

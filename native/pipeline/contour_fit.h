@@ -41,8 +41,13 @@ struct ContourFitOptions {
   double rim_cosine = 0.3;
   // Weight of a rim target, dimensionless (relative to the cotangent weights). Default 1.
   double weight = 1.0;
-  // Weight holding each track constraint vertex where the feature solve put it. Default 10.
-  double track_weight = 10.0;
+  // Weight holding each track constraint vertex where the feature solve put it (the feature
+  // solve's own positional weight is 10). Lower lets the silhouettes correct a drifted track's
+  // vertex too: mean over T_DIST 0.14-0.16, 10 -> 2 gives sample 26.5 -> 25.9 mm, overlap
+  // 0.84-0.86 -> 0.86-0.87, volume change 0.8-2.1% -> 0.9-1.4%; 640 px 24.9 -> 24.5 mm. 1 and
+  // below: less error still (25.5 / 24.0 mm at 1) but more volume change (up to 2.1%; 2.8% at
+  // 0.3). Default 2.
+  double track_weight = 2.0;
 
   bool Check(std::string* error) const;
 };

@@ -55,6 +55,7 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "fit_weight") o.fit.weight = value.cast<double>();
     else if (key == "contour") o.contour.enabled = value.cast<bool>();
     else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
+    else if (key == "contour_track_weight") o.contour.track_weight = value.cast<double>();
     else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
     else if (key == "late_rounds") o.late_rounds = value.cast<int>();
     else if (key == "select_over_time") o.select_over_time = value.cast<bool>();
@@ -187,6 +188,7 @@ void BindPipeline(py::module_& m) {
                         py::arg("max_fb_error") = o.track.flow_validity.max_fb_error,
                         py::arg("contour") = o.contour.enabled,
                         py::arg("contour_iterations") = o.contour.iterations,
+                        py::arg("contour_track_weight") = o.contour.track_weight,
                         py::arg("late_tracks") = o.late_tracks,
                         py::arg("late_rounds") = o.late_rounds,
                         py::arg("select_over_time") = o.select_over_time);

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -79,10 +81,22 @@ TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
 
   const std::vector<cv::Mat> larger = Render(cameras, sphere.V * 1.05, sphere.F);
   const std::vector<int> held = {0, 5, 17};
-  ContourFitter fitter(sphere.V, sphere.F, held, ContourFitOptions{});
+  ContourFitter fitter(sphere.V, sphere.F, held, ContourFitOptions{.track_weight = 10});
   const Eigen::MatrixXd fitted = fitter.Fit(sphere.V, cameras, larger);
   for (int h : held) EXPECT_LT((fitted.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
   EXPECT_GT(MeanRadius(fitted), 0.3 + 0.01);
+  // The default weight (2) lets the silhouettes move them too, but less than the free vertices.
+  ContourFitter soft(sphere.V, sphere.F, held, ContourFitOptions{});
+  const Eigen::MatrixXd softer = soft.Fit(sphere.V, cameras, larger);
+  const double grown = MeanRadius(softer) - 0.3;
+  std::printf("held vertices at weight 2: moved %.1f-%.1f mm, the sphere grew %.1f mm\n",
+              1e3 * (softer.row(0) - sphere.V.row(0)).norm(),
+              1e3 * (softer.row(17) - sphere.V.row(17)).norm(), 1e3 * grown);
+  EXPECT_GT(grown, 0.01);
+  for (int h : held) {
+    EXPECT_GT((softer.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
+    EXPECT_LT((softer.row(h) - sphere.V.row(h)).norm(), 0.9 * grown) << h;
+  }
 }
 
 // The sample's exact masks at frame 12, a hand shifted 3 cm sideways (within the search
