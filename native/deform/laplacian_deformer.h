@@ -33,6 +33,10 @@
 //         bi-Laplacian L^T L (whose factor is ~2-4x denser) is never factored. N^2 S and the
 //         harmonic basis are stored in float, in 16-row panels (dense_kernels.h; these products
 //         are memory-bound): results agree with a double-precision solve of eq. 3 to ~1e-8 m.
+//   Beyond the paper (off by default here, on in the pipeline, PipelineOptions.deform):
+//   (f)   rigid_iterations rounds: per vertex the rotation fitted to its one-ring, d' from those,
+//         (e) again (~10 ms per round at 37k vertices);
+//   (g)   preserve_volume: d' scaled so the mesh keeps the scan's volume (one more small solve).
 // Two threads (DeformOptions.threads): the products of (c) and MeetPoints split by rows, the
 // back-substitution along the factor's elimination tree (cholmod_factor.h); 74,752 triangles
 // and 50 points take ~3 ms per frame on 2 cores (~5 ms on one).
@@ -96,11 +100,13 @@ struct DeformOptions {
   // each edge) and solves eq. 3 again with the same factor and weights. The harmonic quaternions
   // blend the rotations of the limbs across a joint, and the solve meeting such inconsistent
   // coordinates shrinks the mesh there; per-vertex fitted rotations keep every one-ring rigid.
-  // 0 = the paper's solve only. Default 0.
+  // The fit skips obtuse (negative) cotangent weights and adds the vertex's current rotation
+  // with 1% of its fan's weight, so a degenerate one-ring keeps its rotation instead of turning
+  // on rounding. 0 = the paper's solve only. Default 0 (the pipeline uses 3).
   int rigid_iterations = 0;
   // Scale the rotated differential coordinates of each frame by the one factor that gives the
   // solved mesh the scan's volume (the solve is linear in them, so this costs one more small
-  // solve and a few volume sums). Default false.
+  // solve and one pass over the triangles). Default false (the pipeline uses true).
   bool preserve_volume = false;
   // Threads of the per-frame solve: 0 = two on a machine with >= 2 cores for meshes of >= 8,192
   // solver vertices (below, handing work over costs more than it saves), 1 or 2 = that many.
@@ -116,7 +122,7 @@ struct DeformTimings {
   double interpolation = 0;      // (c, d) harmonic quaternions and rotated coordinates
   double back_substitution = 0;  // (e) N d', the sparse back-substitution
   double update = 0;             // (e) the small system and v = N d' - Y r + E alpha
-  double rigid = 0;              // the as-rigid-as-possible rounds, all stages
+  double rigid = 0;              // (f, g) the rigid rounds and the volume scale, all stages
 };
 
 class LaplacianDeformer {
