@@ -111,7 +111,9 @@ void LaplacianDeformer::PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::
   V_ = V;
   F_ = F;
   rest_edges_.clear();  // built by the first rigid round
-  rest_volume_ = SignedVolume(V, F);
+  // About the vertices' centroid: the same as SignedVolume on a closed scan, and on an open one
+  // (boundary edges) still unchanged by moving or turning it.
+  rest_volume_ = SignedVolume(V.rowwise() - V.colwise().mean(), F);
   targets_ = targets;
   if (reference_positions.size() == 0) {
     reference_.resize(h_count, 3);
@@ -430,8 +432,9 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
   const Eigen::MatrixXd full = solution_;
   solution_.setZero();
   MeetPoints(p, w2);
-  const Eigen::MatrixXd b = solution_;
-  const Eigen::MatrixXd a = full - b;
+  // Both parts about their centroids (as rest_volume_): the centroid is linear in s too.
+  const Eigen::MatrixXd b = solution_.rowwise() - solution_.colwise().mean();
+  const Eigen::MatrixXd a = (full - solution_).rowwise() - (full - solution_).colwise().mean();
   // 6 volume(s) = sum over triangles of det(s a_0 + b_0, s a_1 + b_1, s a_2 + b_2), a cubic
   // c[3] s^3 + .. + c[0], summed in one pass.
   auto det = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& z) {
@@ -449,7 +452,7 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
   const double target = 6.0 * rest_volume_;
   auto residual = [&](double s) { return ((c[3] * s + c[2]) * s + c[1]) * s + c[0] - target; };
   auto slope = [&](double s) { return (3 * c[3] * s + 2 * c[2]) * s + c[1]; };
-  // Newton from s = 1, the paper's solve; kept within [0.5, 2] and only if it lowers the error.
+  // Newton from s = 1 (the solve as it is); kept within [0.5, 2] and only if it lowers the error.
   double scale = 1.0;
   for (int step = 0; step < 20; ++step) {
     const double d = slope(scale);
@@ -459,7 +462,9 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
     scale = next;
   }
   if (!(std::abs(residual(scale)) < std::abs(residual(1.0)))) scale = 1.0;
-  solution_ = scale * a + b;
+  const Eigen::RowVector3d centre = solution_.colwise().mean() +
+                                    scale * (full - solution_).colwise().mean();
+  solution_ = (scale * a + b).rowwise() + centre;
 }
 
 void LaplacianDeformer::FitLocalRotations() {
@@ -468,6 +473,7 @@ void LaplacianDeformer::FitLocalRotations() {
   // edges are kept in L's own order, and the frame is read row-major: the loops below visit
   // each vertex's neighbours, which column-major #V x 3 matrices scatter over three far rows.
   if (rest_edges_.empty()) {
+    L_.makeCompressed();  // the edges are indexed by the position of L's values
     rest_edges_.resize(L_.nonZeros());
     for (int i = 0; i < n; ++i)
       for (Eigen::SparseMatrix<double>::InnerIterator it(L_, i); it; ++it)
@@ -502,10 +508,11 @@ void LaplacianDeformer::FitLocalRotations() {
             R.col(0).cross(A.col(0)) + R.col(1).cross(A.col(1)) + R.col(2).cross(A.col(2));
         const double stiffness =
             std::abs(R.col(0).dot(A.col(0)) + R.col(1).dot(A.col(1)) + R.col(2).dot(A.col(2)));
-        const Eigen::Vector3d omega = torque / (stiffness + 1e-300);
+        const Eigen::Vector3d omega = torque / (stiffness + 1e-9 * fan);
         const double angle = omega.norm();
         if (!(angle > 1e-9)) break;
-        q = Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle)) * q;
+        // At most a quarter turn per step: far from the optimum the step is a direction only.
+        q = Eigen::Quaterniond(Eigen::AngleAxisd(std::min(angle, M_PI / 2), omega / angle)) * q;
         q.normalize();
       }
       local_rotations_[i] = q.toRotationMatrix();

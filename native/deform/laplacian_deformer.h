@@ -100,7 +100,9 @@ struct DeformOptions {
   // each edge) and solves eq. 3 again with the same factor and weights. The harmonic quaternions
   // blend the rotations of the limbs across a joint, and the solve meeting such inconsistent
   // coordinates shrinks the mesh there; per-vertex fitted rotations keep every one-ring rigid.
-  // The fit skips obtuse (negative) cotangent weights and adds the vertex's current rotation
+  // This alternates ARAP's local step with eq. 3's least-squares solve rather than ARAP's own
+  // global step, so neither energy is guaranteed to fall; on the sample and the bend test the
+  // error and the shrinking do. The fit skips obtuse (negative) cotangent weights and adds the vertex's current rotation
   // with 1% of its fan's weight, so a degenerate one-ring keeps its rotation instead of turning
   // on rounding. 0 = the paper's solve only. Default 0 (the pipeline uses 3).
   int rigid_iterations = 0;

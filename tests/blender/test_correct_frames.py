@@ -103,6 +103,8 @@ def test_resolving_uses_the_bakes_rigid_rounds_and_volume_scale():
     baked = _keys(scan)
     # The options reach the bake: its frames differ from the paper's solve.
     moved = max(float(np.abs(baked[k] - plain[k]).max()) for k in baked)
+    # Settings changed after the bake: the re-solve still uses the bake's deformer.
+    scene.meshcap.rigid_iterations, scene.meshcap.preserve_volume = 0, False
     assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
     again = _keys(scan)
     worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)

@@ -78,7 +78,8 @@ def test_the_contour_fit_raises_the_overlap_and_keeps_the_volume(run):
     assert fitted_overlap > plain_overlap + 0.04, (plain_overlap, fitted_overlap)
     assert _volume_change(run, fitted) < 0.95 * _volume_change(run, plain)
     assert fitted_error < 1.02 * plain_error, (plain_error, fitted_error)
-    # The defaults (rigid rounds, volume scale): measured volume change 0.8%, error 2.77 cm.
+    # The defaults (rigid rounds, volume scale, contour track weight 2): the sample run's 1.4%
+    # volume change and 2.55 cm error.
     default = _deform(run, capture=SAMPLE)
     assert _volume_change(run, default) < 0.02, _volume_change(run, default)
     assert _scores(run, default)[1] < 1.05 * fitted_error, (fitted_error, _scores(run, default))

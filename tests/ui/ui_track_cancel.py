@@ -84,6 +84,8 @@ def _step():
             window.event_simulate(type="ESC", value="PRESS")
             window.event_simulate(type="ESC", value="RELEASE")
             state["step"] = 3
+        if not settings.running and "progress_tick" in state:
+            raise RuntimeError("tracking ended before the screenshot (two ticks after progress)")
         if state["ticks"] > 400:
             raise RuntimeError("tracking never reported progress")
         return 0.2

@@ -334,6 +334,17 @@ def contour_fit_for(settings):
     return fit
 
 
+def baked_deform_options(settings):
+    """The deformer options of the last bake: the rigid rounds and volume scale it stored (a
+    bake from before they existed used neither, the paper's solve), the current Weight."""
+    options = settings.deform_options()
+    stored = track_store.tracks_object()
+    if stored is not None:
+        options["rigid_iterations"] = int(stored.get("meshcap_rigid_iterations", 0))
+        options["preserve_volume"] = bool(stored.get("meshcap_preserve_volume", False))
+    return options
+
+
 def solve_rows(scene, rows, state=None):
     """Deforms tracked frame rows with the edited constraints: {row: world #V x 3}."""
     settings, edit = scene.meshcap, scene.meshcap_edit
@@ -342,7 +353,7 @@ def solve_rows(scene, rows, state=None):
         raise ValueError("no baked scan: Bake first")
     handles, tracks, bad = state or read_state(scene)
     V, F = pipeline_ops.scan_arrays(scan)
-    deform = settings.deform_options()
+    deform = baked_deform_options(settings)
     scan_key = _scan_key(V, F, deform)
     contour = contour_fit_for(settings)
     out = {}

@@ -257,6 +257,10 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored["meshcap_fit"] = bool(settings.fit)
         # Constraints chosen over time hand over within T_DIST; the re-solve must do the same.
         stored["meshcap_hand_over"] = float(settings.t_dist) if settings.select_over_time else 0.0
+        # The deformer the bake used (rigid rounds, volume scale): a re-solve must use the same,
+        # even after the settings change.
+        stored["meshcap_rigid_iterations"] = int(settings.rigid_iterations)
+        stored["meshcap_preserve_volume"] = bool(settings.preserve_volume)
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]

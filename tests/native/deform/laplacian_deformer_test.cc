@@ -385,6 +385,25 @@ TEST(LaplacianDeformer, RigidRoundsAndVolumeScaleKeepIdentityAndRigidMotionsExac
             1e-9);
   const Eigen::MatrixXd V = deformer.Solve(RigidlyMoved(Rows(body.V, targets), R, t), confidence);
   EXPECT_LT((V - RigidlyMoved(body.V, R, t)).rowwise().norm().maxCoeff(), 1e-8);
+  // An open scan (its top cap cut off): its volume is taken about its centroid, so a rigid
+  // motion still needs no scale (about the origin the moved open mesh's "volume" changes).
+  std::vector<Eigen::Vector3i> kept;
+  for (int f = 0; f < body.F.rows(); ++f) {
+    bool top = true;
+    for (int k = 0; k < 3; ++k) top = top && body.V(body.F(f, k), 2) > 1.7 - 1e-9;
+    if (!top) kept.push_back(body.F.row(f).transpose());
+  }
+  ASSERT_LT(kept.size(), size_t(body.F.rows()));
+  Eigen::MatrixXi open(kept.size(), 3);
+  for (size_t f = 0; f < kept.size(); ++f) open.row(f) = kept[f].transpose();
+  const Eigen::MatrixXd moved = RigidlyMoved(body.V, R, t);
+  EXPECT_GT(std::abs(SignedVolume(moved, open) - SignedVolume(body.V, open)), 1e-3);
+  LaplacianDeformer open_deformer({.preserve_volume = true}), paper;
+  open_deformer.Precompute(body.V, open, targets);
+  paper.Precompute(body.V, open, targets);
+  const Eigen::MatrixXd scaled = open_deformer.Solve(Rows(moved, targets), confidence);
+  EXPECT_LT((scaled - paper.Solve(Rows(moved, targets), confidence)).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((scaled - moved).rowwise().norm().maxCoeff(), 1e-7);
 }
 
 TEST(LaplacianDeformer, RejectsBadInput) {
