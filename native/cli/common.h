@@ -20,8 +20,8 @@ void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const
 
 // The tracking options `meshcap run` and `meshcap track` share (the paper's thresholds, the
 // matching, the flow and its validity, the patch alignments), bound to `options`; the flow
-// backend's name and --flow-set assignments go to `flow` and `flow_sets`, which
-// ApplyFlowArguments turns into options.flow after parsing.
+// backend's name and the --flow-set assignments go to `flow`, which ApplyFlowArguments turns
+// into options.flow after parsing.
 struct FlowArguments {
   std::string backend = "fast";
   std::vector<std::string> sets;

@@ -40,7 +40,8 @@ struct ConstraintSelection {
 // vertices at the reference frame. known_vertices (empty, or N: >= 0 = that point's target
 // vertex is already known, e.g. from a pose at another frame; -1 = the closest). preselected:
 // known points taken first, in their order, before the seeded visit (each retires the points
-// within T_DIST of it, so one within T_DIST of an earlier one is not taken). Throws std::invalid_argument for bad shapes or options.
+// within T_DIST of it, so one within T_DIST of an earlier one is not taken). Throws
+// std::invalid_argument for bad shapes or options.
 ConstraintSelection SelectConstraints(const Eigen::MatrixXd& positions,
                                       const Eigen::VectorXd& confidence, const Eigen::MatrixXd& V,
                                       const ConstraintSelectionOptions& options = {},

@@ -433,8 +433,10 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
   solution_.setZero();
   MeetPoints(p, w2);
   // Both parts about their centroids (as rest_volume_): the centroid is linear in s too.
-  const Eigen::MatrixXd b = solution_.rowwise() - solution_.colwise().mean();
-  const Eigen::MatrixXd a = (full - solution_).rowwise() - (full - solution_).colwise().mean();
+  const Eigen::MatrixXd coordinates = full - solution_;
+  const Eigen::RowVector3d a_mean = coordinates.colwise().mean();
+  const Eigen::RowVector3d b_mean = solution_.colwise().mean();
+  const Eigen::MatrixXd a = coordinates.rowwise() - a_mean, b = solution_.rowwise() - b_mean;
   // 6 volume(s) = sum over triangles of det(s a_0 + b_0, s a_1 + b_1, s a_2 + b_2), a cubic
   // c[3] s^3 + .. + c[0], summed in one pass.
   auto det = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& z) {
@@ -462,9 +464,7 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
     scale = next;
   }
   if (!(std::abs(residual(scale)) < std::abs(residual(1.0)))) scale = 1.0;
-  const Eigen::RowVector3d centre = solution_.colwise().mean() +
-                                    scale * (full - solution_).colwise().mean();
-  solution_ = (scale * a + b).rowwise() + centre;
+  solution_ = (scale * a + b).rowwise() + (b_mean + scale * a_mean);
 }
 
 void LaplacianDeformer::FitLocalRotations() {
