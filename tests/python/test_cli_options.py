@@ -1,0 +1,54 @@
+"""The CLI's deformation flags reach the same options as the Python keywords: a short run of the
+sample with non-default --rigid-iterations, --preserve-volume and --contour-track-weight is
+reproduced by deform_tracks given the same keys on that run's tracks, and not by the defaults."""
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import SAMPLE
+from meshcap import _core
+
+FLAGS = {"--rigid-iterations": ("rigid_iterations", 1),
+         "--preserve-volume": ("preserve_volume", 0),
+         "--contour-track-weight": ("contour_track_weight", 5.0)}
+
+
+def _read_pc2(path):
+    raw = open(path, "rb").read()
+    vertices, samples = np.frombuffer(raw[16:20], "<i4")[0], np.frombuffer(raw[28:32], "<i4")[0]
+    return np.frombuffer(raw[32:], "<f4").reshape(samples, vertices, 3)
+
+
+def test_deformation_flags_match_the_python_keys(tmp_path):
+    cli = os.environ.get("MESHCAP_CLI")
+    if not cli or not os.path.exists(cli):
+        pytest.skip("the meshcap CLI is not built")
+    out = tmp_path / "run"
+    command = [cli, "run", SAMPLE, "-o", str(out), "--frames", "0:6", "-q", "--no-report"]
+    for flag, (_, value) in FLAGS.items():
+        command += [flag, str(value)]
+    subprocess.run(command, check=True)
+
+    mesh = _core.read_mesh(os.path.join(SAMPLE, "scan.obj"))
+    alignment = json.load(open(out / "run.json"))["alignment"]
+    V = mesh["V"].astype(np.float32).astype(np.float64)  # as the CLI rounds the scan
+    V = V @ np.array(alignment["R"]).T + np.array(alignment["t"])
+    tracks = np.load(out / "tracks.npz")
+
+    def deform(**keys):
+        return _core.deform_tracks(V, mesh["F"], tracks["positions"], tracks["confidence"],
+                                   tracks["frames"], capture=SAMPLE, **keys)["vertices"]
+
+    anim = _read_pc2(out / "anim.pc2")
+    same = deform(**{key: value for key, value in FLAGS.values()})
+    assert anim.shape == same.shape == (6, len(V), 3)
+    assert np.abs(same - anim).max() < 1e-5
+    # Each flag changes the result on its own: the CLI did not ignore any of them.
+    for flag, (key, _) in FLAGS.items():
+        others = {k: v for k, v in FLAGS.values() if k != key}
+        moved = np.linalg.norm(deform(**others) - anim, axis=2).max()
+        assert moved > 1e-3, f"{flag}: the defaults' result is within {moved:.2e} m of the run"
