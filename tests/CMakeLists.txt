@@ -91,12 +91,18 @@ find_program(XVFB_RUN xvfb-run)
 if(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE AND XVFB_RUN)
   set(profile ${PROJECT_BINARY_DIR}/blender_profiles/ui)
   # Xvfb keeps its screen in ui/Xvfb_screen0: the test's screenshot reads it, not the GL buffer.
-  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/ui)
+  # xvfb-run splits its -s argument at spaces, so a build path with spaces uses a temp folder.
+  set(fbdir ${PROJECT_BINARY_DIR}/ui)
+  if(fbdir MATCHES " ")
+    string(MD5 build_hash "${PROJECT_BINARY_DIR}")
+    set(fbdir /tmp/meshcap_ui_${build_hash})
+  endif()
+  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/ui ${fbdir})
   add_test(NAME ui.track_cancel
            COMMAND ${CMAKE_COMMAND} -E env BLENDER_USER_SCRIPTS=${profile}/scripts
                    BLENDER_USER_CONFIG=${profile}/config MESHCAP_UI_OUT=${PROJECT_BINARY_DIR}/ui
-                   MESHCAP_UI_FBDIR=${PROJECT_BINARY_DIR}/ui
-                   ${XVFB_RUN} -a -s "-screen 0 1600x900x24 -fbdir ${PROJECT_BINARY_DIR}/ui"
+                   MESHCAP_UI_FBDIR=${fbdir}
+                   ${XVFB_RUN} -a -s "-screen 0 1600x900x24 -fbdir ${fbdir}"
                    ${BLENDER_EXECUTABLE}
                    --factory-startup --enable-event-simulate
                    --python ${CMAKE_CURRENT_SOURCE_DIR}/ui/ui_track_cancel.py
