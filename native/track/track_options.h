@@ -19,12 +19,15 @@ struct TrackOptions {
   // camera pairs are matched.
   MatchOptions matching;
   // Dense flow used to follow every correspondence pixel in its own camera. Backend kFast (DIS)
-  // by default; kBrox is the paper's method (slower). The tracker runs kFast with two Brox warps
-  // per level instead of FlowOptions' one (tuned for speed on Middlebury): the tracks then lag
-  // the true motion less (0.911 -> 0.933 of it on the sample) and meshcap run's mean vertex
-  // error drops 28.9 -> 26.4 mm on the sample (mean over T_DIST 0.14/0.15/0.16) and 27.4 ->
-  // 23.1 mm at 640 px, for about 10% more flow time at 1004 px (Middlebury AEPE 0.215 -> 0.176).
-  FlowOptions flow{.fast_brox_warps = 2};
+  // by default; kBrox is the paper's method (slower). The tracker runs kFast with four Brox warps
+  // per level instead of FlowOptions' one (tuned for speed on Middlebury): each warp carries the
+  // flow further, so the tracks lag the true motion less (near the outline -0.28 -> -0.18 px per
+  // step with 4 instead of 2). meshcap run's mean vertex error, mean over T_DIST 0.12-0.18 (single
+  // runs vary by +-3 mm): 1 -> 2 warps 28.9 -> 26.4 mm over 0.14-0.16; 2 -> 4: sample 27.2 ->
+  // 23.3 mm (better at all 7), 640 px 25.5 -> 23.4 mm over 0.13-0.17 (all 5). 3 warps: sample
+  // 25.8 mm but 640 px 30.0 mm (0.14-0.16); 5 and 6: no better than 2 on the sample. About 10%
+  // more flow time than 2 (Middlebury AEPE 0.176 -> 0.170).
+  FlowOptions flow{.fast_brox_warps = 4};
   // The paper's per-pixel flow test (forward-backward consistency and warp error). On the 640 px
   // studio nearly every lost track fails it (not the silhouette); with guided matching, corners
   // and the visibility test, max_fb_error 1.5 px keeps 1,025 instead of 915 trajectories
