@@ -427,35 +427,29 @@ Eigen::MatrixXd LaplacianDeformer::SolveWeighted(const Eigen::MatrixXd& position
   return Expand(solution_);
 }
 
-void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2) {
-  // The solve is linear in the coordinates: v(s) = s a + b, with b the solution for d' = 0.
-  const Eigen::MatrixXd full = solution_;
-  solution_.setZero();
-  MeetPoints(p, w2);
-  // Both parts about their centroids (as rest_volume_): the centroid is linear in s too.
-  const Eigen::MatrixXd coordinates = full - solution_;
-  const Eigen::RowVector3d a_mean = coordinates.colwise().mean();
-  const Eigen::RowVector3d b_mean = solution_.colwise().mean();
-  const Eigen::MatrixXd a = coordinates.rowwise() - a_mean, b = solution_.rowwise() - b_mean;
-  // 6 volume(s) = sum over triangles of det(s a_0 + b_0, s a_1 + b_1, s a_2 + b_2), a cubic
-  // c[3] s^3 + .. + c[0], summed in one pass.
+namespace {
+
+// The scale s, from `start`, at which the triangles F over s a + b (both about their
+// centroids) enclose 6 volume = target6: 6 volume(s) = sum over triangles of
+// det(s a_0 + b_0, s a_1 + b_1, s a_2 + b_2), a cubic c[3] s^3 + .. + c[0], summed in one pass.
+// Newton, kept within [0.5, 2] and only if it lowers the volume's error; else `start`.
+double VolumeScale(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXi& F,
+                   double target6, double start) {
   auto det = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& z) {
     return x.dot(y.cross(z));
   };
   double c[4] = {0, 0, 0, 0};
-  for (int f = 0; f < F_.rows(); ++f) {
-    const Eigen::Vector3d a0 = a.row(F_(f, 0)), a1 = a.row(F_(f, 1)), a2 = a.row(F_(f, 2));
-    const Eigen::Vector3d b0 = b.row(F_(f, 0)), b1 = b.row(F_(f, 1)), b2 = b.row(F_(f, 2));
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a0 = a.row(F(f, 0)), a1 = a.row(F(f, 1)), a2 = a.row(F(f, 2));
+    const Eigen::Vector3d b0 = b.row(F(f, 0)), b1 = b.row(F(f, 1)), b2 = b.row(F(f, 2));
     c[3] += det(a0, a1, a2);
     c[2] += det(b0, a1, a2) + det(a0, b1, a2) + det(a0, a1, b2);
     c[1] += det(a0, b1, b2) + det(b0, a1, b2) + det(b0, b1, a2);
     c[0] += det(b0, b1, b2);
   }
-  const double target = 6.0 * rest_volume_;
-  auto residual = [&](double s) { return ((c[3] * s + c[2]) * s + c[1]) * s + c[0] - target; };
+  auto residual = [&](double s) { return ((c[3] * s + c[2]) * s + c[1]) * s + c[0] - target6; };
   auto slope = [&](double s) { return (3 * c[3] * s + 2 * c[2]) * s + c[1]; };
-  // Newton from s = 1 (the solve as it is); kept within [0.5, 2] and only if it lowers the error.
-  double scale = 1.0;
+  double scale = start;
   for (int step = 0; step < 20; ++step) {
     const double d = slope(scale);
     if (!(std::abs(d) > 0)) break;
@@ -463,8 +457,41 @@ void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen:
     if (std::abs(next - scale) < 1e-12) break;
     scale = next;
   }
-  if (!(std::abs(residual(scale)) < std::abs(residual(1.0)))) scale = 1.0;
-  solution_ = (scale * a + b).rowwise() + (b_mean + scale * a_mean);
+  return std::abs(residual(scale)) < std::abs(residual(start)) ? scale : start;
+}
+
+}  // namespace
+
+void LaplacianDeformer::ScaleToRestVolume(const Eigen::MatrixXd& p, const Eigen::VectorXd& w2) {
+  // The solve is linear in the coordinates: v(s) = s a + b, with b the solution for d' = 0.
+  const Eigen::MatrixXd full = solution_;
+  solution_.setZero();
+  MeetPoints(p, w2);
+  // Both parts about their centroids (as rest_volume_): the centroid is linear in s too.
+  const Eigen::MatrixXd coordinates = full - solution_;
+  volume_a_mean_ = coordinates.colwise().mean();
+  volume_b_mean_ = solution_.colwise().mean();
+  volume_a_ = coordinates.rowwise() - volume_a_mean_;
+  volume_b_ = solution_.rowwise() - volume_b_mean_;
+  volume_scale_ = VolumeScale(volume_a_, volume_b_, F_, 6.0 * rest_volume_, 1.0);
+  solution_ = (volume_scale_ * volume_a_ + volume_b_).rowwise() +
+              (volume_b_mean_ + volume_scale_ * volume_a_mean_);
+}
+
+Eigen::MatrixXd LaplacianDeformer::RestoreVolume(const Eigen::MatrixXd& refined) const {
+  if (!options_.preserve_volume || volume_a_.rows() != V_.rows()) return refined;
+  if (refined.rows() != input_vertex_count_ || refined.cols() != 3)
+    throw std::invalid_argument(Concat("RestoreVolume: refined must be ", input_vertex_count_,
+                                       " x 3, got ", refined.rows(), " x ", refined.cols()));
+  // u in solver rows (welded copies move alike), then v(s) = s a + (b + u) about its centroid.
+  Eigen::MatrixXd u(V_.rows(), 3);
+  for (int i = input_vertex_count_ - 1; i >= 0; --i) u.row(weld_[i]) = refined.row(i);
+  u -= solution_;
+  const Eigen::RowVector3d u_mean = u.colwise().mean();
+  const Eigen::MatrixXd b = volume_b_ + (u.rowwise() - u_mean);
+  const double scale = VolumeScale(volume_a_, b, F_, 6.0 * rest_volume_, volume_scale_);
+  return Expand((scale * volume_a_ + b).rowwise() +
+                (volume_b_mean_ + u_mean + scale * volume_a_mean_));
 }
 
 void LaplacianDeformer::FitLocalRotations() {

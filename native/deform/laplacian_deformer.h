@@ -102,13 +102,15 @@ struct DeformOptions {
   // coordinates shrinks the mesh there; per-vertex fitted rotations keep every one-ring rigid.
   // This alternates ARAP's local step with eq. 3's least-squares solve rather than ARAP's own
   // global step, so neither energy is guaranteed to fall; on the sample and the bend test the
-  // error and the shrinking do. The fit skips obtuse (negative) cotangent weights and adds the vertex's current rotation
-  // with 1% of its fan's weight, so a degenerate one-ring keeps its rotation instead of turning
-  // on rounding. 0 = the paper's solve only. Default 0 (the pipeline uses 3).
+  // error and the shrinking do. The fit skips obtuse (negative) cotangent weights and adds the
+  // vertex's current rotation with 1% of its fan's weight, so a degenerate one-ring keeps its
+  // rotation instead of turning on rounding. 0 = the paper's solve only. Default 0 (the
+  // pipeline uses 3).
   int rigid_iterations = 0;
   // Scale the rotated differential coordinates of each frame by the one factor that gives the
   // solved mesh the scan's volume (the solve is linear in them, so this costs one more small
-  // solve and one pass over the triangles). Default false (the pipeline uses true).
+  // solve and one pass over the triangles); RestoreVolume does it again after a refinement of
+  // the solve (the pipeline's contour fit). Default false (the pipeline uses true).
   bool preserve_volume = false;
   // Threads of the per-frame solve: 0 = two on a machine with >= 2 cores for meshes of >= 8,192
   // solver vertices (below, handing work over costs more than it saves), 1 or 2 = that many.
@@ -151,6 +153,11 @@ class LaplacianDeformer {
   // Solve(p, c) is SolveWeighted(p, w(c), {}) with w from the options' weighting.
   Eigen::MatrixXd SolveWeighted(const Eigen::MatrixXd& positions, const Eigen::VectorXd& weights,
                                 const std::vector<char>& pinned = {});
+  // With preserve_volume: `refined` (#V x 3, input rows), a refinement of the last Solve's
+  // output (e.g. the contour fit's), with the coordinates' part of that solve re-scaled so the
+  // volume is the scan's again, keeping the refinement's displacement u: s a + b + u is still
+  // a cubic in s. Without preserve_volume, or before a Solve, returns `refined`.
+  Eigen::MatrixXd RestoreVolume(const Eigen::MatrixXd& refined) const;
   // The weights Solve gives these confidences (the options' weighting and scale).
   Eigen::VectorXd Weights(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence) const;
   // Every frame of a sequence; reports stage "deform" with the frame index and lets the callback
@@ -236,6 +243,11 @@ class LaplacianDeformer {
   DeformTimings timings_;
   // Per-solve scratch.
   Eigen::MatrixXd rotations_, point_rotations_, rotated_d_, solution_;
+  // The last ScaleToRestVolume's split about the centroids: solution_ = scale a + b + mean.
+  Eigen::MatrixXd volume_a_, volume_b_;
+  Eigen::RowVector3d volume_a_mean_ = Eigen::RowVector3d::Zero(),
+                     volume_b_mean_ = Eigen::RowVector3d::Zero();
+  double volume_scale_ = 1.0;
   std::vector<Eigen::Matrix3d> local_rotations_;  // #V, of the last FitLocalRotations
   std::vector<Eigen::Vector3d> rest_edges_;       // v_i - v_j per non-zero of L (column i)
   Eigen::MatrixXf planes_;  // PanelRows(#V) x 4, outputs of the products

@@ -199,8 +199,11 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
           silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
       V_t = fitter->Fit(V_t, hull);
     }
-    if (contour)
+    if (contour) {
       V_t = contour->Fit(V_t, silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]));
+      // The fit moves the outlines, and with them the volume the solve's scale restored.
+      V_t = deformer.RestoreVolume(V_t);
+    }
     on_frame(row, V_t);
     reporter.Report({"deform", "", view.tracks.frames[row],
                      begin + (end - begin) * (row + 1.0) / frames});
@@ -358,13 +361,16 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   ProgressReporter reporter(progress);
   LateAssociation late(view, options.late_window);
   if (options.late_tracks && late.AnyLate()) {
-    // Each association round solves with the current constraints (hull-fitted, for the pose
-    // only; the contour fit, ~5x the cost of a solve, is kept for the final pass) and
-    // re-attaches every late trajectory to that pose.
+    // Each association round solves with the current constraints and re-attaches every late
+    // trajectory to that pose. The pose is refined by the contour fit when it is on (a late
+    // trajectory inherits the pose's error at its first frame, and the outlines correct the
+    // lagging legs most), else by the hull fit, whatever `fit` says.
     const int rounds = options.late_rounds;
+    const bool pass_contour = options.contour.enabled;
+    const bool pass_fit = options.fit.enabled || !pass_contour;
     for (int round = 0; round < rounds; ++round) {
       late.Reset();
-      SolvePass(V, F, view, options, Chosen(result.selection, reference), true, false,
+      SolvePass(V, F, view, options, Chosen(result.selection, reference), pass_fit, pass_contour,
                 silhouettes,
                 [&](int row, const Eigen::MatrixXd& V_t) { late.Observe(row, V_t); }, reporter,
                 round / (rounds + 1.0), (round + 1) / (rounds + 1.0));

@@ -208,6 +208,20 @@ void BindDeform(py::module_& m) {
           py::arg("positions"), py::arg("confidence"),
           "One frame: H x 3 positions, H confidences (<= 0 or NaN = missing) -> float32 #V x 3")
       .def(
+          "restore_volume",
+          [](const LaplacianDeformer& self, const ArrayD& refined) {
+            const Eigen::MatrixXd R = ToMatrix(refined, "refined", 3);
+            Eigen::MatrixXd V;
+            {
+              py::gil_scoped_release release;
+              V = self.RestoreVolume(R);
+            }
+            return ToFloat32(V);
+          },
+          py::arg("refined"),
+          "A refinement (#V x 3) of the last solve with the scan's volume again, its displacement "
+          "kept (with preserve_volume; else returned as is) -> float32 #V x 3")
+      .def(
           "solve_weighted",
           [](LaplacianDeformer& self, const ArrayD& positions, const ArrayD& weights,
              const py::object& pinned) {

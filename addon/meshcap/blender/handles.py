@@ -345,6 +345,13 @@ def baked_deform_options(settings):
     return options
 
 
+def baked_restores_volume():
+    """Whether the last bake gave each frame the scan's volume again after its contour fit (bakes
+    since that was done say so; older ones kept the feature solve's volume only)."""
+    stored = track_store.tracks_object()
+    return stored is not None and bool(stored.get("meshcap_restore_volume_after_contour", False))
+
+
 def solve_rows(scene, rows, state=None):
     """Deforms tracked frame rows with the edited constraints: {row: world #V x 3}."""
     settings, edit = scene.meshcap, scene.meshcap_edit
@@ -356,6 +363,7 @@ def solve_rows(scene, rows, state=None):
     deform = baked_deform_options(settings)
     scan_key = _scan_key(V, F, deform)
     contour = contour_fit_for(settings)
+    restore_volume = contour is not None and baked_restores_volume()
     out = {}
     for row in rows:
         plan = edits.plan_frame(handles, row, edit.blend_window, bad)
@@ -369,6 +377,8 @@ def solve_rows(scene, rows, state=None):
             if contour is not None:  # as the bake did; the handles stay where they were put
                 held = [handles[i].target_vertex for i in plan.handles]
                 out[row] = contour.fit(V, F, held, out[row], int(tracks["frames"][row]))
+                if restore_volume:
+                    out[row] = deformer.restore_volume(out[row])
         except (ValueError, RuntimeError) as error:
             raise ValueError(f"frame {int(tracks['frames'][row])}: {error}") from error
     return out

@@ -261,6 +261,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         # even after the settings change.
         stored["meshcap_rigid_iterations"] = int(settings.rigid_iterations)
         stored["meshcap_preserve_volume"] = bool(settings.preserve_volume)
+        stored["meshcap_restore_volume_after_contour"] = True
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]

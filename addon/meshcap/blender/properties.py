@@ -102,9 +102,9 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     preserve_volume: BoolProperty(
         name="Keep Volume", default=True,
         description="Beyond the paper: scale each frame's rotated differential coordinates so "
-                    "the feature solve keeps the scan's volume (limbs that a solve thins are "
-                    "inflated back, everywhere at once; the contour and silhouette fits after it "
-                    "may change it a little)")
+                    "the frame keeps the scan's volume, after the contour fit too (limbs that a "
+                    "solve thins are inflated back, everywhere at once; the silhouette fit may "
+                    "change it a little)")
     select_over_time: BoolProperty(
         name="Hand-over", default=True,
         description="Beyond the paper: constraints are chosen frame by frame among the "

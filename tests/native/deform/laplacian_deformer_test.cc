@@ -372,6 +372,41 @@ TEST(LaplacianDeformer, RigidRoundsAndVolumeScaleUndoTheShrinkingAtABend) {
   EXPECT_LT(bend.Error(both), bend.Error(volume) - 0.003);
 }
 
+TEST(LaplacianDeformer, RestoreVolumeKeepsARefinementsDisplacementAndTheScansVolume) {
+  const BendCase bend;
+  LaplacianDeformer deformer({.preserve_volume = true});
+  deformer.Precompute(bend.body.V, bend.body.F, bend.targets);
+  const Eigen::MatrixXd solved =
+      deformer.Solve(Rows(bend.truth, bend.targets), Eigen::VectorXd::Ones(bend.targets.size()));
+  // An unchanged solve is returned as it is.
+  EXPECT_LT((deformer.RestoreVolume(solved) - solved).cwiseAbs().maxCoeff(), 1e-12);
+  // A refinement that thins the upper half by 1 cm towards the axis (as a fit to thin
+  // silhouettes would): the volume comes back, and the displacement stays.
+  Eigen::MatrixXd thinned = solved;
+  for (int i = 0; i < solved.rows(); ++i)
+    if (bend.body.V(i, 2) > 0.85) {
+      Eigen::Vector3d radial = solved.row(i).transpose() - Eigen::Vector3d(0, 0, solved(i, 2));
+      radial.z() = 0;
+      if (radial.norm() > 1e-6) thinned.row(i) -= 0.01 * radial.normalized().transpose();
+    }
+  const double lost = bend.Volume(thinned);
+  const Eigen::MatrixXd restored = deformer.RestoreVolume(thinned);
+  std::printf("restore: volume change thinned %.2f %%, restored %.2e %%\n", 100 * lost,
+              100 * bend.Volume(restored));
+  EXPECT_LT(lost, -0.02);
+  EXPECT_NEAR(bend.Volume(restored), 0.0, 1e-9);
+  // The re-scaled part is the solve's coordinates alone: restored - thinned = (s - s0) a.
+  const Eigen::MatrixXd moved = restored - thinned;
+  EXPECT_GT(moved.rowwise().norm().maxCoeff(), 1e-3);
+  EXPECT_LT(moved.rowwise().norm().maxCoeff(), 0.05);
+  // Without the volume scale the refinement is returned unchanged; a wrong size is refused.
+  LaplacianDeformer paper;
+  paper.Precompute(bend.body.V, bend.body.F, bend.targets);
+  paper.Solve(Rows(bend.truth, bend.targets), Eigen::VectorXd::Ones(bend.targets.size()));
+  EXPECT_EQ((paper.RestoreVolume(thinned) - thinned).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_THROW(deformer.RestoreVolume(thinned.topRows(5)), std::invalid_argument);
+}
+
 TEST(LaplacianDeformer, RigidRoundsAndVolumeScaleKeepIdentityAndRigidMotionsExact) {
   const TriangleMesh body = Body();
   const std::vector<int> targets = SpreadTargets(body.V, 0.2);
