@@ -129,6 +129,26 @@ def test_resolving_applies_the_contour_fit_as_the_bake_did():
     assert mean < 2e-5 and worst < 2e-3, (mean, worst)
 
 
+def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
+    scene, _, _ = _baked_scene(contour=True, rigid_iterations=3, preserve_volume=True)
+    scan = scene.meshcap.scan
+    baked = _keys(scan)
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    again = _keys(scan)
+    mean = np.mean([np.linalg.norm((again[k] - baked[k]).reshape(-1, 3), axis=1).mean()
+                    for k in baked])
+    # A bake from before the volume was restored after the fit re-solves without it.
+    track_store.tracks_object()["meshcap_restore_volume_after_contour"] = False
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    older = _keys(scan)
+    unrestored = np.mean([np.linalg.norm((older[k] - baked[k]).reshape(-1, 3), axis=1).mean()
+                          for k in baked])
+    print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m; without the "
+          f"restore {unrestored:.2e} m")
+    assert mean < 2e-5, mean
+    assert unrestored > 5 * max(mean, 1e-6), (mean, unrestored)
+
+
 def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():
     scene, _, _ = _baked_scene()
     scan = scene.meshcap.scan
