@@ -114,15 +114,20 @@ def test_resolving_uses_the_bakes_rigid_rounds_and_volume_scale():
     assert worst < 1e-6, worst
 
 
-def test_resolving_applies_the_contour_fit_as_the_bake_did():
-    scene, _, _ = _baked_scene(contour=True)
-    scan = scene.meshcap.scan
-    baked = _keys(scan)
+def _resolve_all_against(scan, baked):
+    """Re-solves every frame; the mean (over frames) of the mean vertex distance to `baked`,
+    and the largest coordinate difference."""
     assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
     again = _keys(scan)
     mean = np.mean([np.linalg.norm((again[k] - baked[k]).reshape(-1, 3), axis=1).mean()
                     for k in baked])
-    worst = max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
+    return mean, max(float(np.abs(again[k] - baked[k]).max()) for k in baked)
+
+
+def test_resolving_applies_the_contour_fit_as_the_bake_did():
+    scene, _, _ = _baked_scene(contour=True)
+    scan = scene.meshcap.scan
+    mean, worst = _resolve_all_against(scan, _keys(scan))
     print(f"MeshCap test: contour-fitted re-solve vs the bake: mean {mean:.2e} m, "
           f"max {worst:.2e} m")
     # Without the fit on the re-solve they would differ by centimetres (the fit's own size).
@@ -133,16 +138,10 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     scene, _, _ = _baked_scene(contour=True, rigid_iterations=3, preserve_volume=True)
     scan = scene.meshcap.scan
     baked = _keys(scan)
-    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
-    again = _keys(scan)
-    mean = np.mean([np.linalg.norm((again[k] - baked[k]).reshape(-1, 3), axis=1).mean()
-                    for k in baked])
+    mean, _ = _resolve_all_against(scan, baked)
     # A bake from before the volume was restored after the fit re-solves without it.
     track_store.tracks_object()["meshcap_restore_volume_after_contour"] = False
-    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
-    older = _keys(scan)
-    unrestored = np.mean([np.linalg.norm((older[k] - baked[k]).reshape(-1, 3), axis=1).mean()
-                          for k in baked])
+    unrestored, _ = _resolve_all_against(scan, baked)
     print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m; without the "
           f"restore {unrestored:.2e} m")
     assert mean < 2e-5, mean
