@@ -43,11 +43,10 @@ struct ContourFitOptions {
   double weight = 1.0;
   // Weight holding each track constraint vertex where the feature solve put it (the feature
   // solve's own positional weight is 10). Lower lets the silhouettes correct a drifted track's
-  // vertex too: mean over T_DIST 0.14-0.16, 10 -> 2 gives sample 26.5 -> 25.9 mm, overlap
-  // 0.84-0.86 -> 0.86-0.87, volume change 0.8-2.1% -> 0.9-1.4%; 640 px 24.9 -> 24.5 mm. 1 and
-  // below: less error still (25.5 / 24.0 mm at 1) but more volume change (up to 2.1%; 2.8% at
-  // 0.3). Default 2.
-  double track_weight = 2.0;
+  // vertex too. Mean vertex error over T_DIST 0.12-0.18 (with the volume restored after the
+  // fit, which no longer changes with it): sample 20.8 (2) / 20.1 (1) / 19.1 mm (0.5, better at
+  // each of the 7); 640 px over 0.13-0.17 22.5 / 22.8 / 23.0 mm. Default 0.5.
+  double track_weight = 0.5;
 
   bool Check(std::string* error) const;
 };

@@ -85,8 +85,8 @@ TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
   const Eigen::MatrixXd fitted = fitter.Fit(sphere.V, cameras, larger);
   for (int h : held) EXPECT_LT((fitted.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
   EXPECT_GT(MeanRadius(fitted), 0.3 + 0.01);
-  // The default weight (2) lets the silhouettes move them too, but less than the free vertices.
-  ContourFitter soft(sphere.V, sphere.F, held, ContourFitOptions{});
+  // A lower weight (2) lets the silhouettes move them too, but less than the free vertices.
+  ContourFitter soft(sphere.V, sphere.F, held, ContourFitOptions{.track_weight = 2});
   const Eigen::MatrixXd softer = soft.Fit(sphere.V, cameras, larger);
   const double grown = MeanRadius(softer) - 0.3;
   std::printf("held vertices at weight 2: moved %.1f-%.1f mm, the sphere grew %.1f mm\n",
