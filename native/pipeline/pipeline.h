@@ -35,8 +35,9 @@ struct PipelineOptions {
   ConstraintSelectionOptions selection;   // T_DIST
   // Positional weight c, confidence weighting. Beyond the paper, the pipeline's deformer adds 3
   // as-rigid-as-possible rounds and the volume scale (the paper's solve: 0 and false): over
-  // T_DIST 0.14-0.16 they take the volume change of the sample from 5.7-7.9% to 0.8-2.1% at the
-  // same mean vertex error; 0.9-1.4% with the contour fit's track weight 2 (README, Measured).
+  // T_DIST 0.14-0.16 they took the volume change of the sample from 5.7-7.9% to 0.8-2.1% at the
+  // same mean vertex error; the volume scale is found again after the contour fit (SolvePass),
+  // so each frame ends with the scan's volume (README, Measured).
   DeformOptions deform{.rigid_iterations = 3, .preserve_volume = true};
   SilhouetteFitOptions fit;               // pulls each frame back into its visual hull
   ContourFitOptions contour;              // pulls each frame's outlines onto the silhouettes
