@@ -97,7 +97,9 @@ if(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE AND XVFB_RUN)
     string(MD5 build_hash "${PROJECT_BINARY_DIR}")
     set(fbdir /tmp/meshcap_ui_${build_hash})
   endif()
-  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/ui ${fbdir})
+  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/ui)
+  add_test(NAME ui.screen_folder COMMAND ${CMAKE_COMMAND} -E make_directory ${fbdir})
+  set_tests_properties(ui.screen_folder PROPERTIES FIXTURES_SETUP ui_screen)
   add_test(NAME ui.track_cancel
            COMMAND ${CMAKE_COMMAND} -E env BLENDER_USER_SCRIPTS=${profile}/scripts
                    BLENDER_USER_CONFIG=${profile}/config MESHCAP_UI_OUT=${PROJECT_BINARY_DIR}/ui
@@ -107,7 +109,8 @@ if(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE AND XVFB_RUN)
                    --factory-startup --enable-event-simulate
                    --python ${CMAKE_CURRENT_SOURCE_DIR}/ui/ui_track_cancel.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(ui.track_cancel PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}" TIMEOUT 600)
+  set_tests_properties(ui.track_cancel PROPERTIES ENVIRONMENT "${MESHCAP_TEST_ENV}" TIMEOUT 600
+                       FIXTURES_REQUIRED ui_screen)
 elseif(MESHCAP_UI_TESTS AND BLENDER_EXECUTABLE)
   message(WARNING "xvfb-run not found (scripts/setup.sh installs it): the UI test will not run")
 endif()

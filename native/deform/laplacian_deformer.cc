@@ -71,6 +71,7 @@ void LaplacianDeformer::Precompute(const Eigen::MatrixXd& V, const Eigen::Matrix
                                    const std::vector<int>& targets,
                                    const Eigen::MatrixXd& reference_positions) {
   precomputed_ = false;
+  volume_a_.resize(0, 3);  // RestoreVolume needs a Solve of this precomputation
   ValidateMesh(V, F, "LaplacianDeformer: scan");
   const int n = static_cast<int>(V.rows());
   const int h_count = static_cast<int>(targets.size());
@@ -362,6 +363,7 @@ Eigen::MatrixXd LaplacianDeformer::SolveWeighted(const Eigen::MatrixXd& position
                                                  const Eigen::VectorXd& weights,
                                                  const std::vector<char>& pinned) {
   CheckFrame(positions, weights.size(), "weights");
+  volume_a_.resize(0, 3);  // set again by this solve's volume scale, if it completes
   const int n = static_cast<int>(V_.rows());
   const int h_count = target_count();
   if (!pinned.empty() && static_cast<int>(pinned.size()) != h_count)
@@ -612,6 +614,7 @@ Eigen::MatrixXd LaplacianDeformer::SolvePositions(const Eigen::MatrixXd& rest,
                                                   const Eigen::MatrixXd& positions,
                                                   const Eigen::VectorXd& weights) {
   if (!precomputed_) throw Error("LaplacianDeformer::SolvePositions before Precompute");
+  volume_a_.resize(0, 3);  // solution_ is no longer a Solve's
   const int h_count = target_count();
   if (rest.rows() != input_vertex_count_ || rest.cols() != 3 || !rest.allFinite())
     ThrowInvalid("LaplacianDeformer: rest must be finite ", input_vertex_count_, " x 3, got ",

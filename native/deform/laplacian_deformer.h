@@ -156,7 +156,8 @@ class LaplacianDeformer {
   // With preserve_volume: `refined` (#V x 3, input rows), a refinement of the last Solve's
   // output (e.g. the contour fit's), with the coordinates' part of that solve re-scaled so the
   // volume is the scan's again, keeping the refinement's displacement u: s a + b + u is still
-  // a cubic in s. Without preserve_volume, or before a Solve, returns `refined`.
+  // a cubic in s. Without preserve_volume, or unless the last call was a Solve that completed,
+  // returns `refined`. Reads the last solve's scratch: not concurrently with a solve.
   Eigen::MatrixXd RestoreVolume(const Eigen::MatrixXd& refined) const;
   // The weights Solve gives these confidences (the options' weighting and scale).
   Eigen::VectorXd Weights(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence) const;

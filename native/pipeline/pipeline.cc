@@ -364,7 +364,7 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     // Each association round solves with the current constraints and re-attaches every late
     // trajectory to that pose. The pose is refined by the contour fit when it is on (a late
     // trajectory inherits the pose's error at its first frame, and the outlines correct the
-    // lagging legs most), else by the hull fit, whatever `fit` says.
+    // lagging legs most), else by the hull fit, whatever `fit` says; with `fit` on, by both.
     const int rounds = options.late_rounds;
     const bool pass_contour = options.contour.enabled;
     const bool pass_fit = options.fit.enabled || !pass_contour;

@@ -46,14 +46,15 @@ struct PipelineOptions {
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.
   double missing_weight = 0.05;
   // Beyond the paper, which constrains only trajectories known at the reference frame: a first
-  // pass deforms the scan with those (when silhouettes are given, refined by the contour fit
-  // when it is on, else fitted to each frame's visual hull whatever `fit` says, since only its
-  // pose is used; the contour fit there took the sample's mean vertex error over T_DIST
-  // 0.12-0.18 from 23.3 to 20.9 mm, 640 px 23.4 -> 22.3 mm); every trajectory that starts later
-  // is attached to the vertex of that pass nearest to it over its first late_window frames;
-  // constraints are then chosen among all trajectories and the sequence is solved again. A late
-  // constraint is unknown (weight 0) before its first frame. On the sample this lets the limbs,
-  // whose tracks mostly start after frame 0, be driven at all. Default true.
+  // pass deforms the scan with those (only its pose is used: when silhouettes are given, it is
+  // refined by the contour fit when that is on, else fitted to each frame's visual hull
+  // whatever `fit` says, and by both with `fit` on; the contour fit there took the sample's
+  // mean vertex error over T_DIST 0.12-0.18 from 23.3 to 20.9 mm, 640 px 23.4 -> 22.3 mm);
+  // every trajectory that starts later is attached to the vertex of that pass nearest to it
+  // over its first late_window frames; constraints are then chosen among all trajectories and
+  // the sequence is solved again. A late constraint is unknown (weight 0) before its first
+  // frame. On the sample this lets the limbs, whose tracks mostly start after frame 0, be
+  // driven at all. Default true.
   bool late_tracks = true;
   // Frames of a late trajectory (from its first) over which its vertex is chosen, by least mean
   // distance to the first pass. Default 4.

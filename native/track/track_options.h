@@ -25,8 +25,9 @@ struct TrackOptions {
   // step with 4 instead of 2). meshcap run's mean vertex error, mean over T_DIST 0.12-0.18 (single
   // runs vary by +-3 mm): 1 -> 2 warps 28.9 -> 26.4 mm over 0.14-0.16; 2 -> 4: sample 27.2 ->
   // 23.3 mm (better at all 7), 640 px 25.5 -> 23.4 mm over 0.13-0.17 (all 5). 3 warps: sample
-  // 25.8 mm but 640 px 30.0 mm (0.14-0.16); 5 and 6: no better than 2 on the sample. About 10%
-  // more flow time than 2 (Middlebury AEPE 0.176 -> 0.170).
+  // 25.8 mm but 640 px 30.0 mm (0.14-0.16); 5 and 6: no better than 2 on the sample. Flow CPU
+  // time +10% on Middlebury (AEPE 0.176 -> 0.170); tracking at 8 x 1004 px 3.48 -> 4.20 s per
+  // multi-view frame (not side by side).
   FlowOptions flow{.fast_brox_warps = 4};
   // The paper's per-pixel flow test (forward-backward consistency and warp error). On the 640 px
   // studio nearly every lost track fails it (not the silhouette); with guided matching, corners

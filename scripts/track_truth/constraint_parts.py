@@ -27,6 +27,7 @@ for n, v in zip(selected, targets):
     rows.setdefault(part[v], []).append((len(alive), error[0], error.mean(), drift, alive[0] > 0))
 for name, values in rows.items():
     r = np.array(values, dtype=float)
+    first, mean, drift = (np.median(r[:, k]) * 1e3 for k in (1, 2, 3))
     print(f'{name:6s} n {len(r):3d}  frames alive {r[:, 0].mean():4.1f}  medians: error at the '
-          f'first frame {np.median(r[:, 1]) * 1e3:5.1f} mm, mean error {np.median(r[:, 2]) * 1e3:5.1f}'
-          f' mm, largest drift {np.median(r[:, 3]) * 1e3:5.1f} mm  late {r[:, 4].mean():.2f}')
+          f'first frame {first:5.1f} mm, mean error {mean:5.1f} mm, largest drift {drift:5.1f} mm'
+          f'  late {r[:, 4].mean():.2f}')

@@ -72,7 +72,7 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     worst, from_keys = _played(scan, expected)
     print(f"MeshCap test: largest difference to the CLI's anim.pc2 {worst:.2e} m")
     # Blender holds the aligned scan as float32 local coordinates times a float32 matrix, the CLI
-    # in double; the late tracks' hull-fitted first pass carries that rounding (~1e-7 m) to
+    # in double; the late tracks' contour-fitted first pass carries that rounding (~1e-7 m) to
     # ~1e-5 m. SAME_AS_CLI is far below anything visible and far above a different solve.
     assert worst < SAME_AS_CLI, worst
 

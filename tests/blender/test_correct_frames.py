@@ -138,14 +138,21 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     scene, _, _ = _baked_scene(contour=True, rigid_iterations=3, preserve_volume=True)
     scan = scene.meshcap.scan
     baked = _keys(scan)
-    mean, _ = _resolve_all_against(scan, baked)
+    stored = track_store.tracks_object()
+    assert stored["meshcap_contour_track_weight"] == 0.5  # the native default, kept with the bake
+    mean, worst = _resolve_all_against(scan, baked)
     # A bake from before the volume was restored after the fit re-solves without it.
-    track_store.tracks_object()["meshcap_restore_volume_after_contour"] = False
+    stored["meshcap_restore_volume_after_contour"] = False
     unrestored, _ = _resolve_all_against(scan, baked)
-    print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m; without the "
-          f"restore {unrestored:.2e} m")
-    assert mean < 2e-5, mean
+    # One from before the weight was stored re-solves with the weight it had (2).
+    stored["meshcap_restore_volume_after_contour"] = True
+    del stored["meshcap_contour_track_weight"]
+    older_weight, _ = _resolve_all_against(scan, baked)
+    print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m, max "
+          f"{worst:.2e} m; without the restore {unrestored:.2e} m; at weight 2 {older_weight:.2e} m")
+    assert mean < 2e-5 and worst < 2e-3, (mean, worst)
     assert unrestored > 5 * max(mean, 1e-6), (mean, unrestored)
+    assert older_weight > 5 * max(mean, 1e-6), (mean, older_weight)
 
 
 def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():

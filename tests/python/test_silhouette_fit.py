@@ -71,21 +71,20 @@ def test_the_contour_fit_raises_the_overlap_and_keeps_the_volume(run):
     fitted = _deform(run, capture=SAMPLE, **paper_solve)
     plain_overlap, plain_error = _scores(run, plain)
     fitted_overlap, fitted_error = _scores(run, fitted)
-    # Measured (same constraints): overlap 0.82 -> 0.90, volume change 6.4% -> 3.8%, mean vertex
-    # error 2.25 -> 1.86 cm (two Brox warps, the association passes fitted to the hulls: 0.78 ->
+    # Measured (same constraints): overlap 0.82 -> 0.90, volume change 6.4% -> 2.9%, mean vertex
+    # error 2.25 -> 1.87 cm (two Brox warps, the association passes fitted to the hulls: 0.78 ->
     # 0.85, 9.3% -> 6.2%, 3.08 -> 2.86 cm). Flow on the whole image, constraints chosen once:
     # 0.66 -> 0.73, 8.1% -> 7.0%, 4.3 -> 4.06 cm; before guided matching and corners: 0.65 -> 0.72,
     # 10.6% -> 6.1%, 5.3 -> 5.05 cm.
     assert fitted_overlap > plain_overlap + 0.04, (plain_overlap, fitted_overlap)
     assert _volume_change(run, fitted) < 0.95 * _volume_change(run, plain)
     assert fitted_error < 1.02 * plain_error, (plain_error, fitted_error)
-    # The defaults (rigid rounds, the volume scale restored again after the contour fit,
-    # contour track weight 2): the scan's volume in every frame, for some error on this run
-    # (measured 1.86 -> 2.02 cm; without the volume scale 1.82 cm but volume change 1.5%; over
-    # T_DIST 0.12-0.18 the exact volume costs 0.7 mm on the sample and nothing at 640 px).
+    # The defaults (rigid rounds, the volume scale found again after the contour fit, contour
+    # track weight 0.5): the scan's volume in every frame at no more error (measured 1.87 ->
+    # 1.79 cm; without the volume scale 1.75 cm, but volume change 1.4%).
     default = _deform(run, capture=SAMPLE)
     assert _volume_change(run, default) < 1e-3, _volume_change(run, default)
-    assert _scores(run, default)[1] < 1.12 * fitted_error, (fitted_error, _scores(run, default))
+    assert _scores(run, default)[1] < 1.05 * fitted_error, (fitted_error, _scores(run, default))
 
 
 def test_the_fit_raises_the_overlap_at_about_the_same_error(run):

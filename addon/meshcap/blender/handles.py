@@ -315,6 +315,17 @@ def clear_cache():
 _CONTOUR_FITS = OrderedDict()  # (capture folder, options) -> native ContourFit (silhouettes)
 
 
+def baked_contour_track_weight():
+    """The contour fit's track weight of the last bake: stored since it was lowered to 0.5; older
+    bakes used 2 (those that store their rigid rounds) or 10 (before them)."""
+    stored = track_store.tracks_object()
+    if stored is None:
+        return None
+    if "meshcap_contour_track_weight" in stored:
+        return float(stored["meshcap_contour_track_weight"])
+    return 2.0 if "meshcap_rigid_iterations" in stored else 10.0
+
+
 def contour_fit_for(settings):
     """The native contour fit of the bake's capture and options, or None when the bake had none
     (Contour Fit off, or no capture folder: the bake then skipped it too)."""
@@ -325,6 +336,9 @@ def contour_fit_for(settings):
         return None
     options = settings.pipeline_options()
     options.pop("frame_range", None)
+    weight = baked_contour_track_weight()
+    if weight is not None:
+        options["contour_track_weight"] = weight
     key = (capture, tuple(sorted(options.items())))
     fit = _CONTOUR_FITS.get(key)
     if fit is None:
@@ -374,7 +388,9 @@ def solve_rows(scene, rows, state=None):
             base = deformer.weights(plan.positions, plan.confidence)
             weights = edits.final_weights(plan, base, edits.edit_weight(base, edit.edit_weight))
             out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())
-            if contour is not None:  # as the bake did; the handles stay where they were put
+            # As the bake did. The handles stay where they were put, but for the restore's
+            # re-scaling of the solve, which moves them slightly with the rest.
+            if contour is not None:
                 held = [handles[i].target_vertex for i in plan.handles]
                 out[row] = contour.fit(V, F, held, out[row], int(tracks["frames"][row]))
                 if restore_volume:

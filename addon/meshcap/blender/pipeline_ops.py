@@ -230,7 +230,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         # The silhouette fit and the late tracks' first pass read the capture's silhouettes.
         capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
         if not settings.fit and not os.path.isdir(capture):
-            capture = None  # the late tracks' first pass then goes without the hull fit
+            capture = None  # the late tracks' first pass then goes without the hull or contour fit
         try:
             result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],
                                              tracks["frames"], capture=capture,
@@ -262,6 +262,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored["meshcap_rigid_iterations"] = int(settings.rigid_iterations)
         stored["meshcap_preserve_volume"] = bool(settings.preserve_volume)
         stored["meshcap_restore_volume_after_contour"] = True
+        # The contour fit's hold on the track vertices (the native default; no property).
+        stored["meshcap_contour_track_weight"] = float(_native().defaults()["contour_track_weight"])
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]

@@ -103,8 +103,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="Keep Volume", default=True,
         description="Beyond the paper: scale each frame's rotated differential coordinates so "
                     "the frame keeps the scan's volume, after the contour fit too (limbs that a "
-                    "solve thins are inflated back, everywhere at once; the silhouette fit may "
-                    "change it a little)")
+                    "solve thins are inflated back, everywhere at once; with Contour Fit off, "
+                    "the silhouette fit may change it a little)")
     select_over_time: BoolProperty(
         name="Hand-over", default=True,
         description="Beyond the paper: constraints are chosen frame by frame among the "

@@ -395,10 +395,16 @@ TEST(LaplacianDeformer, RestoreVolumeKeepsARefinementsDisplacementAndTheScansVol
               100 * bend.Volume(restored));
   EXPECT_LT(lost, -0.02);
   EXPECT_NEAR(bend.Volume(restored), 0.0, 1e-9);
-  // The re-scaled part is the solve's coordinates alone: restored - thinned = (s - s0) a.
+  // The re-scaled part is the solve's coordinates alone: restored - thinned = (s - s0) a, so a
+  // refinement that thins twice as much moves every vertex along the same vector.
   const Eigen::MatrixXd moved = restored - thinned;
   EXPECT_GT(moved.rowwise().norm().maxCoeff(), 1e-3);
   EXPECT_LT(moved.rowwise().norm().maxCoeff(), 0.05);
+  const Eigen::MatrixXd thinner = solved + 2 * (thinned - solved);
+  const Eigen::MatrixXd moved_more = deformer.RestoreVolume(thinner) - thinner;
+  const double ratio = moved_more.norm() / moved.norm();
+  EXPECT_GT(ratio, 1.5);
+  EXPECT_LT((moved_more - ratio * moved).cwiseAbs().maxCoeff(), 1e-9);
   // Without the volume scale the refinement is returned unchanged; a wrong size is refused.
   LaplacianDeformer paper;
   paper.Precompute(bend.body.V, bend.body.F, bend.targets);

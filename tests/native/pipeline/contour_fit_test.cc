@@ -97,6 +97,12 @@ TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
     EXPECT_GT((softer.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
     EXPECT_LT((softer.row(h) - sphere.V.row(h)).norm(), 0.9 * grown) << h;
   }
+  // The default (0.5) holds them less still.
+  ContourFitter loose(sphere.V, sphere.F, held, ContourFitOptions{});
+  const Eigen::MatrixXd loosest = loose.Fit(sphere.V, cameras, larger);
+  for (int h : held)
+    EXPECT_GT((loosest.row(h) - sphere.V.row(h)).norm(),
+              (softer.row(h) - sphere.V.row(h)).norm() + 1e-4) << h;
 }
 
 // The sample's exact masks at frame 12, a hand shifted 3 cm sideways (within the search
