@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 
 harness.install_addon()
 from meshcap.blender import mesh_cache, pipeline_ops  # noqa: E402
+from meshcap.core import pc2  # noqa: E402
 
 FRAMES = (0, 8)
 SAME_AS_CLI = 1e-4  # [m] a bake equals the CLI run (see the first test)
@@ -25,14 +26,6 @@ CONTOUR_AS_CLI = 2e-4
 WORK = tempfile.mkdtemp(prefix="meshcap_e2e_")
 CACHE = os.path.join(WORK, "cache")
 CLI_OUT = os.path.join(WORK, "cli")
-
-
-def _read_pc2(path):
-    with open(path, "rb") as f:
-        header = f.read(32)
-        assert header[:12] == b"POINTCACHE2\0"
-        points, samples = np.frombuffer(header[16:20], "<i4")[0], np.frombuffer(header[28:32], "<i4")[0]
-        return np.frombuffer(f.read(), "<f4").reshape(samples, points, 3)
 
 
 def _fresh_scene():
@@ -48,7 +41,7 @@ def _fresh_scene():
 def _cli_run(out, *options):
     subprocess.run([os.environ["MESHCAP_CLI"], "run", harness.SAMPLE, "-o", out, "--frames",
                     f"{FRAMES[0]}:{FRAMES[1]}", "--cache", CACHE, "-q", *options], check=True)
-    return _read_pc2(os.path.join(out, "anim.pc2"))
+    return pc2.read(os.path.join(out, "anim.pc2"))[0]
 
 
 def test_bake_matches_the_cli_and_rebake_keeps_other_keys():

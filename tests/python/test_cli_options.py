@@ -11,16 +11,11 @@ import pytest
 
 from conftest import SAMPLE
 from meshcap import _core
+from meshcap.core import pc2
 
 FLAGS = {"--rigid-iterations": ("rigid_iterations", 1),
          "--preserve-volume": ("preserve_volume", 0),
          "--contour-track-weight": ("contour_track_weight", 5.0)}
-
-
-def _read_pc2(path):
-    raw = open(path, "rb").read()
-    vertices, samples = np.frombuffer(raw[16:20], "<i4")[0], np.frombuffer(raw[28:32], "<i4")[0]
-    return np.frombuffer(raw[32:], "<f4").reshape(samples, vertices, 3)
 
 
 def test_deformation_flags_match_the_python_keys(tmp_path):
@@ -43,7 +38,7 @@ def test_deformation_flags_match_the_python_keys(tmp_path):
         return _core.deform_tracks(V, mesh["F"], tracks["positions"], tracks["confidence"],
                                    tracks["frames"], capture=SAMPLE, **keys)["vertices"]
 
-    anim = _read_pc2(out / "anim.pc2")
+    anim = pc2.read(out / "anim.pc2")[0]
     same = deform(**{key: value for key, value in FLAGS.values()})
     assert anim.shape == same.shape == (6, len(V), 3)
     assert np.abs(same - anim).max() < 1e-5

@@ -11,15 +11,10 @@ import pytest
 
 from conftest import SAMPLE, SOURCE_DIR
 from meshcap import _core
+from meshcap.core import pc2
 
 RUN = os.path.join(os.environ.get("MESHCAP_BUILD_DIR", os.path.join(SOURCE_DIR, "build")),
                    "report", "cesium_walk")
-
-
-def _read_pc2(path):
-    raw = open(path, "rb").read()
-    vertices, samples = np.frombuffer(raw[16:20], "<i4")[0], np.frombuffer(raw[28:32], "<i4")[0]
-    return np.frombuffer(raw[32:], "<f4").reshape(samples, vertices, 3)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +45,7 @@ def _scores(run, vertices):
 
 
 def test_with_the_capture_the_binding_reproduces_the_cli(run):
-    cli = _read_pc2(os.path.join(RUN, "anim.pc2"))
+    cli = pc2.read(os.path.join(RUN, "anim.pc2"))[0]
     assert np.abs(_deform(run, capture=SAMPLE) - cli).max() < 1e-5
     # fit=True needs the capture's silhouettes; without a capture it is skipped.
     assert np.array_equal(_deform(run, fit=True, late_tracks=False),
