@@ -300,6 +300,24 @@ void TriangularSolver::Backward(const std::vector<int>& groups) {
   }
 }
 
+// A view of Eigen's compressed-column storage; stype = 1 reads the upper triangle.
+cholmod_sparse View(Eigen::SparseMatrix<double>& A) {
+  cholmod_sparse view{};
+  view.nrow = A.rows();
+  view.ncol = A.cols();
+  view.nzmax = A.nonZeros();
+  view.p = A.outerIndexPtr();
+  view.i = A.innerIndexPtr();
+  view.x = A.valuePtr();
+  view.stype = 1;
+  view.itype = CHOLMOD_INT;
+  view.xtype = CHOLMOD_REAL;
+  view.dtype = CHOLMOD_DOUBLE;
+  view.sorted = 1;
+  view.packed = 1;
+  return view;
+}
+
 }  // namespace
 
 struct CholmodFactor::Impl {
@@ -310,6 +328,8 @@ struct CholmodFactor::Impl {
   cholmod_dense* x = nullptr;
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
+  // The analysed pattern (Refactor checks against it).
+  std::vector<int> outer, inner;
 
   Impl() {
     cholmod_start(&common);
@@ -320,6 +340,18 @@ struct CholmodFactor::Impl {
     common.supernodal = CHOLMOD_SIMPLICIAL;
     common.print = 0;
     common.error_handler = nullptr;
+  }
+  void Factorize(cholmod_sparse& view) {
+    cholmod_factorize(&view, factor, &common);
+    if (common.status == CHOLMOD_NOT_POSDEF || factor->minor < factor->n)
+      throw Error("CHOLMOD: matrix is not positive definite");
+    if (common.status != CHOLMOD_OK) throw Error("CHOLMOD: factorisation failed");
+    triangular = TriangularSolver();  // rebuilt by the first 3-column solve
+  }
+  // The triangular copy, built on first use (single-column solves never need it).
+  TriangularSolver& Triangular() {
+    if (triangular.n == 0 && factor && !factor->is_super) triangular.Build(factor);
+    return triangular;
   }
   ~Impl() {
     Release();
@@ -343,39 +375,35 @@ void CholmodFactor::Compute(const Eigen::SparseMatrix<double>& A_in) {
   Eigen::SparseMatrix<double> A = A_in;
   A.makeCompressed();
   impl_->Release();
-  // A view of Eigen's compressed-column storage; stype = 1 reads the upper triangle.
-  cholmod_sparse view{};
-  view.nrow = A.rows();
-  view.ncol = A.cols();
-  view.nzmax = A.nonZeros();
-  view.p = A.outerIndexPtr();
-  view.i = A.innerIndexPtr();
-  view.x = A.valuePtr();
-  view.stype = 1;
-  view.itype = CHOLMOD_INT;
-  view.xtype = CHOLMOD_REAL;
-  view.dtype = CHOLMOD_DOUBLE;
-  view.sorted = 1;
-  view.packed = 1;
-  cholmod_common& c = impl_->common;
-  impl_->factor = cholmod_analyze(&view, &c);
+  cholmod_sparse view = View(A);
+  impl_->factor = cholmod_analyze(&view, &impl_->common);
   if (!impl_->factor) throw Error("CHOLMOD: analysis failed");
-  cholmod_factorize(&view, impl_->factor, &c);
-  if (c.status == CHOLMOD_NOT_POSDEF || impl_->factor->minor < impl_->factor->n)
-    throw Error("CHOLMOD: matrix is not positive definite");
-  if (c.status != CHOLMOD_OK) throw Error("CHOLMOD: factorisation failed");
+  impl_->outer.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.outerSize() + 1);
+  impl_->inner.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
+  impl_->Factorize(view);
   rows_ = static_cast<int>(A.rows());
-  impl_->triangular = TriangularSolver();
-  if (!impl_->factor->is_super) impl_->triangular.Build(impl_->factor);
 }
 
-double CholmodFactor::parallel_fraction() const { return impl_->triangular.parallel_fraction; }
+void CholmodFactor::Refactor(const Eigen::SparseMatrix<double>& A_in) {
+  if (!impl_->factor) return Compute(A_in);
+  Eigen::SparseMatrix<double> A = A_in;
+  A.makeCompressed();
+  if (A.rows() != rows_ || A.cols() != rows_ ||
+      !std::equal(impl_->outer.begin(), impl_->outer.end(), A.outerIndexPtr()) ||
+      static_cast<size_t>(A.nonZeros()) != impl_->inner.size() ||
+      !std::equal(impl_->inner.begin(), impl_->inner.end(), A.innerIndexPtr()))
+    ThrowInvalid("CholmodFactor::Refactor: the matrix's pattern is not the analysed one");
+  cholmod_sparse view = View(A);
+  impl_->Factorize(view);
+}
+
+double CholmodFactor::parallel_fraction() const { return impl_->Triangular().parallel_fraction; }
 
 void CholmodFactor::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPair* threads) {
   if (!impl_->factor) throw Error("CholmodFactor::Solve before Compute");
   if (B.rows() != rows_) ThrowInvalid("CholmodFactor::Solve: B has ", B.rows(), " rows, not ", rows_);
-  TriangularSolver& t = impl_->triangular;
-  if (B.cols() == 3 && t.n == rows_ && rows_ > 0) {
+  if (B.cols() == 3 && rows_ > 0 && impl_->Triangular().n == rows_) {
+    TriangularSolver& t = impl_->triangular;
     double* w = t.work.data();
     for (int k = 0; k < rows_; ++k)
       for (int c = 0; c < 3; ++c) w[3 * k + c] = B(t.perm[k], c);

@@ -27,6 +27,11 @@ class CholmodFactor {
   // A  n x n symmetric positive definite (only its upper triangle is read). Throws meshcap::Error
   // when A is not positive definite.
   void Compute(const Eigen::SparseMatrix<double>& A);
+  // The numeric factorisation of A only, reusing the ordering and symbolic analysis of the
+  // last Compute: A must have that matrix's sparsity pattern (explicit zeros count), else
+  // std::invalid_argument. For a system whose values change every round but whose pattern
+  // does not (the contour fit's); without a previous Compute it is Compute.
+  void Refactor(const Eigen::SparseMatrix<double>& A);
   // X = A^-1 B, B  n x k. Not thread-safe (shared workspace): one factor per thread.
   // threads (optional) splits a 3-column solve over two threads.
   void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X, ThreadPair* threads = nullptr);

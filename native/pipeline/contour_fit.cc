@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
@@ -111,41 +112,81 @@ ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     held_.push_back(weld_[h]);
   }
   const Eigen::SparseMatrix<double> L = CotangentLaplacian(V_welded, F_welded_);
-  LtL_ = L.transpose() * L;
+  solver_ = RimDisplacementSolver(L.transpose() * L);
 }
 
-Eigen::MatrixXd ContourFitter::SolveDisplacement(const std::vector<RimTarget>& rims,
-                                                 const Eigen::VectorXd& held_weight) {
-  // Unknowns interleaved (3i + k): |L u|^2 per coordinate, w^2 (n . u_i - d)^2 per rim
-  // observation (it says nothing about the other two directions: the vertex may slide along
-  // its ray and along the outline; pinning those instead made repeated rounds drift), and
-  // w^2 |u_i|^2 per held vertex.
-  const Eigen::Index n = LtL_.rows();
-  std::vector<Eigen::Triplet<double>> entries;
-  entries.reserve(3 * LtL_.nonZeros() + 3 * n + 9 * rims.size());
+RimDisplacementSolver::RimDisplacementSolver(Eigen::SparseMatrix<double> LtL)
+    : LtL_(std::move(LtL)) {
+  if (LtL_.rows() != LtL_.cols()) ThrowInvalid("RimDisplacementSolver: L^T L is not square");
+  LtL_.makeCompressed();
+  smoothness_values_.assign(LtL_.valuePtr(), LtL_.valuePtr() + LtL_.nonZeros());
+  diagonal_entries_.assign(LtL_.rows(), -1);
   for (Eigen::Index col = 0; col < LtL_.outerSize(); ++col)
     for (Eigen::SparseMatrix<double>::InnerIterator it(LtL_, col); it; ++it)
-      for (int k = 0; k < 3; ++k)
-        entries.emplace_back(3 * it.row() + k, 3 * it.col() + k, it.value());
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double diagonal = held_weight[i] * held_weight[i] + kRegularisation;
-    for (int k = 0; k < 3; ++k) entries.emplace_back(3 * i + k, 3 * i + k, diagonal);
-  }
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * n);
-  const double w2 = options_.weight * options_.weight;
-  for (const RimTarget& rim : rims)
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c)
-        entries.emplace_back(3 * rim.vertex + r, 3 * rim.vertex + c,
-                             w2 * rim.direction[r] * rim.direction[c]);
-      rhs[3 * rim.vertex + r] += w2 * rim.distance * rim.direction[r];
+      if (it.row() == col) diagonal_entries_[col] = static_cast<int>(&it.value() - LtL_.valuePtr());
+  for (Eigen::Index i = 0; i < LtL_.rows(); ++i)
+    if (diagonal_entries_[i] < 0) ThrowInvalid("RimDisplacementSolver: no diagonal entry at ", i);
+  preconditioner_ = LtL_;
+}
+
+Eigen::MatrixXd RimDisplacementSolver::Solve(const std::vector<Observation>& observations,
+                                             const Eigen::VectorXd& held_weight, double weight) {
+  const Eigen::Index n = LtL_.rows();
+  if (held_weight.size() != n)
+    ThrowInvalid("RimDisplacementSolver: ", held_weight.size(), " held weights for ", n,
+                 " vertices");
+  const double w2 = weight * weight;
+  const Eigen::VectorXd diagonal = held_weight.array().square() + kRegularisation;
+  std::vector<int> block_of(n, -1);
+  std::vector<Eigen::Matrix3d> blocks;  // M_i of the observed vertices
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, 3);
+  for (const Observation& o : observations) {
+    if (o.vertex < 0 || o.vertex >= n)
+      ThrowInvalid("RimDisplacementSolver: vertex ", o.vertex, " outside the system");
+    int& k = block_of[o.vertex];
+    if (k < 0) {
+      k = static_cast<int>(blocks.size());
+      blocks.push_back(Eigen::Matrix3d::Zero());
     }
-  Eigen::SparseMatrix<double> A(3 * n, 3 * n);
-  A.setFromTriplets(entries.begin(), entries.end());
-  factor_.Compute(A);
-  Eigen::MatrixXd x;
-  factor_.Solve(rhs, &x);
-  return x.reshaped(3, n).transpose();
+    blocks[k] += w2 * o.direction * o.direction.transpose();
+    b.row(o.vertex) += w2 * o.distance * o.direction.transpose();
+  }
+  double* values = preconditioner_.valuePtr();
+  std::copy(smoothness_values_.begin(), smoothness_values_.end(), values);
+  for (Eigen::Index i = 0; i < n; ++i)
+    values[diagonal_entries_[i]] +=
+        diagonal[i] + (block_of[i] < 0 ? 0.0 : 0.25 * blocks[block_of[i]].trace());
+  factor_.Refactor(preconditioner_);
+
+  auto apply = [&](const Eigen::MatrixXd& x) {
+    Eigen::MatrixXd y = LtL_ * x;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      y.row(i) += diagonal[i] * x.row(i);
+      if (block_of[i] >= 0) y.row(i) += x.row(i) * blocks[block_of[i]];  // M_i symmetric
+    }
+    return y;
+  };
+  auto dot = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& c) {
+    return (a.array() * c.array()).sum();
+  };
+  Eigen::MatrixXd x = Eigen::MatrixXd::Zero(n, 3), r = b, z, p, q;
+  const double stop = kRelativeResidual * b.norm();
+  factor_.Solve(r, &z);
+  p = z;
+  double rz = dot(r, z);
+  int iteration = 0;
+  for (; iteration < kMaxIterations && r.norm() > stop; ++iteration) {
+    q = apply(p);
+    const double alpha = rz / dot(p, q);
+    x += alpha * p;
+    r -= alpha * q;
+    factor_.Solve(r, &z);
+    const double rz_next = dot(r, z);
+    p = z + (rz_next / rz) * p;
+    rz = rz_next;
+  }
+  last_iterations_ = iteration;
+  return x;
 }
 
 Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
@@ -175,7 +216,7 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
   last_mean_offset_ = 0;
   for (int round = 0; round < options_.iterations; ++round) {
     const Eigen::MatrixXd normals = VertexNormals(V, F_welded_);
-    std::vector<RimTarget> rims;
+    std::vector<RimDisplacementSolver::Observation> rims;
     double offset_sum = 0;
     for (size_t c = 0; c < cameras.size(); ++c) {
       if (soft[c].empty()) continue;
@@ -223,7 +264,7 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
       last_mean_offset_ = rims.empty() ? 0 : offset_sum / rims.size();
     }
     if (rims.empty()) break;
-    V += SolveDisplacement(rims, held_weight);
+    V += solver_.Solve(rims, held_weight, options_.weight);
   }
   Eigen::MatrixXd out(V_t.rows(), 3);
   for (Eigen::Index i = 0; i < V_t.rows(); ++i) out.row(i) = V.row(weld_[i]);

@@ -51,6 +51,44 @@ struct ContourFitOptions {
   bool Check(std::string* error) const;
 };
 
+// The contour fit's linear solve: the displacements u (n x 3) minimising
+//   |L u|^2 (per coordinate) + sum_i h_i^2 |u_i|^2 + w^2 sum_j (n_j . u_(v_j) - d_j)^2
+// for a fixed Laplacian and observations that change every call (each fixes its vertex's
+// motion along n_j only). The normal equations (L^T L (x) I3 + diag(h^2) + blockdiag(M_i)) u = b
+// couple a vertex's three coordinates through M_i = w^2 sum n n^T; factoring that 3n x 3n
+// system every round took 0.1 s at 3k vertices. Instead, conjugate gradients preconditioned by
+// the scalar system with each M_i replaced by a quarter of its trace: one factor for all three
+// coordinates, its ordering analysed once and its values refactored per call.
+class RimDisplacementSolver {
+ public:
+  struct Observation {
+    int vertex;
+    Eigen::Vector3d direction;  // n_j, unit
+    double distance;            // d_j, along it
+  };
+  // Converged when the residual is this fraction of the right-hand side's norm, or after
+  // kMaxIterations steps (about 90 on the sample's frames).
+  static constexpr double kRelativeResidual = 1e-6;
+  static constexpr int kMaxIterations = 500;
+
+  RimDisplacementSolver() = default;
+  // LtL  L^T L, n x n, with every diagonal entry stored.
+  explicit RimDisplacementSolver(Eigen::SparseMatrix<double> LtL);
+  // held_weight  h (n, 0 = free); weight  w. Throws std::invalid_argument for a vertex or size
+  // outside the system.
+  Eigen::MatrixXd Solve(const std::vector<Observation>& observations,
+                        const Eigen::VectorXd& held_weight, double weight);
+  int last_iterations() const { return last_iterations_; }
+
+ private:
+  Eigen::SparseMatrix<double> LtL_;
+  std::vector<double> smoothness_values_;  // LtL_'s values
+  std::vector<int> diagonal_entries_;      // per vertex, the value index of its diagonal
+  Eigen::SparseMatrix<double> preconditioner_;  // LtL_'s pattern, values set per call
+  CholmodFactor factor_;  // of preconditioner_
+  int last_iterations_ = 0;
+};
+
 class ContourFitter {
  public:
   // V, F  the aligned scan at the reference frame (the Laplacian's geometry); held  vertices
@@ -66,24 +104,15 @@ class ContourFitter {
   // boundary [px] (a measure of how far off the outline was).
   int last_rim_points() const { return last_rim_points_; }
   double last_mean_offset() const { return last_mean_offset_; }
+  // Conjugate-gradient steps of the last round's displacement solve.
+  int last_iterations() const { return solver_.last_iterations(); }
 
  private:
-  struct RimTarget {
-    int vertex;                 // welded id
-    Eigen::Vector3d direction;  // unit, the outline's normal in 3D
-    double distance;            // [m] along it to the silhouette's outline
-  };
-  // Welded #V x 3 displacements: smooth (|L u|^2), meeting the rim targets and keeping the
-  // held vertices (weights held_weight, 0 = free).
-  Eigen::MatrixXd SolveDisplacement(const std::vector<RimTarget>& rims,
-                                    const Eigen::VectorXd& held_weight);
-
   ContourFitOptions options_;
   std::vector<int> weld_, representatives_;
   Eigen::MatrixXi F_welded_;
   std::vector<int> held_;  // welded ids
-  Eigen::SparseMatrix<double> LtL_;
-  CholmodFactor factor_;
+  RimDisplacementSolver solver_;  // welded
   int last_rim_points_ = 0;
   double last_mean_offset_ = 0;
 };

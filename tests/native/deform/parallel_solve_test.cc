@@ -87,6 +87,32 @@ TEST(CholmodFactor, ThreeColumnSolvesOnOneAndTwoThreadsMatchADirectSolve) {
   EXPECT_THROW(factor.Solve(Eigen::MatrixXd::Zero(5, 3), &one), std::invalid_argument);
 }
 
+TEST(CholmodFactor, RefactorReusesTheAnalysisForNewValuesAndRefusesAnotherPattern) {
+  const Eigen::SparseMatrix<double> K = PinnedLaplacian(3);
+  Eigen::SparseMatrix<double> changed = K;
+  for (int i = 0; i < changed.rows(); i += 7) changed.coeffRef(i, i) += 0.5 + 0.01 * i;
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(K.rows(), 3);
+  CholmodFactor factor;
+  factor.Refactor(K);  // without a Compute: computes
+  Eigen::MatrixXd X;
+  factor.Solve(B, &X);
+  EXPECT_LT((K * X - B).cwiseAbs().maxCoeff(), 1e-9);
+  factor.Refactor(changed);
+  factor.Solve(B, &X);
+  const Eigen::MatrixXd expected =
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>(changed).solve(B);
+  EXPECT_LT((X - expected).cwiseAbs().maxCoeff(), 1e-9 * expected.cwiseAbs().maxCoeff());
+  EXPECT_GT((X - Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>(K).solve(B))
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-3 * expected.cwiseAbs().maxCoeff());  // the new values were used
+  Eigen::SparseMatrix<double> other = K;
+  other.coeffRef(0, 5) += 0.1;  // an entry the analysed pattern does not have
+  other.coeffRef(5, 0) += 0.1;
+  EXPECT_THROW(factor.Refactor(other), std::invalid_argument);
+  EXPECT_THROW(factor.Refactor(PinnedLaplacian(2)), std::invalid_argument);
+}
+
 TEST(CholmodFactor, DisconnectedBlocksSplitWithoutATop) {
   // Two independent spheres: two elimination trees, one per thread.
   const Eigen::SparseMatrix<double> A = PinnedLaplacian(3);

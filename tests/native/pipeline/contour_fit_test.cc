@@ -9,12 +9,14 @@
 #include <cmath>
 
 #include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
 #include <opencv2/imgcodecs.hpp>
 
 #include "camera/rasterize.h"
 #include "deform/constraint_selection.h"
 #include "io/calibration.h"
 #include "io/npy.h"
+#include "mesh/geometry.h"
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
 #include "pipeline/sample_truth.h"
@@ -122,6 +124,59 @@ TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
   EXPECT_NEAR(before, 0.03, 1e-9);
   EXPECT_LT(after, 0.5 * before) << "mean hand error " << after << " m";
   EXPECT_LT(testing::MeanDistance(fitted, c.truth, c.rest), 0.005);
+}
+
+// The conjugate-gradient solve against a direct factorisation of the coupled 3n x 3n system
+// it replaces, with observations in one to three directions at a third of a sphere's vertices.
+TEST(ContourFit, DisplacementSolveMatchesTheDirectSolveOfTheCoupledSystem) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 3);  // 642 vertices
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(sphere.V, sphere.F);
+  const Eigen::SparseMatrix<double> LtL = L.transpose() * L;
+  const int n = static_cast<int>(sphere.V.rows());
+  std::vector<RimDisplacementSolver::Observation> observations;
+  for (int i = 0; i < n; i += 3)
+    for (int k = 0; k <= i % 3 + (i / 3) % 3; ++k) {
+      Eigen::Vector3d direction(std::sin(1.3 * i + k), std::cos(0.7 * i - 2 * k), 0.3 * k - 0.4);
+      observations.push_back({i, direction.normalized(), 0.01 * std::sin(0.37 * i + k)});
+    }
+  Eigen::VectorXd held = Eigen::VectorXd::Zero(n);
+  for (int i = 1; i < n; i += 17) held[i] = 0.5;
+  const double weight = 1.5;
+
+  RimDisplacementSolver solver(LtL);
+  const Eigen::MatrixXd u = solver.Solve(observations, held, weight);
+  EXPECT_GT(solver.last_iterations(), 0);
+  EXPECT_LT(solver.last_iterations(), RimDisplacementSolver::kMaxIterations);  // converged
+
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int col = 0; col < LtL.outerSize(); ++col)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL, col); it; ++it)
+      for (int k = 0; k < 3; ++k) entries.emplace_back(3 * it.row() + k, 3 * col + k, it.value());
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(3 * n);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) entries.emplace_back(3 * i + k, 3 * i + k, held[i] * held[i] + 1e-8);
+  for (const auto& o : observations)
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c)
+        entries.emplace_back(3 * o.vertex + r, 3 * o.vertex + c,
+                             weight * weight * o.direction[r] * o.direction[c]);
+      b[3 * o.vertex + r] += weight * weight * o.distance * o.direction[r];
+    }
+  Eigen::SparseMatrix<double> A(3 * n, 3 * n);
+  A.setFromTriplets(entries.begin(), entries.end());
+  const Eigen::VectorXd direct = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>(A).solve(b);
+  const Eigen::MatrixXd expected = direct.reshaped(3, n).transpose();
+  const double scale = expected.cwiseAbs().maxCoeff();
+  ASSERT_GT(scale, 1e-3);
+  EXPECT_LT((u - expected).cwiseAbs().maxCoeff(), 1e-4 * scale);
+
+  // A second call with other observations refactors the preconditioner's values.
+  observations.resize(observations.size() / 2);
+  const Eigen::MatrixXd half = solver.Solve(observations, held, weight);
+  EXPECT_GT((half - u).cwiseAbs().maxCoeff(), 0.1 * scale);
+  observations.push_back({n, Eigen::Vector3d::UnitX(), 0.0});
+  EXPECT_THROW(solver.Solve(observations, held, weight), std::invalid_argument);
+  EXPECT_THROW(solver.Solve({}, Eigen::VectorXd::Zero(n - 1), weight), std::invalid_argument);
 }
 
 TEST(ContourFit, RejectsBadOptionsAndInputs) {
