@@ -28,6 +28,8 @@
 #include "mesh/geometry.h"
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
+#include "pipeline/contour_fit.h"
+#include "deform/cholmod_factor.h"
 
 #include "bench_util.h"
 
@@ -76,6 +78,89 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "meshcap_deform_bench: %s\n", e.what());
     return 1;
   }
+}
+
+// The contour fit's displacement solve on this mesh: rim observations where the vertex normal
+// is nearly perpendicular to one of 8 horizontal views (about the sample's count per vertex),
+// solved by the pipeline's conjugate gradients and by the direct factorisation of the coupled
+// 3n x 3n system it replaced. Returns {direct ms, CG ms per round, CG iterations, max relative
+// difference}.
+struct ContourSolveFigures {
+  double direct_ms = 0, cg_ms = 0, difference = 0, energy_gap = 0;
+  int iterations = 0, observations = 0;
+};
+ContourSolveFigures BenchContourSolve(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi& F_in,
+                                      const std::vector<int>& held_vertices) {
+  using namespace meshcap;
+  std::vector<int> representatives;
+  const std::vector<int> weld = WeldVertices(V_in, 1e-6, &representatives);
+  const int n = static_cast<int>(representatives.size());
+  Eigen::MatrixXd V(n, 3);
+  for (int r = 0; r < n; ++r) V.row(r) = V_in.row(representatives[r]);
+  Eigen::MatrixXi F = F_in;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) F(f, c) = weld[F_in(f, c)];
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(n, 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::RowVector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const Eigen::RowVector3d normal = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += normal;
+  }
+  std::vector<RimDisplacementSolver::Observation> rims;
+  for (int view = 0; view < 8; ++view) {
+    const double angle = 2 * M_PI * view / 8;
+    const Eigen::Vector3d ray(std::cos(angle), std::sin(angle), 0);
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d normal = N.row(i).transpose().normalized();
+      if (!(std::abs(normal.dot(ray)) < 0.3)) continue;
+      const Eigen::Vector3d outline = (normal - normal.dot(ray) * ray).normalized();
+      rims.push_back({i, outline, 0.004 * std::sin(0.01 * i + view)});
+    }
+  }
+  Eigen::VectorXd held = Eigen::VectorXd::Zero(n);
+  for (int v : held_vertices) held[weld[v]] = 0.5;
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(V, F);
+  const Eigen::SparseMatrix<double> LtL = L.transpose() * L;
+
+  ContourSolveFigures out;
+  out.observations = static_cast<int>(rims.size());
+  RimDisplacementSolver solver(LtL);
+  solver.Solve(rims, held, 1.0);  // the first call also analyses the preconditioner
+  const auto a = Clock::now();
+  const int rounds = 3;
+  Eigen::MatrixXd u;
+  for (int round = 0; round < rounds; ++round) u = solver.Solve(rims, held, 1.0);
+  out.cg_ms = 1e3 * Seconds(a, Clock::now()) / rounds;
+  out.iterations = solver.last_iterations();
+
+  const auto b = Clock::now();
+  std::vector<Eigen::Triplet<double>> entries;
+  for (Eigen::Index col = 0; col < LtL.outerSize(); ++col)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL, col); it; ++it)
+      for (int k = 0; k < 3; ++k) entries.emplace_back(3 * it.row() + k, 3 * col + k, it.value());
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * n);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) entries.emplace_back(3 * i + k, 3 * i + k, held[i] * held[i] + 1e-8);
+  for (const auto& o : rims)
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c)
+        entries.emplace_back(3 * o.vertex + r, 3 * o.vertex + c, o.direction[r] * o.direction[c]);
+      rhs[3 * o.vertex + r] += o.distance * o.direction[r];
+    }
+  Eigen::SparseMatrix<double> A(3 * n, 3 * n);
+  A.setFromTriplets(entries.begin(), entries.end());
+  CholmodFactor factor;
+  factor.Compute(A);
+  Eigen::MatrixXd x;
+  factor.Solve(rhs, &x);
+  out.direct_ms = 1e3 * Seconds(b, Clock::now());
+  const Eigen::MatrixXd expected = x.reshaped(3, n).transpose();
+  out.difference = (u - expected).cwiseAbs().maxCoeff() / expected.cwiseAbs().maxCoeff();
+  // Optimality gap: E(u) = u^T A u - 2 b^T u is what both minimise; E(u*) = -b^T u*.
+  const Eigen::VectorXd u_flat = u.transpose().reshaped();
+  const double optimum = -rhs.dot(x.col(0));
+  out.energy_gap = (u_flat.dot(A * u_flat) - 2 * rhs.dot(u_flat) - optimum) / std::abs(optimum);
+  return out;
 }
 
 int Run(int argc, char** argv) {
@@ -255,6 +340,13 @@ int Run(int argc, char** argv) {
               (1.0 / varying) / paper_fps, blender_ms / (varying * 1e3),
               blender_ms * (F.rows() / 112000.0) / (varying * 1e3),
               1.0 / varying >= 200 ? "met" : "NOT met");
+  const ContourSolveFigures contour = BenchContourSolve(V, F, targets);
+  std::printf("\ncontour fit displacement solve, %d rim observations (8 views), per round:\n"
+              "  conjugate gradients %.1f ms (%d iterations), direct 3n factorisation %.1f ms: "
+              "%.1fx faster; energy above the minimum by %.1e of it, max difference %.1e of the "
+              "largest displacement\n",
+              contour.observations, contour.cg_ms, contour.iterations, contour.direct_ms,
+              contour.direct_ms / contour.cg_ms, contour.energy_gap, contour.difference);
   const double peak_mib = meshcap::bench::PeakRssMiB();
   std::printf("peak memory (maxrss) %.0f MiB\n", peak_mib);
   std::printf("(checksum %.6f)\n", checksum);
@@ -269,7 +361,10 @@ int Run(int argc, char** argv) {
         {"ms_per_frame_one_thread", 1e3 * single},
         {"ms_per_frame_rigid3_volume", 1e3 * rigid}, {"solve_threads", threads},
         {"target_fps", 200.0},
-        {"paper_fps", paper_fps}, {"peak_rss_mib", peak_mib}};
+        {"paper_fps", paper_fps}, {"peak_rss_mib", peak_mib},
+        {"contour_observations", contour.observations}, {"contour_cg_ms", contour.cg_ms},
+        {"contour_cg_iterations", contour.iterations}, {"contour_direct_ms", contour.direct_ms},
+        {"contour_difference", contour.difference}, {"contour_energy_gap", contour.energy_gap}};
     std::ofstream file(json_path);
     if (!file) throw std::invalid_argument(json_path + ": cannot write");
     file << out.dump(2) << "\n";

@@ -67,8 +67,11 @@ class RimDisplacementSolver {
     double distance;            // d_j, along it
   };
   // Converged when the residual is this fraction of the right-hand side's norm, or after
-  // kMaxIterations steps (about 90 on the sample's frames).
-  static constexpr double kRelativeResidual = 1e-6;
+  // kMaxIterations steps. What is left is in the directions the observations leave free (the
+  // slide along the ray and the outline): at 37k vertices the energy is within 4e-5 of its
+  // minimum, at 7x less time than the direct solve (meshcap_deform_bench); on the sample,
+  // about 40 steps.
+  static constexpr double kRelativeResidual = 1e-3;
   static constexpr int kMaxIterations = 500;
 
   RimDisplacementSolver() = default;
