@@ -19,12 +19,10 @@
 #include <vector>
 
 #include <Eigen/Geometry>
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
-#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include "deform/constraint_selection.h"
 #include "deform/laplacian_deformer.h"
+#include "mesh/decimate.h"
 #include "mesh/geometry.h"
 #include "mesh/mesh_io.h"
 #include "mesh/primitives.h"
@@ -42,29 +40,11 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 // Collapses edges by quadric error until `target` triangles remain (a scan of the wanted size).
 void Decimate(int target, Eigen::MatrixXd* V, Eigen::MatrixXi* F) {
-  using Mesh = OpenMesh::TriMesh_ArrayKernelT<>;
-  Mesh mesh;
-  std::vector<Mesh::VertexHandle> handles;
-  for (int i = 0; i < V->rows(); ++i)
-    handles.push_back(mesh.add_vertex(Mesh::Point((*V)(i, 0), (*V)(i, 1), (*V)(i, 2))));
-  for (int f = 0; f < F->rows(); ++f)
-    mesh.add_face(handles[(*F)(f, 0)], handles[(*F)(f, 1)], handles[(*F)(f, 2)]);
-  OpenMesh::Decimater::DecimaterT<Mesh> decimater(mesh);
-  OpenMesh::Decimater::ModQuadricT<Mesh>::Handle quadric;
-  decimater.add(quadric);
-  decimater.initialize();
-  decimater.decimate_to_faces(0, target);
-  mesh.garbage_collection();
-  V->resize(mesh.n_vertices(), 3);
-  for (const auto& v : mesh.vertices()) {
-    const Mesh::Point& p = mesh.point(v);
-    V->row(v.idx()) << p[0], p[1], p[2];
-  }
-  F->resize(mesh.n_faces(), 3);
-  for (const auto& f : mesh.faces()) {
-    int k = 0;
-    for (const auto& v : f.vertices()) (*F)(f.idx(), k++) = v.idx();
-  }
+  const meshcap::Decimation d = meshcap::Decimate(*V, *F, 0, target);
+  Eigen::MatrixXd kept(d.vertices.size(), 3);
+  for (size_t k = 0; k < d.vertices.size(); ++k) kept.row(k) = V->row(d.vertices[k]);
+  *V = std::move(kept);
+  *F = d.F;
 }
 
 }  // namespace

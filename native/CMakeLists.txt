@@ -15,7 +15,7 @@ add_library(meshcap STATIC ${MESHCAP_SOURCES})
 target_include_directories(meshcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_compile_definitions(meshcap PUBLIC MESHCAP_VERSION="${PROJECT_VERSION}" _USE_MATH_DEFINES)
 target_compile_options(meshcap PRIVATE -Wall -Wextra -Wno-unused-parameter)
-target_link_libraries(meshcap PUBLIC Eigen3::Eigen ${OpenCV_LIBS} OpenMeshCore
+target_link_libraries(meshcap PUBLIC Eigen3::Eigen ${OpenCV_LIBS} OpenMeshCore OpenMeshTools
                       nlohmann_json::nlohmann_json Threads::Threads ${CHOLMOD_LIBRARY})
 
 add_subdirectory(cli)

@@ -117,6 +117,10 @@ void AddRunCommand(CLI::App& app) {
                       "Contour fit: weight holding each track constraint vertex where the "
                       "feature solve put it")
       ->capture_default_str();
+  command->add_option("--contour-proxy", o.contour.proxy_vertices,
+                      "Contour fit: scans with more vertices are fitted on a decimated copy with "
+                      "this many, carried to every vertex (0 = always the whole scan)")
+      ->capture_default_str();
   command->add_option("--contour-rim", o.contour.rim_cosine,
                       "Contour fit: largest |cos| between a rim vertex's normal and its ray")
       ->capture_default_str();

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <utility>
 
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include "camera/rasterize.h"
+#include "mesh/decimate.h"
 #include "mesh/geometry.h"
 #include "mesh/triangle_mesh.h"
 #include "util/error.h"
@@ -25,6 +27,8 @@ bool ContourFitOptions::Check(std::string* error) const {
   if (!(weight > 0) || !std::isfinite(weight)) return fail("contour weight must be > 0");
   if (!(track_weight > 0) || !std::isfinite(track_weight))
     return fail("contour track_weight must be > 0");
+  if (proxy_vertices != 0 && proxy_vertices < 100)
+    return fail("contour proxy_vertices must be 0 (off) or at least 100");
   return true;
 }
 
@@ -107,12 +111,69 @@ ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   F_welded_.resize(F.rows(), 3);
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     for (int c = 0; c < 3; ++c) F_welded_(f, c) = weld_[F(f, c)];
+  std::vector<int> held_welded;
   for (int h : held) {
     if (h < 0 || h >= V.rows()) ThrowInvalid("contour fit: held vertex ", h, " outside the scan");
-    held_.push_back(weld_[h]);
+    held_welded.push_back(weld_[h]);
   }
+  const int n = static_cast<int>(representatives_.size());
   const Eigen::SparseMatrix<double> L = CotangentLaplacian(V_welded, F_welded_);
-  solver_ = RimDisplacementSolver(L.transpose() * L);
+  std::vector<int> fit_of(n, -1);  // welded id -> fit mesh id
+  if (options_.proxy_vertices > 0 && n > options_.proxy_vertices) {
+    const Decimation proxy = Decimate(V_welded, F_welded_, options_.proxy_vertices, 0, held_welded);
+    fit_ids_ = proxy.vertices;
+    F_fit_ = proxy.F;
+    for (size_t k = 0; k < fit_ids_.size(); ++k) fit_of[fit_ids_[k]] = static_cast<int>(k);
+    // The full mesh's displacement: harmonic (L u = 0) between the proxy's vertices, which are
+    // its own and keep theirs. The tiny diagonal settles a component the proxy has no vertex on
+    // (it then stays put).
+    std::vector<int> free_of(n, -1);
+    for (int i = 0; i < n; ++i)
+      if (fit_of[i] < 0) {
+        free_of[i] = static_cast<int>(free_ids_.size());
+        free_ids_.push_back(i);
+      }
+    std::vector<Eigen::Triplet<double>> ff, fb;
+    for (Eigen::Index col = 0; col < L.outerSize(); ++col)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
+        const int row = free_of[it.row()];
+        if (row < 0) continue;
+        if (free_of[col] >= 0) ff.emplace_back(row, free_of[col], it.value());
+        else fb.emplace_back(row, fit_of[col], it.value());
+      }
+    const double tiny = 1e-10 * std::max(1e-12, L.diagonal().cwiseAbs().mean());
+    for (size_t j = 0; j < free_ids_.size(); ++j) ff.emplace_back(j, j, tiny);
+    const Eigen::Index m = static_cast<Eigen::Index>(free_ids_.size());
+    Eigen::SparseMatrix<double> L_ff(m, m);
+    L_ff.setFromTriplets(ff.begin(), ff.end());
+    L_fb_.resize(m, static_cast<Eigen::Index>(fit_ids_.size()));
+    L_fb_.setFromTriplets(fb.begin(), fb.end());
+    transfer_.Compute(L_ff);
+    Eigen::MatrixXd V_fit(fit_ids_.size(), 3);
+    for (size_t k = 0; k < fit_ids_.size(); ++k) V_fit.row(k) = V_welded.row(fit_ids_[k]);
+    const Eigen::SparseMatrix<double> L_fit = CotangentLaplacian(V_fit, F_fit_);
+    solver_ = RimDisplacementSolver(L_fit.transpose() * L_fit);
+  } else {
+    fit_ids_.resize(n);
+    std::iota(fit_ids_.begin(), fit_ids_.end(), 0);
+    fit_of = fit_ids_;
+    F_fit_ = F_welded_;
+    solver_ = RimDisplacementSolver(L.transpose() * L);
+  }
+  for (int h : held_welded) held_.push_back(fit_of[h]);  // kept by the decimation
+}
+
+Eigen::MatrixXd ContourFitter::ToFullMesh(const Eigen::MatrixXd& u_fit) {
+  if (free_ids_.empty() && u_fit.rows() == static_cast<Eigen::Index>(representatives_.size()))
+    return u_fit;
+  Eigen::MatrixXd u(representatives_.size(), 3);
+  for (size_t k = 0; k < fit_ids_.size(); ++k) u.row(fit_ids_[k]) = u_fit.row(k);
+  if (!free_ids_.empty()) {
+    Eigen::MatrixXd x;
+    transfer_.Solve(-(L_fb_ * u_fit), &x);
+    for (size_t j = 0; j < free_ids_.size(); ++j) u.row(free_ids_[j]) = x.row(j);
+  }
+  return u;
 }
 
 RimDisplacementSolver::RimDisplacementSolver(Eigen::SparseMatrix<double> LtL)
@@ -206,16 +267,20 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
     soft[c] = SoftMask(silhouettes[c]);
   }
 
-  const Eigen::Index n = static_cast<Eigen::Index>(representatives_.size());
-  Eigen::MatrixXd V(n, 3);
-  for (Eigen::Index r = 0; r < n; ++r) V.row(r) = V_t.row(representatives_[r]);
+  Eigen::MatrixXd V(representatives_.size(), 3);  // welded
+  for (size_t r = 0; r < representatives_.size(); ++r) V.row(r) = V_t.row(representatives_[r]);
+  // Rims and the solve are on the fit mesh (the proxy's vertices, or all); the outline is the
+  // whole mesh's.
+  const Eigen::Index n = static_cast<Eigen::Index>(fit_ids_.size());
   Eigen::VectorXd held_weight = Eigen::VectorXd::Zero(n);  // > 0 = held, never a rim target
   for (int h : held_) held_weight[h] = options_.track_weight;
 
   last_rim_points_ = 0;
   last_mean_offset_ = 0;
   for (int round = 0; round < options_.iterations; ++round) {
-    const Eigen::MatrixXd normals = VertexNormals(V, F_welded_);
+    Eigen::MatrixXd V_fit(n, 3);
+    for (Eigen::Index k = 0; k < n; ++k) V_fit.row(k) = V.row(fit_ids_[k]);
+    const Eigen::MatrixXd normals = VertexNormals(V_fit, F_fit_);
     std::vector<RimDisplacementSolver::Observation> rims;
     double offset_sum = 0;
     for (size_t c = 0; c < cameras.size(); ++c) {
@@ -225,7 +290,7 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
       const Eigen::Vector3d centre = camera.Center();
       for (Eigen::Index i = 0; i < n; ++i) {
         if (held_weight[i] > 0) continue;
-        const Eigen::Vector3d v = V.row(i).transpose(), normal = normals.row(i).transpose();
+        const Eigen::Vector3d v = V_fit.row(i).transpose(), normal = normals.row(i).transpose();
         if (normal.squaredNorm() == 0) continue;
         const Eigen::Vector3d ray = (v - centre).normalized();
         if (std::abs(normal.dot(ray)) > options_.rim_cosine) continue;
@@ -264,7 +329,7 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
       last_mean_offset_ = rims.empty() ? 0 : offset_sum / rims.size();
     }
     if (rims.empty()) break;
-    V += solver_.Solve(rims, held_weight, options_.weight);
+    V += ToFullMesh(solver_.Solve(rims, held_weight, options_.weight));
   }
   Eigen::MatrixXd out(V_t.rows(), 3);
   for (Eigen::Index i = 0; i < V_t.rows(); ++i) out.row(i) = V.row(weld_[i]);

@@ -47,6 +47,12 @@ struct ContourFitOptions {
   // fit, which no longer changes with it): sample 20.8 (2) / 20.1 (1) / 19.1 mm (0.5, better at
   // each of the 7); 640 px over 0.13-0.17 22.5 / 22.8 / 23.0 mm. Default 0.5.
   double track_weight = 0.5;
+  // A scan with more (welded) vertices than this is fitted on a decimated copy with this many
+  // (quadric error, the held vertices kept; its vertices are the scan's own), whose
+  // displacement is carried to every vertex by harmonic interpolation on the whole scan: the
+  // cost per round then hardly grows with the scan (74,752 triangles: see the README). 0 fits
+  // the whole scan. Default 6000 (the sample, 3k vertices, is fitted whole).
+  int proxy_vertices = 6000;
 
   bool Check(std::string* error) const;
 };
@@ -103,6 +109,8 @@ class ContourFitter {
   Eigen::MatrixXd Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
                       const std::vector<cv::Mat>& silhouettes);
 
+  // Vertices the rims and the solve are on: the proxy's, or every welded vertex.
+  int fit_vertex_count() const { return static_cast<int>(fit_ids_.size()); }
   // Rim targets of the last Fit's first round, and their mean distance to the silhouette
   // boundary [px] (a measure of how far off the outline was).
   int last_rim_points() const { return last_rim_points_; }
@@ -114,8 +122,19 @@ class ContourFitter {
   ContourFitOptions options_;
   std::vector<int> weld_, representatives_;
   Eigen::MatrixXi F_welded_;
-  std::vector<int> held_;  // welded ids
-  RimDisplacementSolver solver_;  // welded
+  // The fit mesh's displacement (#fit x 3) carried to every welded vertex.
+  Eigen::MatrixXd ToFullMesh(const Eigen::MatrixXd& u_fit);
+
+  // The fit mesh: the proxy (ContourFitOptions::proxy_vertices), or the welded scan itself.
+  std::vector<int> fit_ids_;  // welded id of each fit vertex
+  Eigen::MatrixXi F_fit_;
+  std::vector<int> held_;  // fit ids
+  RimDisplacementSolver solver_;  // on the fit mesh
+  // With a proxy: the welded vertices that are not the proxy's, the Laplacian's block coupling
+  // them to the proxy's, and the factor of their own block.
+  std::vector<int> free_ids_;
+  Eigen::SparseMatrix<double> L_fb_;
+  CholmodFactor transfer_;
   int last_rim_points_ = 0;
   double last_mean_offset_ = 0;
 };

@@ -56,6 +56,7 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "contour") o.contour.enabled = value.cast<bool>();
     else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
     else if (key == "contour_track_weight") o.contour.track_weight = value.cast<double>();
+    else if (key == "contour_proxy_vertices") o.contour.proxy_vertices = value.cast<int>();
     else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
     else if (key == "late_rounds") o.late_rounds = value.cast<int>();
     else if (key == "select_over_time") o.select_over_time = value.cast<bool>();
@@ -189,6 +190,7 @@ void BindPipeline(py::module_& m) {
                         py::arg("contour") = o.contour.enabled,
                         py::arg("contour_iterations") = o.contour.iterations,
                         py::arg("contour_track_weight") = o.contour.track_weight,
+                        py::arg("contour_proxy_vertices") = o.contour.proxy_vertices,
                         py::arg("late_tracks") = o.late_tracks,
                         py::arg("late_rounds") = o.late_rounds,
                         py::arg("select_over_time") = o.select_over_time);
@@ -253,7 +255,8 @@ void BindPipeline(py::module_& m) {
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
       "align, voxel, weight, rigid_iterations, preserve_volume, missing_weight, fit, fit_weight, "
-      "contour, contour_iterations, contour_track_weight, late_tracks, late_rounds, "
+      "contour, contour_iterations, contour_track_weight, contour_proxy_vertices, late_tracks, "
+      "late_rounds, "
       "select_over_time, flow_subject");
 
   m.def(

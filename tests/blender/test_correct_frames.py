@@ -140,6 +140,7 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     baked = _keys(scan)
     stored = track_store.tracks_object()
     assert stored["meshcap_contour_track_weight"] == 0.5  # the native default, kept with the bake
+    assert stored["meshcap_contour_proxy_vertices"] == 6000  # more than the sample's vertices
     mean, worst = _resolve_all_against(scan, baked)
     # A bake from before the volume was restored after the fit re-solves without it.
     stored["meshcap_restore_volume_after_contour"] = False
@@ -148,11 +149,17 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     stored["meshcap_restore_volume_after_contour"] = True
     del stored["meshcap_contour_track_weight"]
     older_weight, _ = _resolve_all_against(scan, baked)
+    # The stored proxy size is the one the re-solve uses (a 1,000-vertex proxy of the sample).
+    stored["meshcap_contour_track_weight"] = 0.5
+    stored["meshcap_contour_proxy_vertices"] = 1000
+    proxy, _ = _resolve_all_against(scan, baked)
     print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m, max "
-          f"{worst:.2e} m; without the restore {unrestored:.2e} m; at weight 2 {older_weight:.2e} m")
+          f"{worst:.2e} m; without the restore {unrestored:.2e} m; at weight 2 {older_weight:.2e} m; "
+          f"on a 1,000-vertex proxy {proxy:.2e} m")
     assert mean < 2e-5 and worst < 2e-3, (mean, worst)
     assert unrestored > 5 * max(mean, 1e-6), (mean, unrestored)
     assert older_weight > 5 * max(mean, 1e-6), (mean, older_weight)
+    assert proxy > 5 * max(mean, 1e-6), (mean, proxy)
 
 
 def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():

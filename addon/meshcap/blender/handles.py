@@ -315,15 +315,17 @@ def clear_cache():
 _CONTOUR_FITS = OrderedDict()  # (capture folder, options) -> native ContourFit (silhouettes)
 
 
-def baked_contour_track_weight():
-    """The contour fit's track weight of the last bake: stored since it was lowered to 0.5; older
-    bakes used 2 (those that store their rigid rounds) or 10 (before them)."""
+def baked_contour_options():
+    """The contour fit's settings of the last bake that have no property, stored with the bake
+    since they changed: the track weight (0.5 since session 7; older bakes used 2 if they store
+    their rigid rounds, else 10) and the proxy size (since session 8; older bakes fitted the
+    whole scan, 0)."""
     stored = track_store.tracks_object()
     if stored is None:
-        return None
-    if "meshcap_contour_track_weight" in stored:
-        return float(stored["meshcap_contour_track_weight"])
-    return 2.0 if "meshcap_rigid_iterations" in stored else 10.0
+        return {}
+    weight = 2.0 if "meshcap_rigid_iterations" in stored else 10.0
+    return {"contour_track_weight": float(stored.get("meshcap_contour_track_weight", weight)),
+            "contour_proxy_vertices": int(stored.get("meshcap_contour_proxy_vertices", 0))}
 
 
 def contour_fit_for(settings):
@@ -336,9 +338,7 @@ def contour_fit_for(settings):
         return None
     options = settings.pipeline_options()
     options.pop("frame_range", None)
-    weight = baked_contour_track_weight()
-    if weight is not None:
-        options["contour_track_weight"] = weight
+    options.update(baked_contour_options())
     key = (capture, tuple(sorted(options.items())))
     fit = _CONTOUR_FITS.get(key)
     if fit is None:

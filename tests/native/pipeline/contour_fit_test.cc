@@ -70,6 +70,33 @@ TEST(ContourFit, GrowsAndShrinksASphereOntoItsSilhouettes) {
   }
 }
 
+// A dense sphere fitted on a 1,500-vertex proxy: the same shape as the fit of the whole mesh
+// to a tenth of a pixel (6 mm), and the held vertices, kept in the proxy, stay.
+TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 5);  // 10,242 vertices
+  const std::vector<Camera> cameras = Ring();
+  const std::vector<cv::Mat> masks = Render(cameras, sphere.V * (0.315 / 0.3), sphere.F);
+  const std::vector<int> held = {3, 4000, 9000};
+  ContourFitter whole(sphere.V, sphere.F, held,
+                      ContourFitOptions{.iterations = 6, .track_weight = 10, .proxy_vertices = 0});
+  ContourFitter proxy(sphere.V, sphere.F, held,
+                      ContourFitOptions{.iterations = 6, .track_weight = 10, .proxy_vertices = 1500});
+  EXPECT_EQ(whole.fit_vertex_count(), 10242);
+  EXPECT_LE(proxy.fit_vertex_count(), 1500);
+  EXPECT_GE(proxy.fit_vertex_count(), 1400);
+  const Eigen::MatrixXd a = whole.Fit(sphere.V, cameras, masks);
+  const Eigen::MatrixXd b = proxy.Fit(sphere.V, cameras, masks);
+  EXPECT_NEAR(MeanRadius(b), 0.315, 0.003);
+  EXPECT_NEAR(MeanRadius(a), 0.315, 0.003);
+  // The shape: per vertex, the radius. (The vertices also slide along the surface, which the
+  // fit leaves free: 3 mm apart on average.)
+  const Eigen::ArrayXd ra = a.rowwise().norm().array(), rb = b.rowwise().norm().array();
+  EXPECT_LT((ra - rb).abs().mean(), 0.0015);
+  const Eigen::ArrayXd radius = b.rowwise().norm().array();
+  EXPECT_LT((radius - radius.mean()).abs().maxCoeff(), 0.015);  // no spikes between proxy vertices
+  for (int h : held) EXPECT_LT((b.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
+}
+
 // Held vertices (the track constraints) stay where the feature solve put them, and a sphere
 // already on its silhouettes hardly moves.
 TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
