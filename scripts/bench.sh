@@ -8,6 +8,8 @@
 #   scripts/bench.sh flow deform  only these (merged into out/bench/results.json)
 #   scripts/bench.sh resolve      Blender: re-solve one hand-corrected frame
 #   scripts/bench.sh silhouette-iou  per-camera silhouette IoU and hull containment
+#   scripts/bench.sh dense-scan   the contour fit on the sample scan subdivided to 74,752
+#                                 triangles: on its proxy, on the whole scan, and the scan itself
 #   scripts/bench.sh accuracy640  the studio rendered at 640x640 (8 cameras, 24 frames; the
 #                                 render takes about 45 min, once, into out/captures/): run, eval
 #   scripts/bench.sh --help       options (scaling sizes, output folder, ...)
@@ -27,6 +29,7 @@ case "${1:-}" in
     exec blender -b --factory-startup --python-exit-code 1 --python bench/blender_resolve_bench.py \
       -- --json "$OUT/resolve.json" ;;
   silhouette-iou) exec "${BUILD_DIR:-build}/bench/meshcap_silhouette_iou" --hull ;;
+  dense-scan) exec /usr/bin/python3 bench/dense_scan.py --build "${BUILD_DIR:-build}" ;;
   accuracy640)
     CLI="${BUILD_DIR:-build}/bin/meshcap"
     CAPTURE=${CAPTURE640:-out/captures/cesium640}

@@ -164,8 +164,8 @@ ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
 }
 
 Eigen::MatrixXd ContourFitter::ToFullMesh(const Eigen::MatrixXd& u_fit) {
-  if (free_ids_.empty() && u_fit.rows() == static_cast<Eigen::Index>(representatives_.size()))
-    return u_fit;
+  // No free vertex: the fit mesh is every welded vertex, in order (Decimate keeps input order).
+  if (free_ids_.empty()) return u_fit;
   Eigen::MatrixXd u(representatives_.size(), 3);
   for (size_t k = 0; k < fit_ids_.size(); ++k) u.row(fit_ids_[k]) = u_fit.row(k);
   if (!free_ids_.empty()) {

@@ -12,7 +12,8 @@
 // about the other two directions. The displacement field u minimising
 // |L u|^2 + sum w^2 (n_j . u_j - d_j)^2 (L the cotangent Laplacian) moves the mesh; track
 // constraint vertices are held (u = 0), so the feature solve's pose is kept where the tracks
-// know it.
+// know it. A dense scan is fitted on a decimated proxy of its own vertices and the displacement
+// carried to the rest harmonically (ContourFitOptions::proxy_vertices).
 #pragma once
 
 #include <Eigen/Core>
