@@ -114,21 +114,9 @@ ContourSolveFigures BenchContourSolve(const Eigen::MatrixXd& V_in, const Eigen::
   out.iterations = solver.last_iterations();
 
   const auto b = Clock::now();
-  std::vector<Eigen::Triplet<double>> entries;
-  for (Eigen::Index col = 0; col < LtL.outerSize(); ++col)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL, col); it; ++it)
-      for (int k = 0; k < 3; ++k) entries.emplace_back(3 * it.row() + k, 3 * col + k, it.value());
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * n);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) entries.emplace_back(3 * i + k, 3 * i + k, held[i] * held[i] + 1e-8);
-  for (const auto& o : rims)
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c)
-        entries.emplace_back(3 * o.vertex + r, 3 * o.vertex + c, o.direction[r] * o.direction[c]);
-      rhs[3 * o.vertex + r] += o.distance * o.direction[r];
-    }
-  Eigen::SparseMatrix<double> A(3 * n, 3 * n);
-  A.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SparseMatrix<double> A;
+  Eigen::VectorXd rhs;
+  solver.CoupledSystem(rims, held, 1.0, &A, &rhs);
   CholmodFactor factor;
   factor.Compute(A);
   Eigen::MatrixXd x;

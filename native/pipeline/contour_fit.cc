@@ -250,6 +250,31 @@ Eigen::MatrixXd RimDisplacementSolver::Solve(const std::vector<Observation>& obs
   return x;
 }
 
+void RimDisplacementSolver::CoupledSystem(const std::vector<Observation>& observations,
+                                          const Eigen::VectorXd& held_weight, double weight,
+                                          Eigen::SparseMatrix<double>* A,
+                                          Eigen::VectorXd* b) const {
+  const Eigen::Index n = LtL_.rows();
+  const double w2 = weight * weight;
+  std::vector<Eigen::Triplet<double>> entries;
+  for (Eigen::Index col = 0; col < LtL_.outerSize(); ++col)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL_, col); it; ++it)
+      for (int k = 0; k < 3; ++k) entries.emplace_back(3 * it.row() + k, 3 * col + k, it.value());
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k)
+      entries.emplace_back(3 * i + k, 3 * i + k, held_weight[i] * held_weight[i] + kRegularisation);
+  *b = Eigen::VectorXd::Zero(3 * n);
+  for (const Observation& o : observations)
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c)
+        entries.emplace_back(3 * o.vertex + r, 3 * o.vertex + c,
+                             w2 * o.direction[r] * o.direction[c]);
+      (*b)[3 * o.vertex + r] += w2 * o.distance * o.direction[r];
+    }
+  A->resize(3 * n, 3 * n);
+  A->setFromTriplets(entries.begin(), entries.end());
+}
+
 Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
                                    const std::vector<cv::Mat>& silhouettes) {
   if (V_t.rows() != static_cast<Eigen::Index>(weld_.size()) || V_t.cols() != 3)

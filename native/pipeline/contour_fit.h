@@ -89,6 +89,11 @@ class RimDisplacementSolver {
   Eigen::MatrixXd Solve(const std::vector<Observation>& observations,
                         const Eigen::VectorXd& held_weight, double weight);
   int last_iterations() const { return last_iterations_; }
+  // The normal equations A u = b assembled as one 3n x 3n system (unknowns interleaved, 3i + k),
+  // which Solve never forms: for checking it against a direct solve (tests, benchmarks).
+  void CoupledSystem(const std::vector<Observation>& observations,
+                     const Eigen::VectorXd& held_weight, double weight,
+                     Eigen::SparseMatrix<double>* A, Eigen::VectorXd* b) const;
 
  private:
   Eigen::SparseMatrix<double> LtL_;

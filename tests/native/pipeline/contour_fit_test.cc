@@ -153,8 +153,8 @@ TEST(ContourFit, BringsADisplacedHandBackOnTheSample) {
   EXPECT_LT(testing::MeanDistance(fitted, c.truth, c.rest), 0.005);
 }
 
-// The conjugate-gradient solve against a direct factorisation of the coupled 3n x 3n system
-// it replaces, with observations in one to three directions at a third of a sphere's vertices.
+// The conjugate-gradient solve (which never forms the coupled 3n x 3n system) against a
+// direct factorisation of that system, with observations in one to three directions at a third of a sphere's vertices.
 TEST(ContourFit, DisplacementSolveMatchesTheDirectSolveOfTheCoupledSystem) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 3);  // 642 vertices
   const Eigen::SparseMatrix<double> L = CotangentLaplacian(sphere.V, sphere.F);
@@ -175,22 +175,21 @@ TEST(ContourFit, DisplacementSolveMatchesTheDirectSolveOfTheCoupledSystem) {
   EXPECT_GT(solver.last_iterations(), 0);
   EXPECT_LT(solver.last_iterations(), RimDisplacementSolver::kMaxIterations);  // converged
 
-  std::vector<Eigen::Triplet<double>> entries;
-  for (int col = 0; col < LtL.outerSize(); ++col)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL, col); it; ++it)
-      for (int k = 0; k < 3; ++k) entries.emplace_back(3 * it.row() + k, 3 * col + k, it.value());
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(3 * n);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) entries.emplace_back(3 * i + k, 3 * i + k, held[i] * held[i] + 1e-8);
-  for (const auto& o : observations)
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c)
-        entries.emplace_back(3 * o.vertex + r, 3 * o.vertex + c,
-                             weight * weight * o.direction[r] * o.direction[c]);
-      b[3 * o.vertex + r] += weight * weight * o.distance * o.direction[r];
-    }
-  Eigen::SparseMatrix<double> A(3 * n, 3 * n);
-  A.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SparseMatrix<double> A;
+  Eigen::VectorXd b;
+  solver.CoupledSystem(observations, held, weight, &A, &b);
+  // The assembled system is the energy of the header, written out: at any u,
+  // u^T A u - 2 b^T u + w^2 sum d^2 = |L u|^2 + sum h^2 |u_i|^2 + w^2 sum (n . u - d)^2.
+  const Eigen::MatrixXd any = Eigen::MatrixXd::Random(n, 3) * 0.01;
+  double energy = (L * any).squaredNorm(), constant = 0;
+  for (int i = 0; i < n; ++i) energy += (held[i] * held[i] + 1e-8) * any.row(i).squaredNorm();
+  for (const auto& o : observations) {
+    energy += weight * weight * std::pow(any.row(o.vertex).dot(o.direction) - o.distance, 2);
+    constant += weight * weight * o.distance * o.distance;
+  }
+  const Eigen::VectorXd any_flat = any.transpose().reshaped();
+  EXPECT_NEAR(any_flat.dot(A * any_flat) - 2 * b.dot(any_flat) + constant, energy,
+              1e-9 * energy);
   const Eigen::VectorXd direct = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>(A).solve(b);
   const Eigen::MatrixXd expected = direct.reshaped(3, n).transpose();
   const double scale = expected.cwiseAbs().maxCoeff();
