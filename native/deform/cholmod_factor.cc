@@ -341,16 +341,33 @@ struct CholmodFactor::Impl {
     common.print = 0;
     common.error_handler = nullptr;
   }
+  // The numeric factorisation into `factor`; on failure everything is released, so that no
+  // solve uses the previous matrix's factor.
   void Factorize(cholmod_sparse& view) {
-    cholmod_factorize(&view, factor, &common);
-    if (common.status == CHOLMOD_NOT_POSDEF || factor->minor < factor->n)
-      throw Error("CHOLMOD: matrix is not positive definite");
-    if (common.status != CHOLMOD_OK) throw Error("CHOLMOD: factorisation failed");
     triangular = TriangularSolver();  // rebuilt by the first 3-column solve
+    cholmod_factorize(&view, factor, &common);
+    const char* error = nullptr;
+    if (common.status == CHOLMOD_NOT_POSDEF || factor->minor < factor->n)
+      error = "CHOLMOD: matrix is not positive definite";
+    else if (common.status != CHOLMOD_OK)
+      error = "CHOLMOD: factorisation failed";
+    if (error) {
+      Release();
+      outer.clear();
+      inner.clear();
+      throw Error(error);
+    }
   }
   // The triangular copy, built on first use (single-column solves never need it).
   TriangularSolver& Triangular() {
-    if (triangular.n == 0 && factor && !factor->is_super) triangular.Build(factor);
+    if (triangular.n == 0 && factor && !factor->is_super) {
+      try {
+        triangular.Build(factor);
+      } catch (...) {
+        triangular = TriangularSolver();
+        throw;
+      }
+    }
     return triangular;
   }
   ~Impl() {
@@ -375,6 +392,7 @@ void CholmodFactor::Compute(const Eigen::SparseMatrix<double>& A_in) {
   Eigen::SparseMatrix<double> A = A_in;
   A.makeCompressed();
   impl_->Release();
+  rows_ = 0;
   cholmod_sparse view = View(A);
   impl_->factor = cholmod_analyze(&view, &impl_->common);
   if (!impl_->factor) throw Error("CHOLMOD: analysis failed");
@@ -394,7 +412,12 @@ void CholmodFactor::Refactor(const Eigen::SparseMatrix<double>& A_in) {
       !std::equal(impl_->inner.begin(), impl_->inner.end(), A.innerIndexPtr()))
     ThrowInvalid("CholmodFactor::Refactor: the matrix's pattern is not the analysed one");
   cholmod_sparse view = View(A);
-  impl_->Factorize(view);
+  try {
+    impl_->Factorize(view);
+  } catch (...) {
+    rows_ = 0;
+    throw;
+  }
 }
 
 double CholmodFactor::parallel_fraction() const { return impl_->Triangular().parallel_fraction; }

@@ -25,7 +25,9 @@ class CholmodFactor {
   CholmodFactor& operator=(CholmodFactor&&) noexcept;
 
   // A  n x n symmetric positive definite (only its upper triangle is read). Throws meshcap::Error
-  // when A is not positive definite.
+  // when the factorisation meets a zero or negative pivot (LDL^T does not catch every
+  // indefinite matrix); after a failure the factor is released and Solve throws until the next
+  // Compute.
   void Compute(const Eigen::SparseMatrix<double>& A);
   // The numeric factorisation of A only, reusing the ordering and symbolic analysis of the
   // last Compute: A must have that matrix's sparsity pattern (explicit zeros count), else

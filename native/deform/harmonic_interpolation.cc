@@ -7,7 +7,7 @@
 namespace meshcap {
 
 void HarmonicInterpolator::Precompute(const Eigen::SparseMatrix<double>& L,
-                                      const std::vector<int>& boundary) {
+                                      const std::vector<int>& boundary, bool dense_basis) {
   const int n = static_cast<int>(L.rows());
   const int b = static_cast<int>(boundary.size());
   if (L.cols() != n) ThrowInvalid("HarmonicInterpolator: L is not square");
@@ -26,41 +26,51 @@ void HarmonicInterpolator::Precompute(const Eigen::SparseMatrix<double>& L,
   for (int v : boundary) anchored[component[v]] = 1;
   for (int c = 0; c < components; ++c)
     if (!anchored[c]) throw Error("harmonic interpolation: a mesh component has no boundary vertex");
-  int free_count = 0;
+  boundary_ = boundary;
+  free_.clear();
   for (int i = 0; i < n; ++i)
-    if (slot[i] >= 0) slot[i] = free_count++;
+    if (slot[i] >= 0) {
+      slot[i] = static_cast<int>(free_.size());
+      free_.push_back(i);
+    }
+  const int free_count = static_cast<int>(free_.size());
 
-  basis_.setZero(n, b);
-  for (int k = 0; k < b; ++k) basis_(boundary[k], k) = 1.0;
-  if (free_count == 0) return;
-
-  std::vector<Eigen::Triplet<double>> ff;
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(free_count, b);  // -L_fb
+  std::vector<Eigen::Triplet<double>> ff, fb;
   for (int col = 0; col < L.outerSize(); ++col)
     for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
       const int r = slot[it.row()], c = slot[it.col()];
       if (r >= 0 && c >= 0) ff.emplace_back(r, c, it.value());
-      else if (r >= 0) rhs(r, -1 - c) -= it.value();
+      else if (r >= 0) fb.emplace_back(r, -1 - c, it.value());
     }
-  Eigen::SparseMatrix<double> Lff(free_count, free_count);
-  Lff.setFromTriplets(ff.begin(), ff.end());
-  CholmodFactor factor;
-  try {
-    factor.Compute(Lff);
-  } catch (const Error&) {
-    throw Error("harmonic interpolation: a mesh component has no boundary vertex");
+  L_fb_.resize(free_count, b);
+  L_fb_.setFromTriplets(fb.begin(), fb.end());
+  factor_ = CholmodFactor();
+  if (free_count > 0) {
+    Eigen::SparseMatrix<double> Lff(free_count, free_count);
+    Lff.setFromTriplets(ff.begin(), ff.end());
+    try {
+      factor_.Compute(Lff);
+    } catch (const Error&) {
+      throw Error("harmonic interpolation: a mesh component has no boundary vertex");
+    }
   }
-  Eigen::MatrixXd free_basis;
-  factor.Solve(rhs, &free_basis);
-  for (int i = 0; i < n; ++i)
-    if (slot[i] >= 0) basis_.row(i) = free_basis.row(slot[i]);
+  basis_.resize(0, 0);
+  if (dense_basis) basis_ = Interpolate(Eigen::MatrixXd::Identity(b, b));
 }
 
-Eigen::MatrixXd HarmonicInterpolator::Interpolate(const Eigen::MatrixXd& values) const {
-  if (values.rows() != basis_.cols())
-    ThrowInvalid("HarmonicInterpolator: ", values.rows(), " values for ", basis_.cols(),
+Eigen::MatrixXd HarmonicInterpolator::Interpolate(const Eigen::MatrixXd& values) {
+  if (values.rows() != static_cast<Eigen::Index>(boundary_.size()))
+    ThrowInvalid("HarmonicInterpolator: ", values.rows(), " values for ", boundary_.size(),
                  " boundary vertices");
-  return basis_ * values;
+  if (basis_.size()) return basis_ * values;
+  Eigen::MatrixXd out(boundary_.size() + free_.size(), values.cols());
+  for (size_t k = 0; k < boundary_.size(); ++k) out.row(boundary_[k]) = values.row(k);
+  if (!free_.empty()) {
+    Eigen::MatrixXd x;
+    factor_.Solve(-(L_fb_ * values), &x);
+    for (size_t j = 0; j < free_.size(); ++j) out.row(free_[j]) = x.row(j);
+  }
+  return out;
 }
 
 }  // namespace meshcap

@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
@@ -27,6 +28,12 @@ Decimation Decimate(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int targ
     handles.push_back(mesh.add_vertex(Mesh::Point(V(i, 0), V(i, 1), V(i, 2))));
     mesh.property(original, handles.back()) = static_cast<int>(i);
   }
+  // OpenMesh reports each face it refuses on its error stream: a real scan can have thousands.
+  struct Quiet {
+    const bool was = omerr().is_enabled();
+    Quiet() { omerr().disable(); }
+    ~Quiet() { if (was) omerr().enable(); }
+  } quiet;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     for (int c = 0; c < 3; ++c)
       if (F(f, c) < 0 || F(f, c) >= V.rows())

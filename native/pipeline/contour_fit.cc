@@ -124,31 +124,10 @@ ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     fit_ids_ = proxy.vertices;
     F_fit_ = proxy.F;
     for (size_t k = 0; k < fit_ids_.size(); ++k) fit_of[fit_ids_[k]] = static_cast<int>(k);
-    // The full mesh's displacement: harmonic (L u = 0) between the proxy's vertices, which are
-    // its own and keep theirs. The tiny diagonal settles a component the proxy has no vertex on
-    // (it then stays put).
-    std::vector<int> free_of(n, -1);
-    for (int i = 0; i < n; ++i)
-      if (fit_of[i] < 0) {
-        free_of[i] = static_cast<int>(free_ids_.size());
-        free_ids_.push_back(i);
-      }
-    std::vector<Eigen::Triplet<double>> ff, fb;
-    for (Eigen::Index col = 0; col < L.outerSize(); ++col)
-      for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
-        const int row = free_of[it.row()];
-        if (row < 0) continue;
-        if (free_of[col] >= 0) ff.emplace_back(row, free_of[col], it.value());
-        else fb.emplace_back(row, fit_of[col], it.value());
-      }
-    const double tiny = 1e-10 * std::max(1e-12, L.diagonal().cwiseAbs().mean());
-    for (size_t j = 0; j < free_ids_.size(); ++j) ff.emplace_back(j, j, tiny);
-    const Eigen::Index m = static_cast<Eigen::Index>(free_ids_.size());
-    Eigen::SparseMatrix<double> L_ff(m, m);
-    L_ff.setFromTriplets(ff.begin(), ff.end());
-    L_fb_.resize(m, static_cast<Eigen::Index>(fit_ids_.size()));
-    L_fb_.setFromTriplets(fb.begin(), fb.end());
-    transfer_.Compute(L_ff);
+    // The whole scan's displacement: harmonic (L u = 0) between the proxy's vertices, which are
+    // its own and keep theirs.
+    transfer_.Precompute(L, fit_ids_, /*dense_basis=*/false);
+    proxy_ = true;
     Eigen::MatrixXd V_fit(fit_ids_.size(), 3);
     for (size_t k = 0; k < fit_ids_.size(); ++k) V_fit.row(k) = V_welded.row(fit_ids_[k]);
     const Eigen::SparseMatrix<double> L_fit = CotangentLaplacian(V_fit, F_fit_);
@@ -164,29 +143,27 @@ ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
 }
 
 Eigen::MatrixXd ContourFitter::ToFullMesh(const Eigen::MatrixXd& u_fit) {
-  // No free vertex: the fit mesh is every welded vertex, in order (Decimate keeps input order).
-  if (free_ids_.empty()) return u_fit;
-  Eigen::MatrixXd u(representatives_.size(), 3);
-  for (size_t k = 0; k < fit_ids_.size(); ++k) u.row(fit_ids_[k]) = u_fit.row(k);
-  if (!free_ids_.empty()) {
-    Eigen::MatrixXd x;
-    transfer_.Solve(-(L_fb_ * u_fit), &x);
-    for (size_t j = 0; j < free_ids_.size(); ++j) u.row(free_ids_[j]) = x.row(j);
-  }
-  return u;
+  return proxy_ ? transfer_.Interpolate(u_fit) : u_fit;
 }
 
-RimDisplacementSolver::RimDisplacementSolver(Eigen::SparseMatrix<double> LtL)
-    : LtL_(std::move(LtL)) {
-  if (LtL_.rows() != LtL_.cols()) ThrowInvalid("RimDisplacementSolver: L^T L is not square");
+RimDisplacementSolver::RimDisplacementSolver(const Eigen::SparseMatrix<double>& LtL) {
+  if (LtL.rows() != LtL.cols()) ThrowInvalid("RimDisplacementSolver: L^T L is not square");
+  // Every diagonal entry stored, also a vertex in no triangle (its row is empty): the
+  // preconditioner's diagonal is set there.
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(LtL.nonZeros() + LtL.rows());
+  for (Eigen::Index col = 0; col < LtL.outerSize(); ++col)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(LtL, col); it; ++it)
+      entries.emplace_back(it.row(), col, it.value());
+  for (Eigen::Index i = 0; i < LtL.rows(); ++i) entries.emplace_back(i, i, 0.0);
+  LtL_.resize(LtL.rows(), LtL.cols());
+  LtL_.setFromTriplets(entries.begin(), entries.end());
   LtL_.makeCompressed();
   smoothness_values_.assign(LtL_.valuePtr(), LtL_.valuePtr() + LtL_.nonZeros());
   diagonal_entries_.assign(LtL_.rows(), -1);
   for (Eigen::Index col = 0; col < LtL_.outerSize(); ++col)
     for (Eigen::SparseMatrix<double>::InnerIterator it(LtL_, col); it; ++it)
       if (it.row() == col) diagonal_entries_[col] = static_cast<int>(&it.value() - LtL_.valuePtr());
-  for (Eigen::Index i = 0; i < LtL_.rows(); ++i)
-    if (diagonal_entries_[i] < 0) ThrowInvalid("RimDisplacementSolver: no diagonal entry at ", i);
   preconditioner_ = LtL_;
 }
 
@@ -264,13 +241,16 @@ void RimDisplacementSolver::CoupledSystem(const std::vector<Observation>& observ
     for (int k = 0; k < 3; ++k)
       entries.emplace_back(3 * i + k, 3 * i + k, held_weight[i] * held_weight[i] + kRegularisation);
   *b = Eigen::VectorXd::Zero(3 * n);
-  for (const Observation& o : observations)
+  for (const Observation& o : observations) {
+    if (o.vertex < 0 || o.vertex >= n)
+      ThrowInvalid("RimDisplacementSolver: vertex ", o.vertex, " outside the system");
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c)
         entries.emplace_back(3 * o.vertex + r, 3 * o.vertex + c,
                              w2 * o.direction[r] * o.direction[c]);
       (*b)[3 * o.vertex + r] += w2 * o.distance * o.direction[r];
     }
+  }
   A->resize(3 * n, 3 * n);
   A->setFromTriplets(entries.begin(), entries.end());
 }

@@ -24,6 +24,7 @@
 
 #include "camera/camera.h"
 #include "deform/cholmod_factor.h"
+#include "deform/harmonic_interpolation.h"
 
 namespace meshcap {
 
@@ -48,8 +49,8 @@ struct ContourFitOptions {
   // fit, which no longer changes with it): sample 20.8 (2) / 20.1 (1) / 19.1 mm (0.5, better at
   // each of the 7); 640 px over 0.13-0.17 22.5 / 22.8 / 23.0 mm. Default 0.5.
   double track_weight = 0.5;
-  // A scan with more (welded) vertices than this is fitted on a decimated copy with this many
-  // (quadric error, the held vertices kept; its vertices are the scan's own), whose
+  // A scan with more (welded) vertices than this is fitted on a decimated copy with at most
+  // this many (quadric error, the held vertices kept; its vertices are the scan's own), whose
   // displacement is carried to every vertex by harmonic interpolation on the whole scan: the
   // cost per round then hardly grows with the scan (74,752 triangles: see the README). 0 fits
   // the whole scan. Default 6000 (the sample, 3k vertices, is fitted whole).
@@ -82,8 +83,8 @@ class RimDisplacementSolver {
   static constexpr int kMaxIterations = 500;
 
   RimDisplacementSolver() = default;
-  // LtL  L^T L, n x n, with every diagonal entry stored.
-  explicit RimDisplacementSolver(Eigen::SparseMatrix<double> LtL);
+  // LtL  L^T L, n x n.
+  explicit RimDisplacementSolver(const Eigen::SparseMatrix<double>& LtL);
   // held_weight  h (n, 0 = free); weight  w. Throws std::invalid_argument for a vertex or size
   // outside the system.
   Eigen::MatrixXd Solve(const std::vector<Observation>& observations,
@@ -136,11 +137,9 @@ class ContourFitter {
   Eigen::MatrixXi F_fit_;
   std::vector<int> held_;  // fit ids
   RimDisplacementSolver solver_;  // on the fit mesh
-  // With a proxy: the welded vertices that are not the proxy's, the Laplacian's block coupling
-  // them to the proxy's, and the factor of their own block.
-  std::vector<int> free_ids_;
-  Eigen::SparseMatrix<double> L_fb_;
-  CholmodFactor transfer_;
+  // With a proxy: its displacement carried to the whole (welded) scan.
+  bool proxy_ = false;
+  HarmonicInterpolator transfer_;
   int last_rim_points_ = 0;
   double last_mean_offset_ = 0;
 };

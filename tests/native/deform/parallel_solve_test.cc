@@ -111,6 +111,14 @@ TEST(CholmodFactor, RefactorReusesTheAnalysisForNewValuesAndRefusesAnotherPatter
   other.coeffRef(5, 0) += 0.1;
   EXPECT_THROW(factor.Refactor(other), std::invalid_argument);
   EXPECT_THROW(factor.Refactor(PinnedLaplacian(2)), std::invalid_argument);
+  // A failed factorisation (zero pivots) leaves no factor behind: no solve of the old matrix.
+  Eigen::SparseMatrix<double> zero = K;
+  for (int k = 0; k < zero.nonZeros(); ++k) zero.valuePtr()[k] = 0;
+  EXPECT_THROW(factor.Refactor(zero), Error);
+  EXPECT_THROW(factor.Solve(B, &X), Error);
+  factor.Refactor(changed);  // without a factor: a fresh Compute
+  factor.Solve(B, &X);
+  EXPECT_LT((X - expected).cwiseAbs().maxCoeff(), 1e-9 * expected.cwiseAbs().maxCoeff());
 }
 
 TEST(CholmodFactor, DisconnectedBlocksSplitWithoutATop) {

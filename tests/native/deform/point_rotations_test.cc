@@ -85,6 +85,29 @@ TEST(HarmonicInterpolator, HitsTheBoundaryValuesAndStaysWithinTheirRange) {
   EXPECT_LT(field(100, 0), values.col(0).maxCoeff());
 }
 
+// Without the dense basis (the contour fit's proxy: thousands of boundary vertices) the same
+// fields by back-substitution, the boundary rows exact.
+TEST(HarmonicInterpolator, BackSubstitutionGivesTheDenseBasisFields) {
+  const TriangleMesh sphere = MakeIcosphere(1.0, 3);
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(sphere.V, sphere.F);
+  std::vector<int> boundary;
+  for (int v = 0; v < sphere.V.rows(); v += 7) boundary.push_back(v);
+  HarmonicInterpolator dense, factored;
+  dense.Precompute(L, boundary);
+  factored.Precompute(L, boundary, /*dense_basis=*/false);
+  EXPECT_EQ(factored.basis().size(), 0);
+  const Eigen::MatrixXd values = Eigen::MatrixXd::Random(boundary.size(), 3);
+  const Eigen::MatrixXd a = dense.Interpolate(values), b = factored.Interpolate(values);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-10);
+  for (size_t k = 0; k < boundary.size(); ++k) EXPECT_EQ(b.row(boundary[k]), values.row(k));
+  // Every vertex a boundary one: nothing to solve.
+  std::vector<int> all(sphere.V.rows());
+  for (int v = 0; v < sphere.V.rows(); ++v) all[v] = v;
+  factored.Precompute(L, all, false);
+  const Eigen::MatrixXd same = Eigen::MatrixXd::Random(all.size(), 3);
+  EXPECT_EQ(factored.Interpolate(same), same);
+}
+
 TEST(HarmonicInterpolator, RejectsRepeatedBoundaryAndUnanchoredComponents) {
   const TriangleMesh sphere = MakeIcosphere(1.0, 1);
   const Eigen::SparseMatrix<double> L = CotangentLaplacian(sphere.V, sphere.F);

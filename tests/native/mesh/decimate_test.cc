@@ -51,5 +51,28 @@ TEST(Decimate, KeepsASubsetOfTheVerticesAndTheSphereClosed) {
   EXPECT_THROW(Decimate(sphere.V, sphere.F, 100, 0, {2562}), std::invalid_argument);
 }
 
+// A fin (a third face on an edge, which a manifold cannot hold) and a second component: the fin
+// is left out with its apex kept, the second component is decimated too and keeps vertices.
+TEST(Decimate, LeavesOutAFinAndDecimatesEveryComponent) {
+  const TriangleMesh a = MakeIcosphere(0.5, 3), b = MakeIcosphere(0.2, 3);  // 642 each
+  const int n = static_cast<int>(a.V.rows());
+  Eigen::MatrixXd V(2 * n + 1, 3);
+  V << a.V, b.V.rowwise() + Eigen::RowVector3d(2, 0, 0), Eigen::RowVector3d(0, 0, 2);
+  Eigen::MatrixXi F(a.F.rows() + b.F.rows() + 1, 3);
+  F << a.F, b.F.array() + n, Eigen::RowVector3i(a.F(0, 0), a.F(0, 1), 2 * n);
+  const Decimation d = Decimate(V, F, 300, 0);
+  EXPECT_LE(d.vertices.size(), 300u);
+  EXPECT_EQ(d.vertices.back(), 2 * n);  // the fin's apex, in no face it could keep
+  int first = 0, second = 0;
+  for (int v : d.vertices) {
+    if (v < n) ++first;
+    else if (v < 2 * n) ++second;
+  }
+  EXPECT_GT(first, 50);
+  EXPECT_GT(second, 50);
+  for (Eigen::Index f = 0; f < d.F.rows(); ++f)  // no face mixes the components
+    EXPECT_EQ(d.vertices[d.F(f, 0)] < n, d.vertices[d.F(f, 1)] < n) << f;
+}
+
 }  // namespace
 }  // namespace meshcap

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include <cmath>
+#include <numeric>
 
 #include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
@@ -71,7 +72,8 @@ TEST(ContourFit, GrowsAndShrinksASphereOntoItsSilhouettes) {
 }
 
 // A dense sphere fitted on a 1,500-vertex proxy: the same shape as the fit of the whole mesh
-// to a tenth of a pixel (6 mm), and the held vertices, kept in the proxy, stay.
+// to a quarter of a pixel (6 mm here; 1.5 mm mean radius difference), and the held vertices,
+// kept in the proxy, stay. A proxy that would keep every vertex (all held) is the whole mesh.
 TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 5);  // 10,242 vertices
   const std::vector<Camera> cameras = Ring();
@@ -95,6 +97,13 @@ TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
   const Eigen::ArrayXd radius = b.rowwise().norm().array();
   EXPECT_LT((radius - radius.mean()).abs().maxCoeff(), 0.015);  // no spikes between proxy vertices
   for (int h : held) EXPECT_LT((b.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
+
+  const TriangleMesh small = MakeIcosphere(0.3, 2);  // 162 vertices, all held
+  std::vector<int> all(small.V.rows());
+  std::iota(all.begin(), all.end(), 0);
+  ContourFitter everything(small.V, small.F, all, ContourFitOptions{.proxy_vertices = 100});
+  EXPECT_EQ(everything.fit_vertex_count(), 162);
+  EXPECT_EQ(everything.Fit(small.V, cameras, masks), small.V);
 }
 
 // Held vertices (the track constraints) stay where the feature solve put them, and a sphere
@@ -204,13 +213,32 @@ TEST(ContourFit, DisplacementSolveMatchesTheDirectSolveOfTheCoupledSystem) {
   EXPECT_LT(gap, 1e-5);
   EXPECT_LT((u - expected).cwiseAbs().maxCoeff(), 0.02 * scale);
 
-  // A second call with other observations refactors the preconditioner's values.
+  // A second call with other observations solves the new system (its preconditioner refactored).
   observations.resize(observations.size() / 2);
   const Eigen::MatrixXd half = solver.Solve(observations, held, weight);
   EXPECT_GT((half - u).cwiseAbs().maxCoeff(), 0.1 * scale);
+  solver.CoupledSystem(observations, held, weight, &A, &b);
+  const Eigen::VectorXd half_direct =
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>(A).solve(b);
+  const Eigen::VectorXd half_flat = half.transpose().reshaped();
+  const double half_minimum = -b.dot(half_direct);
+  EXPECT_LT((half_flat.dot(A * half_flat) - 2 * b.dot(half_flat) - half_minimum) /
+                std::abs(half_minimum),
+            1e-5);
   observations.push_back({n, Eigen::Vector3d::UnitX(), 0.0});
   EXPECT_THROW(solver.Solve(observations, held, weight), std::invalid_argument);
   EXPECT_THROW(solver.Solve({}, Eigen::VectorXd::Zero(n - 1), weight), std::invalid_argument);
+
+  // A vertex in no triangle (an empty row of L^T L) is solved too: observed, it moves by d
+  // along n, as nothing else holds it.
+  Eigen::SparseMatrix<double> wider = LtL;
+  wider.conservativeResize(n + 1, n + 1);
+  RimDisplacementSolver stray(wider);
+  const Eigen::Vector3d up = Eigen::Vector3d(1, 2, 2) / 3;
+  const Eigen::MatrixXd moved =
+      stray.Solve({{n, up, 0.004}}, Eigen::VectorXd::Zero(n + 1), weight);
+  EXPECT_LT((moved.row(n).transpose() - 0.004 * up).norm(), 1e-6);
+  EXPECT_LT(moved.topRows(n).cwiseAbs().maxCoeff(), 1e-12);
 }
 
 TEST(ContourFit, RejectsBadOptionsAndInputs) {
