@@ -77,8 +77,8 @@ class RimDisplacementSolver {
   // Converged when the residual is this fraction of the right-hand side's norm, or after
   // kMaxIterations steps. What is left is in the directions the observations leave free (the
   // slide along the ray and the outline): at 37k vertices the energy is within 4e-5 of its
-  // minimum, at 7x less time than the direct solve (meshcap_deform_bench); on the sample,
-  // about 40 steps.
+  // minimum, in 5-7x less time than the direct solve (meshcap_deform_bench). Steps per round:
+  // 35 on average on the sample (3,273 vertices, at most 47), 46 on a 6000-vertex proxy.
   static constexpr double kRelativeResidual = 1e-3;
   static constexpr int kMaxIterations = 500;
 
