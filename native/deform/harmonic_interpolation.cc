@@ -8,6 +8,11 @@ namespace meshcap {
 
 void HarmonicInterpolator::Precompute(const Eigen::SparseMatrix<double>& L,
                                       const std::vector<int>& boundary, bool dense_basis) {
+  boundary_.clear();
+  free_.clear();
+  L_fb_.resize(0, 0);
+  factor_ = CholmodFactor();
+  basis_.resize(0, 0);
   const int n = static_cast<int>(L.rows());
   const int b = static_cast<int>(boundary.size());
   if (L.cols() != n) ThrowInvalid("HarmonicInterpolator: L is not square");
@@ -27,7 +32,6 @@ void HarmonicInterpolator::Precompute(const Eigen::SparseMatrix<double>& L,
   for (int c = 0; c < components; ++c)
     if (!anchored[c]) throw Error("harmonic interpolation: a mesh component has no boundary vertex");
   boundary_ = boundary;
-  free_.clear();
   for (int i = 0; i < n; ++i)
     if (slot[i] >= 0) {
       slot[i] = static_cast<int>(free_.size());
@@ -44,7 +48,6 @@ void HarmonicInterpolator::Precompute(const Eigen::SparseMatrix<double>& L,
     }
   L_fb_.resize(free_count, b);
   L_fb_.setFromTriplets(fb.begin(), fb.end());
-  factor_ = CholmodFactor();
   if (free_count > 0) {
     Eigen::SparseMatrix<double> Lff(free_count, free_count);
     Lff.setFromTriplets(ff.begin(), ff.end());
@@ -54,8 +57,11 @@ void HarmonicInterpolator::Precompute(const Eigen::SparseMatrix<double>& L,
       throw Error("harmonic interpolation: a mesh component has no boundary vertex");
     }
   }
-  basis_.resize(0, 0);
-  if (dense_basis) basis_ = Interpolate(Eigen::MatrixXd::Identity(b, b));
+  if (dense_basis) {
+    basis_ = Interpolate(Eigen::MatrixXd::Identity(b, b));
+    factor_ = CholmodFactor();  // the basis is all Interpolate needs now
+    L_fb_.resize(0, 0);
+  }
 }
 
 Eigen::MatrixXd HarmonicInterpolator::Interpolate(const Eigen::MatrixXd& values) {

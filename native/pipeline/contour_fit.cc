@@ -11,6 +11,7 @@
 #include "camera/rasterize.h"
 #include "mesh/decimate.h"
 #include "mesh/geometry.h"
+#include "mesh/radius_grid.h"
 #include "mesh/triangle_mesh.h"
 #include "util/error.h"
 
@@ -120,30 +121,63 @@ ContourFitter::ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   const Eigen::SparseMatrix<double> L = CotangentLaplacian(V_welded, F_welded_);
   std::vector<int> fit_of(n, -1);  // welded id -> fit mesh id
   if (options_.proxy_vertices > 0 && n > options_.proxy_vertices) {
-    const Decimation proxy = Decimate(V_welded, F_welded_, options_.proxy_vertices, 0, held_welded);
+    // Decimated without regard to the held vertices: the same proxy for every constraint set
+    // (the pipeline's passes, Blender's re-solves of edited frames).
+    const Decimation proxy = Decimate(V_welded, F_welded_, options_.proxy_vertices, 0);
     fit_ids_ = proxy.vertices;
     F_fit_ = proxy.F;
     for (size_t k = 0; k < fit_ids_.size(); ++k) fit_of[fit_ids_[k]] = static_cast<int>(k);
-    // The whole scan's displacement: harmonic (L u = 0) between the proxy's vertices, which are
-    // its own and keep theirs.
-    transfer_.Precompute(L, fit_ids_, /*dense_basis=*/false);
-    proxy_ = true;
     Eigen::MatrixXd V_fit(fit_ids_.size(), 3);
     for (size_t k = 0; k < fit_ids_.size(); ++k) V_fit.row(k) = V_welded.row(fit_ids_[k]);
+    // A held vertex the proxy does not have holds its nearest proxy vertex, and moves with it.
+    std::vector<int> boundary = fit_ids_;
+    const double reach = (V_welded.colwise().maxCoeff() - V_welded.colwise().minCoeff()).norm();
+    const RadiusGrid nearest(V_fit, 2 * reach + 1e-9, reach / 64 + 1e-12);
+    for (int h : held_welded) {
+      if (fit_of[h] >= 0) {
+        held_.push_back(fit_of[h]);
+        continue;
+      }
+      double d2 = 0;
+      const int k = nearest.Nearest(V_welded.row(h).transpose(), &d2);
+      held_.push_back(k);
+      if (fit_of[h] == -2) continue;  // held twice: already following
+      fit_of[h] = -2;
+      boundary.push_back(h);
+      follows_.push_back(k);
+    }
+    // A part the proxy has no vertex on (only a vertex whose cotangent weights are all 0 can be
+    // one) stays put.
+    int components = 0;
+    const Eigen::VectorXi component = MatrixComponents(L, &components);
+    std::vector<char> anchored(components, 0);
+    for (int v : boundary) anchored[component[v]] = 1;
+    for (int i = 0; i < n; ++i)
+      if (!anchored[component[i]] && fit_of[i] == -1) {
+        boundary.push_back(i);
+        ++still_;
+      }
+    // The whole scan's displacement: harmonic (L u = 0) between those vertices.
+    transfer_.Precompute(L, boundary, /*dense_basis=*/false);
+    proxy_ = true;
     const Eigen::SparseMatrix<double> L_fit = CotangentLaplacian(V_fit, F_fit_);
     solver_ = RimDisplacementSolver(L_fit.transpose() * L_fit);
   } else {
     fit_ids_.resize(n);
     std::iota(fit_ids_.begin(), fit_ids_.end(), 0);
-    fit_of = fit_ids_;
     F_fit_ = F_welded_;
     solver_ = RimDisplacementSolver(L.transpose() * L);
+    held_ = held_welded;
   }
-  for (int h : held_welded) held_.push_back(fit_of[h]);  // kept by the decimation
 }
 
 Eigen::MatrixXd ContourFitter::ToFullMesh(const Eigen::MatrixXd& u_fit) {
-  return proxy_ ? transfer_.Interpolate(u_fit) : u_fit;
+  if (!proxy_) return u_fit;
+  Eigen::MatrixXd values =
+      Eigen::MatrixXd::Zero(u_fit.rows() + static_cast<Eigen::Index>(follows_.size()) + still_, 3);
+  values.topRows(u_fit.rows()) = u_fit;
+  for (size_t j = 0; j < follows_.size(); ++j) values.row(u_fit.rows() + j) = u_fit.row(follows_[j]);
+  return transfer_.Interpolate(values);
 }
 
 RimDisplacementSolver::RimDisplacementSolver(const Eigen::SparseMatrix<double>& LtL) {

@@ -50,8 +50,9 @@ struct ContourFitOptions {
   // each of the 7); 640 px over 0.13-0.17 22.5 / 22.8 / 23.0 mm. Default 0.5.
   double track_weight = 0.5;
   // A scan with more (welded) vertices than this is fitted on a decimated copy with at most
-  // this many (quadric error, the held vertices kept; its vertices are the scan's own), whose
-  // displacement is carried to every vertex by harmonic interpolation on the whole scan: the
+  // this many where the collapses allow (quadric error; its vertices are the scan's own, the same copy whatever is held:
+  // a held vertex it lacks holds its nearest one and moves with it), whose displacement is
+  // carried to every vertex by harmonic interpolation on the whole scan: the
   // cost per round then hardly grows with the scan (74,752 triangles: see the README). 0 fits
   // the whole scan. Default 6000 (the sample, 3k vertices, is fitted whole).
   int proxy_vertices = 6000;
@@ -135,10 +136,14 @@ class ContourFitter {
   // The fit mesh: the proxy (ContourFitOptions::proxy_vertices), or the welded scan itself.
   std::vector<int> fit_ids_;  // welded id of each fit vertex
   Eigen::MatrixXi F_fit_;
-  std::vector<int> held_;  // fit ids
+  std::vector<int> held_;  // fit ids (may repeat)
   RimDisplacementSolver solver_;  // on the fit mesh
-  // With a proxy: its displacement carried to the whole (welded) scan.
+  // With a proxy: its displacement carried to the whole (welded) scan. The transfer's boundary
+  // is the proxy's vertices, then the held vertices it lacks, each following the proxy vertex
+  // it holds (follows_), then still_ vertices of parts without a proxy vertex (kept at 0).
   bool proxy_ = false;
+  std::vector<int> follows_;
+  int still_ = 0;
   HarmonicInterpolator transfer_;
   int last_rim_points_ = 0;
   double last_mean_offset_ = 0;

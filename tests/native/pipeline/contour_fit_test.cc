@@ -72,8 +72,8 @@ TEST(ContourFit, GrowsAndShrinksASphereOntoItsSilhouettes) {
 }
 
 // A dense sphere fitted on a 1,500-vertex proxy: the same shape as the fit of the whole mesh
-// to a quarter of a pixel (6 mm here; 1.5 mm mean radius difference), and the held vertices,
-// kept in the proxy, stay. A proxy that would keep every vertex (all held) is the whole mesh.
+// to a quarter of a pixel (6 mm here; 1.5 mm mean radius difference), and the held vertices stay
+// (with the proxy vertex nearest each). The proxy does not depend on what is held.
 TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 5);  // 10,242 vertices
   const std::vector<Camera> cameras = Ring();
@@ -97,13 +97,31 @@ TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
   const Eigen::ArrayXd radius = b.rowwise().norm().array();
   EXPECT_LT((radius - radius.mean()).abs().maxCoeff(), 0.015);  // no spikes between proxy vertices
   for (int h : held) EXPECT_LT((b.row(h) - sphere.V.row(h)).norm(), 0.002) << h;
+  // One more held vertex (a handle added in Blender): the same proxy, and the fit changes
+  // near that vertex only.
+  std::vector<int> more = held;
+  more.push_back(5000);
+  ContourFitter added(sphere.V, sphere.F, more,
+                      ContourFitOptions{.iterations = 6, .track_weight = 10, .proxy_vertices = 1500});
+  EXPECT_EQ(added.fit_vertex_count(), proxy.fit_vertex_count());
+  const Eigen::MatrixXd c = added.Fit(sphere.V, cameras, masks);
+  EXPECT_LT((c.row(5000) - sphere.V.row(5000)).norm(), 0.002);
+  double far_moved = 0;
+  int far = 0;
+  for (int i = 0; i < c.rows(); ++i)
+    if ((sphere.V.row(i) - sphere.V.row(5000)).norm() > 0.2) {
+      far_moved += (c.row(i) - b.row(i)).norm();
+      ++far;
+    }
+  EXPECT_GT(far, 3000);
+  EXPECT_LT(far_moved / far, 1e-3);  // a sixth of a pixel (measured 0.3 mm)
 
   const TriangleMesh small = MakeIcosphere(0.3, 2);  // 162 vertices, all held
   std::vector<int> all(small.V.rows());
   std::iota(all.begin(), all.end(), 0);
   ContourFitter everything(small.V, small.F, all, ContourFitOptions{.proxy_vertices = 100});
-  EXPECT_EQ(everything.fit_vertex_count(), 162);
-  EXPECT_EQ(everything.Fit(small.V, cameras, masks), small.V);
+  EXPECT_LE(everything.fit_vertex_count(), 100);  // decimated whatever is held
+  EXPECT_EQ(everything.Fit(small.V, cameras, masks), small.V);  // every proxy vertex held
 }
 
 // Held vertices (the track constraints) stay where the feature solve put them, and a sphere
