@@ -45,6 +45,15 @@ void Evaluate(const EvalArgs& args) {
   };
   tracks("selected tracks", report.selected_tracks);
   tracks("all tracks     ", report.all_tracks);
+  const TruthMetrics& t = report.truth;
+  if (t.measured) {
+    std::cout << std::setprecision(3) << "against the exact masks: overlap " << t.overlap
+              << " (the true mesh: " << t.truth_overlap << ")\n"
+              << "the true mesh against the scan: volume change " << 100 * t.truth_volume_change
+              << " %, triangle quality change " << t.truth_triangle_quality_change << "\n";
+  } else {
+    std::cout << "no overlap against exact masks: " << t.note << "\n";
+  }
   const auto json = std::filesystem::path(args.out) / "eval.json";
   WriteEvalJson(report, json);
   std::cout << "wrote " << json.string() << "\n";

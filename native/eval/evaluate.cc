@@ -1,10 +1,13 @@
 #include "eval/evaluate.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "eval/surface_distance.h"
+#include "io/calibration.h"
 #include "io/npy.h"
 #include "io/pc2.h"
 #include "mesh/mesh_io.h"
@@ -33,6 +36,26 @@ PointError Summarise(std::vector<double> distances) {
   error.median = Percentile(distances, 50);
   error.p95 = Percentile(std::move(distances), 95);
   return error;
+}
+
+// The exact silhouettes of one frame, in calibration order (ground_truth/masks/<name>/<frame>.png).
+std::vector<cv::Mat> TruthMasks(const fs::path& masks_dir, const std::vector<Camera>& cameras,
+                                int frame) {
+  char file[32];
+  std::snprintf(file, sizeof(file), "%06d.png", frame);
+  std::vector<cv::Mat> masks;
+  for (const Camera& camera : cameras) {
+    const fs::path path = masks_dir / camera.name / file;
+    const cv::Mat mask = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+    if (mask.empty())
+      ThrowInvalid(path.string(), ": cannot read the exact mask of camera '", camera.name,
+                   "', frame ", frame);
+    if (mask.cols != camera.width || mask.rows != camera.height)
+      ThrowInvalid(path.string(), ": ", mask.cols, "x", mask.rows, ", but camera '", camera.name,
+                   "' is ", camera.width, "x", camera.height, " (frame ", frame, ")");
+    masks.push_back(mask > 127);
+  }
+  return masks;
 }
 
 }  // namespace
@@ -106,6 +129,32 @@ EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
     }
   }
   report.mean = pooled.empty() ? 0 : sum / pooled.size();
+
+  const fs::path masks_dir = ground_truth / "masks";
+  const fs::path calibration_file = ground_truth.parent_path() / "calibration.json";
+  TruthMetrics& t = report.truth;
+  if (!fs::is_directory(masks_dir)) {
+    t.note = masks_dir.string() + " is missing";
+  } else if (!fs::exists(calibration_file)) {
+    t.note = calibration_file.string() + " is missing (the masks need the cameras)";
+  } else if (!frames.empty()) {
+    const std::vector<Camera> cameras = ReadCalibrationJson(calibration_file).cameras;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const std::vector<cv::Mat> masks = TruthMasks(masks_dir, cameras, frames[i]);
+      const Eigen::MatrixXd deformed = pc2.samples[i].cast<double>();
+      const FrameMetrics ours = MeasureFrame(frames[i], cameras, masks, mesh.V, deformed, mesh.F);
+      const FrameMetrics exact =
+          MeasureFrame(frames[i], cameras, masks, mesh.V, TruthAt(truth, frames[i], vertices), mesh.F);
+      t.overlap += ours.overlap;
+      t.truth_overlap += exact.overlap;
+      t.truth_volume_change += std::abs(exact.volume_change);
+      t.truth_triangle_quality_change += exact.triangle_quality_change;
+    }
+    const double n = static_cast<double>(frames.size());
+    t.overlap /= n, t.truth_overlap /= n, t.truth_volume_change /= n;
+    t.truth_triangle_quality_change /= n;
+    t.measured = true;
+  }
   report.p95 = Percentile(std::move(pooled), 95);
   report.selected_tracks =
       MeasureTrackError(positions, frames, track_count, truth, vertices, mesh.F, selected);
@@ -125,6 +174,14 @@ void WriteEvalJson(const EvalReport& report, const fs::path& path) {
     root["frames"].push_back({{"frame", e.frame}, {"mean", e.mean}, {"p95", e.p95}, {"max", e.max}});
   root["selected_tracks"] = points(report.selected_tracks);
   root["all_tracks"] = points(report.all_tracks);
+  const TruthMetrics& t = report.truth;
+  if (t.measured)
+    root["ground_truth_metrics"] = {{"overlap", t.overlap},
+                                    {"truth_overlap", t.truth_overlap},
+                                    {"truth_volume_change", t.truth_volume_change},
+                                    {"truth_triangle_quality_change", t.truth_triangle_quality_change}};
+  else
+    root["ground_truth_metrics"] = {{"note", t.note}};
   std::ofstream out(path);
   if (!out) ThrowInvalid(path.string(), ": cannot write");
   out << root.dump(2) << "\n";

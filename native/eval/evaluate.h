@@ -14,15 +14,31 @@ struct PointError {
   double mean = 0, median = 0, p95 = 0, max = 0;  // metres, distance to the true surface
 };
 
+// The metrics.json measures with ground truth in place of estimates: the run's mesh against the
+// exact masks, and the true mesh itself, which tells what each measure can reach on this capture
+// (skinning changes volume and triangle shapes; the rasteriser and the masks' coverage rule
+// disagree on outline pixels). Means over the processed frames.
+struct TruthMetrics {
+  bool measured = false;             // false when ground_truth/ has no masks/ or no calibration
+  std::string note;                  // why not measured
+  double overlap = 0;                // the run's mesh against ground_truth/masks
+  double truth_overlap = 0;          // the true mesh against ground_truth/masks
+  double truth_volume_change = 0;    // mean |volume change| of the true mesh against the scan
+  double truth_triangle_quality_change = 0;  // mean per-triangle |quality - the scan's|
+};
+
 struct EvalReport {
   std::vector<VertexError> frames;  // per processed frame
   double mean = 0, p95 = 0, max = 0;  // per-vertex error [m] over all frames (p95 of the pooled)
   PointError selected_tracks;  // the tracks used as constraints
   PointError all_tracks;
+  TruthMetrics truth;
 };
 
-// out_dir holds anim.pc2 and tracks.npz; ground_truth holds vertices.npy; the scan's faces come
-// from `scan` (the file the run animated). Throws std::invalid_argument naming a missing or
+// out_dir holds anim.pc2 and tracks.npz; ground_truth holds vertices.npy (and optionally masks/,
+// with the capture's calibration.json beside the folder); the scan's faces come from `scan` (the
+// file the run animated; its shape, not its placement, is what volume and quality compare
+// against). Throws std::invalid_argument naming a missing or
 // inconsistent file (vertex counts, frame indices outside the ground truth).
 EvalReport EvaluateRun(const std::filesystem::path& out_dir,
                        const std::filesystem::path& ground_truth,

@@ -2,8 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include "camera/rasterize.h"
+#include "io/calibration.h"
 #include "io/npy.h"
 #include "io/pc2.h"
+#include "mesh/mesh_io.h"
 #include "test_support.h"
 
 namespace meshcap {
@@ -59,6 +64,77 @@ TEST(EvaluateRun, MeasuresAKnownOffsetAndTracksOnTheSurface) {
   EXPECT_EQ(report.all_tracks.count, 11);  // 12 positions, one unknown
   EXPECT_GT(report.all_tracks.max, 0.05);  // the lifted one
   EXPECT_NEAR(report.all_tracks.median, 0.0, 1e-6);
+}
+
+// A capture whose truth is the scan standing still and whose exact masks are the scan's own
+// raster: the true mesh scores overlap 1 and no volume or quality change; the run's animation,
+// the scan moved 5 cm sideways, loses overlap in every camera.
+TEST(EvaluateRun, ScoresTheRunAndTheTruthAgainstTheExactMasks) {
+  const fs::path sample = testing::SampleCapture();
+  const fs::path root = testing::ScratchDir("evaluate_masks");
+  const fs::path out = root / "out", ground_truth = root / "capture" / "ground_truth";
+  fs::create_directories(out);
+  fs::create_directories(ground_truth);
+  fs::copy_file(sample / "calibration.json", root / "capture" / "calibration.json");
+  const Calibration calibration = ReadCalibrationJson(sample / "calibration.json");
+  const TriangleMesh scan = ReadTriangleMesh(sample / "scan.obj");
+  const int V = static_cast<int>(scan.V.rows());
+  const std::vector<int32_t> frames = {0, 1};
+
+  std::vector<float> truth;
+  for (int f = 0; f < 2; ++f)
+    for (int v = 0; v < V; ++v)
+      for (int k = 0; k < 3; ++k) truth.push_back(static_cast<float>(scan.V(v, k)));
+  WriteNpy(ground_truth / "vertices.npy", NpyArray::Float32({2, size_t(V), 3}, truth.data()));
+  {
+    Pc2Writer writer(out / "anim.pc2", V, 0.0f);
+    PointsF moved = scan.V.cast<float>();
+    moved.col(0).array() += 0.05f;
+    for (int f = 0; f < 2; ++f) writer.Append(moved);
+  }
+  std::vector<float> positions(2 * 3, NAN), confidence(2, 0.0f);
+  const bool selected[1] = {false};
+  WriteNpz(out / "tracks.npz",
+           {{"positions", NpyArray::Float32({2, 1, 3}, positions.data())},
+            {"confidence", NpyArray::Float32({2, 1}, confidence.data())},
+            {"frames", NpyArray::Int32({2}, frames.data())},
+            {"selected", NpyArray::Bool({1}, selected)}});
+
+  // Without masks the report says so.
+  EvalReport report = EvaluateRun(out, ground_truth, sample / "scan.obj");
+  EXPECT_FALSE(report.truth.measured);
+  EXPECT_NE(report.truth.note.find("masks"), std::string::npos) << report.truth.note;
+
+  for (const Camera& camera : calibration.cameras) {
+    fs::create_directories(ground_truth / "masks" / camera.name);
+    const cv::Mat mask = RasterizeSilhouette(camera, scan.V, scan.F);
+    for (int f = 0; f < 2; ++f)
+      cv::imwrite((ground_truth / "masks" / camera.name / ("00000" + std::to_string(f) + ".png"))
+                      .string(),
+                  mask);
+  }
+  report = EvaluateRun(out, ground_truth, sample / "scan.obj");
+  ASSERT_TRUE(report.truth.measured) << report.truth.note;
+  EXPECT_DOUBLE_EQ(report.truth.truth_overlap, 1.0);
+  EXPECT_NEAR(report.truth.truth_volume_change, 0.0, 1e-6);
+  EXPECT_NEAR(report.truth.truth_triangle_quality_change, 0.0, 1e-6);
+  EXPECT_LT(report.truth.overlap, 0.9);  // 5 cm is several pixels at 320 px
+  EXPECT_GT(report.truth.overlap, 0.2);
+  EXPECT_NEAR(report.mean, 0.05, 1e-6);
+
+  // A mask of the wrong size names its file, camera and frame.
+  const Camera& first = calibration.cameras[0];
+  cv::imwrite((ground_truth / "masks" / first.name / "000001.png").string(),
+              cv::Mat(10, 10, CV_8U, cv::Scalar(255)));
+  try {
+    EvaluateRun(out, ground_truth, sample / "scan.obj");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("000001.png"), std::string::npos) << what;
+    EXPECT_NE(what.find(first.name), std::string::npos) << what;
+    EXPECT_NE(what.find("frame 1"), std::string::npos) << what;
+  }
 }
 
 TEST(EvaluateRun, MissingOutputIsNamed) {
