@@ -82,6 +82,11 @@ void AddRunCommand(CLI::App& app) {
                       "Beyond the paper: as-rigid-as-possible rounds after each frame's solve "
                       "(0 = the paper's solve only)")
       ->capture_default_str();
+  command->add_option("--twist-planarity", o.deform.twist_planarity,
+                      "Beyond the paper: a constraint point whose tree edges hardly span a plane "
+                      "(second over first singular value below 1) takes only part of its twist, "
+                      "none below this (0 = the full Kabsch rotation, the paper's)")
+      ->capture_default_str();
   command->add_option("--preserve-volume", o.deform.preserve_volume,
                       "Beyond the paper: scale each frame's differential coordinates to keep "
                       "the scan's volume (1 on, 0 off)")

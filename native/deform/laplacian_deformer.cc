@@ -52,6 +52,8 @@ bool DeformOptions::Check(std::string* error) const {
     return fail("DeformOptions.confidence_scale must be >= 0 (0 = per-frame mean)");
   if (rotation_hops < 1 || rotation_hops > 16)
     return fail("DeformOptions.rotation_hops must be in 1..16");
+  if (!(twist_planarity >= 0 && twist_planarity < 1))
+    return fail("DeformOptions.twist_planarity must be in [0, 1)");
   if (!(bridge_weight > 0) || !std::isfinite(bridge_weight))
     return fail("DeformOptions.bridge_weight must be > 0");
   if (rigid_iterations < 0 || rigid_iterations > 100)
@@ -280,7 +282,7 @@ void LaplacianDeformer::EstimatePointRotations(const Eigen::MatrixXd& positions,
       from.col(k) = (reference_.row(used[k]) - reference_.row(h)).transpose();
       to.col(k) = (positions.row(used[k]) - positions.row(h)).transpose();
     }
-    const Eigen::Quaterniond q = BestRotation(from, to);
+    const Eigen::Quaterniond q = DampedTwistRotation(from, to, options_.twist_planarity);
     point_rotations_.row(h) << q.w(), q.x(), q.y(), q.z();
     known[h] = 1;
   }

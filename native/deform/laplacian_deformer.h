@@ -83,6 +83,11 @@ struct DeformOptions {
   // tree edges do not span a plane (e.g. tree leaves). 1 = direct edges only (the paper's
   // outgoing edges). Default 2.
   int rotation_hops = 2;
+  // Beyond the paper: a point whose edges hardly span a plane (second over first singular value
+  // of its reference edges below 1) gets only part of its estimated twist about their principal
+  // direction, none below this floor (point_rotations.h, DampedTwistRotation). 0 = the full
+  // Kabsch rotation (the paper's). Default 0 (the pipeline uses 0.3).
+  double twist_planarity = 0.0;
   // Keep each point's offset from its target vertex at the reference frame, rotated with the
   // point (vertex target = p + R (v_ref - p_ref)); false pins the vertex onto p itself.
   // No effect when the reference positions are the target vertices. Default true.

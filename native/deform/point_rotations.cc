@@ -1,9 +1,11 @@
 #include "deform/point_rotations.h"
 
+#include <algorithm>
 #include <cmath>
 #include <deque>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 namespace meshcap {
@@ -56,6 +58,26 @@ Eigen::Quaterniond BestRotation(const Eigen::Matrix3Xd& from, const Eigen::Matri
   if (from.col(longest).squaredNorm() == 0 || to.col(longest).squaredNorm() == 0)
     return Eigen::Quaterniond::Identity();
   return Eigen::Quaterniond::FromTwoVectors(from.col(longest), to.col(longest));
+}
+
+Eigen::Quaterniond DampedTwistRotation(const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to,
+                                       double planarity_floor) {
+  const Eigen::Quaterniond best = BestRotation(from, to);
+  if (planarity_floor <= 0 || from.cols() < 2) return best;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(from * from.transpose());
+  const Eigen::Vector3d s2 = eigen.eigenvalues().cwiseMax(0.0);  // ascending, squared
+  if (!(s2[2] > 0)) return best;
+  const double planarity = std::sqrt(s2[1] / s2[2]);
+  const double fraction = std::clamp((planarity - planarity_floor) / (1.0 - planarity_floor), 0.0, 1.0);
+  if (fraction >= 1.0) return best;
+  // The principal direction, signed per edge so opposite edges add up.
+  const Eigen::Vector3d axis = eigen.eigenvectors().col(2);
+  const Eigen::VectorXd along = from.transpose() * axis;
+  const Eigen::Vector3d a = from * along, b = to * along;
+  if (!(a.squaredNorm() > 0) || !(b.squaredNorm() > 0)) return best;
+  const Eigen::Quaterniond swing = Eigen::Quaterniond::FromTwoVectors(a, b);
+  const Eigen::Quaterniond twist = best * swing.conjugate();
+  return (Eigen::Quaterniond::Identity().slerp(fraction, twist) * swing).normalized();
 }
 
 std::vector<std::vector<int>> RotationNeighbourhoods(const std::vector<std::pair<int, int>>& tree,

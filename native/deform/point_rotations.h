@@ -20,6 +20,16 @@ std::vector<std::pair<int, int>> MinimumSpanningTree(const Eigen::MatrixXd& weig
 // taking the longest `from` vector onto its `to`. Identity for K = 0.
 Eigen::Quaterniond BestRotation(const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to);
 
+// BestRotation with its twist damped where the `from` edges hardly span a plane. With p the
+// ratio of the second to the first singular value of `from`, the result is the swing (the
+// minimal rotation of the edges' principal direction onto where those edges went) followed by
+// the fraction clamp((p - planarity_floor) / (1 - planarity_floor), 0, 1) of the remaining
+// twist. Edges along a limb are nearly collinear: their twist about the limb is set by the
+// small perpendicular parts of the edges, which track noise of a few cm turns by up to 180
+// degrees. planarity_floor <= 0 is BestRotation itself.
+Eigen::Quaterniond DampedTwistRotation(const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to,
+                                       double planarity_floor);
+
 // True when the vectors (3 x K) span at least a plane: second singular value > ratio * first.
 bool SpansPlane(const Eigen::Matrix3Xd& vectors, double ratio = 1e-2);
 

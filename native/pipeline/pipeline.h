@@ -37,8 +37,9 @@ struct PipelineOptions {
   // as-rigid-as-possible rounds and the volume scale (the paper's solve: 0 and false): over
   // T_DIST 0.14-0.16 they took the volume change of the sample from 5.7-7.9% to 0.8-2.1% at the
   // same mean vertex error; the volume scale is found again after the contour fit (SolvePass),
-  // so each frame ends with the scan's volume (README, Measured).
-  DeformOptions deform{.rigid_iterations = 3, .preserve_volume = true};
+  // so each frame ends with the scan's volume (README, Measured). The twist damping (0.3) took
+  // the sample's mean vertex error over T_DIST 0.12-0.18 from 19.1 to 16.9 mm (better at each).
+  DeformOptions deform{.twist_planarity = 0.3, .rigid_iterations = 3, .preserve_volume = true};
   SilhouetteFitOptions fit;               // pulls each frame back into its visual hull
   ContourFitOptions contour;              // pulls each frame's outlines onto the silhouettes
   // A constraint whose track is unknown at a frame holds its last known position, weighted by

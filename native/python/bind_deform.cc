@@ -165,6 +165,7 @@ void BindDeform(py::module_& m) {
       .def_readwrite("weighting", &DeformOptions::weighting)
       .def_readwrite("confidence_scale", &DeformOptions::confidence_scale)
       .def_readwrite("rotation_hops", &DeformOptions::rotation_hops)
+      .def_readwrite("twist_planarity", &DeformOptions::twist_planarity)
       .def_readwrite("keep_offsets", &DeformOptions::keep_offsets)
       .def_readwrite("bridge_weight", &DeformOptions::bridge_weight)
       .def_readwrite("weld_distance", &DeformOptions::weld_distance)

@@ -49,6 +49,7 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
     else if (key == "weight") o.deform.weight = value.cast<double>();
     else if (key == "rigid_iterations") o.deform.rigid_iterations = value.cast<int>();
+    else if (key == "twist_planarity") o.deform.twist_planarity = value.cast<double>();
     else if (key == "preserve_volume") o.deform.preserve_volume = value.cast<bool>();
     else if (key == "missing_weight") o.missing_weight = value.cast<double>();
     else if (key == "fit") o.fit.enabled = value.cast<bool>();
@@ -180,6 +181,7 @@ void BindPipeline(py::module_& m) {
                         py::arg("t_dist") = o.selection.t_dist,
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
                         py::arg("rigid_iterations") = o.deform.rigid_iterations,
+                        py::arg("twist_planarity") = o.deform.twist_planarity,
                         py::arg("preserve_volume") = o.deform.preserve_volume,
                         py::arg("missing_weight") = o.missing_weight,
                         py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
@@ -254,7 +256,7 @@ void BindPipeline(py::module_& m) {
       py::arg("progress") = py::none(),
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
-      "align, voxel, weight, rigid_iterations, preserve_volume, missing_weight, fit, fit_weight, "
+      "align, voxel, weight, rigid_iterations, twist_planarity, preserve_volume, missing_weight, fit, fit_weight, "
       "contour, contour_iterations, contour_track_weight, contour_proxy_vertices, late_tracks, "
       "late_rounds, "
       "select_over_time, flow_subject");

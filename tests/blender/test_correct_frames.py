@@ -141,6 +141,7 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     stored = track_store.tracks_object()
     assert stored["meshcap_contour_track_weight"] == 0.5  # the native default, kept with the bake
     assert stored["meshcap_contour_proxy_vertices"] == 6000  # more than the sample's vertices
+    assert stored["meshcap_twist_planarity"] == _core.defaults()["twist_planarity"]
     mean, worst = _resolve_all_against(scan, baked)
     # A bake from before the volume was restored after the fit re-solves without it.
     stored["meshcap_restore_volume_after_contour"] = False
@@ -153,13 +154,20 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     stored["meshcap_contour_track_weight"] = 0.5
     stored["meshcap_contour_proxy_vertices"] = 1000
     proxy, _ = _resolve_all_against(scan, baked)
+    # One from before the twist damping re-solves with the full Kabsch rotations.
+    stored["meshcap_contour_proxy_vertices"] = 6000
+    twist = stored["meshcap_twist_planarity"]
+    del stored["meshcap_twist_planarity"]
+    undamped, _ = _resolve_all_against(scan, baked)
+    stored["meshcap_twist_planarity"] = twist
     print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m, max "
           f"{worst:.2e} m; without the restore {unrestored:.2e} m; at weight 2 {older_weight:.2e} m; "
-          f"on a 1,000-vertex proxy {proxy:.2e} m")
+          f"on a 1,000-vertex proxy {proxy:.2e} m; without the twist damping {undamped:.2e} m")
     assert mean < 2e-5 and worst < 2e-3, (mean, worst)
     assert unrestored > 5 * max(mean, 1e-6), (mean, unrestored)
     assert older_weight > 5 * max(mean, 1e-6), (mean, older_weight)
     assert proxy > 5 * max(mean, 1e-6), (mean, proxy)
+    assert undamped > 5 * max(mean, 1e-6), (mean, undamped)
 
 
 def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():
@@ -221,6 +229,7 @@ def test_muted_handle_solves_like_a_fresh_solve_without_its_track():
     chosen = [int(o["meshcap_track"]) for o in others]
     options = _core.DeformOptions()
     options.weight = scene.meshcap.weight
+    options.twist_planarity = track_store.tracks_object()["meshcap_twist_planarity"]
     fresh = _core.LaplacianDeformer(options)
     fresh.precompute(V, F, [int(o["meshcap_vertex"]) for o in others],
                      tracks["positions"][0, chosen].astype(np.float64))

@@ -1,6 +1,6 @@
 """The CLI's deformation flags reach the same options as the Python keywords: a short run of the
-sample with non-default --rigid-iterations, --preserve-volume, --contour-track-weight and
---contour-proxy is
+sample with non-default --rigid-iterations, --twist-planarity, --preserve-volume,
+--contour-track-weight and --contour-proxy is
 reproduced by deform_tracks given the same keys on that run's tracks, and not by the defaults."""
 
 import json
@@ -15,6 +15,7 @@ from meshcap import _core
 from meshcap.core import pc2
 
 FLAGS = {"--rigid-iterations": ("rigid_iterations", 1),
+         "--twist-planarity": ("twist_planarity", 0.0),
          "--preserve-volume": ("preserve_volume", 0),
          "--contour-track-weight": ("contour_track_weight", 5.0),
          "--contour-proxy": ("contour_proxy_vertices", 1000)}

@@ -349,13 +349,14 @@ def contour_fit_for(settings):
 
 
 def baked_deform_options(settings):
-    """The deformer options of the last bake: the rigid rounds and volume scale it stored (a
-    bake from before they existed used neither, the paper's solve), the current Weight."""
+    """The deformer options of the last bake: the rigid rounds, volume scale and twist damping it
+    stored (a bake from before they existed used none, the paper's solve), the current Weight."""
     options = settings.deform_options()
     stored = track_store.tracks_object()
     if stored is not None:
         options["rigid_iterations"] = int(stored.get("meshcap_rigid_iterations", 0))
         options["preserve_volume"] = bool(stored.get("meshcap_preserve_volume", False))
+        options["twist_planarity"] = float(stored.get("meshcap_twist_planarity", 0.0))
     return options
 
 

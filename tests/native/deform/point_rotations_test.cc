@@ -48,6 +48,43 @@ TEST(BestRotation, IsTheMinimalRotationForOneEdge) {
                   .isApprox(Eigen::Quaterniond::Identity()));
 }
 
+// Two edges along a limb (x), one of them 2 cm off the line: planarity about 0.1.
+Eigen::Matrix3Xd LimbEdges() {
+  Eigen::Matrix3Xd from(3, 2);
+  from << 0.20, -0.25, 0.0, 0.02, 0.0, 0.0;
+  return from;
+}
+
+TEST(DampedTwistRotation, KeepsTheSwingAndDropsTheTwistOfNearlyCollinearEdges) {
+  const Eigen::Matrix3Xd from = LimbEdges();
+  const Eigen::Quaterniond swing(Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()));
+  const Eigen::Quaterniond twist(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitX()));
+  const Eigen::Matrix3Xd to = (swing * twist).toRotationMatrix() * from;
+  // Kabsch sees the whole 2.5 rad twist; below the floor only the swing is left.
+  EXPECT_NEAR(std::abs(BestRotation(from, to).dot(swing * twist)), 1.0, 1e-9);
+  const Eigen::Quaterniond damped = DampedTwistRotation(from, to, 0.3);
+  // The edges' own 3 degrees off the limb axis are all that is left of the twist.
+  EXPECT_LT(damped.angularDistance(swing), 0.1);
+  // Floor 0 is Kabsch itself.
+  EXPECT_NEAR(std::abs(DampedTwistRotation(from, to, 0.0).dot(BestRotation(from, to))), 1.0, 1e-12);
+}
+
+TEST(DampedTwistRotation, IsKabschForPlanarEdgesAndBlendsBetween) {
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(1.1, Eigen::Vector3d(1, -2, 0.5).normalized()));
+  Eigen::Matrix3Xd square(3, 2);  // planarity 1
+  square << 0.1, 0.0, 0.0, 0.1, 0.0, 0.0;
+  EXPECT_NEAR(std::abs(DampedTwistRotation(square, q.toRotationMatrix() * square, 0.3).dot(q)),
+              1.0, 1e-12);
+  // Planarity 0.5 with floor 0.3: 2/7 of the twist about the limb.
+  Eigen::Matrix3Xd from(3, 2);
+  from << 0.2, 0.0, 0.0, 0.1, 0.0, 0.0;
+  const Eigen::Quaterniond twist(Eigen::AngleAxisd(1.4, Eigen::Vector3d::UnitX()));
+  const Eigen::Quaterniond damped =
+      DampedTwistRotation(from, twist.toRotationMatrix() * from, 0.3);
+  EXPECT_NEAR(damped.angularDistance(Eigen::Quaterniond::Identity()), 1.4 * 2.0 / 7.0, 1e-9);
+  EXPECT_LT((damped * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitX()).norm(), 1e-9);
+}
+
 TEST(RotationNeighbourhoods, WidenLeavesToTheirNeighboursNeighbours) {
   // A path 0-1-2 bent at 1: the leaf 0 sees only the edge to 1 directly.
   Eigen::MatrixXd P(3, 3);
