@@ -188,6 +188,7 @@ def bench_accuracy(ctx):
         "vertex_error": evaluation["vertex_error"],
         "all_tracks": evaluation.get("all_tracks"),
         "selected_tracks": evaluation.get("selected_tracks"),
+        "ground_truth_metrics": evaluation.get("ground_truth_metrics"),
         "timing_s": metrics["timing"], "run_wall_s": run_s, "run_peak_rss_mib": run_rss,
     }
 
@@ -300,6 +301,18 @@ def summary_rows(results):
                         f"{a['triangle_quality']:.3f}, scan {a['scan_triangle_quality']:.3f})",
                         f"paper WALK {qlt:.2f}", change / qlt, "<= 0.02", change <= 0.02,
                         change, qlt))
+        # The same measures with ground truth: what the capture lets each reach.
+        truth = a.get("ground_truth_metrics") or {}
+        if "truth_overlap" in truth:
+            rows.append(row("sample: overlap against the exact masks",
+                            f"{100 * truth['overlap']:.1f}%",
+                            f"the true mesh {100 * truth['truth_overlap']:.1f}%",
+                            truth["overlap"] / truth["truth_overlap"], "", None,
+                            truth["overlap"], truth["truth_overlap"]))
+            rows.append(row("sample: the true mesh's own VOL / QLT change against the scan",
+                            f"{100 * truth['truth_volume_change']:.1f}% / "
+                            f"{truth['truth_triangle_quality_change']:.3f}", "", None,
+                            "", None, truth["truth_triangle_quality_change"]))
         error = a["vertex_error"]
         rows.append(row("sample: mean vertex error", f"{100 * error['mean']:.2f} cm",
                         "paper 1.0-2.2 cm", error["mean"] / 0.022, "<= 2 cm",
