@@ -487,6 +487,14 @@ size_t WriteReport(const ReportData& data, const fs::path& html, const ReportOpt
         << " mm, p95 " << Fixed(1000 * t.p95, 1) << " mm. All tracks: median "
         << Fixed(1000 * data.ground_truth->all_tracks.median, 1) << " mm, p95 "
         << Fixed(1000 * data.ground_truth->all_tracks.p95, 1) << " mm.</p>\n";
+    const TruthMetrics& truth = data.ground_truth->truth;
+    if (truth.measured)
+      out << "<p class=\"note\">Against the exact masks: overlap " << Fixed(truth.overlap, 3)
+          << " (the true mesh " << Fixed(truth.truth_overlap, 3)
+          << "). The true mesh against the scan: volume change "
+          << Fixed(100 * truth.truth_volume_change, 1) << " %, triangle quality change "
+          << Fixed(truth.truth_triangle_quality_change, 3)
+          << " (what the capture lets these measures reach).</p>\n";
   }
 
   out << "<h2>Track confidence</h2>\n" << ConfidencePlot(data, options.histogram_bins);

@@ -106,6 +106,12 @@ TEST_F(SampleReport, PageShowsTheSummaryRowPlotsAndPictures) {
   EXPECT_NE(table.find("<td>" + std::to_string(s.features) + "</td>"), std::string::npos);
   std::snprintf(cell, sizeof(cell), "<td>%.1f mm</td>", 1000 * *s.error_p95);
   EXPECT_NE(table.find(cell), std::string::npos) << cell;
+  // The sample has exact masks: the run's overlap against them, as eval measures it.
+  const EvalReport truth = EvaluateRun(SampleOut(), testing::SampleCapture() / "ground_truth",
+                                       testing::SampleCapture() / "scan.obj");
+  ASSERT_TRUE(truth.truth.measured) << truth.truth.note;
+  std::snprintf(cell, sizeof(cell), "Against the exact masks: overlap %.3f", truth.truth.overlap);
+  EXPECT_NE(html.find(cell), std::string::npos) << cell;
   // Three plots (overlap, error, confidence) and, for 3 frames x 2 cameras, input + outline +
   // tracks.
   EXPECT_EQ(Count(html, "<img src=\"data:image/svg+xml;base64,"), 3);
