@@ -58,6 +58,49 @@ std::vector<cv::Mat> TruthMasks(const fs::path& masks_dir, const std::vector<Cam
   return masks;
 }
 
+// The metrics.json measures against ground_truth/masks for the run (pc2) and the true mesh.
+// A bad mask leaves them out, named in the note: the vertex errors stand without them.
+TruthMetrics MeasureAgainstMasks(const fs::path& ground_truth, const std::vector<int>& frames,
+                                 const Pc2& pc2, const std::vector<float>& truth,
+                                 const TriangleMesh& mesh) {
+  const fs::path masks_dir = ground_truth / "masks";
+  const fs::path calibration_file = ground_truth.parent_path() / "calibration.json";
+  TruthMetrics t;
+  if (!fs::is_directory(masks_dir)) {
+    t.note = masks_dir.string() + " is missing";
+    return t;
+  }
+  if (!fs::exists(calibration_file)) {
+    t.note = calibration_file.string() + " is missing (the masks need the cameras)";
+    return t;
+  }
+  if (frames.empty()) return t;
+  const int vertices = static_cast<int>(mesh.V.rows());
+  try {
+    const std::vector<Camera> cameras = ReadCalibrationJson(calibration_file).cameras;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const std::vector<cv::Mat> masks = TruthMasks(masks_dir, cameras, frames[i]);
+      const Eigen::MatrixXd deformed = pc2.samples[i].cast<double>();
+      const FrameMetrics ours = MeasureFrame(frames[i], cameras, masks, mesh.V, deformed, mesh.F);
+      const FrameMetrics exact = MeasureFrame(frames[i], cameras, masks, mesh.V,
+                                              TruthAt(truth, frames[i], vertices), mesh.F);
+      t.overlap += ours.overlap;
+      t.truth_overlap += exact.overlap;
+      t.truth_volume_change += std::abs(exact.volume_change);
+      t.truth_triangle_quality_change += exact.triangle_quality_change;
+    }
+  } catch (const std::invalid_argument& e) {
+    TruthMetrics failed;
+    failed.note = e.what();
+    return failed;
+  }
+  const double n = static_cast<double>(frames.size());
+  t.overlap /= n, t.truth_overlap /= n, t.truth_volume_change /= n;
+  t.truth_triangle_quality_change /= n;
+  t.measured = true;
+  return t;
+}
+
 }  // namespace
 
 PointError MeasureTrackError(const std::vector<float>& positions, const std::vector<int>& frames,
@@ -130,31 +173,7 @@ EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
   }
   report.mean = pooled.empty() ? 0 : sum / pooled.size();
 
-  const fs::path masks_dir = ground_truth / "masks";
-  const fs::path calibration_file = ground_truth.parent_path() / "calibration.json";
-  TruthMetrics& t = report.truth;
-  if (!fs::is_directory(masks_dir)) {
-    t.note = masks_dir.string() + " is missing";
-  } else if (!fs::exists(calibration_file)) {
-    t.note = calibration_file.string() + " is missing (the masks need the cameras)";
-  } else if (!frames.empty()) {
-    const std::vector<Camera> cameras = ReadCalibrationJson(calibration_file).cameras;
-    for (size_t i = 0; i < frames.size(); ++i) {
-      const std::vector<cv::Mat> masks = TruthMasks(masks_dir, cameras, frames[i]);
-      const Eigen::MatrixXd deformed = pc2.samples[i].cast<double>();
-      const FrameMetrics ours = MeasureFrame(frames[i], cameras, masks, mesh.V, deformed, mesh.F);
-      const FrameMetrics exact =
-          MeasureFrame(frames[i], cameras, masks, mesh.V, TruthAt(truth, frames[i], vertices), mesh.F);
-      t.overlap += ours.overlap;
-      t.truth_overlap += exact.overlap;
-      t.truth_volume_change += std::abs(exact.volume_change);
-      t.truth_triangle_quality_change += exact.triangle_quality_change;
-    }
-    const double n = static_cast<double>(frames.size());
-    t.overlap /= n, t.truth_overlap /= n, t.truth_volume_change /= n;
-    t.truth_triangle_quality_change /= n;
-    t.measured = true;
-  }
+  report.truth = MeasureAgainstMasks(ground_truth, frames, pc2, truth, mesh);
   report.p95 = Percentile(std::move(pooled), 95);
   report.selected_tracks =
       MeasureTrackError(positions, frames, track_count, truth, vertices, mesh.F, selected);

@@ -19,7 +19,7 @@ struct PointError {
 // (skinning changes volume and triangle shapes; the rasteriser and the masks' coverage rule
 // disagree on outline pixels). Means over the processed frames.
 struct TruthMetrics {
-  bool measured = false;             // false when ground_truth/ has no masks/ or no calibration
+  bool measured = false;  // false without ground_truth/masks/ or calibration, or with a bad mask
   std::string note;                  // why not measured
   double overlap = 0;                // the run's mesh against ground_truth/masks
   double truth_overlap = 0;          // the true mesh against ground_truth/masks
@@ -38,7 +38,8 @@ struct EvalReport {
 // out_dir holds anim.pc2 and tracks.npz; ground_truth holds vertices.npy (and optionally masks/,
 // with the capture's calibration.json beside the folder); the scan's faces come from `scan` (the
 // file the run animated; its shape, not its placement, is what volume and quality compare
-// against). Throws std::invalid_argument naming a missing or
+// against). A missing or bad mask only leaves TruthMetrics out (its note names the file, camera
+// and frame). Throws std::invalid_argument naming a missing or
 // inconsistent file (vertex counts, frame indices outside the ground truth).
 EvalReport EvaluateRun(const std::filesystem::path& out_dir,
                        const std::filesystem::path& ground_truth,

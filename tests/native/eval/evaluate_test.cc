@@ -122,19 +122,19 @@ TEST(EvaluateRun, ScoresTheRunAndTheTruthAgainstTheExactMasks) {
   EXPECT_GT(report.truth.overlap, 0.2);
   EXPECT_NEAR(report.mean, 0.05, 1e-6);
 
-  // A mask of the wrong size names its file, camera and frame.
+  // A mask of the wrong size leaves the mask measures out, naming its file, camera and frame;
+  // the vertex errors stand.
   const Camera& first = calibration.cameras[0];
   cv::imwrite((ground_truth / "masks" / first.name / "000001.png").string(),
               cv::Mat(10, 10, CV_8U, cv::Scalar(255)));
-  try {
-    EvaluateRun(out, ground_truth, sample / "scan.obj");
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("000001.png"), std::string::npos) << what;
-    EXPECT_NE(what.find(first.name), std::string::npos) << what;
-    EXPECT_NE(what.find("frame 1"), std::string::npos) << what;
-  }
+  report = EvaluateRun(out, ground_truth, sample / "scan.obj");
+  EXPECT_FALSE(report.truth.measured);
+  EXPECT_EQ(report.truth.overlap, 0.0);
+  const std::string& what = report.truth.note;
+  EXPECT_NE(what.find("000001.png"), std::string::npos) << what;
+  EXPECT_NE(what.find(first.name), std::string::npos) << what;
+  EXPECT_NE(what.find("frame 1"), std::string::npos) << what;
+  EXPECT_NEAR(report.mean, 0.05, 1e-6);
 }
 
 TEST(EvaluateRun, MissingOutputIsNamed) {
