@@ -68,7 +68,8 @@ Eigen::Quaterniond DampedTwistRotation(const Eigen::Matrix3Xd& from, const Eigen
   const Eigen::Vector3d s2 = eigen.eigenvalues().cwiseMax(0.0);  // ascending, squared
   if (!(s2[2] > 0)) return best;
   const double planarity = std::sqrt(s2[1] / s2[2]);
-  const double fraction = std::clamp((planarity - planarity_floor) / (1.0 - planarity_floor), 0.0, 1.0);
+  const double fraction =
+      std::clamp((planarity - planarity_floor) / (1.0 - planarity_floor), 0.0, 1.0);
   if (fraction >= 1.0) return best;
   // The principal direction, signed per edge so opposite edges add up.
   const Eigen::Vector3d axis = eigen.eigenvectors().col(2);

@@ -25,7 +25,7 @@ Eigen::Quaterniond BestRotation(const Eigen::Matrix3Xd& from, const Eigen::Matri
 // minimal rotation of the edges' principal direction onto where those edges went) followed by
 // the fraction clamp((p - planarity_floor) / (1 - planarity_floor), 0, 1) of the remaining
 // twist. Edges along a limb are nearly collinear: their twist about the limb is set by the
-// small perpendicular parts of the edges, which track noise of a few cm turns by up to 180
+// edges' small perpendicular parts, so a few cm of track noise can turn it by up to 180
 // degrees. planarity_floor <= 0 is BestRotation itself.
 Eigen::Quaterniond DampedTwistRotation(const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to,
                                        double planarity_floor);

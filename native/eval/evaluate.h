@@ -39,8 +39,8 @@ struct EvalReport {
 // with the capture's calibration.json beside the folder); the scan's faces come from `scan` (the
 // file the run animated; its shape, not its placement, is what volume and quality compare
 // against). A missing or bad mask only leaves TruthMetrics out (its note names the file, camera
-// and frame). Throws std::invalid_argument naming a missing or
-// inconsistent file (vertex counts, frame indices outside the ground truth).
+// and frame). Throws std::invalid_argument naming a missing or inconsistent file (vertex counts,
+// frame indices outside the ground truth).
 EvalReport EvaluateRun(const std::filesystem::path& out_dir,
                        const std::filesystem::path& ground_truth,
                        const std::filesystem::path& scan);

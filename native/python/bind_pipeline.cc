@@ -256,10 +256,9 @@ void BindPipeline(py::module_& m) {
       py::arg("progress") = py::none(),
       "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
-      "align, voxel, weight, rigid_iterations, twist_planarity, preserve_volume, missing_weight, fit, fit_weight, "
-      "contour, contour_iterations, contour_track_weight, contour_proxy_vertices, late_tracks, "
-      "late_rounds, "
-      "select_over_time, flow_subject");
+      "align, voxel, weight, rigid_iterations, twist_planarity, preserve_volume, missing_weight, "
+      "fit, fit_weight, contour, contour_iterations, contour_track_weight, "
+      "contour_proxy_vertices, late_tracks, late_rounds, select_over_time, flow_subject");
 
   m.def(
       "align_scan",
