@@ -50,12 +50,20 @@ struct ContourFitOptions {
   // each of the 7); 640 px over 0.13-0.17 22.5 / 22.8 / 23.0 mm. Default 0.5.
   double track_weight = 0.5;
   // A scan with more (welded) vertices than this is fitted on a decimated copy with at most
-  // this many where the collapses allow (quadric error; its vertices are the scan's own, the same copy whatever is held:
-  // a held vertex it lacks holds its nearest one and moves with it), whose displacement is
-  // carried to every vertex by harmonic interpolation on the whole scan: the
-  // cost per round then hardly grows with the scan (74,752 triangles: see the README). 0 fits
-  // the whole scan. Default 6000 (the sample, 3k vertices, is fitted whole).
-  int proxy_vertices = 6000;
+  // this many where the collapses allow (quadric error; its vertices are the scan's own, the
+  // same copy whatever is held: a held vertex it lacks holds its nearest one and moves with it),
+  // whose displacement is carried to every vertex by harmonic interpolation on the whole scan.
+  // Why a small copy: every rim vertex is one observation against the same per-vertex
+  // smoothness, so where the scan is dense (the sample's head holds 45 % of its vertices) the
+  // outline's noise is followed and the surface crumples. On a copy of about 1200 vertices
+  // (4-5 cm apart on a person) the fit is about as smooth everywhere, and its cost per round
+  // hardly grows with the scan. Sample (2,338 welded vertices), mean vertex error over T_DIST
+  // 0.12-0.18: whole 16.9 mm / 6000: 16.9 / 2000: 16.3 / 1600: 15.8 / 1200: 15.2 / 1000: 15.2 /
+  // 800: 15.4 mm, overlap 0.922 -> 0.918 at 1200, triangle quality change 0.127 -> 0.105, the
+  // head's non-rigid distortion 11.0 -> 6.7 mm (T_DIST 0.15); 640 px over 0.13-0.17: 20.2 ->
+  // 19.5 mm; the sample subdivided to 74,752 triangles: 21.2 (6000) -> 15.2 mm, deformation
+  // 47 -> 28 s. 0 fits the whole scan. Default 1200.
+  int proxy_vertices = 1200;
 
   bool Check(std::string* error) const;
 };

@@ -140,7 +140,8 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     baked = _keys(scan)
     stored = track_store.tracks_object()
     assert stored["meshcap_contour_track_weight"] == 0.5  # the native default, kept with the bake
-    assert stored["meshcap_contour_proxy_vertices"] == 6000  # more than the sample's vertices
+    proxy_default = _core.defaults()["contour_proxy_vertices"]
+    assert stored["meshcap_contour_proxy_vertices"] == proxy_default  # the native default
     assert stored["meshcap_twist_planarity"] == _core.defaults()["twist_planarity"]
     mean, worst = _resolve_all_against(scan, baked)
     # A bake from before the volume was restored after the fit re-solves without it.
@@ -150,19 +151,20 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     stored["meshcap_restore_volume_after_contour"] = True
     del stored["meshcap_contour_track_weight"]
     older_weight, _ = _resolve_all_against(scan, baked)
-    # The stored proxy size is the one the re-solve uses (a 1,000-vertex proxy of the sample).
+    # The stored proxy size is the one the re-solve uses (6000: more than the sample's 2,338
+    # welded vertices, so the whole scan, as a bake of sessions 8-9 fitted it).
     stored["meshcap_contour_track_weight"] = 0.5
-    stored["meshcap_contour_proxy_vertices"] = 1000
+    stored["meshcap_contour_proxy_vertices"] = 6000
     proxy, _ = _resolve_all_against(scan, baked)
     # One from before the twist damping re-solves with the full Kabsch rotations.
-    stored["meshcap_contour_proxy_vertices"] = 6000
+    stored["meshcap_contour_proxy_vertices"] = proxy_default
     twist = stored["meshcap_twist_planarity"]
     del stored["meshcap_twist_planarity"]
     undamped, _ = _resolve_all_against(scan, baked)
     stored["meshcap_twist_planarity"] = twist
     print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m, max "
           f"{worst:.2e} m; without the restore {unrestored:.2e} m; at weight 2 {older_weight:.2e} m; "
-          f"on a 1,000-vertex proxy {proxy:.2e} m; without the twist damping {undamped:.2e} m")
+          f"on the whole scan {proxy:.2e} m; without the twist damping {undamped:.2e} m")
     assert mean < 2e-5 and worst < 2e-3, (mean, worst)
     assert unrestored > 5 * max(mean, 1e-6), (mean, unrestored)
     assert older_weight > 5 * max(mean, 1e-6), (mean, older_weight)
