@@ -32,9 +32,12 @@ struct ContourFitOptions {
   // Default on (the README's Parameters table has the sample's figures with and without).
   bool enabled = true;
   // Pull-and-solve rounds per frame; each moves a rim vertex at most 2 px. More rounds match the
-  // outlines closer but distort more triangles (sample: 2 -> 4 rounds, overlap 0.72 -> 0.75,
-  // mean triangle quality change 0.18 -> 0.24, twice the time). Default 2.
-  int iterations = 2;
+  // outlines closer but distort more triangles. On the 1200-vertex proxy (below), sample over
+  // T_DIST 0.12-0.18, 2 / 3 / 4 rounds: mean vertex error 15.2 / 15.0 / 15.4 mm, overlap
+  // 0.918 / 0.926 / 0.929 (against the exact masks 0.934 / 0.937 / 0.938), triangle quality
+  // change 0.105 / 0.114 / 0.123; 640 px over 0.13-0.17, 2 / 3: 19.5 / 18.2 mm, overlap 0.894 /
+  // 0.909 (exact masks 0.920 / 0.933). Default 3.
+  int iterations = 3;
   // [px] farthest the silhouette boundary is sought from a rim vertex, along its normal.
   // Default 6.
   double search = 6.0;

@@ -143,6 +143,7 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     proxy_default = _core.defaults()["contour_proxy_vertices"]
     assert stored["meshcap_contour_proxy_vertices"] == proxy_default  # the native default
     assert stored["meshcap_twist_planarity"] == _core.defaults()["twist_planarity"]
+    assert stored["meshcap_contour_iterations"] == _core.defaults()["contour_iterations"]
     mean, worst = _resolve_all_against(scan, baked)
     # A bake from before the volume was restored after the fit re-solves without it.
     stored["meshcap_restore_volume_after_contour"] = False
@@ -162,14 +163,21 @@ def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     del stored["meshcap_twist_planarity"]
     undamped, _ = _resolve_all_against(scan, baked)
     stored["meshcap_twist_planarity"] = twist
+    # One from before the rounds were stored re-solves with the 2 rounds it did.
+    rounds = stored["meshcap_contour_iterations"]
+    del stored["meshcap_contour_iterations"]
+    two_rounds, _ = _resolve_all_against(scan, baked)
+    stored["meshcap_contour_iterations"] = rounds
     print(f"MeshCap test: volume-restored re-solve vs the bake: mean {mean:.2e} m, max "
           f"{worst:.2e} m; without the restore {unrestored:.2e} m; at weight 2 {older_weight:.2e} m; "
-          f"on the whole scan {proxy:.2e} m; without the twist damping {undamped:.2e} m")
+          f"on the whole scan {proxy:.2e} m; without the twist damping {undamped:.2e} m; "
+          f"with 2 contour rounds {two_rounds:.2e} m")
     assert mean < 2e-5 and worst < 2e-3, (mean, worst)
     assert unrestored > 5 * max(mean, 1e-6), (mean, unrestored)
     assert older_weight > 5 * max(mean, 1e-6), (mean, older_weight)
     assert proxy > 5 * max(mean, 1e-6), (mean, proxy)
     assert undamped > 5 * max(mean, 1e-6), (mean, undamped)
+    assert two_rounds > 5 * max(mean, 1e-6), (mean, two_rounds)
 
 
 def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():

@@ -318,14 +318,15 @@ _CONTOUR_FITS = OrderedDict()  # (capture folder, options) -> native ContourFit 
 def baked_contour_options():
     """The contour fit's settings of the last bake that have no property, stored with the bake
     since they changed: the track weight (0.5 since session 7; older bakes used 2 if they store
-    their rigid rounds, else 10) and the proxy size (since session 8; older bakes fitted the
-    whole scan, 0)."""
+    their rigid rounds, else 10), the proxy size (since session 8; older bakes fitted the whole
+    scan, 0) and the rounds per frame (since session 10; older bakes did 2)."""
     stored = track_store.tracks_object()
     if stored is None:
         return {}
     weight = 2.0 if "meshcap_rigid_iterations" in stored else 10.0
     return {"contour_track_weight": float(stored.get("meshcap_contour_track_weight", weight)),
-            "contour_proxy_vertices": int(stored.get("meshcap_contour_proxy_vertices", 0))}
+            "contour_proxy_vertices": int(stored.get("meshcap_contour_proxy_vertices", 0)),
+            "contour_iterations": int(stored.get("meshcap_contour_iterations", 2))}
 
 
 def contour_fit_for(settings):

@@ -262,11 +262,12 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored["meshcap_rigid_iterations"] = int(settings.rigid_iterations)
         stored["meshcap_preserve_volume"] = bool(settings.preserve_volume)
         stored["meshcap_restore_volume_after_contour"] = True
-        # The contour fit's hold on the track vertices and its proxy size, and the deformer's
+        # The contour fit's hold on the track vertices, proxy size and rounds, and the deformer's
         # twist damping (the native defaults; no properties).
         defaults = _native().defaults()
         stored["meshcap_contour_track_weight"] = float(defaults["contour_track_weight"])
         stored["meshcap_contour_proxy_vertices"] = int(defaults["contour_proxy_vertices"])
+        stored["meshcap_contour_iterations"] = int(defaults["contour_iterations"])
         stored["meshcap_twist_planarity"] = float(defaults["twist_planarity"])
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
