@@ -60,8 +60,8 @@ struct ContourFitOptions {
   // smoothness, so where the scan is dense (the sample's head holds 45 % of its vertices) the
   // outline's noise is followed and the surface crumples. On a copy of about 1200 vertices
   // (4-5 cm apart on a person) the fit is about as smooth everywhere, and its cost per round
-  // hardly grows with the scan. Sample (2,338 welded vertices), mean vertex error over T_DIST
-  // 0.12-0.18: whole 16.9 mm / 6000: 16.9 / 2000: 16.3 / 1600: 15.8 / 1200: 15.2 / 1000: 15.2 /
+  // hardly grows with the scan. Sample (2,338 welded vertices, 2 rounds), mean error over T_DIST
+  // 0.12-0.18: whole 16.9 mm / 2000: 16.3 / 1600: 15.8 / 1200: 15.2 / 1000: 15.2 /
   // 800: 15.4 mm, overlap 0.922 -> 0.918 at 1200, triangle quality change 0.127 -> 0.105, the
   // head's non-rigid distortion 11.0 -> 6.7 mm (T_DIST 0.15); 640 px over 0.13-0.17: 20.2 ->
   // 19.5 mm; the sample subdivided to 74,752 triangles: 21.2 (6000) -> 15.2 mm, deformation
@@ -90,7 +90,8 @@ class RimDisplacementSolver {
   // kMaxIterations steps. What is left is in the directions the observations leave free (the
   // slide along the ray and the outline): at 37k vertices the energy is within 4e-5 of its
   // minimum, in 5-7x less time than the direct solve (meshcap_deform_bench). Steps per round:
-  // 35 on average on the sample (3,273 vertices, at most 47), 46 on a 6000-vertex proxy.
+  // 35 on average on the sample fitted whole (3,273 vertices, at most 47), 46 on a 6000-vertex
+  // proxy.
   static constexpr double kRelativeResidual = 1e-3;
   static constexpr int kMaxIterations = 500;
 
