@@ -70,12 +70,14 @@ def main():
         operator_ms.append(1000 * (time.perf_counter() - start))
 
     # The native solve alone, with the same deformer and plan.
+    # As handles.solve_rows does it.
+    edit = scene.meshcap_edit
     state = handles.read_state(scene)
-    plan = edits.plan_frame(state[0], k)
+    plan = edits.plan_frame(state[0], k, edit.blend_window, state[2])
     V, F = handles.pipeline_ops.scan_arrays(settings.scan)
-    deformer = handles.deformer_for(V, F, state[0], plan, settings.weight)
+    deformer = handles.deformer_for(V, F, state[0], plan, handles.baked_deform_options(settings))
     base = deformer.weights(plan.positions, plan.confidence)
-    weights = edits.final_weights(plan, base, edits.edit_weight(base))
+    weights = edits.final_weights(plan, base, edits.edit_weight(base, edit.edit_weight))
     native_ms = []
     for _ in range(args.repeat):
         start = time.perf_counter()
