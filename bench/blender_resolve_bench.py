@@ -69,8 +69,7 @@ def main():
         bpy.ops.meshcap.resolve(mode="CURRENT")
         operator_ms.append(1000 * (time.perf_counter() - start))
 
-    # The native solve alone, with the same deformer and plan.
-    # As handles.solve_rows does it.
+    # The native solve alone, with the deformer and plan that handles.solve_rows uses.
     edit = scene.meshcap_edit
     state = handles.read_state(scene)
     plan = edits.plan_frame(state[0], k, edit.blend_window, state[2])

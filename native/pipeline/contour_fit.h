@@ -32,11 +32,9 @@ struct ContourFitOptions {
   // Default on (the README's Parameters table has the sample's figures with and without).
   bool enabled = true;
   // Pull-and-solve rounds per frame; each moves a rim vertex at most 2 px. More rounds match the
-  // outlines closer but distort more triangles. On the 1200-vertex proxy (below), sample over
-  // T_DIST 0.12-0.18, 2 / 3 / 4 rounds: mean vertex error 15.2 / 15.0 / 15.4 mm, overlap
-  // 0.918 / 0.926 / 0.929 (against the exact masks 0.934 / 0.937 / 0.938), triangle quality
-  // change 0.105 / 0.114 / 0.123; 640 px over 0.13-0.17, 2 / 3: 19.5 / 18.2 mm, overlap 0.894 /
-  // 0.909 (exact masks 0.920 / 0.933). Default 3.
+  // outlines closer but distort more triangles; on the 1200-vertex proxy 3 rounds are the best
+  // error (sample over T_DIST 0.12-0.18: 15.2 / 15.0 / 15.4 mm with 2 / 3 / 4; the README's
+  // Parameters table has overlap, quality and 640 px). Default 3.
   int iterations = 3;
   // [px] farthest the silhouette boundary is sought from a rim vertex, along its normal.
   // Default 6.
@@ -58,14 +56,11 @@ struct ContourFitOptions {
   // whose displacement is carried to every vertex by harmonic interpolation on the whole scan.
   // Why a small copy: every rim vertex is one observation against the same per-vertex
   // smoothness, so where the scan is dense (the sample's head holds 45 % of its vertices) the
-  // outline's noise is followed and the surface crumples. On a copy of about 1200 vertices
-  // (4-5 cm apart on a person) the fit is about as smooth everywhere, and its cost per round
-  // hardly grows with the scan. Sample (2,338 welded vertices, 2 rounds), mean error over T_DIST
-  // 0.12-0.18: whole 16.9 mm / 2000: 16.3 / 1600: 15.8 / 1200: 15.2 / 1000: 15.2 /
-  // 800: 15.4 mm, overlap 0.922 -> 0.918 at 1200, triangle quality change 0.127 -> 0.105, the
-  // head's non-rigid distortion 11.0 -> 6.7 mm (T_DIST 0.15); 640 px over 0.13-0.17: 20.2 ->
-  // 19.5 mm; the sample subdivided to 74,752 triangles: 21.2 (6000) -> 15.2 mm, deformation
-  // 47 -> 28 s. 0 fits the whole scan. Default 1200.
+  // fit follows the outline's noise and crumples the surface; about 1200 vertices (4-5 cm apart
+  // on a person) keep it about as smooth everywhere, and the cost per round hardly grows with
+  // the scan. Sample, over T_DIST 0.12-0.18: 16.9 mm fitted whole -> 15.2 mm (the README's
+  // Parameters table has the other sizes, 640 px and the dense scan). 0 fits the whole scan.
+  // Default 1200.
   int proxy_vertices = 1200;
 
   bool Check(std::string* error) const;
