@@ -18,6 +18,7 @@
 
 #include "io/capture.h"
 #include "io/frame_reader.h"
+#include "silhouette/multiview.h"
 #include "silhouette/silhouette.h"
 #include "silhouette/visual_hull.h"
 
@@ -157,6 +158,53 @@ int main(int argc, char** argv) {
                 capture.calibration.cameras[0].height, voxel, 1000 / rate,
                 static_cast<long long>(hull.occupied), static_cast<long>(hull.F.rows()));
     out["visual_hull_ms"][std::to_string(voxel)] = 1000 / rate;
+  }
+  // Multi-view recovery of one frame's 8 silhouettes (frame 18: a foot is lifted), at the
+  // sample's size and upscaled to 1004 (cameras scaled to match), from the colour silhouettes.
+  {
+    meshcap::SilhouetteOptions colour_only;
+    colour_only.multiview_depth = 0;
+    meshcap::SilhouetteExtractor colour(capture, reader, colour_only);
+    const int frame = std::min(18, capture.frame_count - 1);
+    std::vector<cv::Mat> small;
+    for (int c = 0; c < reader.camera_count(); ++c) small.push_back(colour.Compute(c, frame));
+    for (int side : {capture.calibration.cameras[0].width, size.width}) {
+      std::vector<meshcap::Camera> cameras = capture.calibration.cameras;
+      std::vector<cv::Mat> masks;
+      for (size_t c = 0; c < cameras.size(); ++c) {
+        const double scale = side / double(cameras[c].width);
+        cameras[c].K.row(0) *= scale;
+        cameras[c].K.row(1) *= scale;
+        cameras[c].K(0, 2) += 0.5 * scale - 0.5;
+        cameras[c].K(1, 2) += 0.5 * scale - 0.5;
+        cameras[c].width = side;
+        cameras[c].height = static_cast<int>(std::lround(cameras[c].height * scale));
+        cv::Mat big_mask;
+        cv::resize(small[c], big_mask, cv::Size(cameras[c].width, cameras[c].height), 0, 0,
+                   cv::INTER_NEAREST);
+        masks.push_back(big_mask);
+      }
+      int added = 0;
+      const double rate = Rate(budget / 3, [&](int) {
+        std::vector<cv::Mat> work;
+        for (const cv::Mat& m : masks) work.push_back(m.clone());
+        added = 0;
+        for (int n : meshcap::RecoverFromOtherViews(cameras, std::vector<bool>(cameras.size(), true),
+                                                    meshcap::SilhouetteOptions{}, &work))
+          added += n;
+      });
+      const double ms = 1000 / rate;
+      std::printf("multi-view recovery, %zu cameras at %dx%d: %7.1f ms per frame (%d pixels "
+                  "added)\n",
+                  cameras.size(), cameras[0].width, cameras[0].height, ms, added);
+      out["multiview_recovery_ms"][std::to_string(side)] = ms;
+      if (side == size.width) {
+        const double with = cameras.size() / (cameras.size() / full + ms / 1000);
+        std::printf("silhouettes per second at %dx%d with the recovery: %.1f   target >= 50: %s\n",
+                    size.width, size.height, with, with >= 50 ? "met" : "NOT met");
+        out["per_second_with_recovery"] = with;
+      }
+    }
   }
   if (!json_path.empty()) {
     std::ofstream file(json_path);

@@ -55,6 +55,8 @@ bool SetOption(meshcap::SilhouetteOptions* o, const std::string& assignment) {
       {"max_hole_fraction", &o->max_hole_fraction},
       {"background_quantile", &o->background_quantile},
       {"background_min_free", &o->background_min_free},
+      {"multiview_depth", &o->multiview_depth},
+      {"multiview_band", &o->multiview_band},
   };
   std::map<std::string, int*> ints = {
       {"boundary_band", &o->boundary_band},
@@ -228,11 +230,12 @@ int main(int argc, char** argv) {
     std::vector<double> iou(capture.cameras.size(), 0.0);
     names.clear();
     Breakdown total;
-    for (size_t c = 0; c < capture.cameras.size(); ++c) {
-      Breakdown camera_breakdown;
-      names.push_back(capture.cameras[c].name);
-      if (!dump.empty()) fs::create_directories(dump / mode.name);
-      for (int f = 0; f < frames; ++f) {
+    std::vector<Breakdown> per_camera(capture.cameras.size());
+    for (const meshcap::CameraSource& source : capture.cameras) names.push_back(source.name);
+    if (!dump.empty()) fs::create_directories(dump / mode.name);
+    // Frame by frame: the extractor computes a frame's cameras together (multi-view recovery).
+    for (int f = 0; f < frames; ++f)
+      for (size_t c = 0; c < capture.cameras.size(); ++c) {
         char file[32];
         std::snprintf(file, sizeof(file), "%06d.png", f);
         const fs::path truth_file = root / "ground_truth" / "masks" / capture.cameras[c].name / file;
@@ -243,12 +246,12 @@ int main(int argc, char** argv) {
           return 1;
         }
         const cv::Mat ours = extractor.Compute(static_cast<int>(c), f);
-        iou[c] += meshcap::MaskIoU(ours, truth > 127);
+        iou[c] += meshcap::MaskIoU(ours, truth > 127) / frames;
         if (breakdown) {
           const cv::Mat raw = meshcap::ClassifyPixels(reader.Frame(static_cast<int>(c), f),
                                                       extractor.Background(static_cast<int>(c)),
                                                       options);
-          camera_breakdown.Add(ours, truth > 127, raw);
+          per_camera[c].Add(ours, truth > 127, raw);
           total.Add(ours, truth > 127, raw);
         }
         if (!dump.empty()) {
@@ -258,11 +261,9 @@ int main(int argc, char** argv) {
                       Overlay(reader.Frame(static_cast<int>(c), f), ours, truth > 127));
         }
       }
-      iou[c] /= frames;
-      if (breakdown) {
-        if (c == 0) std::printf("Wrong pixels per image, %s (mean over frames)\n", mode.name);
-        camera_breakdown.Print(capture.cameras[c].name.c_str());
-      }
+    if (breakdown) {
+      std::printf("Wrong pixels per image, %s (mean over frames)\n", mode.name);
+      for (size_t c = 0; c < names.size(); ++c) per_camera[c].Print(names[c].c_str());
     }
     if (breakdown) total.Print("all");
     results.push_back(iou);

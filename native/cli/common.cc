@@ -38,7 +38,19 @@ void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const
   SetFlowOption(options, name, value);
 }
 
+void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o) {
+  command->add_option("--recover-depth", o.multiview_depth,
+                      "Beyond the paper: add a pixel missed by colour when its ray runs this far "
+                      "inside the other cameras' visual hull, near the floor [m] (0 = off)")
+      ->capture_default_str();
+  command->add_option("--recover-band", o.multiview_band,
+                      "Fraction of the subject's height, from the floor, where pixels are "
+                      "recovered")
+      ->capture_default_str();
+}
+
 void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow) {
+  AddRecoveryOptions(command, o.silhouettes);
   command->add_option("--flow", flow.backend, "Flow backend: brox (the paper's) or fast (DIS)")
       ->capture_default_str();
   command->add_option("--t-match", o.matching.ratio,

@@ -18,6 +18,10 @@ void ParseFrameRange(const std::string& text, TrackRunOptions* run);
 // option in the error message.
 void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const char* flag);
 
+// --recover-depth / --recover-band: the multi-view recovery of the silhouettes
+// (silhouette/multiview.h).
+void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o);
+
 // The tracking options `meshcap run` and `meshcap track` share (the paper's thresholds, the
 // matching, the flow and its validity, the patch alignments), bound to `options`; the flow
 // backend's name and the --flow-set assignments go to `flow`, which ApplyFlowArguments turns

@@ -25,6 +25,7 @@ struct HullArgs {
   bool trim = false;
   bool quiet = false;
   VisualHullOptions options;
+  SilhouetteOptions silhouettes;
 };
 
 void RunHull(const HullArgs& args) {
@@ -33,7 +34,7 @@ void RunHull(const HullArgs& args) {
   if (args.frame < 0 || args.frame >= capture.frame_count)
     ThrowInvalid("--frame ", args.frame, ": the capture has frames 0..", capture.frame_count - 1);
   FrameReader reader(capture);
-  SilhouetteExtractor extractor(capture, reader);
+  SilhouetteExtractor extractor(capture, reader, args.silhouettes);
   const VisualHull hull = CarveVisualHull(extractor, args.frame, args.options,
                                           args.quiet ? ProgressCallback() : StderrProgress());
   if (!args.quiet) std::cerr << "\n";
@@ -72,6 +73,7 @@ void AddHullCommand(CLI::App& app) {
                       "(default 0; 1 keeps limbs one view misses, with a larger hull)");
   command->add_option("--smooth", args->options.surface_smoothing,
                       "Smoothing passes before marching cubes (default 1)");
+  AddRecoveryOptions(command, args->silhouettes);
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
   command->add_flag("-q,--quiet", args->quiet, "No progress line");
   command->callback([args] { RunHull(*args); });

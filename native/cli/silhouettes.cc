@@ -108,6 +108,7 @@ void AddSilhouettesCommand(CLI::App& app) {
   command->add_option("--blur", o.blur_sigma, "Pre-blur sigma, pixels (default 0)");
   command->add_option("--background-samples", o.background_samples,
                       "Frames in the temporal median without a plate (default 25)");
+  AddRecoveryOptions(command, o);
   command->callback([args] { RunSilhouettes(*args); });
 }
 

@@ -83,6 +83,8 @@ void BindSilhouette(py::module_& m) {
       .def_readwrite("boundary_alpha", &SilhouetteOptions::boundary_alpha)
       .def_readwrite("boundary_window", &SilhouetteOptions::boundary_window)
       .def_readwrite("outline_sigma", &SilhouetteOptions::outline_sigma)
+      .def_readwrite("multiview_depth", &SilhouetteOptions::multiview_depth)
+      .def_readwrite("multiview_band", &SilhouetteOptions::multiview_band)
       .def_readwrite("outline_level", &SilhouetteOptions::outline_level)
       .def_readwrite("open_radius", &SilhouetteOptions::open_radius)
       .def_readwrite("close_radius", &SilhouetteOptions::close_radius)

@@ -7,6 +7,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "silhouette/multiview.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -42,6 +43,9 @@ bool SilhouetteOptions::Check(std::string* error) const {
     return fail("averaged_chroma_threshold must be in [0, 2)");
   if (!(outline_sigma >= 0 && outline_sigma <= 20))
     return fail("outline_sigma must be in [0, 20] pixels");
+  if (!(multiview_depth >= 0 && multiview_depth <= 10))
+    return fail("multiview_depth must be in [0, 10] metres");
+  if (!(multiview_band > 0 && multiview_band <= 1)) return fail("multiview_band must be in (0, 1]");
   if (!(outline_level > 0 && outline_level < 1)) return fail("outline_level must be in (0, 1)");
   if (boundary_window < 1 || boundary_window > 50)
     return fail("boundary_window must be in [1, 50] pixels");
@@ -766,14 +770,40 @@ const BackgroundModel& SilhouetteExtractor::Background(int camera) {
   return state.model;
 }
 
+cv::Mat SilhouetteExtractor::ComputeOne(int camera, int frame) {
+  if (reader_.HasMasks(camera)) return reader_.Mask(camera, frame).clone();
+  return ComputeSilhouette(reader_.Frame(camera, frame), Background(camera), options_);
+}
+
+std::shared_ptr<SilhouetteExtractor::PerFrame> SilhouetteExtractor::Frame(int frame) {
+  constexpr size_t kFramesKept = 8;
+  std::lock_guard<std::mutex> lock(frames_mutex_);
+  for (auto& [f, state] : frames_)
+    if (f == frame) return state;
+  if (frames_.size() >= kFramesKept) frames_.erase(frames_.begin());
+  frames_.emplace_back(frame, std::make_shared<PerFrame>());
+  return frames_.back().second;
+}
+
 cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
   Source(camera);
+  const int cameras = static_cast<int>(capture_.cameras.size());
   cv::Mat silhouette;
-  if (reader_.HasMasks(camera)) {
-    silhouette = reader_.Mask(camera, frame).clone();
+  if (options_.multiview_depth > 0 && cameras >= 3) {
+    const std::shared_ptr<PerFrame> state = Frame(frame);
+    std::call_once(state->once, [&] {
+      std::vector<cv::Mat> silhouettes(cameras);
+      std::vector<bool> editable(cameras);
+      for (int c = 0; c < cameras; ++c) {
+        silhouettes[c] = ComputeOne(c, frame);
+        editable[c] = !reader_.HasMasks(c);
+      }
+      RecoverFromOtherViews(capture_.calibration.cameras, editable, options_, &silhouettes);
+      state->silhouettes = std::move(silhouettes);
+    });
+    silhouette = state->silhouettes[camera].clone();
   } else {
-    const BackgroundModel& model = Background(camera);
-    silhouette = ComputeSilhouette(reader_.Frame(camera, frame), model, options_);
+    silhouette = ComputeOne(camera, frame);
   }
   if (cv::countNonZero(silhouette) == 0) {
     std::lock_guard<std::mutex> lock(warnings_mutex_);

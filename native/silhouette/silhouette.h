@@ -13,6 +13,9 @@
 // opening and closing, the subject's connected component(s) are kept (the largest and any other
 // large enough), holes are filled.
 //
+// Then, with every camera of the frame together, pixels near the floor that the other cameras'
+// visual hull says are subject are added (silhouette/multiview.h).
+//
 // When the capture has masks/<camera>/, those masks are returned instead.
 #pragma once
 
@@ -106,6 +109,17 @@ struct SilhouetteOptions {
   // A silhouette smaller than this fraction of the image area is reported empty (a warning for
   // that camera and frame; the mask returned is all zero). Default 0.0005.
   double min_silhouette_area = 0.0005;
+
+  // --- multi-view recovery (silhouette/multiview.h; needs all of a frame's cameras) ---
+  // A pixel outside a camera's silhouette is added when its viewing ray runs at least this far
+  // inside the visual hull of the other cameras' silhouettes, within the lowest
+  // multiview_band of the subject's height: the soles and shaded insteps that have the floor's
+  // colour. Metres, 0 disables. Default 0.04 (on the sample: 2 cm adds three times the wrong
+  // pixels for 40 % more found).
+  double multiview_depth = 0.04;
+  // Fraction of the subject's height (its visual hull's, from the floor up) where pixels are
+  // recovered. Default 0.2.
+  double multiview_band = 0.2;
 
   // --- background estimation (cameras without a clean plate) ---
   // Number of frames, evenly spaced over the capture, whose per-pixel median is the background.
@@ -226,12 +240,22 @@ class SilhouetteExtractor {
     std::once_flag once;
     BackgroundModel model;
   };
+  // One frame's silhouettes of every camera, computed together for the multi-view recovery.
+  struct PerFrame {
+    std::once_flag once;
+    std::vector<cv::Mat> silhouettes;
+  };
   BackgroundModel EstimateBackground(int camera);
+  cv::Mat ComputeOne(int camera, int frame);
+  std::shared_ptr<PerFrame> Frame(int frame);
 
   const Capture& capture_;
   FrameReader& reader_;
   SilhouetteOptions options_;
   std::vector<std::unique_ptr<PerCamera>> cameras_;
+  // The last few frames (callers go through a capture frame by frame, cameras in parallel).
+  std::mutex frames_mutex_;
+  std::vector<std::pair<int, std::shared_ptr<PerFrame>>> frames_;
   mutable std::mutex warnings_mutex_;
   std::vector<std::string> warnings_;
 };

@@ -339,35 +339,47 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
     hi.array() += grow;
   }
 
-  // Coarse pass: conservative (bounding spheres), finds the subject's box.
+  // Coarse passes: conservative (bounding spheres), they find the subject's box. The first
+  // covers the search box at a quarter of coarse_resolution, the second the box it found at the
+  // full one (one pass over the whole search box took most of the carving's time).
+  const auto find_box = [&](const Eigen::Vector3d lo, const Eigen::Vector3d hi, double cell,
+                            Eigen::Vector3d* found_lo, Eigen::Vector3d* found_hi) {
+    const Eigen::Vector3i dims = ((hi - lo) / cell).array().ceil().cast<int>().max(1);
+    *found_lo = Eigen::Vector3d::Constant(1e300);
+    *found_hi = -*found_lo;
+    std::mutex found_mutex;
+    cv::parallel_for_(cv::Range(0, dims.z()), [&](const cv::Range& range) {
+      Eigen::Vector3d local_lo = Eigen::Vector3d::Constant(1e300), local_hi = -local_lo;
+      for (int k = range.start; k < range.end; ++k)
+        for (int j = 0; j < dims.y(); ++j)
+          for (int i = 0; i < dims.x(); ++i) {
+            const Eigen::Vector3d centre = lo + cell * (Eigen::Vector3d(i, j, k).array() + 0.5).matrix();
+            if (ClassifyAll(views, centre, cell * std::sqrt(3.0) / 2, 1.0, RegionSlack(options),
+                            options) == Test::kOutside)
+              continue;
+            local_lo = local_lo.cwiseMin(centre);
+            local_hi = local_hi.cwiseMax(centre);
+          }
+      std::lock_guard<std::mutex> lock(found_mutex);
+      *found_lo = found_lo->cwiseMin(local_lo);
+      *found_hi = found_hi->cwiseMax(local_hi);
+    });
+    if (!(found_lo->array() <= found_hi->array()).all())
+      throw Error("visual hull: the silhouettes do not intersect (every voxel carved)");
+    // The kept cells' extent.
+    found_lo->array() -= 0.5 * cell;
+    found_hi->array() += 0.5 * cell;
+  };
   const double coarse = (hi - lo).maxCoeff() / options.coarse_resolution;
-  const Eigen::Vector3i coarse_dims = ((hi - lo) / coarse).array().ceil().cast<int>().max(1);
-  Eigen::Vector3d found_lo = Eigen::Vector3d::Constant(1e300), found_hi = -found_lo;
-  std::mutex found_mutex;
-  cv::parallel_for_(cv::Range(0, coarse_dims.z()), [&](const cv::Range& range) {
-    Eigen::Vector3d local_lo = Eigen::Vector3d::Constant(1e300), local_hi = -local_lo;
-    for (int k = range.start; k < range.end; ++k)
-      for (int j = 0; j < coarse_dims.y(); ++j)
-        for (int i = 0; i < coarse_dims.x(); ++i) {
-          const Eigen::Vector3d centre = lo + coarse * (Eigen::Vector3d(i, j, k).array() + 0.5).matrix();
-          if (ClassifyAll(views, centre, coarse * std::sqrt(3.0) / 2, 1.0, RegionSlack(options), options) ==
-              Test::kOutside)
-            continue;
-          local_lo = local_lo.cwiseMin(centre);
-          local_hi = local_hi.cwiseMax(centre);
-        }
-    std::lock_guard<std::mutex> lock(found_mutex);
-    found_lo = found_lo.cwiseMin(local_lo);
-    found_hi = found_hi.cwiseMax(local_hi);
-  });
-  if (!(found_lo.array() <= found_hi.array()).all())
-    throw Error("visual hull: the silhouettes do not intersect (every voxel carved)");
+  Eigen::Vector3d found_lo, found_hi;
+  find_box(lo, hi, 4 * coarse, &found_lo, &found_hi);
+  find_box(found_lo, found_hi, coarse, &found_lo, &found_hi);
   reporter.Report({"hull", "", -1, 0.1});
 
   // Fine grid over the found box (coarse voxels' extent), in blocks.
   const double voxel = options.voxel_size;
-  found_lo.array() -= 0.5 * coarse + voxel;
-  found_hi.array() += 0.5 * coarse + voxel;
+  found_lo.array() -= voxel;
+  found_hi.array() += voxel;
   VisualHull hull;
   hull.voxel_size = voxel;
   hull.origin = found_lo;

@@ -169,7 +169,7 @@ std::string SilhouetteKey(const SilhouetteOptions& o) {
     << ',' << o.min_silhouette_area << ',' << o.background_samples << ','
     << o.background_refine_passes << ',' << o.background_refine_dilation << ','
     << o.background_quantile << ',' << o.background_min_free << ','
-    << o.averaged_chroma_threshold;
+    << o.averaged_chroma_threshold << ",mv:" << o.multiview_depth << ',' << o.multiview_band;
   return s.str();
 }
 

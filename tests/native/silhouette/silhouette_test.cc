@@ -416,8 +416,20 @@ TEST(SilhouetteExtractor, UnreadableFrameNamesFileCameraAndFrame) {
   testing::WriteText(root / "cameras" / "cam1" / "000003.png", "\x89PNG\r\n\x1a\n broken");
   const Capture capture = OpenCapture(root);
   FrameReader reader(capture);
+  SilhouetteOptions colour_only;
+  colour_only.multiview_depth = 0;
+  SilhouetteExtractor single_view(capture, reader, colour_only);
+  EXPECT_GT(cv::countNonZero(single_view.Compute(0, 3)), 1000);
+  // The multi-view recovery needs every camera of the frame: cam0's frame 3 names cam1's file.
   SilhouetteExtractor extractor(capture, reader);
-  EXPECT_GT(cv::countNonZero(extractor.Compute(0, 3)), 1000);
+  try {
+    extractor.Compute(0, 3);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("cam1/000003.png: camera 'cam1': frame 3"),
+              std::string::npos)
+        << e.what();
+  }
   try {
     // cam1 has no plate: the estimate reads every frame, and frame 3 is broken.
     extractor.Compute(1, 0);
@@ -457,58 +469,69 @@ class SampleSilhouettes : public ::testing::Test {
     if (!fs::exists(root_ / "ground_truth" / "masks"))
       GTEST_SKIP() << "sample capture not rendered: " << root_;
   }
-  // Mean IoU per camera over every frame.
-  std::vector<double> MeanIoU(bool use_plates) {
+  // Mean IoU per camera over every frame (frame by frame: the extractor computes a frame's
+  // cameras together).
+  std::vector<double> MeanIoU(bool use_plates, const SilhouetteOptions& options = {}) {
     Capture capture = OpenCapture(root_);
     if (!use_plates)
       for (CameraSource& source : capture.cameras) source.background.reset();
     FrameReader reader(capture);
-    SilhouetteExtractor extractor(capture, reader);
-    std::vector<double> result;
-    for (int c = 0; c < reader.camera_count(); ++c) {
-      double sum = 0;
-      for (int f = 0; f < capture.frame_count; ++f) {
+    SilhouetteExtractor extractor(capture, reader, options);
+    std::vector<double> result(reader.camera_count(), 0.0);
+    for (int f = 0; f < capture.frame_count; ++f)
+      for (int c = 0; c < reader.camera_count(); ++c) {
         char file[32];
         std::snprintf(file, sizeof(file), "%06d.png", f);
         const cv::Mat truth = cv::imread(
             (root_ / "ground_truth" / "masks" / capture.cameras[c].name / file).string(),
             cv::IMREAD_GRAYSCALE);
-        sum += MaskIoU(extractor.Compute(c, f), truth > 127);
+        result[c] += MaskIoU(extractor.Compute(c, f), truth > 127) / capture.frame_count;
       }
-      result.push_back(sum / capture.frame_count);
-    }
     return result;
+  }
+  // The same without the multi-view recovery.
+  std::vector<double> ColourOnlyIoU(bool use_plates) {
+    SilhouetteOptions options;
+    options.multiview_depth = 0;
+    return MeanIoU(use_plates, options);
   }
   fs::path root_;
 };
 
-// Measured 0.917-0.944 per camera (mean 0.933; bench/meshcap_silhouette_iou prints them, and
-// with --breakdown where the wrong pixels are). The brief's target is 0.97: at 320 pixels a
-// one-pixel shift of the true mask already scores 0.93; the outline's pixel decisions are noisy
-// (re-deciding them from the exact mask alone scores 0.97-0.98), and the shaded sides and soles
-// of the white legs have the floor's colour (interior pixels missed).
+// Measured 0.924-0.947 per camera (mean 0.937; colour alone 0.917-0.944, mean 0.933:
+// bench/meshcap_silhouette_iou prints them, and with --breakdown where the wrong pixels are).
+// The brief's target is 0.97: at 320 pixels a one-pixel shift of the true mask already scores
+// 0.93; the outline's pixel decisions are noisy (re-deciding them from the exact mask alone
+// scores 0.97-0.98), and the shaded sides of the white legs have the floor's colour (interior
+// pixels missed). The multi-view recovery finds the soles: every camera gains.
 TEST_F(SampleSilhouettes, WithPlatesEveryCameraReachesTheMeasuredIoU) {
-  const std::vector<double> iou = MeanIoU(true);
-  double mean = 0;
+  const std::vector<double> iou = MeanIoU(true), colour = ColourOnlyIoU(true);
+  double mean = 0, colour_mean = 0;
   for (size_t c = 0; c < iou.size(); ++c) {
-    EXPECT_GE(iou[c], 0.91) << "camera " << c;
+    EXPECT_GE(iou[c], 0.92) << "camera " << c;
+    EXPECT_GT(iou[c], colour[c]) << "camera " << c;
     mean += iou[c] / iou.size();
+    colour_mean += colour[c] / iou.size();
   }
-  EXPECT_GE(mean, 0.928);
+  EXPECT_GE(mean, 0.935);
+  EXPECT_GE(mean, colour_mean + 0.003);
 }
 
 // The sample's subject walks on the spot: head and torso never uncover the background, so a
 // plain temporal median keeps them (0.59-0.73 per camera, mean 0.66). The refined estimate fills
 // what the moving limbs enclose from the background around, along its structure (the horizon
-// behind the torso stays sharp): measured 0.907-0.954 per camera, mean 0.932 (target 0.90).
+// behind the torso stays sharp): measured 0.918-0.954 per camera, mean 0.936 (target 0.90;
+// colour alone 0.907-0.954, mean 0.932).
 TEST_F(SampleSilhouettes, WithEstimatedBackgroundsEveryCameraReachesTheMeasuredIoU) {
-  const std::vector<double> iou = MeanIoU(false);
-  double mean = 0;
+  const std::vector<double> iou = MeanIoU(false), colour = ColourOnlyIoU(false);
+  double mean = 0, colour_mean = 0;
   for (size_t c = 0; c < iou.size(); ++c) {
-    EXPECT_GE(iou[c], 0.90) << "camera " << c;
+    EXPECT_GE(iou[c], 0.91) << "camera " << c;
     mean += iou[c] / iou.size();
+    colour_mean += colour[c] / iou.size();
   }
-  EXPECT_GE(mean, 0.925);
+  EXPECT_GE(mean, 0.933);
+  EXPECT_GE(mean, colour_mean + 0.002);
 }
 
 }  // namespace

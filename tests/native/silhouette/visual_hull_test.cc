@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "test_cameras.h"
+#include "ellipsoid_scene.h"
 
 #include <Eigen/Geometry>
 #include <fstream>
@@ -71,39 +71,10 @@ TEST(MarchingCubes, RandomBinaryFieldsGiveClosedSurfacesWithTheVoxelVolume) {
   }
 }
 
-// Eight cameras on a ring of radius 4 m at height 1.3 m, looking at (0, 0, 0.9); Z up.
-std::vector<Camera> Ring(double k1 = 0) {
-  std::vector<Camera> cameras;
-  for (int c = 0; c < 8; ++c) {
-    const double angle = 2 * M_PI * c / 8;
-    const Eigen::Vector3d centre(4 * std::cos(angle), 4 * std::sin(angle), 1.3);
-    const Eigen::Vector3d target(0, 0, 0.9);
-    Camera camera;
-    camera.name = "cam" + std::to_string(c);
-    camera.width = camera.height = 320;
-    camera.K << 450, 0, 159.5, 0, 450, 159.5, 0, 0, 1;
-    camera.dist[0] = k1;
-    testing::LookAt(centre, target, &camera);
-    cameras.push_back(camera);
-  }
-  return cameras;
-}
-
-// An upright ellipsoid (semi-axes 0.25, 0.15, 0.8 m), centred at (0.1, -0.05, 0.9).
-const Eigen::Vector3d kCentre(0.1, -0.05, 0.9), kSemi(0.25, 0.15, 0.8);
-
-// Silhouette of the ellipsoid: the pixel's ray (distortion removed) hits it.
-cv::Mat Render(const Camera& camera) {
-  cv::Mat mask(camera.height, camera.width, CV_8U, cv::Scalar(0));
-  const Eigen::Vector3d o = (camera.Center() - kCentre).cwiseQuotient(kSemi);
-  for (int y = 0; y < camera.height; ++y)
-    for (int x = 0; x < camera.width; ++x) {
-      const Eigen::Vector3d d = camera.RayDirection({x, y}).cwiseQuotient(kSemi);
-      const double a = d.dot(d), b = 2 * o.dot(d), c = o.dot(o) - 1;
-      if (b * b - 4 * a * c >= 0) mask.at<uchar>(y, x) = 255;
-    }
-  return mask;
-}
+using testing::kCentre;
+using testing::kSemi;
+using testing::Render;
+using testing::Ring;
 
 std::vector<Eigen::Vector3d> SurfacePoints() {
   std::vector<Eigen::Vector3d> points;
@@ -287,23 +258,29 @@ TEST_F(SampleVisualHull, FromTheExactMasksContainsTheTrueVerticesWithANearVolume
   }
 }
 
-// The whole step 1 + hull, from the computed silhouettes: measured ratio 1.08 / 1.18 and 95.4 %
-// / 92.9 % of the vertices within a voxel. The brief asks for 99 %: the vertices lost are on the
-// soles and shaded undersides of the legs, which the silhouettes miss in one or more cameras
-// (2-10 px deep; a uniform 2-pixel slack still keeps only 97 % and makes the hull 1.6x the true
-// volume: meshcap_silhouette_iou --hull --hull-slack 2).
+// The whole step 1 + hull, from the computed silhouettes: measured ratio 1.10 / 1.21 and 96.2 %
+// / 95.7 % of the vertices within a voxel (colour alone: 95.4 % / 92.9 %, the multi-view
+// recovery finds the soles). The brief asks for 99 %: the vertices lost are on the shaded
+// undersides of the legs and the outline, 1-2 px inside in one or more cameras (a uniform
+// 2-pixel slack still keeps only 97 % and makes the hull 1.6x the true volume:
+// meshcap_silhouette_iou --hull --hull-slack 2).
 TEST_F(SampleVisualHull, FromComputedSilhouettesKeepsMostVerticesWithANearVolume) {
   const Capture capture = OpenCapture(root_);
   FrameReader reader(capture);
   SilhouetteExtractor extractor(capture, reader);
+  SilhouetteOptions colour_only;
+  colour_only.multiview_depth = 0;
+  SilhouetteExtractor colour(capture, reader, colour_only);
   for (int frame : {0, capture.frame_count / 2}) {
     const VisualHull hull = CarveVisualHull(extractor, frame);
     const SampleTruth truth = TruthAt(root_, frame);
     const double contained = ContainedVertices(hull, truth.V);
+    const double colour_contained = ContainedVertices(CarveVisualHull(colour, frame), truth.V);
     std::cout << "frame " << frame << ": hull " << hull.volume << " m^3, true " << truth.volume
               << " m^3, ratio " << hull.volume / truth.volume << ", vertices inside "
-              << contained << "\n";
-    EXPECT_GE(contained, 0.92) << "frame " << frame;
+              << contained << " (colour alone " << colour_contained << ")\n";
+    EXPECT_GE(contained, 0.95) << "frame " << frame;
+    EXPECT_GE(contained, colour_contained + 0.005) << "frame " << frame;
     EXPECT_NEAR(hull.volume / truth.volume, 1.0, 0.4) << "frame " << frame;
   }
 }
