@@ -13,16 +13,22 @@ namespace meshcap {
 
 namespace {
 
-// Whether every camera but `skip` sees the point inside its silhouette.
+// Whether every camera but `skip` sees the point inside its silhouette. *first is the camera
+// to test first, updated to the one that said no: along a ray the same camera tends to (most
+// tests fail), which makes a test about one projection.
 bool InsideOthers(const std::vector<const Camera*>& cameras, const std::vector<cv::Mat>& masks,
-                  size_t skip, const Eigen::Vector3d& point) {
-  for (size_t j = 0; j < cameras.size(); ++j) {
+                  size_t skip, const Eigen::Vector3d& point, size_t* first) {
+  const size_t n = cameras.size();
+  for (size_t t = 0; t < n; ++t) {
+    const size_t j = (*first + t) % n;
     if (j == skip) continue;
     Eigen::Vector2d pixel;
-    if (!cameras[j]->Project(point, &pixel) || !cameras[j]->InImage(pixel)) return false;
-    if (!masks[j].at<uchar>(static_cast<int>(std::lround(pixel.y())),
-                            static_cast<int>(std::lround(pixel.x()))))
+    if (!cameras[j]->Project(point, &pixel) || !cameras[j]->InImage(pixel) ||
+        !masks[j].at<uchar>(static_cast<int>(std::lround(pixel.y())),
+                            static_cast<int>(std::lround(pixel.x())))) {
+      *first = j;
       return false;
+    }
   }
   return true;
 }
@@ -205,6 +211,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         double s0, s1;
         if (!RayBox(centre, direction, box_lo, box_hi, &s0, &s1)) continue;
         double inside = 0;
+        size_t first = 0;
         for (double d = s0 + 0.5 * step; d < s1 && inside < options.multiview_depth; d += step) {
           const Eigen::Vector3d p = centre + d * direction;
           // Inside the band's box, so g >= -0.5 on every axis: truncation rounds.
@@ -213,7 +220,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
                     k = static_cast<int>(g.z() + 0.5);
           if (i < hull.dims.x() && j < hull.dims.y() && k < hull.dims.z() &&
               occupied[i + int64_t{hull.dims.x()} * (j + int64_t{hull.dims.y()} * k)] &&
-              InsideOthers(seen, masks, s, p))
+              InsideOthers(seen, masks, s, p, &first))
             inside += step;
         }
         if (inside >= options.multiview_depth) {
