@@ -420,25 +420,21 @@ TEST(SilhouetteExtractor, UnreadableFrameNamesFileCameraAndFrame) {
   colour_only.multiview_depth = 0;
   SilhouetteExtractor single_view(capture, reader, colour_only);
   EXPECT_GT(cv::countNonZero(single_view.Compute(0, 3)), 1000);
-  // The multi-view recovery needs every camera of the frame: cam0's frame 3 names cam1's file.
   SilhouetteExtractor extractor(capture, reader);
-  try {
-    extractor.Compute(0, 3);
-    FAIL() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("cam1/000003.png: camera 'cam1': frame 3"),
-              std::string::npos)
-        << e.what();
-  }
-  try {
-    // cam1 has no plate: the estimate reads every frame, and frame 3 is broken.
-    extractor.Compute(1, 0);
-    FAIL() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("cam1/000003.png: camera 'cam1': frame 3"),
-              std::string::npos)
-        << e.what();
-  }
+  const auto expect_names_the_broken_frame = [&](int camera, int frame) {
+    try {
+      extractor.Compute(camera, frame);
+      ADD_FAILURE() << "no error for camera " << camera << ", frame " << frame;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("cam1/000003.png: camera 'cam1': frame 3"),
+                std::string::npos)
+          << e.what();
+    }
+  };
+  // The multi-view recovery needs every camera of the frame: cam0's frame 3 names cam1's file.
+  expect_names_the_broken_frame(0, 3);
+  // cam1 has no plate: the estimate reads every frame, and frame 3 is broken.
+  expect_names_the_broken_frame(1, 0);
 }
 
 TEST(SilhouetteOptions, CheckNamesTheBadField) {
