@@ -37,6 +37,8 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "t_dist") o.selection.t_dist = value.cast<double>();
     else if (key == "seed") o.selection.seed = value.cast<uint64_t>();
     else if (key == "flow_subject") o.track.flow_subject_only = value.cast<bool>();
+    else if (key == "recover_depth") o.track.silhouettes.multiview_depth = value.cast<double>();
+    else if (key == "recover_band") o.track.silhouettes.multiview_band = value.cast<double>();
     else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
     else if (key == "frame_range") {
       if (!value.is_none()) {
@@ -178,6 +180,8 @@ void BindPipeline(py::module_& m) {
                         py::arg("t_sil") = o.track.tr_sil_fraction,
                         py::arg("flow") = FlowBackendName(o.track.flow.backend),
                         py::arg("flow_subject") = o.track.flow_subject_only,
+                        py::arg("recover_depth") = o.track.silhouettes.multiview_depth,
+                        py::arg("recover_band") = o.track.silhouettes.multiview_band,
                         py::arg("t_dist") = o.selection.t_dist,
                         py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
                         py::arg("rigid_iterations") = o.deform.rigid_iterations,

@@ -31,7 +31,7 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
                int max_features, double contrast_threshold, double merge_distance,
                bool multi_view, int threads, int flow_margin, bool guided, int corners,
                double visibility_slack, double max_fb_error, bool flow_subject,
-               const py::object& progress) {
+               double recover_depth, double recover_band, const py::object& progress) {
   TrackOptions options;
   options.matching.ratio = t_match;
   options.t_conf = t_conf;
@@ -52,6 +52,8 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   options.visibility_slack_m = visibility_slack;
   options.flow_validity.max_fb_error = max_fb_error;
   options.flow_subject_only = flow_subject;
+  options.silhouettes.multiview_depth = recover_depth;
+  options.silhouettes.multiview_band = recover_band;
   TrackRunOptions run;
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
@@ -110,6 +112,8 @@ void BindTrack(py::module_& m) {
         py::arg("visibility_slack") = d.visibility_slack_m,
         py::arg("max_fb_error") = d.flow_validity.max_fb_error,
         py::arg("flow_subject") = d.flow_subject_only,
+        py::arg("recover_depth") = d.silhouettes.multiview_depth,
+        py::arg("recover_band") = d.silhouettes.multiview_band,
         py::arg("progress") = py::none(),
         "Hybrid SIFT + flow 3D point tracking (paper section 4). Returns a dict: positions "
         "float32 [F, N, 3] (NaN unknown), confidence float32 [F, N] (1/m, 0 unknown), frames "

@@ -44,6 +44,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         layout.prop(settings, "guided")
         layout.prop(settings, "corners")
         layout.prop(settings, "visibility_slack")
+        layout.prop(settings, "recover_depth")
         layout.prop(settings, "max_fb_error")
         layout.prop(settings, "flow")
         layout.prop(settings, "flow_subject")

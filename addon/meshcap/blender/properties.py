@@ -54,6 +54,12 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         description="Beyond the paper: a new match is dropped when the frame's visual hull lies "
                     "between its point and one of its two cameras farther than this from the "
                     "point (a wrong match lands inside the body); 0 = off, the paper's")
+    recover_depth: FloatProperty(
+        name="Recover Soles", default=0.04, min=0.0, soft_max=0.2, subtype="DISTANCE",
+        unit="LENGTH",
+        description="Beyond the paper: near the floor, a pixel the colour test missed joins the "
+                    "silhouette when its ray runs this far inside the other cameras' visual hull "
+                    "(soles and shaded insteps have the floor's colour); 0 = off, the paper's")
     max_fb_error: FloatProperty(
         name="FB Error", default=1.5, min=0.1, soft_max=5.0,
         description="A track ends where the flow's forward-backward error exceeds this many "
@@ -160,7 +166,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "flow_subject": self.flow_subject, "guided": self.guided,
                    "corners": self.corners, "visibility_slack": self.visibility_slack,
-                   "max_fb_error": self.max_fb_error}
+                   "max_fb_error": self.max_fb_error, "recover_depth": self.recover_depth}
         if self.use_frame_range:
             options["frames"] = (self.frame_begin, self.frame_end)
         return options
@@ -173,7 +179,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     def pipeline_options(self):
         """Keyword options for meshcap._core (run, align_scan, deform_tracks)."""
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
-                   "flow": self.flow, "flow_subject": self.flow_subject, "align": self.align,
+                   "flow": self.flow, "flow_subject": self.flow_subject,
+                   "recover_depth": self.recover_depth, "align": self.align,
                    "voxel": self.voxel,
                    "t_dist": self.t_dist, **self.deform_options(), "fit": self.fit,
                    "fit_weight": self.fit_weight, "contour": self.contour,
