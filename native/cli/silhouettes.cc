@@ -63,10 +63,13 @@ void RunSilhouettes(const SilhouetteArgs& args) {
                                        : StderrProgress());
   const int jobs = cameras * (end - begin);
   std::atomic<int> done = 0;
-  // One task per camera: each walks its frames forward (sequential video reads).
-  cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
-    for (int c = range.start; c < range.end; ++c)
-      for (int f = begin; f < end; ++f) {
+  // Frame by frame: the extractor computes a frame's cameras together (in parallel, for the
+  // multi-view recovery) on the first call, outside the writers' parallel loop so that it is
+  // not nested in it; each camera's video is still read forward.
+  for (int f = begin; f < end; ++f) {
+    extractor.Compute(0, f);
+    cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
+      for (int c = range.start; c < range.end; ++c) {
         reporter.ThrowIfCancelled();
         const cv::Mat silhouette = extractor.Compute(c, f);
         char name[32];
@@ -76,7 +79,8 @@ void RunSilhouettes(const SilhouetteArgs& args) {
           ThrowInvalid(file.string(), ": cannot write the silhouette");
         reporter.Report({"silhouettes", capture.cameras[c].name, f, ++done / double(jobs)});
       }
-  }, 2);
+    });
+  }
   if (!args.quiet) std::cerr << "\n";
   for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
   std::cout << "wrote " << jobs << " silhouettes (" << cameras << " cameras, frames " << begin

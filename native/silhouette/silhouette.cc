@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -794,10 +795,19 @@ cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
     std::call_once(state->once, [&] {
       std::vector<cv::Mat> silhouettes(cameras);
       std::vector<bool> editable(cameras);
-      for (int c = 0; c < cameras; ++c) {
-        silhouettes[c] = ComputeOne(c, frame);
-        editable[c] = !reader_.HasMasks(c);
-      }
+      std::vector<std::exception_ptr> errors(cameras);
+      cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
+        for (int c = range.start; c < range.end; ++c) {
+          try {
+            silhouettes[c] = ComputeOne(c, frame);
+          } catch (...) {
+            errors[c] = std::current_exception();
+          }
+        }
+      });
+      for (const std::exception_ptr& error : errors)
+        if (error) std::rethrow_exception(error);
+      for (int c = 0; c < cameras; ++c) editable[c] = !reader_.HasMasks(c);
       RecoverFromOtherViews(capture_.calibration.cameras, editable, options_, &silhouettes);
       state->silhouettes = std::move(silhouettes);
     });
@@ -807,9 +817,10 @@ cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
   }
   if (cv::countNonZero(silhouette) == 0) {
     std::lock_guard<std::mutex> lock(warnings_mutex_);
-    warnings_.push_back(Concat("camera '", capture_.cameras[camera].name, "': frame ", frame,
-                               ": empty silhouette (no subject found",
-                               reader_.HasMasks(camera) ? " in the mask" : "", ")"));
+    if (warned_.insert({camera, frame}).second)
+      warnings_.push_back(Concat("camera '", capture_.cameras[camera].name, "': frame ", frame,
+                                 ": empty silhouette (no subject found",
+                                 reader_.HasMasks(camera) ? " in the mask" : "", ")"));
   }
   return silhouette;
 }

@@ -21,8 +21,10 @@
 
 #include <memory>
 #include <mutex>
+#include <set>
 #include <opencv2/core.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "io/capture.h"
@@ -229,7 +231,7 @@ class SilhouetteExtractor {
   // or estimate is still built so that it can be inspected.
   const BackgroundModel& Background(int camera);
 
-  // Warnings so far (empty silhouettes), in the order they occurred.
+  // Warnings so far (empty silhouettes, once per camera and frame), in the order they occurred.
   std::vector<std::string> warnings() const;
   const SilhouetteOptions& options() const { return options_; }
   const Capture& capture() const { return capture_; }
@@ -258,6 +260,7 @@ class SilhouetteExtractor {
   std::vector<std::pair<int, std::shared_ptr<PerFrame>>> frames_;
   mutable std::mutex warnings_mutex_;
   std::vector<std::string> warnings_;
+  std::set<std::pair<int, int>> warned_;  // (camera, frame): each warned once
 };
 
 }  // namespace meshcap

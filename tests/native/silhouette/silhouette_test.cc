@@ -405,6 +405,7 @@ TEST(SilhouetteExtractor, EmptySilhouetteIsAWarningForThatCameraAndFrame) {
   EXPECT_EQ(cv::countNonZero(extractor.Compute(0, 1)), 0);
   EXPECT_GT(cv::countNonZero(extractor.Compute(0, 2)), 1000);  // the run goes on
   EXPECT_EQ(cv::countNonZero(extractor.Compute(2, 1)), 0);
+  EXPECT_EQ(cv::countNonZero(extractor.Compute(0, 1)), 0);  // asked again: warned once
   const auto warnings = extractor.warnings();
   ASSERT_EQ(warnings.size(), 2u);
   EXPECT_EQ(warnings[0], "camera 'cam0': frame 1: empty silhouette (no subject found)");
