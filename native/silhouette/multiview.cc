@@ -63,6 +63,14 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
   if (silhouettes->size() != n || editable.size() != n)
     ThrowInvalid("multi-view recovery: ", n, " cameras, ", silhouettes->size(), " silhouettes, ",
                  editable.size(), " editable flags");
+  for (size_t c = 0; c < n; ++c) {
+    const cv::Mat& mask = (*silhouettes)[c];
+    if (!mask.empty() && (mask.type() != CV_8U || mask.cols != cameras[c].width ||
+                          mask.rows != cameras[c].height))
+      ThrowInvalid("multi-view recovery: camera '", cameras[c].name, "': the silhouette is ",
+                   mask.cols, "x", mask.rows, " of type ", mask.type(), ", expected ",
+                   cameras[c].width, "x", cameras[c].height, " CV_8U");
+  }
   std::vector<int> added(n, 0);
   if (options.multiview_depth <= 0) return added;
 
@@ -99,11 +107,13 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
     if (factor > 1) {
       const cv::Size size((camera.width + factor - 1) / factor,
                           (camera.height + factor - 1) / factor);
-      cv::Mat padded;
-      cv::copyMakeBorder(mask, padded, 0, size.height * factor - camera.height, 0,
-                         size.width * factor - camera.width, cv::BORDER_CONSTANT, cv::Scalar(0));
-      cv::resize(padded, mask, size, 0, 0, cv::INTER_AREA);
-      mask = mask > 0;
+      mask = cv::Mat::zeros(size, CV_8U);
+      for (int y = 0; y < camera.height; ++y) {
+        const uchar* row = masks[s].ptr<uchar>(y);
+        uchar* out = mask.ptr<uchar>(y / factor);
+        for (int x = 0; x < camera.width; ++x)
+          if (row[x]) out[x / factor] = 255;
+      }
       // Pixel centres: x' = (x + 0.5) / factor - 0.5.
       camera.K.row(0) /= factor;
       camera.K.row(1) /= factor;
@@ -167,10 +177,19 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         Eigen::Vector2d pixel;
         const double z = camera.PointInCamera(band_voxels[v]).z();
-        if (z <= radius || !camera.Project(band_voxels[v], &pixel) || !camera.InImage(pixel))
+        if (z <= radius) {  // reaches the camera's plane: undecided unless wholly behind
+          touches[s][v] = z > -radius;
           continue;
-        touches[s][v] = to_subject.at<float>(static_cast<int>(std::lround(pixel.y())),
-                                             static_cast<int>(std::lround(pixel.x()))) <=
+        }
+        if (!camera.Project(band_voxels[v], &pixel)) continue;
+        // As the hull's test: a centre off the image is clamped onto it, and the distance to
+        // the subject from there is a lower bound once the clamp's length is taken off.
+        const double cx = std::clamp(pixel.x(), 0.0, camera.width - 1.0);
+        const double cy = std::clamp(pixel.y(), 0.0, camera.height - 1.0);
+        const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
+        touches[s][v] = to_subject.at<float>(static_cast<int>(std::lround(cy)),
+                                             static_cast<int>(std::lround(cx))) -
+                            off_image <=
                         focal * radius / (z - radius) + 1.5;
       }
     }

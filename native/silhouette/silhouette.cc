@@ -779,8 +779,11 @@ cv::Mat SilhouetteExtractor::ComputeOne(int camera, int frame) {
 std::shared_ptr<SilhouetteExtractor::PerFrame> SilhouetteExtractor::Frame(int frame) {
   constexpr size_t kFramesKept = 8;
   std::lock_guard<std::mutex> lock(frames_mutex_);
-  for (auto& [f, state] : frames_)
-    if (f == frame) return state;
+  for (auto it = frames_.begin(); it != frames_.end(); ++it)
+    if (it->first == frame) {
+      std::rotate(it, it + 1, frames_.end());  // the most recently used last
+      return frames_.back().second;
+    }
   if (frames_.size() >= kFramesKept) frames_.erase(frames_.begin());
   frames_.emplace_back(frame, std::make_shared<PerFrame>());
   return frames_.back().second;
@@ -788,6 +791,9 @@ std::shared_ptr<SilhouetteExtractor::PerFrame> SilhouetteExtractor::Frame(int fr
 
 cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
   Source(camera);
+  if (frame < 0 || frame >= capture_.frame_count)
+    ThrowInvalid(capture_.root.string(), ": camera '", capture_.cameras[camera].name,
+                 "': frame ", frame, " out of range (", capture_.frame_count, " frames)");
   const int cameras = static_cast<int>(capture_.cameras.size());
   cv::Mat silhouette;
   if (options_.multiview_depth > 0 && cameras >= 3) {

@@ -255,7 +255,8 @@ class SilhouetteExtractor {
   FrameReader& reader_;
   SilhouetteOptions options_;
   std::vector<std::unique_ptr<PerCamera>> cameras_;
-  // The last few frames (callers go through a capture frame by frame, cameras in parallel).
+  // The 8 most recently used frames (callers go through a capture frame by frame, cameras in
+  // parallel).
   std::mutex frames_mutex_;
   std::vector<std::pair<int, std::shared_ptr<PerFrame>>> frames_;
   mutable std::mutex warnings_mutex_;

@@ -64,12 +64,15 @@ struct View {
 enum class Test { kOutside, kInside, kPartial, kAbstain };
 
 // Classifies a world sphere (centre, radius in metres) against one view, with a radius scale
-// for the silhouette test and the pixel slack.
+// for the silhouette test and the pixel slack. A region (coarse cell or block) that reaches
+// across the camera's plane cannot be decided (kPartial): its part in front may hold the
+// subject, and the coarse cells are large enough to reach a camera.
 Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
-              double test_scale, double slack, const VisualHullOptions& options) {
+              double test_scale, double slack, const VisualHullOptions& options, bool region) {
   const Camera& camera = *view.camera;
   const Eigen::Vector3d in_camera = camera.PointInCamera(centre);
   Eigen::Vector2d pixel;
+  if (region && in_camera.z() <= radius && in_camera.z() > -radius) return Test::kPartial;
   if (in_camera.z() <= radius || !camera.Project(centre, &pixel))
     return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
   const double rho = view.focal * radius / (in_camera.z() - radius);
@@ -98,11 +101,12 @@ double RegionSlack(const VisualHullOptions& options) {
 // Decision for a sphere over all views: kOutside when any view carves it (or too few see it),
 // kInside when every view has it fully inside, else kPartial.
 Test ClassifyAll(const std::vector<View>& views, const Eigen::Vector3d& centre, double radius,
-                 double test_scale, double slack, const VisualHullOptions& options) {
+                 double test_scale, double slack, const VisualHullOptions& options,
+                 bool region) {
   bool all_inside = true;
   int voting = 0, misses = 0;
   for (const View& view : views) {
-    const Test t = Classify(view, centre, radius, test_scale, slack, options);
+    const Test t = Classify(view, centre, radius, test_scale, slack, options, region);
     if (t == Test::kOutside && ++misses > options.max_misses) return Test::kOutside;
     if (t == Test::kAbstain) continue;
     ++voting;
@@ -355,7 +359,7 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
           for (int i = 0; i < dims.x(); ++i) {
             const Eigen::Vector3d centre = lo + cell * (Eigen::Vector3d(i, j, k).array() + 0.5).matrix();
             if (ClassifyAll(views, centre, cell * std::sqrt(3.0) / 2, 1.0, RegionSlack(options),
-                            options) == Test::kOutside)
+                            options, /*region=*/true) == Test::kOutside)
               continue;
             local_lo = local_lo.cwiseMin(centre);
             local_hi = local_hi.cwiseMax(centre);
@@ -407,7 +411,8 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
           const Eigen::Vector3d c1 = hull.origin + voxel * last.cast<double>();
           const double radius = 0.5 * (c1 - c0).norm() + voxel_radius;
           const Test test =
-              ClassifyAll(views, 0.5 * (c0 + c1), radius, 1.0, RegionSlack(options), options);
+              ClassifyAll(views, 0.5 * (c0 + c1), radius, 1.0, RegionSlack(options), options,
+                          /*region=*/true);
           if (test == Test::kOutside) continue;
           for (int k = first.z(); k <= last.z(); ++k)
             for (int j = first.y(); j <= last.y(); ++j)
@@ -416,7 +421,7 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
                 if (!keep) {
                   const Eigen::Vector3d centre = hull.origin + voxel * Eigen::Vector3d(i, j, k);
                   keep = ClassifyAll(views, centre, voxel_radius, options.footprint,
-                                     options.pixel_slack, options) !=
+                                     options.pixel_slack, options, /*region=*/false) !=
                          Test::kOutside;
                 }
                 if (keep) hull.occupancy[i + nx * j + nxy * k] = 1;

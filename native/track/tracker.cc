@@ -293,6 +293,11 @@ class SilhouetteStore {
     return mask;
   }
 
+  // The extractor computes a frame's cameras together on the first call, in parallel unless
+  // that call is itself inside a parallel loop (OpenCV runs nested loops serially): callers
+  // about to read a frame from a loop over cameras prefetch it first.
+  void Prefetch(int frame) { Get(0, frame); }
+
  private:
   SilhouetteExtractor& extractor_;
   const Capture& capture_;
@@ -652,6 +657,7 @@ void Tracker::Propagate(int camera, int a, int b, const std::vector<Eigen::Vecto
 void Tracker::ForwardSweep() {
   const int F = frame_count_;
   std::vector<Features> current(K());
+  if (state_.step < F) silhouettes_->Prefetch(CaptureFrame(state_.step));
   ParallelFor(K(), Threads(), [&](int k) {
     reporter_.ThrowIfCancelled();
     current[k] = GetFeatures(k, state_.step);
@@ -679,6 +685,7 @@ void Tracker::ForwardSweep() {
         }
       }
       std::vector<Features> next(K());
+      if (t + 1 < F) silhouettes_->Prefetch(CaptureFrame(t + 1));
       ParallelFor(K(), Threads(), [&](int k) {
         reporter_.ThrowIfCancelled();
         next[k] = GetFeatures(k, t + 1);

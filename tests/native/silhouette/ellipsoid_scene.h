@@ -12,8 +12,9 @@
 
 namespace meshcap::testing {
 
-// Eight cameras on a ring of radius 4 m at height 1.3 m, looking at (0, 0, 0.9); Z up.
-inline std::vector<Camera> Ring(double k1 = 0) {
+// Eight cameras on a ring of radius 4 m at height 1.3 m, looking at (0, 0, 0.9); Z up. Images
+// of size x size pixels (the same field of view at any size).
+inline std::vector<Camera> Ring(double k1 = 0, int size = 320) {
   std::vector<Camera> cameras;
   for (int c = 0; c < 8; ++c) {
     const double angle = 2 * M_PI * c / 8;
@@ -21,8 +22,9 @@ inline std::vector<Camera> Ring(double k1 = 0) {
     const Eigen::Vector3d target(0, 0, 0.9);
     Camera camera;
     camera.name = "cam" + std::to_string(c);
-    camera.width = camera.height = 320;
-    camera.K << 450, 0, 159.5, 0, 450, 159.5, 0, 0, 1;
+    camera.width = camera.height = size;
+    const double f = 450.0 * size / 320, principal = (size - 1) / 2.0;
+    camera.K << f, 0, principal, 0, f, principal, 0, 0, 1;
     camera.dist[0] = k1;
     LookAt(centre, target, &camera);
     cameras.push_back(camera);

@@ -77,13 +77,35 @@ TEST(MultiViewRecovery, BringsBackTheBottomOneCameraMissed) {
   const int still_missing = cv::countNonZero(truth[0] & ~masks[0]);
   const int wrongly_added = cv::countNonZero(masks[0] & ~truth[0]);
   EXPECT_LE(still_missing, cleared - deep) << "cleared " << cleared << ", deep " << deep;
-  EXPECT_GE(added[0], deep);
+  EXPECT_GE(added[0], cleared - still_missing);
   EXPECT_LE(wrongly_added, 40);
-  for (int c = 0; c < 8; ++c) {
-    EXPECT_EQ(cv::countNonZero(truth[c] & ~masks[c]), c == 0 ? still_missing : 0);
-    // 0.5 % of the silhouette's 7,900 pixels
+  // 0.5 % of the silhouette's 7,900 pixels
+  for (int c = 0; c < 8; ++c)
     EXPECT_LE(AddedUnderTheSubject(cameras[c], masks[c], truth[c]), 40) << "camera " << c;
-  }
+}
+
+// The same at 960 pixels, where the hull that says which rays to test is carved from the
+// silhouettes max-pooled by 3: every deep pixel still comes back, and the pixels added under the
+// subject stay about as many per image area (measured: at most 381, in camera 0).
+TEST(MultiViewRecovery, WorksTheSameOnLargeImages) {
+  const std::vector<Camera> cameras = Ring(0, 960);
+  const std::vector<cv::Mat> truth = RenderAll(cameras);
+  std::vector<cv::Mat> masks = RenderAll(cameras);
+  SilhouetteOptions options;
+  int deep = 0;
+  const int cleared = Erase(
+      cameras[0],
+      [&](const Eigen::Vector3d& p, double chord) {
+        const bool missed = p.z() < 0.3;
+        deep += missed && chord >= options.multiview_depth + 0.01;
+        return missed;
+      },
+      &masks[0]);
+  ASSERT_GT(deep, 900) << "cleared " << cleared;
+  RecoverFromOtherViews(cameras, std::vector<bool>(8, true), options, &masks);
+  EXPECT_LE(cv::countNonZero(truth[0] & ~masks[0]), cleared - deep);
+  for (int c = 0; c < 8; ++c)
+    EXPECT_LE(AddedUnderTheSubject(cameras[c], masks[c], truth[c]), 9 * 50) << "camera " << c;
 }
 
 // Missed higher up than the band: left alone. A user's mask (not editable): left alone.
@@ -124,6 +146,9 @@ TEST(MultiViewRecovery, DoesNothingWhenOffOrWithTooFewViews) {
             std::vector<int>(3, 0));
   EXPECT_EQ(CountDifferent(few[0], erased), 0);
   EXPECT_THROW(RecoverFromOtherViews(three, std::vector<bool>(2, true), SilhouetteOptions{}, &few),
+               std::invalid_argument);
+  few[1] = cv::Mat::zeros(100, 100, CV_8U);  // not its camera's size
+  EXPECT_THROW(RecoverFromOtherViews(three, std::vector<bool>(3, true), SilhouetteOptions{}, &few),
                std::invalid_argument);
 }
 

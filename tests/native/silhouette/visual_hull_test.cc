@@ -152,6 +152,42 @@ TEST(VisualHull, ClassicCentreTestIsTighterThanTheFootprintTest) {
   EXPECT_DOUBLE_EQ(ContainedFraction(loose, SurfacePoints(), 0.0), 1.0);
 }
 
+// A subject close to one camera (0.4 m) in a wide studio: the first coarse cells (43 cm radius
+// here) reach across that camera's plane and must not be carved for it (they were, and the
+// subject's box lost the part nearest the camera).
+TEST(VisualHull, ASubjectCloseToACameraIsKept) {
+  const Eigen::Vector3d centre(0, 0, 1);
+  const double radius = 0.1;
+  std::vector<Camera> cameras;
+  for (const Eigen::Vector3d& position :
+       {Eigen::Vector3d(0, -0.4, 1), Eigen::Vector3d(3, 0, 1.2), Eigen::Vector3d(-3, 0, 1.2),
+        Eigen::Vector3d(0, 3, 1.2)}) {
+    Camera camera;
+    camera.width = camera.height = 320;
+    camera.K << 450, 0, 159.5, 0, 450, 159.5, 0, 0, 1;
+    testing::LookAt(position, centre, &camera);
+    cameras.push_back(camera);
+  }
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) {
+    cv::Mat mask(camera.height, camera.width, CV_8U, cv::Scalar(0));
+    const Eigen::Vector3d o = camera.Center() - centre;
+    for (int y = 0; y < camera.height; ++y)
+      for (int x = 0; x < camera.width; ++x) {
+        const Eigen::Vector3d d = camera.RayDirection({x, y});
+        const double b = o.dot(d), c = o.squaredNorm() - radius * radius;
+        if (b * b - c >= 0 && b < 0) mask.at<uchar>(y, x) = 255;
+      }
+    silhouettes.push_back(mask);
+  }
+  const VisualHull hull = CarveVisualHull(cameras, silhouettes);
+  std::vector<Eigen::Vector3d> points = {centre};
+  for (const Eigen::Vector3d& p : SurfacePoints())  // the ellipsoid's directions, scaled in
+    points.push_back(centre + 0.9 * radius * (p - testing::kCentre).cwiseQuotient(testing::kSemi));
+  EXPECT_EQ(ContainedFraction(hull, points, 0.0), 1.0);
+  EXPECT_NEAR(hull.volume / (4.0 / 3 * M_PI * std::pow(radius, 3)), 1.0, 0.6);
+}
+
 TEST(VisualHull, DisjointSilhouettesAreAnErrorAndBadInputIsNamed) {
   const std::vector<Camera> cameras = Ring();
   std::vector<cv::Mat> silhouettes;
