@@ -33,6 +33,20 @@ int Erase(const Camera& camera, Region inside_region, cv::Mat* mask) {
   return cleared;
 }
 
+// Clears the bottom (z < 0.3) as Erase does; *deep counts the cleared pixels whose chord
+// exceeds `depth` by a centimetre (those the recovery must find).
+int EraseBottom(const Camera& camera, double depth, cv::Mat* mask, int* deep) {
+  *deep = 0;
+  return Erase(
+      camera,
+      [&](const Eigen::Vector3d& p, double chord) {
+        const bool missed = p.z() < 0.3;
+        *deep += missed && chord >= depth + 0.01;
+        return missed;
+      },
+      mask);
+}
+
 int CountDifferent(const cv::Mat& a, const cv::Mat& b) { return cv::countNonZero(a != b); }
 
 // Pixels added beyond the truth: no camera sees the space under a subject (all look down on
@@ -60,14 +74,7 @@ TEST(MultiViewRecovery, BringsBackTheBottomOneCameraMissed) {
   std::vector<cv::Mat> masks = RenderAll(cameras);
   SilhouetteOptions options;  // multiview_depth 0.04, multiview_band 0.2
   int deep = 0;
-  const int cleared = Erase(
-      cameras[0],
-      [&](const Eigen::Vector3d& p, double chord) {
-        const bool missed = p.z() < 0.3;
-        deep += missed && chord >= options.multiview_depth + 0.01;
-        return missed;
-      },
-      &masks[0]);
+  const int cleared = EraseBottom(cameras[0], options.multiview_depth, &masks[0], &deep);
   ASSERT_GT(cleared, 200);
   ASSERT_GT(deep, 100) << "cleared " << cleared;
 
@@ -93,14 +100,7 @@ TEST(MultiViewRecovery, WorksTheSameOnLargeImages) {
   std::vector<cv::Mat> masks = RenderAll(cameras);
   SilhouetteOptions options;
   int deep = 0;
-  const int cleared = Erase(
-      cameras[0],
-      [&](const Eigen::Vector3d& p, double chord) {
-        const bool missed = p.z() < 0.3;
-        deep += missed && chord >= options.multiview_depth + 0.01;
-        return missed;
-      },
-      &masks[0]);
+  const int cleared = EraseBottom(cameras[0], options.multiview_depth, &masks[0], &deep);
   ASSERT_GT(deep, 900) << "cleared " << cleared;
   RecoverFromOtherViews(cameras, std::vector<bool>(8, true), options, &masks);
   EXPECT_LE(cv::countNonZero(truth[0] & ~masks[0]), cleared - deep);
@@ -114,9 +114,9 @@ TEST(MultiViewRecovery, LeavesAboveTheBandAndUsersMasksAlone) {
   const std::vector<cv::Mat> truth = RenderAll(cameras);
   std::vector<cv::Mat> masks = RenderAll(cameras);
   const auto waist = [](const Eigen::Vector3d& p, double) { return p.z() > 0.8 && p.z() < 1.0; };
-  const auto bottom = [](const Eigen::Vector3d& p, double) { return p.z() < 0.3; };
   const int cleared_waist = Erase(cameras[0], waist, &masks[0]);
-  const int cleared_bottom = Erase(cameras[1], bottom, &masks[1]);
+  int deep = 0;
+  const int cleared_bottom = EraseBottom(cameras[1], 0.04, &masks[1], &deep);
   ASSERT_GT(cleared_waist, 600);
   ASSERT_GT(cleared_bottom, 200);
   const std::vector<cv::Mat> before = {masks[0].clone(), masks[1].clone()};
@@ -132,7 +132,8 @@ TEST(MultiViewRecovery, LeavesAboveTheBandAndUsersMasksAlone) {
 TEST(MultiViewRecovery, DoesNothingWhenOffOrWithTooFewViews) {
   const std::vector<Camera> cameras = Ring();
   std::vector<cv::Mat> masks = RenderAll(cameras);
-  Erase(cameras[0], [](const Eigen::Vector3d& p, double) { return p.z() < 0.3; }, &masks[0]);
+  int deep = 0;
+  EraseBottom(cameras[0], 0.04, &masks[0], &deep);
   const cv::Mat erased = masks[0].clone();
   SilhouetteOptions off;
   off.multiview_depth = 0;
