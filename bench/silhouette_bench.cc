@@ -173,12 +173,8 @@ int main(int argc, char** argv) {
       std::vector<cv::Mat> masks;
       for (size_t c = 0; c < cameras.size(); ++c) {
         const double scale = side / double(cameras[c].width);
-        cameras[c].K.row(0) *= scale;
-        cameras[c].K.row(1) *= scale;
-        cameras[c].K(0, 2) += 0.5 * scale - 0.5;
-        cameras[c].K(1, 2) += 0.5 * scale - 0.5;
-        cameras[c].width = side;
-        cameras[c].height = static_cast<int>(std::lround(cameras[c].height * scale));
+        cameras[c] = cameras[c].Scaled(
+            scale, side, static_cast<int>(std::lround(cameras[c].height * scale)));
         cv::Mat big_mask;
         cv::resize(small[c], big_mask, cv::Size(cameras[c].width, cameras[c].height), 0, 0,
                    cv::INTER_NEAREST);

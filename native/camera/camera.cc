@@ -1,6 +1,7 @@
 #include "camera/camera.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 
 namespace meshcap {
 
@@ -45,6 +46,21 @@ Eigen::Vector3d Camera::RayDirection(const Eigen::Vector2d& pixel) const {
   const double x = (pixel.x() - K(0, 2) - K(0, 1) * y) / K(0, 0);
   const Eigen::Vector2d n = Undistort({x, y});
   return (R.transpose() * Eigen::Vector3d(n.x(), n.y(), 1.0)).normalized();
+}
+
+double Camera::SphereImageRadius(double depth, double radius) const {
+  return std::max(K(0, 0), K(1, 1)) * 1.05 * radius / (depth - radius);
+}
+
+Camera Camera::Scaled(double scale, int new_width, int new_height) const {
+  Camera out = *this;
+  out.K.row(0) *= scale;
+  out.K.row(1) *= scale;
+  out.K(0, 2) += 0.5 * scale - 0.5;
+  out.K(1, 2) += 0.5 * scale - 0.5;
+  out.width = new_width;
+  out.height = new_height;
+  return out;
 }
 
 }  // namespace meshcap

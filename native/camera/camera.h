@@ -40,6 +40,14 @@ struct Camera {
   // removed). The ray starts at Center().
   Eigen::Vector3d RayDirection(const Eigen::Vector2d& pixel) const;
 
+  // Upper bound, in pixels, of the image radius of a sphere of `radius` metres whose centre is
+  // at `depth` (> radius) in front of the camera; 5 % of margin for lens distortion.
+  double SphereImageRadius(double depth, double radius) const;
+
+  // The same camera for the image resized by `scale` to width x height pixels (pixel centres
+  // map as x' = (x + 0.5) * scale - 0.5; width and height may round the scaled size up).
+  Camera Scaled(double scale, int new_width, int new_height) const;
+
   bool InImage(const Eigen::Vector2d& pixel) const {
     return pixel.x() > -0.5 && pixel.y() > -0.5 && pixel.x() < width - 0.5 &&
            pixel.y() < height - 0.5;

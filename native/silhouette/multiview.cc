@@ -114,13 +114,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         for (int x = 0; x < camera.width; ++x)
           if (row[x]) out[x / factor] = 255;
       }
-      // Pixel centres: x' = (x + 0.5) / factor - 0.5.
-      camera.K.row(0) /= factor;
-      camera.K.row(1) /= factor;
-      camera.K(0, 2) += 0.5 / factor - 0.5;
-      camera.K(1, 2) += 0.5 / factor - 0.5;
-      camera.width = size.width;
-      camera.height = size.height;
+      camera = camera.Scaled(1.0 / factor, size.width, size.height);
     }
     reduced_cameras.push_back(camera);
     reduced_masks.push_back(mask);
@@ -172,7 +166,6 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
       const Camera& camera = reduced_cameras[s];
       cv::Mat to_subject;
       cv::distanceTransform(~reduced_masks[s], to_subject, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-      const double focal = std::max(camera.K(0, 0), camera.K(1, 1)) * 1.05;
       touches[s].assign(band_voxels.size(), 0);
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         Eigen::Vector2d pixel;
@@ -190,7 +183,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         touches[s][v] = to_subject.at<float>(static_cast<int>(std::lround(cy)),
                                              static_cast<int>(std::lround(cx))) -
                             off_image <=
-                        focal * radius / (z - radius) + 1.5;
+                        camera.SphereImageRadius(z, radius) + 1.5;
       }
     }
   });
@@ -205,7 +198,6 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
       // are those they project to (bounding circles): no other ray meets one.
       std::vector<uint8_t> occupied(hull.occupancy.size(), 0);
       cv::Mat candidates(camera.height, camera.width, CV_8U, cv::Scalar(0));
-      const double focal = std::max(camera.K(0, 0), camera.K(1, 1)) * 1.05;
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         bool all = true;
         for (size_t j = 0; j < seen.size() && all; ++j)
@@ -215,7 +207,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         Eigen::Vector2d pixel;
         const double z = camera.PointInCamera(band_voxels[v]).z();
         if (z <= radius || !camera.Project(band_voxels[v], &pixel)) continue;
-        const int r = static_cast<int>(std::ceil(focal * radius / (z - radius))) + 1;
+        const int r = static_cast<int>(std::ceil(camera.SphereImageRadius(z, radius))) + 1;
         cv::circle(candidates, cv::Point(static_cast<int>(std::lround(pixel.x())),
                                          static_cast<int>(std::lround(pixel.y()))),
                    r, cv::Scalar(255), cv::FILLED);

@@ -58,7 +58,6 @@ struct View {
   const Camera* camera;
   cv::Mat dist_out;  // CV_32F pixels to the nearest subject pixel (0 on the subject)
   cv::Mat dist_in;   // CV_32F pixels to the nearest background pixel (0 off the subject)
-  double focal;      // max(fx, fy) * 1.05 (distortion margin), for projected radii
 };
 
 enum class Test { kOutside, kInside, kPartial, kAbstain };
@@ -75,7 +74,7 @@ Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
   if (region && in_camera.z() <= radius && in_camera.z() > -radius) return Test::kPartial;
   if (in_camera.z() <= radius || !camera.Project(centre, &pixel))
     return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
-  const double rho = view.focal * radius / (in_camera.z() - radius);
+  const double rho = camera.SphereImageRadius(in_camera.z(), radius);
   const double test = rho * test_scale + slack;
   const int w = camera.width, h = camera.height;
   const double cx = std::clamp(pixel.x(), 0.0, w - 1.0), cy = std::clamp(pixel.y(), 0.0, h - 1.0);
@@ -143,7 +142,6 @@ std::vector<View> MakeViews(const std::vector<Camera>& cameras,
     cv::Mat dist_in;
     cv::distanceTransform(padded, dist_in, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
     view.dist_in = dist_in(cv::Rect(1, 1, mask.cols, mask.rows)).clone();
-    view.focal = std::max(camera.K(0, 0), camera.K(1, 1)) * 1.05;
     views.push_back(std::move(view));
   }
   return views;

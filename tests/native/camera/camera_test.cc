@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <Eigen/Geometry>
 
 namespace meshcap {
@@ -63,6 +65,33 @@ TEST(Camera, RayThroughAProjectedPixelPassesThroughThePoint) {
   const Eigen::Vector3d to_point = point - camera.Center();
   EXPECT_NEAR(direction.norm(), 1.0, 1e-12);
   EXPECT_LT((to_point - to_point.dot(direction) * direction).norm(), 1e-8);
+}
+
+// Scaled: a point lands where its pixel's area lands in the resized image, x' = (x + 0.5) s - 0.5
+// (the top-left pixel's corner stays at -0.5), with the distortion kept.
+TEST(Camera, ScaledMapsPixelAreasAndKeepsTheDistortion) {
+  Camera camera = LookingDownY();
+  camera.dist << 0.1, -0.05, 0.002, 0.001, 0.0;
+  const Eigen::Vector3d point(0.7, 1.5, 1.9);
+  Eigen::Vector2d pixel, scaled_pixel;
+  ASSERT_TRUE(camera.Project(point, &pixel));
+  for (double scale : {1.0 / 3, 2.5}) {
+    const Camera scaled = camera.Scaled(scale, 7, 9);
+    EXPECT_EQ(scaled.width, 7);
+    EXPECT_EQ(scaled.height, 9);
+    ASSERT_TRUE(scaled.Project(point, &scaled_pixel));
+    EXPECT_NEAR(scaled_pixel.x(), (pixel.x() + 0.5) * scale - 0.5, 1e-9);
+    EXPECT_NEAR(scaled_pixel.y(), (pixel.y() + 0.5) * scale - 0.5, 1e-9);
+  }
+}
+
+// A sphere of 0.1 m, 2 m away: its image radius is at most f r / (d - r) with 5 % margin, and
+// the true one (f tan(asin(r / d)) on the axis, 25.06 px at f = 500) is within it.
+TEST(Camera, SphereImageRadiusBoundsTheImageOfASphere) {
+  const Camera camera = LookingDownY();
+  const double bound = camera.SphereImageRadius(2.0, 0.1);
+  EXPECT_NEAR(bound, 510 * 1.05 * 0.1 / 1.9, 1e-12);
+  EXPECT_GT(bound, 510 * std::tan(std::asin(0.1 / 2.0)));
 }
 
 }  // namespace
