@@ -19,6 +19,7 @@ target_compile_definitions(meshcap_silhouette_iou PRIVATE MESHCAP_SOURCE_DIR="${
 add_library(meshcap_bench_inputs STATIC scaled_capture.cc)
 target_link_libraries(meshcap_bench_inputs PUBLIC meshcap)
 target_link_libraries(meshcap_track_bench PRIVATE meshcap_bench_inputs)
+target_link_libraries(meshcap_silhouette_bench PRIVATE meshcap_bench_inputs)
 
 add_executable(meshcap_bench_capture make_capture.cc)
 target_link_libraries(meshcap_bench_capture PRIVATE meshcap_bench_inputs)

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -18,6 +19,7 @@
 
 #include "io/capture.h"
 #include "io/frame_reader.h"
+#include "scaled_capture.h"
 #include "silhouette/multiview.h"
 #include "silhouette/silhouette.h"
 #include "silhouette/visual_hull.h"
@@ -194,13 +196,47 @@ int main(int argc, char** argv) {
                   "added)\n",
                   cameras.size(), cameras[0].width, cameras[0].height, ms, added);
       out["multiview_recovery_ms"][std::to_string(side)] = ms;
-      if (side == size.width) {
-        const double with = cameras.size() / (cameras.size() / full + ms / 1000);
-        std::printf("silhouettes per second at %dx%d with the recovery: %.1f   target >= 50: %s\n",
-                    size.width, size.height, with, with >= 50 ? "met" : "NOT met");
-        out["per_second_with_recovery"] = with;
-      }
     }
+  }
+
+  // Whole frames as a run computes them: every camera of a 1004-pixel copy of the capture, a
+  // frame's colour silhouettes in parallel, then the recovery; frames decoded beforehand (the
+  // reader's cache holds them), the same frames with the recovery off, side by side.
+  {
+    const fs::path dir = fs::temp_directory_path() / "meshcap_silhouette_bench_1004";
+    meshcap::bench::WriteScaledCapture(root, dir, {.size = size.width, .frames = frames,
+                                                   .copy_scan = false});
+    const meshcap::Capture big_capture = meshcap::OpenCapture(dir, {.trim = true});
+    meshcap::FrameReader big_reader(big_capture);
+    const int cameras = big_reader.camera_count();
+    for (int f = 0; f < frames; ++f)
+      for (int c = 0; c < cameras; ++c) big_reader.Frame(c, f);
+    std::map<std::string, double> rates;
+    for (const bool recover : {false, true}) {
+      meshcap::SilhouetteOptions whole;
+      if (!recover) whole.multiview_depth = 0;
+      int passes = 0;
+      double seconds = 0;
+      const auto start = Clock::now();
+      do {
+        meshcap::SilhouetteExtractor extractor(big_capture, big_reader, whole);
+        for (int c = 0; c < cameras; ++c) extractor.Background(c);  // once per camera, not timed
+        const auto pass = Clock::now();
+        for (int f = 0; f < frames; ++f) extractor.ComputeFrame(f);
+        seconds += Seconds(pass);
+        ++passes;
+      } while (Seconds(start) < budget);
+      rates[recover ? "with" : "without"] = passes * frames * cameras / seconds;
+    }
+    fs::remove_all(dir);
+    std::printf("whole frames, %d cameras at %dx%d, %d frames: %.1f silhouettes/s without the "
+                "recovery, %.1f with it (%.2fx)\n",
+                cameras, size.width, size.height, frames, rates["without"], rates["with"],
+                rates["with"] / rates["without"]);
+    std::printf("silhouettes per second at %dx%d with the recovery: %.1f   target >= 50: %s\n",
+                size.width, size.height, rates["with"], rates["with"] >= 50 ? "met" : "NOT met");
+    out["whole_frames_per_second"] = rates["without"];
+    out["per_second_with_recovery"] = rates["with"];
   }
   if (!json_path.empty()) {
     std::ofstream file(json_path);

@@ -64,14 +64,14 @@ void RunSilhouettes(const SilhouetteArgs& args) {
   const int jobs = cameras * (end - begin);
   std::atomic<int> done = 0;
   // Frame by frame: the extractor computes a frame's cameras together (in parallel, for the
-  // multi-view recovery) on the first call, outside the writers' parallel loop so that it is
-  // not nested in it; each camera's video is still read forward.
+  // multi-view recovery), then they are written in parallel; each camera's video is still read
+  // forward.
   for (int f = begin; f < end; ++f) {
-    extractor.Compute(0, f);
+    const std::vector<cv::Mat> silhouettes = extractor.ComputeFrame(f);
     cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
       for (int c = range.start; c < range.end; ++c) {
         reporter.ThrowIfCancelled();
-        const cv::Mat silhouette = extractor.Compute(c, f);
+        const cv::Mat& silhouette = silhouettes[c];
         char name[32];
         std::snprintf(name, sizeof(name), "%06d.png", f);
         const fs::path file = fs::path(args.out) / capture.cameras[c].name / name;

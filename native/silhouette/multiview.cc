@@ -33,6 +33,24 @@ bool InsideOthers(const std::vector<const Camera*>& cameras, const std::vector<c
   return true;
 }
 
+// Whether a subject pixel's centre lies within `reach` pixels of pixel (x, y): the distance
+// map's test for a few thousand queries, where scanning the disc (nearest rows first) is
+// cheaper than computing the map.
+bool SubjectWithin(const cv::Mat& mask, int x, int y, double reach) {
+  const int r = static_cast<int>(std::floor(reach));
+  for (int step = 0; step <= 2 * r; ++step) {
+    const int dy = step % 2 ? (step + 1) / 2 : -(step / 2);  // 0, 1, -1, 2, -2, ...
+    const int row_y = y + dy;
+    if (row_y < 0 || row_y >= mask.rows) continue;
+    const int half = static_cast<int>(std::floor(std::sqrt(reach * reach - double(dy) * dy)));
+    const int x0 = std::max(0, x - half), x1 = std::min(mask.cols - 1, x + half);
+    const uchar* row = mask.ptr<uchar>(row_y);
+    for (int px = x0; px <= x1; ++px)
+      if (row[px]) return true;
+  }
+  return false;
+}
+
 // Entry and exit distances of the ray origin + s * direction through an axis-aligned box;
 // false when it misses.
 bool RayBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
@@ -82,7 +100,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
     const cv::Mat& mask = (*silhouettes)[c];
     if (mask.empty() || cv::countNonZero(mask) == 0) continue;
     seen.push_back(&cameras[c]);
-    masks.push_back(mask.clone());
+    masks.push_back(mask);  // read only: the additions are applied after every test
     index.push_back(c);
   }
   if (seen.size() < 3) return added;
@@ -94,31 +112,41 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
   hull_options.voxel_size = 0.02;
   hull_options.footprint = 1;
   hull_options.max_misses = 1;
-  hull_options.surface_smoothing = 0;
+  hull_options.surface = false;
   // Carved from silhouettes reduced to at most about 400 pixels by max pooling (a reduced
   // pixel is subject when any of its pixels is), with a pixel of slack: still a superset.
   hull_options.pixel_slack = 1;
-  std::vector<Camera> reduced_cameras;
-  std::vector<cv::Mat> reduced_masks;
-  for (size_t s = 0; s < seen.size(); ++s) {
-    Camera camera = *seen[s];
-    const int factor = std::max(1, (std::max(camera.width, camera.height) + 399) / 400);
-    cv::Mat mask = masks[s];
-    if (factor > 1) {
+  std::vector<Camera> reduced_cameras(seen.size());
+  std::vector<cv::Mat> reduced_masks(seen.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(seen.size())), [&](const cv::Range& range) {
+    for (int s = range.start; s < range.end; ++s) {
+      const Camera& camera = *seen[s];
+      const int factor = std::max(1, (std::max(camera.width, camera.height) + 399) / 400);
+      if (factor == 1) {
+        reduced_cameras[s] = camera;
+        reduced_masks[s] = masks[s];
+        continue;
+      }
       const cv::Size size((camera.width + factor - 1) / factor,
                           (camera.height + factor - 1) / factor);
-      mask = cv::Mat::zeros(size, CV_8U);
-      for (int y = 0; y < camera.height; ++y) {
-        const uchar* row = masks[s].ptr<uchar>(y);
-        uchar* out = mask.ptr<uchar>(y / factor);
-        for (int x = 0; x < camera.width; ++x)
-          if (row[x]) out[x / factor] = 255;
+      std::vector<int> column(camera.width);
+      for (int x = 0; x < camera.width; ++x) column[x] = x / factor;
+      std::vector<uchar> rows(camera.width);
+      cv::Mat mask(size, CV_8U);
+      for (int y0 = 0; y0 < size.height; ++y0) {
+        std::fill(rows.begin(), rows.end(), 0);
+        for (int y = y0 * factor; y < std::min(camera.height, (y0 + 1) * factor); ++y) {
+          const uchar* in = masks[s].ptr<uchar>(y);
+          for (int x = 0; x < camera.width; ++x) rows[x] |= in[x];
+        }
+        uchar* out = mask.ptr<uchar>(y0);
+        std::fill(out, out + size.width, 0);
+        for (int x = 0; x < camera.width; ++x) out[column[x]] |= rows[x];
       }
-      camera = camera.Scaled(1.0 / factor, size.width, size.height);
+      reduced_cameras[s] = camera.Scaled(1.0 / factor, size.width, size.height);
+      reduced_masks[s] = mask;
     }
-    reduced_cameras.push_back(camera);
-    reduced_masks.push_back(mask);
-  }
+  });
   VisualHull hull;
   try {
     hull = CarveVisualHull(reduced_cameras, reduced_masks, hull_options);
@@ -157,15 +185,13 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
   box_hi.z() = std::min(box_hi.z(), band_top);
 
   // Which band voxels each camera's silhouette touches (bounding sphere against the reduced
-  // silhouette's distance map, with slack): a voxel may hold a point of camera i's "others"
-  // hull only when every other camera touches it.
+  // silhouette, with slack): a voxel may hold a point of camera i's "others" hull only when
+  // every other camera touches it.
   const double radius = voxel * std::sqrt(3.0) / 2;
   std::vector<std::vector<uint8_t>> touches(seen.size());
   cv::parallel_for_(cv::Range(0, static_cast<int>(seen.size())), [&](const cv::Range& range) {
     for (int s = range.start; s < range.end; ++s) {
       const Camera& camera = reduced_cameras[s];
-      cv::Mat to_subject;
-      cv::distanceTransform(~reduced_masks[s], to_subject, cv::DIST_L2, cv::DIST_MASK_PRECISE);
       touches[s].assign(band_voxels.size(), 0);
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         Eigen::Vector2d pixel;
@@ -180,24 +206,30 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         const double cx = std::clamp(pixel.x(), 0.0, camera.width - 1.0);
         const double cy = std::clamp(pixel.y(), 0.0, camera.height - 1.0);
         const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
-        touches[s][v] = to_subject.at<float>(static_cast<int>(std::lround(cy)),
-                                             static_cast<int>(std::lround(cx))) -
-                            off_image <=
-                        camera.SphereImageRadius(z, radius) + 1.5;
+        touches[s][v] = SubjectWithin(reduced_masks[s], static_cast<int>(std::lround(cx)),
+                                      static_cast<int>(std::lround(cy)),
+                                      camera.SphereImageRadius(z, radius) + 1.5 + off_image);
       }
     }
   });
 
   const double step = 0.4 * voxel;
+  std::vector<std::vector<cv::Point>> recovered(seen.size());
   cv::parallel_for_(cv::Range(0, static_cast<int>(seen.size())), [&](const cv::Range& range) {
     for (int s = range.start; s < range.end; ++s) {
       const size_t c = index[s];
       if (!editable[c]) continue;
       const Camera& camera = *seen[s];
       // This camera's prefilter: the band voxels every other camera touches. Candidate pixels
-      // are those they project to (bounding circles): no other ray meets one.
+      // are those they project to (bounding circles): no other ray meets one. Each candidate
+      // keeps the depth range of the voxels over it, so its ray is stepped only there.
+      struct Disc {
+        int x, y, r;
+        float z0, z1;
+      };
       std::vector<uint8_t> occupied(hull.occupancy.size(), 0);
-      cv::Mat candidates(camera.height, camera.width, CV_8U, cv::Scalar(0));
+      std::vector<Disc> discs;
+      cv::Rect roi;
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         bool all = true;
         for (size_t j = 0; j < seen.size() && all; ++j)
@@ -207,40 +239,80 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         Eigen::Vector2d pixel;
         const double z = camera.PointInCamera(band_voxels[v]).z();
         if (z <= radius || !camera.Project(band_voxels[v], &pixel)) continue;
-        const int r = static_cast<int>(std::ceil(camera.SphereImageRadius(z, radius))) + 1;
-        cv::circle(candidates, cv::Point(static_cast<int>(std::lround(pixel.x())),
-                                         static_cast<int>(std::lround(pixel.y()))),
-                   r, cv::Scalar(255), cv::FILLED);
+        const Disc disc{static_cast<int>(std::lround(pixel.x())),
+                        static_cast<int>(std::lround(pixel.y())),
+                        static_cast<int>(std::ceil(camera.SphereImageRadius(z, radius))) + 1,
+                        static_cast<float>(z - radius), static_cast<float>(z + radius)};
+        const cv::Rect box(disc.x - disc.r, disc.y - disc.r, 2 * disc.r + 1, 2 * disc.r + 1);
+        roi = roi.area() ? roi | box : box;
+        discs.push_back(disc);
       }
-      candidates &= ~masks[s];
+      roi &= cv::Rect(0, 0, camera.width, camera.height);
+      if (roi.empty()) continue;
+      cv::Mat near(roi.size(), CV_32F, cv::Scalar(1e30f)), far(roi.size(), CV_32F, cv::Scalar(-1e30f));
+      for (const Disc& d : discs) {
+        const int y0 = std::max(roi.y, d.y - d.r), y1 = std::min(roi.br().y - 1, d.y + d.r);
+        for (int y = y0; y <= y1; ++y) {
+          const int half = static_cast<int>(std::sqrt(double(d.r * d.r + d.r - (y - d.y) * (y - d.y))));
+          const int x0 = std::max(roi.x, d.x - half), x1 = std::min(roi.br().x - 1, d.x + half);
+          float* near_row = near.ptr<float>(y - roi.y) - roi.x;
+          float* far_row = far.ptr<float>(y - roi.y) - roi.x;
+          for (int x = x0; x <= x1; ++x) {
+            near_row[x] = std::min(near_row[x], d.z0);
+            far_row[x] = std::max(far_row[x], d.z1);
+          }
+        }
+      }
+      const cv::Mat candidates = (near < far) & ~masks[s](roi);
       std::vector<cv::Point> pixels;
       cv::findNonZero(candidates, pixels);
       const Eigen::Vector3d centre = camera.Center();
-      cv::Mat& out = (*silhouettes)[c];
-      for (const cv::Point& q : pixels) {
+      std::vector<cv::Point>& out = recovered[s];
+      std::vector<double> along;
+      for (const cv::Point& p : pixels) {
+        const cv::Point q = p + roi.tl();
         const Eigen::Vector3d direction = camera.RayDirection({q.x, q.y});
         double s0, s1;
         if (!RayBox(centre, direction, box_lo, box_hi, &s0, &s1)) continue;
-        double inside = 0;
-        size_t first = 0;
-        for (double d = s0 + 0.5 * step; d < s1 && inside < options.multiview_depth; d += step) {
-          const Eigen::Vector3d p = centre + d * direction;
+        // Steps at s0 + (n + 1/2) step, those within the voxels' depth range (camera depth is
+        // distance times the ray's z).
+        const double ray_z = camera.R.row(2).dot(direction);
+        if (ray_z <= 0) continue;
+        const double d_near = std::max(s0, near.at<float>(p.y, p.x) / ray_z);
+        const double d_far = std::min(s1, far.at<float>(p.y, p.x) / ray_z);
+        // The steps in prefiltered voxels first (a lookup each): a ray with too few of them,
+        // or whose untested ones can no longer make up the depth, is decided without
+        // projecting the rest.
+        along.clear();
+        for (int64_t n = std::max<int64_t>(0, std::ceil((d_near - s0) / step - 0.5));; ++n) {
+          const double d = s0 + (n + 0.5) * step;
+          if (d >= d_far) break;
+          const Eigen::Vector3d g = (centre + d * direction - hull.origin) / voxel;
           // Inside the band's box, so g >= -0.5 on every axis: truncation rounds.
-          const Eigen::Vector3d g = (p - hull.origin) / voxel;
           const int i = static_cast<int>(g.x() + 0.5), j = static_cast<int>(g.y() + 0.5),
                     k = static_cast<int>(g.z() + 0.5);
           if (i < hull.dims.x() && j < hull.dims.y() && k < hull.dims.z() &&
-              occupied[i + int64_t{hull.dims.x()} * (j + int64_t{hull.dims.y()} * k)] &&
-              InsideOthers(seen, masks, s, p, &first))
-            inside += step;
+              occupied[i + int64_t{hull.dims.x()} * (j + int64_t{hull.dims.y()} * k)])
+            along.push_back(d);
         }
-        if (inside >= options.multiview_depth) {
-          out.at<uchar>(q.y, q.x) = 255;
-          ++added[c];
+        const int needed = static_cast<int>(std::ceil(options.multiview_depth / step - 1e-9));
+        int inside = 0;
+        size_t first = 0;
+        for (size_t t = 0; t < along.size() && inside < needed; ++t) {
+          if (inside + static_cast<int>(along.size() - t) < needed) break;
+          if (InsideOthers(seen, masks, s, centre + along[t] * direction, &first)) ++inside;
+        }
+        if (inside >= needed) {
+          out.push_back(q);
         }
       }
     }
   });
+  for (size_t s = 0; s < seen.size(); ++s) {
+    cv::Mat& out = (*silhouettes)[index[s]];
+    for (const cv::Point& q : recovered[s]) out.at<uchar>(q) = 255;
+    added[index[s]] = static_cast<int>(recovered[s].size());
+  }
   return added;
 }
 

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
+#include <functional>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -789,6 +790,33 @@ std::shared_ptr<SilhouetteExtractor::PerFrame> SilhouetteExtractor::Frame(int fr
   return frames_.back().second;
 }
 
+void SilhouetteExtractor::ForEachCamera(const std::function<void(int)>& work) {
+  const int cameras = static_cast<int>(capture_.cameras.size());
+  std::vector<std::exception_ptr> errors(cameras);
+  cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
+    for (int c = range.start; c < range.end; ++c) {
+      try {
+        work(c);
+      } catch (...) {
+        errors[c] = std::current_exception();
+      }
+    }
+  });
+  for (const std::exception_ptr& error : errors)
+    if (error) std::rethrow_exception(error);
+}
+
+std::vector<cv::Mat> SilhouetteExtractor::ComputeFrame(int frame) {
+  const int cameras = static_cast<int>(capture_.cameras.size());
+  std::vector<cv::Mat> silhouettes(cameras);
+  if (options_.multiview_depth > 0 && cameras >= 3) {
+    for (int c = 0; c < cameras; ++c) silhouettes[c] = Compute(c, frame);  // the first computes
+  } else {
+    ForEachCamera([&](int c) { silhouettes[c] = Compute(c, frame); });
+  }
+  return silhouettes;
+}
+
 cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
   Source(camera);
   if (frame < 0 || frame >= capture_.frame_count)
@@ -800,19 +828,8 @@ cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
     const std::shared_ptr<PerFrame> state = Frame(frame);
     std::call_once(state->once, [&] {
       std::vector<cv::Mat> silhouettes(cameras);
+      ForEachCamera([&](int c) { silhouettes[c] = ComputeOne(c, frame); });
       std::vector<bool> editable(cameras);
-      std::vector<std::exception_ptr> errors(cameras);
-      cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
-        for (int c = range.start; c < range.end; ++c) {
-          try {
-            silhouettes[c] = ComputeOne(c, frame);
-          } catch (...) {
-            errors[c] = std::current_exception();
-          }
-        }
-      });
-      for (const std::exception_ptr& error : errors)
-        if (error) std::rethrow_exception(error);
       for (int c = 0; c < cameras; ++c) editable[c] = !reader_.HasMasks(c);
       RecoverFromOtherViews(capture_.calibration.cameras, editable, options_, &silhouettes);
       state->silhouettes = std::move(silhouettes);

@@ -19,6 +19,7 @@
 // When the capture has masks/<camera>/, those masks are returned instead.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -224,6 +225,9 @@ class SilhouetteExtractor {
   // adds a warning naming the camera and frame (it does not throw). Invalid input (unreadable
   // frame, wrong size) throws std::invalid_argument naming file, camera and frame.
   cv::Mat Compute(int camera, int frame);
+  // Every camera's silhouette of a frame, computed in parallel. Call it outside parallel loops
+  // (OpenCV runs a nested loop serially): it is the fast way through a capture frame by frame.
+  std::vector<cv::Mat> ComputeFrame(int frame);
 
   // Where the camera's silhouettes come from: "masks", "plate" or "estimated".
   std::string Source(int camera) const;
@@ -249,6 +253,8 @@ class SilhouetteExtractor {
   };
   BackgroundModel EstimateBackground(int camera);
   cv::Mat ComputeOne(int camera, int frame);
+  // work(camera) for every camera in parallel; the first exception is rethrown after all ran.
+  void ForEachCamera(const std::function<void(int)>& work);
   std::shared_ptr<PerFrame> Frame(int frame);
 
   const Capture& capture_;

@@ -5,11 +5,11 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
-#include <unordered_map>
 
 #include "silhouette/silhouette.h"
 #include "util/error.h"
@@ -123,7 +123,6 @@ std::vector<View> MakeViews(const std::vector<Camera>& cameras,
   if (cameras.size() != silhouettes.size())
     ThrowInvalid("visual hull: ", cameras.size(), " cameras but ", silhouettes.size(),
                  " silhouettes");
-  std::vector<View> views;
   for (size_t i = 0; i < cameras.size(); ++i) {
     const Camera& camera = cameras[i];
     const cv::Mat& mask = silhouettes[i];
@@ -132,18 +131,22 @@ std::vector<View> MakeViews(const std::vector<Camera>& cameras,
     if (mask.cols != camera.width || mask.rows != camera.height)
       ThrowInvalid("visual hull: camera '", camera.name, "': silhouette is ", mask.cols, "x",
                    mask.rows, " but the camera is ", camera.width, "x", camera.height);
-    View view;
-    view.camera = &camera;
-    const cv::Mat subject = mask != 0;
-    cv::distanceTransform(~subject, view.dist_out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-    // Outside the image counts as background for the inside test: pad with a zero border.
-    cv::Mat padded;
-    cv::copyMakeBorder(subject, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-    cv::Mat dist_in;
-    cv::distanceTransform(padded, dist_in, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-    view.dist_in = dist_in(cv::Rect(1, 1, mask.cols, mask.rows)).clone();
-    views.push_back(std::move(view));
   }
+  std::vector<View> views(cameras.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(cameras.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      View& view = views[i];
+      view.camera = &cameras[i];
+      const cv::Mat subject = silhouettes[i] != 0;
+      cv::distanceTransform(~subject, view.dist_out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+      // Outside the image counts as background for the inside test: pad with a zero border.
+      cv::Mat padded;
+      cv::copyMakeBorder(subject, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+      cv::Mat dist_in;
+      cv::distanceTransform(padded, dist_in, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+      view.dist_in = dist_in(cv::Rect(1, 1, subject.cols, subject.rows)).clone();
+    }
+  });
   return views;
 }
 
@@ -234,23 +237,32 @@ const CubeTables& Tables() {
 }
 
 void BoxSmooth(std::vector<float>* values, const Eigen::Vector3i& dims) {
+  // Zero beyond the border: the grid is padded with empty voxels. Each pass adds whole rows
+  // (x contiguous), so the loops vectorise.
   std::vector<float> tmp(values->size());
-  const int64_t stride[3] = {1, dims.x(), static_cast<int64_t>(dims.x()) * dims.y()};
-  for (int axis = 0; axis < 3; ++axis) {
-    const std::vector<float>& in = *values;
-    for (int k = 0; k < dims.z(); ++k)
-      for (int j = 0; j < dims.y(); ++j)
-        for (int i = 0; i < dims.x(); ++i) {
-          const int c[3] = {i, j, k};
-          const int64_t index = i + stride[1] * j + stride[2] * k;
-          // Zero beyond the border: the grid is padded with empty voxels.
-          float sum = in[index];
-          if (c[axis] > 0) sum += in[index - stride[axis]];
-          if (c[axis] + 1 < dims[axis]) sum += in[index + stride[axis]];
-          tmp[index] = sum / 3.0f;
-        }
-    values->swap(tmp);
+  const int64_t nx = dims.x(), ny = dims.y(), nz = dims.z();
+  for (int64_t r = 0; r < ny * nz; ++r) {  // along x
+    const float* in = values->data() + r * nx;
+    float* out = tmp.data() + r * nx;
+    for (int64_t i = 0; i < nx; ++i)
+      out[i] = (in[i] + (i > 0 ? in[i - 1] : 0.0f) + (i + 1 < nx ? in[i + 1] : 0.0f)) / 3.0f;
   }
+  // Along y (stride nx) and z (stride nx * ny): a row plus the rows before and after it.
+  const auto along = [&](const std::vector<float>& in, std::vector<float>& out, int64_t count,
+                         int64_t stride, auto row_of) {
+    for (int64_t r = 0; r < ny * nz; ++r) {
+      const int64_t c = row_of(r);
+      const float* mid = in.data() + r * nx;
+      const float* before = c > 0 ? mid - stride : nullptr;
+      const float* after = c + 1 < count ? mid + stride : nullptr;
+      float* o = out.data() + r * nx;
+      for (int64_t i = 0; i < nx; ++i)
+        o[i] = (mid[i] + (before ? before[i] : 0.0f) + (after ? after[i] : 0.0f)) / 3.0f;
+    }
+  };
+  along(tmp, *values, ny, nx, [&](int64_t r) { return r % ny; });
+  along(*values, tmp, nz, nx * ny, [&](int64_t r) { return r / ny; });
+  values->swap(tmp);
 }
 
 }  // namespace
@@ -263,11 +275,33 @@ void MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& dims
     ThrowInvalid("MarchingCubes: values must hold dims.x * dims.y * dims.z >= 8 samples");
   const CubeTables& tables = Tables();
   auto at = [&](int64_t i, int64_t j, int64_t k) { return values[i + nx * (j + ny * k)]; };
-  std::unordered_map<int64_t, int> vertex_of;  // (grid point index * 3 + axis) -> vertex
+  // A vertex per crossed grid edge, shared by the cubes around it. Edges are keyed by their
+  // lower grid point and axis; only two planes of them are live at a time: the x and y edges
+  // of planes k and k + 1 and the z edges between them.
+  std::vector<int> planes[2] = {std::vector<int>(nx * ny * 2), std::vector<int>(nx * ny * 2)};
+  std::vector<int> z_edges(nx * ny);
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> faces;
-  for (int64_t k = 0; k + 1 < nz; ++k)
-    for (int64_t j = 0; j + 1 < ny; ++j)
+  std::fill(planes[1].begin(), planes[1].end(), -1);
+  // Per row of samples (j, k): 0 all outside, 1 all inside, 2 mixed. A row of cubes whose four
+  // sample rows are all outside or all inside holds no surface.
+  std::vector<uint8_t> row_state(ny * nz);
+  for (int64_t r = 0; r < ny * nz; ++r) {
+    const float* row = values.data() + r * nx;
+    const bool first = row[0] > iso;
+    uint8_t state = first;
+    for (int64_t i = 1; i < nx && state != 2; ++i)
+      if ((row[i] > iso) != first) state = 2;
+    row_state[r] = state;
+  }
+  for (int64_t k = 0; k + 1 < nz; ++k) {
+    std::swap(planes[0], planes[1]);  // plane k + 1 of the last step is plane k now
+    std::fill(planes[1].begin(), planes[1].end(), -1);
+    std::fill(z_edges.begin(), z_edges.end(), -1);
+    for (int64_t j = 0; j + 1 < ny; ++j) {
+      const uint8_t a = row_state[j + ny * k], b = row_state[j + 1 + ny * k],
+                    c = row_state[j + ny * (k + 1)], d = row_state[j + 1 + ny * (k + 1)];
+      if (a != 2 && a == b && a == c && a == d) continue;
       for (int64_t i = 0; i + 1 < nx; ++i) {
         int config = 0;
         float corner[8];
@@ -286,25 +320,25 @@ void MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& dims
               const int a = tables.edge_corners[e][0], b = tables.edge_corners[e][1];
               const int axis = (b ^ a) == 1 ? 0 : (b ^ a) == 2 ? 1 : 2;
               const int64_t pi = i + (a & 1), pj = j + ((a >> 1) & 1), pk = k + ((a >> 2) & 1);
-              const int64_t key = (pi + nx * (pj + ny * pk)) * 3 + axis;
-              const auto found = vertex_of.find(key);
-              if (found != vertex_of.end()) {
-                edge_vertex[e] = found->second;
-              } else {
+              int& shared = axis == 2 ? z_edges[pi + nx * pj]
+                                      : planes[pk - k][(pi + nx * pj) * 2 + axis];
+              if (shared < 0) {
                 const double fraction = (iso - corner[a]) / double(corner[b] - corner[a]);
                 Eigen::Vector3d p{static_cast<double>(pi), static_cast<double>(pj),
                                   static_cast<double>(pk)};
                 p[axis] += fraction;
-                edge_vertex[e] = static_cast<int>(vertices.size());
+                shared = static_cast<int>(vertices.size());
                 vertices.push_back(origin + spacing * p);
-                vertex_of.emplace(key, edge_vertex[e]);
               }
+              edge_vertex[e] = shared;
             }
             ids[t] = edge_vertex[e];
           }
           faces.emplace_back(ids[0], ids[1], ids[2]);
         }
       }
+    }
+  }
   V->resize(static_cast<Eigen::Index>(vertices.size()), 3);
   for (size_t v = 0; v < vertices.size(); ++v) V->row(v) = vertices[v].transpose();
   F->resize(static_cast<Eigen::Index>(faces.size()), 3);
@@ -398,32 +432,52 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
   const double voxel_radius = voxel * std::sqrt(3.0) / 2;
   const int64_t nx = hull.dims.x(), nxy = nx * hull.dims.y();
   std::atomic<int> slabs_done = 0;
+  // A region (voxels first..last) that is neither wholly carved nor wholly kept by its region
+  // test is split in eight until its voxels are tested one by one: the region tests are
+  // conservative, so the result is the voxel tests' at every level.
+  const std::function<void(const Eigen::Vector3i&, const Eigen::Vector3i&)> carve_region =
+      [&](const Eigen::Vector3i& first, const Eigen::Vector3i& last) {
+        const Eigen::Vector3d c0 = hull.origin + voxel * first.cast<double>();
+        const Eigen::Vector3d c1 = hull.origin + voxel * last.cast<double>();
+        const Test test = ClassifyAll(views, 0.5 * (c0 + c1), 0.5 * (c1 - c0).norm() + voxel_radius,
+                                      1.0, RegionSlack(options), options, /*region=*/true);
+        if (test == Test::kOutside) return;
+        const Eigen::Vector3i extent = last - first;
+        if (test == Test::kPartial && extent.maxCoeff() >= 2) {
+          const Eigen::Vector3i middle = first + extent / 2;
+          for (int octant = 0; octant < 8; ++octant) {
+            Eigen::Vector3i lo, hi;
+            bool empty = false;
+            for (int a = 0; a < 3; ++a) {
+              const bool upper = (octant >> a) & 1;
+              if (extent[a] == 0 && upper) empty = true;
+              lo[a] = upper ? middle[a] + 1 : first[a];
+              hi[a] = upper || extent[a] == 0 ? last[a] : middle[a];
+            }
+            if (!empty) carve_region(lo, hi);
+          }
+          return;
+        }
+        for (int k = first.z(); k <= last.z(); ++k)
+          for (int j = first.y(); j <= last.y(); ++j)
+            for (int i = first.x(); i <= last.x(); ++i) {
+              bool keep = test == Test::kInside;
+              if (!keep) {
+                const Eigen::Vector3d centre = hull.origin + voxel * Eigen::Vector3d(i, j, k);
+                keep = ClassifyAll(views, centre, voxel_radius, options.footprint,
+                                   options.pixel_slack, options, /*region=*/false) !=
+                       Test::kOutside;
+              }
+              if (keep) hull.occupancy[i + nx * j + nxy * k] = 1;
+            }
+      };
   cv::parallel_for_(cv::Range(0, blocks.z()), [&](const cv::Range& range) {
     for (int bk = range.start; bk < range.end; ++bk) {
       reporter.ThrowIfCancelled();
       for (int bj = 0; bj < blocks.y(); ++bj)
         for (int bi = 0; bi < blocks.x(); ++bi) {
           const Eigen::Vector3i first(bi * block, bj * block, bk * block);
-          const Eigen::Vector3i last = (first.array() + block).min(hull.dims.array()) - 1;
-          const Eigen::Vector3d c0 = hull.origin + voxel * first.cast<double>();
-          const Eigen::Vector3d c1 = hull.origin + voxel * last.cast<double>();
-          const double radius = 0.5 * (c1 - c0).norm() + voxel_radius;
-          const Test test =
-              ClassifyAll(views, 0.5 * (c0 + c1), radius, 1.0, RegionSlack(options), options,
-                          /*region=*/true);
-          if (test == Test::kOutside) continue;
-          for (int k = first.z(); k <= last.z(); ++k)
-            for (int j = first.y(); j <= last.y(); ++j)
-              for (int i = first.x(); i <= last.x(); ++i) {
-                bool keep = test == Test::kInside;
-                if (!keep) {
-                  const Eigen::Vector3d centre = hull.origin + voxel * Eigen::Vector3d(i, j, k);
-                  keep = ClassifyAll(views, centre, voxel_radius, options.footprint,
-                                     options.pixel_slack, options, /*region=*/false) !=
-                         Test::kOutside;
-                }
-                if (keep) hull.occupancy[i + nx * j + nxy * k] = 1;
-              }
+          carve_region(first, (first.array() + block).min(hull.dims.array()) - 1);
         }
       const int done = ++slabs_done;
       if (progress) {
@@ -459,6 +513,10 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
   }
   if (hull.axes.determinant() < 0) hull.axes.col(2) *= -1;
 
+  if (!options.surface) {
+    reporter.Report({"hull", "", -1, 1.0});
+    return hull;
+  }
   // Surface: padded so that it closes.
   const Eigen::Vector3i padded = hull.dims.array() + 2;
   std::vector<float> field(static_cast<size_t>(padded.x()) * padded.y() * padded.z(), 0.0f);

@@ -59,6 +59,9 @@ struct VisualHullOptions {
   // voxel surface; 1 rounds it. Volume, centroid and axes always come from the voxels.
   // Default 1.
   int surface_smoothing = 1;
+  // Whether to extract the surface (V, F) at all; the occupancy and its statistics are always
+  // there. Default true.
+  bool surface = true;
 
   bool Check(std::string* error) const;
 };
@@ -73,7 +76,7 @@ struct VisualHull {
 
   // Surface: V #V by 3 world positions (metres), F #F by 3 vertex indices, counter-clockwise
   // seen from outside (normals point out). Closed (watertight) unless the subject touches the
-  // grid's edge.
+  // grid's edge. Empty when options.surface is false.
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
 

@@ -412,6 +412,35 @@ TEST(SilhouetteExtractor, EmptySilhouetteIsAWarningForThatCameraAndFrame) {
   EXPECT_EQ(warnings[1], "camera 'cam2': frame 1: empty silhouette (no subject found in the mask)");
 }
 
+// A frame's silhouettes at once (in parallel), with and without the multi-view recovery, are
+// each camera's own; a frame out of range is named.
+TEST(SilhouetteExtractor, ComputeFrameGivesEveryCamerasSilhouette) {
+  const fs::path root = MakeCapture("extractor_frame", 4);
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  for (const double depth : {0.0, 0.04}) {
+    SilhouetteOptions options;
+    options.multiview_depth = depth;
+    SilhouetteExtractor together(capture, reader, options), alone(capture, reader, options);
+    for (int f = 0; f < 4; ++f) {
+      const std::vector<cv::Mat> frame = together.ComputeFrame(f);
+      ASSERT_EQ(frame.size(), 3u);
+      for (int c = 0; c < 3; ++c) {
+        const cv::Mat expected = alone.Compute(c, f);
+        ASSERT_EQ(frame[c].size(), expected.size());
+        EXPECT_GT(cv::countNonZero(expected), 1000);
+        EXPECT_EQ(cv::countNonZero(frame[c] != expected), 0) << "camera " << c << " frame " << f;
+      }
+    }
+    try {
+      together.ComputeFrame(4);
+      FAIL() << "frame 4 of 4 accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("frame 4 out of range"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(SilhouetteExtractor, UnreadableFrameNamesFileCameraAndFrame) {
   const fs::path root = MakeCapture("extractor_bad", 4);
   testing::WriteText(root / "cameras" / "cam1" / "000003.png", "\x89PNG\r\n\x1a\n broken");

@@ -152,6 +152,42 @@ TEST(VisualHull, ClassicCentreTestIsTighterThanTheFootprintTest) {
   EXPECT_DOUBLE_EQ(ContainedFraction(loose, SurfacePoints(), 0.0), 1.0);
 }
 
+// The fine pass splits undecided blocks in eight down to single voxels; the region tests are
+// conservative, so every block size must give the voxel-by-voxel result (block_size 1 tests
+// each voxel on its own), with one camera missing part of the body and one miss allowed too.
+// Without the surface the occupancy and its statistics are the same.
+TEST(VisualHull, SplittingBlocksGivesTheVoxelByVoxelHull) {
+  const std::vector<Camera> cameras = Ring();
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
+  silhouettes[2](cv::Rect(0, 200, 320, 120)).setTo(0);  // the lower body missed by one camera
+  for (const int misses : {0, 1})
+    for (const double footprint : {0.0, 1.0}) {
+      VisualHullOptions options;
+      options.voxel_size = 0.015;
+      options.max_misses = misses;
+      options.footprint = footprint;
+      options.block_size = 1;
+      const VisualHull single = CarveVisualHull(cameras, silhouettes, options);
+      ASSERT_GT(single.occupied, 1000);
+      for (const int block : {4, 8, 16}) {
+        options.block_size = block;
+        const VisualHull split = CarveVisualHull(cameras, silhouettes, options);
+        ASSERT_EQ(split.dims, single.dims);
+        EXPECT_EQ(split.occupancy, single.occupancy)
+            << "block " << block << ", misses " << misses << ", footprint " << footprint;
+      }
+      options.surface = false;
+      const VisualHull bare = CarveVisualHull(cameras, silhouettes, options);
+      EXPECT_EQ(bare.occupancy, single.occupancy);
+      EXPECT_EQ(bare.volume, single.volume);
+      EXPECT_EQ(bare.centroid, single.centroid);
+      EXPECT_EQ(bare.V.rows(), 0);
+      EXPECT_EQ(bare.F.rows(), 0);
+      EXPECT_GT(single.F.rows(), 1000);
+    }
+}
+
 // A subject close to one camera (0.4 m) in a wide studio: the first coarse cells (43 cm radius
 // here) reach across that camera's plane and must not be carved for it (they were, and the
 // subject's box lost the part nearest the camera).
