@@ -275,9 +275,16 @@ def summary_rows(results):
     silhouette = results.get("silhouette")
     if silhouette:
         ours, peer = silhouette["per_second"], silhouette["mog2_per_second"]
-        rows.append(row(f"silhouettes per second at {silhouette['width']}x{silhouette['height']}",
-                        f"{ours:.1f}/s", f"OpenCV MOG2 {peer:.1f}/s", ours / peer, ">= 50/s",
-                        ours >= 50, ours, peer))
+        size = f"{silhouette['width']}x{silhouette['height']}"
+        rows.append(row(f"silhouettes per second at {size}, one image, colour alone",
+                        f"{ours:.1f}/s", f"OpenCV MOG2 {peer:.1f}/s", ours / peer, "", None,
+                        ours, peer))
+        if "per_second_with_recovery" in silhouette:
+            # The default pipeline: whole frames of 8 cameras with the multi-view recovery.
+            whole, alone = silhouette["per_second_with_recovery"], silhouette["whole_frames_per_second"]
+            rows.append(row(f"silhouettes per second at {size}, whole frames with the recovery",
+                            f"{whole:.1f}/s", f"without the recovery {alone:.1f}/s",
+                            whole / alone, ">= 50/s", whole >= 50, whole, alone))
     accuracy = results.get("accuracy")
     if accuracy:
         _, feat, cv, ovlp, vol, qlt = PAPER_WALK
