@@ -134,6 +134,24 @@ def test_resolving_applies_the_contour_fit_as_the_bake_did():
     assert mean < 2e-5 and worst < 2e-3, (mean, worst)
 
 
+def test_resolving_fits_the_silhouettes_the_bake_fitted():
+    scene, _, _ = _baked_scene(contour=True)
+    scan = scene.meshcap.scan
+    baked = _keys(scan)
+    stored = track_store.tracks_object()
+    assert abs(stored["meshcap_recover_depth"] - 0.04) < 1e-6  # the default, kept
+    # Recover Soles turned off after the bake: the re-solve still fits the bake's silhouettes.
+    scene.meshcap.recover_depth = 0.0
+    mean, worst = _resolve_all_against(scan, baked)
+    # A bake that did not store it (before session 12) is fitted to the panel's silhouettes.
+    del stored["meshcap_recover_depth"]
+    panel, _ = _resolve_all_against(scan, baked)
+    print(f"MeshCap test: re-solve with the bake's silhouettes vs the bake: mean {mean:.2e} m; "
+          f"with the panel's (colour alone) {panel:.2e} m")
+    assert mean < 2e-5 and worst < 2e-3, (mean, worst)
+    assert panel > 5 * max(mean, 1e-6), (mean, panel)
+
+
 def test_resolving_restores_the_volume_after_the_contour_fit_as_the_bake_did():
     scene, _, _ = _baked_scene(contour=True, rigid_iterations=3, preserve_volume=True)
     scan = scene.meshcap.scan

@@ -319,14 +319,18 @@ def baked_contour_options():
     """The contour fit's settings of the last bake that have no property, stored with the bake
     since they changed: the track weight (0.5 since session 7; older bakes used 2 if they store
     their rigid rounds, else 10), the proxy size (since session 8; older bakes fitted the whole
-    scan, 0) and the rounds per frame (since session 10; older bakes did 2)."""
+    scan, 0) and the rounds per frame (since session 10; older bakes did 2); and the silhouettes'
+    Recover Soles (since session 12; older bakes are re-solved with the panel's)."""
     stored = track_store.tracks_object()
     if stored is None:
         return {}
     weight = 2.0 if "meshcap_rigid_iterations" in stored else 10.0
-    return {"contour_track_weight": float(stored.get("meshcap_contour_track_weight", weight)),
-            "contour_proxy_vertices": int(stored.get("meshcap_contour_proxy_vertices", 0)),
-            "contour_iterations": int(stored.get("meshcap_contour_iterations", 2))}
+    options = {"contour_track_weight": float(stored.get("meshcap_contour_track_weight", weight)),
+               "contour_proxy_vertices": int(stored.get("meshcap_contour_proxy_vertices", 0)),
+               "contour_iterations": int(stored.get("meshcap_contour_iterations", 2))}
+    if "meshcap_recover_depth" in stored:
+        options["recover_depth"] = float(stored["meshcap_recover_depth"])
+    return options
 
 
 def contour_fit_for(settings):

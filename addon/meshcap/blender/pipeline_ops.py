@@ -262,6 +262,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored["meshcap_rigid_iterations"] = int(settings.rigid_iterations)
         stored["meshcap_preserve_volume"] = bool(settings.preserve_volume)
         stored["meshcap_restore_volume_after_contour"] = True
+        # The silhouettes the contour fit followed (Recover Soles): the re-solve fits the same.
+        stored["meshcap_recover_depth"] = float(settings.recover_depth)
         # The contour fit's hold on the track vertices, proxy size and rounds, and the deformer's
         # twist damping (the native defaults; no properties).
         defaults = _native().defaults()
