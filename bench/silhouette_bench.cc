@@ -16,6 +16,7 @@
 #include <opencv2/video/background_segm.hpp>
 #include <string>
 #include <vector>
+#include <unistd.h>
 
 #include "io/capture.h"
 #include "io/frame_reader.h"
@@ -203,7 +204,12 @@ int main(int argc, char** argv) {
   // frame's colour silhouettes in parallel, then the recovery; frames decoded beforehand (the
   // reader's cache holds them), the same frames with the recovery off, side by side.
   {
-    const fs::path dir = fs::temp_directory_path() / "meshcap_silhouette_bench_1004";
+    const fs::path dir =
+        fs::temp_directory_path() / ("meshcap_silhouette_bench_" + std::to_string(getpid()));
+    struct Remove {
+      fs::path dir;
+      ~Remove() { fs::remove_all(dir); }
+    } remove{dir};
     meshcap::bench::WriteScaledCapture(root, dir, {.size = size.width, .frames = frames,
                                                    .copy_scan = false});
     const meshcap::Capture big_capture = meshcap::OpenCapture(dir, {.trim = true});
@@ -228,14 +234,13 @@ int main(int argc, char** argv) {
       } while (Seconds(start) < budget);
       rates[recover ? "with" : "without"] = passes * frames * cameras / seconds;
     }
-    fs::remove_all(dir);
     std::printf("whole frames, %d cameras at %dx%d, %d frames: %.1f silhouettes/s without the "
                 "recovery, %.1f with it (%.2fx)\n",
                 cameras, size.width, size.height, frames, rates["without"], rates["with"],
                 rates["with"] / rates["without"]);
     std::printf("silhouettes per second at %dx%d with the recovery: %.1f   target >= 50: %s\n",
                 size.width, size.height, rates["with"], rates["with"] >= 50 ? "met" : "NOT met");
-    out["whole_frames_per_second"] = rates["without"];
+    out["per_second_without_recovery"] = rates["without"];
     out["per_second_with_recovery"] = rates["with"];
   }
   if (!json_path.empty()) {

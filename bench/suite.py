@@ -279,9 +279,10 @@ def summary_rows(results):
         rows.append(row(f"silhouettes per second at {size}, one image, colour alone",
                         f"{ours:.1f}/s", f"OpenCV MOG2 {peer:.1f}/s", ours / peer, "", None,
                         ours, peer))
-        if "per_second_with_recovery" in silhouette:
+        if "per_second_without_recovery" in silhouette:
             # The default pipeline: whole frames of 8 cameras with the multi-view recovery.
-            whole, alone = silhouette["per_second_with_recovery"], silhouette["whole_frames_per_second"]
+            whole = silhouette["per_second_with_recovery"]
+            alone = silhouette["per_second_without_recovery"]
             rows.append(row(f"silhouettes per second at {size}, whole frames with the recovery",
                             f"{whole:.1f}/s", f"without the recovery {alone:.1f}/s",
                             whole / alone, ">= 50/s", whole >= 50, whole, alone))

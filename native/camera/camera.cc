@@ -2,6 +2,8 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 namespace meshcap {
 
@@ -48,8 +50,14 @@ Eigen::Vector3d Camera::RayDirection(const Eigen::Vector2d& pixel) const {
   return (R.transpose() * Eigen::Vector3d(n.x(), n.y(), 1.0)).normalized();
 }
 
-double Camera::SphereImageRadius(double depth, double radius) const {
-  return std::max(K(0, 0), K(1, 1)) * 1.05 * radius / (depth - radius);
+double Camera::SphereImageRadius(const Eigen::Vector3d& c, double radius) const {
+  // tan(theta + alpha) - tan(theta) = sin(alpha) / (cos(theta) cos(theta + alpha)), with
+  // cos(theta) = z / D, sin(alpha) = r / D and cos(theta + alpha) = (z sqrt(D^2 - r^2) - q r) / D^2
+  // (q: the centre's distance from the axis).
+  const double d2 = c.squaredNorm(), z = c.z(), q = std::hypot(c.x(), c.y());
+  const double denominator = z * (z * std::sqrt(std::max(0.0, d2 - radius * radius)) - q * radius);
+  if (!(denominator > 0)) return std::numeric_limits<double>::infinity();
+  return std::max(K(0, 0), K(1, 1)) * 1.05 * radius * d2 / denominator;
 }
 
 Camera Camera::Scaled(double scale, int new_width, int new_height) const {

@@ -40,9 +40,12 @@ struct Camera {
   // removed). The ray starts at Center().
   Eigen::Vector3d RayDirection(const Eigen::Vector2d& pixel) const;
 
-  // Upper bound, in pixels, of the image radius of a sphere of `radius` metres whose centre is
-  // at `depth` (> radius) in front of the camera; 5 % of margin for lens distortion.
-  double SphereImageRadius(double depth, double radius) const;
+  // Upper bound, in pixels, of how far the image of a sphere of `radius` metres reaches from the
+  // image of its centre (camera coordinates, more than `radius` in front of the camera plane):
+  // f (tan(theta + alpha) - tan(theta)), theta the centre's angle off the axis and alpha the
+  // sphere's angular radius (off the axis the image stretches); 5 % of margin for lens
+  // distortion. Infinite when the sphere reaches 90 degrees off the axis.
+  double SphereImageRadius(const Eigen::Vector3d& centre_in_camera, double radius) const;
 
   // The same camera for the image resized by `scale` to width x height pixels (pixel centres
   // map as x' = (x + 0.5) * scale - 0.5; width and height may round the scaled size up).

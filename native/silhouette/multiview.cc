@@ -195,7 +195,8 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
       touches[s].assign(band_voxels.size(), 0);
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         Eigen::Vector2d pixel;
-        const double z = camera.PointInCamera(band_voxels[v]).z();
+        const Eigen::Vector3d in_camera = camera.PointInCamera(band_voxels[v]);
+        const double z = in_camera.z();
         if (z <= radius) {  // reaches the camera's plane: undecided unless wholly behind
           touches[s][v] = z > -radius;
           continue;
@@ -208,7 +209,8 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
         touches[s][v] = SubjectWithin(reduced_masks[s], static_cast<int>(std::lround(cx)),
                                       static_cast<int>(std::lround(cy)),
-                                      camera.SphereImageRadius(z, radius) + 1.5 + off_image);
+                                      camera.SphereImageRadius(in_camera, radius) + 1.5 +
+                                          off_image);
       }
     }
   });
@@ -221,8 +223,9 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
       if (!editable[c]) continue;
       const Camera& camera = *seen[s];
       // This camera's prefilter: the band voxels every other camera touches. Candidate pixels
-      // are those they project to (bounding circles): no other ray meets one. Each candidate
-      // keeps the depth range of the voxels over it, so its ray is stepped only there.
+      // are those they project to (bounding discs): no other ray meets one. Each candidate
+      // keeps the depth range of the voxels over it, so its ray is stepped only there (all of
+      // it when a voxel reaches this camera's plane and has no disc).
       struct Disc {
         int x, y, r;
         float z0, z1;
@@ -230,6 +233,8 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
       std::vector<uint8_t> occupied(hull.occupancy.size(), 0);
       std::vector<Disc> discs;
       cv::Rect roi;
+      bool whole_rays = false;
+      const int diagonal = camera.width + camera.height;
       for (size_t v = 0; v < band_voxels.size(); ++v) {
         bool all = true;
         for (size_t j = 0; j < seen.size() && all; ++j)
@@ -237,23 +242,29 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         if (!all) continue;
         occupied[band_index[v]] = 1;
         Eigen::Vector2d pixel;
-        const double z = camera.PointInCamera(band_voxels[v]).z();
-        if (z <= radius || !camera.Project(band_voxels[v], &pixel)) continue;
+        const Eigen::Vector3d in_camera = camera.PointInCamera(band_voxels[v]);
+        if (in_camera.z() <= radius || !camera.Project(band_voxels[v], &pixel)) {
+          whole_rays |= in_camera.z() > -radius;  // not wholly behind the camera
+          continue;
+        }
+        const double reach = std::min<double>(
+            diagonal, std::ceil(camera.SphereImageRadius(in_camera, radius)) + 1);
         const Disc disc{static_cast<int>(std::lround(pixel.x())),
-                        static_cast<int>(std::lround(pixel.y())),
-                        static_cast<int>(std::ceil(camera.SphereImageRadius(z, radius))) + 1,
-                        static_cast<float>(z - radius), static_cast<float>(z + radius)};
-        const cv::Rect box(disc.x - disc.r, disc.y - disc.r, 2 * disc.r + 1, 2 * disc.r + 1);
-        roi = roi.area() ? roi | box : box;
+                        static_cast<int>(std::lround(pixel.y())), static_cast<int>(reach),
+                        std::nextafter(static_cast<float>(in_camera.z() - radius), -1e30f),
+                        std::nextafter(static_cast<float>(in_camera.z() + radius), 1e30f)};
+        roi |= cv::Rect(disc.x - disc.r, disc.y - disc.r, 2 * disc.r + 1, 2 * disc.r + 1);
         discs.push_back(disc);
       }
       roi &= cv::Rect(0, 0, camera.width, camera.height);
       if (roi.empty()) continue;
-      cv::Mat near(roi.size(), CV_32F, cv::Scalar(1e30f)), far(roi.size(), CV_32F, cv::Scalar(-1e30f));
+      cv::Mat near(roi.size(), CV_32F, cv::Scalar(1e30f));
+      cv::Mat far(roi.size(), CV_32F, cv::Scalar(-1e30f));
       for (const Disc& d : discs) {
         const int y0 = std::max(roi.y, d.y - d.r), y1 = std::min(roi.br().y - 1, d.y + d.r);
         for (int y = y0; y <= y1; ++y) {
-          const int half = static_cast<int>(std::sqrt(double(d.r * d.r + d.r - (y - d.y) * (y - d.y))));
+          const double dy = y - d.y;
+          const int half = static_cast<int>(std::sqrt(double(d.r) * d.r + d.r - dy * dy));
           const int x0 = std::max(roi.x, d.x - half), x1 = std::min(roi.br().x - 1, d.x + half);
           float* near_row = near.ptr<float>(y - roi.y) - roi.x;
           float* far_row = far.ptr<float>(y - roi.y) - roi.x;
@@ -274,19 +285,19 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
         const Eigen::Vector3d direction = camera.RayDirection({q.x, q.y});
         double s0, s1;
         if (!RayBox(centre, direction, box_lo, box_hi, &s0, &s1)) continue;
-        // Steps at s0 + (n + 1/2) step, those within the voxels' depth range (camera depth is
-        // distance times the ray's z).
+        // Steps at s0 + (n + 1/2) step, those within the voxels' depth range and one more each
+        // side (camera depth is distance times the ray's z).
         const double ray_z = camera.R.row(2).dot(direction);
         if (ray_z <= 0) continue;
-        const double d_near = std::max(s0, near.at<float>(p.y, p.x) / ray_z);
-        const double d_far = std::min(s1, far.at<float>(p.y, p.x) / ray_z);
+        const double d_near = whole_rays ? s0 : near.at<float>(p.y, p.x) / ray_z - step;
+        const double d_far = whole_rays ? s1 : far.at<float>(p.y, p.x) / ray_z + step;
         // The steps in prefiltered voxels first (a lookup each): a ray with too few of them,
         // or whose untested ones can no longer make up the depth, is decided without
         // projecting the rest.
         along.clear();
         for (int64_t n = std::max<int64_t>(0, std::ceil((d_near - s0) / step - 0.5));; ++n) {
           const double d = s0 + (n + 0.5) * step;
-          if (d >= d_far) break;
+          if (d >= s1 || d > d_far) break;
           const Eigen::Vector3d g = (centre + d * direction - hull.origin) / voxel;
           // Inside the band's box, so g >= -0.5 on every axis: truncation rounds.
           const int i = static_cast<int>(g.x() + 0.5), j = static_cast<int>(g.y() + 0.5),
@@ -302,9 +313,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
           if (inside + static_cast<int>(along.size() - t) < needed) break;
           if (InsideOthers(seen, masks, s, centre + along[t] * direction, &first)) ++inside;
         }
-        if (inside >= needed) {
-          out.push_back(q);
-        }
+        if (inside >= needed) out.push_back(q);
       }
     }
   });

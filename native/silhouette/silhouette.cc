@@ -806,45 +806,61 @@ void SilhouetteExtractor::ForEachCamera(const std::function<void(int)>& work) {
     if (error) std::rethrow_exception(error);
 }
 
+bool SilhouetteExtractor::Recovers() const {
+  return options_.multiview_depth > 0 && capture_.cameras.size() >= 3;
+}
+
+void SilhouetteExtractor::CheckRequest(int camera, int frame) {
+  Source(camera);
+  if (frame < 0 || frame >= capture_.frame_count)
+    ThrowInvalid(capture_.root.string(), ": camera '", capture_.cameras[camera].name,
+                 "': frame ", frame, " out of range (", capture_.frame_count, " frames)");
+}
+
+std::shared_ptr<const SilhouetteExtractor::PerFrame> SilhouetteExtractor::Recovered(int frame) {
+  const std::shared_ptr<PerFrame> state = Frame(frame);
+  std::call_once(state->once, [&] {
+    const int cameras = static_cast<int>(capture_.cameras.size());
+    std::vector<cv::Mat> silhouettes(cameras);
+    ForEachCamera([&](int c) { silhouettes[c] = ComputeOne(c, frame); });
+    std::vector<bool> editable(cameras);
+    for (int c = 0; c < cameras; ++c) editable[c] = !reader_.HasMasks(c);
+    RecoverFromOtherViews(capture_.calibration.cameras, editable, options_, &silhouettes);
+    state->silhouettes = std::move(silhouettes);
+  });
+  return state;
+}
+
+void SilhouetteExtractor::WarnIfEmpty(int camera, int frame, const cv::Mat& silhouette) {
+  if (cv::countNonZero(silhouette) != 0) return;
+  std::lock_guard<std::mutex> lock(warnings_mutex_);
+  if (warned_.insert({camera, frame}).second)
+    warnings_.push_back(Concat("camera '", capture_.cameras[camera].name, "': frame ", frame,
+                               ": empty silhouette (no subject found",
+                               reader_.HasMasks(camera) ? " in the mask" : "", ")"));
+}
+
 std::vector<cv::Mat> SilhouetteExtractor::ComputeFrame(int frame) {
   const int cameras = static_cast<int>(capture_.cameras.size());
   std::vector<cv::Mat> silhouettes(cameras);
-  if (options_.multiview_depth > 0 && cameras >= 3) {
-    for (int c = 0; c < cameras; ++c) silhouettes[c] = Compute(c, frame);  // the first computes
-  } else {
+  if (!Recovers()) {
     ForEachCamera([&](int c) { silhouettes[c] = Compute(c, frame); });
+    return silhouettes;
+  }
+  for (int c = 0; c < cameras; ++c) CheckRequest(c, frame);
+  const std::shared_ptr<const PerFrame> recovered = Recovered(frame);
+  for (int c = 0; c < cameras; ++c) {
+    silhouettes[c] = recovered->silhouettes[c].clone();
+    WarnIfEmpty(c, frame, silhouettes[c]);
   }
   return silhouettes;
 }
 
 cv::Mat SilhouetteExtractor::Compute(int camera, int frame) {
-  Source(camera);
-  if (frame < 0 || frame >= capture_.frame_count)
-    ThrowInvalid(capture_.root.string(), ": camera '", capture_.cameras[camera].name,
-                 "': frame ", frame, " out of range (", capture_.frame_count, " frames)");
-  const int cameras = static_cast<int>(capture_.cameras.size());
-  cv::Mat silhouette;
-  if (options_.multiview_depth > 0 && cameras >= 3) {
-    const std::shared_ptr<PerFrame> state = Frame(frame);
-    std::call_once(state->once, [&] {
-      std::vector<cv::Mat> silhouettes(cameras);
-      ForEachCamera([&](int c) { silhouettes[c] = ComputeOne(c, frame); });
-      std::vector<bool> editable(cameras);
-      for (int c = 0; c < cameras; ++c) editable[c] = !reader_.HasMasks(c);
-      RecoverFromOtherViews(capture_.calibration.cameras, editable, options_, &silhouettes);
-      state->silhouettes = std::move(silhouettes);
-    });
-    silhouette = state->silhouettes[camera].clone();
-  } else {
-    silhouette = ComputeOne(camera, frame);
-  }
-  if (cv::countNonZero(silhouette) == 0) {
-    std::lock_guard<std::mutex> lock(warnings_mutex_);
-    if (warned_.insert({camera, frame}).second)
-      warnings_.push_back(Concat("camera '", capture_.cameras[camera].name, "': frame ", frame,
-                                 ": empty silhouette (no subject found",
-                                 reader_.HasMasks(camera) ? " in the mask" : "", ")"));
-  }
+  CheckRequest(camera, frame);
+  const cv::Mat silhouette =
+      Recovers() ? Recovered(frame)->silhouettes[camera].clone() : ComputeOne(camera, frame);
+  WarnIfEmpty(camera, frame, silhouette);
   return silhouette;
 }
 

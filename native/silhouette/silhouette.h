@@ -253,8 +253,16 @@ class SilhouetteExtractor {
   };
   BackgroundModel EstimateBackground(int camera);
   cv::Mat ComputeOne(int camera, int frame);
-  // work(camera) for every camera in parallel; the first exception is rethrown after all ran.
+  // work(camera) for every camera in parallel; after all ran, the exception of the lowest
+  // camera that threw is rethrown.
   void ForEachCamera(const std::function<void(int)>& work);
+  // Whether a frame's cameras are computed together (the multi-view recovery is on).
+  bool Recovers() const;
+  // Source(camera) and the frame's range; throws std::invalid_argument naming them.
+  void CheckRequest(int camera, int frame);
+  // Every camera's silhouette of a frame with the recovery, computed once (call_once).
+  std::shared_ptr<const PerFrame> Recovered(int frame);
+  void WarnIfEmpty(int camera, int frame, const cv::Mat& silhouette);
   std::shared_ptr<PerFrame> Frame(int frame);
 
   const Capture& capture_;

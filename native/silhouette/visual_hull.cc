@@ -74,8 +74,8 @@ Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
   if (region && in_camera.z() <= radius && in_camera.z() > -radius) return Test::kPartial;
   if (in_camera.z() <= radius || !camera.Project(centre, &pixel))
     return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
-  const double rho = camera.SphereImageRadius(in_camera.z(), radius);
-  const double test = rho * test_scale + slack;
+  const double rho = camera.SphereImageRadius(in_camera, radius);
+  const double test = (test_scale > 0 ? rho * test_scale : 0.0) + slack;  // rho may be infinite
   const int w = camera.width, h = camera.height;
   const double cx = std::clamp(pixel.x(), 0.0, w - 1.0), cy = std::clamp(pixel.y(), 0.0, h - 1.0);
   const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
@@ -92,10 +92,9 @@ Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
 }
 
 // Region tests (coarse voxels, blocks) must never carve a voxel the fine test would keep: their
-// slack covers the rounding of projections to pixel centres.
-double RegionSlack(const VisualHullOptions& options) {
-  return std::max(1.0, options.pixel_slack) + 1.0;
-}
+// slack covers the voxel test's and the rounding of two projections to pixel centres (up to
+// 0.71 px each).
+double RegionSlack(const VisualHullOptions& options) { return options.pixel_slack + 1.5; }
 
 // Decision for a sphere over all views: kOutside when any view carves it (or too few see it),
 // kInside when every view has it fully inside, else kPartial.
@@ -278,11 +277,11 @@ void MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& dims
   // A vertex per crossed grid edge, shared by the cubes around it. Edges are keyed by their
   // lower grid point and axis; only two planes of them are live at a time: the x and y edges
   // of planes k and k + 1 and the z edges between them.
-  std::vector<int> planes[2] = {std::vector<int>(nx * ny * 2), std::vector<int>(nx * ny * 2)};
+  std::vector<int> planes[2] = {std::vector<int>(nx * ny * 2, -1),
+                                std::vector<int>(nx * ny * 2, -1)};
   std::vector<int> z_edges(nx * ny);
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> faces;
-  std::fill(planes[1].begin(), planes[1].end(), -1);
   // Per row of samples (j, k): 0 all outside, 1 all inside, 2 mixed. A row of cubes whose four
   // sample rows are all outside or all inside holds no surface.
   std::vector<uint8_t> row_state(ny * nz);
@@ -299,9 +298,9 @@ void MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& dims
     std::fill(planes[1].begin(), planes[1].end(), -1);
     std::fill(z_edges.begin(), z_edges.end(), -1);
     for (int64_t j = 0; j + 1 < ny; ++j) {
-      const uint8_t a = row_state[j + ny * k], b = row_state[j + 1 + ny * k],
-                    c = row_state[j + ny * (k + 1)], d = row_state[j + 1 + ny * (k + 1)];
-      if (a != 2 && a == b && a == c && a == d) continue;
+      const uint8_t s00 = row_state[j + ny * k], s10 = row_state[j + 1 + ny * k],
+                    s01 = row_state[j + ny * (k + 1)], s11 = row_state[j + 1 + ny * (k + 1)];
+      if (s00 != 2 && s00 == s10 && s00 == s01 && s00 == s11) continue;
       for (int64_t i = 0; i + 1 < nx; ++i) {
         int config = 0;
         float corner[8];

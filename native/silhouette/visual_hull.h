@@ -40,8 +40,8 @@ struct VisualHullOptions {
   // within a voxel of the true one); 1 keeps every voxel whose bounding sphere touches the
   // silhouettes (strictly conservative, but about a voxel fatter all round). Default 0.
   double footprint = 0.0;
-  // Slack added to every fine silhouette test, pixels (the coarse passes always add one pixel
-  // to stay conservative). Default 0.
+  // Slack added to every fine silhouette test, pixels (the region tests add 1.5 more to stay
+  // conservative). Default 0.
   double pixel_slack = 0.0;
   // A voxel projecting outside a camera's image: true carves it (the subject is seen by every
   // camera); false lets that camera abstain. Default true.

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -85,13 +87,39 @@ TEST(Camera, ScaledMapsPixelAreasAndKeepsTheDistortion) {
   }
 }
 
-// A sphere of 0.1 m, 2 m away: its image radius is at most f r / (d - r) with 5 % margin, and
-// the true one (f tan(asin(r / d)) on the axis, 25.06 px at f = 500) is within it.
+// A sphere of 0.1 m, 2 m away: on the axis its image reaches f tan(asin(r / d)) from the
+// centre's image (25.53 px at f = 510), the bound is that with 5 % margin; off the axis (up to
+// 50 degrees, where the image stretches by about 1 / cos^2) every point of its outline projects
+// within the bound of its centre's image, and the bound is within 10 % of the farthest.
 TEST(Camera, SphereImageRadiusBoundsTheImageOfASphere) {
   const Camera camera = LookingDownY();
-  const double bound = camera.SphereImageRadius(2.0, 0.1);
-  EXPECT_NEAR(bound, 510 * 1.05 * 0.1 / 1.9, 1e-12);
-  EXPECT_GT(bound, 510 * std::tan(std::asin(0.1 / 2.0)));
+  const double radius = 0.1;
+  EXPECT_NEAR(camera.SphereImageRadius({0, 0, 2}, radius),
+              510 * 1.05 * std::tan(std::asin(radius / 2.0)), 1e-9);
+  for (const double degrees : {0.0, 20.0, 35.0, 50.0}) {
+    const double theta = degrees * M_PI / 180;
+    const Eigen::Vector3d centre_in_camera(2 * std::sin(theta), 0, 2 * std::cos(theta));
+    const Eigen::Vector3d centre = camera.R.transpose() * (centre_in_camera - camera.t);
+    Eigen::Vector2d middle;
+    ASSERT_TRUE(camera.Project(centre, &middle));
+    double farthest = 0;
+    for (int i = 0; i < 200; ++i)
+      for (int j = 0; j <= 100; ++j) {
+        const double a = 2 * M_PI * i / 200, b = M_PI * j / 100;
+        const Eigen::Vector3d p =
+            centre + radius * Eigen::Vector3d(std::sin(b) * std::cos(a), std::sin(b) * std::sin(a),
+                                              std::cos(b));
+        Eigen::Vector2d pixel;
+        ASSERT_TRUE(camera.Project(p, &pixel));
+        farthest = std::max(farthest, (pixel - middle).norm());
+      }
+    const double bound = camera.SphereImageRadius(centre_in_camera, radius);
+    EXPECT_GE(bound, farthest) << degrees << " degrees";
+    EXPECT_LT(bound, 1.1 * farthest) << degrees << " degrees";
+    if (degrees == 50.0) EXPECT_GT(farthest, 1.9 * 510 * radius / 2);  // stretched off the axis
+  }
+  EXPECT_EQ(camera.SphereImageRadius({2, 0, 0.05}, radius),
+            std::numeric_limits<double>::infinity());
 }
 
 }  // namespace

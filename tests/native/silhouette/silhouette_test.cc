@@ -1,5 +1,7 @@
 #include "silhouette/silhouette.h"
 
+#include "silhouette/multiview.h"
+
 #include <gtest/gtest.h>
 
 #include <iostream>
@@ -413,27 +415,40 @@ TEST(SilhouetteExtractor, EmptySilhouetteIsAWarningForThatCameraAndFrame) {
 }
 
 // A frame's silhouettes at once (in parallel), with and without the multi-view recovery, are
-// each camera's own; a frame out of range is named.
-TEST(SilhouetteExtractor, ComputeFrameGivesEveryCamerasSilhouette) {
+// those of the stages run by hand: each camera's plate or estimate subtracted (camera 2 has
+// masks), then the recovery over the three; a frame out of range is named.
+TEST(SilhouetteExtractor, ComputeFrameGivesTheStagesSilhouettes) {
   const fs::path root = MakeCapture("extractor_frame", 4);
   const Capture capture = OpenCapture(root);
   FrameReader reader(capture);
   for (const double depth : {0.0, 0.04}) {
     SilhouetteOptions options;
     options.multiview_depth = depth;
-    SilhouetteExtractor together(capture, reader, options), alone(capture, reader, options);
+    SilhouetteExtractor extractor(capture, reader, options);
     for (int f = 0; f < 4; ++f) {
-      const std::vector<cv::Mat> frame = together.ComputeFrame(f);
+      const std::vector<cv::Mat> frame = extractor.ComputeFrame(f);
       ASSERT_EQ(frame.size(), 3u);
+      std::vector<cv::Mat> expected;
       for (int c = 0; c < 3; ++c) {
-        const cv::Mat expected = alone.Compute(c, f);
-        ASSERT_EQ(frame[c].size(), expected.size());
-        EXPECT_GT(cv::countNonZero(expected), 1000);
-        EXPECT_EQ(cv::countNonZero(frame[c] != expected), 0) << "camera " << c << " frame " << f;
+        if (reader.HasMasks(c))
+          expected.push_back(reader.Mask(c, f).clone());
+        else
+          expected.push_back(
+              ComputeSilhouette(reader.Frame(c, f), extractor.Background(c), options));
+      }
+      if (depth > 0)
+        RecoverFromOtherViews(capture.calibration.cameras, {true, true, false}, options,
+                              &expected);
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_EQ(frame[c].size(), expected[c].size());
+        EXPECT_GT(cv::countNonZero(expected[c]), 1000);
+        EXPECT_EQ(cv::countNonZero(frame[c] != expected[c]), 0)
+            << "camera " << c << " frame " << f;
+        EXPECT_EQ(cv::countNonZero(extractor.Compute(c, f) != expected[c]), 0);
       }
     }
     try {
-      together.ComputeFrame(4);
+      extractor.ComputeFrame(4);
       FAIL() << "frame 4 of 4 accepted";
     } catch (const std::invalid_argument& e) {
       EXPECT_NE(std::string(e.what()).find("frame 4 out of range"), std::string::npos) << e.what();

@@ -156,17 +156,20 @@ TEST(VisualHull, ClassicCentreTestIsTighterThanTheFootprintTest) {
 // conservative, so every block size must give the voxel-by-voxel result (block_size 1 tests
 // each voxel on its own), with one camera missing part of the body and one miss allowed too.
 // Without the surface the occupancy and its statistics are the same.
-TEST(VisualHull, SplittingBlocksGivesTheVoxelByVoxelHull) {
-  const std::vector<Camera> cameras = Ring();
+void ExpectSplitsGiveTheVoxelByVoxelHull(const std::vector<Camera>& cameras, double voxel,
+                                         const std::vector<int>& misses_tried) {
   std::vector<cv::Mat> silhouettes;
   for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
-  silhouettes[2](cv::Rect(0, 200, 320, 120)).setTo(0);  // the lower body missed by one camera
-  for (const int misses : {0, 1})
+  // The lower body missed by one camera.
+  const cv::Mat& lower = silhouettes[2];
+  lower(cv::Rect(0, lower.rows * 5 / 8, lower.cols, lower.rows * 3 / 8)).setTo(0);
+  for (const int misses : misses_tried)
     for (const double footprint : {0.0, 1.0}) {
       VisualHullOptions options;
-      options.voxel_size = 0.015;
+      options.voxel_size = voxel;
       options.max_misses = misses;
       options.footprint = footprint;
+      options.pixel_slack = footprint;  // as the recovery's prefilter carves
       options.block_size = 1;
       const VisualHull single = CarveVisualHull(cameras, silhouettes, options);
       ASSERT_GT(single.occupied, 1000);
@@ -186,6 +189,27 @@ TEST(VisualHull, SplittingBlocksGivesTheVoxelByVoxelHull) {
       EXPECT_EQ(bare.F.rows(), 0);
       EXPECT_GT(single.F.rows(), 1000);
     }
+}
+
+TEST(VisualHull, SplittingBlocksGivesTheVoxelByVoxelHull) {
+  ExpectSplitsGiveTheVoxelByVoxelHull(Ring(), 0.015, {0, 1});
+}
+
+// The same through wide-angle lenses (f = 700 px on 1600 px, k1 0.1) on a 2.5 m ring, each
+// looking 1 m above and 1.2 m beside the subject, which stands off the axis where its image
+// stretches: the region tests' bound must follow it (with the on-axis bound and one pixel of
+// rounding slack, 8-76 voxels the voxel test keeps were carved).
+TEST(VisualHull, SplittingBlocksGivesTheVoxelByVoxelHullOffTheAxis) {
+  std::vector<Camera> cameras = Ring(0.1, 1600);
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    Camera& camera = cameras[c];
+    camera.K(0, 0) = camera.K(1, 1) = 700;
+    const double angle = 2 * M_PI * c / cameras.size();
+    const Eigen::Vector3d centre(2.5 * std::cos(angle), 2.5 * std::sin(angle), 1.3);
+    const Eigen::Vector3d aside(-std::sin(angle), std::cos(angle), 0);
+    testing::LookAt(centre, Eigen::Vector3d(0, 0, 1.9) + (c % 2 ? 1.2 : -1.2) * aside, &camera);
+  }
+  ExpectSplitsGiveTheVoxelByVoxelHull(cameras, 0.01, {0, 1});
 }
 
 // A subject close to one camera (0.4 m) in a wide studio: the first coarse cells (43 cm radius
