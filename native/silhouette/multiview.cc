@@ -37,6 +37,7 @@ bool InsideOthers(const std::vector<const Camera*>& cameras, const std::vector<c
 // map's test for a few thousand queries, where scanning the disc (nearest rows first) is
 // cheaper than computing the map.
 bool SubjectWithin(const cv::Mat& mask, int x, int y, double reach) {
+  reach = std::min(reach, double(mask.rows + mask.cols));  // the bound may be infinite
   const int r = static_cast<int>(std::floor(reach));
   for (int step = 0; step <= 2 * r; ++step) {
     const int dy = step % 2 ? (step + 1) / 2 : -(step / 2);  // 0, 1, -1, 2, -2, ...
