@@ -8,7 +8,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -217,10 +216,8 @@ int main(int argc, char** argv) {
     const int cameras = big_reader.camera_count();
     for (int f = 0; f < frames; ++f)
       for (int c = 0; c < cameras; ++c) big_reader.Frame(c, f);
-    std::map<std::string, double> rates;
-    for (const bool recover : {false, true}) {
-      meshcap::SilhouetteOptions whole;
-      if (!recover) whole.multiview_depth = 0;
+    // Silhouettes per second over whole passes through the frames, fresh extractor each pass.
+    const auto whole_frames = [&](const meshcap::SilhouetteOptions& whole) {
       int passes = 0;
       double seconds = 0;
       const auto start = Clock::now();
@@ -232,16 +229,18 @@ int main(int argc, char** argv) {
         seconds += Seconds(pass);
         ++passes;
       } while (Seconds(start) < budget);
-      rates[recover ? "with" : "without"] = passes * frames * cameras / seconds;
-    }
+      return passes * frames * cameras / seconds;
+    };
+    meshcap::SilhouetteOptions colour_alone;
+    colour_alone.multiview_depth = 0;
+    const double without = whole_frames(colour_alone), with = whole_frames({});
     std::printf("whole frames, %d cameras at %dx%d, %d frames: %.1f silhouettes/s without the "
                 "recovery, %.1f with it (%.2fx)\n",
-                cameras, size.width, size.height, frames, rates["without"], rates["with"],
-                rates["with"] / rates["without"]);
+                cameras, size.width, size.height, frames, without, with, with / without);
     std::printf("silhouettes per second at %dx%d with the recovery: %.1f   target >= 50: %s\n",
-                size.width, size.height, rates["with"], rates["with"] >= 50 ? "met" : "NOT met");
-    out["per_second_without_recovery"] = rates["without"];
-    out["per_second_with_recovery"] = rates["with"];
+                size.width, size.height, with, with >= 50 ? "met" : "NOT met");
+    out["per_second_without_recovery"] = without;
+    out["per_second_with_recovery"] = with;
   }
   if (!json_path.empty()) {
     std::ofstream file(json_path);

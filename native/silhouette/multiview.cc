@@ -217,6 +217,7 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
   });
 
   const double step = 0.4 * voxel;
+  const int needed = static_cast<int>(std::ceil(options.multiview_depth / step - 1e-9));
   std::vector<std::vector<cv::Point>> recovered(seen.size());
   cv::parallel_for_(cv::Range(0, static_cast<int>(seen.size())), [&](const cv::Range& range) {
     for (int s = range.start; s < range.end; ++s) {
@@ -307,7 +308,6 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
               occupied[i + int64_t{hull.dims.x()} * (j + int64_t{hull.dims.y()} * k)])
             along.push_back(d);
         }
-        const int needed = static_cast<int>(std::ceil(options.multiview_depth / step - 1e-9));
         int inside = 0;
         size_t first = 0;
         for (size_t t = 0; t < along.size() && inside < needed; ++t) {
