@@ -6,6 +6,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace meshcap {
@@ -54,6 +56,20 @@ struct Camera {
   bool InImage(const Eigen::Vector2d& pixel) const {
     return pixel.x() > -0.5 && pixel.y() > -0.5 && pixel.x() < width - 0.5 &&
            pixel.y() < height - 0.5;
+  }
+
+  // The image pixel nearest a (possibly off-image) position, and how far the position lies
+  // off the image (0 inside): a distance measured from that pixel, less off_image, is a lower
+  // bound of the distance from the position itself.
+  struct ClampedPixel {
+    int x, y;
+    double off_image;
+  };
+  ClampedPixel ClampToImage(const Eigen::Vector2d& pixel) const {
+    const double cx = std::clamp(pixel.x(), 0.0, width - 1.0);
+    const double cy = std::clamp(pixel.y(), 0.0, height - 1.0);
+    return {static_cast<int>(std::lround(cx)), static_cast<int>(std::lround(cy)),
+            std::hypot(pixel.x() - cx, pixel.y() - cy)};
   }
 };
 

@@ -203,15 +203,12 @@ std::vector<int> RecoverFromOtherViews(const std::vector<Camera>& cameras,
           continue;
         }
         if (!camera.Project(band_voxels[v], &pixel)) continue;
-        // As the hull's test: a centre off the image is clamped onto it, and the distance to
-        // the subject from there is a lower bound once the clamp's length is taken off.
-        const double cx = std::clamp(pixel.x(), 0.0, camera.width - 1.0);
-        const double cy = std::clamp(pixel.y(), 0.0, camera.height - 1.0);
-        const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
-        touches[s][v] = SubjectWithin(reduced_masks[s], static_cast<int>(std::lround(cx)),
-                                      static_cast<int>(std::lround(cy)),
+        // As the hull's test: a centre off the image is clamped onto it, and the search
+        // reaches the clamp's length further.
+        const Camera::ClampedPixel at = camera.ClampToImage(pixel);
+        touches[s][v] = SubjectWithin(reduced_masks[s], at.x, at.y,
                                       camera.SphereImageRadius(in_camera, radius) + 1.5 +
-                                          off_image);
+                                          at.off_image);
       }
     }
   });

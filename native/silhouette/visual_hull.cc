@@ -76,17 +76,14 @@ Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
     return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
   const double rho = camera.SphereImageRadius(in_camera, radius);
   const double test = (test_scale > 0 ? rho * test_scale : 0.0) + slack;  // rho may be infinite
-  const int w = camera.width, h = camera.height;
-  const double cx = std::clamp(pixel.x(), 0.0, w - 1.0), cy = std::clamp(pixel.y(), 0.0, h - 1.0);
-  const double off_image = std::hypot(pixel.x() - cx, pixel.y() - cy);
-  const int x = static_cast<int>(std::lround(cx)), y = static_cast<int>(std::lround(cy));
-  if (off_image > 0.5 + test) {
+  const Camera::ClampedPixel at = camera.ClampToImage(pixel);
+  if (at.off_image > 0.5 + test) {
     return options.outside_image_carves ? Test::kOutside : Test::kAbstain;
   }
   // Lower bound of the distance from the projected sphere's centre to the subject.
-  const double to_subject = view.dist_out.at<float>(y, x) - off_image;
+  const double to_subject = view.dist_out.at<float>(at.y, at.x) - at.off_image;
   if (to_subject > test) return Test::kOutside;
-  if (off_image == 0 && view.dist_in.at<float>(y, x) >= rho + 2.0)
+  if (at.off_image == 0 && view.dist_in.at<float>(at.y, at.x) >= rho + 2.0)
     return Test::kInside;
   return Test::kPartial;
 }

@@ -122,5 +122,21 @@ TEST(Camera, SphereImageRadiusBoundsTheImageOfASphere) {
             std::numeric_limits<double>::infinity());
 }
 
+TEST(Camera, ClampToImageGivesTheNearestPixelAndTheDistanceOff) {
+  const Camera camera = LookingDownY();  // 640 x 480
+  const Camera::ClampedPixel inside = camera.ClampToImage({12.4, 300.6});
+  EXPECT_EQ(inside.x, 12);
+  EXPECT_EQ(inside.y, 301);
+  EXPECT_EQ(inside.off_image, 0.0);
+  const Camera::ClampedPixel left = camera.ClampToImage({-3.0, 4.2});
+  EXPECT_EQ(left.x, 0);
+  EXPECT_EQ(left.y, 4);
+  EXPECT_DOUBLE_EQ(left.off_image, 3.0);
+  const Camera::ClampedPixel corner = camera.ClampToImage({645.0, 490.0});  // past (639, 479)
+  EXPECT_EQ(corner.x, 639);
+  EXPECT_EQ(corner.y, 479);
+  EXPECT_DOUBLE_EQ(corner.off_image, std::hypot(6.0, 11.0));
+}
+
 }  // namespace
 }  // namespace meshcap
