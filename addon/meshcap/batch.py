@@ -21,7 +21,10 @@ def parse_args(argv=None):
     parser.add_argument("--capture", required=True, help="capture folder (SPEC section 1)")
     parser.add_argument("--scan", help="scan to animate (default: the capture's scan.obj/ply)")
     parser.add_argument("--save", required=True, help=".blend file to write")
-    parser.add_argument("--frames", help="capture frames a:b to process (default all)")
+    parser.add_argument("--frames", help="capture frames a:b to process (a .. b-1, either side "
+                                         "may be empty; default all)")
+    parser.add_argument("--trim", action="store_true",
+                        help="cut cameras with different frame counts to the shortest")
     parser.add_argument("--cache", help="tracking cache folder (default next to the .blend)")
     parser.add_argument("--flow", choices=("fast", "brox"), default="fast")
     parser.add_argument("--fit", action="store_true",
@@ -67,7 +70,8 @@ def main(argv=None):
     if args.frames:
         a, b = args.frames.split(":")
         settings.use_frame_range = True
-        settings.frame_begin, settings.frame_end = int(a or 0), int(b or 0)
+        settings.frame_begin, settings.frame_end = int(a or 0), int(b or 0)  # End 0: to the end
+    settings.trim = args.trim
     _run(bpy.ops.meshcap.import_capture, "Import Capture", directory=capture)
     scan = args.scan
     if scan is None:

@@ -49,6 +49,13 @@ void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o) {
       ->capture_default_str();
 }
 
+void AddFrameOptions(CLI::App* command, std::string& frames, TrackRunOptions& run) {
+  command->add_option("--frames", frames, "Frames a:b to process (a .. b-1), default all");
+  command->add_flag("--trim", run.trim,
+                    "Cut cameras with different frame counts to the shortest (with a warning) "
+                    "instead of rejecting the capture");
+}
+
 void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow) {
   AddRecoveryOptions(command, o.silhouettes);
   command->add_option("--flow", flow.backend, "Flow backend: brox (the paper's) or fast (DIS)")
@@ -93,6 +100,39 @@ void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow)
   command->add_option("--cross-view", o.cross_view_refine,
                       "Beyond the paper: move the second camera's pixel along its epipolar line "
                       "to the first camera's window before triangulating: 1 on, 0 off")
+      ->capture_default_str();
+  command->add_option("--median-conf", o.min_median_confidence,
+                      "Drop trajectories whose median confidence is below this [1/m]")
+      ->capture_default_str();
+  command->add_option("--tr-sil", o.tr_sil,
+                      "TR_SIL as an absolute count (overrides --t-sil when >= 0)")
+      ->capture_default_str();
+  command->add_option("--sil-consistency", o.min_silhouette_consistency,
+                      "Fraction of a trajectory's projections that must fall in silhouettes")
+      ->capture_default_str();
+  command->add_option("--epipolar-px", o.matching.max_epipolar_px,
+                      "Largest epipolar distance of a match [px]")
+      ->capture_default_str();
+  command->add_option("--max-features", o.features.max_features,
+                      "SIFT keypoints per camera and frame (0 = all)")
+      ->capture_default_str();
+  command->add_option("--corner-quality", o.features.corner_quality,
+                      "Corner response relative to the strongest")
+      ->capture_default_str();
+  command->add_option("--corner-size", o.features.corner_size_px,
+                      "Descriptor size of a corner keypoint [px]")
+      ->capture_default_str();
+  command->add_option("--contrast", o.features.contrast_threshold, "SIFT contrast threshold")
+      ->capture_default_str();
+  command->add_option("--warp-error", o.flow_validity.max_warp_error,
+                      "Flow validity: largest warp error [grey levels]")
+      ->capture_default_str();
+  command->add_option("--merge-distance", o.merge_distance_m,
+                      "Merge trajectories closer than this [m] (0 = keep apart)")
+      ->capture_default_str();
+  command->add_flag("--multi-view", o.multi_view,
+                    "Triangulate merged trajectories from all cameras that see them");
+  command->add_option("--threads", o.threads, "Worker threads across cameras (0 = OpenCV's)")
       ->capture_default_str();
 }
 

@@ -13,6 +13,8 @@ namespace meshcap::cli {
 
 // "a:b" -> frames a .. b-1 (either side may be empty: "5:" to the end). Empty text = all.
 void ParseFrameRange(const std::string& text, TrackRunOptions* run);
+// --frames (text for ParseFrameRange) and --trim, as `meshcap run` and `meshcap track` take them.
+void AddFrameOptions(CLI::App* command, std::string& frames, TrackRunOptions& run);
 
 // "NAME=VALUE": sets a numeric FlowOptions field by its C++ name (flow.h); `flag` names the
 // option in the error message.
@@ -23,7 +25,8 @@ void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const
 void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o);
 
 // The tracking options `meshcap run` and `meshcap track` share (the paper's thresholds, the
-// matching, the flow and its validity, the patch alignments), bound to `options`; the flow
+// features, the matching, the flow and its validity, the patch alignments, the trajectories'
+// filters and threads), bound to `options`; the flow
 // backend's name and the --flow-set assignments go to `flow`, which ApplyFlowArguments turns
 // into options.flow after parsing.
 struct FlowArguments {

@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; any bad argument is bad input, status 2 like the rest.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const meshcap::Cancelled& e) {
     std::cerr << "meshcap: cancelled\n";
     return 130;

@@ -32,7 +32,7 @@ void Run(RunArgs& args) {
   options.align.mode = ParseAlignMode(args.align);
   std::string scan = args.scan;
   if (scan.empty()) {
-    const Capture capture = OpenCapture(args.capture);
+    const Capture capture = OpenCapture(args.capture, {.trim = options.run.trim});
     if (!capture.scan) ThrowInvalid(args.capture, ": no scan.obj or scan.ply; give --scan");
     scan = capture.scan->string();
   }
@@ -68,7 +68,7 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("capture", args->capture, "Capture folder")->required();
   command->add_option("--scan", args->scan, "Scan to animate (default: the capture's scan)");
   command->add_option("-o,--out", args->out, "Output folder")->required();
-  command->add_option("--frames", args->frames, "Frames a:b to process (a .. b-1), default all");
+  AddFrameOptions(command, args->frames, o.run);
   AddTrackingOptions(command, o.track, args->flow);
   command->add_option("--select-over-time", o.select_over_time,
                       "Beyond the paper: choose constraints frame by frame among the "

@@ -20,11 +20,12 @@ struct TrackArgs {
   FlowArguments flow;
   std::string cache;
   TrackOptions options;
+  TrackRunOptions run;
   bool quiet = false;
 };
 
 void RunTrack(TrackArgs& args) {
-  TrackRunOptions run;
+  TrackRunOptions& run = args.run;
   ParseFrameRange(args.frames, &run);
   run.cache_dir = args.cache;
   ApplyFlowArguments(args.flow, &args.options);
@@ -64,43 +65,10 @@ void AddTrackCommand(CLI::App& app) {
       app.add_subcommand("track", "Hybrid SIFT + flow 3D point tracking (paper section 4)");
   command->add_option("capture", args->capture, "Capture folder")->required();
   command->add_option("-o,--out", args->out, "Output folder (receives tracks.npz)")->required();
-  command->add_option("--frames", args->frames, "Frames a:b to process (a .. b-1), default all");
+  AddFrameOptions(command, args->frames, args->run);
   AddTrackingOptions(command, o, args->flow);
-  command->add_option("--median-conf", o.min_median_confidence,
-                      "Drop trajectories whose median confidence is below this [1/m]")
-      ->capture_default_str();
-  command->add_option("--tr-sil", o.tr_sil,
-                      "TR_SIL as an absolute count (overrides --t-sil when >= 0)")
-      ->capture_default_str();
-  command->add_option("--sil-consistency", o.min_silhouette_consistency,
-                      "Fraction of a trajectory's projections that must fall in silhouettes")
-      ->capture_default_str();
-  command->add_option("--epipolar-px", o.matching.max_epipolar_px,
-                      "Largest epipolar distance of a match [px]")
-      ->capture_default_str();
-  command->add_option("--max-features", o.features.max_features,
-                      "SIFT keypoints per camera and frame (0 = all)")
-      ->capture_default_str();
-  command->add_option("--corner-quality", o.features.corner_quality,
-                      "Corner response relative to the strongest")
-      ->capture_default_str();
-  command->add_option("--corner-size", o.features.corner_size_px,
-                      "Descriptor size of a corner keypoint [px]")
-      ->capture_default_str();
-  command->add_option("--contrast", o.features.contrast_threshold, "SIFT contrast threshold")
-      ->capture_default_str();
-  command->add_option("--warp-error", o.flow_validity.max_warp_error,
-                      "Flow validity: largest warp error [grey levels]")
-      ->capture_default_str();
-  command->add_option("--merge-distance", o.merge_distance_m,
-                      "Merge trajectories closer than this [m] (0 = keep apart)")
-      ->capture_default_str();
-  command->add_flag("--multi-view", o.multi_view,
-                    "Triangulate merged trajectories from all cameras that see them");
   command->add_option("--cache", args->cache,
                       "Cache folder: features, silhouettes, 2D tracks; resumes a cancelled run");
-  command->add_option("--threads", o.threads, "Worker threads across cameras (0 = OpenCV's)")
-      ->capture_default_str();
   command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   command->callback([args] { RunTrack(*args); });
 }

@@ -363,7 +363,7 @@ cv::Mat MatrixField(const cv::FileStorage& storage, const std::string& key,
   }
   if (m.empty()) ThrowInvalid(where, ": field '", key, "': expected an !!opencv-matrix");
   m.convertTo(m, CV_64F);
-  if (cv::countNonZero(m != m) > 0) ThrowInvalid(where, ": field '", key, "': NaN");
+  if (!cv::checkRange(m)) ThrowInvalid(where, ": field '", key, "': not a finite number (NaN or inf)");
   return m;
 }
 
@@ -445,9 +445,11 @@ Calibration ReadCalibrationEasyMocap(const fs::path& intri_path, const fs::path&
       camera.height = size.height;
     }
 
-    cv::Mat R = MatrixField(extri, "Rot_" + name, ex_where, /*required=*/false);
+    std::string r_field = "Rot_" + name;
+    cv::Mat R = MatrixField(extri, r_field, ex_where, /*required=*/false);
     if (R.empty()) {
-      R = MatrixField(extri, "R_" + name, ex_where, /*required=*/false);
+      r_field = "R_" + name;
+      R = MatrixField(extri, r_field, ex_where, /*required=*/false);
       if (R.empty())
         ThrowInvalid(ex_where, ": missing field 'Rot_", name, "' (or 'R_", name, "')");
       if (R.total() == 3) {
@@ -457,7 +459,7 @@ Calibration ReadCalibrationEasyMocap(const fs::path& intri_path, const fs::path&
       }
     }
     if (R.rows != 3 || R.cols != 3)
-      ThrowInvalid(ex_where, ": field 'Rot_", name, "': expected 3x3, got ", R.rows, "x", R.cols);
+      ThrowInvalid(ex_where, ": field '", r_field, "': expected 3x3, got ", R.rows, "x", R.cols);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) camera.R(r, c) = R.at<double>(r, c);
     const cv::Mat T = MatrixField(extri, "T_" + name, ex_where);

@@ -63,6 +63,7 @@ NpyArray Parse(const std::string& data, const std::string& where) {
   if (data.size() < offset + header_len) ThrowInvalid(where, ": truncated .npy header");
   const std::string header = data.substr(offset, header_len);
   NpyArray array;
+  array.source = where;
   auto value_of = [&](const std::string& key) {
     const size_t at = header.find("'" + key + "'");
     if (at == std::string::npos) ThrowInvalid(where, ": .npy header has no '", key, "'");
@@ -146,7 +147,8 @@ std::vector<float> NpyArray::ToFloat() const {
       out[i] = static_cast<float>(v);
     }
   } else {
-    ThrowInvalid("npy: expected a float array, got dtype '", dtype, "'");
+    ThrowInvalid(source.empty() ? "npy" : source, ": expected a float array, got dtype '", dtype,
+                 "'");
   }
   return out;
 }

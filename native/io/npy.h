@@ -15,6 +15,7 @@ struct NpyArray {
   std::string dtype;           // NumPy descr: "<f4", "<f8", "<i4", "|b1"
   std::vector<size_t> shape;   // C order
   std::vector<uint8_t> bytes;  // raw little-endian data
+  std::string source;          // where it was read from (file, archive member), for errors
 
   size_t size() const;  // number of elements
   // Copies the data as float (from <f4 or <f8); throws std::invalid_argument for other types.

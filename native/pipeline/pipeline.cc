@@ -408,7 +408,7 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
                       const fs::path& out_dir, const PipelineOptions& options,
                       const ProgressCallback& progress) {
   CheckOptions(options);
-  const Capture capture = OpenCapture(capture_dir);
+  const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
   MeshReadResult scan = ReadMesh(scan_path);
   // Blender keeps vertex positions in float32: rounding here makes a bake in Blender start from
   // exactly the numbers the CLI uses, so both give the same animation.

@@ -40,6 +40,22 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     else if (key == "recover_depth") o.track.silhouettes.multiview_depth = value.cast<double>();
     else if (key == "recover_band") o.track.silhouettes.multiview_band = value.cast<double>();
     else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
+    // The tracker's own keywords, as meshcap._core.track names them.
+    else if (key == "median_conf") o.track.min_median_confidence = value.cast<double>();
+    else if (key == "sil_consistency") o.track.min_silhouette_consistency = value.cast<double>();
+    else if (key == "epipolar_px") o.track.matching.max_epipolar_px = value.cast<double>();
+    else if (key == "max_features") o.track.features.max_features = value.cast<int>();
+    else if (key == "contrast_threshold")
+      o.track.features.contrast_threshold = value.cast<double>();
+    else if (key == "merge_distance") o.track.merge_distance_m = value.cast<double>();
+    else if (key == "multi_view") o.track.multi_view = value.cast<bool>();
+    else if (key == "threads") o.track.threads = value.cast<int>();
+    else if (key == "flow_margin") o.track.flow_margin_px = value.cast<int>();
+    else if (key == "guided") o.track.matching.guided = value.cast<bool>();
+    else if (key == "corners") o.track.features.corners = value.cast<int>();
+    else if (key == "visibility_slack") o.track.visibility_slack_m = value.cast<double>();
+    else if (key == "max_fb_error") o.track.flow_validity.max_fb_error = value.cast<double>();
+    else if (key == "trim") o.run.trim = value.cast<bool>();
     else if (key == "frame_range") {
       if (!value.is_none()) {
         const auto range = value.cast<std::pair<int, int>>();
@@ -121,7 +137,7 @@ class PyContourFit {
  public:
   PyContourFit(const std::filesystem::path& capture_dir, const PipelineOptions& options)
       : options_(options),
-        capture_(OpenCapture(capture_dir)),
+        capture_(OpenCapture(capture_dir, {.trim = options.run.trim})),
         silhouettes_(capture_, options.track.silhouettes) {}
   Eigen::MatrixXd Fit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                       const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame) {
@@ -207,8 +223,14 @@ void BindPipeline(py::module_& m) {
   m.def(
       "measure_frames",
       [](const std::filesystem::path& capture_dir, const ArrayD& V_scan, const ArrayI& F,
-         const ArrayF& vertices, const ArrayI& frames) {
-        const Capture capture = OpenCapture(capture_dir);
+         const ArrayF& vertices, const ArrayI& frames, double recover_depth, double recover_band) {
+        // Baked frames exist in every camera: an uneven capture was trimmed by its run.
+        const Capture capture = OpenCapture(capture_dir, {.trim = true});
+        SilhouetteOptions silhouette_options;
+        silhouette_options.multiview_depth = recover_depth;
+        silhouette_options.multiview_band = recover_band;
+        std::string problem;
+        if (!silhouette_options.Check(&problem)) ThrowInvalid(problem);
         const Eigen::MatrixXd scan = Matrix3(V_scan, "V_scan");
         const Eigen::MatrixXi faces = Faces(F);
         if (vertices.ndim() != 3 || vertices.shape(0) != frames.shape(0) ||
@@ -217,7 +239,7 @@ void BindPipeline(py::module_& m) {
         std::vector<FrameMetrics> out;
         {
           py::gil_scoped_release release;
-          FrameSilhouettes frame_silhouettes(capture, SilhouetteOptions{});
+          FrameSilhouettes frame_silhouettes(capture, silhouette_options);
           for (py::ssize_t row = 0; row < frames.shape(0); ++row) {
             const int frame = frames.at(row);
             if (frame < 0 || frame >= capture.frame_count)
@@ -240,7 +262,10 @@ void BindPipeline(py::module_& m) {
         return result;
       },
       py::arg("capture"), py::arg("V_scan"), py::arg("F"), py::arg("vertices"), py::arg("frames"),
-      "metrics.json's per-frame measures of deformed frames: list of dicts");
+      py::kw_only(), py::arg("recover_depth") = SilhouetteOptions{}.multiview_depth,
+      py::arg("recover_band") = SilhouetteOptions{}.multiview_band,
+      "metrics.json's per-frame measures of deformed frames, against the silhouettes of the "
+      "run's recovery settings: list of dicts");
 
   m.def(
       "run",
@@ -262,14 +287,17 @@ void BindPipeline(py::module_& m) {
       "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
       "align, voxel, weight, rigid_iterations, twist_planarity, preserve_volume, missing_weight, "
       "fit, fit_weight, contour, contour_iterations, contour_track_weight, "
-      "contour_proxy_vertices, late_tracks, late_rounds, select_over_time, flow_subject");
+      "contour_proxy_vertices, late_tracks, late_rounds, select_over_time, flow_subject, "
+      "recover_depth, recover_band, trim, and track()'s tracking keywords (median_conf, "
+      "sil_consistency, epipolar_px, max_features, contrast_threshold, merge_distance, "
+      "multi_view, threads, flow_margin, guided, corners, visibility_slack, max_fb_error)");
 
   m.def(
       "align_scan",
       [](const std::filesystem::path& capture_dir, const ArrayD& V, const ArrayI& F, int frame,
          const py::object& progress, const py::kwargs& kwargs) {
         const PipelineOptions options = OptionsFromKwargs(kwargs);
-        const Capture capture = OpenCapture(capture_dir);
+        const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
         const TriangleMesh scan = MakeTriangleMesh(Matrix3(V, "V"), Faces(F));
         const Alignment a = WithProgress(progress, [&](const ProgressCallback& callback) {
           return AlignScanToCapture(capture, frame, scan, options, callback);
@@ -294,7 +322,8 @@ void BindPipeline(py::module_& m) {
         std::optional<Capture> capture;
         std::optional<FrameSilhouettes> silhouettes;
         if (!capture_dir.is_none()) {
-          capture = OpenCapture(capture_dir.cast<std::filesystem::path>());
+          capture = OpenCapture(capture_dir.cast<std::filesystem::path>(),
+                                {.trim = options.run.trim});
           silhouettes.emplace(*capture, options.track.silhouettes);
         }
         const Eigen::MatrixXd Vm = Matrix3(V, "V");

@@ -31,7 +31,8 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
                int max_features, double contrast_threshold, double merge_distance,
                bool multi_view, int threads, int flow_margin, bool guided, int corners,
                double visibility_slack, double max_fb_error, bool flow_subject,
-               double recover_depth, double recover_band, const py::object& progress) {
+               double recover_depth, double recover_band, bool trim,
+               const py::object& progress) {
   TrackOptions options;
   options.matching.ratio = t_match;
   options.t_conf = t_conf;
@@ -57,6 +58,7 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   TrackRunOptions run;
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
+  run.trim = trim;
 
   std::optional<py::error_already_set> callback_error;
   const ProgressCallback callback = WrapProgress(progress, &callback_error);
@@ -113,13 +115,13 @@ void BindTrack(py::module_& m) {
         py::arg("max_fb_error") = d.flow_validity.max_fb_error,
         py::arg("flow_subject") = d.flow_subject_only,
         py::arg("recover_depth") = d.silhouettes.multiview_depth,
-        py::arg("recover_band") = d.silhouettes.multiview_band,
+        py::arg("recover_band") = d.silhouettes.multiview_band, py::arg("trim") = false,
         py::arg("progress") = py::none(),
         "Hybrid SIFT + flow 3D point tracking (paper section 4). Returns a dict: positions "
         "float32 [F, N, 3] (NaN unknown), confidence float32 [F, N] (1/m, 0 unknown), frames "
         "int32 [F], selected bool [N] (all False), cameras int32 [N, 2] (camera pair of each "
         "trajectory), merged int32 [N] (tracks merged into it), stats (counts). frames=(a, b) "
-        "processes a .. b-1. progress(dict(stage, camera, frame, fraction)) returning False "
+        "processes a .. b-1; trim=True cuts cameras with different frame counts to the shortest. progress(dict(stage, camera, frame, fraction)) returning False "
         "cancels (CancelledError; a cache_dir can resume). ValueError for bad input, "
         "meshcap.Error when nothing is found.");
 }

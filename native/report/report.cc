@@ -438,6 +438,7 @@ size_t WriteReport(const ReportData& data, const fs::path& html, const ReportOpt
   try {
     CaptureOptions open;
     open.check_frame_sizes = false;  // the run checked them; only the pictured frames are read
+    open.trim = true;                // the run's frames exist in every camera, trimmed or not
     capture = OpenCapture(data.capture_dir, open);
   } catch (const std::exception& e) {
     capture_problem = e.what();

@@ -1030,7 +1030,8 @@ TrackResult Tracker::Build3D() {
     }
   }
   result.stats.mean_confidence = confidence_count ? confidence_sum / confidence_count : 0;
-  result.stats.warnings = extractor_.warnings();
+  result.stats.warnings = capture_.warnings;  // e.g. the trim
+  for (const std::string& warning : extractor_.warnings()) result.stats.warnings.push_back(warning);
   return result;
 }
 
@@ -1063,7 +1064,7 @@ TrackResult TrackCapture(const fs::path& capture_dir, const TrackOptions& option
                          const TrackRunOptions& run, const ProgressCallback& progress) {
   std::string problem;
   if (!options.Check(&problem)) ThrowInvalid(problem);
-  const Capture capture = OpenCapture(capture_dir);
+  const Capture capture = OpenCapture(capture_dir, {.trim = run.trim});
   if (capture.cameras.size() < 2)
     ThrowInvalid(capture_dir.string(), ": tracking needs two or more cameras, the capture has ",
                  capture.cameras.size());

@@ -41,6 +41,9 @@ struct TrackRunOptions {
   int frame_end = -1;
   // Cache folder (created if missing); empty = no cache, nothing is written but the result.
   std::filesystem::path cache_dir;
+  // Cameras with different frame counts are cut to the shortest (with a warning) instead of
+  // rejected (CaptureOptions::trim).
+  bool trim = false;
 };
 
 // What tracking found. F processed frames, N trajectories.

@@ -76,7 +76,28 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     assert "Smile" in keys and sum(k.startswith("MeshCap ") for k in keys) == len(expected), keys
 
     assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
-    assert "overlap" in settings.metrics_json
+    # Evaluate measures the bake as the CLI's run measured the same animation...
+    evaluated = json.loads(settings.metrics_json)["summary"]["overlap"]
+    with open(os.path.join(CLI_OUT, "metrics.json")) as f:
+        cli_overlap = json.load(f)["summary"]["overlap"]
+    assert abs(evaluated - cli_overlap) < 1e-3, (evaluated, cli_overlap)
+    # ... against the silhouettes of the bake's Recover Soles, whatever the panel says since.
+    stored = pipeline_ops.track_store.tracks_object()
+    assert abs(stored["meshcap_recover_depth"] - 0.04) < 1e-6  # the panel's, float32
+    depth = stored["meshcap_recover_depth"]
+    stored["meshcap_recover_depth"] = 0.0  # as a bake with Recover Soles off stores it
+    assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
+    colour_only = json.loads(settings.metrics_json)["summary"]["overlap"]
+    frames = pipeline_ops.track_store.load()["frames"]
+    V, F = pipeline_ops.scan_arrays(scan)
+    direct = pipeline_ops._native().measure_frames(
+        harness.SAMPLE, V, F, pipeline_ops.baked_world_frames(scan, frames), frames,
+        recover_depth=0.0)
+    assert abs(colour_only - np.mean([m["overlap"] for m in direct])) < 1e-9
+    assert abs(colour_only - evaluated) > 1e-4, (colour_only, evaluated)
+    stored["meshcap_recover_depth"] = depth
+    assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
+    assert json.loads(settings.metrics_json)["summary"]["overlap"] == evaluated
 
     # Open Report writes the bake as a run folder and its report.html (the browser is not
     # opened here): the panel's numbers, the sample's ground truth, pictures of the bake.

@@ -120,4 +120,39 @@ def test_cameras_show_their_frames_as_background_in_step_with_the_timeline():
     assert len(bpy.data.objects["cam05"].data.background_images) == 1
 
 
+def test_uneven_cameras_are_rejected_or_trimmed_with_trim_cameras():
+    import json
+    import shutil
+
+    folder = tempfile.mkdtemp(prefix="meshcap_uneven_")
+    with open(os.path.join(harness.SAMPLE, "calibration.json")) as f:
+        calibration = json.load(f)
+    calibration["cameras"] = calibration["cameras"][:2]
+    with open(os.path.join(folder, "calibration.json"), "w") as f:
+        json.dump(calibration, f)
+    for index, camera in enumerate(calibration["cameras"]):
+        os.makedirs(os.path.join(folder, "cameras", camera["name"]))
+        for frame in range(4 - index):  # 4 and 3 frames
+            shutil.copy(os.path.join(harness.SAMPLE, "cameras", camera["name"],
+                                     f"{frame:06d}.jpg"),
+                        os.path.join(folder, "cameras", camera["name"]))
+    settings = bpy.context.scene.meshcap
+    settings.trim = False
+    try:
+        bpy.ops.meshcap.import_capture(directory=folder)
+    except RuntimeError as error:
+        assert "different frame counts" in str(error) and "Trim Cameras" in str(error), error
+    else:
+        raise AssertionError("cameras with different frame counts were accepted")
+    settings.trim = True
+    assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
+    assert settings.capture_frames == 3
+    # The tracking and the pipeline are asked to trim too; End 0 is the capture's end.
+    settings.use_frame_range, settings.frame_begin, settings.frame_end = True, 1, 0
+    assert settings.track_options()["trim"] and settings.pipeline_options()["trim"]
+    assert settings.track_options()["frames"] == settings.pipeline_options()["frame_range"] == (
+        1, -1)
+    settings.trim, settings.use_frame_range = False, False
+
+
 harness.run(dict(globals()))

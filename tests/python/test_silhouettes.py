@@ -49,3 +49,20 @@ def test_the_keyword_reaches_the_silhouette_options_of_track_and_deform_tracks()
     tracks = (np.zeros((1, 1, 3), np.float32), np.ones((1, 1), np.float32), np.array([0], np.int32))
     with pytest.raises(ValueError, match="multiview_band"):
         _core.deform_tracks(V, F, *tracks, recover_band=0)
+
+
+def test_measure_frames_measures_against_the_runs_recovery_setting():
+    """Evaluate in Blender measures a bake against the silhouettes its run used: the true mesh
+    at frame 12 overlaps the recovered silhouettes better where the soles came back (cam04)."""
+    mesh = _core.read_mesh(os.path.join(SAMPLE, "scan.obj"))
+    truth_vertices = np.load(os.path.join(SAMPLE, "ground_truth", "vertices.npy"))
+    frames = np.array([12], np.int32)
+    measure = lambda **keys: _core.measure_frames(  # noqa: E731
+        SAMPLE, mesh["V"], mesh["F"], truth_vertices[frames], frames, **keys)[0]
+    cam04 = [c.name for c in _core.open_capture(SAMPLE).cameras].index("cam04")
+    recovered, colour = measure(), measure(recover_depth=0)
+    assert measure(recover_depth=0.04)["overlap"] == recovered["overlap"]
+    gain = recovered["overlap_per_camera"][cam04] - colour["overlap_per_camera"][cam04]
+    assert gain > 0.012, gain  # measured 0.020 (cam00 0.0095; overall 0.928 -> 0.932)
+    with pytest.raises(ValueError, match="multiview_depth"):
+        measure(recover_depth=-1)

@@ -106,7 +106,7 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
             self.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}'")
             return {"CANCELLED"}
         try:
-            capture = _native().open_capture(folder)
+            capture = _native().open_capture(folder, trim=scene.meshcap.trim)
         except (ValueError, RuntimeError) as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}

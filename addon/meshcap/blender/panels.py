@@ -54,6 +54,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         sub.active = settings.use_frame_range
         sub.prop(settings, "frame_begin")
         sub.prop(settings, "frame_end")
+        layout.prop(settings, "trim")
         if settings.running:
             layout.prop(settings, "progress", text=settings.status or "Tracking", slider=True)
             layout.label(text="Esc cancels", icon="CANCEL")

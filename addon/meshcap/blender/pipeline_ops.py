@@ -328,9 +328,15 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
             return {"CANCELLED"}
         V, F = scan_arrays(obj)
         frames = tracks["frames"]
+        # Against the silhouettes the bake's contour fit followed (its Recover Soles), as
+        # meshcap run measures; bakes from before session 12 stored none: the panel's.
+        stored = track_store.tracks_object()
+        depth = context.scene.meshcap.recover_depth
+        if stored is not None and "meshcap_recover_depth" in stored:
+            depth = stored["meshcap_recover_depth"]
         try:
             metrics = _native().measure_frames(folder, V, F, baked_world_frames(obj, frames),
-                                               frames)
+                                               frames, recover_depth=float(depth))
         except (ValueError, RuntimeError, KeyError) as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}

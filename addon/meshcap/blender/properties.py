@@ -82,7 +82,12 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         name="Frame Range", default=False, description="Process only part of the capture")
     frame_begin: IntProperty(name="First", default=0, min=0, description="First capture frame")
     frame_end: IntProperty(
-        name="End", default=0, min=0, description="Capture frame after the last one processed")
+        name="End", default=0, min=0,
+        description="Capture frame after the last one processed; 0 = to the capture's end")
+    trim: BoolProperty(
+        name="Trim Cameras", default=False,
+        description="Cameras with different frame counts are cut to the shortest (with a "
+                    "warning) instead of rejected")
 
     # ---- alignment and deformation (paper section 5)
     align: EnumProperty(
@@ -166,10 +171,15 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         options = {"t_match": self.t_match, "t_conf": self.t_conf, "t_sil": self.t_sil,
                    "flow": self.flow, "flow_subject": self.flow_subject, "guided": self.guided,
                    "corners": self.corners, "visibility_slack": self.visibility_slack,
-                   "max_fb_error": self.max_fb_error, "recover_depth": self.recover_depth}
+                   "max_fb_error": self.max_fb_error, "recover_depth": self.recover_depth,
+                   "trim": self.trim}
         if self.use_frame_range:
-            options["frames"] = (self.frame_begin, self.frame_end)
+            options["frames"] = self.frame_range()
         return options
+
+    def frame_range(self):
+        """(first, end) for the native calls: End 0 is the capture's end (-1 there)."""
+        return (self.frame_begin, self.frame_end if self.frame_end > 0 else -1)
 
     def deform_options(self):
         """The deformer's own options (the bake's and the re-solve's)."""
@@ -184,9 +194,10 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
                    "voxel": self.voxel,
                    "t_dist": self.t_dist, **self.deform_options(), "fit": self.fit,
                    "fit_weight": self.fit_weight, "contour": self.contour,
-                   "late_tracks": self.late_tracks, "select_over_time": self.select_over_time}
+                   "late_tracks": self.late_tracks, "select_over_time": self.select_over_time,
+                   "trim": self.trim}
         if self.use_frame_range:
-            options["frame_range"] = (self.frame_begin, self.frame_end)
+            options["frame_range"] = self.frame_range()
         return options
 
 

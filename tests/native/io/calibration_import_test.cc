@@ -237,6 +237,18 @@ TEST(CalibrationImport, BadEasyMocapFilesNameFileCameraAndField) {
                       "data: [ 2.0, 0.0, 0.0, 0.0, 0.0, -1.0,");
   EXPECT_NE(error(dir).find("camera '01': field 'R': not a rotation matrix"), std::string::npos)
       << error(dir);
+  dir = EasyMocapWith("emc_inf", "intri.yml", "data: [ 800.0, 0.0, 319.5, 0.0, 800.0, 239.5,",
+                      "data: [ .Inf, 0.0, 319.5, 0.0, 800.0, 239.5,");
+  EXPECT_NE(error(dir).find("intri.yml: camera '02': field 'K_02': not a finite number"),
+            std::string::npos)
+      << error(dir);
+  // Camera 02 gives its rotation as R_ (Rodrigues), not Rot_: the message names R_02.
+  dir = EasyMocapWith("emc_r_shape", "extri.yml",
+                      "   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0.0, 3.141592653589793, 0.0 ]",
+                      "   rows: 1\n   cols: 2\n   dt: d\n   data: [ 0.0, 3.141592653589793 ]");
+  EXPECT_NE(error(dir).find("extri.yml: camera '02': field 'R_02': expected 3x3, got 1x2"),
+            std::string::npos)
+      << error(dir);
   dir = testing::ScratchDir("emc_garbage");
   testing::WriteText(dir / "intri.yml", "%YAML:1.0\n---\nnames: [ : : \n");
   testing::WriteText(dir / "extri.yml", "%YAML:1.0\n---\n");

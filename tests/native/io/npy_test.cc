@@ -50,5 +50,27 @@ TEST(Npy, TruncatedFileIsRejected) {
   EXPECT_THROW(ReadNpy(dir / "a.npy"), std::invalid_argument);
 }
 
+TEST(Npy, AnIntegerArrayReadAsFloatNamesItsFile) {
+  const auto dir = testing::ScratchDir("npy_dtype");
+  const std::vector<int32_t> values = {1, 2, 3};
+  WriteNpy(dir / "vertices.npy", NpyArray::Int32({3}, values.data()));
+  WriteNpz(dir / "tracks.npz", {{"positions", NpyArray::Int32({3}, values.data())}});
+  try {
+    ReadNpy(dir / "vertices.npy").ToFloat();
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "vertices.npy").string() + ": expected a float"),
+              std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'<i4'"), std::string::npos) << e.what();
+  }
+  try {
+    ReadNpz(dir / "tracks.npz").front().second.ToFloat();
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "tracks.npz").string() + ":positions"),
+              std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace meshcap

@@ -1,0 +1,103 @@
+"""Bad input on the command line and uneven captures: every bad argument exits with status 2,
+`meshcap run` takes the same tracking flags as `meshcap track`, and a capture whose cameras have
+different frame counts is rejected naming them, or cut to the shortest with --trim (CLI) or
+trim=True (Python) with a warning."""
+
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import SAMPLE
+from meshcap import _core
+
+CAMERAS = ("cam00", "cam02", "cam05")
+FRAMES = 6  # cam05 keeps one frame fewer
+
+
+def _cli():
+    cli = os.environ.get("MESHCAP_CLI")
+    if not cli or not os.path.exists(cli):
+        pytest.skip("the meshcap CLI is not built")
+    return cli
+
+
+@pytest.fixture(scope="module")
+def uneven(tmp_path_factory):
+    """Three of the sample's cameras, six frames each but the last camera five."""
+    root = tmp_path_factory.mktemp("uneven")
+    calibration = json.load(open(os.path.join(SAMPLE, "calibration.json")))
+    calibration["cameras"] = [c for c in calibration["cameras"] if c["name"] in CAMERAS]
+    (root / "calibration.json").write_text(json.dumps(calibration))
+    for name in CAMERAS:
+        os.makedirs(root / "cameras" / name)
+        count = FRAMES - 1 if name == CAMERAS[-1] else FRAMES
+        for f in range(count):
+            shutil.copy(os.path.join(SAMPLE, "cameras", name, f"{f:06d}.jpg"),
+                        root / "cameras" / name)
+        os.makedirs(root / "backgrounds", exist_ok=True)
+        shutil.copy(os.path.join(SAMPLE, "backgrounds", f"{name}.png"), root / "backgrounds")
+    return root
+
+
+def test_bad_arguments_exit_with_status_2(tmp_path):
+    cli = _cli()
+    for arguments in (["run", SAMPLE],  # no -o
+                      ["run", SAMPLE, "-o", str(tmp_path), "--t-match", "abc"],
+                      ["track", SAMPLE, "-o", str(tmp_path), "--no-such-flag"],
+                      ["flow", "a.png", "b.png", "-o", str(tmp_path / "f.flo"), "--backend", "x"]):
+        done = subprocess.run([cli, *arguments], capture_output=True, text=True)
+        assert done.returncode == 2, (arguments, done.returncode, done.stderr)
+    assert subprocess.run([cli, "run", "--help"], capture_output=True).returncode == 0
+
+
+def test_run_takes_the_tracking_flags_of_track():
+    cli = _cli()
+    helps = {command: subprocess.run([cli, command, "--help"], capture_output=True,
+                                     text=True).stdout for command in ("run", "track")}
+    for flag in ("--median-conf", "--tr-sil", "--sil-consistency", "--epipolar-px",
+                 "--max-features", "--contrast", "--corner-size", "--corner-quality",
+                 "--warp-error", "--merge-distance", "--multi-view", "--threads", "--trim",
+                 "--guided", "--corners", "--fb-error"):
+        for command, text in helps.items():
+            assert flag in text, f"meshcap {command} has no {flag}"
+
+
+def test_python_run_takes_the_tracking_keywords(tmp_path):
+    # The keywords are parsed before the capture is opened: a missing folder is what fails.
+    with pytest.raises(ValueError, match="nowhere"):
+        _core.run(str(tmp_path / "nowhere"), os.path.join(SAMPLE, "scan.obj"), str(tmp_path),
+                  guided=False, corners=0, visibility_slack=0.0, max_fb_error=1.0,
+                  median_conf=30.0, sil_consistency=0.5, epipolar_px=2.0, max_features=100,
+                  contrast_threshold=0.02, merge_distance=0.0, multi_view=False, threads=1,
+                  flow_margin=8, trim=True)
+    with pytest.raises(ValueError, match="unknown option 'bogus'"):
+        _core.run(str(tmp_path / "nowhere"), os.path.join(SAMPLE, "scan.obj"), str(tmp_path),
+                  bogus=1)
+
+
+def test_uneven_capture_is_rejected_or_trimmed(uneven, tmp_path):
+    cli = _cli()
+    rejected = subprocess.run([cli, "track", str(uneven), "-o", str(tmp_path / "a"), "-q"],
+                              capture_output=True, text=True)
+    assert rejected.returncode == 2
+    assert "different frame counts (cam00: 6, cam02: 6, cam05: 5)" in rejected.stderr
+    assert "--trim" in rejected.stderr
+
+    trimmed = subprocess.run([cli, "track", str(uneven), "-o", str(tmp_path / "b"), "-q",
+                              "--trim"], capture_output=True, text=True)
+    assert trimmed.returncode == 0, trimmed.stderr
+    assert "warning: cameras have different frame counts" in trimmed.stderr
+    assert "trimmed to 5" in trimmed.stderr
+    tracks = np.load(tmp_path / "b" / "tracks.npz")
+    assert list(tracks["frames"]) == [0, 1, 2, 3, 4]
+    assert tracks["positions"].shape[1] > 0
+
+    with pytest.raises(ValueError, match="different frame counts"):
+        _core.track(str(uneven))
+    result = _core.track(str(uneven), trim=True)
+    assert list(result["frames"]) == [0, 1, 2, 3, 4]
+    assert result["positions"].shape == tracks["positions"].shape
