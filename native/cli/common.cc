@@ -50,7 +50,8 @@ void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o) {
 }
 
 void AddFrameOptions(CLI::App* command, std::string& frames, TrackRunOptions& run) {
-  command->add_option("--frames", frames, "Frames a:b to process (a .. b-1), default all");
+  command->add_option("--frames", frames,
+                      "Frames a:b to process (a .. b-1, either side may be empty), default all");
   command->add_flag("--trim", run.trim,
                     "Cut cameras with different frame counts to the shortest (with a warning) "
                     "instead of rejecting the capture");

@@ -363,7 +363,8 @@ cv::Mat MatrixField(const cv::FileStorage& storage, const std::string& key,
   }
   if (m.empty()) ThrowInvalid(where, ": field '", key, "': expected an !!opencv-matrix");
   m.convertTo(m, CV_64F);
-  if (!cv::checkRange(m)) ThrowInvalid(where, ": field '", key, "': not a finite number (NaN or inf)");
+  if (!cv::checkRange(m))
+    ThrowInvalid(where, ": field '", key, "': not a finite number (NaN or inf)");
   return m;
 }
 

@@ -175,7 +175,7 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
       counts += Concat(counts.empty() ? "" : ", ", source.name, ": ", source.frame_count);
     if (!options.trim)
       ThrowInvalid(cameras_dir.string(), ": cameras have different frame counts (", counts,
-                   "); trim to the shortest with --trim (Trim Cameras in Blender)");
+                   "); trim to the shortest with --trim (Trim Cameras in Blender, trim=True in Python)");
     capture.warnings.push_back(
         Concat("cameras have different frame counts (", counts, "); trimmed to ", shortest));
     for (CameraSource& source : capture.cameras) {

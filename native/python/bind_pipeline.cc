@@ -279,7 +279,8 @@ void BindPipeline(py::module_& m) {
                         py::arg("selected") = result.metrics.selected,
                         py::arg("mean_confidence") = result.metrics.mean_confidence,
                         py::arg("overlap") = result.alignment.overlap,
-                        py::arg("timing") = result.metrics.timing);
+                        py::arg("timing") = result.metrics.timing,
+                        py::arg("warnings") = result.tracks.stats.warnings);
       },
       py::arg("capture"), py::arg("scan"), py::arg("out"), py::kw_only(),
       py::arg("progress") = py::none(),

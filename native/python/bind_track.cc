@@ -121,7 +121,8 @@ void BindTrack(py::module_& m) {
         "float32 [F, N, 3] (NaN unknown), confidence float32 [F, N] (1/m, 0 unknown), frames "
         "int32 [F], selected bool [N] (all False), cameras int32 [N, 2] (camera pair of each "
         "trajectory), merged int32 [N] (tracks merged into it), stats (counts). frames=(a, b) "
-        "processes a .. b-1; trim=True cuts cameras with different frame counts to the shortest. progress(dict(stage, camera, frame, fraction)) returning False "
+        "processes a .. b-1; trim=True cuts cameras with different frame counts to the "
+        "shortest. progress(dict(stage, camera, frame, fraction)) returning False "
         "cancels (CancelledError; a cache_dir can resume). ValueError for bad input, "
         "meshcap.Error when nothing is found.");
 }

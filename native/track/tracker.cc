@@ -1072,8 +1072,8 @@ TrackResult TrackCapture(const fs::path& capture_dir, const TrackOptions& option
   if (resolved.frame_end < 0) resolved.frame_end = capture.frame_count;
   if (resolved.frame_begin < 0 || resolved.frame_end > capture.frame_count ||
       resolved.frame_end - resolved.frame_begin < 2)
-    ThrowInvalid(capture_dir.string(), ": frame range ", run.frame_begin, ":", run.frame_end,
-                 " is not a range of at least 2 frames inside the capture's 0:",
+    ThrowInvalid(capture_dir.string(), ": frame range ", run.frame_begin, ":",
+                 resolved.frame_end, " is not a range of at least 2 frames inside the capture's 0:",
                  capture.frame_count);
   Tracker tracker(capture, options, resolved, progress);
   return tracker.Run();

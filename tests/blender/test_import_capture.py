@@ -147,9 +147,12 @@ def test_uneven_cameras_are_rejected_or_trimmed_with_trim_cameras():
     settings.trim = True
     assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
     assert settings.capture_frames == 3
-    # The tracking and the pipeline are asked to trim too; End 0 is the capture's end.
+    # Tracking is asked to trim too (the later steps always do: they work on tracked frames);
+    # End 0 is the capture's end.
     settings.use_frame_range, settings.frame_begin, settings.frame_end = True, 1, 0
     assert settings.track_options()["trim"] and settings.pipeline_options()["trim"]
+    settings.trim = False
+    assert not settings.track_options()["trim"] and settings.pipeline_options()["trim"]
     assert settings.track_options()["frames"] == settings.pipeline_options()["frame_range"] == (
         1, -1)
     settings.trim, settings.use_frame_range = False, False

@@ -66,8 +66,23 @@ def test_run_takes_the_tracking_flags_of_track():
             assert flag in text, f"meshcap {command} has no {flag}"
 
 
+# Each tracking keyword of _core.run with a value its option refuses, and the option's name in the
+# message: the keyword reached that field.
+BAD_KEYWORDS = {"median_conf": (-1.0, "min_median_confidence"),
+                "sil_consistency": (2.0, "min_silhouette_consistency"),
+                "epipolar_px": (-1.0, "max_epipolar_px"), "max_features": (-1, "max_features"),
+                "contrast_threshold": (-1.0, "contrast_threshold"),
+                "merge_distance": (-1.0, "merge_distance_m"), "threads": (-1, "threads"),
+                "corners": (-1, "corners"), "visibility_slack": (-1.0, "visibility_slack_m"),
+                "max_fb_error": (-1.0, "max_fb_error")}
+
+
 def test_python_run_takes_the_tracking_keywords(tmp_path):
-    # The keywords are parsed before the capture is opened: a missing folder is what fails.
+    scan = os.path.join(SAMPLE, "scan.obj")
+    for key, (value, field) in BAD_KEYWORDS.items():
+        with pytest.raises(ValueError, match=field):
+            _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), **{key: value})
+    # Valid values are parsed before the capture is opened: a missing folder is what fails.
     with pytest.raises(ValueError, match="nowhere"):
         _core.run(str(tmp_path / "nowhere"), os.path.join(SAMPLE, "scan.obj"), str(tmp_path),
                   guided=False, corners=0, visibility_slack=0.0, max_fb_error=1.0,
@@ -100,4 +115,5 @@ def test_uneven_capture_is_rejected_or_trimmed(uneven, tmp_path):
         _core.track(str(uneven))
     result = _core.track(str(uneven), trim=True)
     assert list(result["frames"]) == [0, 1, 2, 3, 4]
+    assert any("trimmed to 5" in w for w in result["stats"]["warnings"]), result["stats"]
     assert result["positions"].shape == tracks["positions"].shape

@@ -51,8 +51,11 @@ def test_ground_truth_tracks_move_the_scan_close_to_the_truth():
     result = _core.deform_tracks(V, F, positions, confidence, frame_array, t_dist=0.12)
     truth = np.load(os.path.join(SAMPLE, "ground_truth", "vertices.npy"))[frames]
     error = np.linalg.norm(result["vertices"] - truth, axis=2)
-    print("mean per-vertex error with ground-truth tracks [m]:", error.mean(axis=1))
-    assert error.mean() < 0.03
+    print("mean per-vertex error with ground-truth tracks [m]:", error.mean(axis=1), error.mean())
+    # Measured in session 13: 0 at the reference frame, 3.1-7.4 mm after (mean 4.9); the pipeline
+    # with its own tracks reaches 13.5 mm on the sample.
+    assert error.mean() < 0.008
+    assert error.mean(axis=1).max() < 0.012
 
 
 def test_progress_can_cancel():

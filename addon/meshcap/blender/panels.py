@@ -19,6 +19,7 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
         settings = context.scene.meshcap
         layout = self.layout
         layout.prop(settings, "capture_dir")
+        layout.prop(settings, "trim")
         row = layout.row(align=True)
         row.operator("meshcap.import_capture", icon="CAMERA_DATA")
         row.operator("meshcap.import_scan", icon="IMPORT")
@@ -54,7 +55,6 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         sub.active = settings.use_frame_range
         sub.prop(settings, "frame_begin")
         sub.prop(settings, "frame_end")
-        layout.prop(settings, "trim")
         if settings.running:
             layout.prop(settings, "progress", text=settings.status or "Tracking", slider=True)
             layout.label(text="Esc cancels", icon="CANCEL")

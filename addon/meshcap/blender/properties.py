@@ -195,7 +195,9 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
                    "t_dist": self.t_dist, **self.deform_options(), "fit": self.fit,
                    "fit_weight": self.fit_weight, "contour": self.contour,
                    "late_tracks": self.late_tracks, "select_over_time": self.select_over_time,
-                   "trim": self.trim}
+                   # After Track every step works on tracked frames, which every camera has:
+                   # an uneven capture tracked with Trim Cameras stays usable if it is unticked.
+                   "trim": True}
         if self.use_frame_range:
             options["frame_range"] = self.frame_range()
         return options

@@ -61,7 +61,9 @@ TEST(MeasureFrame, ScaledCubeChangesVolumeByTheCubeOfTheScale) {
   const FrameMetrics bigger =
       MeasureFrame(1, {camera}, {RasterizeSilhouette(camera, V, F)}, V, scaled, F);
   EXPECT_NEAR(bigger.volume_change, 1.1 * 1.1 * 1.1 - 1.0, 1e-12);
-  EXPECT_LT(bigger.overlap, 1.0);
+  // The front faces cover pixel centres 17..83 (67 x 67, z 1.5, 33.3 px) and, scaled, 13..87
+  // (75 x 75, z 1.45, 37.9 px): 1 - mismatched / silhouette pixels.
+  EXPECT_NEAR(bigger.overlap, 1.0 - (75.0 * 75 - 67.0 * 67) / (67.0 * 67), 1e-12);
   // Scaling keeps every triangle's shape.
   EXPECT_NEAR(bigger.triangle_quality, same.triangle_quality, 1e-12);
   EXPECT_NEAR(bigger.triangle_quality_change, 0.0, 1e-12);

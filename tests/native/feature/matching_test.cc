@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "test_cameras.h"
 
 #include <Eigen/Geometry>
@@ -31,6 +33,7 @@ TEST(FundamentalMatrix, ProjectionsOfOnePointSatisfyTheEpipolarConstraint) {
   const Eigen::Matrix3d F = FundamentalMatrix(a, b);
   std::mt19937 random(3);
   std::uniform_real_distribution<double> u(-0.4, 0.4);
+  double worst_distorted = 0;
   for (int i = 0; i < 50; ++i) {
     const Eigen::Vector3d X(u(random), u(random), 1 + u(random));
     Eigen::Vector2d pa, pb;
@@ -38,8 +41,9 @@ TEST(FundamentalMatrix, ProjectionsOfOnePointSatisfyTheEpipolarConstraint) {
     ASSERT_TRUE(b.Project(X, &pb));
     EXPECT_LT(EpipolarDistance(F, IdealPixel(a, pa), IdealPixel(b, pb)), 1e-6);
     // Without undistortion the distorted pixels miss the line.
-    if (i == 0) EXPECT_GT(EpipolarDistance(F, pa, pb), 0.0);
+    worst_distorted = std::max(worst_distorted, EpipolarDistance(F, pa, pb));
   }
+  EXPECT_GT(worst_distorted, 0.1) << "px";  // measured 0.30 px (undistorted: below 1e-6)
 }
 
 TEST(EpipolarDistance, IsTheDistanceToTheEpipolarLineInPixels) {

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <fstream>
@@ -68,11 +70,17 @@ TEST_F(SampleReport, SummaryMatchesMetricsJsonAndTheGroundTruth) {
   EXPECT_NEAR(s.volume_change, summary["volume_change"].get<double>(), 1e-12);
   EXPECT_NEAR(s.triangle_quality, summary["triangle_quality"].get<double>(), 1e-12);
   EXPECT_NEAR(s.triangle_quality_change, summary["triangle_quality_change"].get<double>(), 1e-12);
-  EXPECT_GT(s.features, 0);
-  // A sane run, not a quality target: the sample's 16 constraints leave the arms to the
-  // rotation field (0.54 with the old fast flow, 0.42 with DIS + Brox warps, 0.355 with those
-  // warps solved in two row bands: the tracks move with small flow changes).
-  EXPECT_GT(s.overlap, 0.3);  // a broken alignment or solve scores below 0.2
+  // The counts are the run's tracks.npz: its trajectories and those marked selected.
+  const auto tracks = ReadNpz(SampleOut() / "tracks.npz");
+  EXPECT_EQ(s.features,
+            static_cast<int>(NpzMember(tracks, "positions", SampleOut() / "tracks.npz").shape[1]));
+  const NpyArray& selected = NpzMember(tracks, "selected", SampleOut() / "tracks.npz");
+  EXPECT_EQ(s.selected, static_cast<int>(std::count(selected.bytes.begin(),
+                                                     selected.bytes.end(), uint8_t{1})));
+  // The default run on the sample, loosely (issue 6's end-to-end bounds): measured in session
+  // 13 overlap 0.938, volume change 0.0 %, mean vertex error 13.5 mm, p95 32.7 mm (below).
+  EXPECT_GT(s.overlap, 0.92);
+  EXPECT_LT(std::abs(s.volume_change), 0.02);
 
   // The sample has ground truth: the pooled vertex error, recomputed here from the files.
   ASSERT_TRUE(s.error_mean && s.error_p95) << data.ground_truth_note;
@@ -94,6 +102,8 @@ TEST_F(SampleReport, SummaryMatchesMetricsJsonAndTheGroundTruth) {
   EXPECT_NEAR(*s.error_mean, sum / errors.size(), 1e-9);
   EXPECT_NEAR(*s.error_p95, Percentile(errors, 95), 1e-9);
   EXPECT_GT(*s.error_p95, *s.error_mean);
+  EXPECT_LT(*s.error_mean, 0.02);   // issue 6's 2 cm (measured 13.5 mm)
+  EXPECT_LT(*s.error_p95, 0.045);   // measured 32.7 mm
 }
 
 TEST_F(SampleReport, PageShowsTheSummaryRowPlotsAndPictures) {
