@@ -22,7 +22,7 @@ OUT = os.path.join(SOURCE_DIR, "docs", "images")
 WORK = os.path.join(SOURCE_DIR, "out", "screenshots")
 FRAMES = (0, 12)
 EDIT_FRAME = 6   # capture frame the handle is moved at
-MAX_WIDTH = 1100  # [px] of the saved images
+MAX_WIDTH = 960  # [px] of the saved images
 state = {"step": 0, "failed": None, "done": False}
 
 

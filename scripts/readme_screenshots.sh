@@ -9,5 +9,6 @@ MESHCAP_ADDON_ZIP="$(ls "$PWD/$BUILD_DIR"/meshcap-addon-*.zip | head -n 1)"
 export MESHCAP_ADDON_ZIP MESHCAP_SOURCE_DIR="$PWD"
 export BLENDER_USER_SCRIPTS="$PROFILE/blender_profiles/scripts"
 export BLENDER_USER_CONFIG="$PROFILE/blender_profiles/config"
-xvfb-run -a -s "-screen 0 1600x1200x24" blender --factory-startup --enable-event-simulate \
+# 1800 px high: the whole MeshCap sidebar, down to the Correct panel, fits.
+xvfb-run -a -s "-screen 0 1600x1800x24" blender --factory-startup --enable-event-simulate \
   --python scripts/readme_screenshots.py
