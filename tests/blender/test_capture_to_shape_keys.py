@@ -133,7 +133,9 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
     print(f"MeshCap test: Mesh Cache bake vs anim.pc2 {worst:.2e} m, vs the shape keys "
           f"{np.abs(from_cache - from_keys).max():.2e} m")
     assert worst < SAME_AS_CLI and np.abs(from_cache - from_keys).max() < 1e-5, worst
+    assert settings.metrics_json == ""  # the bake cleared the previous bake's measures
     assert bpy.ops.meshcap.evaluate() == {"FINISHED"}
+    assert bpy.ops.meshcap.report(open_browser=False) == {"FINISHED"}  # a PC2 bake is a bake
     bpy.ops.wm.save_mainfile()
     bpy.ops.wm.open_mainfile(filepath=path)
     settings = bpy.context.scene.meshcap

@@ -395,4 +395,59 @@ def test_added_handle_pins_its_vertex_and_removed_handle_is_gone():
     assert vertex not in {int(o["meshcap_vertex"]) for o in handles.handle_objects()}
 
 
+def _refused(operator, expected, **kwargs):
+    try:
+        operator(**kwargs)
+    except RuntimeError as error:  # an ERROR report, for Python callers
+        assert expected in str(error), error
+    else:
+        raise AssertionError(f"not refused: {expected}")
+
+
+def test_a_failed_interpolation_changes_nothing():
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    edit = scene.meshcap_edit
+    # Every handle muted on frames 6-7: the gap 6-7 has no constraint to solve with.
+    for obj in handles.handle_objects():
+        obj.select_set(True)
+    edit.frame_first, edit.frame_last = 6 + offset, 7 + offset
+    assert bpy.ops.meshcap.mute_handles(mute=True) == {"FINISHED"}
+    before = _keys(scan)
+    curves = {o.name: [(k.co[0], k.co[1]) for c in o.animation_data.action.fcurves
+                       for k in c.keyframe_points] for o in handles.handle_objects()}
+    _refused(bpy.ops.meshcap.interpolate_gaps, "every handle is muted")
+    assert list(track_store.tracks_object().get("meshcap_bad", [])) == []
+    assert curves == {o.name: [(k.co[0], k.co[1]) for c in o.animation_data.action.fcurves
+                               for k in c.keyframe_points] for o in handles.handle_objects()}
+    after = _keys(scan)
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+
+
+def test_a_changed_frame_offset_or_a_pc2_bake_is_refused_with_what_to_do():
+    scene, _, _ = _baked_scene()
+    settings = scene.meshcap
+    settings.frame_offset += 1
+    _refused(bpy.ops.meshcap.resolve, "Frame Offset is", mode="ALL")
+    _refused(bpy.ops.meshcap.create_handles, "set it back, or Bake and Create Handles again")
+    settings.frame_offset -= 1
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    settings.bake_mode, settings.pc2_path = "MESH_CACHE", os.path.join(WORK, "offset.pc2")
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    _refused(bpy.ops.meshcap.resolve, "hand correction edits shape keys", mode="ALL")
+    settings.bake_mode = "SHAPE_KEYS"
+
+
+def test_a_save_during_a_track_does_not_disable_track():
+    scene, _, _ = _baked_scene()
+    scene.meshcap.running, scene.meshcap.status = True, "MeshCap: tracking"  # as saved mid-Track
+    path = os.path.join(WORK, "mid_track.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    settings = bpy.context.scene.meshcap
+    assert not settings.running and "saved while tracking" in settings.status
+    assert bpy.ops.meshcap.track.poll()
+
+
 harness.run(dict(globals()))

@@ -90,6 +90,7 @@ def test_import_scan_keeps_world_coordinates():
     path = os.path.join(harness.SAMPLE, "scan.obj")
     assert bpy.ops.meshcap.import_scan(filepath=path) == {"FINISHED"}
     obj = bpy.context.view_layer.objects.active
+    assert bpy.context.scene.meshcap.scan == obj  # it is the Scan, whatever is active later
     vertices = np.load(os.path.join(harness.SAMPLE, "ground_truth", "vertices.npy"))[0]
     co = np.empty(len(obj.data.vertices) * 3, dtype=np.float32)
     obj.data.vertices.foreach_get("co", co)

@@ -21,9 +21,11 @@ def register():
     properties.register()
     track_store.register()
     handles.register()
+    pipeline_ops.register()
 
 
 def unregister():
+    pipeline_ops.unregister()
     handles.unregister()
     track_store.unregister()
     properties.unregister()

@@ -17,6 +17,7 @@ The native deformer (factorisation of the scan's Laplacian for one constraint se
 session in _DEFORMERS, keyed on the scan's geometry and the constraint set, so re-solving a frame
 is one back-substitution."""
 
+import dataclasses
 import hashlib
 import os
 import time
@@ -29,7 +30,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 from ..core import bake, edits
 from ..core import tracks as track_core
-from . import operators, pipeline_ops, track_store
+from . import mesh_cache, operators, pipeline_ops, track_store
 
 COLLECTION = "MeshCap Handles"
 HANDLE_MESH = "MeshCap Handle"
@@ -134,12 +135,26 @@ def remove_handles(objects=None):
             bpy.data.actions.remove(action)
 
 
+def check_bake(scene, tracks_obj):
+    """Hand correction edits a Shape Keys bake, at the Frame Offset it was baked with: refuses
+    anything else with what to do (ValueError)."""
+    scan = scene.meshcap.scan
+    if scan is not None and mesh_cache.meshcap_modifier(scan) is not None:
+        raise ValueError(f"'{scan.name}' is baked to a PC2 file: hand correction edits shape "
+                         "keys (Bake To: Shape Keys, then Bake)")
+    baked = tracks_obj.get("meshcap_frame_offset") if tracks_obj is not None else None
+    if baked is not None and int(baked) != scene.meshcap.frame_offset:
+        raise ValueError(f"Frame Offset is {scene.meshcap.frame_offset} but the bake used "
+                         f"{int(baked)}: set it back, or Bake and Create Handles again")
+
+
 def create_handles(scene):
     """One handle per constraint of the last bake; replaces the existing handles."""
     tracks_obj = track_store.tracks_object()
     chosen, targets = constraints_of_bake(tracks_obj) if tracks_obj else (None, None)
     if not chosen:
         raise ValueError("no constraints yet: Bake first")
+    check_bake(scene, tracks_obj)
     tracks = track_store.load(tracks_obj)
     settings = scene.meshcap
     held, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0)
@@ -202,6 +217,22 @@ def set_muted(obj, first, end, mute=True):
 # ---------------------------------------------------------------------------------------------
 # Reading the edits
 
+def _location_curves(obj):
+    """The x, y, z location F-curves of a handle, made where the artist cleared them."""
+    if obj.animation_data is None:
+        obj.animation_data_create()
+    if obj.animation_data.action is None:
+        obj.animation_data.action = bpy.data.actions.new(f"{obj.name}Action")
+    action = obj.animation_data.action
+    curves = {c.array_index: c for c in action.fcurves if c.data_path == "location"}
+    for axis in range(3):
+        if axis not in curves:
+            curves[axis] = action.fcurves.new("location", index=axis)
+            curves[axis].keyframe_points.insert(float(bpy.context.scene.frame_current),
+                                                float(obj.location[axis]))
+    return [curves[axis] for axis in range(3)]
+
+
 def _curve_values(obj, blender_frames):
     """(F, 3) the handle's animated location at each frame (its keys where it has one)."""
     out = np.empty((len(blender_frames), 3))
@@ -235,6 +266,7 @@ def read_state(scene):
     tracks = track_store.load(tracks_obj)
     if tracks is None:
         raise ValueError("no tracks: run Track and Bake first")
+    check_bake(scene, tracks_obj)
     settings = scene.meshcap
     frames = tracks["frames"]
     blender_frames = (frames + settings.frame_offset).astype(np.float64)
@@ -338,6 +370,9 @@ def contour_fit_for(settings):
     (Contour Fit off, or no capture folder: the bake then skipped it too)."""
     if not settings.contour:
         return None
+    stored = track_store.tracks_object()
+    if stored is not None and not stored.get("meshcap_contour_applied", True):
+        return None  # the bake had no capture folder, so no fit: the re-solve matches it
     capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
     if not os.path.isdir(capture):
         return None
@@ -479,14 +514,17 @@ def update_display(scene):
     confidence = tracks_obj["meshcap_confidence"][row * N:(row + 1) * N]
     offset = scene.meshcap.frame_offset
     tracks = np.array([int(o["meshcap_track"]) for o in objects])
-    values = np.asarray(confidence, dtype=np.float64)[np.maximum(tracks, 0)]
+    known = (tracks >= 0) & (tracks < N)  # a handle of an earlier Track has no trajectory here
+    values = np.zeros(len(tracks))
+    values[known] = np.asarray(confidence, dtype=np.float64)[tracks[known]]
     colours = track_core.confidence_colours(values, values > 0, scene.meshcap.t_conf)
     colours[:, 3] = 1.0
     for obj, track, colour in zip(objects, tracks, colours):
         muted = any(a <= capture < b for a, b in _ranges(obj.get("meshcap_muted", [])))
         if muted:
             colour = MUTED_COLOUR
-        elif track < 0 or _is_edited(obj, capture + offset, tracks_obj, row, track):
+        elif track < 0 or track >= N or _is_edited(obj, capture + offset, tracks_obj, row,
+                                                    track):
             colour = EDITED_COLOUR
         colour = tuple(float(c) for c in colour)
         if tuple(obj.color) != colour:
@@ -679,37 +717,48 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         edit, offset = scene.meshcap_edit, scene.meshcap.frame_offset
-        tracks_obj = track_store.tracks_object()
         first, end = edit.frame_first - offset, edit.frame_last + 1 - offset
         if end <= first:
             self.report({"ERROR"}, "MeshCap: the frame range is empty")
             return {"CANCELLED"}
-        ranges = _ranges(tracks_obj.get("meshcap_bad", [])) + [(first, end)]
         try:
+            pipeline_ops.object_mode(scene.meshcap.scan)
+            tracks_obj = track_store.tracks_object()
+            if tracks_obj is None:
+                raise ValueError("no tracks: run Track and Bake first")
+            ranges = _ranges(tracks_obj.get("meshcap_bad", [])) + [(first, end)]
             handles, tracks, _ = read_state(scene)
             bad = edits.bad_rows(len(tracks["frames"]), ranges, tracks["frames"])
             gap = edits.bad_rows(len(tracks["frames"]), [(first, end)], tracks["frames"])
-            blender_frames = tracks["frames"] + offset
-            for obj, handle in zip(handle_objects(), handles):
-                if handle.added:
-                    continue
-                rebuilt = edits.interpolate_gaps(handle.animated, bad)
-                curves = {c.array_index: c for c in obj.animation_data.action.fcurves
-                          if c.data_path == "location"}
-                for row in np.flatnonzero(gap):
-                    for axis in range(3):
-                        curves[axis].keyframe_points.insert(
-                            float(blender_frames[row]), float(rebuilt[row, axis]),
-                            options={"REPLACE", "FAST"})
-                for curve in curves.values():
-                    curve.update()
-            tracks_obj["meshcap_bad"] = [x for pair in ranges for x in pair]
-            state = read_state(scene)
+            # Solve from the rebuilt positions first; the handles' keys, the gap and the shape
+            # keys are written only once the solve went through (a failure changes nothing).
+            rebuilt = {}
+            for k, (obj, handle) in enumerate(zip(handle_objects(), handles)):
+                if not handle.added:
+                    rebuilt[obj.name] = edits.interpolate_gaps(handle.animated, bad)
+                    animated = handle.animated.copy()
+                    animated[gap] = rebuilt[obj.name][gap]
+                    handles[k] = dataclasses.replace(handle, animated=animated)
             rows = np.flatnonzero(gap).tolist()
-            write_rows(scene.meshcap.scan, tracks["frames"], solve_rows(scene, rows, state))
-        except ValueError as error:
+            solved = solve_rows(scene, rows, (handles, tracks, bad))
+        except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
+        blender_frames = tracks["frames"] + offset
+        for obj in handle_objects():
+            if obj.name not in rebuilt:
+                continue
+            curves = _location_curves(obj)
+            for row in rows:
+                for axis in range(3):
+                    curves[axis].keyframe_points.insert(
+                        float(blender_frames[row]), float(rebuilt[obj.name][row, axis]),
+                        options={"REPLACE", "FAST"})
+            for curve in curves:
+                curve.update()
+        tracks_obj["meshcap_bad"] = [x for pair in ranges for x in pair]
+        write_rows(scene.meshcap.scan, tracks["frames"], solved)
+        scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
         update_display(scene)
         self.report({"INFO"}, f"MeshCap: rebuilt {len(rows)} frames from their neighbours")
         return {"FINISHED"}
@@ -739,14 +788,17 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
         scene = context.scene
         start = time.perf_counter()
         try:
+            pipeline_ops.object_mode(scene.meshcap.scan)
             state = read_state(scene)
             tracks = state[1]
             rows = rows_for(scene, self.mode, tracks, state)
             solved = solve_rows(scene, rows, state)
             write_rows(scene.meshcap.scan, tracks["frames"], solved)
-        except ValueError as error:
+        except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
+        if rows:
+            scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
         elapsed = 1000.0 * (time.perf_counter() - start)
         scene.meshcap_edit.last_solve_ms = elapsed
         scene.meshcap_edit.last_solve_frames = len(rows)

@@ -190,6 +190,7 @@ class MESHCAP_OT_import_scan(bpy.types.Operator):
         for obj in meshes:
             obj["meshcap_scan"] = path
         context.view_layer.objects.active = meshes[0]
+        context.scene.meshcap.scan = meshes[0]
         self.report({"INFO"}, f"MeshCap: imported {meshes[0].name} "
                     f"({len(meshes[0].data.vertices)} vertices)")
         return {"FINISHED"}

@@ -24,6 +24,24 @@ def _native():
     return _core
 
 
+def object_mode(obj):
+    """Leaves Edit Mode on `obj`: its mesh and shape keys are only up to date in Object Mode,
+    and keys written in Edit Mode are overwritten when it is left."""
+    if obj is not None and obj.mode != "OBJECT":
+        with bpy.context.temp_override(active_object=obj, object=obj):
+            bpy.ops.object.mode_set(mode="OBJECT")
+
+
+# The Track job of this Blender session: the scene's `running` flag only mirrors it (a flag in
+# the .blend survives a save made during a Track, an undo or a reload; the job does not).
+_TRACK = {"job": None, "scene": None}
+
+
+def track_running():
+    job = _TRACK["job"]
+    return job is not None and job.state == jobs.Job.RUNNING
+
+
 def scan_object(context):
     settings = context.scene.meshcap
     obj = settings.scan
@@ -92,7 +110,7 @@ class MESHCAP_OT_track(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return bool(context.scene.meshcap.capture_dir) and not context.scene.meshcap.running
+        return bool(context.scene.meshcap.capture_dir) and not track_running()
 
     def _start(self, context):
         folder = _capture(context, self)
@@ -104,6 +122,7 @@ class MESHCAP_OT_track(bpy.types.Operator):
         job = jobs.Job(lambda progress: native.track(folder, progress=progress, **options),
                        name="MeshCap Track")
         settings.running, settings.progress, settings.status = True, 0.0, "MeshCap: starting"
+        _TRACK["job"], _TRACK["scene"] = job, context.scene.name
         return job.start()
 
     def execute(self, context):  # no event loop (scripts, blender -b): run to the end
@@ -127,7 +146,8 @@ class MESHCAP_OT_track(bpy.types.Operator):
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
         state, stage, camera, frame, fraction = self._job.snapshot()
-        settings = context.scene.meshcap
+        scene = bpy.data.scenes.get(_TRACK["scene"] or "", context.scene)
+        settings = scene.meshcap
         settings.progress = 100.0 * fraction
         settings.status = jobs.describe(stage, camera, frame, fraction)
         context.workspace.status_text_set(settings.status + "  (Esc to cancel)")
@@ -141,7 +161,9 @@ class MESHCAP_OT_track(bpy.types.Operator):
         return self._finish(context, self._job)
 
     def _finish(self, context, job):
-        settings = context.scene.meshcap
+        # Into the scene that started it, even if the user switched scenes meanwhile.
+        scene = bpy.data.scenes.get(_TRACK["scene"] or "", context.scene)
+        settings = scene.meshcap
         settings.running = False
         if job.state == jobs.Job.CANCELLED:
             settings.status = "MeshCap: tracking cancelled (Track again resumes)"
@@ -152,7 +174,14 @@ class MESHCAP_OT_track(bpy.types.Operator):
             self.report({"ERROR"}, settings.status)
             return {"CANCELLED"}
         result = job.result
-        track_store.store(context.scene, result)
+        from . import handles  # the handles import this module
+
+        if handles.handle_objects():
+            # They point into the old trajectories: their edits cannot carry over.
+            handles.remove_handles()
+            self.report({"WARNING"}, "MeshCap: the handles of the previous Track were removed "
+                        "(Bake and Create Handles again)")
+        track_store.store(scene, result)
         summary = track_core.summary(result)
         settings.trajectories = summary["trajectories"]
         settings.selected = 0
@@ -186,6 +215,7 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
         if obj is None or len(obj.data.polygons) == 0:
             self.report({"ERROR"}, "MeshCap: the scan must be a mesh object with faces")
             return {"CANCELLED"}
+        object_mode(obj)
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
         frame = settings.frame_begin if settings.use_frame_range else 0
@@ -225,11 +255,15 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         if len(obj.data.polygons) == 0:
             self.report({"ERROR"}, f"MeshCap: '{obj.name}' has no faces to deform")
             return {"CANCELLED"}
+        object_mode(obj)
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
         # The silhouette fit and the late tracks' first pass read the capture's silhouettes.
         capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
         if not settings.fit and not os.path.isdir(capture):
+            if settings.contour or settings.late_tracks:
+                self.report({"WARNING"}, f"MeshCap: no capture folder at '{capture}': baked "
+                            "without the contour fit and the late tracks' silhouettes")
             capture = None  # the late tracks' first pass then goes without the hull or contour fit
         try:
             result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],
@@ -255,6 +289,10 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored = track_store.tracks_object()
         stored["meshcap_selected"] = [int(s) for s in result["selected"]]
         stored["meshcap_fit"] = bool(settings.fit)
+        # Whether the contour fit ran (a missing capture folder skips it), and the Frame
+        # Offset the keys were written with: a re-solve must do and read the same.
+        stored["meshcap_contour_applied"] = bool(settings.contour and capture is not None)
+        stored["meshcap_frame_offset"] = int(settings.frame_offset)
         # Constraints chosen over time hand over within T_DIST; the re-solve must do the same.
         stored["meshcap_hand_over"] = float(settings.t_dist) if settings.select_over_time else 0.0
         # The deformer the bake used (rigid rounds, volume scale): a re-solve must use the same,
@@ -281,6 +319,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         settings.scan = obj
         settings.selected = len(result["tracks"])
         settings.baked_frames = len(tracks["frames"])
+        settings.metrics_json = ""  # Evaluate measured the previous bake
         self.report({"INFO"}, f"MeshCap: baked {len(tracks['frames'])} frames on '{obj.name}' "
                     f"{where} with {len(result['tracks'])} constraints")
         return {"FINISHED"}
@@ -326,6 +365,7 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
         if folder is None or tracks is None or not baked:
             self.report({"ERROR"}, "MeshCap: bake before evaluating")
             return {"CANCELLED"}
+        object_mode(obj)
         V, F = scan_arrays(obj)
         frames = tracks["frames"]
         # Against the silhouettes the bake's contour fit followed (its Recover Soles), as
@@ -354,3 +394,22 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
 
 
 CLASSES = (MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_evaluate)
+
+
+@bpy.app.handlers.persistent
+def _after_load(_):
+    """A job does not survive loading a file: clear the flags a save made during a Track kept."""
+    for scene in bpy.data.scenes:
+        settings = scene.meshcap
+        if settings.running and not track_running():
+            settings.running, settings.progress = False, 0.0
+            settings.status = "MeshCap: the file was saved while tracking; Track again resumes"
+
+
+def register():
+    bpy.app.handlers.load_post.append(_after_load)
+
+
+def unregister():
+    if _after_load in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(_after_load)

@@ -8,7 +8,7 @@ import tempfile
 import bpy
 
 from ..core import run_folder
-from . import pipeline_ops, track_store
+from . import mesh_cache, pipeline_ops, track_store
 
 
 def report_dir(context):
@@ -41,8 +41,12 @@ class MESHCAP_OT_report(bpy.types.Operator):
         folder = bpy.path.abspath(settings.capture_dir)
         obj = pipeline_ops.scan_object(context)
         tracks = track_store.load()
-        if tracks is None or obj.data.shape_keys is None or not os.path.isdir(folder):
-            self.report({"ERROR"}, "MeshCap: import, track, bake and evaluate first")
+        if not os.path.isdir(folder):
+            self.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}' (Import Capture)")
+            return {"CANCELLED"}
+        baked = obj.data.shape_keys is not None or mesh_cache.meshcap_modifier(obj) is not None
+        if tracks is None or not baked:
+            self.report({"ERROR"}, "MeshCap: track, bake and evaluate first")
             return {"CANCELLED"}
         metrics = json.loads(settings.metrics_json)["frames"]
         V, F = pipeline_ops.scan_arrays(obj)
