@@ -62,14 +62,12 @@ Eigen::SparseMatrix<double> CotangentLaplacian(const Eigen::MatrixXd& V,
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(F.rows() * 12);
   for (int f = 0; f < F.rows(); ++f) {
-    if (RepeatsIndex(F, f)) continue;
+    // A degenerate triangle has no sensible stiffness: with its area clamped its element stays
+    // PSD but of rank 1 for collinear corners, which leaves a vertex only such triangles use
+    // undetermined in a solve. Left out, that vertex is isolated (the solvers bridge it).
+    if (IsDegenerateTriangle(V, F, f)) continue;
     const Eigen::Vector3d p[3] = {Corner(V, F, f, 0), Corner(V, F, f, 1), Corner(V, F, f, 2)};
-    const double sum_sq =
-        (p[1] - p[0]).squaredNorm() + (p[2] - p[1]).squaredNorm() + (p[0] - p[2]).squaredNorm();
-    if (!(sum_sq > 0)) continue;
-    const double area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    // Clamping the shared denominator scales the element matrix, which stays PSD.
-    const double twice_area = 2.0 * std::max(area, kDegenerateAreaRatio * sum_sq);
+    const double twice_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
     for (int c = 0; c < 3; ++c) {
       const int j = (c + 1) % 3, k = (c + 2) % 3;
       const double cot = (p[j] - p[c]).dot(p[k] - p[c]) / twice_area;
@@ -122,8 +120,8 @@ Eigen::VectorXd TriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi&
     const Eigen::Vector3d a = Corner(V, F, f, 0), b = Corner(V, F, f, 1), c = Corner(V, F, f, 2);
     const double sum_sq = (b - a).squaredNorm() + (c - b).squaredNorm() + (a - c).squaredNorm();
     const double area = 0.5 * (b - a).cross(c - a).norm();
-    quality[f] = area > 0 ? sum_sq / (4.0 * std::sqrt(3.0) * area) - 1.0
-                          : std::numeric_limits<double>::infinity();
+    quality[f] = IsDegenerateTriangle(V, F, f) ? std::numeric_limits<double>::infinity()
+                                               : sum_sq / (4.0 * std::sqrt(3.0) * area) - 1.0;
   }
   return quality;
 }

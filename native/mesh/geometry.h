@@ -18,10 +18,9 @@ bool IsDegenerateTriangle(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, in
 
 // Cotangent Laplacian, symmetric positive SEMI-definite convention (opposite sign to libigl's):
 //   L(i,j) = -(cot a_ij + cot b_ij) / 2 for an edge ij,  L(i,i) = -sum_j L(i,j),
-// so L * constant = 0 and x^T L x = Dirichlet energy >= 0. Cotangents use the triangle area
-// clamped from below to kDegenerateAreaRatio * S, which bounds them (|cot| <= ~1e4) and keeps
-// every triangle's contribution positive semi-definite; triangles that repeat an index or whose
-// corners all coincide contribute nothing. Returns #V x #V.
+// so L * constant = 0 and x^T L x = Dirichlet energy >= 0. Degenerate triangles
+// (IsDegenerateTriangle) contribute nothing, which bounds the cotangents (|cot| <= ~1e4); a
+// vertex only they use has an empty row, as an isolated vertex. Returns #V x #V.
 Eigen::SparseMatrix<double> CotangentLaplacian(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
 
 // Lumped (barycentric) mass matrix: M(i,i) = sum of 1/3 of the adjacent triangle areas [m^2].
@@ -37,10 +36,11 @@ Eigen::VectorXd TriangleAreas(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
 // from an equilateral triangle to this one (in its plane), kappa = ||J||_F ||J^-1||_F / 2, which
 // is scale invariant and equals (a^2 + b^2 + c^2) / (4 sqrt(3) A). Quality = kappa - 1: 0 for an
 // equilateral triangle, 2/sqrt(3) - 1 = 0.1547 for an isosceles right triangle, +infinity for a
-// zero-area one. #F.
+// degenerate one (IsDegenerateTriangle: beyond about 5,800 the number measures only how thin a
+// sliver is, and one such triangle would outweigh a whole mesh's mean). #F.
 Eigen::VectorXd TriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
-// Mean of TriangleQuality over the triangles with non-zero area (zero-area ones are skipped so
-// the mean stays finite; count them with AnalyzeMesh). 0 for an empty mesh.
+// Mean of TriangleQuality over the non-degenerate triangles (degenerate ones are skipped so the
+// mean stays finite; count them with AnalyzeMesh). 0 for an empty mesh.
 double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
 
 // Connected components of the vertices through the triangles' edges. Returns #V labels

@@ -80,8 +80,10 @@ Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMe
   const std::vector<cv::Mat>& silhouettes = frame_silhouettes.At(frame);
   Eigen::MatrixXd hull_points;
   if (options.align.mode != AlignMode::kNone) {
+    VisualHullOptions hull_options = options.hull;
+    hull_options.skip_empty_silhouettes = true;  // reported per camera and frame already
     const VisualHull hull =
-        CarveVisualHull(capture.calibration.cameras, silhouettes, options.hull, progress);
+        CarveVisualHull(capture.calibration.cameras, silhouettes, hull_options, progress);
     hull_points = hull.V;
   }
   return AlignScanToHull(scan.V, scan.F, hull_points, capture.calibration.cameras, silhouettes,
@@ -195,8 +197,10 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
       V_t = deformer.Solve(points, weights);
     }
     if (fitter) {
+      VisualHullOptions hull_options = options.hull;
+      hull_options.skip_empty_silhouettes = true;
       const VisualHull hull = CarveVisualHull(
-          silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
+          silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), hull_options);
       V_t = fitter->Fit(V_t, hull);
     }
     if (contour) {
@@ -419,6 +423,17 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
 
   result.tracks = TrackCapture(capture_dir, options.track, options.run, progress);
   result.metrics.timing["track"] = clock.Lap();
+  // What the scan's reader skipped and what its solver works around, first among the warnings.
+  std::vector<std::string> scan_warnings = scan.warnings;  // they name the file
+  const MeshReport& defects = scan.report;
+  if (defects.degenerate_triangles || defects.non_manifold_edges || defects.isolated_vertices)
+    scan_warnings.push_back(Concat(
+        scan_path.string(), ": ", defects.degenerate_triangles, " degenerate triangles, ",
+        defects.non_manifold_edges, " non-manifold edges, ", defects.isolated_vertices,
+        " isolated vertices (handled: degenerate cotangents are clamped and left out of the "
+        "quality metrics; isolated vertices are bridged to the nearest part and move with it)"));
+  auto& warnings = result.tracks.stats.warnings;
+  warnings.insert(warnings.begin(), scan_warnings.begin(), scan_warnings.end());
   const int reference_frame = result.tracks.frames.front();
 
   result.alignment = AlignScanToCapture(capture, reference_frame, scan.mesh, options, progress);

@@ -355,6 +355,27 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
                            const VisualHullOptions& options, const ProgressCallback& progress) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid(error);
+  if (options.skip_empty_silhouettes) {
+    std::vector<Camera> seen_cameras;
+    std::vector<cv::Mat> seen;
+    std::string empty;
+    for (size_t i = 0; i < cameras.size() && i < silhouettes.size(); ++i) {
+      if (!silhouettes[i].empty() && cv::countNonZero(silhouettes[i]) == 0) {
+        empty += (empty.empty() ? "'" : ", '") + cameras[i].name + "'";
+        continue;
+      }
+      seen_cameras.push_back(cameras[i]);
+      seen.push_back(silhouettes[i]);
+    }
+    if (!empty.empty()) {
+      if (seen.size() < 2)
+        throw Error(Concat("visual hull: empty silhouettes in cameras ", empty, ": fewer than "
+                           "two cameras see the subject"));
+      VisualHullOptions rest = options;
+      rest.skip_empty_silhouettes = false;
+      return CarveVisualHull(seen_cameras, seen, rest, progress);
+    }
+  }
   const std::vector<View> views = MakeViews(cameras, silhouettes);
   ProgressReporter reporter(progress ? progress : [](const Progress&) { return true; });
 
@@ -534,7 +555,13 @@ VisualHull CarveVisualHull(SilhouetteExtractor& extractor, int frame,
   std::vector<cv::Mat> silhouettes;
   for (int c = 0; c < static_cast<int>(capture.cameras.size()); ++c)
     silhouettes.push_back(extractor.Compute(c, frame));
-  return CarveVisualHull(capture.calibration.cameras, silhouettes, options, progress);
+  VisualHullOptions of_frame = options;
+  of_frame.skip_empty_silhouettes = true;
+  try {
+    return CarveVisualHull(capture.calibration.cameras, silhouettes, of_frame, progress);
+  } catch (const Error& e) {
+    throw Error(Concat(capture.root.string(), ": frame ", frame, ": ", e.what()));
+  }
 }
 
 }  // namespace meshcap

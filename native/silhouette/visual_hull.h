@@ -62,6 +62,11 @@ struct VisualHullOptions {
   // Whether to extract the surface (V, F) at all; the occupancy and its statistics are always
   // there. Default true.
   bool surface = true;
+  // Cameras whose silhouette is empty are left out (an extraction that found nothing, which
+  // the extractor reports per camera and frame, says nothing of the subject) instead of
+  // carving everything; two must remain. Off for the classic hull; on for a capture's frames
+  // (the extractor's overload, alignment, the silhouette fit). Default false.
+  bool skip_empty_silhouettes = false;
 
   bool Check(std::string* error) const;
 };

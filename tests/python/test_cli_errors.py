@@ -1,7 +1,7 @@
 """Bad input on the command line and uneven captures: every bad argument exits with status 2,
-`meshcap run` takes the same tracking flags as `meshcap track`, and a capture whose cameras have
+`meshcap run` takes the same tracking flags as `meshcap track`, a capture whose cameras have
 different frame counts is rejected naming them, or cut to the shortest with --trim (CLI) or
-trim=True (Python) with a warning."""
+trim=True (Python) with a warning, and an empty silhouette is reported while the hull goes on."""
 
 import json
 import os
@@ -117,3 +117,52 @@ def test_uneven_capture_is_rejected_or_trimmed(uneven, tmp_path):
     assert list(result["frames"]) == [0, 1, 2, 3, 4]
     assert any("trimmed to 5" in w for w in result["stats"]["warnings"]), result["stats"]
     assert result["positions"].shape == tracks["positions"].shape
+
+
+def test_an_empty_silhouette_is_reported_and_the_hull_goes_on(uneven, tmp_path):
+    cli = _cli()
+    # cam02's frame 0 is its clean plate: no subject there.
+    root = tmp_path / "empty"
+    shutil.copytree(uneven, root)
+    os.remove(root / "cameras" / "cam02" / "000000.jpg")
+    shutil.copy(root / "backgrounds" / "cam02.png", root / "cameras" / "cam02" / "000000.png")
+    done = subprocess.run([cli, "hull", str(root), "--frame", "0", "-o", str(tmp_path / "h.ply"),
+                           "-q", "--trim"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "warning: camera 'cam02': frame 0: empty silhouette" in done.stderr
+    volume = float(next(line.split()[1] for line in done.stdout.splitlines()
+                        if line.startswith("volume:")))
+    assert 0.12 < volume < 0.3, volume  # the two other cameras' hull: 0.18 m^3 measured
+    # Frame 1 has all three: a tighter hull.
+    done = subprocess.run([cli, "hull", str(root), "--frame", "1", "-o", str(tmp_path / "h1.ply"),
+                           "-q", "--trim"], capture_output=True, text=True)
+    tighter = float(next(line.split()[1] for line in done.stdout.splitlines()
+                         if line.startswith("volume:")))
+    assert tighter < 0.8 * volume, (tighter, volume)  # 0.10 m^3 measured
+
+
+def test_a_defective_scan_is_reported_and_animated(tmp_path):
+    cli = _cli()
+    lines = open(os.path.join(SAMPLE, "scan.obj")).read().splitlines()
+    count = sum(line.startswith("v ") for line in lines)
+    # An isolated vertex and a zero-area triangle (three collinear vertices near the body).
+    lines += ["v 3 3 3", "v 0 0 0.5", "v 0.1 0 0.5", "v 0.2 0 0.5",
+              f"f {count + 2} {count + 3} {count + 4}"]
+    scan = tmp_path / "scan.obj"
+    scan.write_text("\n".join(lines) + "\n")
+    shutil.copy(os.path.join(SAMPLE, "scan.mtl"), tmp_path)
+    out = tmp_path / "run"
+    done = subprocess.run([cli, "run", SAMPLE, "--scan", str(scan), "-o", str(out), "--frames",
+                           "0:3", "-q", "--no-report"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    expected = "1 degenerate triangles, 0 non-manifold edges, 1 isolated vertices"
+    assert expected in done.stderr
+    with open(out / "run.json") as f:
+        assert any(expected in w for w in json.load(f)["warnings"])
+    with open(out / "metrics.json") as f:
+        metrics = json.load(f)
+    # The zero-area triangle is left out of the quality: the scan's own 0.49 (not infinite).
+    assert 0.45 < metrics["scan_triangle_quality"] < 0.55, metrics["scan_triangle_quality"]
+    from meshcap.core import pc2
+    frames = pc2.read(out / "anim.pc2")[0]
+    assert np.isfinite(frames).all() and frames.shape[1] == count + 4

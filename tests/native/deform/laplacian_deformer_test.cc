@@ -254,7 +254,8 @@ TEST(LaplacianDeformer, DefectiveMeshesGiveFiniteResultsAndMoveRigidly) {
   const std::vector<int> targets = SpreadTargets(body.V, 0.2);
   LaplacianDeformer deformer;
   deformer.Precompute(V, F, targets);
-  EXPECT_EQ(deformer.bridges(), 2);  // the ball and the isolated vertex
+  // The ball, the isolated vertex and the vertex only the zero-area face uses.
+  EXPECT_EQ(deformer.bridges(), 3);
   const Eigen::VectorXd confidence = Eigen::VectorXd::Ones(targets.size());
   const Eigen::MatrixXd same = deformer.Solve(Rows(V, targets), confidence);
   ASSERT_TRUE(same.allFinite());

@@ -131,6 +131,22 @@ TEST(TriangleQuality, EqualsTheFrobeniusConditionNumberOfTheJacobian) {
   EXPECT_NEAR(TriangleQuality(V, F)[0], kappa - 1.0, 1e-13);
 }
 
+TEST(TriangleQuality, ASliverCountedDegenerateIsSkippedLikeAZeroAreaOne) {
+  // Apex 1e-6 above the base: area 5e-7 against a sum of squared edges of 1.5, a ratio of
+  // 3.3e-7, below kDegenerateAreaRatio; its kappa - 1 would be about 4.3e5.
+  Eigen::MatrixXd V(5, 3);
+  V << 0, 0, 0, 1, 0, 0, 0.5, 1e-6, 0, 0, 1, 0, 0.5, 0.5, 0;
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 0, 1, 3;
+  ASSERT_TRUE(IsDegenerateTriangle(V, F, 0));
+  EXPECT_TRUE(std::isinf(TriangleQuality(V, F)[0]));
+  EXPECT_NEAR(MeanTriangleQuality(V, F), 2.0 / std::sqrt(3.0) - 1.0, 1e-15);
+  // A thin triangle that is not degenerate keeps its (large, finite) value.
+  V.row(2) << 0.5, 1e-3, 0;
+  ASSERT_FALSE(IsDegenerateTriangle(V, F, 0));
+  EXPECT_NEAR(TriangleQuality(V, F)[0], 1.500002 / (4 * std::sqrt(3.0) * 5e-4) - 1.0, 1e-9);
+}
+
 TEST(TriangleQuality, IsInfiniteForZeroAreaAndTheMeanSkipsIt) {
   Eigen::MatrixXd V(4, 3);
   V << 0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0;

@@ -248,6 +248,33 @@ TEST(VisualHull, ASubjectCloseToACameraIsKept) {
   EXPECT_NEAR(hull.volume / (4.0 / 3 * M_PI * std::pow(radius, 3)), 1.0, 0.6);
 }
 
+TEST(VisualHull, AnEmptySilhouetteAbstainsWhenAsked) {
+  const std::vector<Camera> cameras = Ring();
+  std::vector<cv::Mat> silhouettes;
+  for (const Camera& camera : cameras) silhouettes.push_back(Render(camera));
+  silhouettes[3].setTo(0);  // camera 3's extraction found nothing
+  std::vector<Camera> others = cameras;
+  std::vector<cv::Mat> rest = silhouettes;
+  others.erase(others.begin() + 3);
+  rest.erase(rest.begin() + 3);
+  VisualHullOptions options;
+  options.skip_empty_silhouettes = true;
+  const VisualHull skipped = CarveVisualHull(cameras, silhouettes, options);
+  const VisualHull expected = CarveVisualHull(others, rest);
+  EXPECT_EQ(skipped.occupied, expected.occupied);
+  EXPECT_EQ(skipped.occupancy, expected.occupancy);
+  EXPECT_GT(skipped.occupied, 0);
+  EXPECT_THROW(CarveVisualHull(cameras, silhouettes), Error);  // the classic hull: empty
+  for (size_t c = 1; c < silhouettes.size(); ++c) silhouettes[c].setTo(0);
+  try {
+    CarveVisualHull(cameras, silhouettes, options);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'cam1', 'cam2'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("fewer than two cameras"), std::string::npos);
+  }
+}
+
 TEST(VisualHull, DisjointSilhouettesAreAnErrorAndBadInputIsNamed) {
   const std::vector<Camera> cameras = Ring();
   std::vector<cv::Mat> silhouettes;
