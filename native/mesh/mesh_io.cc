@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <utility>
 
 #include <OpenMesh/Core/IO/IOManager.hh>
@@ -34,6 +36,65 @@ void CheckExtension(const std::filesystem::path& path) {
   const std::string ext = Extension(path);
   if (ext != ".obj" && ext != ".ply" && ext != ".off" && ext != ".stl")
     ThrowInvalid(path.string(), ": unknown mesh format '", ext, "' (use .obj, .ply, .off or .stl)");
+}
+
+// OpenMesh's text readers drop an OBJ vertex whose coordinates do not parse (so later faces
+// point past the end) and lose their place in an ASCII PLY or OFF: the vertex lines of text
+// files are checked first, naming the line.
+void CheckTextCoordinates(const std::filesystem::path& path, const std::string& ext) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  int number = 0;
+  auto check = [&](std::istringstream& fields) {
+    for (int axis = 0; axis < 3; ++axis) {
+      std::string token;
+      fields >> token;
+      char* end = nullptr;
+      const double value = std::strtod(token.c_str(), &end);
+      if (token.empty() || *end != '\0' || !std::isfinite(value))
+        ThrowInvalid(path.string(), ": line ", number, ": vertex coordinate '", token,
+                     "' is not a finite number");
+    }
+  };
+  if (ext == ".obj") {
+    while (std::getline(in, line)) {
+      ++number;
+      std::istringstream fields(line);
+      std::string tag;
+      if (fields >> tag && tag == "v") check(fields);
+    }
+    return;
+  }
+  // PLY (ASCII only) and OFF: the vertex count, then that many vertex lines.
+  long long vertices = -1;
+  if (ext == ".ply") {
+    while (std::getline(in, line)) {
+      ++number;
+      std::istringstream fields(line);
+      std::string word, kind;
+      fields >> word;
+      if (word == "format" && fields >> kind && kind != "ascii") return;  // binary: no text
+      if (word == "element" && fields >> kind && kind == "vertex") fields >> vertices;
+      if (word == "end_header") break;
+    }
+  } else {  // .off: "OFF", then "V F E" (comments and blank lines skipped)
+    while (vertices < 0 && std::getline(in, line)) {
+      ++number;
+      std::istringstream fields(line);
+      std::string first;
+      if (!(fields >> first) || first[0] == '#' || first.rfind("OFF", 0) == 0) continue;
+      vertices = std::atoll(first.c_str());
+    }
+  }
+  for (long long v = 0; v < vertices && std::getline(in, line); ++v) {
+    ++number;
+    std::istringstream fields(line);
+    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') {
+      --v;
+      continue;
+    }
+    check(fields);
+  }
 }
 
 // Records what the reader parses, in file order, without building a half-edge structure.
@@ -254,6 +315,7 @@ class RawExporter : public OM::IO::BaseExporter {
 MeshReadResult ReadMesh(const std::filesystem::path& path) {
   CheckExtension(path);
   if (!std::filesystem::is_regular_file(path)) ThrowInvalid(path.string(), ": no such mesh file");
+  if (Extension(path) != ".stl") CheckTextCoordinates(path, Extension(path));
   RawImporter importer;
   OM::IO::Options options = OM::IO::Options::FaceTexCoord | OM::IO::Options::VertexTexCoord;
   if (!OM::IO::IOManager().read(path.string(), importer, options))

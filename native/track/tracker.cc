@@ -1049,12 +1049,18 @@ TrackResult Tracker::Run() {
   result.stats.flow_steps = flow_steps_.load();
   result.stats.patch_refined = patch_refined_.load();
   result.stats.anchor_refined = anchor_refined_.load();
+  // Empty silhouettes stop tracks: when nothing is left, say so with the error (the warnings
+  // themselves are printed only after a run that succeeded).
+  std::string empty_note;
+  if (!result.stats.warnings.empty())
+    empty_note = Concat("; ", result.stats.warnings.size(), " warning(s), the first: ",
+                        result.stats.warnings.front());
   if (result.trajectory_count == 0)
     throw Error(Concat("no 3D trajectory passed the filters (", result.stats.tracks_2d,
                        " 2D tracks, ", result.stats.tracks_confident, " with positions above "
                        "T_CONF = ", options_.t_conf, " 1/m, ", result.stats.tracks_silhouette,
                        " above TR_SIL = ", result.stats.tr_sil,
-                       "): relax --t-conf or --t-sil"));
+                       "): relax --t-conf or --t-sil", empty_note));
   return result;
 }
 

@@ -146,5 +146,39 @@ TEST(ReadMesh, NamesTheFileOnErrors) {
   EXPECT_THROW(ReadMesh(dir / "empty.obj"), std::invalid_argument);
 }
 
+TEST(ReadMesh, ANonFiniteCoordinateNamesTheFileAndLine) {
+  const auto dir = ScratchDir("mesh_io_nan");
+  auto message = [](const std::filesystem::path& path) {
+    try {
+      ReadMesh(path);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  WriteText(dir / "a.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n");
+  EXPECT_NE(message(dir / "a.obj").find("a.obj: line 3: vertex coordinate 'nan' is not a finite"),
+            std::string::npos)
+      << message(dir / "a.obj");
+  WriteText(dir / "a.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_NE(message(dir / "a.ply").find("a.ply: line 11: vertex coordinate 'inf'"),
+            std::string::npos)
+      << message(dir / "a.ply");
+  WriteText(dir / "a.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 nan\n3 0 1 2\n");
+  EXPECT_NE(message(dir / "a.off").find("a.off: line 5:"), std::string::npos)
+      << message(dir / "a.off");
+  // The same files with finite numbers read.
+  WriteText(dir / "b.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n1 1e-3 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(ReadMesh(dir / "b.ply").mesh.F.rows(), 1);
+  WriteText(dir / "b.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(ReadMesh(dir / "b.off").mesh.V.rows(), 3);
+}
+
 }  // namespace
 }  // namespace meshcap
