@@ -21,7 +21,7 @@ DeformMetrics ComputeDeformMetrics(const Eigen::MatrixXd& V_scan, const Eigen::M
   DeformMetrics metrics;
   metrics.volume = SignedVolume(V, F);
   metrics.volume_change = VolumeChange(V_scan, V, F);
-  metrics.triangle_quality = MeanTriangleQuality(V, F);
+  metrics.triangle_quality = MeanTriangleQuality(V, F, V_scan);
   return metrics;
 }
 

@@ -34,8 +34,8 @@ FrameMetrics MeasureFrame(int frame, const std::vector<Camera>& cameras,
   double change = 0;
   int counted = 0;
   for (Eigen::Index f = 0; f < quality.size() && f < scan_quality.size(); ++f) {
-    if (!std::isfinite(quality[f]) || !std::isfinite(scan_quality[f])) continue;
-    change += std::abs(quality[f] - scan_quality[f]);
+    if (!std::isfinite(scan_quality[f])) continue;  // degenerate in the scan: no shape to keep
+    change += std::abs(std::min(quality[f], DegenerateTriangleQuality()) - scan_quality[f]);
     ++counted;
   }
   metrics.triangle_quality_change = counted ? change / counted : 0;

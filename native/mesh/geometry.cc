@@ -139,6 +139,24 @@ double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   return count ? sum / count : 0.0;
 }
 
+double DegenerateTriangleQuality() {
+  // At area = kDegenerateAreaRatio * S: S / (4 sqrt(3) A) - 1.
+  return 1.0 / (4.0 * std::sqrt(3.0) * kDegenerateAreaRatio) - 1.0;
+}
+
+double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                           const Eigen::MatrixXd& V_scan) {
+  const Eigen::VectorXd quality = TriangleQuality(V, F), scan = TriangleQuality(V_scan, F);
+  double sum = 0;
+  int count = 0;
+  for (int f = 0; f < quality.size(); ++f) {
+    if (!std::isfinite(scan[f])) continue;
+    sum += std::min(quality[f], DegenerateTriangleQuality());
+    ++count;
+  }
+  return count ? sum / count : 0.0;
+}
+
 Eigen::VectorXi ConnectedComponents(int vertex_count, const Eigen::MatrixXi& F, int* count) {
   std::vector<int> parent(vertex_count);
   std::iota(parent.begin(), parent.end(), 0);

@@ -42,6 +42,13 @@ Eigen::VectorXd TriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi&
 // Mean of TriangleQuality over the non-degenerate triangles (degenerate ones are skipped so the
 // mean stays finite; count them with AnalyzeMesh). 0 for an empty mesh.
 double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+// The largest quality a non-degenerate triangle can have (about 5,773): a deformed frame's
+// triangle that collapsed counts as this, so a bake that crushes triangles scores worse.
+double DegenerateTriangleQuality();
+// A deformed frame's mean over the triangles that are not degenerate in the scan V_scan, its own
+// collapsed ones counted as DegenerateTriangleQuality().
+double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                           const Eigen::MatrixXd& V_scan);
 
 // Connected components of the vertices through the triangles' edges. Returns #V labels
 // 0..count-1 (isolated vertices get their own label) and sets *count.

@@ -430,8 +430,9 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
     scan_warnings.push_back(Concat(
         scan_path.string(), ": ", defects.degenerate_triangles, " degenerate triangles, ",
         defects.non_manifold_edges, " non-manifold edges, ", defects.isolated_vertices,
-        " isolated vertices (handled: degenerate cotangents are clamped and left out of the "
-        "quality metrics; isolated vertices are bridged to the nearest part and move with it)"));
+        " isolated vertices (handled: degenerate triangles add nothing to the Laplacian nor to "
+        "the quality metrics; isolated vertices are bridged to the nearest part and move with "
+        "it)"));
   auto& warnings = result.tracks.stats.warnings;
   warnings.insert(warnings.begin(), scan_warnings.begin(), scan_warnings.end());
   const int reference_frame = result.tracks.frames.front();

@@ -88,6 +88,19 @@ Test Classify(const View& view, const Eigen::Vector3d& centre, double radius,
   return Test::kPartial;
 }
 
+// The default search box: around the camera centres, grown by half its largest extent on every
+// side (cameras surround the subject).
+void SearchBox(const std::vector<Camera>& cameras, Eigen::Vector3d* lo, Eigen::Vector3d* hi) {
+  *lo = *hi = cameras.front().Center();
+  for (const Camera& camera : cameras) {
+    *lo = lo->cwiseMin(camera.Center());
+    *hi = hi->cwiseMax(camera.Center());
+  }
+  const double grow = 0.5 * std::max((*hi - *lo).maxCoeff(), 1.0);
+  lo->array() -= grow;
+  hi->array() += grow;
+}
+
 // Region tests (coarse voxels, blocks) must never carve a voxel the fine test would keep: their
 // slack covers the voxel test's and the rounding of two projections to pixel centres (up to
 // 0.71 px each).
@@ -355,12 +368,13 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
                            const VisualHullOptions& options, const ProgressCallback& progress) {
   std::string error;
   if (!options.Check(&error)) ThrowInvalid(error);
-  if (options.skip_empty_silhouettes) {
+  if (options.skip_empty_silhouettes && cameras.size() == silhouettes.size()) {
     std::vector<Camera> seen_cameras;
     std::vector<cv::Mat> seen;
     std::string empty;
     for (size_t i = 0; i < cameras.size() && i < silhouettes.size(); ++i) {
-      if (!silhouettes[i].empty() && cv::countNonZero(silhouettes[i]) == 0) {
+      if (!silhouettes[i].empty() && silhouettes[i].type() == CV_8U &&
+          cv::countNonZero(silhouettes[i]) == 0) {
         empty += (empty.empty() ? "'" : ", '") + cameras[i].name + "'";
         continue;
       }
@@ -373,24 +387,18 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
                            "two cameras see the subject"));
       VisualHullOptions rest = options;
       rest.skip_empty_silhouettes = false;
+      if (!rest.has_bounds) {  // the box the whole rig surrounds, not the remaining cameras'
+        rest.has_bounds = true;
+        SearchBox(cameras, &rest.bounds_min, &rest.bounds_max);
+      }
       return CarveVisualHull(seen_cameras, seen, rest, progress);
     }
   }
   const std::vector<View> views = MakeViews(cameras, silhouettes);
   ProgressReporter reporter(progress ? progress : [](const Progress&) { return true; });
 
-  // Search box.
   Eigen::Vector3d lo = options.bounds_min, hi = options.bounds_max;
-  if (!options.has_bounds) {
-    lo = hi = cameras.front().Center();
-    for (const Camera& camera : cameras) {
-      lo = lo.cwiseMin(camera.Center());
-      hi = hi.cwiseMax(camera.Center());
-    }
-    const double grow = 0.5 * std::max((hi - lo).maxCoeff(), 1.0);
-    lo.array() -= grow;
-    hi.array() += grow;
-  }
+  if (!options.has_bounds) SearchBox(cameras, &lo, &hi);
 
   // Coarse passes: conservative (bounding spheres), they find the subject's box. The first
   // covers the search box at a quarter of coarse_resolution, the second the box it found at the
@@ -559,6 +567,8 @@ VisualHull CarveVisualHull(SilhouetteExtractor& extractor, int frame,
   of_frame.skip_empty_silhouettes = true;
   try {
     return CarveVisualHull(capture.calibration.cameras, silhouettes, of_frame, progress);
+  } catch (const Cancelled&) {
+    throw;
   } catch (const Error& e) {
     throw Error(Concat(capture.root.string(), ": frame ", frame, ": ", e.what()));
   }

@@ -450,4 +450,18 @@ def test_a_save_during_a_track_does_not_disable_track():
     assert bpy.ops.meshcap.track.poll()
 
 
+def test_resolving_in_edit_mode_leaves_it_first_and_keeps_the_keys():
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    baked = _keys(scan)
+    bpy.context.view_layer.objects.active = scan
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.context.view_layer.objects.active = handles.handle_objects()[0]  # another is active
+    assert scan.mode == "EDIT"
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    assert scan.mode == "OBJECT"
+    again = _keys(scan)
+    assert max(float(np.abs(again[k] - baked[k]).max()) for k in baked) < 1e-6
+
+
 harness.run(dict(globals()))

@@ -442,14 +442,17 @@ def solve_rows(scene, rows, state=None):
 
 
 def write_rows(scan, frames, solved):
-    """Replaces the shape keys of the solved rows only."""
+    """Replaces the shape keys of the solved rows only (all of them or, if one is missing,
+    none: ValueError)."""
     keys = scan.data.shape_keys.key_blocks if scan.data.shape_keys else None
     matrix = np.array(scan.matrix_world)
-    for row, world in solved.items():
+    for row in solved:
         name = bake.key_name(int(frames[row]))
         if keys is None or name not in keys:
             raise ValueError(f"'{scan.name}' has no shape key '{name}': Bake first")
-        keys[name].data.foreach_set("co", bake.world_to_local(world, matrix).ravel())
+    for row, world in solved.items():
+        keys[bake.key_name(int(frames[row]))].data.foreach_set(
+            "co", bake.world_to_local(world, matrix).ravel())
     scan.data.update()
 
 
@@ -741,6 +744,7 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
                     handles[k] = dataclasses.replace(handle, animated=animated)
             rows = np.flatnonzero(gap).tolist()
             solved = solve_rows(scene, rows, (handles, tracks, bad))
+            write_rows(scene.meshcap.scan, tracks["frames"], solved)  # all rows or none
         except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
@@ -757,7 +761,6 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
             for curve in curves:
                 curve.update()
         tracks_obj["meshcap_bad"] = [x for pair in ranges for x in pair]
-        write_rows(scene.meshcap.scan, tracks["frames"], solved)
         scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
         update_display(scene)
         self.report({"INFO"}, f"MeshCap: rebuilt {len(rows)} frames from their neighbours")

@@ -25,11 +25,32 @@ def _native():
 
 
 def object_mode(obj):
-    """Leaves Edit Mode on `obj`: its mesh and shape keys are only up to date in Object Mode,
-    and keys written in Edit Mode are overwritten when it is left."""
-    if obj is not None and obj.mode != "OBJECT":
-        with bpy.context.temp_override(active_object=obj, object=obj):
-            bpy.ops.object.mode_set(mode="OBJECT")
+    """Leaves Edit Mode (or any other) on `obj`: its mesh and shape keys are only up to date in
+    Object Mode, and keys written in Edit Mode are overwritten when it is left. mode_set acts on
+    the view layer's active object, so `obj` is made active for it. ValueError if it stays."""
+    if obj is None or obj.mode == "OBJECT":
+        return
+    view_layer = bpy.context.view_layer
+    previous = view_layer.objects.active
+    view_layer.objects.active = obj
+    try:
+        bpy.ops.object.mode_set(mode="OBJECT")
+    except RuntimeError:
+        pass
+    finally:
+        if previous is not None and previous.mode == "OBJECT":
+            view_layer.objects.active = previous
+    if obj.mode != "OBJECT":
+        raise ValueError(f"'{obj.name}' is in {obj.mode.title()} Mode: leave it first")
+
+
+def _object_mode_or_report(obj, operator):
+    try:
+        object_mode(obj)
+    except ValueError as error:
+        operator.report({"ERROR"}, f"MeshCap: {error}")
+        return False
+    return True
 
 
 # The Track job of this Blender session: the scene's `running` flag only mirrors it (a flag in
@@ -215,7 +236,8 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
         if obj is None or len(obj.data.polygons) == 0:
             self.report({"ERROR"}, "MeshCap: the scan must be a mesh object with faces")
             return {"CANCELLED"}
-        object_mode(obj)
+        if not _object_mode_or_report(obj, self):
+            return {"CANCELLED"}
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
         frame = settings.frame_begin if settings.use_frame_range else 0
@@ -255,7 +277,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         if len(obj.data.polygons) == 0:
             self.report({"ERROR"}, f"MeshCap: '{obj.name}' has no faces to deform")
             return {"CANCELLED"}
-        object_mode(obj)
+        if not _object_mode_or_report(obj, self):
+            return {"CANCELLED"}
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
         # The silhouette fit and the late tracks' first pass read the capture's silhouettes.
@@ -365,7 +388,8 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
         if folder is None or tracks is None or not baked:
             self.report({"ERROR"}, "MeshCap: bake before evaluating")
             return {"CANCELLED"}
-        object_mode(obj)
+        if not _object_mode_or_report(obj, self):
+            return {"CANCELLED"}
         V, F = scan_arrays(obj)
         frames = tracks["frames"]
         # Against the silhouettes the bake's contour fit followed (its Recover Soles), as
@@ -397,19 +421,29 @@ CLASSES = (MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_
 
 
 @bpy.app.handlers.persistent
+def _before_load(_):
+    """A Track does not carry over to another file: cancel it (its cache keeps what it did)."""
+    if track_running():
+        _TRACK["job"].cancel()
+
+
+@bpy.app.handlers.persistent
 def _after_load(_):
-    """A job does not survive loading a file: clear the flags a save made during a Track kept."""
+    """Clear the flags a save made during a Track kept: no job of this file runs."""
     for scene in bpy.data.scenes:
         settings = scene.meshcap
-        if settings.running and not track_running():
+        if settings.running:
             settings.running, settings.progress = False, 0.0
             settings.status = "MeshCap: the file was saved while tracking; Track again resumes"
 
 
 def register():
+    bpy.app.handlers.load_pre.append(_before_load)
     bpy.app.handlers.load_post.append(_after_load)
 
 
 def unregister():
-    if _after_load in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(_after_load)
+    for handlers, handler in ((bpy.app.handlers.load_pre, _before_load),
+                              (bpy.app.handlers.load_post, _after_load)):
+        if handler in handlers:
+            handlers.remove(handler)

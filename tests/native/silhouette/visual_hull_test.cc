@@ -265,6 +265,12 @@ TEST(VisualHull, AnEmptySilhouetteAbstainsWhenAsked) {
   EXPECT_EQ(skipped.occupancy, expected.occupancy);
   EXPECT_GT(skipped.occupied, 0);
   EXPECT_THROW(CarveVisualHull(cameras, silhouettes), Error);  // the classic hull: empty
+  // Two neighbouring cameras left: the search box is still the whole rig's (the box of their
+  // two centres alone stops short of the subject), so the hull holds the whole body.
+  for (size_t c = 2; c < silhouettes.size(); ++c) silhouettes[c].setTo(0);
+  EXPECT_DOUBLE_EQ(ContainedFraction(CarveVisualHull(cameras, silhouettes, options),
+                                     SurfacePoints()),
+                   1.0);
   for (size_t c = 1; c < silhouettes.size(); ++c) silhouettes[c].setTo(0);
   try {
     CarveVisualHull(cameras, silhouettes, options);
