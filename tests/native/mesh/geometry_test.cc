@@ -147,6 +147,24 @@ TEST(TriangleQuality, ASliverCountedDegenerateIsSkippedLikeAZeroAreaOne) {
   EXPECT_NEAR(TriangleQuality(V, F)[0], 1.500002 / (4 * std::sqrt(3.0) * 5e-4) - 1.0, 1e-9);
 }
 
+TEST(TriangleQuality, AFrameThatCollapsesATriangleScoresItAtTheCap) {
+  Eigen::MatrixXd scan(4, 3);
+  scan << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0.5, 0.5, 1;
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 0, 1, 3;
+  Eigen::MatrixXd frame = scan;
+  frame.row(2) << 0.5, 0, 0;  // the first triangle collapses onto its base
+  const double second = TriangleQuality(frame, F)[1];
+  ASSERT_TRUE(std::isfinite(second));
+  EXPECT_NEAR(DegenerateTriangleQuality(), 1.0 / (4 * std::sqrt(3.0) * kDegenerateAreaRatio) - 1,
+              1e-9);
+  EXPECT_NEAR(MeanTriangleQuality(frame, F, scan), 0.5 * (DegenerateTriangleQuality() + second),
+              1e-9);
+  EXPECT_NEAR(MeanTriangleQuality(frame, F), second, 1e-12);  // alone, it would vanish
+  // Degenerate in the scan: left out of the frame's mean too.
+  EXPECT_NEAR(MeanTriangleQuality(scan, F, frame), TriangleQuality(scan, F)[1], 1e-12);
+}
+
 TEST(TriangleQuality, IsInfiniteForZeroAreaAndTheMeanSkipsIt) {
   Eigen::MatrixXd V(4, 3);
   V << 0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0;
