@@ -161,6 +161,16 @@ def test_bake_matches_the_cli_and_rebake_keeps_other_keys():
           f"max {np.abs(played - with_contour).max():.2e} m")
     assert mean < CONTOUR_AS_CLI, mean
 
+    # Track again after Create Handles (here from the cache, with a stricter T_CONF): the old
+    # handles pointed into the previous trajectories, so they go, with a warning.
+    from meshcap.blender import handles
+    assert bpy.ops.meshcap.create_handles() == {"FINISHED"}
+    assert handles.handle_objects()
+    settings.t_conf = 2 * settings.t_conf
+    assert bpy.ops.meshcap.track() == {"FINISHED"}
+    assert handles.handle_objects() == []
+    bpy.context.scene.frame_set(FRAMES[0] + settings.frame_offset + 1)  # no stale display
+
 
 def _played(scan, expected):
     """(largest difference to `expected` over the frames, the evaluated world frames)."""

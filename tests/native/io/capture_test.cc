@@ -123,7 +123,16 @@ TEST(Capture, PlateOfTheWrongSizeIsRejected) {
   fs::create_directories(root / "backgrounds");
   cv::imwrite((root / "backgrounds" / "cam0.png").string(), cv::Mat(10, 10, CV_8UC3));
   const std::string message = ErrorOf(root);
-  EXPECT_NE(message.find("background plate is 10x10"), std::string::npos) << message;
+  EXPECT_NE(message.find((root / "backgrounds" / "cam0.png").string() +
+                         ": camera 'cam0': background plate is 10x10 but calibration.json says"),
+            std::string::npos)
+      << message;
+  // An unreadable plate: named too, with why.
+  testing::WriteText(root / "backgrounds" / "cam0.png", "not a png");
+  const std::string unreadable = ErrorOf(root);
+  EXPECT_NE(unreadable.find("cam0.png: camera 'cam0': cannot read background plate"),
+            std::string::npos)
+      << unreadable;
 }
 
 TEST(Capture, MissingCalibrationIsNamed) {
