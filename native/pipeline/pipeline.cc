@@ -80,10 +80,8 @@ Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMe
   const std::vector<cv::Mat>& silhouettes = frame_silhouettes.At(frame);
   Eigen::MatrixXd hull_points;
   if (options.align.mode != AlignMode::kNone) {
-    VisualHullOptions hull_options = options.hull;
-    hull_options.skip_empty_silhouettes = true;  // reported per camera and frame already
     const VisualHull hull =
-        CarveVisualHull(capture.calibration.cameras, silhouettes, hull_options, progress);
+        CarveVisualHull(capture.calibration.cameras, silhouettes, options.hull, progress);
     hull_points = hull.V;
   }
   return AlignScanToHull(scan.V, scan.F, hull_points, capture.calibration.cameras, silhouettes,
@@ -197,10 +195,8 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
       V_t = deformer.Solve(points, weights);
     }
     if (fitter) {
-      VisualHullOptions hull_options = options.hull;
-      hull_options.skip_empty_silhouettes = true;
       const VisualHull hull = CarveVisualHull(
-          silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), hull_options);
+          silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
       V_t = fitter->Fit(V_t, hull);
     }
     if (contour) {

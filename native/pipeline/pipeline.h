@@ -30,7 +30,13 @@ namespace meshcap {
 struct PipelineOptions {
   TrackOptions track;                     // T_MATCH, T_CONF, T_SIL, flow, silhouettes
   TrackRunOptions run;                    // frame range, cache folder
-  VisualHullOptions hull;                 // voxel size of the alignment's visual hull
+  // Voxel size of the alignment's (and the silhouette fit's) visual hull. A camera whose
+  // silhouette of the frame is empty (already warned per camera and frame) is left out.
+  VisualHullOptions hull = [] {
+    VisualHullOptions o;
+    o.skip_empty_silhouettes = true;
+    return o;
+  }();
   AlignOptions align;                     // --align auto|pca|none
   ConstraintSelectionOptions selection;   // T_DIST
   // Positional weight c, confidence weighting. Beyond the paper, the pipeline's deformer adds 3

@@ -372,7 +372,7 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
     std::vector<Camera> seen_cameras;
     std::vector<cv::Mat> seen;
     std::string empty;
-    for (size_t i = 0; i < cameras.size() && i < silhouettes.size(); ++i) {
+    for (size_t i = 0; i < cameras.size(); ++i) {
       if (!silhouettes[i].empty() && silhouettes[i].type() == CV_8U &&
           cv::countNonZero(silhouettes[i]) == 0) {
         empty += (empty.empty() ? "'" : ", '") + cameras[i].name + "'";

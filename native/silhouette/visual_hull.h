@@ -65,7 +65,7 @@ struct VisualHullOptions {
   // Cameras whose silhouette is empty are left out (an extraction that found nothing, which
   // the extractor reports per camera and frame, says nothing of the subject) instead of
   // carving everything; two must remain. Off for the classic hull; on for a capture's frames
-  // (the extractor's overload, alignment, the silhouette fit). Default false.
+  // (the extractor's overload, PipelineOptions::hull). Default false.
   bool skip_empty_silhouettes = false;
 
   bool Check(std::string* error) const;
