@@ -68,13 +68,17 @@ void CheckTextCoordinates(const std::filesystem::path& path, const std::string& 
   // PLY (ASCII only) and OFF: the vertex count, then that many vertex lines.
   long long vertices = -1;
   if (ext == ".ply") {
+    bool vertex_first = true;  // else the vertex lines are not the first after the header
     while (std::getline(in, line)) {
       ++number;
       std::istringstream fields(line);
       std::string word, kind;
       fields >> word;
       if (word == "format" && fields >> kind && kind != "ascii") return;  // binary: no text
-      if (word == "element" && fields >> kind && kind == "vertex") fields >> vertices;
+      if (word == "element" && fields >> kind) {
+        if (kind == "vertex" && vertex_first) fields >> vertices;
+        vertex_first = vertex_first && kind == "vertex";
+      }
       if (word == "end_header") break;
     }
   } else {  // .off: "OFF", then "V F E" (comments and blank lines skipped)
@@ -89,7 +93,8 @@ void CheckTextCoordinates(const std::filesystem::path& path, const std::string& 
   for (long long v = 0; v < vertices && std::getline(in, line); ++v) {
     ++number;
     std::istringstream fields(line);
-    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') {
+    const size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') {  // blank or a comment
       --v;
       continue;
     }

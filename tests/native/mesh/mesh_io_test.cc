@@ -178,6 +178,13 @@ TEST(ReadMesh, ANonFiniteCoordinateNamesTheFileAndLine) {
   EXPECT_EQ(ReadMesh(dir / "b.ply").mesh.F.rows(), 1);
   WriteText(dir / "b.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_EQ(ReadMesh(dir / "b.off").mesh.V.rows(), 3);
+  // A PLY whose first element is not the vertices: its two-value lines are no coordinates.
+  WriteText(dir / "c.ply",
+            "ply\nformat ascii 1.0\nelement camera 1\nproperty float a\nproperty float b\n"
+            "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+            "1 2\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_NE(message(dir / "c.ply").find("no error"), std::string::npos) << message(dir / "c.ply");
 }
 
 }  // namespace
