@@ -4,7 +4,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "io/capture.h"
+#include "io/capture_check.h"
 
 namespace meshcap::cli {
 
@@ -14,6 +16,7 @@ struct InfoArgs {
   std::string capture;
   bool trim = false;
   bool json = false;
+  bool check = false;
 };
 
 std::string SourceText(const CameraSource& source) {
@@ -21,10 +24,27 @@ std::string SourceText(const CameraSource& source) {
   return "frames (" + source.frames.front().extension().string().substr(1) + ")";
 }
 
+// --check: every image decoded; each problem on stderr, then bad input (status 2) if any.
+std::vector<std::string> CheckImages(const Capture& capture, bool quiet_progress) {
+  std::vector<std::string> problems =
+      CheckCaptureImages(capture, quiet_progress ? ProgressCallback{} : StderrProgress());
+  if (!quiet_progress) std::cerr << "\n";
+  for (const std::string& problem : problems) std::cerr << "problem: " << problem << "\n";
+  return problems;
+}
+
+void ThrowIfProblems(const Capture& capture, const std::vector<std::string>& problems) {
+  if (problems.empty()) return;
+  ThrowInvalid(capture.root.string(), ": ", problems.size(), " unusable image",
+               problems.size() == 1 ? "" : "s", " (listed above); the first: ", problems.front());
+}
+
 void PrintInfo(const InfoArgs& args) {
   const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
   const Calibration& calibration = capture.calibration;
   for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  std::vector<std::string> problems;
+  if (args.check) problems = CheckImages(capture, args.json);
 
   if (args.json) {
     nlohmann::json out;
@@ -43,7 +63,9 @@ void PrintInfo(const InfoArgs& args) {
                                 {"background", source.background.has_value()},
                                 {"masks", !source.masks.empty()}});
     }
+    if (args.check) out["problems"] = problems;
     std::cout << out.dump(2) << "\n";
+    ThrowIfProblems(capture, problems);
     return;
   }
 
@@ -67,6 +89,9 @@ void PrintInfo(const InfoArgs& args) {
               << std::setw(12) << (source.background ? "plate" : "estimated")
               << (source.masks.empty() ? "no" : "yes") << "\n";
   }
+  if (args.check && problems.empty())
+    std::cout << "\nchecked:      every frame, plate and mask decodes at its camera's size\n";
+  ThrowIfProblems(capture, problems);
 }
 
 }  // namespace
@@ -80,6 +105,9 @@ void AddInfoCommand(CLI::App& app) {
       ->required();
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
   command->add_flag("--json", args->json, "Print JSON instead of a table");
+  command->add_flag("--check", args->check,
+                    "Decode every frame, plate and mask (as a run would) and list each unusable "
+                    "one; exit status 2 if any");
   command->callback([args] { PrintInfo(*args); });
 }
 

@@ -4,7 +4,9 @@
 
 #include "io/calibration.h"
 #include "io/capture.h"
+#include "io/capture_check.h"
 #include "python/bindings.h"
+#include "python/progress.h"
 
 namespace py = pybind11;
 
@@ -47,6 +49,17 @@ void BindIo(py::module_& m) {
       },
       py::arg("root"), py::arg("trim") = false,
       "Open and validate a capture folder (SPEC section 1)");
+  m.def(
+      "check_capture",
+      [](const std::filesystem::path& root, bool trim, const py::object& progress) {
+        return WithProgress(progress, [&](const ProgressCallback& callback) {
+          return CheckCaptureImages(OpenCapture(root, {.trim = trim}), callback);
+        });
+      },
+      py::arg("root"), py::arg("trim") = false, py::arg("progress") = py::none(),
+      "Decode every frame, plate and mask of a capture as a run would; returns one message per "
+      "unusable image (file, camera, frame), [] when all are fine. progress(dict) -> False "
+      "cancels (meshcap.CancelledError)");
 }
 
 }  // namespace meshcap::python

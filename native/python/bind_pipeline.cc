@@ -118,19 +118,6 @@ Eigen::MatrixXi Faces(const ArrayI& a) {
   return m;
 }
 
-template <typename Call>
-auto WithProgress(const py::object& progress, Call call) {
-  std::optional<py::error_already_set> callback_error;
-  const ProgressCallback callback = WrapProgress(progress, &callback_error);
-  try {
-    py::gil_scoped_release release;
-    return call(callback);
-  } catch (const Cancelled&) {
-    if (callback_error) throw std::move(*callback_error);
-    throw;
-  }
-}
-
 // A capture's silhouettes (frame by frame, the last one kept) for re-applying the contour fit
 // to frames solved again in Blender.
 class PyContourFit {

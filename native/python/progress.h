@@ -41,4 +41,19 @@ inline ProgressCallback WrapProgress(const pybind11::object& progress,
   };
 }
 
+// call(ProgressCallback) with the GIL released; a cancellation caused by an exception in the
+// Python callback re-raises that exception.
+template <typename Call>
+auto WithProgress(const pybind11::object& progress, Call call) {
+  std::optional<pybind11::error_already_set> callback_error;
+  const ProgressCallback callback = WrapProgress(progress, &callback_error);
+  try {
+    pybind11::gil_scoped_release release;
+    return call(callback);
+  } catch (const Cancelled&) {
+    if (callback_error) throw std::move(*callback_error);
+    throw;
+  }
+}
+
 }  // namespace meshcap::python

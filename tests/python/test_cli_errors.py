@@ -166,3 +166,34 @@ def test_a_defective_scan_is_reported_and_animated(tmp_path):
     from meshcap.core import pc2
     frames = pc2.read(out / "anim.pc2")[0]
     assert np.isfinite(frames).all() and frames.shape[1] == count + 4
+
+
+def test_info_check_lists_every_unusable_frame(tmp_path):
+    """`meshcap info --check` decodes the whole capture and names each broken image, where a
+    plain `info` (and a run, until it reaches them) does not see them."""
+    cli = _cli()
+    root = tmp_path / "broken"
+    shutil.copytree(SAMPLE, root, ignore=shutil.ignore_patterns("ground_truth"))
+    cut = root / "cameras" / "cam03" / "000017.jpg"
+    cut.write_bytes(cut.read_bytes()[:3000])
+    (root / "cameras" / "cam05" / "000004.jpg").write_bytes(b"")
+
+    plain = subprocess.run([cli, "info", str(root)], capture_output=True, text=True)
+    assert plain.returncode == 0, plain.stderr
+
+    checked = subprocess.run([cli, "info", str(root), "--check", "--json"], capture_output=True,
+                             text=True)
+    assert checked.returncode == 2
+    problems = json.loads(checked.stdout)["problems"]
+    assert problems == [
+        f"{cut}: camera 'cam03': frame 17: truncated JPEG (no end-of-image marker)",
+        f"{root / 'cameras' / 'cam05' / '000004.jpg'}: camera 'cam05': frame 4: "
+        "empty file (truncated image)"]
+    assert "2 unusable images" in checked.stderr
+    assert _core.check_capture(str(root)) == problems
+
+    seen = []
+    assert _core.check_capture(SAMPLE, progress=lambda p: seen.append(p["frame"])) == []
+    assert len(seen) == 8 * 24
+    with pytest.raises(_core.CancelledError):
+        _core.check_capture(SAMPLE, progress=lambda p: False)

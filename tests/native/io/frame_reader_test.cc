@@ -1,4 +1,5 @@
 #include "io/frame_reader.h"
+#include "io/capture_check.h"
 
 #include <gtest/gtest.h>
 
@@ -275,6 +276,43 @@ TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
   FrameReader reader(capture);
   const std::string message = testing::InvalidArgumentMessage([&] { reader.Mask(0, 1); });
   EXPECT_NE(message.find("camera 'cam0': mask 1 is 32x25"), std::string::npos) << message;
+}
+
+TEST(CheckCaptureImages, ListsEveryUnusableImageWithFileCameraAndFrame) {
+  const fs::path root = MakeCapture("check_images", {6, 6, 6}, {2});
+  // cam0 frame 4 cut short, cam1 frame 2 of another size, cam1's mask 5 of another size; cam2
+  // is a video and fine.
+  const fs::path cut = root / "cameras" / "cam0" / FrameName(4);
+  const auto size = fs::file_size(cut);
+  fs::resize_file(cut, size / 2);
+  cv::imwrite((root / "cameras" / "cam1" / FrameName(2)).string(),
+              cv::Mat(kHeight + 1, kWidth, CV_8UC3, cv::Scalar(1, 2, 3)));
+  fs::create_directories(root / "masks" / "cam1");
+  for (int f = 0; f < 6; ++f)
+    cv::imwrite((root / "masks" / "cam1" / FrameName(f)).string(),
+                cv::Mat(kHeight, kWidth + (f == 5 ? 2 : 0), CV_8U, cv::Scalar(255)));
+  const Capture capture = OpenCapture(root);
+  int reports = 0;
+  const std::vector<std::string> problems = CheckCaptureImages(capture, [&](const Progress& p) {
+    EXPECT_EQ(p.stage, "check");
+    ++reports;
+    return true;
+  });
+  EXPECT_EQ(reports, 18);  // one per camera and frame
+  ASSERT_EQ(problems.size(), 3u);
+  auto has = [&](const std::string& a, const std::string& b) {
+    for (const std::string& p : problems)
+      if (p.find(a) != std::string::npos && p.find(b) != std::string::npos) return true;
+    return false;
+  };
+  EXPECT_TRUE(has((root / "cameras" / "cam0" / FrameName(4)).string(), "camera 'cam0': frame 4"));
+  EXPECT_TRUE(has((root / "cameras" / "cam1" / FrameName(2)).string(), "camera 'cam1': frame 2"));
+  EXPECT_TRUE(has((root / "masks" / "cam1" / FrameName(5)).string(), "camera 'cam1': mask 5"));
+
+  // Every image fine: nothing to report; a callback saying stop cancels.
+  const Capture clean = OpenCapture(MakeCapture("check_images_clean", {3, 3}));
+  EXPECT_TRUE(CheckCaptureImages(clean).empty());
+  EXPECT_THROW(CheckCaptureImages(clean, [](const Progress&) { return false; }), Cancelled);
 }
 
 }  // namespace
