@@ -5,12 +5,13 @@ reproduced by deform_tracks given the same keys on that run's tracks, and not by
 
 import json
 import os
+import re
 import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import SAMPLE
+from conftest import SAMPLE, SOURCE_DIR
 from meshcap import _core
 from meshcap.core import pc2
 
@@ -50,3 +51,30 @@ def test_deformation_flags_match_the_python_keys(tmp_path):
         others = {k: v for k, v in FLAGS.values() if k != key}
         moved = np.linalg.norm(deform(**others) - anim, axis=2).max()
         assert moved > 1e-3, f"{flag}: the defaults' result is within {moved:.2e} m of the run"
+
+
+COMMANDS = ("info", "calib convert", "silhouettes", "hull", "flow", "flow-eval", "track", "run",
+            "eval", "report")
+
+
+def test_the_readme_documents_every_flag_of_every_command():
+    """The README is the manual: each option a command's --help lists appears in it (long or
+    short form), so a new flag cannot ship undocumented."""
+    cli = os.environ.get("MESHCAP_CLI")
+    if not cli or not os.path.exists(cli):
+        pytest.skip("the meshcap CLI is not built")
+    readme = open(os.path.join(SOURCE_DIR, "README.md")).read()
+    missing, seen = [], 0
+    for command in COMMANDS:
+        done = subprocess.run([cli, *command.split(), "--help"], capture_output=True, text=True)
+        assert done.returncode == 0, (command, done.stderr)
+        for line in done.stdout.splitlines():
+            m = re.match(r"\s+((?:-\w,)?--[\w-]+)", line)
+            if not m or "--help" in m.group(1):
+                continue
+            seen += 1
+            forms = m.group(1).split(",")
+            if not any(re.search(re.escape(f) + r"(?![\w-])", readme) for f in forms):
+                missing.append(f"{command} {m.group(1)}")
+    assert seen > 100, seen  # the help was parsed
+    assert not missing, missing
