@@ -25,9 +25,14 @@ def store(scene, tracks):
     old = tracks_object()
     if old is not None:
         mesh = old.data
+        groups = [m.node_group for m in old.modifiers if m.type == "NODES" and m.node_group]
         bpy.data.objects.remove(old)
         if mesh.users == 0:
             bpy.data.meshes.remove(mesh)
+        # Its point display too: one group per Track would pile up until the file is reloaded.
+        for group in groups:
+            if group.users == 0:
+                bpy.data.node_groups.remove(group)
     held, known = track_core.held_positions(tracks["positions"])
     F, N = known.shape
     mesh = bpy.data.meshes.new(OBJECT_NAME)
