@@ -19,7 +19,6 @@ is one back-substitution."""
 
 import dataclasses
 import hashlib
-import os
 import time
 from collections import OrderedDict
 
@@ -30,7 +29,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 from ..core import bake, edits
 from ..core import tracks as track_core
-from . import mesh_cache, operators, pipeline_ops, track_store
+from . import mesh_cache, operators, paths, pipeline_ops, track_store
 
 COLLECTION = "MeshCap Handles"
 HANDLE_MESH = "MeshCap Handle"
@@ -365,17 +364,21 @@ def baked_contour_options():
     return options
 
 
-def contour_fit_for(settings):
+def contour_fit_for(settings, report=None):
     """The native contour fit of the bake's capture and options, or None when the bake had none
-    (Contour Fit off, or no capture folder: the bake then skipped it too)."""
+    (Contour Fit off, or no capture folder: the bake then skipped it too). A bake that fitted
+    needs its capture (found again after a move, said through `report`): ValueError without it,
+    rather than frames re-solved without the fit among fitted ones."""
     if not settings.contour:
         return None
     stored = track_store.tracks_object()
     if stored is not None and not stored.get("meshcap_contour_applied", True):
         return None  # the bake had no capture folder, so no fit: the re-solve matches it
-    capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
-    if not os.path.isdir(capture):
-        return None
+    try:
+        capture = paths.capture_folder(settings.id_data, report)
+    except paths.CaptureMissing as error:
+        raise ValueError(f"the bake fitted the contours to the capture's silhouettes, but {error} "
+                         "(or untick Contour Fit to re-solve without the fit)") from error
     options = settings.pipeline_options()
     options.pop("frame_range", None)
     options.update(baked_contour_options())
@@ -407,8 +410,9 @@ def baked_restores_volume():
     return stored is not None and bool(stored.get("meshcap_restore_volume_after_contour", False))
 
 
-def solve_rows(scene, rows, state=None):
-    """Deforms tracked frame rows with the edited constraints: {row: world #V x 3}."""
+def solve_rows(scene, rows, state=None, report=None):
+    """Deforms tracked frame rows with the edited constraints: {row: world #V x 3}. `report`
+    (an operator's) hears that the capture folder was found again after a move."""
     settings, edit = scene.meshcap, scene.meshcap_edit
     scan = settings.scan
     if scan is None:
@@ -417,7 +421,7 @@ def solve_rows(scene, rows, state=None):
     V, F = pipeline_ops.scan_arrays(scan)
     deform = baked_deform_options(settings)
     scan_key = _scan_key(V, F, deform)
-    contour = contour_fit_for(settings)
+    contour = contour_fit_for(settings, report)
     restore_volume = contour is not None and baked_restores_volume()
     out = {}
     for row in rows:
@@ -743,7 +747,7 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
                     animated[gap] = rebuilt[obj.name][gap]
                     handles[k] = dataclasses.replace(handle, animated=animated)
             rows = np.flatnonzero(gap).tolist()
-            solved = solve_rows(scene, rows, (handles, tracks, bad))
+            solved = solve_rows(scene, rows, (handles, tracks, bad), self.report)
             write_rows(scene.meshcap.scan, tracks["frames"], solved)  # all rows or none
         except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
             self.report({"ERROR"}, f"MeshCap: {error}")
@@ -795,7 +799,7 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
             state = read_state(scene)
             tracks = state[1]
             rows = rows_for(scene, self.mode, tracks, state)
-            solved = solve_rows(scene, rows, state)
+            solved = solve_rows(scene, rows, state, self.report)
             write_rows(scene.meshcap.scan, tracks["frames"], solved)
         except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
             self.report({"ERROR"}, f"MeshCap: {error}")

@@ -8,6 +8,7 @@ from bpy.props import StringProperty
 from mathutils import Matrix
 
 from ..core import blender_camera
+from . import paths
 
 CAMERA_COLLECTION = "MeshCap Cameras"
 
@@ -95,16 +96,24 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
 
     def invoke(self, context, event):
         if not self.directory:
-            self.directory = context.scene.meshcap.capture_dir
+            try:  # the browser opens where the capture is now, moved or not
+                self.directory = paths.find_capture(context.scene)[0]
+            except paths.CaptureMissing:
+                self.directory = context.scene.meshcap.capture_dir
         context.window_manager.fileselect_add(self)
         return {"RUNNING_MODAL"}
 
     def execute(self, context):
         scene = context.scene
-        folder = bpy.path.abspath(self.directory or scene.meshcap.capture_dir)
-        if not folder or not os.path.isdir(folder):
-            self.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}'")
-            return {"CANCELLED"}
+        if self.directory:
+            folder = bpy.path.abspath(self.directory)
+            if not os.path.isdir(folder):
+                self.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}'")
+                return {"CANCELLED"}
+        else:  # the scene's capture again, found where it is now
+            folder = paths.capture_or_report(scene, self)
+            if folder is None:
+                return {"CANCELLED"}
         try:
             capture = _native().open_capture(folder, trim=scene.meshcap.trim)
         except (ValueError, RuntimeError) as error:
@@ -138,6 +147,7 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
         scene.frame_end = offset + capture.frame_count - 1
 
         scene.meshcap.capture_dir = folder
+        paths.remember_capture(scene)  # its place relative to the .blend, for a later move
         scene.meshcap.capture_cameras = len(capture.cameras)
         scene.meshcap.capture_frames = capture.frame_count
         self.report({"INFO"}, f"MeshCap: {len(capture.cameras)} cameras, "
@@ -157,7 +167,10 @@ class MESHCAP_OT_import_scan(bpy.types.Operator):
     filter_glob: StringProperty(default="*.obj;*.ply", options={"HIDDEN"})
 
     def invoke(self, context, event):
-        capture = bpy.path.abspath(context.scene.meshcap.capture_dir)
+        try:
+            capture = paths.capture_folder(context.scene, self.report)
+        except paths.CaptureMissing:
+            capture = ""  # the browser opens where it is
         for name in ("scan.obj", "scan.ply"):
             if capture and os.path.isfile(os.path.join(capture, name)):
                 self.filepath = os.path.join(capture, name)

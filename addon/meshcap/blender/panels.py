@@ -4,6 +4,8 @@ import json
 
 import bpy
 
+from . import paths
+
 
 class _MeshCapPanel:
     bl_space_type = "VIEW_3D"
@@ -19,6 +21,13 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
         settings = context.scene.meshcap
         layout = self.layout
         layout.prop(settings, "capture_dir")
+        if settings.capture_dir:
+            try:
+                folder, moved_from = paths.find_capture(context.scene)
+                if moved_from is not None:  # the next step that reads it takes it
+                    layout.label(text=f"Moved: found at {folder}", icon="INFO")
+            except paths.CaptureMissing:
+                layout.label(text="Capture folder not found", icon="ERROR")
         layout.prop(settings, "trim")
         row = layout.row(align=True)
         row.operator("meshcap.import_capture", icon="CAMERA_DATA")

@@ -6,8 +6,6 @@ Track runs the native tracker in a worker thread (meshcap.core.jobs); a modal op
 touches bpy data."""
 
 import json
-import os
-import tempfile
 
 import bpy
 import numpy as np
@@ -15,7 +13,7 @@ from mathutils import Matrix
 
 from ..core import jobs
 from ..core import tracks as track_core
-from . import mesh_cache, shape_keys, track_store
+from . import mesh_cache, paths, shape_keys, track_store
 
 
 def _native():
@@ -101,21 +99,14 @@ def world_matrix(obj):
 
 
 def cache_dir(context):
-    """Tracking cache: the setting, else next to the .blend (or in the temp folder)."""
-    if context.scene.meshcap.cache_dir:
-        return bpy.path.abspath(context.scene.meshcap.cache_dir)
-    if bpy.data.filepath:
-        return bpy.path.abspath("//meshcap_cache")
-    return os.path.join(tempfile.gettempdir(), "meshcap_cache",
-                        bpy.path.clean_name(context.scene.name))
+    """The tracking cache of a Track started now (blender/paths.py: the setting, else next to the
+    .blend; before the first save a temporary folder, moved next to it on save)."""
+    return paths.cache_dir(context.scene, create=True)
 
 
 def _capture(context, operator):
-    folder = bpy.path.abspath(context.scene.meshcap.capture_dir)
-    if not folder or not os.path.isdir(folder):
-        operator.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}' (Import Capture)")
-        return None
-    return folder
+    """The capture folder, found again after the project moved; None after reporting."""
+    return paths.capture_or_report(context.scene, operator)
 
 
 class MESHCAP_OT_track(bpy.types.Operator):
@@ -186,6 +177,8 @@ class MESHCAP_OT_track(bpy.types.Operator):
         scene = bpy.data.scenes.get(_TRACK["scene"] or "", context.scene)
         settings = scene.meshcap
         settings.running = False
+        # A first save made during the Track left its temporary cache where it was: move it now.
+        paths.adopt_pending_caches()
         if job.state == jobs.Job.CANCELLED:
             settings.status = "MeshCap: tracking cancelled (Track again resumes)"
             self.report({"WARNING"}, settings.status)
@@ -282,11 +275,15 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         settings = context.scene.meshcap
         V, F = scan_arrays(obj)
         # The silhouette fit and the late tracks' first pass read the capture's silhouettes.
-        capture = bpy.path.abspath(settings.capture_dir) if settings.capture_dir else ""
-        if not settings.fit and not os.path.isdir(capture):
+        try:
+            capture = paths.capture_folder(context.scene, self.report)
+        except paths.CaptureMissing as error:
+            if settings.fit:
+                self.report({"ERROR"}, f"MeshCap: the silhouette fit needs the capture: {error}")
+                return {"CANCELLED"}
             if settings.contour or settings.late_tracks:
-                self.report({"WARNING"}, f"MeshCap: no capture folder at '{capture}': baked "
-                            "without the contour fit and the late tracks' silhouettes")
+                self.report({"WARNING"}, f"MeshCap: {error}; baked without the contour fit and "
+                            "the late tracks' silhouettes")
             capture = None  # the late tracks' first pass then goes without the hull or contour fit
         try:
             result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],
@@ -382,10 +379,12 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
 
     def execute(self, context):
         folder = _capture(context, self)
+        if folder is None:
+            return {"CANCELLED"}
         obj = scan_object(context)
         tracks = track_store.load()
         baked = obj.data.shape_keys is not None or mesh_cache.meshcap_modifier(obj) is not None
-        if folder is None or tracks is None or not baked:
+        if tracks is None or not baked:
             self.report({"ERROR"}, "MeshCap: bake before evaluating")
             return {"CANCELLED"}
         if not _object_mode_or_report(obj, self):
@@ -437,13 +436,31 @@ def _after_load(_):
             settings.status = "MeshCap: the file was saved while tracking; Track again resumes"
 
 
+@bpy.app.handlers.persistent
+def _before_save(_):
+    """Records where each scene's capture folder is relative to the .blend (blender/paths.py)."""
+    for scene in bpy.data.scenes:
+        paths.remember_capture(scene)
+
+
+@bpy.app.handlers.persistent
+def _after_save(_):
+    """A Track made before the first save cached in a temporary folder: move it next to the
+    .blend, where the saved file looks for it (not while a Track writes into it)."""
+    paths.adopt_pending_caches(track_running())
+
+
+_HANDLERS = (("load_pre", _before_load), ("load_post", _after_load), ("save_pre", _before_save),
+             ("save_post", _after_save))
+
+
 def register():
-    bpy.app.handlers.load_pre.append(_before_load)
-    bpy.app.handlers.load_post.append(_after_load)
+    for name, handler in _HANDLERS:
+        getattr(bpy.app.handlers, name).append(handler)
 
 
 def unregister():
-    for handlers, handler in ((bpy.app.handlers.load_pre, _before_load),
-                              (bpy.app.handlers.load_post, _after_load)):
+    for name, handler in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
         if handler in handlers:
             handlers.remove(handler)

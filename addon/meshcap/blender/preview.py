@@ -8,6 +8,7 @@ import bpy
 import numpy as np
 
 from ..core import bake
+from . import paths
 
 
 def _pixels(image):
@@ -17,8 +18,8 @@ def _pixels(image):
     return data.reshape(height, width, 4)
 
 
-def _input_frame(settings, camera_name, frame):
-    folder = os.path.join(bpy.path.abspath(settings.capture_dir), "cameras", camera_name)
+def _input_frame(capture, camera_name, frame):
+    folder = os.path.join(capture, "cameras", camera_name)
     files = sorted(f for f in os.listdir(folder) if f.lower().endswith((".png", ".jpg", ".jpeg")))
     image = bpy.data.images.load(os.path.join(folder, files[frame]), check_existing=False)
     pixels = _pixels(image)
@@ -38,6 +39,10 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
     camera = next((c for c in cameras if c.name == camera_name), cameras[0] if cameras else None)
     if camera is None:
         raise RuntimeError("MeshCap: import the capture before rendering a preview")
+    try:
+        capture = paths.capture_folder(scene)
+    except paths.CaptureMissing as error:
+        raise RuntimeError(f"MeshCap: {error}") from error
     scene.camera = camera
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
@@ -66,7 +71,7 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
         rendered = bpy.data.images.load(target, check_existing=False)
         bottom = _pixels(rendered)
         bpy.data.images.remove(rendered)
-        top = _input_frame(settings, camera["meshcap_camera"], frame)
+        top = _input_frame(capture, camera["meshcap_camera"], frame)
         columns.append(np.concatenate([bottom, top], axis=0))  # Blender rows run bottom-up
     strip = np.concatenate(columns, axis=1)
     height, width = strip.shape[:2]

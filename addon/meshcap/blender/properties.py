@@ -18,6 +18,11 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
         description="Capture folder: calibration.json and cameras/ (see the README)",
         subtype="DIR_PATH",
     )
+    # Where the capture folder is relative to the .blend (blender/paths.py): a hidden Text whose
+    # file path Blender keeps relative and rebases on Save As, and the capture_dir it was
+    # recorded for (a Capture typed in since is not replaced by the old folder).
+    capture_anchor: PointerProperty(type=bpy.types.Text, options={"HIDDEN"})
+    capture_recorded: StringProperty(options={"HIDDEN"})
     capture_cameras: IntProperty(name="Cameras", description="Cameras in the imported capture")
     capture_frames: IntProperty(name="Frames", description="Frames in the imported capture")
     frame_offset: IntProperty(
@@ -77,7 +82,10 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     cache_dir: StringProperty(
         name="Cache", subtype="DIR_PATH",
         description="Tracking cache (re-runs with new thresholds and cancelled runs resume from "
-                    "it); empty = meshcap_cache next to the .blend")
+                    "it); empty = meshcap_cache next to the .blend (before the first save, a "
+                    "temporary folder, moved there when the .blend is saved)")
+    # The temporary cache of a Track made before the .blend was first saved (blender/paths.py).
+    cache_pending: StringProperty(options={"HIDDEN"})
     use_frame_range: BoolProperty(
         name="Frame Range", default=False, description="Process only part of the capture")
     frame_begin: IntProperty(name="First", default=0, min=0, description="First capture frame")

@@ -8,7 +8,7 @@ import tempfile
 import bpy
 
 from ..core import run_folder
-from . import mesh_cache, pipeline_ops, track_store
+from . import mesh_cache, paths, pipeline_ops, track_store
 
 
 def report_dir(context):
@@ -38,12 +38,11 @@ class MESHCAP_OT_report(bpy.types.Operator):
 
     def execute(self, context):
         settings = context.scene.meshcap
-        folder = bpy.path.abspath(settings.capture_dir)
+        folder = paths.capture_or_report(context.scene, self)
+        if folder is None:
+            return {"CANCELLED"}
         obj = pipeline_ops.scan_object(context)
         tracks = track_store.load()
-        if not os.path.isdir(folder):
-            self.report({"ERROR"}, f"MeshCap: no capture folder at '{folder}' (Import Capture)")
-            return {"CANCELLED"}
         baked = obj.data.shape_keys is not None or mesh_cache.meshcap_modifier(obj) is not None
         if tracks is None or not baked:
             self.report({"ERROR"}, "MeshCap: track, bake and evaluate first")
