@@ -157,6 +157,55 @@ bool LoadState(const fs::path& path, const std::string& key, TrackState* state) 
 }
 
 // ------------------------------------------------------------------------------------------
+// The capture's part of the cache keys: its contents, not where it lies, so a capture moved or
+// copied with its project keeps its cache, while a re-rendered or edited one does not reuse a
+// stale one. Hashed: calibration.json, the first and last frame (of a video its first MiB),
+// plates and the first mask; every frame's and mask's size.
+std::string CaptureFingerprint(const Capture& capture) {
+  uint64_t hash = 1469598103934665603ull;  // FNV-1a
+  auto mix = [&](const void* data, size_t n) {
+    const auto* bytes = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) hash = (hash ^ bytes[i]) * 1099511628211ull;
+  };
+  auto mix_value = [&](long long v) { mix(&v, sizeof v); };
+  auto mix_size = [&](const fs::path& path) {
+    std::error_code error;
+    const auto size = fs::file_size(path, error);
+    mix_value(error ? -1 : static_cast<long long>(size));
+  };
+  auto mix_file = [&](const fs::path& path, size_t limit) {
+    mix_size(path);
+    std::ifstream in(path, std::ios::binary);
+    char chunk[1 << 16];
+    for (size_t read = 0; in && read < limit; read += sizeof chunk) {
+      in.read(chunk, static_cast<std::streamsize>(std::min(sizeof chunk, limit - read)));
+      mix(chunk, static_cast<size_t>(in.gcount()));
+    }
+  };
+  constexpr size_t kWhole = size_t{64} << 20, kHead = size_t{1} << 20;
+  mix_value(capture.frame_count);
+  mix_file(capture.root / "calibration.json", kWhole);
+  for (const CameraSource& source : capture.cameras) {
+    mix(source.name.data(), source.name.size());
+    if (source.kind == FrameSourceKind::kVideo) {
+      mix_file(source.video, kHead);
+    } else if (!source.frames.empty()) {
+      mix_file(source.frames.front(), kWhole);
+      mix_file(source.frames.back(), kWhole);
+      for (const fs::path& frame : source.frames) mix_size(frame);
+    }
+    if (source.background) mix_file(*source.background, kWhole);
+    if (!source.masks.empty()) {
+      mix_file(source.masks.front(), kWhole);
+      for (const fs::path& mask : source.masks) mix_size(mask);
+    }
+  }
+  std::ostringstream key;
+  key << "capture " << capture.frame_count << " frames, " << capture.cameras.size()
+      << " cameras, " << std::hex << std::setw(16) << std::setfill('0') << hash;
+  return key.str();
+}
+
 // Option fingerprints: the cache keys.
 
 std::string SilhouetteKey(const SilhouetteOptions& o) {
@@ -377,29 +426,8 @@ class Tracker {
     frame_begin_ = run.frame_begin;
     frame_count_ = run.frame_end - run.frame_begin;
     pairs_ = MatchingPairs(cameras_, options.matching);
-    std::ostringstream capture_key;
-    capture_key << fs::weakly_canonical(capture.root).string() << ':' << capture.frame_count;
-    // File times and sizes, so a re-rendered or edited capture does not reuse a stale cache.
-    auto stamp = [&](const fs::path& path) {
-      std::error_code error;
-      const auto time = fs::last_write_time(path, error);
-      const auto size = fs::file_size(path, error);
-      capture_key << ',' << (error ? 0 : time.time_since_epoch().count()) << '/'
-                  << (error ? 0 : size);
-    };
-    stamp(capture.root / "calibration.json");
-    for (const CameraSource& source : capture.cameras) {
-      capture_key << ',' << source.name;
-      if (source.kind == FrameSourceKind::kVideo) {
-        stamp(source.video);
-      } else if (!source.frames.empty()) {
-        stamp(source.frames.front());
-        stamp(source.frames.back());
-      }
-      if (source.background) stamp(*source.background);
-      if (!source.masks.empty()) stamp(source.masks.front());
-    }
-    cache_ = std::make_unique<TrackCache>(run.cache_dir, capture_key.str(),
+    const std::string capture_key = CaptureFingerprint(capture);
+    cache_ = std::make_unique<TrackCache>(run.cache_dir, capture_key,
                                           SilhouetteKey(options.silhouettes),
                                           FeatureKey(options.features),
                                           TrackingKey(options, run.frame_begin, run.frame_end));

@@ -408,5 +408,38 @@ TEST(TrackBadInput, FrameRangesOutsideTheCaptureAreRejected) {
   }
 }
 
+// The cache is keyed by the capture's contents: a capture moved to another folder (with its
+// project) resumes, an edited frame in the middle of the sequence does not.
+TEST(TrackSample, AMovedCaptureResumesFromItsCacheAnEditedOneDoesNot) {
+  const fs::path scratch = testing::ScratchDir("track_moved_capture");
+  const fs::path first = scratch / "first", moved = scratch / "moved";
+  fs::copy(testing::SampleCapture(), first, fs::copy_options::recursive);
+  fs::remove_all(first / "ground_truth");
+  TrackRunOptions run;
+  run.frame_end = 4;
+  run.cache_dir = scratch / "cache";
+  const TrackResult tracked = TrackCapture(first, {}, run);
+  EXPECT_FALSE(tracked.stats.resumed);
+  ASSERT_GT(tracked.trajectory_count, 20);
+
+  fs::rename(first, moved);
+  const TrackResult resumed = TrackCapture(moved, {}, run);
+  EXPECT_TRUE(resumed.stats.resumed);
+  EXPECT_EQ(resumed.trajectory_count, tracked.trajectory_count);
+  ASSERT_EQ(resumed.positions.size(), tracked.positions.size());
+  int differ = 0;  // NaN (unknown) must stay NaN
+  for (size_t i = 0; i < tracked.positions.size(); ++i) {
+    const float a = resumed.positions[i], b = tracked.positions[i];
+    differ += !(a == b || (std::isnan(a) && std::isnan(b)));
+  }
+  EXPECT_EQ(differ, 0);
+
+  // Frame 10 of cam02 replaced by frame 11 (another size): not the capture the cache holds.
+  fs::copy_file(moved / "cameras" / "cam02" / "000011.jpg",
+                moved / "cameras" / "cam02" / "000010.jpg", fs::copy_options::overwrite_existing);
+  const TrackResult edited = TrackCapture(moved, {}, run);
+  EXPECT_FALSE(edited.stats.resumed);
+}
+
 }  // namespace
 }  // namespace meshcap
