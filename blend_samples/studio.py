@@ -60,6 +60,10 @@ def parse_args(argv):
     p.add_argument("--fps", type=float, default=25.0, help="capture frame rate")
     p.add_argument("--jpeg-quality", type=int, default=92, help="JPEG quality of the camera frames")
     p.add_argument("--save-blend", default=None, metavar="PATH", help="also save the studio as .blend")
+    p.add_argument("--action", default=None, metavar="NAME",
+                   help="the armature action whose name contains NAME (default: the imported one)")
+    p.add_argument("--credit", default="Cesium Man by Cesium, CC BY 4.0",
+                   help="attribution written into scan.obj")
     a = p.parse_args(argv)
     if len(a.resolution) == 1:
         a.width = a.height_px = a.resolution[0]
@@ -107,7 +111,43 @@ def scene_frame(i):
     return 1 + i
 
 
-def import_character(glb, fps):
+def merge_parts(meshes, arm):
+    """One skinned mesh from a character made of parts (RobotExpressive: rigid parts parented
+    to bones, hands skinned): each bone-parented part gets its bone as a vertex group of weight
+    1, then all are joined under one Armature modifier, in rest pose, keeping world positions."""
+    arm.data.pose_position = "REST"
+    bpy.context.view_layer.update()
+    for o in meshes:
+        world = o.matrix_world.copy()
+        bone = o.parent_bone if o.parent_type == "BONE" else ""
+        if o.data.shape_keys is not None:
+            o.shape_key_clear()
+        o.parent = arm
+        o.parent_type = "OBJECT"
+        o.matrix_world = world
+        if bone:
+            group = o.vertex_groups.new(name=bone)
+            group.add(range(len(o.data.vertices)), 1.0, "REPLACE")
+        for m in list(o.modifiers):
+            o.modifiers.remove(m)
+    bpy.context.view_layer.update()
+    # Apply each part's own transform so that the joined mesh's vertices are in the armature's
+    # frame, then join into the first part.
+    bpy.ops.object.select_all(action="DESELECT")
+    for o in meshes:
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = meshes[0]
+    bpy.ops.object.join()
+    mesh = meshes[0]
+    mesh.name = "Character"
+    modifier = mesh.modifiers.new("Armature", "ARMATURE")
+    modifier.object = arm
+    arm.data.pose_position = "POSE"
+    bpy.context.view_layer.update()
+    return mesh
+
+
+def import_character(glb, fps, action_name=None):
     scene = bpy.context.scene
     # The importer converts glTF seconds to frames with the scene rate: set it first
     # so that one rendered frame is exactly 1/fps seconds of the walk.
@@ -117,12 +157,20 @@ def import_character(glb, fps):
     bpy.ops.import_scene.gltf(filepath=glb)
     new = [o for o in bpy.data.objects if o not in before]
     meshes = [o for o in new if o.type == "MESH"]
-    if len(meshes) != 1:
-        raise RuntimeError("expected one mesh in %s, got %s" % (glb, [o.name for o in meshes]))
-    mesh = meshes[0]
     arm = next((o for o in new if o.type == "ARMATURE"), None)
     if arm is None or arm.animation_data is None or arm.animation_data.action is None:
         raise RuntimeError("no animated armature in " + glb)
+    if not meshes:
+        raise RuntimeError("no mesh in " + glb)
+    mesh = meshes[0] if len(meshes) == 1 else merge_parts(meshes, arm)
+    new = [o for o in bpy.data.objects if o not in before]  # the join removed the other parts
+    if action_name:
+        found = [a for a in bpy.data.actions if action_name in a.name and
+                 any(fc.data_path.startswith("pose.bones") for fc in a.fcurves)]
+        if not found:
+            raise RuntimeError("no armature action named like %r in %s: %s" % (
+                action_name, glb, [a.name for a in bpy.data.actions]))
+        arm.animation_data.action = found[0]
     action = arm.animation_data.action
     # Move the action so that its first key sits on scene frame 1, and let it loop.
     start = min(k.co.x for fc in action.fcurves for k in fc.keyframe_points)
@@ -460,11 +508,10 @@ def write_scan(out, mesh, args):
     v = world_vertices(mesh)
     me = mesh.data
     uv = me.uv_layers.active
-    if uv is None:
-        raise RuntimeError("mesh has no UVs")
     nl = len(me.loops)
-    luv = np.empty(nl * 2, dtype=np.float32)
-    uv.data.foreach_get("uv", luv)
+    luv = np.zeros(nl * 2, dtype=np.float32)
+    if uv is not None:
+        uv.data.foreach_get("uv", luv)
     luv = luv.reshape(nl, 2)
     uniq, loop_vt = np.unique(np.round(luv.astype(np.float64), 6), axis=0, return_inverse=True)
     loop_vt = loop_vt.reshape(-1)
@@ -499,7 +546,7 @@ def write_scan(out, mesh, args):
 
     lines = ["# MeshCap sample scan: %s at animation frame %d, world coordinates (Z up, metres)"
              % (os.path.basename(args.glb), args.frame_range[0]),
-             "# Cesium Man by Cesium, CC BY 4.0",
+             "# " + args.credit,
              "mtllib scan.mtl", "o scan"]
     lines += ["v %.6f %.6f %.6f" % tuple(p) for p in v]
     lines += ["vt %.6f %.6f" % tuple(t) for t in uniq]
@@ -530,7 +577,7 @@ def main():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
-    mesh, arm, action, roots = import_character(os.path.abspath(args.glb), args.fps)
+    mesh, arm, action, roots = import_character(os.path.abspath(args.glb), args.fps, args.action)
     rig, scale, cycle = place_character(mesh, roots, action)
     set_objs, lights = build_set()
     cams = make_cameras(args)
