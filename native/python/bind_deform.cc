@@ -54,6 +54,15 @@ Eigen::VectorXd ToVector(const ArrayD& a, const char* name) {
   return v;
 }
 
+// V and F checked together (shapes, finite positions, indices in range): the geometry functions
+// behind the bindings index V by F unchecked.
+std::pair<Eigen::MatrixXd, Eigen::MatrixXi> ToMesh(const ArrayD& V, const ArrayI& F,
+                                                    const char* v_name = "V") {
+  std::pair<Eigen::MatrixXd, Eigen::MatrixXi> mesh{ToMatrix(V, v_name, 3), ToIndexMatrix(F, "F")};
+  ValidateMesh(mesh.first, mesh.second, std::string(v_name) + " and F");
+  return mesh;
+}
+
 py::array_t<float> ToFloat32(const Eigen::MatrixXd& m) {
   py::array_t<float> out({m.rows(), m.cols()});
   auto w = out.mutable_unchecked<2>();
@@ -113,22 +122,26 @@ void BindDeform(py::module_& m) {
   m.def(
       "signed_volume",
       [](const ArrayD& V, const ArrayI& F) {
-        return SignedVolume(ToMatrix(V, "V", 3), ToIndexMatrix(F, "F"));
+        const auto [Vm, Fm] = ToMesh(V, F);
+        return SignedVolume(Vm, Fm);
       },
       py::arg("V"), py::arg("F"), "Signed enclosed volume [m^3] (outward faces: positive)");
   m.def(
       "mean_triangle_quality",
       [](const ArrayD& V, const ArrayI& F) {
-        return MeanTriangleQuality(ToMatrix(V, "V", 3), ToIndexMatrix(F, "F"));
+        const auto [Vm, Fm] = ToMesh(V, F);
+        return MeanTriangleQuality(Vm, Fm);
       },
       py::arg("V"), py::arg("F"),
       "Mean Frobenius-norm distortion (a^2+b^2+c^2)/(4 sqrt(3) A) - 1; 0 = equilateral");
   m.def(
       "deform_metrics",
       [](const ArrayD& V_scan, const ArrayD& V, const ArrayI& F) {
-        const DeformMetrics d =
-            ComputeDeformMetrics(ToMatrix(V_scan, "V_scan", 3), ToMatrix(V, "V", 3),
-                                 ToIndexMatrix(F, "F"));
+        const auto [scan, Fm] = ToMesh(V_scan, F, "V_scan");
+        const Eigen::MatrixXd Vm = ToMesh(V, F).first;
+        if (Vm.rows() != scan.rows())
+          ThrowInvalid("deform_metrics: V has ", Vm.rows(), " vertices, V_scan ", scan.rows());
+        const DeformMetrics d = ComputeDeformMetrics(scan, Vm, Fm);
         return py::dict(py::arg("volume") = d.volume, py::arg("volume_change") = d.volume_change,
                         py::arg("triangle_quality") = d.triangle_quality);
       },

@@ -50,3 +50,22 @@ def test_sample_capture_opens():
     assert capture.frame_count >= 24
     assert all(c.background is not None for c in capture.cameras)
     assert capture.has_ground_truth
+
+
+def test_mesh_functions_refuse_face_indices_outside_the_vertices():
+    """signed_volume, mean_triangle_quality and deform_metrics indexed V by F unchecked: an
+    index past the end crashed Python (segfault), a negative one read garbage."""
+    tetra = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], np.int32)
+    assert _core.signed_volume(tetra, faces) == pytest.approx(1 / 6)
+    assert _core.deform_metrics(tetra, 2 * tetra, faces)["volume_change"] == pytest.approx(7)
+    for bad in (4, -1, 99999):
+        broken = faces.copy()
+        broken[2, 1] = bad
+        for call in (lambda: _core.signed_volume(tetra, broken),
+                     lambda: _core.mean_triangle_quality(tetra, broken),
+                     lambda: _core.deform_metrics(tetra, tetra, broken)):
+            with pytest.raises(ValueError, match=f"triangle 2 has vertex index {bad} outside 0..3"):
+                call()
+    with pytest.raises(ValueError, match="V has 3 vertices, V_scan 4"):
+        _core.deform_metrics(tetra, tetra[:3], faces[:1])
