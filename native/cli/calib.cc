@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "io/calibration_import.h"
 #include "util/error.h"
 
@@ -22,8 +23,8 @@ void Convert(CalibArgs& args) {
     const size_t x = args.size.find('x');
     try {
       if (x == std::string::npos) throw std::invalid_argument("no x");
-      args.options.width = std::stoi(args.size.substr(0, x));
-      args.options.height = std::stoi(args.size.substr(x + 1));
+      args.options.width = ParseWholeInt(args.size.substr(0, x));
+      args.options.height = ParseWholeInt(args.size.substr(x + 1));
     } catch (const std::exception&) {
       ThrowInvalid("--size '", args.size, "': expected WxH, e.g. 1004x1004");
     }

@@ -11,6 +11,9 @@
 
 namespace meshcap::cli {
 
+// The whole of `text` as an int ("1e1", "3.5", "7x" throw std::invalid_argument, as stoi's
+// own errors do).
+int ParseWholeInt(const std::string& text);
 // "a:b" -> frames a .. b-1 (either side may be empty: "5:" to the end). Empty text = all.
 void ParseFrameRange(const std::string& text, TrackRunOptions* run);
 // --frames (text for ParseFrameRange) and --trim, as `meshcap run` and `meshcap track` take them.

@@ -33,18 +33,10 @@ struct SilhouetteArgs {
 };
 
 void ParseRange(const std::string& text, int count, int* begin, int* end) {
-  *begin = 0;
-  *end = count;
-  if (text.empty()) return;
-  const size_t colon = text.find(':');
-  try {
-    if (colon == std::string::npos) throw std::invalid_argument("no colon");
-    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
-    if (!a.empty()) *begin = std::stoi(a);
-    if (!b.empty()) *end = std::stoi(b);
-  } catch (const std::exception&) {
-    ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
-  }
+  TrackRunOptions range;
+  ParseFrameRange(text, &range);
+  *begin = range.frame_begin;
+  *end = range.frame_end < 0 ? count : range.frame_end;
   if (*begin < 0 || *end > count || *begin >= *end)
     ThrowInvalid("--frames '", text, "': the capture has frames 0:", count);
 }

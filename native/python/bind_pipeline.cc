@@ -30,56 +30,63 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
   PipelineOptions o;
   for (const auto& [key_object, value] : kwargs) {
     const std::string key = py::str(key_object);
-    if (key == "t_match") o.track.matching.ratio = value.cast<double>();
-    else if (key == "t_conf") o.track.t_conf = value.cast<double>();
-    else if (key == "t_sil") o.track.tr_sil_fraction = value.cast<double>();
-    else if (key == "tr_sil") o.track.tr_sil = value.cast<double>();
-    else if (key == "t_dist") o.selection.t_dist = value.cast<double>();
-    else if (key == "seed") o.selection.seed = value.cast<uint64_t>();
-    else if (key == "flow_subject") o.track.flow_subject_only = value.cast<bool>();
-    else if (key == "recover_depth") o.track.silhouettes.multiview_depth = value.cast<double>();
-    else if (key == "recover_band") o.track.silhouettes.multiview_band = value.cast<double>();
-    else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
-    // The tracker's own keywords, as meshcap._core.track names them.
-    else if (key == "median_conf") o.track.min_median_confidence = value.cast<double>();
-    else if (key == "sil_consistency") o.track.min_silhouette_consistency = value.cast<double>();
-    else if (key == "epipolar_px") o.track.matching.max_epipolar_px = value.cast<double>();
-    else if (key == "max_features") o.track.features.max_features = value.cast<int>();
-    else if (key == "contrast_threshold")
-      o.track.features.contrast_threshold = value.cast<double>();
-    else if (key == "merge_distance") o.track.merge_distance_m = value.cast<double>();
-    else if (key == "multi_view") o.track.multi_view = value.cast<bool>();
-    else if (key == "threads") o.track.threads = value.cast<int>();
-    else if (key == "flow_margin") o.track.flow_margin_px = value.cast<int>();
-    else if (key == "guided") o.track.matching.guided = value.cast<bool>();
-    else if (key == "corners") o.track.features.corners = value.cast<int>();
-    else if (key == "visibility_slack") o.track.visibility_slack_m = value.cast<double>();
-    else if (key == "max_fb_error") o.track.flow_validity.max_fb_error = value.cast<double>();
-    else if (key == "trim") o.run.trim = value.cast<bool>();
-    else if (key == "frame_range") {
-      if (!value.is_none()) {
-        const auto range = value.cast<std::pair<int, int>>();
-        o.run.frame_begin = range.first;
-        o.run.frame_end = range.second;
-      }
-    } else if (key == "cache_dir") o.run.cache_dir = value.cast<std::string>();
-    else if (key == "align") o.align.mode = ParseAlignMode(value.cast<std::string>());
-    else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
-    else if (key == "weight") o.deform.weight = value.cast<double>();
-    else if (key == "rigid_iterations") o.deform.rigid_iterations = value.cast<int>();
-    else if (key == "twist_planarity") o.deform.twist_planarity = value.cast<double>();
-    else if (key == "preserve_volume") o.deform.preserve_volume = value.cast<bool>();
-    else if (key == "missing_weight") o.missing_weight = value.cast<double>();
-    else if (key == "fit") o.fit.enabled = value.cast<bool>();
-    else if (key == "fit_weight") o.fit.weight = value.cast<double>();
-    else if (key == "contour") o.contour.enabled = value.cast<bool>();
-    else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
-    else if (key == "contour_track_weight") o.contour.track_weight = value.cast<double>();
-    else if (key == "contour_proxy_vertices") o.contour.proxy_vertices = value.cast<int>();
-    else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
-    else if (key == "late_rounds") o.late_rounds = value.cast<int>();
-    else if (key == "select_over_time") o.select_over_time = value.cast<bool>();
-    else ThrowInvalid("unknown option '", key, "'");
+    try {
+      if (key == "t_match") o.track.matching.ratio = value.cast<double>();
+      else if (key == "t_conf") o.track.t_conf = value.cast<double>();
+      else if (key == "t_sil") o.track.tr_sil_fraction = value.cast<double>();
+      else if (key == "tr_sil") o.track.tr_sil = value.cast<double>();
+      else if (key == "t_dist") o.selection.t_dist = value.cast<double>();
+      else if (key == "seed") o.selection.seed = value.cast<uint64_t>();
+      else if (key == "flow_subject") o.track.flow_subject_only = value.cast<bool>();
+      else if (key == "recover_depth") o.track.silhouettes.multiview_depth = value.cast<double>();
+      else if (key == "recover_band") o.track.silhouettes.multiview_band = value.cast<double>();
+      else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
+      // The tracker's own keywords, as meshcap._core.track names them.
+      else if (key == "median_conf") o.track.min_median_confidence = value.cast<double>();
+      else if (key == "sil_consistency") o.track.min_silhouette_consistency = value.cast<double>();
+      else if (key == "epipolar_px") o.track.matching.max_epipolar_px = value.cast<double>();
+      else if (key == "max_features") o.track.features.max_features = value.cast<int>();
+      else if (key == "contrast_threshold")
+        o.track.features.contrast_threshold = value.cast<double>();
+      else if (key == "merge_distance") o.track.merge_distance_m = value.cast<double>();
+      else if (key == "multi_view") o.track.multi_view = value.cast<bool>();
+      else if (key == "threads") o.track.threads = value.cast<int>();
+      else if (key == "flow_margin") o.track.flow_margin_px = value.cast<int>();
+      else if (key == "guided") o.track.matching.guided = value.cast<bool>();
+      else if (key == "corners") o.track.features.corners = value.cast<int>();
+      else if (key == "visibility_slack") o.track.visibility_slack_m = value.cast<double>();
+      else if (key == "max_fb_error") o.track.flow_validity.max_fb_error = value.cast<double>();
+      else if (key == "trim") o.run.trim = value.cast<bool>();
+      else if (key == "frame_range") {
+        if (!value.is_none()) {
+          const auto range = value.cast<std::pair<int, int>>();
+          o.run.frame_begin = range.first;
+          o.run.frame_end = range.second;
+        }
+      } else if (key == "cache_dir") o.run.cache_dir = value.cast<std::string>();
+      else if (key == "align") o.align.mode = ParseAlignMode(value.cast<std::string>());
+      else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
+      else if (key == "weight") o.deform.weight = value.cast<double>();
+      else if (key == "rigid_iterations") o.deform.rigid_iterations = value.cast<int>();
+      else if (key == "twist_planarity") o.deform.twist_planarity = value.cast<double>();
+      else if (key == "preserve_volume") o.deform.preserve_volume = value.cast<bool>();
+      else if (key == "missing_weight") o.missing_weight = value.cast<double>();
+      else if (key == "fit") o.fit.enabled = value.cast<bool>();
+      else if (key == "fit_weight") o.fit.weight = value.cast<double>();
+      else if (key == "contour") o.contour.enabled = value.cast<bool>();
+      else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
+      else if (key == "contour_track_weight") o.contour.track_weight = value.cast<double>();
+      else if (key == "contour_proxy_vertices") o.contour.proxy_vertices = value.cast<int>();
+      else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
+      else if (key == "late_rounds") o.late_rounds = value.cast<int>();
+      else if (key == "select_over_time") o.select_over_time = value.cast<bool>();
+      else ThrowInvalid("unknown option '", key, "'");
+    } catch (const py::cast_error&) {
+      // pybind11's own text names neither the keyword nor the value.
+      ThrowInvalid("option '", key, "': ", std::string(py::repr(value)), " (",
+                   std::string(py::str(value.get_type().attr("__name__"))),
+                   ") is not of its type (see help(meshcap._core.run))");
+    }
   }
   std::string error;
   if (!o.Check(&error)) ThrowInvalid("options: ", error);

@@ -48,7 +48,11 @@ def test_bad_arguments_exit_with_status_2(tmp_path):
     for arguments in (["run", SAMPLE],  # no -o
                       ["run", SAMPLE, "-o", str(tmp_path), "--t-match", "abc"],
                       ["track", SAMPLE, "-o", str(tmp_path), "--no-such-flag"],
-                      ["flow", "a.png", "b.png", "-o", str(tmp_path / "f.flo"), "--backend", "x"]):
+                      ["flow", "a.png", "b.png", "-o", str(tmp_path / "f.flo"), "--backend", "x"],
+                      # stoi read the leading digits of these: frames 1:12, 3:8, 0:4 (exit 0)
+                      ["track", SAMPLE, "-o", str(tmp_path), "--frames", "1e1:12"],
+                      ["run", SAMPLE, "-o", str(tmp_path), "--frames", "3.5:8"],
+                      ["silhouettes", SAMPLE, "-o", str(tmp_path), "--frames", "0:4x"]):
         done = subprocess.run([cli, *arguments], capture_output=True, text=True)
         assert done.returncode == 2, (arguments, done.returncode, done.stderr)
     assert subprocess.run([cli, "run", "--help"], capture_output=True).returncode == 0
@@ -89,6 +93,10 @@ def test_python_run_takes_the_tracking_keywords(tmp_path):
                   median_conf=30.0, sil_consistency=0.5, epipolar_px=2.0, max_features=100,
                   contrast_threshold=0.02, merge_distance=0.0, multi_view=False, threads=1,
                   flow_margin=8, trim=True)
+    # A value of the wrong type names its keyword (pybind11's RuntimeError named neither).
+    for key, value in (("t_dist", "abc"), ("frame_range", (1.5, 4)), ("frame_range", (1, 2, 3))):
+        with pytest.raises(ValueError, match=f"option '{key}': .* is not of its type"):
+            _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), **{key: value})
     with pytest.raises(ValueError, match="unknown option 'bogus'"):
         _core.run(str(tmp_path / "nowhere"), os.path.join(SAMPLE, "scan.obj"), str(tmp_path),
                   bogus=1)
