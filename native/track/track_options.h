@@ -115,8 +115,8 @@ struct TrackOptions {
   // The paper keeps a trajectory only when it projects into the silhouettes "in all camera views
   // at all time steps": besides TR_SIL (which also counts unknown frames), the fraction of the
   // trajectory's own projections (known frames x cameras) inside silhouettes must be at least
-  // this. Dimensionless, default 0.9 (segmentation errors at the boundary are tolerated);
-  // 0 disables.
+  // this; a camera whose silhouette is empty at a frame (reported) abstains there. Dimensionless,
+  // default 0.9 (segmentation errors at the boundary are tolerated); 0 disables.
   double min_silhouette_consistency = 0.9;
   // Trajectories of the same physical feature (from several camera pairs, or a feature found
   // again after its track was lost) are merged when their median distance over their common

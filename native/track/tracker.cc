@@ -807,6 +807,7 @@ struct Trajectory {
   std::vector<float> confidence;        // 0 where unknown
   int known = 0;
   double silhouette_score = 0;  // T_SIL
+  int silhouette_votes = 0;      // (frame, camera) pairs with a non-empty silhouette
   double mean_confidence = 0;
   bool Known(int t) const {
     const int i = t - first;
@@ -916,11 +917,18 @@ TrackResult Tracker::Build3D() {
   // Silhouette consistency, paper eq. 1: one pass over the frames, all cameras' masks at once.
   for (int t = 0; t < F; ++t) {
     std::vector<cv::Mat> masks(K());
-    ParallelFor(K(), Threads(), [&](int k) { masks[k] = silhouettes_->Get(k, CaptureFrame(t)); });
+    std::vector<char> seen(K());  // an empty silhouette (reported) abstains from consistency
+    ParallelFor(K(), Threads(), [&](int k) {
+      masks[k] = silhouettes_->Get(k, CaptureFrame(t));
+      seen[k] = !masks[k].empty() && cv::countNonZero(masks[k]) > 0;
+    });
+    const int voting = static_cast<int>(std::count(seen.begin(), seen.end(), 1));
     for (Trajectory& trajectory : trajectories) {
       if (!trajectory.Known(t)) continue;
+      trajectory.silhouette_votes += voting;
       const Eigen::Vector3d point = trajectory.At(t).cast<double>();
       for (int k = 0; k < K(); ++k) {
+        if (!seen[k]) continue;
         Eigen::Vector2d pixel;
         if (cameras_[k].Project(point, &pixel) && InsideMask(masks[k], pixel.cast<float>()))
           trajectory.silhouette_score += 1;
@@ -933,7 +941,7 @@ TrackResult Tracker::Build3D() {
   result.stats.tr_sil = tr_sil;
   std::erase_if(trajectories, [&](const Trajectory& x) {
     return !(x.silhouette_score > tr_sil) ||
-           x.silhouette_score < options_.min_silhouette_consistency * x.known * K();
+           x.silhouette_score < options_.min_silhouette_consistency * x.silhouette_votes;
   });
   result.stats.tracks_silhouette = static_cast<long long>(trajectories.size());
 
@@ -1083,12 +1091,22 @@ TrackResult Tracker::Run() {
   if (!result.stats.warnings.empty())
     empty_note = Concat("; ", result.stats.warnings.size(), " warning(s), the first: ",
                         result.stats.warnings.front());
-  if (result.trajectory_count == 0)
+  if (result.trajectory_count == 0) {
+    // Where the count fell to zero says what to look at; relaxing a threshold rarely mends a
+    // wrong calibration.
+    const char* advice =
+        result.stats.tracks_confident == 0
+            ? "no correspondence's two viewing rays come within 1 / T_CONF of each other: check "
+              "the calibration (camera poses, units, distortion) before relaxing --t-conf"
+        : result.stats.tracks_silhouette == 0
+            ? "no trajectory projects into enough silhouettes: check the silhouettes (meshcap "
+              "silhouettes) and the camera poses before relaxing --t-sil or --sil-consistency"
+            : "relax --t-conf or --t-sil";
     throw Error(Concat("no 3D trajectory passed the filters (", result.stats.tracks_2d,
                        " 2D tracks, ", result.stats.tracks_confident, " with positions above "
                        "T_CONF = ", options_.t_conf, " 1/m, ", result.stats.tracks_silhouette,
-                       " above TR_SIL = ", result.stats.tr_sil,
-                       "): relax --t-conf or --t-sil", empty_note));
+                       " above TR_SIL = ", result.stats.tr_sil, "): ", advice, empty_note));
+  }
   return result;
 }
 

@@ -6,7 +6,9 @@ trim=True (Python) with a warning, and an empty silhouette is reported while the
 import json
 import os
 import shutil
+import struct
 import subprocess
+import zlib
 
 import numpy as np
 import pytest
@@ -205,3 +207,31 @@ def test_info_check_lists_every_unusable_frame(tmp_path):
     assert len(seen) == 8 * 24
     with pytest.raises(_core.CancelledError):
         _core.check_capture(SAMPLE, progress=lambda p: False)
+
+
+def _write_png(path, grey):
+    """An 8-bit greyscale PNG of a uint8 array (no image library in Debian's Python here)."""
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data +
+                struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+    h, w = grey.shape
+    rows = b"".join(b"\0" + grey[y].tobytes() for y in range(h))
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+
+
+def test_a_camera_empty_in_every_frame_abstains_and_tracking_goes_on(tmp_path):
+    """One camera's masks all empty (a lens cap, a camera pointed away): its projections used to
+    count as outside the silhouettes, every trajectory missed the 0.9 consistency and the run
+    stopped with 'relax --t-conf or --t-sil'. It abstains now; each frame is reported."""
+    root = tmp_path / "capped"
+    shutil.copytree(SAMPLE, root, ignore=shutil.ignore_patterns("ground_truth"))
+    blank = np.zeros((320, 320), np.uint8)
+    os.makedirs(root / "masks" / "cam03")
+    for f in range(24):
+        _write_png(root / "masks" / "cam03" / f"{f:06d}.png", blank)
+    result = _core.track(str(root), frames=(0, 6))
+    assert result["positions"].shape[1] > 100, result["stats"]
+    warnings = result["stats"]["warnings"]
+    assert any("cam03" in w and "empty" in w for w in warnings), warnings
