@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -38,10 +41,74 @@ void CheckExtension(const std::filesystem::path& path) {
     ThrowInvalid(path.string(), ": unknown mesh format '", ext, "' (use .obj, .ply, .off or .stl)");
 }
 
+// A binary STL's facets: 50 bytes each after an 84-byte header, the count at byte 80. OpenMesh
+// reads a file whose size fits that layout as binary, any other as ASCII.
+bool IsBinaryStl(const std::filesystem::path& path, uint32_t* facets) {
+  std::error_code error;
+  const auto size = std::filesystem::file_size(path, error);
+  if (error || size < 84) return false;
+  std::ifstream in(path, std::ios::binary);
+  unsigned char bytes[4] = {0, 0, 0, 0};
+  in.seekg(80);
+  in.read(reinterpret_cast<char*>(bytes), 4);
+  *facets = bytes[0] | bytes[1] << 8 | bytes[2] << 16 | static_cast<uint32_t>(bytes[3]) << 24;
+  return in && size == 84 + 50ull * *facets;
+}
+
+// The STL reader merges corners by position: a NaN corner joins some unrelated vertex (its
+// comparisons are all false), so the binary facets are checked here, naming facet and corner.
+void CheckBinaryStlCoordinates(const std::filesystem::path& path, uint32_t facets) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(84);
+  std::vector<char> record(50);
+  for (uint32_t facet = 0; facet < facets && in.read(record.data(), 50); ++facet)
+    for (int corner = 0; corner < 3; ++corner)
+      for (int axis = 0; axis < 3; ++axis) {
+        float value;  // little-endian float32 (the format's byte order and the host's)
+        std::memcpy(&value, record.data() + 12 + 12 * corner + 4 * axis, 4);
+        if (!std::isfinite(value))
+          ThrowInvalid(path.string(), ": facet ", facet, ", vertex ", corner, ": coordinate ",
+                       value, " is not a finite number");
+      }
+}
+
+// One corner of an OBJ face, "v", "v/vt", "v//vn" or "v/vt/vn": each index a whole number, the
+// vertex index not 0 and within the file's vertices (negative ones count back from the last
+// vertex read). OpenMesh drops a face whose index does not parse or overflows an int, leaving
+// only "skipped faces with fewer than 3 distinct vertices".
+void CheckObjCorner(const std::filesystem::path& path, int line, const std::string& corner,
+                    long long vertices_so_far, std::vector<std::pair<int, long long>>* ahead) {
+  size_t begin = 0;
+  for (int part = 0; part < 3 && begin <= corner.size(); ++part) {
+    const size_t slash = std::min(corner.find('/', begin), corner.size());
+    const std::string text = corner.substr(begin, slash - begin);
+    begin = slash + 1;
+    if (text.empty() && part > 0) continue;  // "v//vn", "v/"
+    errno = 0;
+    char* end = nullptr;
+    const long long index = std::strtoll(text.c_str(), &end, 10);
+    const char* what = part == 0 ? "vertex" : part == 1 ? "texture coordinate" : "normal";
+    if (text.empty() || *end != '\0' || errno == ERANGE)
+      ThrowInvalid(path.string(), ": line ", line, ": face ", what, " index '", text,
+                   "' is not a whole number (in '", corner, "')");
+    if (part != 0) continue;
+    if (index == 0)
+      ThrowInvalid(path.string(), ": line ", line,
+                   ": face vertex index 0 (OBJ indices start at 1, or count back from -1)");
+    if (index < 0 && -index > vertices_so_far)
+      ThrowInvalid(path.string(), ": line ", line, ": face vertex index ", index,
+                   " counts back past the first vertex (", vertices_so_far, " read so far)");
+    if (index > vertices_so_far) ahead->emplace_back(line, index);  // checked at the end
+  }
+}
+
 // OpenMesh's text readers drop an OBJ vertex whose coordinates do not parse (so later faces
-// point past the end) and lose their place in an ASCII PLY or OFF: the vertex lines of text
-// files are checked first, naming the line.
-void CheckTextCoordinates(const std::filesystem::path& path, const std::string& ext) {
+// point past the end) and lose their place in an ASCII PLY or OFF; a NaN corner of an STL is
+// merged with an unrelated vertex. The vertex lines (and OBJ's face indices) are checked first,
+// naming the line; a binary STL names the facet.
+void CheckFileCoordinates(const std::filesystem::path& path, const std::string& ext) {
+  if (uint32_t facets = 0; ext == ".stl" && IsBinaryStl(path, &facets))
+    return CheckBinaryStlCoordinates(path, facets);
   std::ifstream in(path, std::ios::binary);
   std::string line;
   int number = 0;
@@ -56,13 +123,35 @@ void CheckTextCoordinates(const std::filesystem::path& path, const std::string& 
                      "' is not a finite number");
     }
   };
-  if (ext == ".obj") {
+  if (ext == ".stl") {  // ASCII: "vertex x y z" lines
     while (std::getline(in, line)) {
       ++number;
       std::istringstream fields(line);
       std::string tag;
-      if (fields >> tag && tag == "v") check(fields);
+      if (fields >> tag && tag == "vertex") check(fields);
     }
+    return;
+  }
+  if (ext == ".obj") {
+    long long vertices = 0;
+    std::vector<std::pair<int, long long>> ahead;  // (line, index) past the vertices read so far
+    while (std::getline(in, line)) {
+      ++number;
+      std::istringstream fields(line);
+      std::string tag;
+      if (!(fields >> tag)) continue;
+      if (tag == "v") {
+        check(fields);
+        ++vertices;
+      } else if (tag == "f") {
+        std::string corner;
+        while (fields >> corner) CheckObjCorner(path, number, corner, vertices, &ahead);
+      }
+    }
+    for (const auto& [at, index] : ahead)
+      if (index > vertices)
+        ThrowInvalid(path.string(), ": line ", at, ": face vertex index ", index,
+                     " is out of range (the file has ", vertices, " vertices)");
     return;
   }
   // PLY (ASCII only) and OFF: the vertex count, then that many vertex lines.
@@ -320,12 +409,18 @@ class RawExporter : public OM::IO::BaseExporter {
 MeshReadResult ReadMesh(const std::filesystem::path& path) {
   CheckExtension(path);
   if (!std::filesystem::is_regular_file(path)) ThrowInvalid(path.string(), ": no such mesh file");
-  if (Extension(path) != ".stl") CheckTextCoordinates(path, Extension(path));
+  CheckFileCoordinates(path, Extension(path));
   RawImporter importer;
   OM::IO::Options options = OM::IO::Options::FaceTexCoord | OM::IO::Options::VertexTexCoord;
   if (!OM::IO::IOManager().read(path.string(), importer, options))
     ThrowInvalid(path.string(), ": OpenMesh could not read this mesh");
   if (importer.points.empty()) ThrowInvalid(path.string(), ": the mesh has no vertices");
+  // Binary PLY coordinates are not text: checked as read.
+  for (size_t i = 0; i < importer.points.size(); ++i)
+    if (!importer.points[i].allFinite())
+      ThrowInvalid(path.string(), ": vertex ", i, " has a non-finite coordinate (",
+                   importer.points[i][0], ", ", importer.points[i][1], ", ",
+                   importer.points[i][2], ")");
 
   MeshReadResult result;
   TriangleMesh& mesh = result.mesh;

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
+#include <fstream>
+#include <limits>
+
 #include "mesh/geometry.h"
 #include "mesh/primitives.h"
 #include "test_support.h"
@@ -185,6 +189,107 @@ TEST(ReadMesh, ANonFiniteCoordinateNamesTheFileAndLine) {
             "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
             "1 2\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_NE(message(dir / "c.ply").find("no error"), std::string::npos) << message(dir / "c.ply");
+}
+
+std::string ReadError(const std::filesystem::path& path) {
+  try {
+    ReadMesh(path);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+// Binary STL of `corners` (three per facet).
+void WriteBinaryStl(const std::filesystem::path& path,
+                    const std::vector<Eigen::Vector3f>& corners) {
+  std::ofstream out(path, std::ios::binary);
+  const std::string header(80, ' ');
+  out.write(header.data(), 80);
+  const uint32_t facets = static_cast<uint32_t>(corners.size() / 3);
+  out.write(reinterpret_cast<const char*>(&facets), 4);
+  for (uint32_t f = 0; f < facets; ++f) {
+    const float normal[3] = {0, 0, 1};
+    out.write(reinterpret_cast<const char*>(normal), 12);
+    for (int k = 0; k < 3; ++k)
+      out.write(reinterpret_cast<const char*>(corners[3 * f + k].data()), 12);
+    const uint16_t attributes = 0;
+    out.write(reinterpret_cast<const char*>(&attributes), 2);
+  }
+}
+
+TEST(ReadMesh, ANonFiniteCoordinateInABinaryFileNamesTheFileAndVertex) {
+  const auto dir = ScratchDir("mesh_io_nan_binary");
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // The STL reader merged the NaN corner with an unrelated vertex (8 cm away here).
+  WriteBinaryStl(dir / "a.stl", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0},
+                                 {1, 0, 0}, {1, 1, 0}, {nan, 1, 0},
+                                 {0, 0, 0}, {0.08f, 0, 0}, {0, 0, 1}});
+  EXPECT_NE(ReadError(dir / "a.stl").find("a.stl: facet 1, vertex 2: coordinate nan is not a "
+                                          "finite number"),
+            std::string::npos)
+      << ReadError(dir / "a.stl");
+  WriteBinaryStl(dir / "b.stl", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  EXPECT_EQ(ReadMesh(dir / "b.stl").mesh.V.rows(), 3);
+  // ASCII STL: by line.
+  WriteText(dir / "c.stl",
+            "solid c\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+            "vertex 0 inf 0\nendloop\nendfacet\nendsolid c\n");
+  EXPECT_NE(ReadError(dir / "c.stl").find("c.stl: line 6: vertex coordinate 'inf'"),
+            std::string::npos)
+      << ReadError(dir / "c.stl");
+  // Binary PLY: refused later as "mesh: V has non-finite coordinates", without the file.
+  {
+    std::ofstream out(dir / "d.ply", std::ios::binary);
+    out << "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+           "property float y\nproperty float z\nelement face 1\n"
+           "property list uchar int vertex_indices\nend_header\n";
+    const float xyz[9] = {0, 0, 0, 1, 0, nan, 0, 1, 0};
+    out.write(reinterpret_cast<const char*>(xyz), sizeof(xyz));
+    const unsigned char three = 3;
+    const int32_t face[3] = {0, 1, 2};
+    out.write(reinterpret_cast<const char*>(&three), 1);
+    out.write(reinterpret_cast<const char*>(face), sizeof(face));
+  }
+  EXPECT_NE(ReadError(dir / "d.ply").find("d.ply: vertex 1 has a non-finite coordinate (1, 0, "
+                                          "nan)"),
+            std::string::npos)
+      << ReadError(dir / "d.ply");
+}
+
+TEST(ReadMesh, AnObjFaceIndexThatIsNotAVertexNamesTheFileAndLine) {
+  const auto dir = ScratchDir("mesh_io_obj_index");
+  const std::string vertices = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n";
+  // These were dropped with "skipped 1 face(s) with fewer than 3 distinct vertices".
+  WriteText(dir / "a.obj", vertices + "f 1 two 3\n");
+  EXPECT_NE(ReadError(dir / "a.obj").find("a.obj: line 6: face vertex index 'two' is not a "
+                                          "whole number"),
+            std::string::npos)
+      << ReadError(dir / "a.obj");
+  WriteText(dir / "b.obj", vertices + "f 1 2 2147483653\n");
+  EXPECT_NE(ReadError(dir / "b.obj").find("b.obj: line 6: face vertex index 2147483653 is out "
+                                          "of range (the file has 4 vertices)"),
+            std::string::npos)
+      << ReadError(dir / "b.obj");
+  WriteText(dir / "c.obj", vertices + "f 1 2 99999999999999999999\n");
+  EXPECT_NE(ReadError(dir / "c.obj").find("c.obj: line 6: face vertex index "
+                                          "'99999999999999999999' is not a whole number"),
+            std::string::npos)
+      << ReadError(dir / "c.obj");
+  WriteText(dir / "d.obj", vertices + "f 1/x 2 3\n");
+  EXPECT_NE(ReadError(dir / "d.obj").find("line 6: face texture coordinate index 'x'"),
+            std::string::npos)
+      << ReadError(dir / "d.obj");
+  WriteText(dir / "e.obj", vertices + "f 0 1 2\n");
+  EXPECT_NE(ReadError(dir / "e.obj").find("line 6: face vertex index 0"), std::string::npos)
+      << ReadError(dir / "e.obj");
+  // Relative, v//vn and v/vt/vn corners are fine; a repeated index is still only skipped.
+  WriteText(dir / "f.obj", vertices + "vt 0 0\nvn 0 0 1\nf -1 -2 -3\nf 1//1 2//1 4//1\n"
+                                      "f 1/1/1 3/1/1 4/1/1\nf 1 1 2\n");
+  const MeshReadResult fine = ReadMesh(dir / "f.obj");
+  EXPECT_EQ(fine.mesh.F.rows(), 4);
+  ASSERT_EQ(fine.warnings.size(), 1u);
+  EXPECT_NE(fine.warnings[0].find("skipped 1 face(s)"), std::string::npos) << fine.warnings[0];
 }
 
 }  // namespace
