@@ -32,6 +32,8 @@ void Convert(CalibArgs& args) {
   std::string error;
   if (!args.options.Check(&error)) ThrowInvalid(error);
   const Calibration calibration = ReadCalibrationAny(args.in, args.options);
+  for (const std::string& warning : calibration.warnings)
+    std::cerr << "warning: " << warning << "\n";
   WriteCalibrationJson(calibration, args.out);
   std::cout << "wrote " << args.out << ": " << calibration.cameras.size() << " cameras (";
   for (size_t i = 0; i < calibration.cameras.size(); ++i)

@@ -105,6 +105,7 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
   if (!fs::is_regular_file(calibration_file))
     ThrowInvalid(calibration_file.string(), ": missing (every capture needs calibration.json)");
   capture.calibration = ReadCalibrationJson(calibration_file);
+  capture.warnings = capture.calibration.warnings;
 
   const fs::path cameras_dir = root / "cameras";
   if (!fs::is_directory(cameras_dir))

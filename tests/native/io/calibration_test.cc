@@ -141,6 +141,27 @@ TEST(Calibration, NonFiniteValueInACameraIsRejected) {
   EXPECT_THROW(CheckCamera(camera, "cam"), std::invalid_argument);
 }
 
+TEST(Calibration, UnknownFieldsAreAcceptedWithAWarningNamingCameraAndField) {
+  // A misspelled optional field left its default silently: no distortion, 25 fps.
+  json c = ValidCalibration();
+  c.erase("fps");
+  c["fsp"] = 50.0;
+  c["cameras"][1].erase("dist");
+  c["cameras"][1]["dsit"] = {-0.1, 0.01};
+  c["cameras"][0]["serial"] = "A123";  // another tool's field: accepted, named, no guess
+  const Calibration calibration = ParseCalibrationJson(c.dump(), "calib.json");
+  EXPECT_DOUBLE_EQ(calibration.fps, 25.0);
+  EXPECT_EQ(calibration.cameras[1].dist[0], 0.0);
+  ASSERT_EQ(calibration.warnings.size(), 3u);
+  EXPECT_EQ(calibration.warnings[0],
+            "calib.json: unknown field 'fsp' ignored (did you mean 'fps'?)");
+  EXPECT_EQ(calibration.warnings[1], "calib.json: camera 'cam00': unknown field 'serial' ignored");
+  EXPECT_EQ(calibration.warnings[2],
+            "calib.json: camera 'cam01': unknown field 'dsit' ignored (did you mean 'dist'?)");
+  // The spec's example has none.
+  EXPECT_TRUE(ParseCalibrationJson(ValidCalibration().dump(), "calib.json").warnings.empty());
+}
+
 TEST(Calibration, InvalidJsonNamesTheFile) {
   EXPECT_THROW(
       {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
 #include "test_support.h"
@@ -133,6 +134,21 @@ TEST(Capture, PlateOfTheWrongSizeIsRejected) {
   EXPECT_NE(unreadable.find("cam0.png: camera 'cam0': cannot read background plate"),
             std::string::npos)
       << unreadable;
+}
+
+TEST(Capture, CalibrationWarningsReachTheCapture) {
+  const fs::path root = MakeCapture("capture_calibration_warning", {2});
+  std::ifstream in(root / "calibration.json");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  text.replace(text.find("\"dist\""), 6, "\"dsit\"");
+  testing::WriteText(root / "calibration.json", text);
+  const Capture capture = OpenCapture(root);
+  ASSERT_EQ(capture.warnings.size(), 1u);
+  EXPECT_NE(capture.warnings[0].find("calibration.json: camera 'cam0': unknown field 'dsit' "
+                                     "ignored (did you mean 'dist'?)"),
+            std::string::npos)
+      << capture.warnings[0];
 }
 
 TEST(Capture, MissingCalibrationIsNamed) {
