@@ -141,12 +141,15 @@ long long FrameReader::video_seeks() const {
 }
 
 cv::Mat FrameReader::ReadImage(const fs::path& path, int camera, int frame, const char* what,
-                               bool grey) {
+                               bool as_mask) {
   const Camera& calibrated = capture_.calibration.cameras[camera];
   const std::string where = Concat(path.string(), ": camera '", calibrated.name, "': ", what,
                                    frame >= 0 ? Concat(" ", frame) : std::string());
   std::string problem;
-  cv::Mat image = DecodeImageFile(path, grey ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR, &problem);
+  // Masks keep their bit depth and channels (a 16-bit mask of 0/1 would read as all 0 through
+  // an 8-bit conversion, which keeps the high byte); alpha is dropped (IMREAD_ANYCOLOR).
+  const int flags = as_mask ? cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR : cv::IMREAD_COLOR;
+  cv::Mat image = DecodeImageFile(path, flags, &problem);
   if (image.empty()) ThrowInvalid(where, ": ", problem);
   if (image.cols != calibrated.width || image.rows != calibrated.height)
     ThrowInvalid(where, " is ", image.cols, "x", image.rows, " but calibration.json says ",
@@ -211,7 +214,7 @@ cv::Mat FrameReader::Frame(int camera, int frame) {
   if (source.kind == FrameSourceKind::kVideo) {
     image = ReadVideoFrame(camera, frame);
   } else {
-    image = ReadImage(source.frames[frame], camera, frame, "frame", /*grey=*/false);
+    image = ReadImage(source.frames[frame], camera, frame, "frame", /*as_mask=*/false);
   }
   Insert(key, image);
   return image;
@@ -233,7 +236,7 @@ cv::Mat FrameReader::Background(int camera) {
   cv::Mat image;
   if (Lookup(key, &image)) return image;
   image = ReadImage(*capture_.cameras[camera].background, camera, -1, "background plate",
-                    /*grey=*/false);
+                    /*as_mask=*/false);
   Insert(key, image);
   return image;
 }
@@ -248,8 +251,12 @@ cv::Mat FrameReader::Mask(int camera, int frame) {
   if (frame >= static_cast<int>(source.masks.size()))
     ThrowInvalid(capture_.root.string(), ": camera '", source.name, "': mask ", frame,
                  " missing (", source.masks.size(), " masks)");
-  cv::Mat stored = ReadImage(source.masks[frame], camera, frame, "mask", /*grey=*/true);
-  cv::compare(stored, 0, image, cv::CMP_GT);  // any non-zero value is subject
+  const cv::Mat stored = ReadImage(source.masks[frame], camera, frame, "mask", /*as_mask=*/true);
+  // Any non-zero value, in any colour channel and at any depth, is subject.
+  std::vector<cv::Mat> channels;
+  cv::split(stored, channels);
+  image = cv::Mat::zeros(stored.size(), CV_8U);
+  for (const cv::Mat& channel : channels) image |= channel != 0;
   Insert(key, image);
   return image;
 }

@@ -58,8 +58,9 @@ class FrameReader {
   // Clean plate, CV_8UC3 BGR; empty Mat when the camera has no backgrounds/<name> image.
   cv::Mat Background(int camera);
   bool HasBackground(int camera) const;
-  // Mask from masks/<name>/, CV_8U with 255 = subject (any non-zero stored value), 0 elsewhere;
-  // empty Mat when the camera has no masks.
+  // Mask from masks/<name>/, CV_8U with 255 = subject (any non-zero stored value, in any colour
+  // channel, read at the file's bit depth: 16-bit masks of 0/1 too), 0 elsewhere; empty Mat when
+  // the camera has no masks.
   cv::Mat Mask(int camera, int frame);
   bool HasMasks(int camera) const;
 
@@ -94,7 +95,7 @@ class FrameReader {
   bool Lookup(const Key& key, cv::Mat* image);
   void Insert(const Key& key, const cv::Mat& image);
   cv::Mat ReadImage(const std::filesystem::path& path, int camera, int frame, const char* what,
-                    bool grey);
+                    bool as_mask);
   cv::Mat ReadVideoFrame(int camera, int frame);
 
   const Capture& capture_;

@@ -265,6 +265,48 @@ TEST(FrameReader, PlatesAndMasksAreRead) {
   EXPECT_EQ(mask.at<uchar>(0, 0), 255);
 }
 
+TEST(FrameReader, SixteenBitMasksAreReadAtTheirDepth) {
+  // A 16-bit mask of 0/1 lost its low byte in an 8-bit conversion and read as empty.
+  const fs::path root = MakeCapture("reader_masks16", {2, 2});
+  fs::create_directories(root / "masks" / "cam0");
+  fs::create_directories(root / "masks" / "cam1");
+  for (int f = 0; f < 2; ++f) {
+    cv::Mat grey(kHeight, kWidth, CV_16U, cv::Scalar(0));
+    grey(cv::Rect(0, 0, 10, 5)) = 1;
+    ASSERT_TRUE(cv::imwrite((root / "masks" / "cam0" / FrameName(f)).string(), grey));
+    cv::Mat colour(kHeight, kWidth, CV_16UC3, cv::Scalar(0, 0, 0));
+    colour(cv::Rect(2, 2, 4, 3)) = cv::Scalar(1, 0, 0);  // blue only: grey would round it to 0
+    ASSERT_TRUE(cv::imwrite((root / "masks" / "cam1" / FrameName(f)).string(), colour));
+  }
+  ASSERT_EQ(cv::imread((root / "masks" / "cam0" / FrameName(0)).string(), cv::IMREAD_UNCHANGED)
+                .depth(),
+            CV_16U);
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  const cv::Mat mask = reader.Mask(0, 1);
+  ASSERT_EQ(mask.type(), CV_8U);
+  EXPECT_EQ(cv::countNonZero(mask), 10 * 5);
+  EXPECT_EQ(mask.at<uchar>(0, 0), 255);
+  EXPECT_EQ(cv::countNonZero(reader.Mask(1, 0)), 4 * 3);
+}
+
+TEST(FrameReader, SixteenBitFramesAndPlatesReadAsEightBit) {
+  const fs::path root = MakeCapture("reader_frames16", {2});
+  const cv::Scalar colour(40, 80, 120);
+  for (int f = 0; f < 2; ++f)
+    cv::imwrite((root / "cameras" / "cam0" / FrameName(f)).string(),
+                cv::Mat(kHeight, kWidth, CV_16UC3, colour * 257));
+  fs::create_directories(root / "backgrounds");
+  cv::imwrite((root / "backgrounds" / "cam0.png").string(),
+              cv::Mat(kHeight, kWidth, CV_16UC3, colour * 257));
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture);
+  ASSERT_EQ(reader.Frame(0, 1).type(), CV_8UC3);
+  ExpectColour(reader.Frame(0, 1), colour, 1e-9);
+  ASSERT_EQ(reader.Background(0).type(), CV_8UC3);
+  ExpectColour(reader.Background(0), colour, 1e-9);
+}
+
 TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
   const fs::path root = MakeCapture("reader_mask_size", {2});
   fs::create_directories(root / "masks" / "cam0");
