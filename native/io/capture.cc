@@ -1,7 +1,9 @@
 #include "io/capture.h"
 
 #include <algorithm>
+#include <cctype>
 #include <map>
+#include <numeric>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <set>
@@ -20,27 +22,178 @@ std::string Lower(std::string s) {
   return s;
 }
 
-std::vector<fs::path> SortedImages(const fs::path& folder) {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(folder))
-    if (entry.is_regular_file() && IsImageFile(entry.path())) files.push_back(entry.path());
-  std::sort(files.begin(), files.end(),
-            [](const fs::path& a, const fs::path& b) { return a.filename() < b.filename(); });
-  return files;
+// Names starting with '.' are not frames, plates or masks (macOS's "._000003.jpg" resource
+// forks, ".DS_Store", editors' temporary files).
+bool IsHidden(const fs::path& path) {
+  const std::string name = path.filename().string();
+  return !name.empty() && name[0] == '.';
 }
 
-std::optional<fs::path> FindWithExtension(const fs::path& folder, const std::string& stem,
-                                          bool video) {
-  if (!fs::is_directory(folder)) return std::nullopt;
-  std::vector<fs::path> found;
-  for (const auto& entry : fs::directory_iterator(folder)) {
-    if (!entry.is_regular_file() || entry.path().stem() != stem) continue;
-    if (video ? IsVideoFile(entry.path()) : IsImageFile(entry.path()))
-      found.push_back(entry.path());
+// A file name split around its number: "take2_000017.jpg" -> "take2_", "000017", "", ".jpg".
+struct NumberedName {
+  std::string prefix, digits, suffix, extension;
+  long long number = 0;
+};
+
+// A stem cut into runs of digits and of other characters: "take2_017" -> "take", "2", "_", "017".
+std::vector<std::string> Runs(const std::string& stem) {
+  std::vector<std::string> runs;
+  for (size_t i = 0; i < stem.size();) {
+    const bool digit = std::isdigit(static_cast<unsigned char>(stem[i]));
+    size_t j = i;
+    while (j < stem.size() && bool(std::isdigit(static_cast<unsigned char>(stem[j]))) == digit)
+      ++j;
+    runs.push_back(stem.substr(i, j - i));
+    i = j;
   }
-  if (found.empty()) return std::nullopt;
+  return runs;
+}
+
+bool IsDigits(const std::string& run) {
+  return !run.empty() && std::isdigit(static_cast<unsigned char>(run[0]));
+}
+
+// When the stems of `files` differ only by one run of digits (the same runs elsewhere), each
+// file's name split around that run; for one file, around its last run of digits. Empty when
+// the names differ otherwise or carry no number.
+std::vector<NumberedName> SplitNumbers(const std::vector<fs::path>& files) {
+  std::vector<std::vector<std::string>> runs;
+  for (const fs::path& file : files) runs.push_back(Runs(file.stem().string()));
+  const std::vector<std::string>& first = runs.front();
+  int varying = -1, last_digits = -1;
+  for (size_t k = 0; k < first.size(); ++k) {
+    if (IsDigits(first[k])) last_digits = static_cast<int>(k);
+    for (const auto& other : runs) {
+      if (other.size() != first.size() || IsDigits(other[k]) != IsDigits(first[k])) return {};
+      if (other[k] == first[k]) continue;
+      if (!IsDigits(first[k]) || (varying >= 0 && varying != static_cast<int>(k))) return {};
+      varying = static_cast<int>(k);
+    }
+  }
+  if (varying < 0) varying = last_digits;
+  if (varying < 0) return {};
+  std::vector<NumberedName> names;
+  for (size_t i = 0; i < files.size(); ++i) {
+    NumberedName name;
+    for (int k = 0; k < static_cast<int>(runs[i].size()); ++k)
+      (k < varying ? name.prefix : k > varying ? name.suffix : name.digits) += runs[i][k];
+    name.extension = files[i].extension().string();
+    if (name.digits.size() > 18) return {};
+    name.number = std::stoll(name.digits);
+    names.push_back(std::move(name));
+  }
+  return names;
+}
+
+// The file name `like` would have with `number`, zero-padded to as many digits as `like`'s.
+std::string NameWithNumber(const NumberedName& like, long long number) {
+  std::string digits = std::to_string(number);
+  if (digits.size() < like.digits.size()) digits.insert(0, like.digits.size() - digits.size(), '0');
+  return like.prefix + digits + like.suffix + like.extension;
+}
+
+// A symbolic link whose target does not exist stands for a frame, plate, mask or video that is
+// not there: named, not skipped as if there were no such file.
+void RefuseBrokenLink(const fs::directory_entry& entry, const std::string& camera,
+                      const std::string& what) {
+  std::error_code error;
+  if (!entry.is_symlink(error) || fs::exists(entry.path(), error)) return;
+  const fs::path target = fs::read_symlink(entry.path(), error);
+  ThrowInvalid(entry.path().string(), ": camera '", camera, "': broken symbolic link (to ",
+               target.string(), ", which does not exist): cannot read this ", what);
+}
+
+// The image files of a frame or mask folder, in frame order.
+struct ImageSequence {
+  std::vector<fs::path> files;
+  // When every name carries a number and the names differ only by it ("000007.jpg", "7.jpg",
+  // "take_7_left.png"): each file's number, and `files` are in that order. Empty otherwise.
+  std::vector<long long> numbers;
+  std::vector<NumberedName> names;
+
+  bool numbered() const { return !numbers.empty(); }
+  std::string FirstName() const { return files.front().filename().string(); }
+  std::string LastName() const { return files.back().filename().string(); }
+};
+
+// Lists `folder`'s PNG and JPEG files for camera `camera`; `what` is "frame" or "mask".
+//
+// Order: when the names differ only by their number, by that number (natural order: 9.jpg before
+// 10.jpg; the same as sorting by file name for zero-padded names); otherwise by file name
+// (SPEC.md section 1). Numbered files must then be consecutive: a gap would shift every later
+// frame of this camera against the others. Throws naming the folder, the camera and the missing
+// or duplicated file, and for a symbolic link whose target does not exist.
+ImageSequence ListImages(const fs::path& folder, const std::string& camera, const char* what) {
+  ImageSequence sequence;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    if (IsHidden(entry.path()) || !IsImageFile(entry.path())) continue;
+    RefuseBrokenLink(entry, camera, what);
+    if (entry.is_regular_file()) sequence.files.push_back(entry.path());
+  }
+  std::sort(sequence.files.begin(), sequence.files.end(),
+            [](const fs::path& a, const fs::path& b) { return a.filename() < b.filename(); });
+  if (sequence.files.empty()) return sequence;
+
+  const std::vector<NumberedName> names = SplitNumbers(sequence.files);
+  if (names.empty()) return sequence;
+
+  std::vector<size_t> order(names.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return names[a].number < names[b].number; });
+  std::vector<fs::path> files;
+  for (size_t i : order) {
+    files.push_back(sequence.files[i]);
+    sequence.names.push_back(names[i]);
+    sequence.numbers.push_back(names[i].number);
+  }
+  sequence.files = std::move(files);
+
+  const bool frames = std::string(what) == "frame";
+  for (size_t i = 1; i < sequence.files.size(); ++i) {
+    const long long previous = sequence.numbers[i - 1], next = sequence.numbers[i];
+    const std::string before = sequence.files[i - 1].filename().string();
+    const std::string after = sequence.files[i].filename().string();
+    if (next == previous)
+      ThrowInvalid(folder.string(), ": camera '", camera, "': ", before, " and ", after,
+                   " are both ", what, " number ", next, " (one file per ", what, ")");
+    if (next == previous + 1) continue;
+    const NumberedName& like = sequence.names[i - 1];
+    const std::string first = NameWithNumber(like, previous + 1);
+    const std::string last = NameWithNumber(like, next - 1);
+    const long long missing = next - previous - 1;
+    const std::string span =
+        missing == 1 ? Concat(what, " ", i, " (", first, ") is missing")
+                     : Concat(what, "s ", i, " to ", i + missing - 1, " (", first, " to ", last,
+                              ") are missing");
+    ThrowInvalid(folder.string(), ": camera '", camera, "': ", span, ": ", camera,
+                 frames ? " goes" : "'s masks go", " from ", before, " to ", after,
+                 " (every later ", what, " would be shifted against the other cameras)");
+  }
+  return sequence;
+}
+
+// The image files of `folder` (not hidden) named <stem>.png|.jpg|.jpeg, sorted; none when
+// `folder` does not exist.
+std::vector<fs::path> ImagesWithStem(const fs::path& folder, const std::string& stem,
+                                     const std::string& what) {
+  std::vector<fs::path> found;
+  if (!fs::is_directory(folder)) return found;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    if (IsHidden(entry.path()) || entry.path().stem() != stem || !IsImageFile(entry.path()))
+      continue;
+    RefuseBrokenLink(entry, stem, what);
+    if (entry.is_regular_file()) found.push_back(entry.path());
+  }
   std::sort(found.begin(), found.end());
-  return found.front();
+  return found;
+}
+
+std::string JoinPaths(const std::vector<fs::path>& paths) {
+  std::string out;
+  for (size_t i = 0; i < paths.size(); ++i)
+    out += Concat(i == 0 ? "" : i + 1 == paths.size() ? " and " : ", ", paths[i].string());
+  return out;
 }
 
 void CheckImageSize(const fs::path& file, const Camera& camera, const std::string& what) {
@@ -54,12 +207,19 @@ void CheckImageSize(const fs::path& file, const Camera& camera, const std::strin
                  image.rows, " but calibration.json says ", camera.width, "x", camera.height);
 }
 
-int VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size,
-                    bool decode_count) {
+struct VideoCount {
+  int frames = 0;    // decoded (or declared, when not decoding)
+  int declared = 0;  // CAP_PROP_FRAME_COUNT: what the container says
+};
+
+VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size,
+                           bool decode_count) {
   cv::VideoCapture reader(video.string(), cv::CAP_FFMPEG);
   if (!reader.isOpened())
     ThrowInvalid(video.string(), ": camera '", camera.name, "': cannot open the video");
-  int count = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT));
+  VideoCount count;
+  count.declared = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT));
+  count.frames = count.declared;
   bool have_first = false;
   if (check_size) {
     cv::Mat first;
@@ -71,12 +231,62 @@ int VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size
     have_first = true;
   }
   if (decode_count) {
-    count = have_first ? 1 : 0;
-    while (reader.grab()) ++count;
+    count.frames = have_first ? 1 : 0;
+    while (reader.grab()) ++count.frames;
   }
-  if (count <= 0)
+  if (count.frames <= 0)
     ThrowInvalid(video.string(), ": camera '", camera.name, "': the video has no frames");
   return count;
+}
+
+// What OpenCapture keeps about a camera beyond its CameraSource.
+struct SourceDetail {
+  ImageSequence frames;  // image folders
+  VideoCount video;      // videos
+};
+
+// Where a video's decoding stopped short of the count its container declares ("" otherwise).
+std::string DecodingStopped(const CameraSource& source, const SourceDetail& detail) {
+  if (source.kind != FrameSourceKind::kVideo || detail.video.frames >= detail.video.declared)
+    return "";
+  return Concat(source.video.string(), ": camera '", source.name, "': decoding stopped at frame ",
+                detail.video.frames, " of the expected ", detail.video.declared,
+                ", the count its container declares: the video is cut short or corrupt there");
+}
+
+// "cam03 ends at cam03/000022.jpg", or at a video's last frame.
+std::string LastFrameText(const CameraSource& source, const SourceDetail& detail) {
+  if (source.kind == FrameSourceKind::kImageFolder)
+    return Concat(source.name, " ends at ", source.name, "/", detail.frames.LastName());
+  const std::string stopped = DecodingStopped(source, detail);
+  if (!stopped.empty()) return Concat(source.name, " ends at frame ", source.frame_count - 1,
+                                      " (", stopped, ")");
+  return Concat(source.name, " ends at frame ", source.frame_count - 1, " of ",
+                source.video.filename().string());
+}
+
+// Which mask is missing (or extra) when a camera's mask count differs from its frame count.
+// Masks pair with frames by position, so the first missing is mask <count of masks>: named by
+// the masks' numbering, with the frame it was for.
+std::string MaskCountDetail(const ImageSequence& masks, const CameraSource& source,
+                            const SourceDetail& detail) {
+  const size_t have = masks.files.size(), want = static_cast<size_t>(source.frame_count);
+  if (have == 0) return ": no PNG or JPEG masks";
+  const bool folder = source.kind == FrameSourceKind::kImageFolder;
+  const std::string frames =
+      folder ? Concat(" (frames ", detail.frames.FirstName(), " to ", detail.frames.LastName(), ")")
+             : std::string();
+  if (have > want)
+    return Concat(": mask ", want, " (", masks.files[want].filename().string(),
+                  ") is the first with no frame", frames);
+  const std::string name =
+      masks.numbered()
+          ? Concat(" (", NameWithNumber(masks.names.back(), masks.numbers.back() + 1), ")")
+          : std::string();
+  const std::string frame =
+      folder ? Concat(", for frame ", source.frames[have].filename().string()) : std::string();
+  return Concat(": mask ", have, name, " is the first missing", frame, "; the masks go from ",
+                masks.FirstName(), " to ", masks.LastName(), frames);
 }
 
 }  // namespace
@@ -111,10 +321,16 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
   if (!fs::is_directory(cameras_dir))
     ThrowInvalid(cameras_dir.string(), ": missing (one folder or video per camera goes here)");
 
-  // Anything under cameras/ that no calibrated camera claims is an error, not silently ignored.
+  // Anything under cameras/ that no calibrated camera claims is an error, not silently ignored;
+  // so is a camera with two sources (a folder and a video, or two videos).
   std::set<std::string> calibrated;
   for (const Camera& camera : capture.calibration.cameras) calibrated.insert(camera.name);
+  std::map<std::string, std::vector<fs::path>> sources;
   for (const auto& entry : fs::directory_iterator(cameras_dir)) {
+    if (IsHidden(entry.path())) continue;
+    const std::string stem = IsVideoFile(entry.path()) ? entry.path().stem().string()
+                                                       : entry.path().filename().string();
+    if (calibrated.count(stem)) RefuseBrokenLink(entry, stem, "camera's frames");
     const bool is_frames = entry.is_directory();
     const bool is_video = entry.is_regular_file() && IsVideoFile(entry.path());
     if (!is_frames && !is_video) continue;
@@ -123,65 +339,135 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
     if (!calibrated.count(name))
       ThrowInvalid(entry.path().string(), ": camera '", name,
                    "' has frames but no calibration in ", calibration_file.string());
+    sources[name].push_back(entry.path());
+  }
+  for (auto& [name, paths] : sources) {
+    std::sort(paths.begin(), paths.end());
+    if (paths.size() > 1)
+      ThrowInvalid(cameras_dir.string(), ": camera '", name, "' has ", paths.size(),
+                   " sources of frames: ", JoinPaths(paths), " (keep one)");
   }
 
+  // backgrounds/ and masks/ entries for no calibrated camera are ignored, with a warning.
+  const fs::path backgrounds_dir = root / "backgrounds", masks_dir = root / "masks";
+  if (fs::is_directory(backgrounds_dir))
+    for (const auto& entry : fs::directory_iterator(backgrounds_dir))
+      if (!IsHidden(entry.path()) && entry.is_regular_file() && IsImageFile(entry.path()) &&
+          !calibrated.count(entry.path().stem().string()))
+        capture.warnings.push_back(Concat(entry.path().string(), ": no camera '",
+                                          entry.path().stem().string(), "' in ",
+                                          calibration_file.string(), ": plate ignored"));
+  if (fs::is_directory(masks_dir))
+    for (const auto& entry : fs::directory_iterator(masks_dir)) {
+      const std::string name = entry.path().filename().string();
+      if (IsHidden(entry.path())) continue;
+      if (calibrated.count(name)) RefuseBrokenLink(entry, name, "camera's masks");
+      if (entry.is_directory() && !calibrated.count(name))
+        capture.warnings.push_back(Concat(entry.path().string(), ": no camera '", name, "' in ",
+                                          calibration_file.string(), ": masks ignored"));
+    }
+
+  std::vector<SourceDetail> details;
   for (const Camera& camera : capture.calibration.cameras) {
     CameraSource source;
+    SourceDetail detail;
     source.name = camera.name;
     const fs::path folder = cameras_dir / camera.name;
-    const auto video = FindWithExtension(cameras_dir, camera.name, /*video=*/true);
-    if (fs::is_directory(folder)) {
+    const auto found = sources.find(camera.name);
+    if (found == sources.end())
+      ThrowInvalid(cameras_dir.string(), ": camera '", camera.name,
+                   "' is calibrated but has no frame folder or video (expected ",
+                   folder.string(), "/ or ", folder.string(), ".mp4)");
+    if (fs::is_directory(found->second.front())) {
       source.kind = FrameSourceKind::kImageFolder;
-      source.frames = SortedImages(folder);
+      detail.frames = ListImages(folder, camera.name, "frame");
+      source.frames = detail.frames.files;
       if (source.frames.empty())
         ThrowInvalid(folder.string(), ": camera '", camera.name, "': no PNG or JPEG frames");
       source.frame_count = static_cast<int>(source.frames.size());
       if (options.check_frame_sizes) CheckImageSize(source.frames.front(), camera, "frame 0");
-    } else if (video) {
-      source.kind = FrameSourceKind::kVideo;
-      source.video = *video;
-      source.frame_count = VideoFrameCount(*video, camera, options.check_frame_sizes,
-                                            options.count_video_frames);
     } else {
-      ThrowInvalid(cameras_dir.string(), ": camera '", camera.name,
-                   "' is calibrated but has no frame folder or video (expected ",
-                   folder.string(), "/ or ", folder.string(), ".mp4)");
+      source.kind = FrameSourceKind::kVideo;
+      source.video = found->second.front();
+      detail.video = VideoFrameCount(source.video, camera, options.check_frame_sizes,
+                                     options.count_video_frames);
+      source.frame_count = detail.video.frames;
     }
 
-    source.background = FindWithExtension(root / "backgrounds", camera.name, /*video=*/false);
+    const std::vector<fs::path> plates =
+        ImagesWithStem(backgrounds_dir, camera.name, "background plate");
+    if (plates.size() > 1)
+      ThrowInvalid(backgrounds_dir.string(), ": camera '", camera.name, "' has ", plates.size(),
+                   " background plates: ", JoinPaths(plates), " (keep one)");
+    if (!plates.empty()) source.background = plates.front();
     if (source.background && options.check_frame_sizes)
       CheckImageSize(*source.background, camera, "background plate");
 
-    const fs::path mask_folder = root / "masks" / camera.name;
+    const fs::path mask_folder = masks_dir / camera.name;
     if (fs::is_directory(mask_folder)) {
-      source.masks = SortedImages(mask_folder);
-      if (source.masks.size() != static_cast<size_t>(source.frame_count))
+      const ImageSequence masks = ListImages(mask_folder, camera.name, "mask");
+      source.masks = masks.files;
+      if (masks.files.size() != static_cast<size_t>(source.frame_count))
         ThrowInvalid(mask_folder.string(), ": camera '", camera.name, "' has ",
-                     source.masks.size(), " masks for ", source.frame_count, " frames");
+                     masks.files.size(), " masks for ", source.frame_count, " frames",
+                     MaskCountDetail(masks, source, detail));
       if (options.check_frame_sizes) CheckImageSize(source.masks.front(), camera, "mask 0");
     }
     capture.cameras.push_back(std::move(source));
+    details.push_back(std::move(detail));
   }
 
   // Frame counts must agree across cameras.
-  int shortest = capture.cameras.front().frame_count;
-  bool differ = false;
+  int shortest = capture.cameras.front().frame_count, longest = shortest;
   for (const CameraSource& source : capture.cameras) {
-    differ |= source.frame_count != shortest;
     shortest = std::min(shortest, source.frame_count);
+    longest = std::max(longest, source.frame_count);
   }
-  if (differ) {
-    std::string counts;
+  if (shortest != longest) {
+    std::string counts, ends;
     for (const CameraSource& source : capture.cameras)
       counts += Concat(counts.empty() ? "" : ", ", source.name, ": ", source.frame_count);
+    for (size_t i = 0; i < capture.cameras.size(); ++i) {
+      const CameraSource& source = capture.cameras[i];
+      if (source.frame_count == longest) continue;
+      ends += Concat(ends.empty() ? "" : "; ", LastFrameText(source, details[i]));
+      // A shorter camera whose numbers start after a longer one's first frame, within its
+      // numbering, lacks its first frames: trimming its end would shift it against the others.
+      const ImageSequence& mine = details[i].frames;
+      if (!mine.numbered()) continue;
+      for (size_t j = 0; j < capture.cameras.size(); ++j) {
+        const ImageSequence& other = details[j].frames;
+        if (capture.cameras[j].frame_count != longest || !other.numbered()) continue;
+        const long long first = mine.numbers.front();
+        if (first <= other.numbers.front() || first > other.numbers.back()) continue;
+        const long long missing = first - other.numbers.front();
+        ThrowInvalid(
+            (cameras_dir / source.name).string(), ": camera '", source.name, "': ",
+            missing == 1 ? "frame 0 (" : Concat("frames 0 to ", missing - 1, " ("),
+            NameWithNumber(mine.names.front(), other.numbers.front()),
+            missing == 1 ? ") is missing" : Concat(" to ", NameWithNumber(mine.names.front(),
+                                                                         first - 1),
+                                                    ") are missing"),
+            ": ", source.name, " starts at ", mine.FirstName(), " but ", capture.cameras[j].name,
+            " at ", other.FirstName(), " (trimming would shift ", source.name,
+            " against the other cameras)");
+      }
+    }
     if (!options.trim)
       ThrowInvalid(cameras_dir.string(), ": cameras have different frame counts (", counts,
-                   "); trim to the shortest with --trim (Trim Cameras in Blender, trim=True in Python)");
-    capture.warnings.push_back(
-        Concat("cameras have different frame counts (", counts, "); trimmed to ", shortest));
+                   "): ", ends, "; trim to the shortest with --trim (Trim Cameras in Blender, "
+                   "trim=True in Python)");
+    capture.warnings.push_back(Concat("cameras have different frame counts (", counts, "): ",
+                                      ends, "; trimmed to ", shortest));
     for (CameraSource& source : capture.cameras) {
       if (source.kind == FrameSourceKind::kImageFolder) source.frames.resize(shortest);
       if (!source.masks.empty()) source.masks.resize(shortest);
+    }
+  } else {
+    // Every camera agrees, yet a video may have stopped short of what its container declares.
+    for (size_t i = 0; i < capture.cameras.size(); ++i) {
+      const std::string stopped = DecodingStopped(capture.cameras[i], details[i]);
+      if (!stopped.empty()) capture.warnings.push_back(stopped);
     }
   }
   capture.frame_count = shortest;

@@ -18,10 +18,21 @@ def _pixels(image):
     return data.reshape(height, width, 4)
 
 
-def _input_frame(capture, camera_name, frame):
-    folder = os.path.join(capture, "cameras", camera_name)
-    files = sorted(f for f in os.listdir(folder) if f.lower().endswith((".png", ".jpg", ".jpeg")))
-    image = bpy.data.images.load(os.path.join(folder, files[frame]), check_existing=False)
+def _camera_frames(capture, camera_name):
+    """The camera's frame files in the capture reader's order (by the number in their names,
+    hidden files skipped), not sorted by file name here: 10.jpg is frame 10, not frame 2."""
+    from .. import _core
+
+    opened = _core.open_capture(capture, trim=True)
+    source = next(s for s in opened.cameras if s.name == camera_name)
+    if not source.frames:
+        raise RuntimeError(f"MeshCap: camera '{camera_name}' is a video; the preview shows frames "
+                           "from image folders only")
+    return [str(f) for f in source.frames]
+
+
+def _input_frame(frames, frame):
+    image = bpy.data.images.load(frames[frame], check_existing=False)
     pixels = _pixels(image)
     bpy.data.images.remove(image)
     return pixels
@@ -63,6 +74,7 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
         if other.type == "MESH" and other != obj:
             other.hide_render = True
     columns = []
+    frames_of_camera = _camera_frames(capture, camera["meshcap_camera"])
     for frame in picks:
         scene.frame_set(frame + settings.frame_offset)
         target = os.path.join(tempfile.gettempdir(), f"meshcap_preview_{frame:04d}.png")
@@ -71,7 +83,7 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
         rendered = bpy.data.images.load(target, check_existing=False)
         bottom = _pixels(rendered)
         bpy.data.images.remove(rendered)
-        top = _input_frame(capture, camera["meshcap_camera"], frame)
+        top = _input_frame(frames_of_camera, frame)
         columns.append(np.concatenate([bottom, top], axis=0))  # Blender rows run bottom-up
     strip = np.concatenate(columns, axis=1)
     height, width = strip.shape[:2]

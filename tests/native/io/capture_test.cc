@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "test_support.h"
+#include "util/error.h"
 
 namespace meshcap {
 namespace {
@@ -73,6 +74,8 @@ TEST(Capture, DifferentFrameCountsAreRejectedWithTheCounts) {
   const std::string message = ErrorOf(root);
   EXPECT_NE(message.find("different frame counts (cam0: 3, cam1: 2)"), std::string::npos)
       << message;
+  // ... and where the shorter camera ends.
+  EXPECT_NE(message.find("cam1 ends at cam1/000001.png"), std::string::npos) << message;
 }
 
 TEST(Capture, TrimmingKeepsTheShortestAndWarns) {
@@ -134,6 +137,199 @@ TEST(Capture, PlateOfTheWrongSizeIsRejected) {
   EXPECT_NE(unreadable.find("cam0.png: camera 'cam0': cannot read background plate"),
             std::string::npos)
       << unreadable;
+}
+
+// Writes `count` frames of camera `camera` named by `name(f)`, replacing its folder.
+template <typename Name>
+void WriteFrames(const fs::path& root, const std::string& camera, int count, Name name) {
+  const fs::path folder = root / "cameras" / camera;
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  for (int f = 0; f < count; ++f)
+    cv::imwrite((folder / name(f)).string(), cv::Mat(24, 32, CV_8UC3, cv::Scalar(10 * f, 20, 30)));
+}
+
+TEST(Capture, AGapInTheFrameNumbersNamesTheMissingFileAndCamera) {
+  // One camera lost 000005.png: trimming to the shortest used to shift its frames 5.. by one.
+  const fs::path root = MakeCapture("capture_gap", {8, 8});
+  fs::remove(root / "cameras" / "cam1" / "000005.png");
+  for (const bool trim : {false, true}) {
+    const std::string message = ErrorOf(root, {.trim = trim});
+    EXPECT_NE(message.find((root / "cameras" / "cam1").string() +
+                           ": camera 'cam1': frame 5 (000005.png) is missing: cam1 goes from "
+                           "000004.png to 000006.png"),
+              std::string::npos)
+        << message;
+  }
+  fs::remove(root / "cameras" / "cam1" / "000006.png");
+  const std::string two = ErrorOf(root);
+  EXPECT_NE(two.find("frames 5 to 6 (000005.png to 000006.png) are missing: cam1 goes from "
+                     "000004.png to 000007.png"),
+            std::string::npos)
+      << two;
+  // Numbers that start at 1 are consecutive all the same.
+  WriteFrames(root, "cam1", 8, [](int f) { return Concat("take_", f + 1, ".png"); });
+  WriteFrames(root, "cam0", 8, [](int f) { return Concat("take_", f + 1, ".png"); });
+  EXPECT_EQ(OpenCapture(root).frame_count, 8);
+}
+
+TEST(Capture, AMissingFirstFrameIsNotTrimmedAwayAtTheEnd) {
+  const fs::path root = MakeCapture("capture_first", {4, 4});
+  fs::remove(root / "cameras" / "cam1" / "000000.png");
+  const std::string message = ErrorOf(root, {.trim = true});
+  EXPECT_NE(message.find("camera 'cam1': frame 0 (000000.png) is missing: cam1 starts at "
+                         "000001.png but cam0 at 000000.png"),
+            std::string::npos)
+      << message;
+  // Without numbers in common (each camera counting on its own), the shorter one is trimmed.
+  WriteFrames(root, "cam1", 3, [](int f) { return Concat("IMG_", 7000 + f, ".png"); });
+  const Capture trimmed = OpenCapture(root, {.trim = true});
+  EXPECT_EQ(trimmed.frame_count, 3);
+}
+
+TEST(Capture, TwoFilesWithTheSameFrameNumberAreRefused) {
+  const fs::path root = MakeCapture("capture_duplicate", {3, 3});
+  cv::imwrite((root / "cameras" / "cam0" / "000001.jpg").string(), cv::Mat(24, 32, CV_8UC3));
+  const std::string message = ErrorOf(root);
+  EXPECT_NE(message.find("camera 'cam0': 000001.jpg and 000001.png are both frame number 1"),
+            std::string::npos)
+      << message;
+}
+
+TEST(Capture, ABrokenSymbolicLinkIsNamed) {
+  const fs::path root = MakeCapture("capture_link", {3, 3});
+  const fs::path frame = root / "cameras" / "cam1" / "000002.png";
+  fs::remove(frame);
+  fs::create_symlink(root / "elsewhere" / "000002.png", frame);
+  const std::string message = ErrorOf(root);
+  EXPECT_NE(message.find(frame.string() + ": camera 'cam1': broken symbolic link"),
+            std::string::npos)
+      << message;
+  // A plate too: it used to be skipped as if there were none.
+  fs::remove(frame);
+  cv::imwrite(frame.string(), cv::Mat(24, 32, CV_8UC3));
+  fs::create_directories(root / "backgrounds");
+  fs::create_symlink(root / "gone.png", root / "backgrounds" / "cam0.png");
+  const std::string plate = ErrorOf(root);
+  EXPECT_NE(plate.find("cam0.png: camera 'cam0': broken symbolic link"), std::string::npos)
+      << plate;
+}
+
+TEST(Capture, UnpaddedFrameNumbersAreInNumericOrder) {
+  // 0.png .. 11.png: by file name, 10.png and 11.png came right after 1.png.
+  const fs::path root = MakeCapture("capture_unpadded", {12, 12});
+  WriteFrames(root, "cam0", 12, [](int f) { return Concat(f, ".png"); });
+  WriteFrames(root, "cam1", 12, [](int f) { return Concat("s2_", f, "_cam1.png"); });
+  const Capture capture = OpenCapture(root);
+  ASSERT_EQ(capture.frame_count, 12);
+  for (int f = 0; f < 12; ++f) {
+    EXPECT_EQ(capture.cameras[0].frames[f].filename(), Concat(f, ".png"));
+    EXPECT_EQ(capture.cameras[1].frames[f].filename(), Concat("s2_", f, "_cam1.png"));
+  }
+  // Names that do not differ only by a number stay in file-name order (SPEC.md).
+  WriteFrames(root, "cam1", 12, [](int f) { return Concat(f % 2 ? "b" : "a", f, ".png"); });
+  const Capture named = OpenCapture(root);
+  EXPECT_EQ(named.cameras[1].frames[1].filename(), "a10.png");
+}
+
+TEST(Capture, HiddenFilesAreNotFramesPlatesOrMasks) {
+  const fs::path root = MakeCapture("capture_hidden", {3, 3});
+  // macOS resource forks: not images at all.
+  testing::WriteText(root / "cameras" / "cam0" / "._000003.png", "\x00\x05\x16\x07");
+  testing::WriteText(root / "cameras" / "._cam0.mp4", "\x00\x05\x16\x07");
+  fs::create_directories(root / "cameras" / ".thumbnails");
+  fs::create_directories(root / "masks" / "cam0");
+  for (int f = 0; f < 3; ++f)
+    cv::imwrite((root / "masks" / "cam0" / Concat("00000", f, ".png")).string(),
+                cv::Mat(24, 32, CV_8U, cv::Scalar(255)));
+  testing::WriteText(root / "masks" / "cam0" / "._000000.png", "junk");
+  fs::create_directories(root / "masks" / ".cache");
+  testing::WriteText(root / "backgrounds" / "._cam0.png", "junk");
+  const Capture capture = OpenCapture(root);
+  EXPECT_EQ(capture.frame_count, 3);
+  EXPECT_EQ(capture.cameras[0].frames.size(), 3u);
+  EXPECT_EQ(capture.cameras[0].masks.size(), 3u);
+  EXPECT_FALSE(capture.cameras[0].background.has_value());
+  EXPECT_TRUE(capture.warnings.empty()) << capture.warnings.front();
+}
+
+TEST(Capture, TwoSourcesForOneCameraAreRefusedNamingBoth) {
+  const fs::path root = MakeCapture("capture_two_sources", {2, 2});
+  fs::create_directories(root / "backgrounds");
+  cv::imwrite((root / "backgrounds" / "cam1.png").string(), cv::Mat(24, 32, CV_8UC3));
+  cv::imwrite((root / "backgrounds" / "cam1.jpg").string(), cv::Mat(24, 32, CV_8UC3));
+  const std::string plates = ErrorOf(root);
+  EXPECT_NE(plates.find("camera 'cam1' has 2 background plates: " +
+                        (root / "backgrounds" / "cam1.jpg").string() + " and " +
+                        (root / "backgrounds" / "cam1.png").string()),
+            std::string::npos)
+      << plates;
+  fs::remove(root / "backgrounds" / "cam1.jpg");
+  // A frame folder and a video (which is not opened: the choice is the error).
+  testing::WriteText(root / "cameras" / "cam1.mp4", "video");
+  const std::string folder_and_video = ErrorOf(root);
+  EXPECT_NE(folder_and_video.find("camera 'cam1' has 2 sources of frames: " +
+                                  (root / "cameras" / "cam1").string() + " and " +
+                                  (root / "cameras" / "cam1.mp4").string()),
+            std::string::npos)
+      << folder_and_video;
+  // Two videos.
+  fs::remove_all(root / "cameras" / "cam1");
+  testing::WriteText(root / "cameras" / "cam1.avi", "video");
+  const std::string videos = ErrorOf(root);
+  EXPECT_NE(videos.find("camera 'cam1' has 2 sources of frames: " +
+                        (root / "cameras" / "cam1.avi").string() + " and " +
+                        (root / "cameras" / "cam1.mp4").string()),
+            std::string::npos)
+      << videos;
+}
+
+TEST(Capture, MasksOrAPlateOfNoCalibratedCameraAreWarned) {
+  const fs::path root = MakeCapture("capture_unknown", {2, 2});
+  fs::create_directories(root / "masks" / "cam9");
+  fs::create_directories(root / "backgrounds");
+  cv::imwrite((root / "backgrounds" / "cam8.png").string(), cv::Mat(24, 32, CV_8UC3));
+  const Capture capture = OpenCapture(root);
+  ASSERT_EQ(capture.warnings.size(), 2u);
+  auto warned = [&](const std::string& text) {
+    for (const std::string& w : capture.warnings)
+      if (w.find(text) != std::string::npos) return true;
+    return false;
+  };
+  EXPECT_TRUE(warned((root / "backgrounds" / "cam8.png").string() + ": no camera 'cam8' in"));
+  EXPECT_TRUE(warned((root / "masks" / "cam9").string() + ": no camera 'cam9' in"));
+  EXPECT_TRUE(warned("masks ignored"));
+}
+
+TEST(Capture, AMaskCountMismatchNamesTheFirstMissingMask) {
+  const fs::path root = MakeCapture("capture_mask_count", {4, 4});
+  fs::create_directories(root / "masks" / "cam1");
+  for (int f = 0; f < 3; ++f)
+    cv::imwrite((root / "masks" / "cam1" / Concat("mask_", f, ".png")).string(),
+                cv::Mat(24, 32, CV_8U, cv::Scalar(255)));
+  const std::string fewer = ErrorOf(root);
+  EXPECT_NE(fewer.find("camera 'cam1' has 3 masks for 4 frames: mask 3 (mask_3.png) is the "
+                       "first missing, for frame 000003.png; the masks go from mask_0.png to "
+                       "mask_2.png"),
+            std::string::npos)
+      << fewer;
+  for (int f = 3; f < 5; ++f)
+    cv::imwrite((root / "masks" / "cam1" / Concat("mask_", f, ".png")).string(),
+                cv::Mat(24, 32, CV_8U, cv::Scalar(255)));
+  const std::string more = ErrorOf(root);
+  EXPECT_NE(more.find("has 5 masks for 4 frames: mask 4 (mask_4.png) is the first with no frame"),
+            std::string::npos)
+      << more;
+  // A gap among the masks is named as one among frames.
+  fs::remove(root / "masks" / "cam1" / "mask_4.png");
+  fs::remove(root / "masks" / "cam1" / "mask_1.png");
+  cv::imwrite((root / "masks" / "cam1" / "mask_4.png").string(),
+              cv::Mat(24, 32, CV_8U, cv::Scalar(255)));
+  const std::string gap = ErrorOf(root);
+  EXPECT_NE(gap.find("camera 'cam1': mask 1 (mask_1.png) is missing: cam1's masks go from "
+                     "mask_0.png to mask_2.png"),
+            std::string::npos)
+      << gap;
 }
 
 TEST(Capture, CalibrationWarningsReachTheCapture) {

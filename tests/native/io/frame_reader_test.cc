@@ -126,6 +126,7 @@ TEST(FrameReader, VideoIsReadSequentiallyAndSeeksOnlyForJumps) {
   const Capture capture = OpenCapture(root);
   ASSERT_EQ(capture.cameras[0].kind, FrameSourceKind::kVideo);
   EXPECT_EQ(capture.frame_count, 40);
+  EXPECT_TRUE(capture.warnings.empty()) << capture.warnings.front();  // decoded all it declares
   FrameReader reader(capture, {.cache_bytes = 0, .max_forward_decode = 4});
   for (int f = 0; f < 10; ++f) ExpectColour(reader.Frame(0, f), FrameColour(0, f), 2.5);
   EXPECT_EQ(reader.video_seeks(), 0);
@@ -305,6 +306,37 @@ TEST(FrameReader, SixteenBitFramesAndPlatesReadAsEightBit) {
   ExpectColour(reader.Frame(0, 1), colour, 1e-9);
   ASSERT_EQ(reader.Background(0).type(), CV_8UC3);
   ExpectColour(reader.Background(0), colour, 1e-9);
+}
+
+TEST(FrameReader, AVideoCutShortSaysWhereDecodingStopped) {
+  // A copy interrupted after about half of the file: the container still declares 24 frames.
+  const fs::path root = MakeCapture("reader_video_cut", {24, 24}, {1});
+  const fs::path video = root / "cameras" / "cam1.avi";
+  fs::resize_file(video, fs::file_size(video) * 13 / 24);
+  const std::string message = testing::InvalidArgumentMessage([&] { OpenCapture(root); });
+  EXPECT_NE(message.find("different frame counts (cam0: 24, cam1: "), std::string::npos)
+      << message;
+  EXPECT_NE(message.find(video.string() + ": camera 'cam1': decoding stopped at frame "),
+            std::string::npos)
+      << message;
+  EXPECT_NE(message.find(" of the expected 24, the count its container declares"),
+            std::string::npos)
+      << message;
+  // Trimmed, the warning says so; alone, the camera's video is warned about.
+  const Capture trimmed = OpenCapture(root, {.trim = true});
+  ASSERT_EQ(trimmed.warnings.size(), 1u);
+  EXPECT_NE(trimmed.warnings[0].find("decoding stopped at frame"), std::string::npos)
+      << trimmed.warnings[0];
+  fs::remove_all(root / "cameras" / "cam0");
+  Calibration calibration = ReadCalibrationJson(root / "calibration.json");
+  calibration.cameras.erase(calibration.cameras.begin());
+  WriteCalibrationJson(calibration, root / "calibration.json");
+  const Capture alone = OpenCapture(root);
+  ASSERT_EQ(alone.warnings.size(), 1u);
+  EXPECT_NE(alone.warnings[0].find(video.string() + ": camera 'cam1': decoding stopped at frame " +
+                                   std::to_string(alone.frame_count) + " of the expected 24"),
+            std::string::npos)
+      << alone.warnings[0];
 }
 
 TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
