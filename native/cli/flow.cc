@@ -24,6 +24,7 @@
 #include "cli/common.h"
 #include "io/flo.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap::cli {
 
@@ -289,9 +290,7 @@ void RunFlowEval(const EvalArgs& args) {
     }
   }
   if (!args.json.empty()) {
-    std::ofstream file(args.json);
-    if (!file) ThrowInvalid(args.json, ": cannot write");
-    file << out.dump(2) << "\n";
+    WriteFileAtomically(args.json, out.dump(2) + "\n");
   }
 }
 

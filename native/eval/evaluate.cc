@@ -12,6 +12,7 @@
 #include "io/pc2.h"
 #include "mesh/mesh_io.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -201,9 +202,7 @@ void WriteEvalJson(const EvalReport& report, const fs::path& path) {
                                     {"truth_triangle_quality_change", t.truth_triangle_quality_change}};
   else
     root["ground_truth_metrics"] = {{"note", t.note}};
-  std::ofstream out(path);
-  if (!out) ThrowInvalid(path.string(), ": cannot write");
-  out << root.dump(2) << "\n";
+  WriteFileAtomically(path, root.dump(2) + "\n");
 }
 
 }  // namespace meshcap

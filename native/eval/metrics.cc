@@ -9,6 +9,7 @@
 #include "deform/deform_metrics.h"
 #include "mesh/geometry.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -72,9 +73,7 @@ void WriteMetricsJson(const RunMetrics& metrics, const std::filesystem::path& pa
                      {"volume_change", volume / n},
                      {"triangle_quality", quality / n},
                      {"triangle_quality_change", quality_change / n}};
-  std::ofstream out(path);
-  if (!out) ThrowInvalid(path.string(), ": cannot write metrics");
-  out << root.dump(2) << "\n";
+  WriteFileAtomically(path, root.dump(2) + "\n");
 }
 
 double Percentile(std::vector<double> values, double percent) {

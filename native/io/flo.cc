@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -58,8 +59,8 @@ void WriteFlo(const std::filesystem::path& path, const cv::Mat& flow) {
   const std::string where = path.string();
   if (flow.empty()) ThrowInvalid(where, ": cannot write an empty flow");
   if (flow.type() != CV_32FC2) ThrowInvalid(where, ": flow must be CV_32FC2");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) ThrowInvalid(where, ": cannot write .flo file");
+  AtomicFile file(path);
+  std::ofstream& out = file.stream();
   const int32_t width = flow.cols, height = flow.rows;
   out.write(reinterpret_cast<const char*>(&kFloMagic), 4);
   out.write(reinterpret_cast<const char*>(&width), 4);
@@ -73,7 +74,7 @@ void WriteFlo(const std::filesystem::path& path, const cv::Mat& flow) {
     out.write(reinterpret_cast<const char*>(row.data()),
               static_cast<std::streamsize>(row.size() * sizeof(float)));
   }
-  if (!out) ThrowInvalid(where, ": error while writing .flo file");
+  file.Commit();
 }
 
 }  // namespace meshcap

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -177,9 +178,7 @@ NpyArray NpyArray::Bool(std::vector<size_t> shape, const bool* data) {
 NpyArray ReadNpy(const fs::path& path) { return Parse(ReadAll(path), path.string()); }
 
 void WriteNpy(const fs::path& path, const NpyArray& array) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) ThrowInvalid(path.string(), ": cannot write");
-  out << Serialise(array);
+  WriteFileAtomically(path, Serialise(array));
 }
 
 void WriteNpz(const fs::path& path, const std::vector<std::pair<std::string, NpyArray>>& arrays) {
@@ -226,9 +225,7 @@ void WriteNpz(const fs::path& path, const std::vector<std::pair<std::string, Npy
   Put32(zip, static_cast<uint32_t>(central.size()));
   Put32(zip, central_offset);
   Put16(zip, 0);
-  std::ofstream out(path, std::ios::binary);
-  if (!out) ThrowInvalid(path.string(), ": cannot write");
-  out << zip;
+  WriteFileAtomically(path, zip);
 }
 
 std::vector<std::pair<std::string, NpyArray>> ReadNpz(const fs::path& path) {

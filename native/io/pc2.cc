@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <exception>
 
 #include "util/error.h"
 
@@ -19,17 +20,19 @@ void Put(std::ofstream& out, T value) {
 
 Pc2Writer::Pc2Writer(const std::filesystem::path& path, int points, float start_frame,
                      float sample_rate)
-    : path_(path), out_(path, std::ios::binary), points_(points) {
-  if (!out_) ThrowInvalid(path.string(), ": cannot write the point cache");
-  out_.write(kMagic, sizeof(kMagic));
-  Put<int32_t>(out_, 1);
-  Put<int32_t>(out_, points);
-  Put<float>(out_, start_frame);
-  Put<float>(out_, sample_rate);
-  Put<int32_t>(out_, 0);
+    : path_(path), file_(path), points_(points), exceptions_(std::uncaught_exceptions()) {
+  std::ofstream& out = file_.stream();
+  out.write(kMagic, sizeof(kMagic));
+  Put<int32_t>(out, 1);
+  Put<int32_t>(out, points);
+  Put<float>(out, start_frame);
+  Put<float>(out, sample_rate);
+  Put<int32_t>(out, 0);
 }
 
 Pc2Writer::~Pc2Writer() {
+  if (closed_) return;
+  if (std::uncaught_exceptions() > exceptions_) return;  // file_ removes the temporary
   try {
     Close();
   } catch (...) {  // destructors must not throw; Close() reports errors when called directly
@@ -37,19 +40,20 @@ Pc2Writer::~Pc2Writer() {
 }
 
 void Pc2Writer::Append(const PointsF& points) {
-  if (!out_.is_open()) throw Error(path_.string() + ": point cache already closed");
+  if (closed_) throw Error(path_.string() + ": point cache already closed");
   if (points.rows() != points_)
     ThrowInvalid(path_.string(), ": sample has ", points.rows(), " points, the cache ", points_);
-  out_.write(reinterpret_cast<const char*>(points.data()), sizeof(float) * 3 * points_);
+  file_.stream().write(reinterpret_cast<const char*>(points.data()), sizeof(float) * 3 * points_);
   ++samples_;
 }
 
 void Pc2Writer::Close() {
-  if (!out_.is_open()) return;
-  out_.seekp(kSampleCountOffset);
-  Put<int32_t>(out_, samples_);
-  out_.close();
-  if (out_.fail()) throw Error(path_.string() + ": writing the point cache failed");
+  if (closed_) return;
+  closed_ = true;
+  std::ofstream& out = file_.stream();
+  out.seekp(kSampleCountOffset);
+  Put<int32_t>(out, samples_);
+  file_.Commit();  // throws std::invalid_argument naming the file; the temporary is gone
 }
 
 Pc2 ReadPc2(const std::filesystem::path& path) {

@@ -8,12 +8,17 @@
 #include <fstream>
 #include <vector>
 
+#include "util/output_files.h"
+
 namespace meshcap {
 
 using PointsF = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;  // #V x 3
 
-// Writes samples one at a time, so a long sequence never has to be held in memory. The header's
-// sample count is patched by Close() (or the destructor).
+// Writes samples one at a time, so a long sequence never has to be held in memory. The samples
+// go to a temporary file (util/output_files.h); Close() patches the header's sample count and
+// renames it to `path`, checking every write. The destructor closes it too, unless it runs
+// because of an exception (a failed or cancelled run): then the temporary is removed and a
+// previous file at `path` stays as it was.
 class Pc2Writer {
  public:
   Pc2Writer(const std::filesystem::path& path, int points, float start_frame,
@@ -25,9 +30,11 @@ class Pc2Writer {
 
  private:
   std::filesystem::path path_;
-  std::ofstream out_;
+  AtomicFile file_;
   int points_ = 0;
   int samples_ = 0;
+  bool closed_ = false;
+  int exceptions_ = 0;  // std::uncaught_exceptions() at construction
 };
 
 struct Pc2 {

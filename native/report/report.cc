@@ -16,6 +16,7 @@
 #include "mesh/mesh_io.h"
 #include "report/svg_plot.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -521,10 +522,7 @@ size_t WriteReport(const ReportData& data, const fs::path& html, const ReportOpt
          "i.naturalHeight; }).join(' '); });</script>\n</body></html>\n";
 
   const std::string page = out.str();
-  std::ofstream file(html, std::ios::binary);
-  if (!file) ThrowInvalid(html.string(), ": cannot write");
-  file << page;
-  if (!file) ThrowInvalid(html.string(), ": write failed");
+  WriteFileAtomically(html, page);
   return page.size();
 }
 

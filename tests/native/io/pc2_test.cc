@@ -44,5 +44,35 @@ TEST(Pc2, TruncatedFileIsRejected) {
   EXPECT_THROW(ReadPc2(path), std::invalid_argument);
 }
 
+TEST(Pc2Writer, AnExceptionWhileWritingKeepsThePreviousCache) {
+  const std::filesystem::path dir = testing::ScratchDir("pc2_unwound");
+  testing::WriteText(dir / "anim.pc2", "previous");
+  try {
+    Pc2Writer writer(dir / "anim.pc2", 2, 0.0f);
+    writer.Append(PointsF::Zero(2, 3));
+    throw std::runtime_error("the deformation failed");
+  } catch (const std::runtime_error&) {
+  }
+  EXPECT_EQ(testing::ReadFile(dir / "anim.pc2"), "previous");
+  EXPECT_EQ(testing::ListFolder(dir), std::vector<std::string>{"anim.pc2"});
+}
+
+TEST(Pc2Writer, AFullDiskIsAnErrorNamingTheCache) {
+  const std::filesystem::path dir = testing::ScratchDir("pc2_full");
+  testing::WriteText(dir / "anim.pc2", "previous");
+  std::string message;
+  {
+    testing::FileSizeLimit limit(4096);
+    message = testing::InvalidArgumentMessage([&] {
+      Pc2Writer writer(dir / "anim.pc2", 1000, 0.0f);
+      for (int i = 0; i < 10; ++i) writer.Append(PointsF::Zero(1000, 3));
+      writer.Close();
+    });
+  }
+  EXPECT_NE(message.find((dir / "anim.pc2").string()), std::string::npos) << message;
+  EXPECT_EQ(testing::ReadFile(dir / "anim.pc2"), "previous");
+  EXPECT_EQ(testing::ListFolder(dir), std::vector<std::string>{"anim.pc2"});
+}
+
 }  // namespace
 }  // namespace meshcap

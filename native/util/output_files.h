@@ -1,0 +1,70 @@
+// Output files that are complete or absent (README, Command line): every output is written under
+// a temporary name in its own folder and renamed into place only when all of it was written
+// (flushed, the stream still good), so a failure, a full disk or a cancellation never leaves a
+// truncated file and never touches the previous one. A failed write throws
+// std::invalid_argument naming the file (the output folder is the caller's input).
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace meshcap {
+
+// One output file: write to stream(), then Commit(). Destroyed uncommitted (an exception, a
+// cancellation), it removes its temporary and leaves `path` as it was.
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::filesystem::path path, bool binary = true);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  std::ofstream& stream() { return out_; }
+  const std::filesystem::path& path() const { return path_; }
+  // Flushes and closes the temporary, checking every write, and renames it to path().
+  void Commit();
+  // Removes the temporary; path() stays as it was. Commit() or Discard() end the file.
+  void Discard();
+
+ private:
+  [[noreturn]] void Fail(const std::string& what);
+  std::filesystem::path path_, temp_;
+  std::ofstream out_;
+  bool open_ = false;
+};
+
+// The whole of `bytes` to `path`, complete or not at all.
+void WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes);
+
+// The folder a command writes into, checked before any computation: `dir` is created when
+// missing, and a probe file written and removed in it. Throws std::invalid_argument naming
+// `what` ("output folder", "cache folder") and the path when it is empty, is a file, cannot be
+// created or cannot be written.
+void PrepareOutputFolder(const std::filesystem::path& dir, const std::string& what);
+
+// A set of outputs that replace the previous set together: they are written into a hidden
+// folder inside `out_dir` (dir()), and Commit() moves them into `out_dir`, each replacing its
+// previous version. Destroyed before Commit() (a failed or cancelled run), the folder and all
+// in it are removed and `out_dir` keeps the previous outputs.
+class StagedOutputs {
+ public:
+  explicit StagedOutputs(const std::filesystem::path& out_dir);
+  ~StagedOutputs();
+  StagedOutputs(const StagedOutputs&) = delete;
+  StagedOutputs& operator=(const StagedOutputs&) = delete;
+
+  const std::filesystem::path& dir() const { return stage_; }
+  // `message` (of an error writing into dir()) naming the files where they are going: dir()
+  // replaced by out_dir.
+  std::string Named(const std::string& message) const;
+  // Moves each named file of dir() into out_dir, in order, then removes dir().
+  void Commit(const std::vector<std::string>& names);
+
+ private:
+  std::filesystem::path out_dir_, stage_;
+};
+
+}  // namespace meshcap
