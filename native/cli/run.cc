@@ -5,6 +5,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/interrupt.h"
 #include "pipeline/pipeline.h"
 #include "util/error.h"
 
@@ -36,8 +37,9 @@ void Run(RunArgs& args) {
     if (!capture.scan) ThrowInvalid(args.capture, ": no scan.obj or scan.ply; give --scan");
     scan = capture.scan->string();
   }
-  const RunResult result = RunPipeline(args.capture, scan, args.out, options,
-                                       args.quiet ? ProgressCallback() : StderrProgress());
+  const RunResult result =
+      RunPipeline(args.capture, scan, args.out, options,
+                  CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress()));
   if (!args.quiet) std::cerr << "\n";
   for (const std::string& warning : result.tracks.stats.warnings)
     std::cerr << "warning: " << warning << "\n";
@@ -54,8 +56,10 @@ void Run(RunArgs& args) {
   std::cout << "timing [s]:";
   for (const auto& [stage, seconds] : result.metrics.timing)
     std::cout << " " << stage << " " << std::setprecision(2) << seconds;
-  std::cout << "\nwrote " << args.out << "/{tracks.npz,anim.pc2,metrics.json,run.json"
-            << (options.report ? ",report.html}\n" : "}\n");
+  std::cout << "\nwrote " << args.out << "/{";
+  for (size_t i = 0; i < result.written.size(); ++i)
+    std::cout << (i ? "," : "") << result.written[i];
+  std::cout << "}\n";
 }
 
 }  // namespace

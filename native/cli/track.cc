@@ -7,7 +7,9 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/interrupt.h"
 #include "track/tracker.h"
+#include "util/output_files.h"
 
 namespace meshcap::cli {
 
@@ -30,11 +32,14 @@ void RunTrack(TrackArgs& args) {
   run.cache_dir = args.cache;
   ApplyFlowArguments(args.flow, &args.options);
 
-  const ProgressCallback progress = args.quiet ? ProgressCallback() : StderrProgress();
+  // The output folder is checked before the tracking, not after it.
+  PrepareOutputFolder(args.out, "output folder");
+  const ProgressCallback progress =
+      CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress());
   const TrackResult result = TrackCapture(args.capture, args.options, run, progress);
   if (!args.quiet) std::cerr << "\n";
   const std::filesystem::path out = std::filesystem::path(args.out) / "tracks.npz";
-  WriteTracksNpz(out, result);
+  WriteTracksNpz(out, result);  // complete or not at all: the previous one stays on failure
 
   int long_tracks = 0;
   const size_t F = result.frames.size(), N = result.trajectory_count;

@@ -1,5 +1,6 @@
 #include "pipeline/pipeline.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include "report/report.h"
 #include "silhouette/silhouette.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -70,22 +72,105 @@ void CheckOptions(const PipelineOptions& options) {
 
 }  // namespace
 
-Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMesh& scan,
-                             const PipelineOptions& options, const ProgressCallback& progress) {
+void CheckScan(const TriangleMesh& scan, const std::string& name) {
+  int usable = 0;
+  for (int f = 0; f < static_cast<int>(scan.F.rows()); ++f)
+    usable += IsDegenerateTriangle(scan.V, scan.F, f) ? 0 : 1;
+  const auto count = [](Eigen::Index n, const char* one, const char* many) {
+    return Concat(n, " ", n == 1 ? one : many);
+  };
+  if (scan.V.rows() < 4 || usable < 4)
+    ThrowInvalid(name, ": ", count(scan.V.rows(), "vertex", "vertices"), " and ",
+                 count(scan.F.rows(), "triangle", "triangles"), " (", usable,
+                 " not degenerate); the alignment and the deformation need a surface of at least "
+                 "4 vertices and 4 triangles that are not degenerate",
+                 scan.F.rows() == 0 ? " (this scan has no faces: a point cloud?)" : "");
+}
+
+namespace {
+
+// RMS distance of a surface (triangle centroids weighted by area) from its centroid [m].
+double SurfaceRadius(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  double area = 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::MatrixXd centres(F.rows(), 3);
+  Eigen::VectorXd areas(F.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    centres.row(f) = (a + b + c) / 3.0;
+    areas[f] = 0.5 * (b - a).cross(c - a).norm();
+    area += areas[f];
+    centroid += areas[f] * centres.row(f).transpose();
+  }
+  if (!(area > 0)) return 0;
+  centroid /= area;
+  double sum = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    sum += areas[f] * (centres.row(f).transpose() - centroid).squaredNorm();
+  return std::sqrt(sum / area);
+}
+
+// Refuses a scan whose size is off the subject's (the hull's) by more than kMaxScanScaleRatio,
+// suggesting the units it is probably in.
+void CheckScanScale(const TriangleMesh& scan, const VisualHull& hull, int frame,
+                    const std::string& name) {
+  const double scan_radius = SurfaceRadius(scan.V, scan.F);
+  const double hull_radius = SurfaceRadius(hull.V, hull.F);
+  if (!(hull_radius > 0) || !(scan_radius > 0)) return;  // the alignment says what is wrong
+  const double ratio = scan_radius / hull_radius;
+  if (ratio >= 1 / kMaxScanScaleRatio && ratio <= kMaxScanScaleRatio) return;
+  struct Unit {
+    const char* name;
+    double per_metre;
+  };
+  // Ratios between 1/3 and 3 pass, so feet (3.28) are the nearest unit that can be caught.
+  const Unit units[] = {{"millimetres", 1000}, {"centimetres", 100}, {"inches", 1 / 0.0254},
+                        {"decimetres", 10}, {"feet", 1 / 0.3048}};
+  std::string guess;
+  double closest = std::log(1.25);  // within 25 % of a unit's factor
+  for (const Unit& unit : units)
+    if (std::abs(std::log(ratio / unit.per_metre)) < closest) {
+      closest = std::abs(std::log(ratio / unit.per_metre));
+      guess = Concat("; it is probably in ", unit.name, ": scale it by ", 1 / unit.per_metre,
+                     " to metres (world units are metres)");
+    }
+  if (guess.empty())
+    guess = Concat("; world units are metres: scale it by ", 1 / ratio,
+                   " if it is the subject in other units, or give the subject's scan");
+  ThrowInvalid(name, ": the scan is ", ratio, " times the size of the subject (RMS radius ",
+               scan_radius, " m against ", hull_radius, " m for the visual hull at frame ", frame,
+               "), outside 1/", kMaxScanScaleRatio, "..", kMaxScanScaleRatio, guess);
+}
+
+// AlignScanToCapture, and with carve_hull also when not aligning: the hull of the frame is
+// carved anyway (the silhouette fit carves each frame's, with the same voxel budget).
+Alignment AlignAtFrame(const Capture& capture, int frame, const TriangleMesh& scan,
+                       const PipelineOptions& options, const ProgressCallback& progress,
+                       const std::string& scan_name, bool carve_hull) {
   CheckOptions(options);
+  CheckScan(scan, scan_name);
   if (frame < 0 || frame >= capture.frame_count)
     ThrowInvalid(capture.root.string(), ": frame ", frame, " is outside the capture's ",
                  capture.frame_count, " frames");
   FrameSilhouettes frame_silhouettes(capture, options.track.silhouettes);
   const std::vector<cv::Mat>& silhouettes = frame_silhouettes.At(frame);
   Eigen::MatrixXd hull_points;
-  if (options.align.mode != AlignMode::kNone) {
+  if (options.align.mode != AlignMode::kNone || carve_hull) {
     const VisualHull hull =
         CarveVisualHull(capture.calibration.cameras, silhouettes, options.hull, progress);
+    if (options.align.mode != AlignMode::kNone) CheckScanScale(scan, hull, frame, scan_name);
     hull_points = hull.V;
   }
   return AlignScanToHull(scan.V, scan.F, hull_points, capture.calibration.cameras, silhouettes,
                          options.align);
+}
+
+}  // namespace
+
+Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMesh& scan,
+                             const PipelineOptions& options, const ProgressCallback& progress,
+                             const std::string& scan_name) {
+  return AlignAtFrame(capture, frame, scan, options, progress, scan_name, false);
 }
 
 FrameSilhouettes::FrameSilhouettes(const Capture& capture, const SilhouetteOptions& options)
@@ -404,42 +489,55 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   return result;
 }
 
-RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
-                      const fs::path& out_dir, const PipelineOptions& options,
-                      const ProgressCallback& progress) {
-  CheckOptions(options);
-  const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
-  MeshReadResult scan = ReadMesh(scan_path);
-  // Blender keeps vertex positions in float32: rounding here makes a bake in Blender start from
-  // exactly the numbers the CLI uses, so both give the same animation.
-  scan.mesh.V = scan.mesh.V.cast<float>().cast<double>();
-  fs::create_directories(out_dir);
+namespace {
+
+RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshReadResult scan,
+                    const fs::path& scan_path, const fs::path& out_dir, StagedOutputs& stage,
+                    const TrackRunOptions& run_options, const PipelineOptions& options,
+                    const ProgressCallback& progress) {
+  const fs::path staged = stage.dir();
   RunResult result;
   Stopwatch clock;
 
-  result.tracks = TrackCapture(capture_dir, options.track, options.run, progress);
-  result.metrics.timing["track"] = clock.Lap();
   // What the scan's reader skipped and what its solver works around, first among the warnings.
-  std::vector<std::string> scan_warnings = scan.warnings;  // they name the file
+  std::vector<std::string> warnings = scan.warnings;  // they name the file
   const MeshReport& defects = scan.report;
   if (defects.degenerate_triangles || defects.non_manifold_edges || defects.isolated_vertices)
-    scan_warnings.push_back(Concat(
+    warnings.push_back(Concat(
         scan_path.string(), ": ", defects.degenerate_triangles, " degenerate triangles, ",
         defects.non_manifold_edges, " non-manifold edges, ", defects.isolated_vertices,
         " isolated vertices (handled: degenerate triangles add nothing to the Laplacian nor to "
         "the quality metrics; isolated vertices are bridged to the nearest part and move with "
         "it)"));
-  auto& warnings = result.tracks.stats.warnings;
-  warnings.insert(warnings.begin(), scan_warnings.begin(), scan_warnings.end());
-  const int reference_frame = result.tracks.frames.front();
 
-  result.alignment = AlignScanToCapture(capture, reference_frame, scan.mesh, options, progress);
-  const Eigen::MatrixXd V = result.alignment.Apply(scan.mesh.V);
+  // The reference frame is the first processed one. Its hull is carved even without alignment
+  // when the deformation will carve hulls (the silhouette fit; the late tracks' first pass
+  // without the contour fit), so a voxel budget they exceed is found now.
+  const int reference_frame = run_options.frame_begin;
+  const bool deform_carves =
+      options.fit.enabled || (options.late_tracks && !options.contour.enabled);
+  result.alignment = AlignAtFrame(capture, reference_frame, scan.mesh, options, progress,
+                                  scan_path.string(), deform_carves);
+  if (result.alignment.overlap < kLowAlignmentOverlap)
+    warnings.push_back(Concat(
+        "alignment: the aligned scan's silhouette overlap at frame ", reference_frame, " is ",
+        result.alignment.overlap, ", below ", kLowAlignmentOverlap, " (a good alignment scores "
+        "about 0.9): the scan may be in another pose than the subject there, of another size, "
+        "or placed wrongly (--align none); start the frame range where the subject stands as "
+        "in the scan"));
   result.metrics.timing["align"] = clock.Lap();
+
+  result.tracks = TrackCapture(capture_dir, options.track, run_options, progress);
+  result.metrics.timing["track"] = clock.Lap();
+  auto& all_warnings = result.tracks.stats.warnings;
+  all_warnings.insert(all_warnings.begin(), warnings.begin(), warnings.end());
+  if (result.tracks.frames.empty() || result.tracks.frames.front() != reference_frame)
+    throw Error(Concat("tracking did not start at frame ", reference_frame));
+  const Eigen::MatrixXd V = result.alignment.Apply(scan.mesh.V);
 
   // Frames stream to the point cache; metrics need the silhouettes of the same frame.
   FrameSilhouettes silhouettes(capture, options.track.silhouettes);
-  Pc2Writer pc2(out_dir / "anim.pc2", static_cast<int>(V.rows()),
+  Pc2Writer pc2(staged / "anim.pc2", static_cast<int>(V.rows()),
                 static_cast<float>(reference_frame));
   double measure_seconds = 0;
   result.deform = DeformToTracks(
@@ -464,7 +562,7 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
   std::vector<int32_t> frames(tracks.frames.begin(), tracks.frames.end());
   std::unique_ptr<bool[]> selected(new bool[N]);
   for (size_t n = 0; n < N; ++n) selected[n] = result.deform.selected[n];
-  WriteNpz(out_dir / "tracks.npz",
+  WriteNpz(staged / "tracks.npz",
            {{"positions", NpyArray::Float32({F, N, 3}, tracks.positions.data())},
             {"confidence", NpyArray::Float32({F, N}, tracks.confidence.data())},
             {"frames", NpyArray::Int32({F}, frames.data())},
@@ -475,11 +573,12 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
   result.metrics.mean_confidence = tracks.stats.mean_confidence;
   result.metrics.scan_volume = SignedVolume(V, scan.mesh.F);
   result.metrics.scan_triangle_quality = MeanTriangleQuality(V, scan.mesh.F);
-  WriteMetricsJson(result.metrics, out_dir / "metrics.json");
+  WriteMetricsJson(result.metrics, staged / "metrics.json");
 
   nlohmann::json run;
   run["format"] = "meshcap.run.v1";
   run["capture"] = fs::absolute(capture_dir).string();
+  run["capture_frames"] = capture.frame_count;  // eval checks the ground truth's against it
   run["scan"] = fs::absolute(scan_path).string();
   run["frames"] = frames;
   run["alignment"] = {{"R", RowsJson(result.alignment.R)},
@@ -491,21 +590,68 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
   run["reference_positions"] = RowsJson(result.deform.reference_positions);
   run["late_constraints"] = result.deform.late_constraints;
   run["warnings"] = tracks.stats.warnings;
-  std::ofstream(out_dir / "run.json") << run.dump(2) << "\n";
+  WriteFileAtomically(staged / "run.json", run.dump(2) + "\n");
+  result.written = {"tracks.npz", "anim.pc2", "metrics.json", "run.json"};
 
+  bool report_written = false;
   if (options.report) {
-    // Built from the files just written, as `meshcap report OUT` does; its time goes into
-    // metrics.json afterwards. The outputs above stand even when the page cannot be made.
+    // Built from the files just written, as `meshcap report OUT` does (its "output" line names
+    // OUT, where they are going); its time goes into metrics.json afterwards. The outputs above
+    // stand even when the page cannot be made.
     Stopwatch report_clock;
     try {
-      WriteReport(LoadReportData(out_dir), out_dir / "report.html");
+      ReportData data = LoadReportData(staged);
+      data.out_dir = out_dir;
+      data.ground_truth_note = stage.Named(data.ground_truth_note);
+      WriteReport(data, staged / "report.html");
+      report_written = true;
     } catch (const std::exception& e) {
-      result.tracks.stats.warnings.push_back(Concat("report.html not written: ", e.what()));
+      result.tracks.stats.warnings.push_back(
+          Concat("report.html not written (a previous run's is removed): ",
+                 stage.Named(e.what())));
+      run["warnings"] = result.tracks.stats.warnings;
+      WriteFileAtomically(staged / "run.json", run.dump(2) + "\n");
     }
     result.metrics.timing["report"] = report_clock.Lap();
-    WriteMetricsJson(result.metrics, out_dir / "metrics.json");
+    WriteMetricsJson(result.metrics, staged / "metrics.json");
+  }
+  if (report_written) result.written.push_back("report.html");
+  stage.Commit(result.written);
+  if (!report_written) {
+    // A previous run's page would describe other outputs than the ones now beside it.
+    std::error_code ignored;
+    fs::remove(out_dir / "report.html", ignored);
   }
   return result;
+}
+
+}  // namespace
+
+RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
+                      const fs::path& out_dir, const PipelineOptions& options,
+                      const ProgressCallback& progress) {
+  // What can be checked is checked before the long tracking: options, capture, the scan, the
+  // output folder, frame range and cache folder, then the alignment (its hull's voxel budget,
+  // the scan's size).
+  CheckOptions(options);
+  const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
+  MeshReadResult scan = ReadMesh(scan_path);
+  CheckScan(scan.mesh, scan_path.string());
+  // Blender keeps vertex positions in float32: rounding here makes a bake in Blender start from
+  // exactly the numbers the CLI uses, so both give the same animation.
+  scan.mesh.V = scan.mesh.V.cast<float>().cast<double>();
+  PrepareOutputFolder(out_dir, "output folder");
+  const TrackRunOptions run_options = ResolveTrackRun(capture, options.run);  // checks the cache
+  StagedOutputs stage(out_dir);  // every output goes here first; removed unless committed
+  try {
+    return RunStaged(capture, capture_dir, std::move(scan), scan_path, out_dir, stage,
+                     run_options, options, progress);
+  } catch (const std::invalid_argument& e) {
+    // A file that could not be written is named where it was going, not in the stage.
+    const std::string named = stage.Named(e.what());
+    if (named != e.what()) throw std::invalid_argument(named);
+    throw;
+  }
 }
 
 }  // namespace meshcap

@@ -85,11 +85,31 @@ struct PipelineOptions {
   bool Check(std::string* error) const;
 };
 
+// The smallest scan the alignment and the deformation take: 4 vertices and 4 non-degenerate
+// triangles (a tetrahedron). Throws std::invalid_argument naming `name` (the file) otherwise, e.g.
+// for a point cloud or a single triangle.
+void CheckScan(const TriangleMesh& scan, const std::string& name);
+
+// Outside [1 / kMaxScanScaleRatio, kMaxScanScaleRatio] times the subject's size (the visual
+// hull's), the scan is refused before it is aligned: it is in other units (a scan in
+// millimetres is 1000x the subject) or of another subject. Size: the RMS distance of the
+// surface (area-weighted) from its centroid. The sample's scan is 1.01x its hull at frame 0.
+constexpr double kMaxScanScaleRatio = 3;
+// An alignment whose multi-view silhouette overlap is below this is warned about (meshcap run's
+// warnings, run.json): the scan does not match the subject there. Measured on the sample
+// (README, Parameters, align): 0.93 aligned at frame 0; a scan 10 % too small or large
+// 0.65-0.69, 5 cm off 0.64 (2 cm: 0.83), aligned at frame 6 or 12 (the subject in another pose
+// than the scan's) 0.41, upside down 0.06.
+constexpr double kLowAlignmentOverlap = 0.75;
+
 // Rigid alignment of `scan` (anywhere in space) to the subject at capture frame `frame`:
-// silhouettes, visual hull, AlignScanToHull.
+// silhouettes, visual hull, AlignScanToHull. CheckScan first; with alignment on (auto, pca),
+// a scan whose size is off the hull's by more than kMaxScanScaleRatio is refused, naming
+// `scan_name` and the ratio.
 Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMesh& scan,
                              const PipelineOptions& options,
-                             const ProgressCallback& progress = {});
+                             const ProgressCallback& progress = {},
+                             const std::string& scan_name = "the scan");
 
 // Every camera's silhouette at one frame, computed once for the silhouette fit and the metrics
 // of that frame (the last frame asked is kept).
@@ -128,14 +148,24 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             FrameSilhouettes* silhouettes = nullptr);
 
 struct RunResult {
-  TrackResult tracks;
+  TrackResult tracks;  // stats.warnings: the run's warnings (the scan's and the alignment's first)
   Alignment alignment;
   DeformResult deform;
   RunMetrics metrics;
+  std::vector<std::string> written;  // the files of OUT this run wrote (report.html if it could)
 };
 
 // Writes OUT/tracks.npz, OUT/anim.pc2, OUT/metrics.json, OUT/run.json (what was run on) and
 // OUT/report.html (with the capture's ground truth when it has one).
+//
+// Everything that can be checked is checked before tracking: the options, the capture and frame
+// range, the scan (CheckScan), OUT and the cache folder (created, written and removed a probe
+// file: util/output_files.h), then the alignment at the first processed frame (its visual hull,
+// so its voxel budget, and the scan's size against the subject's). The outputs are written
+// into a hidden folder in OUT and moved into place together once all of them are complete: a
+// failed or cancelled run leaves OUT's previous outputs as they were. A report.html that
+// cannot be made is a warning; the previous run's page is then removed, not left beside the new
+// outputs.
 RunResult RunPipeline(const std::filesystem::path& capture_dir, const std::filesystem::path& scan,
                       const std::filesystem::path& out_dir, const PipelineOptions& options,
                       const ProgressCallback& progress = {});

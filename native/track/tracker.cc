@@ -27,6 +27,7 @@
 #include "track/triangulation.h"
 #include "track/visibility.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace fs = std::filesystem;
 
@@ -1117,18 +1118,24 @@ TrackResult TrackCapture(const fs::path& capture_dir, const TrackOptions& option
   std::string problem;
   if (!options.Check(&problem)) ThrowInvalid(problem);
   const Capture capture = OpenCapture(capture_dir, {.trim = run.trim});
+  const TrackRunOptions resolved = ResolveTrackRun(capture, run);
+  Tracker tracker(capture, options, resolved, progress);
+  return tracker.Run();
+}
+
+TrackRunOptions ResolveTrackRun(const Capture& capture, const TrackRunOptions& run) {
   if (capture.cameras.size() < 2)
-    ThrowInvalid(capture_dir.string(), ": tracking needs two or more cameras, the capture has ",
+    ThrowInvalid(capture.root.string(), ": tracking needs two or more cameras, the capture has ",
                  capture.cameras.size());
   TrackRunOptions resolved = run;
   if (resolved.frame_end < 0) resolved.frame_end = capture.frame_count;
   if (resolved.frame_begin < 0 || resolved.frame_end > capture.frame_count ||
       resolved.frame_end - resolved.frame_begin < 2)
-    ThrowInvalid(capture_dir.string(), ": frame range ", run.frame_begin, ":",
+    ThrowInvalid(capture.root.string(), ": frame range ", run.frame_begin, ":",
                  resolved.frame_end, " is not a range of at least 2 frames inside the capture's 0:",
                  capture.frame_count);
-  Tracker tracker(capture, options, resolved, progress);
-  return tracker.Run();
+  if (!resolved.cache_dir.empty()) PrepareOutputFolder(resolved.cache_dir, "cache folder");
+  return resolved;
 }
 
 void WriteTracksNpz(const fs::path& path, const TrackResult& result) {

@@ -88,6 +88,13 @@ struct TrackResult {
 TrackResult TrackCapture(const std::filesystem::path& capture_dir, const TrackOptions& options,
                          const TrackRunOptions& run = {}, const ProgressCallback& progress = {});
 
+struct Capture;
+// The frame range of `run` resolved against the capture (frame_end -1: its end), checked as
+// TrackCapture checks it before any work: two or more cameras, at least 2 frames inside the
+// capture, and a cache folder that can be created and written (util/output_files.h). Throws
+// std::invalid_argument naming the capture folder or the cache folder.
+TrackRunOptions ResolveTrackRun(const Capture& capture, const TrackRunOptions& run);
+
 // tracks.npz per SPEC section 3: positions float32 [F, N, 3], confidence float32 [F, N],
 // frames int32 [F], selected bool [N] (all false: selection is a later stage).
 void WriteTracksNpz(const std::filesystem::path& path, const TrackResult& result);

@@ -1,0 +1,160 @@
+// RunPipeline's outputs and checks: what can be found wrong is found before the tracking (the
+// scan, its units, the hull's voxel budget, the output folder), and a run that fails or is
+// cancelled leaves the previous outputs of OUT as they were.
+#include <gtest/gtest.h>
+
+#include <set>
+#include <stdexcept>
+
+#include "mesh/mesh_io.h"
+#include "pipeline/pipeline.h"
+#include "test_support.h"
+#include "util/error.h"
+
+namespace meshcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The stages a run reported, in order of first appearance.
+struct Stages {
+  std::vector<std::string> seen;
+  ProgressCallback Callback(const std::string& cancel_at = "") {
+    return [this, cancel_at](const Progress& p) {
+      if (seen.empty() || seen.back() != p.stage) seen.push_back(p.stage);
+      return p.stage != cancel_at;
+    };
+  }
+  bool Tracked() const {
+    for (const std::string& stage : seen)
+      if (stage != "hull") return true;
+    return false;
+  }
+};
+
+PipelineOptions QuickOptions(const fs::path& cache) {
+  PipelineOptions options;
+  options.run.frame_begin = 0;
+  options.run.frame_end = 3;
+  options.run.cache_dir = cache;
+  return options;
+}
+
+fs::path SampleScan() { return testing::SampleCapture() / "scan.obj"; }
+
+TEST(RunPipeline, AScanTooSmallToAlignOrDeformIsRefusedBeforeAnyWork) {
+  const fs::path dir = testing::ScratchDir("run_small_scan");
+  testing::WriteText(dir / "onetri.obj", "v 0 0 1\nv 0.1 0 1\nv 0 0.1 1\nf 1 2 3\n");
+  testing::WriteText(dir / "points.obj", "v 0 0 1\nv 0.1 0 1\nv 0 0.1 1\nv 0 0 1.1\n");
+  for (const char* name : {"onetri.obj", "points.obj"}) {
+    Stages stages;
+    const std::string message = testing::InvalidArgumentMessage([&] {
+      RunPipeline(testing::SampleCapture(), dir / name, dir / "out", QuickOptions({}),
+                  stages.Callback());
+    });
+    EXPECT_EQ(message.find((dir / name).string() + ": "), 0u) << message;
+    EXPECT_NE(message.find("at least 4 vertices and 4 triangles"), std::string::npos) << message;
+    EXPECT_TRUE(stages.seen.empty()) << stages.seen.front();
+  }
+}
+
+TEST(RunPipeline, AScanInMillimetresIsRefusedBeforeTrackingWithItsRatio) {
+  const fs::path dir = testing::ScratchDir("run_mm_scan");
+  TriangleMesh scan = ReadTriangleMesh(SampleScan());
+  scan.V *= 1000;
+  WriteMesh(dir / "mm.obj", scan);
+  Stages stages;
+  const std::string message = testing::InvalidArgumentMessage([&] {
+    RunPipeline(testing::SampleCapture(), dir / "mm.obj", dir / "out", QuickOptions({}),
+                stages.Callback());
+  });
+  // Measured: the sample's scan is 1.014 times its hull at frame 0 (RMS radius 0.503 m).
+  EXPECT_EQ(message.find((dir / "mm.obj").string() + ": the scan is 101"), 0u) << message;
+  EXPECT_NE(message.find("probably in millimetres: scale it by 0.001"), std::string::npos)
+      << message;
+  EXPECT_FALSE(stages.Tracked());
+}
+
+TEST(RunPipeline, TheHullsVoxelBudgetIsCheckedBeforeTracking) {
+  const fs::path dir = testing::ScratchDir("run_voxel");
+  PipelineOptions options = QuickOptions({});
+  options.hull.voxel_size = 0.0005;
+  Stages stages;
+  const std::string message = testing::InvalidArgumentMessage([&] {
+    RunPipeline(testing::SampleCapture(), SampleScan(), dir / "out", options, stages.Callback());
+  });
+  EXPECT_NE(message.find("max_voxels"), std::string::npos) << message;
+  EXPECT_FALSE(stages.Tracked());
+}
+
+TEST(RunPipeline, UnusableOutputAndCacheFoldersAreRefusedBeforeAnyWork) {
+  const fs::path dir = testing::ScratchDir("run_bad_out");
+  testing::WriteText(dir / "file", "x");
+  Stages stages;
+  EXPECT_EQ(testing::InvalidArgumentMessage([&] {
+              RunPipeline(testing::SampleCapture(), SampleScan(), dir / "file", QuickOptions({}),
+                          stages.Callback());
+            }),
+            "output folder '" + (dir / "file").string() + "' exists and is not a folder");
+  EXPECT_EQ(testing::InvalidArgumentMessage([&] {
+              RunPipeline(testing::SampleCapture(), SampleScan(), dir / "out",
+                          QuickOptions(dir / "file"), stages.Callback());
+            }),
+            "cache folder '" + (dir / "file").string() + "' exists and is not a folder");
+  std::string full;
+  {
+    testing::FileSizeLimit limit(0);  // a full disk
+    full = testing::InvalidArgumentMessage([&] {
+      RunPipeline(testing::SampleCapture(), SampleScan(), dir / "full", QuickOptions({}),
+                  stages.Callback());
+    });
+  }
+  EXPECT_EQ(full.find("output folder '" + (dir / "full").string() + "' cannot be written"), 0u)
+      << full;
+  EXPECT_TRUE(stages.seen.empty()) << stages.seen.front();
+}
+
+// A re-run into a folder with a previous run's outputs: cancelled during the deformation, it
+// leaves them byte for byte; run to the end, it replaces them all and leaves nothing else.
+// The scan is placed 10 cm off the subject (--align none): the run warns about the alignment.
+TEST(RunPipeline, ACancelledRunKeepsThePreviousOutputsAndALowOverlapIsWarned) {
+  const fs::path dir = testing::ScratchDir("run_keeps");
+  const fs::path out = dir / "out";
+  const std::vector<std::string> outputs = {"anim.pc2", "metrics.json", "report.html",
+                                            "run.json", "tracks.npz"};
+  for (const std::string& name : outputs) testing::WriteText(out / name, "previous " + name);
+
+  PipelineOptions options = QuickOptions(dir / "cache");
+  Stages cancelled;
+  EXPECT_THROW(RunPipeline(testing::SampleCapture(), SampleScan(), out, options,
+                           cancelled.Callback("deform")),
+               Cancelled);
+  ASSERT_FALSE(cancelled.seen.empty());
+  EXPECT_EQ(cancelled.seen.back(), "deform");
+  EXPECT_EQ(testing::ListFolder(out), outputs);
+  for (const std::string& name : outputs)
+    EXPECT_EQ(testing::ReadFile(out / name), "previous " + name) << name;
+
+  TriangleMesh scan = ReadTriangleMesh(SampleScan());
+  scan.V.col(0).array() += 0.1;
+  WriteMesh(dir / "moved.obj", scan);
+  options.align.mode = AlignMode::kNone;
+  const RunResult result = RunPipeline(testing::SampleCapture(), dir / "moved.obj", out, options);
+  EXPECT_EQ(result.written, (std::vector<std::string>{"tracks.npz", "anim.pc2", "metrics.json",
+                                                       "run.json", "report.html"}));
+  EXPECT_EQ(testing::ListFolder(out), outputs);
+  for (const std::string& name : outputs)
+    EXPECT_NE(testing::ReadFile(out / name), "previous " + name) << name;
+  // Measured: 0.379 for the scan 10 cm off; 0.937 where it belongs.
+  EXPECT_LT(result.alignment.overlap, kLowAlignmentOverlap);
+  const std::string run_json = testing::ReadFile(out / "run.json");
+  EXPECT_NE(run_json.find("alignment: the aligned scan's silhouette overlap at frame 0 is 0.3"),
+            std::string::npos);
+  bool warned = false;
+  for (const std::string& w : result.tracks.stats.warnings)
+    warned = warned || w.find("below 0.75") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+}  // namespace
+}  // namespace meshcap

@@ -1,0 +1,120 @@
+"""`meshcap run` / `track` / `eval` and their output folder: a folder that cannot be used is bad
+input (status 2) named before any work; a full disk (a file size limit here) or Ctrl-C leaves the
+previous outputs as they were; a file that was not written is not claimed."""
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import SAMPLE
+
+OUTPUTS = ["anim.pc2", "metrics.json", "report.html", "run.json", "tracks.npz"]
+QUICK = ["--frames", "0:3", "--quiet"]
+
+
+def _cli():
+    cli = os.environ.get("MESHCAP_CLI")
+    if not cli or not os.path.exists(cli):
+        pytest.skip("the meshcap CLI is not built")
+    return cli
+
+
+def _previous_run(out):
+    """OUT with a previous run's outputs (markers) in it."""
+    out.mkdir(parents=True, exist_ok=True)
+    for name in OUTPUTS:
+        (out / name).write_text("previous " + name)
+
+
+def _assert_previous_run(out):
+    assert sorted(os.listdir(out)) == OUTPUTS  # no temporary or stage folder left behind
+    for name in OUTPUTS:
+        assert (out / name).read_text() == "previous " + name, name
+
+
+def _file_size_limit(limit):
+    """A full disk for the child: no file grows past `limit` bytes (writes fail with EFBIG)."""
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
+    return apply
+
+
+def test_an_unusable_output_or_cache_folder_is_bad_input_named_before_any_work(tmp_path):
+    cli = _cli()
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a folder")
+    cases = [
+        (["run", SAMPLE, "-o", str(a_file)], f"output folder '{a_file}' exists and is not a folder"),
+        (["run", SAMPLE, "-o", ""], "output folder is an empty path"),
+        (["run", SAMPLE, "-o", str(a_file / "sub")], f"output folder '{a_file / 'sub'}' cannot be created"),
+        (["run", SAMPLE, "-o", str(tmp_path / "out"), "--cache", str(a_file)],
+         f"cache folder '{a_file}' exists and is not a folder"),
+        (["track", SAMPLE, "-o", str(a_file)], f"output folder '{a_file}' exists and is not a folder"),
+    ]
+    for arguments, message in cases:
+        done = subprocess.run([cli, *arguments, *QUICK], capture_output=True, text=True)
+        assert done.returncode == 2, (arguments, done.returncode, done.stderr)
+        assert message in done.stderr, (arguments, done.stderr)
+        assert "filesystem error" not in done.stderr
+    # A folder the disk has no room for: found by the probe file, before any tracking.
+    started = time.monotonic()
+    done = subprocess.run([cli, "run", SAMPLE, "-o", str(tmp_path / "full"), "--frames", "0:3"],
+                          capture_output=True, text=True, preexec_fn=_file_size_limit(0))
+    assert done.returncode == 2, done.stderr
+    assert f"output folder '{tmp_path / 'full'}' cannot be written" in done.stderr
+    assert "track forward" not in done.stderr and "hull" not in done.stderr, done.stderr
+    assert time.monotonic() - started < 10
+    assert os.listdir(tmp_path / "full") == []
+
+
+def test_a_full_disk_during_the_run_keeps_the_previous_outputs(tmp_path):
+    cli = _cli()
+    out = tmp_path / "out"
+    _previous_run(out)
+    # Room for tracks.npz (12 KiB) but not for anim.pc2 (3 frames x 3273 vertices: 118 KiB).
+    done = subprocess.run([cli, "run", SAMPLE, "-o", str(out), *QUICK], capture_output=True,
+                          text=True, preexec_fn=_file_size_limit(100_000))
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    assert f"error: {out / 'anim.pc2'}: writing failed" in done.stderr, done.stderr
+    _assert_previous_run(out)
+
+
+def test_a_report_that_cannot_be_written_is_not_claimed(tmp_path):
+    cli = _cli()
+    out = tmp_path / "out"
+    _previous_run(out)
+    # Room for every output but report.html (about 400 KiB for 3 frames).
+    done = subprocess.run([cli, "run", SAMPLE, "-o", str(out), *QUICK], capture_output=True,
+                          text=True, preexec_fn=_file_size_limit(300_000))
+    assert done.returncode == 0, done.stderr
+    assert f"wrote {out}/{{tracks.npz,anim.pc2,metrics.json,run.json}}\n" in done.stdout
+    assert "warning: report.html not written" in done.stderr, done.stderr
+    # The previous run's page would describe other outputs than the new ones beside it.
+    assert sorted(os.listdir(out)) == ["anim.pc2", "metrics.json", "run.json", "tracks.npz"]
+    warnings = json.loads((out / "run.json").read_text())["warnings"]
+    assert any(w.startswith("report.html not written") for w in warnings), warnings
+    assert json.loads((out / "metrics.json").read_text())["features"] > 0
+
+
+def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
+    cli = _cli()
+    out = tmp_path / "out"
+    _previous_run(out)
+    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:3"],
+                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
+    seen = b""
+    while b"deform" not in seen:
+        chunk = process.stderr.read1(4096)
+        assert chunk, seen.decode(errors="replace")
+        seen += chunk
+    process.send_signal(signal.SIGINT)
+    seen += process.stderr.read()
+    assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
+    assert b"meshcap: cancelled" in seen
+    _assert_previous_run(out)
