@@ -6,6 +6,7 @@
 
 #include "cli/commands.h"
 #include "eval/evaluate.h"
+#include "eval/run_folder.h"
 #include "util/error.h"
 
 namespace meshcap::cli {
@@ -20,13 +21,13 @@ struct EvalArgs {
 
 // The scan a run animated is recorded in OUT/run.json; --scan overrides it.
 std::filesystem::path ScanOf(const EvalArgs& args) {
+  CheckRunFolder(args.out);
   if (!args.scan.empty()) return args.scan;
   const std::filesystem::path run = std::filesystem::path(args.out) / "run.json";
-  std::ifstream in(run);
-  if (!in) ThrowInvalid(run.string(), ": missing; give the scan with --scan");
-  nlohmann::json json;
-  in >> json;
-  if (!json.contains("scan")) ThrowInvalid(run.string(), ": no 'scan'; give it with --scan");
+  if (!std::filesystem::exists(run)) ThrowInvalid(run.string(), ": missing; give the scan with --scan");
+  const nlohmann::json json = ReadRunJsonFile(run);
+  if (!json.contains("scan") || !json["scan"].is_string())
+    ThrowInvalid(run.string(), ": no 'scan'; give it with --scan");
   return json["scan"].get<std::string>();
 }
 

@@ -6,7 +6,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "eval/run_folder.h"
 #include "eval/surface_distance.h"
+#include "io/capture.h"
 #include "io/calibration.h"
 #include "io/npy.h"
 #include "io/pc2.h"
@@ -120,8 +122,35 @@ PointError MeasureTrackError(const std::vector<float>& positions, const std::vec
   return Summarise(std::move(distances));
 }
 
+namespace {
+
+// The frame count of the capture the run tracked: run.json's capture_frames, or for a run.json
+// written before it was recorded, its capture's as opened now (trimmed, as the run may have
+// been); -1 when neither tells (no run.json, the capture gone).
+int RunCaptureFrames(const fs::path& out_dir, std::string* capture) {
+  const fs::path run_file = out_dir / "run.json";
+  if (!fs::exists(run_file)) return -1;
+  const nlohmann::json run = ReadRunJsonFile(run_file);
+  if (run.contains("capture") && run["capture"].is_string())
+    *capture = run["capture"].get<std::string>();
+  if (run.contains("capture_frames") && run["capture_frames"].is_number_integer())
+    return run["capture_frames"].get<int>();
+  if (capture->empty()) return -1;
+  try {
+    CaptureOptions open;
+    open.trim = true;
+    open.check_frame_sizes = false;
+    return OpenCapture(*capture, open).frame_count;
+  } catch (const std::exception&) {
+    return -1;
+  }
+}
+
+}  // namespace
+
 EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
                        const fs::path& scan) {
+  CheckRunFolder(out_dir);
   const fs::path truth_file = ground_truth / "vertices.npy";
   const NpyArray truth_npy = ReadNpy(truth_file);
   if (truth_npy.shape.size() != 3 || truth_npy.shape[2] != 3)
@@ -129,6 +158,18 @@ EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
   const int truth_frames = static_cast<int>(truth_npy.shape[0]);
   const int vertices = static_cast<int>(truth_npy.shape[1]);
   const std::vector<float> truth = truth_npy.ToFloat();
+  for (size_t i = 0; i < truth.size(); ++i)
+    if (!std::isfinite(truth[i]))
+      ThrowInvalid(truth_file.string(), ": frame ", i / (3 * static_cast<size_t>(vertices)),
+                   ", vertex ", i / 3 % vertices, " is not a finite number (", truth[i], ")");
+  // Ground truth of another frame count belongs to another capture (or one with a frame
+  // dropped from every camera): frame f of the run would be compared with another moment.
+  std::string capture;
+  const int capture_frames = RunCaptureFrames(out_dir, &capture);
+  if (capture_frames >= 0 && capture_frames != truth_frames)
+    ThrowInvalid(truth_file.string(), ": ", truth_frames, " frames, but the run's capture ",
+                 capture, " has ", capture_frames,
+                 ": its frames would be compared with other moments of the ground truth");
 
   const TriangleMesh mesh = ReadTriangleMesh(scan);
   if (mesh.V.rows() != vertices)

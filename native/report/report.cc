@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "camera/rasterize.h"
+#include "eval/run_folder.h"
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "io/npy.h"
@@ -33,15 +34,7 @@ bool ReportOptions::Check(std::string* error) const {
 
 namespace {
 
-nlohmann::json ReadJson(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) ThrowInvalid(path.string(), ": missing (is this the output folder of `meshcap run`?)");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    ThrowInvalid(path.string(), ": not valid JSON: ", e.what());
-  }
-}
+nlohmann::json ReadJson(const fs::path& path) { return ReadRunJsonFile(path); }
 
 template <typename T>
 T Field(const nlohmann::json& json, const char* name, const fs::path& file) {
@@ -344,6 +337,7 @@ std::vector<int> ShownRows(int frames, int count) {
 }
 
 ReportData LoadReportData(const fs::path& out_dir, const fs::path& ground_truth) {
+  CheckRunFolder(out_dir);
   ReportData data;
   data.out_dir = out_dir;
   const fs::path run_file = out_dir / "run.json";

@@ -1,6 +1,7 @@
 """`meshcap run` / `track` / `eval` and their output folder: a folder that cannot be used is bad
 input (status 2) named before any work; a full disk (a file size limit here) or Ctrl-C leaves the
-previous outputs as they were; a file that was not written is not claimed."""
+previous outputs as they were; a file that was not written is not claimed; eval names a folder
+that is not a run and a run.json that is not JSON."""
 
 import json
 import os
@@ -118,3 +119,23 @@ def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
     assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
     assert b"meshcap: cancelled" in seen
     _assert_previous_run(out)
+
+
+def test_eval_names_a_folder_that_is_not_a_run_and_a_malformed_run_json(tmp_path):
+    cli = _cli()
+    truth = os.path.join(SAMPLE, "ground_truth")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    done = subprocess.run([cli, "eval", str(empty), "--ground-truth", truth], capture_output=True,
+                          text=True)
+    assert done.returncode == 2
+    assert (f"error: {empty}: not the output folder of `meshcap run` (it has no run.json, "
+            "anim.pc2 or tracks.npz)") in done.stderr, done.stderr
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "anim.pc2").write_bytes(b"")
+    (broken / "run.json").write_text('{"scan": ')
+    for command in (["eval", str(broken), "--ground-truth", truth], ["report", str(broken)]):
+        done = subprocess.run([cli, *command], capture_output=True, text=True)
+        assert done.returncode == 2, (command, done.stderr)
+        assert f"error: {broken / 'run.json'}: not valid JSON" in done.stderr, done.stderr

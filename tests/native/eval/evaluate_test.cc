@@ -145,7 +145,78 @@ TEST(EvaluateRun, MissingOutputIsNamed) {
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("tracks.npz"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(out.string() + ": not the output folder of `meshcap run`"),
+              std::string::npos) << e.what();
   }
+}
+
+// A run folder whose animation is the ground truth itself at `frames`, with `run_json` (none
+// when empty).
+fs::path TruthRun(const std::string& name, const std::vector<int32_t>& frames,
+                  const std::string& run_json) {
+  const fs::path sample = testing::SampleCapture();
+  const NpyArray truth = ReadNpy(sample / "ground_truth" / "vertices.npy");
+  const int V = static_cast<int>(truth.shape[1]);
+  const std::vector<float> values = truth.ToFloat();
+  const fs::path out = testing::ScratchDir(name);
+  {
+    Pc2Writer writer(out / "anim.pc2", V, 0.0f);
+    for (int32_t f : frames)
+      writer.Append(Eigen::Map<const PointsF>(values.data() + static_cast<size_t>(f) * V * 3, V, 3));
+  }
+  const int N = 1;
+  std::vector<float> positions(frames.size() * 3);
+  for (size_t i = 0; i < frames.size(); ++i)
+    for (int k = 0; k < 3; ++k) positions[i * 3 + k] = values[frames[i] * V * 3 + k];
+  std::vector<float> confidence(frames.size(), 100.0f);
+  const bool selected[N] = {true};
+  WriteNpz(out / "tracks.npz",
+           {{"positions", NpyArray::Float32({frames.size(), N, 3}, positions.data())},
+            {"confidence", NpyArray::Float32({frames.size(), N}, confidence.data())},
+            {"frames", NpyArray::Int32({frames.size()}, frames.data())},
+            {"selected", NpyArray::Bool({N}, selected)}});
+  if (!run_json.empty()) testing::WriteText(out / "run.json", run_json);
+  return out;
+}
+
+// A capture with a frame dropped from every camera has 23 frames against the ground truth's 24:
+// its frame 5 is the truth's frame 6, and every later one is off by one.
+TEST(EvaluateRun, GroundTruthOfAnotherFrameCountThanTheCaptureIsRefused) {
+  const fs::path sample = testing::SampleCapture();
+  const fs::path out = TruthRun("evaluate_frame_count", {0, 1, 2},
+                                R"({"capture": "/somewhere/c23", "capture_frames": 23})");
+  const std::string message = testing::InvalidArgumentMessage(
+      [&] { EvaluateRun(out, sample / "ground_truth", sample / "scan.obj"); });
+  EXPECT_NE(message.find((sample / "ground_truth" / "vertices.npy").string() + ": 24 frames"),
+            std::string::npos) << message;
+  EXPECT_NE(message.find("/somewhere/c23 has 23"), std::string::npos) << message;
+  // The same run against a capture of 24 frames measures: the animation is the truth.
+  const fs::path fits = TruthRun("evaluate_frame_count_fits", {0, 1, 2},
+                                 R"({"capture": "/somewhere/c24", "capture_frames": 24})");
+  EXPECT_NEAR(EvaluateRun(fits, sample / "ground_truth", sample / "scan.obj").mean, 0, 1e-9);
+}
+
+TEST(EvaluateRun, NonFiniteGroundTruthIsRefusedNamingTheFile) {
+  const fs::path sample = testing::SampleCapture();
+  const fs::path out = TruthRun("evaluate_nan", {0, 1}, "");
+  NpyArray truth = ReadNpy(sample / "ground_truth" / "vertices.npy");
+  std::vector<float> values = truth.ToFloat();
+  const size_t V = truth.shape[1];
+  values[(3 * V + 10) * 3 + 1] = NAN;
+  const fs::path ground_truth = testing::ScratchDir("evaluate_nan_truth");
+  WriteNpy(ground_truth / "vertices.npy", NpyArray::Float32(truth.shape, values.data()));
+  const std::string message = testing::InvalidArgumentMessage(
+      [&] { EvaluateRun(out, ground_truth, sample / "scan.obj"); });
+  EXPECT_EQ(message.find((ground_truth / "vertices.npy").string() +
+                         ": frame 3, vertex 10 is not a finite number"), 0u) << message;
+}
+
+TEST(EvaluateRun, AMalformedRunJsonIsNamed) {
+  const fs::path sample = testing::SampleCapture();
+  const fs::path out = TruthRun("evaluate_bad_run_json", {0, 1}, "{\"scan\": ");
+  const std::string message = testing::InvalidArgumentMessage(
+      [&] { EvaluateRun(out, sample / "ground_truth", sample / "scan.obj"); });
+  EXPECT_EQ(message.find((out / "run.json").string() + ": not valid JSON"), 0u) << message;
 }
 
 }  // namespace

@@ -162,8 +162,13 @@ TEST_F(SampleReport, ReportCommandRegeneratesTheSamePage) {
 
 TEST(LoadReportData, NamesTheMissingFile) {
   const fs::path empty = testing::ScratchDir("report_empty");
-  const std::string message = testing::InvalidArgumentMessage([&] { LoadReportData(empty); });
-  EXPECT_NE(message.find((empty / "run.json").string()), std::string::npos) << message;
+  std::string message = testing::InvalidArgumentMessage([&] { LoadReportData(empty); });
+  EXPECT_EQ(message, empty.string() + ": not the output folder of `meshcap run` (it has no "
+                     "run.json, anim.pc2 or tracks.npz)");
+  testing::WriteText(empty / "anim.pc2", "");
+  message = testing::InvalidArgumentMessage([&] { LoadReportData(empty); });
+  EXPECT_NE(message.find((empty / "run.json").string() + ": missing"), std::string::npos)
+      << message;
 }
 
 TEST_F(SampleReport, GroundTruthAskedForButMissingIsAnError) {
