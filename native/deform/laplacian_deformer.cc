@@ -146,70 +146,25 @@ void LaplacianDeformer::PrecomputeWelded(const Eigen::MatrixXd& V, const Eigen::
   }
   std::vector<Eigen::Triplet<double>> bridge_triplets;
   bridges_ = 0;
-  auto add_bridge = [&](int a, int b) {
-    const double w = options_.bridge_weight;
-    bridge_triplets.emplace_back(a, a, w);
-    bridge_triplets.emplace_back(b, b, w);
-    bridge_triplets.emplace_back(a, b, -w);
-    bridge_triplets.emplace_back(b, a, -w);
-    ++bridges_;
-  };
-  // The closest vertices of two vertex sets, each side sampled with a stride so that a pair of
-  // large parts costs at most ~4 M distances (a bridge only needs to be short, not shortest).
-  auto closest = [&](const std::vector<int>& as, const std::vector<int>& bs, int* best_a,
-                     int* best_b) {
-    const double pairs = static_cast<double>(as.size()) * static_cast<double>(bs.size());
-    const size_t stride = static_cast<size_t>(std::ceil(std::sqrt(std::max(1.0, pairs / 4e6))));
-    double best = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < as.size(); i += stride)
-      for (size_t j = 0; j < bs.size(); j += stride) {
-        const double d = (V.row(as[i]) - V.row(bs[j])).squaredNorm();
-        if (d < best) {
-          best = d;
-          *best_a = as[i];
-          *best_b = bs[j];
-        }
-      }
-    return best;
-  };
-  // Components that hold targets are joined into one by a tree of bridges (Prim's, nearest
-  // parts first): a part whose points are all missing in some frame (a robot's separate arm,
-  // say) then follows its neighbours instead of leaving its translation undetermined.
-  std::vector<int> anchored_components;
-  for (int c = 0; c < component_count; ++c)
-    if (anchored[c]) anchored_components.push_back(c);
-  if (anchored_components.size() > 1) {
-    const size_t k = anchored_components.size();
-    std::vector<char> joined(k, 0);
-    joined[0] = 1;
-    for (size_t round = 1; round < k; ++round) {
-      double best = std::numeric_limits<double>::infinity();
-      int best_a = -1, best_b = -1;
-      for (size_t i = 0; i < k; ++i) {
-        if (!joined[i]) continue;
-        for (size_t j = 0; j < k; ++j) {
-          if (joined[j]) continue;
-          int a = -1, b = -1;
-          const double d = closest(members[anchored_components[i]],
-                                   members[anchored_components[j]], &a, &b);
-          if (d < best) {
-            best = d;
-            best_a = a;
-            best_b = b;
-          }
-        }
-      }
-      add_bridge(best_a, best_b);
-      for (size_t j = 0; j < k; ++j)
-        if (component[best_b] == anchored_components[j]) joined[j] = 1;
-    }
-  }
-  // Every component without a target is bridged to the nearest one that has one.
   for (int c = 0; c < component_count; ++c) {
     if (anchored[c]) continue;
+    double best = std::numeric_limits<double>::infinity();
     int best_a = -1, best_b = -1;
-    closest(members[c], anchored_vertices, &best_a, &best_b);
-    add_bridge(best_a, best_b);
+    for (int a : members[c])
+      for (int b : anchored_vertices) {
+        const double d = (V.row(a) - V.row(b)).squaredNorm();
+        if (d < best) {
+          best = d;
+          best_a = a;
+          best_b = b;
+        }
+      }
+    const double w = options_.bridge_weight;
+    bridge_triplets.emplace_back(best_a, best_a, w);
+    bridge_triplets.emplace_back(best_b, best_b, w);
+    bridge_triplets.emplace_back(best_a, best_b, -w);
+    bridge_triplets.emplace_back(best_b, best_a, -w);
+    ++bridges_;
   }
   if (bridges_ > 0) {
     Eigen::SparseMatrix<double> bridge(n, n);
@@ -426,8 +381,8 @@ Eigen::MatrixXd LaplacianDeformer::SolveWeighted(const Eigen::MatrixXd& position
   }
   for (int h = 0; h < h_count; ++h)
     if (!(component_weight[target_component_[h]] > 0))
-      throw Error(Concat("deform: no valid constraint point in this frame (target vertex ",
-                         targets_[h], "'s part of the mesh has none)"));
+      throw Error(Concat("deform: no valid constraint point on the mesh component of target vertex ",
+                         targets_[h], " in this frame"));
 
   // (a, b) point rotations; (c) harmonic quaternion field, normalised.
   using Clock = std::chrono::steady_clock;

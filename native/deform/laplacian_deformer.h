@@ -4,9 +4,7 @@
 //   vertices closer than weld_distance (UV-seam copies) are merged for the solver; outputs are
 //       expanded back to the input's vertex order;
 //   L   cotangent Laplacian (geometry.h, positive semi-definite), plus "bridge" edges that join
-//       the components holding targets into one (a tree, nearest parts first: a part whose
-//       points are all missing in a frame follows its neighbours) and every component holding
-//       no target vertex to the nearest one that does;
+//       every component holding no target vertex to the nearest component that does;
 //   d = L V  differential coordinates;
 //   the harmonic basis for the Dirichlet problem L q = 0 with the target vertices fixed
 //       (#V x H, from one factorisation of L restricted to the free vertices);
@@ -146,7 +144,7 @@ class LaplacianDeformer {
                   const std::vector<int>& targets,
                   const Eigen::MatrixXd& reference_positions = Eigen::MatrixXd());
   // One frame: #V x 3 deformed vertices in the scan's vertex order. Not thread-safe (shared
-  // solver workspace). Throws meshcap::Error when no point of the frame is valid.
+  // solver workspace). Throws meshcap::Error when a constrained component has no valid point.
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence);
   // Positions only, no rotations: the mesh nearest to `rest` (#V x 3, scan vertex order) in the
   // Laplacian sense that meets the weighted points, argmin |L v - L rest|^2 + sum_j w_j^2
@@ -183,6 +181,10 @@ class LaplacianDeformer {
   // The MST over the points (pairs of indices into targets).
   const std::vector<std::pair<int, int>>& tree() const { return tree_; }
   int bridges() const { return bridges_; }
+  // The mesh component (after bridging) of target h: a frame whose points of one component all
+  // have weight 0 cannot be solved (Solve throws), so callers can hold some of them first.
+  int target_component(int h) const { return target_component_.at(h); }
+  int component_count() const { return components_; }
   const DeformTimings& last_timings() const { return timings_; }
   double factor_nonzeros() const { return factor_.factor_nonzeros(); }  // of K
   // Threads of the per-frame solve (1 or 2) and the share of the back-substitution that runs

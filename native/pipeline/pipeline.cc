@@ -262,23 +262,23 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
             weights[h] = 0;
             break;
           }
-    Eigen::MatrixXd V_t;
-    try {
-      V_t = deformer.Solve(points, weights);
-    } catch (const Error&) {
-      // A mesh component whose points are all late (not started yet): they hold their first
-      // known positions at missing_weight so that component stays put until they start.
-      bool held_any = false;
-      for (int h = 0; h < H; ++h) {
-        const int first = view.FirstKnown(set.tracks[h]);
-        if (weights[h] > 0 || first <= row) continue;
+    // A mesh component whose points all have weight 0 here (all late, or all let go after a
+    // take-over, as on a scan of loose parts) would leave its solve undetermined: its late
+    // points hold their first known positions, its other ones their last, at missing_weight,
+    // so that component stays put until its points are live again.
+    std::vector<double> component_weight(deformer.component_count(), 0.0);
+    for (int h = 0; h < H; ++h) component_weight[deformer.target_component(h)] += weights[h];
+    for (int h = 0; h < H; ++h) {
+      if (component_weight[deformer.target_component(h)] > 0) continue;
+      const int first = view.FirstKnown(set.tracks[h]);
+      if (first > row) {
         points.row(h) = view.Position(first, set.tracks[h]);
         weights[h] = options.missing_weight * view.Confidence(first, set.tracks[h]);
-        held_any = held_any || weights[h] > 0;
+      } else {
+        weights[h] = options.missing_weight * held_confidence[h];
       }
-      if (!held_any) throw;
-      V_t = deformer.Solve(points, weights);
     }
+    Eigen::MatrixXd V_t = deformer.Solve(points, weights);
     if (fitter) {
       const VisualHull hull = CarveVisualHull(
           silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);

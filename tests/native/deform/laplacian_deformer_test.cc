@@ -487,47 +487,5 @@ TEST(LaplacianDeformer, SequenceReportsProgressAndCancels) {
                Cancelled);
 }
 
-// Two parts that each hold targets (a robot's arm and body, say) are joined by one bridge: a
-// frame where every point of one part is missing still solves, that part following the other.
-TEST(LaplacianDeformer, APartWhosePointsAreAllMissingFollowsTheOthers) {
-  const TriangleMesh body = Body();
-  const TriangleMesh ball = MakeIcosphere(0.1, 2);
-  const int nb = static_cast<int>(body.V.rows()), ns = static_cast<int>(ball.V.rows());
-  Eigen::MatrixXd V(nb + ns, 3);
-  V << body.V, ball.V.rowwise() + Eigen::RowVector3d(0.6, 0, 0.5);
-  Eigen::MatrixXi F(body.F.rows() + ball.F.rows(), 3);
-  F << body.F, (ball.F.array() + nb).matrix();
-  std::vector<int> targets = SpreadTargets(body.V, 0.2);
-  const int body_targets = static_cast<int>(targets.size());
-  for (int i = 0; i < ns; i += 7) targets.push_back(nb + i);
-  LaplacianDeformer deformer;
-  deformer.Precompute(V, F, targets);
-  EXPECT_EQ(deformer.bridges(), 1);
-
-  const Eigen::Matrix3d R =
-      Eigen::AngleAxisd(0.5, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
-  const Eigen::RowVector3d t(0.2, -0.1, 0.3);
-  Eigen::MatrixXd P = RigidlyMoved(Rows(V, targets), R, t);
-  Eigen::VectorXd confidence = Eigen::VectorXd::Ones(targets.size());
-  for (size_t h = body_targets; h < targets.size(); ++h) confidence[h] = 0;  // the ball's: gone
-  const Eigen::MatrixXd moved = deformer.Solve(P, confidence);
-  ASSERT_TRUE(moved.allFinite());
-  EXPECT_LT((moved - RigidlyMoved(V, R, t)).rowwise().norm().maxCoeff(), 1e-6);
-
-  // With its points back, the ball follows them, not the body: moved 10 cm on its own.
-  confidence.setOnes();
-  P = Rows(V, targets);
-  for (size_t h = body_targets; h < targets.size(); ++h) P(h, 0) += 0.1;
-  const Eigen::MatrixXd apart = deformer.Solve(P, confidence);
-  const double ball_shift = (apart.bottomRows(ns) - V.bottomRows(ns)).col(0).mean();
-  EXPECT_GT(ball_shift, 0.09);
-  EXPECT_LT(ball_shift, 0.101);
-  EXPECT_LT((apart.topRows(nb) - V.topRows(nb)).rowwise().norm().mean(), 0.01);
-
-  // No valid point anywhere: an error naming the frame's problem.
-  confidence.setZero();
-  EXPECT_THROW(deformer.Solve(P, confidence), Error);
-}
-
 }  // namespace
 }  // namespace meshcap

@@ -166,6 +166,55 @@ TEST(DeformToTracks, OverTimeAnEndedTrackIsTakenOverByTheNextOneThere) {
   EXPECT_LT((shift_over_time - truth).norm(), 5e-3);
 }
 
+// Sphere B (5 cm from A) is driven by one track that ends at frame 2, where a late track on A
+// within T_DIST takes over and it lets go: B is left with no weighted point (a scan of loose
+// parts, like a robot's, did this at every other frame) and used to stop the run with "no valid
+// constraint point on the mesh component". It holds its last position now.
+TEST(DeformToTracks, APartWhosePointsAllLetGoHoldsItsLastPosition) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 2);
+  const int n = static_cast<int>(sphere.V.rows()), f = static_cast<int>(sphere.F.rows());
+  TwoSpheres s;
+  s.a_size = n;
+  s.V.resize(2 * n, 3);
+  s.F.resize(2 * f, 3);
+  s.V << sphere.V, sphere.V.rowwise() + Eigen::RowVector3d(0.65, 0, 0);
+  s.F << sphere.F, sphere.F.array() + n;
+  Eigen::Index b_near = 0, a_near = 0, a_far = 0;
+  s.V.bottomRows(n).col(0).minCoeff(&b_near);
+  s.V.topRows(n).col(0).maxCoeff(&a_near);
+  s.V.topRows(n).col(0).minCoeff(&a_far);
+  b_near += n;
+  PipelineOptions options;
+  ASSERT_LT((s.V.row(b_near) - s.V.row(a_near)).norm(), options.selection.t_dist);
+  struct Spec {
+    int vertex, first, last;
+  };
+  const Spec specs[3] = {{int(a_far), 0, kFrames - 1}, {int(b_near), 0, 2},
+                         {int(a_near), 1, kFrames - 1}};
+  TrackResult tracks;
+  tracks.trajectory_count = 3;
+  for (int t = 0; t < kFrames; ++t) {
+    tracks.frames.push_back(t);
+    for (const Spec& spec : specs) {
+      const bool known = t >= spec.first && t <= spec.last;
+      const Eigen::RowVector3d p = s.V.row(spec.vertex) + Eigen::RowVector3d(0, 0, 0.1 * t);
+      for (int k = 0; k < 3; ++k) tracks.positions.push_back(known ? float(p[k]) : NAN);
+      tracks.confidence.push_back(known ? 500.0f : 0.0f);
+    }
+  }
+  std::vector<Eigen::MatrixXd> frames(kFrames);
+  const DeformResult result = DeformToTracks(
+      s.V, s.F, tracks, options, [&](int row, const Eigen::MatrixXd& V_t) { frames[row] = V_t; });
+  ASSERT_TRUE(result.selected[1] && result.selected[2]);
+  for (int t = 0; t < kFrames; ++t) {
+    // Held at frame 2's position after it ends (B may turn about it, as a late part does).
+    const Eigen::RowVector3d expected =
+        s.V.row(b_near) + Eigen::RowVector3d(0, 0, 0.1 * std::min(t, 2));
+    EXPECT_LT((frames[t].row(b_near) - expected).norm(), 1e-3) << "frame " << t;
+    ASSERT_TRUE(frames[t].allFinite());
+  }
+}
+
 TEST(SelectConstraints, PreselectedPointsAreTakenFirstAndRetireTheirNeighbours) {
   // Points 0.05 m apart on a line; point 3 is preselected although point 2 is more confident.
   Eigen::MatrixXd P(8, 3);
