@@ -120,9 +120,9 @@ struct ImageSequence {
 //
 // Order: when the names differ only by their number, by that number (natural order: 9.jpg before
 // 10.jpg; the same as sorting by file name for zero-padded names); otherwise by file name
-// (SPEC.md section 1). Numbered files must then be consecutive: a gap would shift every later
-// frame of this camera against the others. Throws naming the folder, the camera and the missing
-// or duplicated file, and for a symbolic link whose target does not exist.
+// (SPEC.md section 1). Gaps in the numbers are judged against the other cameras (CheckGaps).
+// Throws naming the folder, the camera and the file for a number used twice, and for a symbolic
+// link whose target does not exist.
 ImageSequence ListImages(const fs::path& folder, const std::string& camera, const char* what) {
   ImageSequence sequence;
   for (const auto& entry : fs::directory_iterator(folder)) {
@@ -149,28 +149,70 @@ ImageSequence ListImages(const fs::path& folder, const std::string& camera, cons
   }
   sequence.files = std::move(files);
 
-  const bool frames = std::string(what) == "frame";
-  for (size_t i = 1; i < sequence.files.size(); ++i) {
-    const long long previous = sequence.numbers[i - 1], next = sequence.numbers[i];
-    const std::string before = sequence.files[i - 1].filename().string();
-    const std::string after = sequence.files[i].filename().string();
-    if (next == previous)
-      ThrowInvalid(folder.string(), ": camera '", camera, "': ", before, " and ", after,
-                   " are both ", what, " number ", next, " (one file per ", what, ")");
-    if (next == previous + 1) continue;
-    const NumberedName& like = sequence.names[i - 1];
-    const std::string first = NameWithNumber(like, previous + 1);
-    const std::string last = NameWithNumber(like, next - 1);
-    const long long missing = next - previous - 1;
-    const std::string span =
-        missing == 1 ? Concat(what, " ", i, " (", first, ") is missing")
-                     : Concat(what, "s ", i, " to ", i + missing - 1, " (", first, " to ", last,
-                              ") are missing");
-    ThrowInvalid(folder.string(), ": camera '", camera, "': ", span, ": ", camera,
-                 frames ? " goes" : "'s masks go", " from ", before, " to ", after,
-                 " (every later ", what, " would be shifted against the other cameras)");
-  }
+  for (size_t i = 1; i < sequence.files.size(); ++i)
+    if (sequence.numbers[i] == sequence.numbers[i - 1])
+      ThrowInvalid(folder.string(), ": camera '", camera, "': ",
+                   sequence.files[i - 1].filename().string(), " and ",
+                   sequence.files[i].filename().string(), " are both ", what, " number ",
+                   sequence.numbers[i], " (one file per ", what, ")");
   return sequence;
+}
+
+// A gap in a camera's numbers shifts every later frame of that camera against the others when
+// another camera has the missing number: refused, naming it. Numbers skipped by every camera
+// that spans them (a render with a frame step, frames deleted alike) shift nothing: a warning,
+// since a frame's index is its position. `folders[i]` is camera i's frame (or mask) folder,
+// `sequences[i]` its listing (unnumbered ones take no part).
+// Only the first `checked` sequences are judged (the rest only hold numbers), all by default.
+void CheckGaps(const std::vector<fs::path>& folders, const std::vector<std::string>& cameras,
+               const std::vector<const ImageSequence*>& sequences, const char* what,
+               std::vector<std::string>* warnings, size_t checked = SIZE_MAX) {
+  const bool frames = std::string(what) == "frame";
+  for (size_t c = 0; c < std::min(checked, sequences.size()); ++c) {
+    const ImageSequence* sequence = sequences[c];
+    if (!sequence || !sequence->numbered()) continue;
+    int gaps = 0;
+    std::string first_gap;
+    for (size_t i = 1; i < sequence->numbers.size(); ++i) {
+      const long long previous = sequence->numbers[i - 1], next = sequence->numbers[i];
+      if (next == previous + 1) continue;
+      // Another camera holding a number of the gap: this camera is shifted from here on.
+      long long held = -1;
+      std::string holder;
+      for (size_t o = 0; o < sequences.size() && held < 0; ++o) {
+        if (o == c || !sequences[o] || !sequences[o]->numbered()) continue;
+        const std::vector<long long>& numbers = sequences[o]->numbers;
+        const auto it = std::upper_bound(numbers.begin(), numbers.end(), previous);
+        if (it != numbers.end() && *it < next) {
+          held = *it;
+          holder = cameras[o];
+        }
+      }
+      const NumberedName& like = sequence->names[i - 1];
+      const std::string before = sequence->files[i - 1].filename().string();
+      const std::string after = sequence->files[i].filename().string();
+      const long long missing = next - previous - 1;
+      const std::string span =
+          missing == 1 ? Concat(what, " ", i, " (", NameWithNumber(like, previous + 1),
+                                ") is missing")
+                       : Concat(what, "s ", i, " to ", i + missing - 1, " (",
+                                NameWithNumber(like, previous + 1), " to ",
+                                NameWithNumber(like, next - 1), ") are missing");
+      if (held >= 0)
+        ThrowInvalid(folders[c].string(), ": camera '", cameras[c], "': ", span, ": ",
+                     cameras[c], frames ? " goes" : "'s masks go", " from ", before, " to ",
+                     after, " while ", holder, " has number ", held, " (every later ", what,
+                     " would be shifted against the other cameras)");
+      if (gaps++ == 0)
+        first_gap = Concat("numbers ", previous + 1, " to ", next - 1, " are skipped (", before,
+                           " is followed by ", after, ")");
+    }
+    if (gaps > 0)
+      warnings->push_back(Concat(folders[c].string(), ": camera '", cameras[c], "': ", gaps,
+                                 " gap", gaps == 1 ? "" : "s", " in the ", what,
+                                 " numbers that no other camera fills, the first: ", first_gap,
+                                 " (a ", what, "'s index is its position)"));
+  }
 }
 
 // The image files of `folder` (not hidden) named <stem>.png|.jpg|.jpeg, sorted; none when
@@ -406,6 +448,10 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
     const fs::path mask_folder = masks_dir / camera.name;
     if (fs::is_directory(mask_folder)) {
       const ImageSequence masks = ListImages(mask_folder, camera.name, "mask");
+      // Masks pair with frames by position: a mask missing where the frames have its number
+      // shifts the later ones.
+      CheckGaps({mask_folder, folder}, {camera.name, camera.name + "'s frames"},
+                {&masks, &detail.frames}, "mask", &capture.warnings, 1);
       source.masks = masks.files;
       if (masks.files.size() != static_cast<size_t>(source.frame_count))
         ThrowInvalid(mask_folder.string(), ": camera '", camera.name, "' has ",
@@ -415,6 +461,18 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
     }
     capture.cameras.push_back(std::move(source));
     details.push_back(std::move(detail));
+  }
+
+  {
+    std::vector<fs::path> folders;
+    std::vector<std::string> names;
+    std::vector<const ImageSequence*> sequences;
+    for (size_t i = 0; i < capture.cameras.size(); ++i) {
+      folders.push_back(cameras_dir / capture.cameras[i].name);
+      names.push_back(capture.cameras[i].name);
+      sequences.push_back(&details[i].frames);
+    }
+    CheckGaps(folders, names, sequences, "frame", &capture.warnings);
   }
 
   // Frame counts must agree across cameras.
@@ -440,6 +498,8 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
         if (capture.cameras[j].frame_count != longest || !other.numbered()) continue;
         const long long first = mine.numbers.front();
         if (first <= other.numbers.front() || first > other.numbers.back()) continue;
+        // Ending past the longer camera's end: its own counter, not missing first frames.
+        if (mine.numbers.back() > other.numbers.back()) continue;
         const long long missing = first - other.numbers.front();
         ThrowInvalid(
             (cameras_dir / source.name).string(), ": camera '", source.name, "': ",

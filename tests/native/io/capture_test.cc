@@ -173,6 +173,31 @@ TEST(Capture, AGapInTheFrameNumbersNamesTheMissingFileAndCamera) {
   EXPECT_EQ(OpenCapture(root).frame_count, 8);
 }
 
+// SPEC: a frame's index is its position. Numbers skipped by every camera alike (a render with a
+// frame step, frames deleted from all cameras) shift nothing: accepted, with a warning; and a
+// camera counting on its own (5..27 against 0..23) is trimmed, not refused for "missing" frames.
+TEST(Capture, NumbersSkippedByEveryCameraAreAWarningNotAnError) {
+  const fs::path root = MakeCapture("capture_step", {2, 2});
+  for (const char* camera : {"cam0", "cam1"})
+    WriteFrames(root, camera, 6, [](int f) { return Concat("f", 2 * f, ".png"); });
+  const Capture stepped = OpenCapture(root);
+  EXPECT_EQ(stepped.frame_count, 6);
+  EXPECT_EQ(stepped.cameras[1].frames[3].filename(), "f6.png");
+  int skipped = 0;
+  for (const std::string& w : stepped.warnings)
+    skipped += w.find("5 gaps in the frame numbers that no other camera fills, the first: "
+                      "numbers 1 to 1 are skipped (f0.png is followed by f2.png)") !=
+               std::string::npos;
+  EXPECT_EQ(skipped, 2);  // one per camera
+
+  WriteFrames(root, "cam0", 24, [](int f) { return Concat("img", f, ".png"); });
+  WriteFrames(root, "cam1", 23, [](int f) { return Concat("img", f + 5, ".png"); });
+  EXPECT_NE(ErrorOf(root).find("different frame counts"), std::string::npos);
+  const Capture trimmed = OpenCapture(root, {.trim = true});
+  EXPECT_EQ(trimmed.frame_count, 23);
+  EXPECT_EQ(trimmed.cameras[1].frames.front().filename(), "img5.png");
+}
+
 TEST(Capture, AMissingFirstFrameIsNotTrimmedAwayAtTheEnd) {
   const fs::path root = MakeCapture("capture_first", {4, 4});
   fs::remove(root / "cameras" / "cam1" / "000000.png");
