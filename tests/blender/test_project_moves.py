@@ -1,7 +1,9 @@
 """A MeshCap project folder (.blend, capture, tracking cache) moved or copied elsewhere keeps
 working: the capture is found where it is relative to the .blend (after a first save and a Save As
 too), a capture missing everywhere is reported with the folders tried, a Track made before the
-first save has its cache moved next to the .blend, and a new Track leaves no node groups behind."""
+first save has its cache moved next to the .blend, and a new Track leaves no node groups behind.
+A copied project uses its own capture while the original is still there, and the temporary cache
+of a session never saved goes with it."""
 
 import json
 import os
@@ -12,6 +14,7 @@ import tempfile
 sys.path.insert(0, os.path.dirname(__file__))
 import harness  # noqa: E402
 
+import addon_utils  # noqa: E402
 import bpy  # noqa: E402
 
 harness.install_addon()
@@ -98,6 +101,54 @@ def test_capture_is_found_where_it_is_relative_to_the_moved_blend():
     bpy.context.scene.meshcap.capture_dir = os.path.join(WORK, "typo")
     message = _error_of(bpy.ops.meshcap.align_scan)
     assert f"no capture folder at '{os.path.join(WORK, 'typo')}' (Import" in message, message
+
+
+def test_a_copied_project_uses_its_own_capture_while_the_original_is_there():
+    original = os.path.join(WORK, "copies", "p1")
+    capture = _small_capture(os.path.join(original, "capture"))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.context.scene.meshcap.cache_dir = os.path.join(WORK, "cache_copies")
+    assert bpy.ops.meshcap.import_capture(directory=capture) == {"FINISHED"}
+    assert bpy.ops.meshcap.import_scan(filepath=os.path.join(capture, "scan.obj")) == {"FINISHED"}
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(original, "shot.blend"))
+
+    # Copied, the original still there: the copy's steps read the copy's capture.
+    copy = os.path.join(WORK, "copies", "p2")
+    shutil.copytree(original, copy)
+    own = os.path.join(copy, "capture")
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(copy, "shot.blend"))
+    scene = bpy.context.scene
+    assert paths.find_capture(scene) == (own, capture)
+    reports = []
+    assert paths.capture_folder(scene, lambda kind, text: reports.append((kind, text))) == own
+    assert len(reports) == 1 and reports[0][0] == {"INFO"}, reports
+    assert f"using its own capture folder '{own}'" in reports[0][1], reports
+    assert scene.meshcap.capture_dir == own
+    assert paths.find_capture(scene) == (own, None)  # told once
+    # Saved before any step read the capture: the save takes the copy's own too, and the Text
+    # stays inside the project (it was rewritten to '//../p1/capture').
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(copy, "shot.blend"))
+    bpy.ops.wm.save_mainfile()
+    settings = bpy.context.scene.meshcap
+    assert settings.capture_dir == own
+    assert settings.capture_anchor.filepath == "//capture", settings.capture_anchor.filepath
+    # The original is untouched by all this.
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(original, "shot.blend"))
+    assert paths.find_capture(bpy.context.scene) == (capture, None)
+
+    # The original gone: the copy goes on.
+    os.rename(original, original + "_gone")
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(copy, "shot.blend"))
+    assert paths.find_capture(bpy.context.scene) == (own, None)
+    assert bpy.ops.meshcap.align_scan() == {"FINISHED"}
+
+    # A Capture the user sets is theirs, even the original's: it is kept and saved.
+    os.rename(original + "_gone", original)
+    bpy.context.scene.meshcap.capture_dir = capture
+    assert paths.find_capture(bpy.context.scene) == (capture, None)
+    bpy.ops.wm.save_mainfile()
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(copy, "shot.blend"))
+    assert paths.find_capture(bpy.context.scene) == (capture, None)
 
 
 def _cache_files(folder):
@@ -197,7 +248,80 @@ def test_a_cache_stays_in_use_where_it_cannot_move_yet():
     assert "stays in" in settings.status and other in settings.status, settings.status
     assert bpy.ops.meshcap.track() == {"FINISHED"}  # resumes from it
     assert os.listdir(other) == ["cache.json"]
+    # The finished Track's message keeps saying why (its end tries to move the cache again).
+    assert "trajectories" in settings.status, settings.status
+    assert "stays in" in settings.status and other in settings.status, settings.status
+    # The saved .blend names it: a new file leaves it alone.
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert os.path.isdir(temporary)
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(folder, "shot.blend"))
+    assert pipeline_ops.cache_dir(bpy.context) == temporary
     shutil.rmtree(temporary)
+
+
+def _unsaved_cache():
+    """A new, unsaved file and the temporary cache a Track there makes first, with a file."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    folder = pipeline_ops.cache_dir(bpy.context)
+    assert folder.startswith(tempfile.gettempdir()), folder
+    with open(os.path.join(folder, "cache.json"), "w") as f:
+        f.write("{}\n")
+    return folder
+
+
+def test_the_temporary_cache_of_a_session_never_saved_goes_with_it():
+    # File > New, File > Open: the session's data goes, its cache too.
+    temporary = _unsaved_cache()
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert not os.path.exists(temporary)
+    temporary = _unsaved_cache()
+    folder = os.path.join(WORK, "another")
+    os.makedirs(folder)
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(folder, "other.blend"))  # adopts it
+    assert not os.path.exists(temporary)
+    temporary = _unsaved_cache()
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(folder, "other.blend"))
+    assert not os.path.exists(temporary)
+
+    # A Save Copy names it: kept, and the copy finds it.
+    temporary = _unsaved_cache()
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(folder, "copy.blend"), copy=True)
+    assert bpy.data.filepath == ""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert os.path.isdir(temporary)
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(folder, "copy.blend"))
+    assert paths.cache_dir(bpy.context.scene) == temporary
+    shutil.rmtree(temporary)
+
+    # A Track that does not stop when cancelled keeps the cache it writes into.
+    temporary = _unsaved_cache()
+
+    class Stuck:
+        state = jobs.Job.RUNNING
+
+        def cancel(self):
+            pass
+
+        def join(self, timeout=None):
+            return self.state
+
+    saved = dict(pipeline_ops._TRACK)
+    pipeline_ops._TRACK.update(job=Stuck(), cache=temporary)
+    try:
+        bpy.ops.wm.read_homefile(use_empty=True)
+    finally:
+        pipeline_ops._TRACK.update(saved)
+    assert os.path.isdir(temporary)
+    bpy.ops.wm.read_homefile(use_empty=True)  # stopped since: it goes
+    assert not os.path.exists(temporary)
+
+    # Disabled (Blender quitting disables every add-on): the same.
+    temporary = _unsaved_cache()
+    addon_utils.disable("meshcap", default_set=True)
+    try:
+        assert not os.path.exists(temporary)
+    finally:
+        addon_utils.enable("meshcap", default_set=True)
 
 
 harness.run(dict(globals()))

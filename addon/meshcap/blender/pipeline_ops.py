@@ -53,7 +53,7 @@ def _object_mode_or_report(obj, operator):
 
 # The Track job of this Blender session: the scene's `running` flag only mirrors it (a flag in
 # the .blend survives a save made during a Track, an undo or a reload; the job does not).
-_TRACK = {"job": None, "scene": None}
+_TRACK = {"job": None, "scene": None, "cache": None}
 
 
 def track_running():
@@ -135,6 +135,7 @@ class MESHCAP_OT_track(bpy.types.Operator):
                        name="MeshCap Track")
         settings.running, settings.progress, settings.status = True, 0.0, "MeshCap: starting"
         _TRACK["job"], _TRACK["scene"] = job, context.scene.name
+        _TRACK["cache"] = options["cache_dir"]
         return job.start()
 
     def execute(self, context):  # no event loop (scripts, blender -b): run to the end
@@ -178,13 +179,18 @@ class MESHCAP_OT_track(bpy.types.Operator):
         settings = scene.meshcap
         settings.running = False
         # A first save made during the Track left its temporary cache where it was: move it now.
-        paths.adopt_pending_caches()
+        # Why it stays, if it cannot move, ends the message that replaces the status.
+        staying = paths.adopt_pending_caches().get(scene.name)
+
+        def with_note(message):
+            return f"{message}; {staying[len('MeshCap: '):]}" if staying else message
+
         if job.state == jobs.Job.CANCELLED:
-            settings.status = "MeshCap: tracking cancelled (Track again resumes)"
+            settings.status = with_note("MeshCap: tracking cancelled (Track again resumes)")
             self.report({"WARNING"}, settings.status)
             return {"CANCELLED"}
         if job.state == jobs.Job.FAILED:
-            settings.status = f"MeshCap: {job.error}"
+            settings.status = with_note(f"MeshCap: {job.error}")
             self.report({"ERROR"}, settings.status)
             return {"CANCELLED"}
         result = job.result
@@ -202,9 +208,9 @@ class MESHCAP_OT_track(bpy.types.Operator):
         settings.mean_confidence = summary["mean_confidence"]
         for warning in result["stats"]["warnings"]:
             self.report({"WARNING"}, f"MeshCap: {warning}")
-        settings.status = (f"MeshCap: {summary['trajectories']} trajectories, mean confidence "
-                           f"{summary['mean_confidence']:.0f} 1/m "
-                           f"({job.finished - job.started:.1f} s)")
+        settings.status = with_note(f"MeshCap: {summary['trajectories']} trajectories, mean "
+                                    f"confidence {summary['mean_confidence']:.0f} 1/m "
+                                    f"({job.finished - job.started:.1f} s)")
         self.report({"INFO"}, settings.status)
         return {"FINISHED"}
 
@@ -419,11 +425,21 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
 CLASSES = (MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_evaluate)
 
 
+def _stop_track(timeout=10.0):
+    """Cancels the running Track and waits up to `timeout` s for it to stop; returns the cache
+    it still writes into, else None."""
+    if not track_running():
+        return None
+    _TRACK["job"].cancel()
+    _TRACK["job"].join(timeout)
+    return _TRACK["cache"] if track_running() else None
+
+
 @bpy.app.handlers.persistent
 def _before_load(_):
-    """A Track does not carry over to another file: cancel it (its cache keeps what it did)."""
-    if track_running():
-        _TRACK["job"].cancel()
+    """A Track does not carry over to another file: cancel it (its cache keeps what it did).
+    The temporary caches no saved .blend names go with the session (blender/paths.py)."""
+    paths.remove_unsaved_caches(keep=_stop_track())
 
 
 @bpy.app.handlers.persistent
@@ -446,8 +462,10 @@ def _before_save(_):
 @bpy.app.handlers.persistent
 def _after_save(_):
     """A Track made before the first save cached in a temporary folder: move it next to the
-    .blend, where the saved file looks for it (not while a Track writes into it)."""
+    .blend, where the saved file looks for it (not while a Track writes into it). One that
+    stays is the saved file's: kept."""
     paths.adopt_pending_caches(track_running())
+    paths.keep_saved_caches()
 
 
 _HANDLERS = (("load_pre", _before_load), ("load_post", _after_load), ("save_pre", _before_save),
@@ -464,3 +482,5 @@ def unregister():
         handlers = getattr(bpy.app.handlers, name)
         if handler in handlers:
             handlers.remove(handler)
+    # Disabled, or Blender quits (addon_utils.disable_all): no session of this module goes on.
+    paths.remove_unsaved_caches(keep=_stop_track())

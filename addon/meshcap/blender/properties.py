@@ -20,9 +20,11 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     )
     # Where the capture folder is relative to the .blend (blender/paths.py): a hidden Text whose
     # file path Blender keeps relative and rebases on Save As, and the capture_dir it was
-    # recorded for (a Capture typed in since is not replaced by the old folder).
+    # recorded for (a Capture typed in since is not replaced by the old folder), and the .blend's
+    # folder then (once it has moved, the project's own capture is preferred to the stored one).
     capture_anchor: PointerProperty(type=bpy.types.Text, options={"HIDDEN"})
     capture_recorded: StringProperty(options={"HIDDEN"})
+    capture_blend_dir: StringProperty(options={"HIDDEN"})
     capture_cameras: IntProperty(name="Cameras", description="Cameras in the imported capture")
     capture_frames: IntProperty(name="Frames", description="Frames in the imported capture")
     frame_offset: IntProperty(
