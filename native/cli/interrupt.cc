@@ -1,32 +1,89 @@
 #include "cli/interrupt.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <cerrno>
 #include <csignal>
 #include <iostream>
+#include <mutex>
+#include <thread>
 
 namespace meshcap::cli {
 
 namespace {
 
-std::atomic<bool> interrupted{false};
-static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
+constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 
-extern "C" void OnInterrupt(int) {
-  interrupted.store(true);
-  std::signal(SIGINT, SIG_DFL);  // the second Ctrl-C is not caught
+std::atomic<int> received{0};  // the first signal, 0 before it
+std::atomic<bool> announced{false};
+std::atomic<bool> progress_shown{false};
+int wake_fd = -1;  // the write end of the pipe the announcing thread waits on
+static_assert(std::atomic<int>::is_always_lock_free, "set from a signal handler");
+
+// Only async-signal-safe calls: the message is printed by the thread waiting on the pipe.
+extern "C" void OnSignal(int signal) {
+  const int saved_errno = errno;
+  int none = 0;
+  received.compare_exchange_strong(none, signal);
+  struct sigaction action = {};
+  action.sa_handler = SIG_DFL;  // the second signal, any of them, is not caught
+  sigemptyset(&action.sa_mask);
+  for (int s : kSignals) sigaction(s, &action, nullptr);
+  if (wake_fd >= 0) {
+    const char byte = 1;
+    [[maybe_unused]] const ssize_t ignored = write(wake_fd, &byte, 1);
+  }
+  errno = saved_errno;
+}
+
+// Once, from the announcing thread or else from the next progress report.
+void Announce() {
+  static std::mutex mutex;  // the second caller waits for the line: it precedes "cancelled"
+  const std::lock_guard<std::mutex> lock(mutex);
+  const int signal = received.load();
+  if (signal == 0 || announced.exchange(true)) return;
+  std::cerr << (progress_shown.load() ? "\n" : "") << "meshcap: cancelling ("
+            << (signal == SIGINT ? "Ctrl-C" : signal == SIGTERM ? "SIGTERM" : "SIGHUP")
+            << " again to stop at once)" << std::endl;
+}
+
+void Install() {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) == 0) {
+    wake_fd = fds[1];
+    std::thread([read_fd = fds[0]] {
+      char byte;
+      while (read(read_fd, &byte, 1) < 0 && errno == EINTR) {
+      }
+      Announce();
+    }).detach();
+  }
+  struct sigaction action = {};
+  action.sa_handler = OnSignal;
+  sigemptyset(&action.sa_mask);
+  for (int s : kSignals) sigaction(s, &action, nullptr);
 }
 
 }  // namespace
 
 ProgressCallback CancelOnInterrupt(ProgressCallback inner) {
-  struct sigaction action = {};
-  action.sa_handler = OnInterrupt;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
+  static std::once_flag installed;
+  std::call_once(installed, Install);
+  if (inner) progress_shown.store(true);
   return [inner = std::move(inner)](const Progress& progress) {
-    if (interrupted.load()) return false;
+    if (received.load() != 0) {
+      Announce();
+      return false;
+    }
     return inner ? inner(progress) : true;
   };
+}
+
+int CancelledExitStatus() {
+  const int signal = received.load();
+  return signal == 0 ? 130 : 128 + signal;
 }
 
 }  // namespace meshcap::cli

@@ -1,14 +1,20 @@
-// Ctrl-C during a long command (run, track): the first SIGINT asks the work to stop at its next
-// progress report, which ends it with meshcap::Cancelled (exit status 130) after the outputs'
-// temporaries are removed, so OUT keeps its previous files (util/output_files.h); a second
-// SIGINT ends the program at once.
+// Ctrl-C during a long command (run, track): the first SIGINT, SIGTERM or SIGHUP asks the work to
+// stop at its next progress report, which ends it with meshcap::Cancelled after the outputs'
+// temporaries are removed, so OUT keeps its previous files (util/output_files.h); "meshcap:
+// cancelling (Ctrl-C again to stop at once)" is printed on stderr as soon as the signal comes,
+// --quiet or not. A second signal ends the program at once; what it leaves in OUT is removed by
+// the next command that writes there (RemoveAbandonedOutputs).
 #pragma once
 
 #include "util/progress.h"
 
 namespace meshcap::cli {
 
-// `inner` (may be empty: --quiet) behind the interrupt check; installs the SIGINT handler.
+// `inner` (may be empty: --quiet) behind the interrupt check; installs the signal handlers.
 ProgressCallback CancelOnInterrupt(ProgressCallback inner);
+
+// The exit status of a cancelled command: 128 + the signal that cancelled it (130 for SIGINT,
+// 143 for SIGTERM, 129 for SIGHUP), 130 when no signal did.
+int CancelledExitStatus();
 
 }  // namespace meshcap::cli

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "cli/commands.h"
+#include "cli/interrupt.h"
 #include "util/error.h"
 
 int main(int argc, char** argv) {
@@ -27,7 +28,7 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   } catch (const meshcap::Cancelled& e) {
     std::cerr << "meshcap: cancelled\n";
-    return 130;
+    return meshcap::cli::CancelledExitStatus();  // 130 for Ctrl-C, 143 for SIGTERM
   } catch (const std::invalid_argument& e) {
     std::cerr << "meshcap: error: " << e.what() << "\n";
     return 2;

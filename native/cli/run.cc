@@ -8,6 +8,7 @@
 #include "cli/interrupt.h"
 #include "pipeline/pipeline.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap::cli {
 
@@ -37,10 +38,18 @@ void Run(RunArgs& args) {
     if (!capture.scan) ThrowInvalid(args.capture, ": no scan.obj or scan.ply; give --scan");
     scan = capture.scan->string();
   }
+  // What a killed run left in OUT or the cache (RunPipeline removes it too, without a word).
+  for (const std::string& folder : {args.out, args.cache})
+    for (const std::string& note : RemoveAbandonedOutputs(folder))
+      std::cerr << "meshcap: " << note << "\n";
   const RunResult result =
       RunPipeline(args.capture, scan, args.out, options,
                   CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress()));
   if (!args.quiet) std::cerr << "\n";
+  // A previous `meshcap eval`'s eval.json describes the outputs just replaced, not these
+  // (RunPipeline could move it aside with them: StagedOutputs::Commit's `superseded`).
+  std::error_code ignored;
+  std::filesystem::remove(std::filesystem::path(args.out) / "eval.json", ignored);
   for (const std::string& warning : result.tracks.stats.warnings)
     std::cerr << "warning: " << warning << "\n";
   double overlap = 0, volume = 0;

@@ -33,7 +33,11 @@ void RunTrack(TrackArgs& args) {
   ApplyFlowArguments(args.flow, &args.options);
 
   // The output folder is checked before the tracking, not after it.
-  PrepareOutputFolder(args.out, "output folder");
+  // What a killed command left in OUT or the cache (TrackCapture removes it there silently).
+  for (const std::string& note : PrepareOutputFolder(args.out, "output folder"))
+    std::cerr << "meshcap: " << note << "\n";
+  for (const std::string& note : RemoveAbandonedOutputs(args.cache))
+    std::cerr << "meshcap: " << note << "\n";
   const ProgressCallback progress =
       CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress());
   const TrackResult result = TrackCapture(args.capture, args.options, run, progress);

@@ -1,10 +1,14 @@
 #include "util/output_files.h"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <iomanip>
+#include <sstream>
 #include <system_error>
 
 #include "util/error.h"
@@ -33,7 +37,130 @@ std::string ErrnoText(int error) {
   }
 }
 
+// In a stage folder: the list of a commit under way ("+name" replaced, "-name" superseded) and
+// the folder the previous outputs are moved aside into.
+constexpr char kCommitList[] = ".meshcap_commit";
+constexpr char kPrevious[] = ".meshcap_previous";
+constexpr char kStagePrefix[] = ".meshcap_partial.";
+constexpr char kProbePrefix[] = ".meshcap_probe.";
+
+bool Exists(const fs::path& path) {
+  std::error_code ignored;
+  return fs::exists(fs::symlink_status(path, ignored));
+}
+
+// Undoes the commit that `stage`'s list records, wherever it stopped: each new file moved in goes
+// back into the stage, each previous one moved aside back into `out_dir`. Running it again
+// changes nothing. Returns "" when done, else the first file that could not be put back.
+std::string UndoCommit(const fs::path& stage, const fs::path& out_dir) {
+  std::ifstream list(stage / kCommitList);
+  const fs::path previous = stage / kPrevious;
+  std::string line, failed;
+  auto move = [&](const fs::path& from, const fs::path& to) {
+    std::error_code error;
+    fs::rename(from, to, error);
+    if (error && failed.empty()) failed = Concat(to.string(), " (", error.message(), ")");
+    return !error;
+  };
+  while (std::getline(list, line)) {
+    if (line.size() < 2 || (line[0] != '+' && line[0] != '-')) continue;
+    const std::string name = line.substr(1);
+    // A new file is missing from the stage only once it was moved into out_dir.
+    if (line[0] == '+' && !Exists(stage / name) && Exists(out_dir / name) &&
+        !move(out_dir / name, stage / name))
+      continue;
+    if (Exists(previous / name)) move(previous / name, out_dir / name);
+  }
+  return failed;
+}
+
+bool AllDigits(std::string_view text) {
+  return !text.empty() && text.size() < 10 &&
+         text.find_first_not_of("0123456789") == std::string_view::npos;
+}
+
+// The pid in the name of a file or folder UniqueSuffix() named, 0 for any other name.
+pid_t OwnerPid(const std::string& name, bool* stage) {
+  std::string_view rest = name;
+  *stage = rest.rfind(kStagePrefix, 0) == 0;
+  if (*stage) {
+    rest.remove_prefix(sizeof(kStagePrefix) - 1);
+  } else if (rest.rfind(kProbePrefix, 0) == 0) {
+    rest.remove_prefix(sizeof(kProbePrefix) - 1);
+  } else {
+    // .<name>.<pid>.<n>.tmp
+    constexpr std::string_view tmp = ".tmp";
+    if (rest.size() < 7 || rest[0] != '.' || rest.substr(rest.size() - tmp.size()) != tmp)
+      return 0;
+    rest = rest.substr(1, rest.size() - 1 - tmp.size());
+    const size_t n = rest.rfind('.');
+    if (n == std::string_view::npos || n == 0) return 0;
+    const size_t pid = rest.rfind('.', n - 1);
+    if (pid == std::string_view::npos || pid == 0) return 0;  // the name must not be empty
+    rest.remove_prefix(pid + 1);
+  }
+  const size_t dot = rest.find('.');
+  if (dot == std::string_view::npos || !AllDigits(rest.substr(0, dot)) ||
+      !AllDigits(rest.substr(dot + 1)))
+    return 0;
+  return static_cast<pid_t>(std::stol(std::string(rest.substr(0, dot))));
+}
+
+bool Running(pid_t pid) { return pid == getpid() || kill(pid, 0) == 0 || errno != ESRCH; }
+
+std::string SizeText(const fs::path& path) {
+  std::error_code error;
+  uintmax_t bytes = 0;
+  if (fs::is_directory(fs::symlink_status(path, error))) {
+    for (auto it = fs::recursive_directory_iterator(path, error);
+         !error && it != fs::recursive_directory_iterator(); it.increment(error))
+      if (it->is_regular_file(error)) bytes += it->file_size(error);
+  } else {
+    bytes = fs::file_size(path, error);
+  }
+  std::ostringstream text;
+  text << std::fixed << std::setprecision(1);
+  if (bytes >= 1024 * 1024) text << bytes / (1024.0 * 1024.0) << " MiB";
+  else text << bytes / 1024.0 << " KiB";
+  return text.str();
+}
+
 }  // namespace
+
+std::vector<std::string> RemoveAbandonedOutputs(const fs::path& dir) {
+  std::vector<std::string> notes;
+  std::error_code error;
+  if (dir.empty() || !fs::is_directory(dir, error)) return notes;
+  std::vector<std::pair<fs::path, pid_t>> found;
+  bool stage = false;
+  for (auto it = fs::directory_iterator(dir, error); !error && it != fs::directory_iterator();
+       it.increment(error)) {
+    const pid_t pid = OwnerPid(it->path().filename().string(), &stage);
+    if (pid > 0 && !Running(pid)) found.emplace_back(it->path(), pid);
+  }
+  for (const auto& [path, pid] : found) {
+    const std::string left = Concat(", left by meshcap process ", pid, ", which no longer runs");
+    OwnerPid(path.filename().string(), &stage);
+    if (stage && Exists(path / kCommitList)) {
+      // Killed while replacing the outputs: the previous ones go back first.
+      const std::string failed = UndoCommit(path, dir);
+      if (!failed.empty()) {
+        notes.push_back(Concat("cannot put back the previous outputs in ", path.string(), left,
+                               " while it replaced them: ", failed, "; left as it is"));
+        continue;
+      }
+      notes.push_back(Concat("put back the previous outputs that process ", pid,
+                             " was replacing when it was stopped"));
+    }
+    const std::string size = SizeText(path);
+    fs::remove_all(path, error);
+    if (error)
+      notes.push_back(Concat("cannot remove ", path.string(), left, ": ", error.message()));
+    else
+      notes.push_back(Concat("removed ", path.string(), " (", size, ")", left));
+  }
+  return notes;
+}
 
 AtomicFile::AtomicFile(fs::path path, bool binary) : path_(std::move(path)) {
   // Hidden, beside the file: the rename stays inside one file system.
@@ -81,7 +208,7 @@ void WriteFileAtomically(const fs::path& path, std::string_view bytes) {
   file.Commit();
 }
 
-void PrepareOutputFolder(const fs::path& dir, const std::string& what) {
+std::vector<std::string> PrepareOutputFolder(const fs::path& dir, const std::string& what) {
   if (dir.empty()) ThrowInvalid(what, " is an empty path: give a folder");
   std::error_code error;
   const fs::file_status status = fs::status(dir, error);
@@ -93,6 +220,7 @@ void PrepareOutputFolder(const fs::path& dir, const std::string& what) {
       ThrowInvalid(what, " '", dir.string(), "' cannot be created (",
                    error ? error.message() : "a part of the path is not a folder", ")");
   }
+  std::vector<std::string> notes = RemoveAbandonedOutputs(dir);
   // A probe of a few bytes, flushed and checked as every output is.
   const fs::path probe = dir / Concat(".meshcap_probe.", UniqueSuffix());
   errno = 0;
@@ -111,6 +239,7 @@ void PrepareOutputFolder(const fs::path& dir, const std::string& what) {
   if (error)
     ThrowInvalid(what, " '", dir.string(), "': cannot remove a file from it (", error.message(),
                  ")");
+  return notes;
 }
 
 StagedOutputs::StagedOutputs(const fs::path& out_dir) : out_dir_(out_dir) {
@@ -124,7 +253,7 @@ StagedOutputs::StagedOutputs(const fs::path& out_dir) : out_dir_(out_dir) {
 
 StagedOutputs::~StagedOutputs() {
   std::error_code ignored;
-  if (!stage_.empty()) fs::remove_all(stage_, ignored);
+  if (!stage_.empty() && !keep_) fs::remove_all(stage_, ignored);
 }
 
 std::string StagedOutputs::Named(const std::string& message) const {
@@ -136,14 +265,57 @@ std::string StagedOutputs::Named(const std::string& message) const {
   return named;
 }
 
-void StagedOutputs::Commit(const std::vector<std::string>& names) {
-  for (const std::string& name : names) {
-    std::error_code error;
-    fs::rename(stage_ / name, out_dir_ / name, error);
-    if (error)
-      ThrowInvalid((out_dir_ / name).string(), ": cannot move the new file into place (",
-                   error.message(), ")");
+void StagedOutputs::Commit(const std::vector<std::string>& names,
+                           const std::vector<std::string>& superseded) {
+  if (stage_.empty()) ThrowInvalid(out_dir_.string(), ": these outputs were already committed");
+  std::vector<std::string> previous = names;  // every file of out_dir the new set replaces
+  std::string list;
+  for (const std::string& name : names) list += "+" + name + "\n";
+  for (const std::string& name : superseded)
+    if (std::find(names.begin(), names.end(), name) == names.end()) {
+      previous.push_back(name);
+      list += "-" + name + "\n";
+    }
+  for (const std::string& name : previous)
+    if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
+        name.find('\n') != std::string::npos || name.rfind(".meshcap_", 0) == 0)
+      ThrowInvalid(out_dir_.string(), ": '", name, "' is not the name of an output file");
+  // What can be checked is checked before out_dir is touched.
+  for (const std::string& name : names)
+    if (!Exists(stage_ / name))
+      ThrowInvalid((out_dir_ / name).string(), ": the new file was not written");
+
+  // From here a process killed midway leaves the list, which RemoveAbandonedOutputs undoes.
+  WriteFileAtomically(stage_ / kCommitList, list);
+  const fs::path aside = stage_ / kPrevious;
+  std::error_code error;
+  auto fail = [&](const fs::path& file, const std::string& what) {
+    const std::string message = Concat(file.string(), ": ", what, " (", error.message(), ")");
+    const std::string failed = UndoCommit(stage_, out_dir_);
+    std::error_code ignored;
+    if (failed.empty()) {
+      fs::remove(stage_ / kCommitList, ignored);
+      ThrowInvalid(message, "; the previous outputs are kept");
+    }
+    keep_ = true;  // the next RemoveAbandonedOutputs of out_dir tries again
+    ThrowInvalid(message, "; putting the previous outputs back failed too at ", failed,
+                 ": they are in ", aside.string());
+  };
+  fs::create_directory(aside, error);
+  if (error) fail(aside, "cannot create the folder for the previous outputs");
+  for (const std::string& name : previous) {
+    const fs::file_status status = fs::symlink_status(out_dir_ / name, error);
+    // A folder is not an output: it is left where it is, and replacing it fails below.
+    if (!fs::exists(status) || fs::is_directory(status)) continue;
+    fs::rename(out_dir_ / name, aside / name, error);
+    if (error) fail(out_dir_ / name, "cannot move the previous file aside");
   }
+  for (const std::string& name : names) {
+    fs::rename(stage_ / name, out_dir_ / name, error);
+    if (error) fail(out_dir_ / name, "cannot move the new file into place");
+  }
+  // All in place: without its list the stage is only what to delete (the previous outputs).
+  fs::remove(stage_ / kCommitList, error);
   std::error_code ignored;
   fs::remove_all(stage_, ignored);
   stage_.clear();

@@ -39,11 +39,23 @@ class AtomicFile {
 // The whole of `bytes` to `path`, complete or not at all.
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes);
 
+// What a meshcap process that no longer runs left in `dir` (killed, a second Ctrl-C): its
+// hidden temporaries `.<name>.<pid>.<n>.tmp`, probes `.meshcap_probe.<pid>.<n>` and stage
+// folders `.meshcap_partial.<pid>.<n>` (StagedOutputs), found by the pid in their name: one whose
+// process is gone (kill(pid, 0) fails with ESRCH) is removed; a stage folder that was being
+// committed first puts the previous outputs back (StagedOutputs::Commit). Returns one sentence
+// per item saying what was done (empty when nothing was left); never throws, and does nothing
+// when `dir` is not a folder. A process of another pid namespace writing into the same folder
+// would look gone: do not share an output folder across containers.
+std::vector<std::string> RemoveAbandonedOutputs(const std::filesystem::path& dir);
+
 // The folder a command writes into, checked before any computation: `dir` is created when
-// missing, and a probe file written and removed in it. Throws std::invalid_argument naming
-// `what` ("output folder", "cache folder") and the path when it is empty, is a file, cannot be
-// created or cannot be written.
-void PrepareOutputFolder(const std::filesystem::path& dir, const std::string& what);
+// missing, what a meshcap process that no longer runs left there is removed
+// (RemoveAbandonedOutputs, whose sentences are returned) and a probe file written and removed
+// in it. Throws std::invalid_argument naming `what` ("output folder", "cache folder") and the
+// path when it is empty, is a file, cannot be created or cannot be written.
+std::vector<std::string> PrepareOutputFolder(const std::filesystem::path& dir,
+                                             const std::string& what);
 
 // A set of outputs that replace the previous set together: they are written into a hidden
 // folder inside `out_dir` (dir()), and Commit() moves them into `out_dir`, each replacing its
@@ -60,11 +72,20 @@ class StagedOutputs {
   // `message` (of an error writing into dir()) naming the files where they are going: dir()
   // replaced by out_dir.
   std::string Named(const std::string& message) const;
-  // Moves each named file of dir() into out_dir, in order, then removes dir().
-  void Commit(const std::vector<std::string>& names);
+  // Replaces the previous outputs of out_dir by the files `names` of dir(), as nearly all at once
+  // as renames allow: a list of the names is written into dir() first, then every previous
+  // output (`names` and `superseded`, files of a previous set that this one does not replace
+  // but that describe it, such as a previous run's eval.json) is moved aside into dir(), then
+  // the new files are moved in. When a move fails (a folder where a file goes), the ones done
+  // are undone and std::invalid_argument names the file: out_dir holds the previous set again.
+  // A process killed in the middle leaves dir() with its list, and the next
+  // RemoveAbandonedOutputs of out_dir undoes it the same way. Names are plain file names.
+  void Commit(const std::vector<std::string>& names,
+              const std::vector<std::string>& superseded = {});
 
  private:
   std::filesystem::path out_dir_, stage_;
+  bool keep_ = false;  // a failed undo: left for RemoveAbandonedOutputs
 };
 
 }  // namespace meshcap

@@ -1,10 +1,13 @@
 """`meshcap run` / `track` / `eval` and their output folder: a folder that cannot be used is bad
 input (status 2) named before any work; a full disk (a file size limit here) or Ctrl-C leaves the
-previous outputs as they were; a file that was not written is not claimed; eval names a folder
-that is not a run and a run.json that is not JSON."""
+previous outputs as they were, SIGTERM and SIGHUP too, and the first says at once that it is
+cancelling; what a killed run left (a second Ctrl-C, kill -9) is removed by the next one; a
+file that was not written is not claimed, and a previous eval.json does not outlive the run it
+described; eval names a folder that is not a run and a run.json that is not JSON."""
 
 import json
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -117,8 +120,87 @@ def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
     process.send_signal(signal.SIGINT)
     seen += process.stderr.read()
     assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
-    assert b"meshcap: cancelled" in seen
+    assert seen.count(b"meshcap: cancelling (Ctrl-C again to stop at once)\n") == 1, seen
+    assert seen.index(b"meshcap: cancelling") < seen.index(b"meshcap: cancelled\n")
     _assert_previous_run(out)
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGHUP, 129),
+                                            (signal.SIGINT, 130)])
+def test_sigterm_and_sighup_cancel_as_ctrl_c_does_and_quiet_still_says_so(tmp_path, signum,
+                                                                          status):
+    cli = _cli()
+    out = tmp_path / "out"
+    _previous_run(out)
+    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), *QUICK],
+                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
+    time.sleep(1.5)  # in the alignment (2.3 s), whose progress reports come 1.6 s apart
+    process.send_signal(signum)
+    seen = process.stderr.read().decode(errors="replace")
+    assert process.wait(timeout=60) == status, seen
+    name = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM", signal.SIGHUP: "SIGHUP"}[signum]
+    # --quiet silences the progress, not the answer to the signal.
+    assert seen == f"meshcap: cancelling ({name} again to stop at once)\nmeshcap: cancelled\n"
+    _assert_previous_run(out)
+
+
+def _reaped_child():
+    """The pid of a process that has ended."""
+    child = subprocess.Popen(["true"])
+    child.wait()
+    return child.pid
+
+
+def test_what_a_killed_run_left_is_removed_and_a_previous_eval_json_with_its_run(tmp_path):
+    cli = _cli()
+    out = tmp_path / "out"
+    _previous_run(out)
+    (out / "eval.json").write_text("previous eval.json")  # a `meshcap eval` of the previous run
+    # As a run killed by a second Ctrl-C or kill -9 leaves them.
+    dead = _reaped_child()
+    stage = out / f".meshcap_partial.{dead}.1"
+    stage.mkdir()
+    (stage / f".anim.pc2.{dead}.2.tmp").write_bytes(b"x" * 200_000)
+    (out / f".report.html.{dead}.3.tmp").write_text("half")
+    done = subprocess.run([cli, "run", SAMPLE, "-o", str(out), *QUICK], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    assert (f"meshcap: removed {stage} (195.3 KiB), left by meshcap process {dead}, which no "
+            "longer runs\n") in done.stderr, done.stderr
+    assert f"meshcap: removed {out / f'.report.html.{dead}.3.tmp'} (" in done.stderr
+    assert sorted(os.listdir(out)) == OUTPUTS  # eval.json described the previous outputs
+    assert json.loads((out / "metrics.json").read_text())["features"] > 0
+
+
+def test_a_second_ctrl_c_stops_at_once_and_the_next_command_cleans_up(tmp_path):
+    cli = _cli()
+    out = tmp_path / "out"
+    _previous_run(out)
+    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:3"],
+                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
+    seen = b""
+    # The alignment follows the hull with no progress report for about 2 s: the first Ctrl-C
+    # waits for one, the second ends the program then, its stage folder left in OUT.
+    while not re.search(rb"hull +100%", seen):
+        chunk = process.stderr.read1(4096)
+        assert chunk, seen.decode(errors="replace")
+        seen += chunk
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    seen += process.stderr.read()
+    assert process.wait(timeout=60) == -signal.SIGINT, seen.decode(errors="replace")
+    assert b"meshcap: cancelling (Ctrl-C again to stop at once)" in seen
+    left = [name for name in os.listdir(out) if name not in OUTPUTS]
+    assert left and all(name.startswith(".meshcap_partial.") for name in left), left
+    for name in OUTPUTS:
+        assert (out / name).read_text() == "previous " + name, name
+    done = subprocess.run([cli, "track", SAMPLE, "-o", str(out), *QUICK], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    for name in left:
+        assert f"meshcap: removed {out / name} (" in done.stderr, (left, done.stderr)
+    assert sorted(os.listdir(out)) == OUTPUTS
 
 
 def test_eval_names_a_folder_that_is_not_a_run_and_a_malformed_run_json(tmp_path):

@@ -1,9 +1,12 @@
 // Outputs complete or absent (util/output_files.h): a write that fails (a full disk, simulated
-// with a file size limit), an uncommitted file or stage, and output folders that cannot be used.
+// with a file size limit), an uncommitted file or stage, output folders that cannot be used, a
+// commit that fails midway, and what a killed process left behind.
 #include "util/output_files.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "test_support.h"
@@ -103,6 +106,125 @@ TEST(StagedOutputs, CommitMovesEveryFileIntoPlace) {
   EXPECT_EQ(testing::ReadFile(out / "anim.pc2"), "new anim");
   EXPECT_EQ(testing::ReadFile(out / "run.json"), "new run");
   EXPECT_EQ(testing::ListFolder(out), (std::vector<std::string>{"anim.pc2", "notes.txt", "run.json"}));
+}
+
+TEST(StagedOutputs, CommitMovesAsidePreviousOutputsItSupersedes) {
+  const fs::path out = testing::ScratchDir("staged_superseded");
+  testing::WriteText(out / "anim.pc2", "previous anim");
+  testing::WriteText(out / "eval.json", "previous eval");
+  {
+    StagedOutputs stage(out);
+    testing::WriteText(stage.dir() / "anim.pc2", "new anim");
+    stage.Commit({"anim.pc2"}, {"eval.json", "report.html"});
+  }
+  EXPECT_EQ(testing::ReadFile(out / "anim.pc2"), "new anim");
+  EXPECT_EQ(testing::ListFolder(out), std::vector<std::string>{"anim.pc2"});
+}
+
+// A target that cannot be replaced (a folder where report.html goes) fails after the files
+// before it were moved in: the previous set comes back whole, the new file without a previous
+// version is taken out again, the superseded one is back, and nothing is left over.
+TEST(StagedOutputs, ACommitFailingMidwayPutsThePreviousSetBack) {
+  const fs::path out = testing::ScratchDir("staged_midway");
+  testing::WriteText(out / "anim.pc2", "previous anim");
+  testing::WriteText(out / "run.json", "previous run");
+  testing::WriteText(out / "eval.json", "previous eval");
+  testing::WriteText(out / "report.html" / "user.txt", "a folder in the way");
+  std::string message;
+  {
+    StagedOutputs stage(out);
+    for (const char* name : {"anim.pc2", "tracks.npz", "report.html", "run.json"})
+      testing::WriteText(stage.dir() / name, std::string("new ") + name);
+    message = testing::InvalidArgumentMessage(
+        [&] { stage.Commit({"anim.pc2", "tracks.npz", "report.html", "run.json"}, {"eval.json"}); });
+  }
+  EXPECT_EQ(message.rfind((out / "report.html").string() +
+                              ": cannot move the new file into place (", 0), 0u) << message;
+  EXPECT_NE(message.find("the previous outputs are kept"), std::string::npos) << message;
+  EXPECT_EQ(testing::ListFolder(out),
+            (std::vector<std::string>{"anim.pc2", "eval.json", "report.html", "run.json"}));
+  EXPECT_EQ(testing::ReadFile(out / "anim.pc2"), "previous anim");
+  EXPECT_EQ(testing::ReadFile(out / "run.json"), "previous run");
+  EXPECT_EQ(testing::ReadFile(out / "eval.json"), "previous eval");
+  EXPECT_EQ(testing::ReadFile(out / "report.html" / "user.txt"), "a folder in the way");
+}
+
+TEST(StagedOutputs, ACommitRefusesAMissingNewFileBeforeTouchingAnything) {
+  const fs::path out = testing::ScratchDir("staged_missing");
+  testing::WriteText(out / "anim.pc2", "previous anim");
+  {
+    StagedOutputs stage(out);
+    testing::WriteText(stage.dir() / "anim.pc2", "new anim");
+    EXPECT_EQ(testing::InvalidArgumentMessage([&] { stage.Commit({"anim.pc2", "run.json"}); }),
+              (out / "run.json").string() + ": the new file was not written");
+  }
+  EXPECT_EQ(testing::ReadFile(out / "anim.pc2"), "previous anim");
+  EXPECT_EQ(testing::ListFolder(out), std::vector<std::string>{"anim.pc2"});
+}
+
+// The pid of a process that has ended (and been reaped).
+pid_t EndedProcess() {
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);
+  return child;
+}
+
+TEST(RemoveAbandonedOutputs, RemovesWhatAnEndedProcessLeftAndKeepsTheRest) {
+  const fs::path out = testing::ScratchDir("abandoned");
+  const std::string dead = std::to_string(EndedProcess());
+  const std::string live = std::to_string(getppid());  // running: the test's parent
+  const std::string self = std::to_string(getpid());
+  const std::vector<std::string> kept = {
+      "." + std::string("anim.pc2.") + live + ".3.tmp", ".meshcap_partial." + live + ".1",
+      ".meshcap_partial." + self + ".7", ".notes.txt", ".x.tmp", "anim.pc2",
+      "anim.pc2." + dead + ".1.tmp"};  // not hidden: not a name of ours
+  for (const std::string& name : kept)
+    if (name.find("partial") != std::string::npos)
+      fs::create_directories(out / name);
+    else
+      testing::WriteText(out / name, "kept");
+  testing::WriteText(out / (".meshcap_partial." + dead + ".1") / (".anim.pc2." + dead + ".2.tmp"),
+                     std::string(3000, 'x'));
+  testing::WriteText(out / (".run.json." + dead + ".4.tmp"), "half");
+  testing::WriteText(out / (".meshcap_probe." + dead + ".5"), "probe");
+
+  const std::vector<std::string> notes = PrepareOutputFolder(out, "output folder");
+  std::vector<std::string> expected = kept;
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(testing::ListFolder(out), expected);
+  ASSERT_EQ(notes.size(), 3u);
+  const std::string stage = (out / (".meshcap_partial." + dead + ".1")).string();
+  bool named = false;
+  for (const std::string& note : notes)
+    named = named || note == "removed " + stage + " (2.9 KiB), left by meshcap process " + dead +
+                                 ", which no longer runs";
+  EXPECT_TRUE(named) << notes[0] << "\n" << notes[1] << "\n" << notes[2];
+  EXPECT_TRUE(RemoveAbandonedOutputs(out).empty());
+  EXPECT_TRUE(RemoveAbandonedOutputs(out / "missing").empty());
+}
+
+// A process killed while it replaced the outputs: its stage holds the list of the commit, some
+// previous files moved aside and some new ones moved in. The previous set comes back.
+TEST(RemoveAbandonedOutputs, UndoesACommitThatAKilledProcessLeftHalfDone) {
+  const fs::path out = testing::ScratchDir("abandoned_commit");
+  const std::string dead = std::to_string(EndedProcess());
+  const fs::path stage = out / (".meshcap_partial." + dead + ".1");
+  testing::WriteText(stage / ".meshcap_commit", "+anim.pc2\n+tracks.npz\n+run.json\n-eval.json\n");
+  testing::WriteText(stage / ".meshcap_previous" / "anim.pc2", "previous anim");
+  testing::WriteText(stage / ".meshcap_previous" / "run.json", "previous run");
+  testing::WriteText(stage / ".meshcap_previous" / "eval.json", "previous eval");
+  testing::WriteText(out / "anim.pc2", "new anim");      // moved in
+  testing::WriteText(out / "tracks.npz", "new tracks");  // moved in, had no previous version
+  testing::WriteText(stage / "run.json", "new run");     // not yet
+  const std::vector<std::string> notes = RemoveAbandonedOutputs(out);
+  EXPECT_EQ(testing::ListFolder(out), (std::vector<std::string>{"anim.pc2", "eval.json", "run.json"}));
+  EXPECT_EQ(testing::ReadFile(out / "anim.pc2"), "previous anim");
+  EXPECT_EQ(testing::ReadFile(out / "run.json"), "previous run");
+  EXPECT_EQ(testing::ReadFile(out / "eval.json"), "previous eval");
+  ASSERT_EQ(notes.size(), 2u);
+  EXPECT_EQ(notes[0], "put back the previous outputs that process " + dead +
+                          " was replacing when it was stopped");
 }
 
 }  // namespace
