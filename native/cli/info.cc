@@ -40,7 +40,10 @@ void ThrowIfProblems(const Capture& capture, const std::vector<std::string>& pro
 }
 
 void PrintInfo(const InfoArgs& args) {
-  const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
+  // With --check, frame 0, the plates and mask 0 are judged with the rest (OpenCapture would
+  // stop at the first of them).
+  const Capture capture =
+      OpenCapture(args.capture, {.trim = args.trim, .check_frame_sizes = !args.check});
   const Calibration& calibration = capture.calibration;
   for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
   std::vector<std::string> problems;

@@ -53,7 +53,9 @@ void BindIo(py::module_& m) {
       "check_capture",
       [](const std::filesystem::path& root, bool trim, const py::object& progress) {
         return WithProgress(progress, [&](const ProgressCallback& callback) {
-          return CheckCaptureImages(OpenCapture(root, {.trim = trim}), callback);
+          // Frame 0, plates and mask 0 judged with the rest, not stopping the opening.
+          return CheckCaptureImages(
+              OpenCapture(root, {.trim = trim, .check_frame_sizes = false}), callback);
         });
       },
       py::arg("root"), py::arg("trim") = false, py::arg("progress") = py::none(),

@@ -190,16 +190,22 @@ def test_info_check_lists_every_unusable_frame(tmp_path):
 
     plain = subprocess.run([cli, "info", str(root)], capture_output=True, text=True)
     assert plain.returncode == 0, plain.stderr
+    # A bad frame 0 stops a plain info; --check lists it with the others.
+    first = root / "cameras" / "cam01" / "000000.jpg"
+    first.write_bytes(first.read_bytes()[:2000])
+    plain = subprocess.run([cli, "info", str(root)], capture_output=True, text=True)
+    assert plain.returncode == 2 and "000000.jpg" in plain.stderr, plain.stderr
 
     checked = subprocess.run([cli, "info", str(root), "--check", "--json"], capture_output=True,
                              text=True)
     assert checked.returncode == 2
     problems = json.loads(checked.stdout)["problems"]
     assert problems == [
+        f"{first}: camera 'cam01': frame 0: truncated JPEG (no end-of-image marker)",
         f"{cut}: camera 'cam03': frame 17: truncated JPEG (no end-of-image marker)",
         f"{root / 'cameras' / 'cam05' / '000004.jpg'}: camera 'cam05': frame 4: "
         "empty file (truncated image)"]
-    assert "2 unusable images" in checked.stderr
+    assert "3 unusable images" in checked.stderr
     assert _core.check_capture(str(root)) == problems
 
     seen = []
