@@ -161,7 +161,7 @@ bool LoadState(const fs::path& path, const std::string& key, TrackState* state) 
 // The capture's part of the cache keys: its contents, not where it lies, so a capture moved or
 // copied with its project keeps its cache, while a re-rendered or edited one does not reuse a
 // stale one. Hashed: calibration.json, the first and last frame (of a video its first MiB),
-// plates and the first mask; every frame's and mask's size.
+// plates and masks; every frame's size and 4 KiB from its middle.
 std::string CaptureFingerprint(const Capture& capture) {
   uint64_t hash = 1469598103934665603ull;  // FNV-1a
   auto mix = [&](const void* data, size_t n) {
@@ -183,6 +183,17 @@ std::string CaptureFingerprint(const Capture& capture) {
       mix(chunk, static_cast<size_t>(in.gcount()));
     }
   };
+  auto mix_middle = [&](const fs::path& path) {
+    std::error_code error;
+    const auto size = fs::file_size(path, error);
+    mix_value(error ? -1 : static_cast<long long>(size));
+    if (error) return;
+    std::ifstream in(path, std::ios::binary);
+    char block[4096];
+    in.seekg(static_cast<std::streamoff>(size / 2));
+    in.read(block, sizeof block);
+    mix(block, static_cast<size_t>(in.gcount()));
+  };
   constexpr size_t kWhole = size_t{64} << 20, kHead = size_t{1} << 20;
   mix_value(capture.frame_count);
   mix_file(capture.root / "calibration.json", kWhole);
@@ -193,13 +204,12 @@ std::string CaptureFingerprint(const Capture& capture) {
     } else if (!source.frames.empty()) {
       mix_file(source.frames.front(), kWhole);
       mix_file(source.frames.back(), kWhole);
-      for (const fs::path& frame : source.frames) mix_size(frame);
+      // Every other frame by its size and a block from its middle: a re-rendered frame of an
+      // uncompressed PNG sequence keeps its size.
+      for (const fs::path& frame : source.frames) mix_middle(frame);
     }
     if (source.background) mix_file(*source.background, kWhole);
-    if (!source.masks.empty()) {
-      mix_file(source.masks.front(), kWhole);
-      for (const fs::path& mask : source.masks) mix_size(mask);
-    }
+    for (const fs::path& mask : source.masks) mix_file(mask, kWhole);  // small
   }
   std::ostringstream key;
   key << "capture " << capture.frame_count << " frames, " << capture.cameras.size()
@@ -916,6 +926,7 @@ TrackResult Tracker::Build3D() {
   result.stats.tracks_confident = static_cast<long long>(trajectories.size());
 
   // Silhouette consistency, paper eq. 1: one pass over the frames, all cameras' masks at once.
+  long long all_votes = 0;  // (frame, camera) pairs with a silhouette: TR_SIL's F x K
   for (int t = 0; t < F; ++t) {
     std::vector<cv::Mat> masks(K());
     std::vector<char> seen(K());  // an empty silhouette (reported) abstains from consistency
@@ -924,6 +935,7 @@ TrackResult Tracker::Build3D() {
       seen[k] = !masks[k].empty() && cv::countNonZero(masks[k]) > 0;
     });
     const int voting = static_cast<int>(std::count(seen.begin(), seen.end(), 1));
+    all_votes += voting;
     for (Trajectory& trajectory : trajectories) {
       if (!trajectory.Known(t)) continue;
       trajectory.silhouette_votes += voting;
@@ -938,7 +950,8 @@ TrackResult Tracker::Build3D() {
     Report("triangulate", -1, t, (t + 1.0) / F);
   }
   const double tr_sil =
-      options_.tr_sil >= 0 ? options_.tr_sil : options_.tr_sil_fraction * F * K();
+      options_.tr_sil >= 0 ? options_.tr_sil
+                           : options_.tr_sil_fraction * static_cast<double>(all_votes);
   result.stats.tr_sil = tr_sil;
   std::erase_if(trajectories, [&](const Trajectory& x) {
     return !(x.silhouette_score > tr_sil) ||

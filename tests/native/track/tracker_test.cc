@@ -439,6 +439,15 @@ TEST(TrackSample, AMovedCaptureResumesFromItsCacheAnEditedOneDoesNot) {
                 moved / "cameras" / "cam02" / "000010.jpg", fs::copy_options::overwrite_existing);
   const TrackResult edited = TrackCapture(moved, {}, run);
   EXPECT_FALSE(edited.stats.resumed);
+  EXPECT_TRUE(TrackCapture(moved, {}, run).stats.resumed);
+  // A middle frame changed in place without changing its size (as a re-rendered uncompressed
+  // PNG does): its middle block is part of the key.
+  const fs::path frame = moved / "cameras" / "cam04" / "000009.jpg";
+  std::fstream file(frame, std::ios::in | std::ios::out | std::ios::binary);
+  file.seekp(static_cast<std::streamoff>(fs::file_size(frame) / 2 + 10));
+  file.put('\x5a');
+  file.close();
+  EXPECT_FALSE(TrackCapture(moved, {}, run).stats.resumed);
 }
 
 }  // namespace
