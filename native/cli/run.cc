@@ -46,10 +46,6 @@ void Run(RunArgs& args) {
       RunPipeline(args.capture, scan, args.out, options,
                   CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress()));
   if (!args.quiet) std::cerr << "\n";
-  // A previous `meshcap eval`'s eval.json describes the outputs just replaced, not these
-  // (RunPipeline could move it aside with them: StagedOutputs::Commit's `superseded`).
-  std::error_code ignored;
-  std::filesystem::remove(std::filesystem::path(args.out) / "eval.json", ignored);
   for (const std::string& warning : result.tracks.stats.warnings)
     std::cerr << "warning: " << warning << "\n";
   double overlap = 0, volume = 0;

@@ -244,6 +244,8 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
           taken_over_by[h].push_back(g);
   Eigen::MatrixXd points = set.reference, held = set.reference;
   Eigen::VectorXd weights(H), held_confidence = Eigen::VectorXd::Zero(H);
+  std::vector<int> first_known(H);  // each constraint's first known frame (-1 = never)
+  for (int h = 0; h < H; ++h) first_known[h] = view.FirstKnown(set.tracks[h]);
   for (int row = 0; row < frames; ++row) {
     for (int h = 0; h < H; ++h) {
       const int n = set.tracks[h];
@@ -270,7 +272,7 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
     for (int h = 0; h < H; ++h) component_weight[deformer.target_component(h)] += weights[h];
     for (int h = 0; h < H; ++h) {
       if (component_weight[deformer.target_component(h)] > 0) continue;
-      const int first = view.FirstKnown(set.tracks[h]);
+      const int first = first_known[h];
       if (first > row) {
         points.row(h) = view.Position(first, set.tracks[h]);
         weights[h] = options.missing_weight * view.Confidence(first, set.tracks[h]);
@@ -616,12 +618,11 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
     WriteMetricsJson(result.metrics, staged / "metrics.json");
   }
   if (report_written) result.written.push_back("report.html");
-  stage.Commit(result.written);
-  if (!report_written) {
-    // A previous run's page would describe other outputs than the ones now beside it.
-    std::error_code ignored;
-    fs::remove(out_dir / "report.html", ignored);
-  }
+  // A previous run's page and a previous `meshcap eval`'s eval.json would describe other
+  // outputs than the ones now beside them: they go with the old set.
+  std::vector<std::string> superseded = {"eval.json"};
+  if (!report_written) superseded.push_back("report.html");
+  stage.Commit(result.written, superseded);
   return result;
 }
 
