@@ -106,17 +106,24 @@ def test_a_report_that_cannot_be_written_is_not_claimed(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["features"] > 0
 
 
+def _run_until(cli, out, pattern):
+    """`meshcap run` of the sample's first 3 frames into OUT, read until its progress on stderr
+    matches `pattern`: the process and what it printed so far."""
+    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:3"],
+                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
+    seen = b""
+    while not re.search(pattern, seen):
+        chunk = process.stderr.read1(4096)
+        assert chunk, seen.decode(errors="replace")
+        seen += chunk
+    return process, seen
+
+
 def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
     cli = _cli()
     out = tmp_path / "out"
     _previous_run(out)
-    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:3"],
-                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
-    seen = b""
-    while b"deform" not in seen:
-        chunk = process.stderr.read1(4096)
-        assert chunk, seen.decode(errors="replace")
-        seen += chunk
+    process, seen = _run_until(cli, out, rb"deform")
     process.send_signal(signal.SIGINT)
     seen += process.stderr.read()
     assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
@@ -176,15 +183,9 @@ def test_a_second_ctrl_c_stops_at_once_and_the_next_command_cleans_up(tmp_path):
     cli = _cli()
     out = tmp_path / "out"
     _previous_run(out)
-    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:3"],
-                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
-    seen = b""
     # The alignment follows the hull with no progress report for about 2 s: the first Ctrl-C
     # waits for one, the second ends the program then, its stage folder left in OUT.
-    while not re.search(rb"hull +100%", seen):
-        chunk = process.stderr.read1(4096)
-        assert chunk, seen.decode(errors="replace")
-        seen += chunk
+    process, seen = _run_until(cli, out, rb"hull +100%")
     process.send_signal(signal.SIGINT)
     time.sleep(0.05)
     process.send_signal(signal.SIGINT)

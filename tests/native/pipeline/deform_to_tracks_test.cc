@@ -114,15 +114,15 @@ int NeighbourOfVertex0(const TwoSpheres& s) {
 
 // A hand-over on sphere A: track 0 is known at frames 0-2 only, track 1 (at the next vertex,
 // within T_DIST of it) from frame 1 on; track 2 drives sphere B throughout.
-TrackResult HandOverTracks(const TwoSpheres& s) {
-  struct Spec {
-    int vertex, first, last;
-    float confidence;
-  };
-  const Spec specs[3] = {{0, 0, 2, 600.0f}, {NeighbourOfVertex0(s), 1, kFrames - 1, 500.0f},
-                         {s.a_size + 7, 0, kFrames - 1, 500.0f}};
+// Trajectories on vertices of s, each known over frames first..last, all moving up 0.1 m per
+// frame.
+struct Spec {
+  int vertex, first, last;
+  float confidence = 500.0f;
+};
+TrackResult SpecTracks(const TwoSpheres& s, const std::vector<Spec>& specs) {
   TrackResult tracks;
-  tracks.trajectory_count = 3;
+  tracks.trajectory_count = static_cast<int>(specs.size());
   for (int t = 0; t < kFrames; ++t) {
     tracks.frames.push_back(t);
     for (const Spec& spec : specs) {
@@ -133,6 +133,12 @@ TrackResult HandOverTracks(const TwoSpheres& s) {
     }
   }
   return tracks;
+}
+
+TrackResult HandOverTracks(const TwoSpheres& s) {
+  return SpecTracks(s, {{0, 0, 2, 600.0f},
+                        {NeighbourOfVertex0(s), 1, kFrames - 1},
+                        {s.a_size + 7, 0, kFrames - 1}});
 }
 
 TEST(DeformToTracks, OverTimeAnEndedTrackIsTakenOverByTheNextOneThere) {
@@ -186,22 +192,8 @@ TEST(DeformToTracks, APartWhosePointsAllLetGoHoldsItsLastPosition) {
   b_near += n;
   PipelineOptions options;
   ASSERT_LT((s.V.row(b_near) - s.V.row(a_near)).norm(), options.selection.t_dist);
-  struct Spec {
-    int vertex, first, last;
-  };
-  const Spec specs[3] = {{int(a_far), 0, kFrames - 1}, {int(b_near), 0, 2},
-                         {int(a_near), 1, kFrames - 1}};
-  TrackResult tracks;
-  tracks.trajectory_count = 3;
-  for (int t = 0; t < kFrames; ++t) {
-    tracks.frames.push_back(t);
-    for (const Spec& spec : specs) {
-      const bool known = t >= spec.first && t <= spec.last;
-      const Eigen::RowVector3d p = s.V.row(spec.vertex) + Eigen::RowVector3d(0, 0, 0.1 * t);
-      for (int k = 0; k < 3; ++k) tracks.positions.push_back(known ? float(p[k]) : NAN);
-      tracks.confidence.push_back(known ? 500.0f : 0.0f);
-    }
-  }
+  const TrackResult tracks = SpecTracks(
+      s, {{int(a_far), 0, kFrames - 1}, {int(b_near), 0, 2}, {int(a_near), 1, kFrames - 1}});
   std::vector<Eigen::MatrixXd> frames(kFrames);
   const DeformResult result = DeformToTracks(
       s.V, s.F, tracks, options, [&](int row, const Eigen::MatrixXd& V_t) { frames[row] = V_t; });
