@@ -159,4 +159,29 @@ def test_uneven_cameras_are_rejected_or_trimmed_with_trim_cameras():
     settings.trim, settings.use_frame_range = False, False
 
 
+def test_check_images_lists_each_unusable_frame():
+    """Check Images decodes the whole capture up front: a truncated frame 17 of cam03 is named
+    with its file, camera and frame, where Import Capture (which reads frame 0) accepts it."""
+    import shutil
+    folder = os.path.join(tempfile.mkdtemp(prefix="meshcap_check_"), "capture")
+    shutil.copytree(harness.SAMPLE, folder, ignore=shutil.ignore_patterns("ground_truth"))
+    settings = bpy.context.scene.meshcap
+    assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
+    assert bpy.ops.meshcap.check_capture() == {"FINISHED"}
+    assert settings.status.startswith("MeshCap: every image decodes"), settings.status
+    cut = os.path.join(folder, "cameras", "cam03", "000017.jpg")
+    with open(cut, "rb") as f:
+        head = f.read(3000)
+    with open(cut, "wb") as f:
+        f.write(head)
+    assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
+    try:
+        bpy.ops.meshcap.check_capture()
+    except RuntimeError as error:  # the ERROR report
+        assert "1 unusable image" in str(error), error
+    else:
+        raise AssertionError("a truncated frame passed the check")
+    assert f"{cut}: camera 'cam03': frame 17: truncated JPEG" in settings.status, settings.status
+
+
 harness.run(dict(globals()))

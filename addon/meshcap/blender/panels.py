@@ -32,6 +32,7 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("meshcap.import_capture", icon="CAMERA_DATA")
         row.operator("meshcap.import_scan", icon="IMPORT")
+        layout.operator("meshcap.check_capture", icon="VIEWZOOM")
         layout.prop(settings, "scan")
         if settings.capture_cameras:
             layout.label(text=f"{settings.capture_cameras} cameras, "

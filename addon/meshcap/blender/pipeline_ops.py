@@ -109,6 +109,93 @@ def _capture(context, operator):
     return paths.capture_or_report(context.scene, operator)
 
 
+def show_progress(context, settings, job):
+    """A running job's progress into the panel and the status bar; returns the job's state."""
+    state, stage, camera, frame, fraction = job.snapshot()
+    settings.progress = 100.0 * fraction
+    settings.status = jobs.describe(stage, camera, frame, fraction)
+    context.workspace.status_text_set(settings.status + "  (Esc to cancel)")
+    for area in context.screen.areas:
+        if area.type == "VIEW_3D":
+            area.tag_redraw()
+    return state
+
+
+class MESHCAP_OT_check_capture(bpy.types.Operator):
+    """Decode every frame, plate and mask of the capture as Track would and list each unusable
+    one (file, camera, frame), before a long Track finds it; in the background, Esc cancels"""
+
+    bl_idname = "meshcap.check_capture"
+    bl_label = "Check Images"
+    bl_options = {"REGISTER"}
+
+    _job = None
+    _timer = None
+
+    @classmethod
+    def poll(cls, context):
+        return bool(context.scene.meshcap.capture_dir) and not track_running()
+
+    def _start(self, context):
+        folder = _capture(context, self)
+        if folder is None:
+            return None
+        trim, native = context.scene.meshcap.trim, _native()
+        return jobs.Job(lambda progress: native.check_capture(folder, trim=trim,
+                                                              progress=progress),
+                        name="MeshCap Check").start()
+
+    def execute(self, context):  # no event loop (scripts, blender -b): run to the end
+        job = self._start(context)
+        if job is None:
+            return {"CANCELLED"}
+        job.join()
+        return self._finish(context, job)
+
+    def invoke(self, context, event):
+        self._job = self._start(context)
+        if self._job is None:
+            return {"CANCELLED"}
+        self._timer = context.window_manager.event_timer_add(0.1, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._job.cancel()
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        if show_progress(context, context.scene.meshcap, self._job) == jobs.Job.RUNNING:
+            return {"PASS_THROUGH"}
+        context.window_manager.event_timer_remove(self._timer)
+        context.workspace.status_text_set(None)
+        return self._finish(context, self._job)
+
+    def _finish(self, context, job):
+        settings = context.scene.meshcap
+        settings.progress = 0.0
+        if job.state == jobs.Job.CANCELLED:
+            settings.status = "MeshCap: check cancelled"
+            self.report({"WARNING"}, settings.status)
+            return {"CANCELLED"}
+        if job.state == jobs.Job.FAILED:
+            settings.status = f"MeshCap: {job.error}"
+            self.report({"ERROR"}, settings.status)
+            return {"CANCELLED"}
+        problems = job.result
+        seconds = job.finished - job.started
+        if not problems:
+            settings.status = f"MeshCap: every image decodes at its camera's size ({seconds:.1f} s)"
+            self.report({"INFO"}, settings.status)
+            return {"FINISHED"}
+        for problem in problems:
+            self.report({"WARNING"}, f"MeshCap: {problem}")
+        settings.status = (f"MeshCap: {len(problems)} unusable image"
+                           f"{'' if len(problems) == 1 else 's'}, the first: {problems[0]}")
+        self.report({"ERROR"}, settings.status)
+        return {"CANCELLED"}
+
+
 class MESHCAP_OT_track(bpy.types.Operator):
     """Hybrid SIFT + optical flow 3D point tracking of the capture (paper section 4), in the
     background; Esc cancels, and a cancelled run resumes from its cache"""
@@ -158,16 +245,8 @@ class MESHCAP_OT_track(bpy.types.Operator):
             self._job.cancel()
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        state, stage, camera, frame, fraction = self._job.snapshot()
         scene = bpy.data.scenes.get(_TRACK["scene"] or "", context.scene)
-        settings = scene.meshcap
-        settings.progress = 100.0 * fraction
-        settings.status = jobs.describe(stage, camera, frame, fraction)
-        context.workspace.status_text_set(settings.status + "  (Esc to cancel)")
-        for area in context.screen.areas:
-            if area.type == "VIEW_3D":
-                area.tag_redraw()
-        if state == jobs.Job.RUNNING:
+        if show_progress(context, scene.meshcap, self._job) == jobs.Job.RUNNING:
             return {"PASS_THROUGH"}
         context.window_manager.event_timer_remove(self._timer)
         context.workspace.status_text_set(None)
@@ -422,7 +501,7 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_evaluate)
+CLASSES = (MESHCAP_OT_check_capture, MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_evaluate)
 
 
 def _stop_track(timeout=10.0):
