@@ -10,6 +10,8 @@
 #include <mutex>
 #include <thread>
 
+#include "cli/common.h"
+
 namespace meshcap::cli {
 
 namespace {
@@ -84,6 +86,14 @@ ProgressCallback CancelOnInterrupt(ProgressCallback inner) {
 int CancelledExitStatus() {
   const int signal = received.load();
   return signal == 0 ? 130 : 128 + signal;
+}
+
+ProgressCallback CommandProgress(bool quiet) {
+  return CancelOnInterrupt(quiet ? ProgressCallback() : StderrProgress());
+}
+
+void PrintNotes(const std::vector<std::string>& notes) {
+  for (const std::string& note : notes) std::cerr << "meshcap: " << note << "\n";
 }
 
 }  // namespace meshcap::cli

@@ -6,12 +6,20 @@
 // the next command that writes there (RemoveAbandonedOutputs).
 #pragma once
 
+#include <string>
+#include <vector>
+
 #include "util/progress.h"
 
 namespace meshcap::cli {
 
 // `inner` (may be empty: --quiet) behind the interrupt check; installs the signal handlers.
 ProgressCallback CancelOnInterrupt(ProgressCallback inner);
+// A long command's progress: the status line on stderr (none when `quiet`), cancelled by a
+// signal as above.
+ProgressCallback CommandProgress(bool quiet);
+// Each note ("removed ... left by meshcap process N") on stderr, prefixed "meshcap: ".
+void PrintNotes(const std::vector<std::string>& notes);
 
 // The exit status of a cancelled command: 128 + the signal that cancelled it (130 for SIGINT,
 // 143 for SIGTERM, 129 for SIGHUP), 130 when no signal did.

@@ -40,11 +40,9 @@ void Run(RunArgs& args) {
   }
   // What a killed run left in OUT or the cache (RunPipeline removes it too, without a word).
   for (const std::string& folder : {args.out, args.cache})
-    for (const std::string& note : RemoveAbandonedOutputs(folder))
-      std::cerr << "meshcap: " << note << "\n";
+    PrintNotes(RemoveAbandonedOutputs(folder));
   const RunResult result =
-      RunPipeline(args.capture, scan, args.out, options,
-                  CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress()));
+      RunPipeline(args.capture, scan, args.out, options, CommandProgress(args.quiet));
   if (!args.quiet) std::cerr << "\n";
   for (const std::string& warning : result.tracks.stats.warnings)
     std::cerr << "warning: " << warning << "\n";

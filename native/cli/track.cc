@@ -34,13 +34,10 @@ void RunTrack(TrackArgs& args) {
 
   // The output folder is checked before the tracking, not after it.
   // What a killed command left in OUT or the cache (TrackCapture removes it there silently).
-  for (const std::string& note : PrepareOutputFolder(args.out, "output folder"))
-    std::cerr << "meshcap: " << note << "\n";
-  for (const std::string& note : RemoveAbandonedOutputs(args.cache))
-    std::cerr << "meshcap: " << note << "\n";
-  const ProgressCallback progress =
-      CancelOnInterrupt(args.quiet ? ProgressCallback() : StderrProgress());
-  const TrackResult result = TrackCapture(args.capture, args.options, run, progress);
+  PrintNotes(PrepareOutputFolder(args.out, "output folder"));
+  PrintNotes(RemoveAbandonedOutputs(args.cache));
+  const TrackResult result =
+      TrackCapture(args.capture, args.options, run, CommandProgress(args.quiet));
   if (!args.quiet) std::cerr << "\n";
   const std::filesystem::path out = std::filesystem::path(args.out) / "tracks.npz";
   WriteTracksNpz(out, result);  // complete or not at all: the previous one stays on failure

@@ -121,29 +121,16 @@ def show_progress(context, settings, job):
     return state
 
 
-class MESHCAP_OT_check_capture(bpy.types.Operator):
-    """Decode every frame, plate and mask of the capture as Track would and list each unusable
-    one (file, camera, frame), before a long Track finds it; in the background, Esc cancels"""
-
-    bl_idname = "meshcap.check_capture"
-    bl_label = "Check Images"
-    bl_options = {"REGISTER"}
+class _BackgroundJob:
+    """An operator whose work runs as a jobs.Job: to the end when called from a script, else in
+    the background with progress in the panel and the status bar; Esc cancels. Subclasses give
+    _start(context) -> started Job or None (after reporting) and _finish(context, job)."""
 
     _job = None
     _timer = None
 
-    @classmethod
-    def poll(cls, context):
-        return bool(context.scene.meshcap.capture_dir) and not track_running()
-
-    def _start(self, context):
-        folder = _capture(context, self)
-        if folder is None:
-            return None
-        trim, native = context.scene.meshcap.trim, _native()
-        return jobs.Job(lambda progress: native.check_capture(folder, trim=trim,
-                                                              progress=progress),
-                        name="MeshCap Check").start()
+    def _settings(self, context):  # where the progress shows
+        return context.scene.meshcap
 
     def execute(self, context):  # no event loop (scripts, blender -b): run to the end
         job = self._start(context)
@@ -165,11 +152,34 @@ class MESHCAP_OT_check_capture(bpy.types.Operator):
             self._job.cancel()
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        if show_progress(context, context.scene.meshcap, self._job) == jobs.Job.RUNNING:
+        if show_progress(context, self._settings(context), self._job) == jobs.Job.RUNNING:
             return {"PASS_THROUGH"}
         context.window_manager.event_timer_remove(self._timer)
         context.workspace.status_text_set(None)
         return self._finish(context, self._job)
+
+
+class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
+    """Decode every frame, plate and mask of the capture as Track would and list each unusable
+    one (file, camera, frame), before a long Track finds it; in the background, Esc cancels"""
+
+    bl_idname = "meshcap.check_capture"
+    bl_label = "Check Images"
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        return bool(context.scene.meshcap.capture_dir) and not track_running()
+
+    def _start(self, context):
+        folder = _capture(context, self)
+        if folder is None:
+            return None
+        trim, native = context.scene.meshcap.trim, _native()
+        return jobs.Job(lambda progress: native.check_capture(folder, trim=trim,
+                                                              progress=progress),
+                        name="MeshCap Check").start()
+
 
     def _finish(self, context, job):
         settings = context.scene.meshcap
@@ -196,16 +206,13 @@ class MESHCAP_OT_check_capture(bpy.types.Operator):
         return {"CANCELLED"}
 
 
-class MESHCAP_OT_track(bpy.types.Operator):
+class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
     """Hybrid SIFT + optical flow 3D point tracking of the capture (paper section 4), in the
     background; Esc cancels, and a cancelled run resumes from its cache"""
 
     bl_idname = "meshcap.track"
     bl_label = "Track"
     bl_options = {"REGISTER"}
-
-    _job = None
-    _timer = None
 
     @classmethod
     def poll(cls, context):
@@ -225,32 +232,8 @@ class MESHCAP_OT_track(bpy.types.Operator):
         _TRACK["cache"] = options["cache_dir"]
         return job.start()
 
-    def execute(self, context):  # no event loop (scripts, blender -b): run to the end
-        job = self._start(context)
-        if job is None:
-            return {"CANCELLED"}
-        job.join()
-        return self._finish(context, job)
-
-    def invoke(self, context, event):
-        self._job = self._start(context)
-        if self._job is None:
-            return {"CANCELLED"}
-        self._timer = context.window_manager.event_timer_add(0.1, window=context.window)
-        context.window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._job.cancel()
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        scene = bpy.data.scenes.get(_TRACK["scene"] or "", context.scene)
-        if show_progress(context, scene.meshcap, self._job) == jobs.Job.RUNNING:
-            return {"PASS_THROUGH"}
-        context.window_manager.event_timer_remove(self._timer)
-        context.workspace.status_text_set(None)
-        return self._finish(context, self._job)
+    def _settings(self, context):  # the scene that started it, even after a scene switch
+        return bpy.data.scenes.get(_TRACK["scene"] or "", context.scene).meshcap
 
     def _finish(self, context, job):
         # Into the scene that started it, even if the user switched scenes meanwhile.

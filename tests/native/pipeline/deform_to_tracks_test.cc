@@ -20,7 +20,8 @@ struct TwoSpheres {
   int a_size = 0;
 };
 
-TwoSpheres MakeTwoSpheres() {
+// Sphere B's centre `offset` m along x from A's.
+TwoSpheres MakeTwoSpheres(double offset = 2) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 2);
   const int n = static_cast<int>(sphere.V.rows()), f = static_cast<int>(sphere.F.rows());
   TwoSpheres s;
@@ -28,7 +29,7 @@ TwoSpheres MakeTwoSpheres() {
   s.V.resize(2 * n, 3);
   s.F.resize(2 * f, 3);
   s.V.topRows(n) = sphere.V;
-  s.V.bottomRows(n) = sphere.V.rowwise() + Eigen::RowVector3d(2, 0, 0);
+  s.V.bottomRows(n) = sphere.V.rowwise() + Eigen::RowVector3d(offset, 0, 0);
   s.F.topRows(f) = sphere.F;
   s.F.bottomRows(f) = sphere.F.array() + n;
   return s;
@@ -177,14 +178,8 @@ TEST(DeformToTracks, OverTimeAnEndedTrackIsTakenOverByTheNextOneThere) {
 // parts, like a robot's, did this at every other frame) and used to stop the run with "no valid
 // constraint point on the mesh component". It holds its last position now.
 TEST(DeformToTracks, APartWhosePointsAllLetGoHoldsItsLastPosition) {
-  const TriangleMesh sphere = MakeIcosphere(0.3, 2);
-  const int n = static_cast<int>(sphere.V.rows()), f = static_cast<int>(sphere.F.rows());
-  TwoSpheres s;
-  s.a_size = n;
-  s.V.resize(2 * n, 3);
-  s.F.resize(2 * f, 3);
-  s.V << sphere.V, sphere.V.rowwise() + Eigen::RowVector3d(0.65, 0, 0);
-  s.F << sphere.F, sphere.F.array() + n;
+  const TwoSpheres s = MakeTwoSpheres(0.65);
+  const int n = s.a_size;
   Eigen::Index b_near = 0, a_near = 0, a_far = 0;
   s.V.bottomRows(n).col(0).minCoeff(&b_near);
   s.V.topRows(n).col(0).maxCoeff(&a_near);
