@@ -129,6 +129,10 @@ class _BackgroundJob:
     _job = None
     _timer = None
 
+    @classmethod
+    def poll(cls, context):  # a capture to work on, and no Track running
+        return bool(context.scene.meshcap.capture_dir) and not track_running()
+
     def _settings(self, context):  # where the progress shows
         return context.scene.meshcap
 
@@ -167,10 +171,6 @@ class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
     bl_label = "Check Images"
     bl_options = {"REGISTER"}
 
-    @classmethod
-    def poll(cls, context):
-        return bool(context.scene.meshcap.capture_dir) and not track_running()
-
     def _start(self, context):
         folder = _capture(context, self)
         if folder is None:
@@ -179,7 +179,6 @@ class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
         return jobs.Job(lambda progress: native.check_capture(folder, trim=trim,
                                                               progress=progress),
                         name="MeshCap Check").start()
-
 
     def _finish(self, context, job):
         settings = context.scene.meshcap
@@ -213,10 +212,6 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
     bl_idname = "meshcap.track"
     bl_label = "Track"
     bl_options = {"REGISTER"}
-
-    @classmethod
-    def poll(cls, context):
-        return bool(context.scene.meshcap.capture_dir) and not track_running()
 
     def _start(self, context):
         folder = _capture(context, self)
