@@ -1,5 +1,5 @@
 """MeshCap's benchmark suite: every figure next to its peer measured in the same run, the ratio
-and the target, as printed tables, markdown (to paste into the README) and JSON.
+and the target, as printed tables, markdown (to paste into docs/measurements.md) and JSON.
 
   python3 bench/suite.py                 the suite (flow silhouette track deform blender accuracy)
   python3 bench/suite.py scaling         time and memory against frames, cameras and mesh size

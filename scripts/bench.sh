@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The benchmark suite (not part of CI, asserts no time): every figure next to its peer measured
 # in the same run, the ratio and the target (bench/suite.py). Tables print at the end, as
-# markdown to paste into the README; JSON and logs go to out/bench/.
+# markdown to paste into docs/measurements.md; JSON and logs go to out/bench/.
 #   scripts/bench.sh              the suite: flow silhouette track deform blender accuracy
 #   scripts/bench.sh scaling      time and memory against frames, cameras and mesh size
 #   scripts/bench.sh all          both
