@@ -1,6 +1,6 @@
 #include "io/capture_check.h"
 
-#include <atomic>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <stdexcept>
 
@@ -16,7 +16,8 @@ std::vector<std::string> CheckCaptureImages(const Capture& capture,
   const int cameras = reader.camera_count();
   const int frames = reader.frame_count();
   std::vector<std::vector<std::string>> problems(cameras);
-  std::atomic<long long> done{0};
+  long long done = 0;
+  std::mutex count_mutex;  // counted and reported together, or the percent goes back
   const double total = static_cast<double>(cameras) * frames;
 
   // Cameras in parallel (the reader is thread-safe; a video decodes one frame at a time).
@@ -37,10 +38,10 @@ std::vector<std::string> CheckCaptureImages(const Capture& capture,
         if (reporter.cancelled()) return;
         const bool ok = attempt([&] { reader.Frame(c, f); });
         if (reader.HasMasks(c)) attempt([&] { reader.Mask(c, f); });
-        const long long n = ++done;
         if (progress) {
           try {
-            reporter.Report({"check", capture.cameras[c].name, f, n / total});
+            const std::lock_guard<std::mutex> lock(count_mutex);
+            reporter.Report({"check", capture.cameras[c].name, f, ++done / total});
           } catch (const Cancelled&) {
             return;  // thrown again below, outside the workers
           }

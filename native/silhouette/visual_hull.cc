@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -456,7 +455,8 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
   const Eigen::Vector3i blocks = (hull.dims.array() + block - 1) / block;
   const double voxel_radius = voxel * std::sqrt(3.0) / 2;
   const int64_t nx = hull.dims.x(), nxy = nx * hull.dims.y();
-  std::atomic<int> slabs_done = 0;
+  int slabs_done = 0;
+  std::mutex count_mutex;  // counted and reported together, or the percent goes back
   // A region (voxels first..last) that is neither wholly carved nor wholly kept by its region
   // test is split in eight until its voxels are tested one by one: the region tests are
   // conservative, so the result is the voxel tests' at every level.
@@ -504,10 +504,9 @@ VisualHull CarveVisualHull(const std::vector<Camera>& cameras,
           const Eigen::Vector3i first(bi * block, bj * block, bk * block);
           carve_region(first, (first.array() + block).min(hull.dims.array()) - 1);
         }
-      const int done = ++slabs_done;
       if (progress) {
-        // Report from one thread at a time; ProgressReporter serialises.
-        reporter.Report({"hull", "", -1, 0.1 + 0.8 * done / double(blocks.z())});
+        const std::lock_guard<std::mutex> lock(count_mutex);
+        reporter.Report({"hull", "", -1, 0.1 + 0.8 * ++slabs_done / double(blocks.z())});
       }
     }
   });

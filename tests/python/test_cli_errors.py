@@ -5,6 +5,7 @@ trim=True (Python) with a warning, and an empty silhouette is reported while the
 
 import json
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -241,3 +242,18 @@ def test_a_camera_empty_in_every_frame_abstains_and_tracking_goes_on(tmp_path):
     assert result["positions"].shape[1] > 100, result["stats"]
     warnings = result["stats"]["warnings"]
     assert any("cam03" in w and "empty" in w for w in warnings), warnings
+
+
+def test_info_check_progress_never_goes_back():
+    """The cameras are decoded in parallel; each report's count used to be taken before the
+    lock, so a slower worker printed 30% after another's 34%."""
+    cli = _cli()
+    done = subprocess.run([cli, "info", SAMPLE, "--check"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    percents = [int(m.group(1)) for m in re.finditer(r"check\s+(\d+)%", done.stderr)]
+    assert len(percents) > 50, done.stderr  # the status line was parsed
+    assert percents == sorted(percents), percents
+    assert percents[-1] == 100
+    fractions = []
+    assert _core.check_capture(SAMPLE, progress=lambda p: fractions.append(p["fraction"])) == []
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
