@@ -356,6 +356,25 @@ Eigen::VectorXd LaplacianDeformer::Weights(const Eigen::MatrixXd& positions,
   return w;
 }
 
+Eigen::VectorXd LaplacianDeformer::HoldUnweighted(const Eigen::VectorXd& confidence,
+                                                  const Eigen::VectorXd& hold,
+                                                  const Eigen::VectorXd& weighted) const {
+  if (!precomputed_) throw Error("LaplacianDeformer::HoldUnweighted before Precompute");
+  const int h_count = target_count();
+  const Eigen::VectorXd& w = weighted.size() ? weighted : confidence;
+  if (confidence.size() != h_count || hold.size() != h_count || w.size() != h_count)
+    ThrowInvalid("LaplacianDeformer: HoldUnweighted needs ", h_count,
+                 " confidences, hold confidences and weights, got ", confidence.size(), ", ",
+                 hold.size(), " and ", w.size());
+  std::vector<char> weighted_component(components_, 0);
+  for (int h = 0; h < h_count; ++h)
+    if (std::isfinite(w[h]) && w[h] > 0) weighted_component[target_component_[h]] = 1;
+  Eigen::VectorXd out = confidence;
+  for (int h = 0; h < h_count; ++h)
+    if (!weighted_component[target_component_[h]]) out[h] = hold[h];
+  return out;
+}
+
 Eigen::MatrixXd LaplacianDeformer::Solve(const Eigen::MatrixXd& positions,
                                          const Eigen::VectorXd& confidence) {
   return SolveWeighted(positions, Weights(positions, confidence));

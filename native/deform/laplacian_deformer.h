@@ -166,6 +166,11 @@ class LaplacianDeformer {
   Eigen::MatrixXd RestoreVolume(const Eigen::MatrixXd& refined) const;
   // The weights Solve gives these confidences (the options' weighting and scale).
   Eigen::VectorXd Weights(const Eigen::MatrixXd& positions, const Eigen::VectorXd& confidence) const;
+  // `confidence` with `hold` in place on every mesh component (after bridging) where no point
+  // has a finite `weighted` value > 0 (empty = the confidences), which Solve would refuse: the
+  // pipeline's hold confidences (HoldTracks) keep such a component where it was.
+  Eigen::VectorXd HoldUnweighted(const Eigen::VectorXd& confidence, const Eigen::VectorXd& hold,
+                                 const Eigen::VectorXd& weighted = {}) const;
   // Every frame of a sequence; reports stage "deform" with the frame index and lets the callback
   // cancel (meshcap::Cancelled).
   std::vector<Eigen::MatrixXd> SolveSequence(const std::vector<Eigen::MatrixXd>& positions,
@@ -182,7 +187,7 @@ class LaplacianDeformer {
   const std::vector<std::pair<int, int>>& tree() const { return tree_; }
   int bridges() const { return bridges_; }
   // The mesh component (after bridging) of target h: a frame whose points of one component all
-  // have weight 0 cannot be solved (Solve throws), so callers can hold some of them first.
+  // have weight 0 cannot be solved (Solve throws); HoldUnweighted holds them.
   int target_component(int h) const { return target_component_.at(h); }
   int component_count() const { return components_; }
   const DeformTimings& last_timings() const { return timings_; }

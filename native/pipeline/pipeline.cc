@@ -213,16 +213,14 @@ struct TrackView {
   }
 };
 
-// Solves every frame with one constraint set. A constraint unknown at a frame holds its last
-// known position at missing_weight times its last confidence; before its first known frame it
-// has weight 0. `on_frame(row, V_t)`; progress fractions run over [begin, end].
+// Solves every frame with one constraint set, constrained as HoldTracks says.
+// `on_frame(row, V_t)`; progress fractions run over [begin, end].
 void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackView& view,
                const PipelineOptions& options, const Constraints& set, bool fit,
                bool contour_fit, FrameSilhouettes* silhouettes,
                const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
                ProgressReporter& reporter, double begin, double end) {
   const int frames = static_cast<int>(view.tracks.frames.size());
-  const int H = static_cast<int>(set.tracks.size());
   LaplacianDeformer deformer(options.deform);
   deformer.Precompute(V, F, set.vertices, set.reference);
   std::unique_ptr<SilhouetteFitter> fitter;
@@ -232,55 +230,13 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
   if (contour_fit && silhouettes)
     contour = std::make_unique<ContourFitter>(V, F, set.vertices, options.contour,
                                               options.deform.weld_distance);
-
-  // With constraints chosen over time, a held constraint with a live one within T_DIST has been
-  // taken over and lets go (its stale position would turn the live one's tree edges).
-  std::vector<std::vector<int>> taken_over_by(H);
-  if (options.select_over_time)
-    for (int h = 0; h < H; ++h)
-      for (int g = 0; g < H; ++g)
-        if (g != h &&
-            (set.reference.row(g) - set.reference.row(h)).norm() <= options.selection.t_dist)
-          taken_over_by[h].push_back(g);
-  Eigen::MatrixXd points = set.reference, held = set.reference;
-  Eigen::VectorXd weights(H), held_confidence = Eigen::VectorXd::Zero(H);
-  std::vector<int> first_known(H);  // each constraint's first known frame (-1 = never)
-  for (int h = 0; h < H; ++h) first_known[h] = view.FirstKnown(set.tracks[h]);
+  const HeldTracks held =
+      HoldTracks(view.tracks, set.tracks, options.missing_weight, set.reference,
+                 options.select_over_time ? options.selection.t_dist : 0.0);
   for (int row = 0; row < frames; ++row) {
-    for (int h = 0; h < H; ++h) {
-      const int n = set.tracks[h];
-      if (view.Known(row, n)) {
-        points.row(h) = held.row(h) = view.Position(row, n);
-        weights[h] = held_confidence[h] = view.Confidence(row, n);
-      } else {
-        points.row(h) = held.row(h);
-        weights[h] = options.missing_weight * held_confidence[h];
-      }
-    }
-    for (int h = 0; h < H; ++h)
-      if (!view.Known(row, set.tracks[h]))
-        for (int g : taken_over_by[h])
-          if (view.Known(row, set.tracks[g])) {
-            weights[h] = 0;
-            break;
-          }
-    // A mesh component whose points all have weight 0 here (all late, or all let go after a
-    // take-over, as on a scan of loose parts) would leave its solve undetermined: its late
-    // points hold their first known positions, its other ones their last, at missing_weight,
-    // so that component stays put until its points are live again.
-    std::vector<double> component_weight(deformer.component_count(), 0.0);
-    for (int h = 0; h < H; ++h) component_weight[deformer.target_component(h)] += weights[h];
-    for (int h = 0; h < H; ++h) {
-      if (component_weight[deformer.target_component(h)] > 0) continue;
-      const int first = first_known[h];
-      if (first > row) {
-        points.row(h) = view.Position(first, set.tracks[h]);
-        weights[h] = options.missing_weight * view.Confidence(first, set.tracks[h]);
-      } else {
-        weights[h] = options.missing_weight * held_confidence[h];
-      }
-    }
-    Eigen::MatrixXd V_t = deformer.Solve(points, weights);
+    const Eigen::VectorXd confidence =
+        deformer.HoldUnweighted(held.confidence[row], held.hold[row]);
+    Eigen::MatrixXd V_t = deformer.Solve(held.positions[row], confidence);
     if (fitter) {
       const VisualHull hull = CarveVisualHull(
           silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]), options.hull);
@@ -422,6 +378,68 @@ Constraints Chosen(const ConstraintSelection& selection, const Eigen::MatrixXd& 
 }
 
 }  // namespace
+
+HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
+                      double missing_weight, const Eigen::MatrixXd& references, double t_dist) {
+  const TrackView view{tracks, tracks.trajectory_count};
+  const int frames = static_cast<int>(tracks.frames.size());
+  const int H = static_cast<int>(chosen.size());
+  if (tracks.positions.size() != static_cast<size_t>(frames) * view.N * 3 ||
+      tracks.confidence.size() != static_cast<size_t>(frames) * view.N)
+    ThrowInvalid("HoldTracks: ", frames, " frames of ", view.N, " trajectories need ",
+                 frames * view.N, " positions and confidences");
+  for (int n : chosen)
+    if (n < 0 || n >= view.N) ThrowInvalid("HoldTracks: no trajectory ", n, " of ", view.N);
+  const bool let_go = t_dist > 0;
+  if ((let_go || references.size()) && (references.rows() != H || references.cols() != 3))
+    ThrowInvalid("HoldTracks: references must be ", H, " x 3");
+  // With constraints chosen over time, a held constraint with a live one within t_dist has been
+  // taken over and lets go (its stale position would turn the live one's tree edges).
+  std::vector<std::vector<int>> taken_over_by(H);
+  if (let_go)
+    for (int h = 0; h < H; ++h)
+      for (int g = 0; g < H; ++g)
+        if (g != h && (references.row(g) - references.row(h)).norm() <= t_dist)
+          taken_over_by[h].push_back(g);
+  // Before its first known row a point is at its first known position (never known: at its
+  // reference, or unknown).
+  std::vector<int> first(H);
+  Eigen::MatrixXd held(H, 3);
+  for (int h = 0; h < H; ++h) {
+    first[h] = view.FirstKnown(chosen[h]);
+    held.row(h) = first[h] >= 0   ? Eigen::RowVector3d(view.Position(first[h], chosen[h]))
+                  : references.size() ? Eigen::RowVector3d(references.row(h))
+                                      : Eigen::RowVector3d::Constant(NAN);
+  }
+  Eigen::VectorXd held_confidence = Eigen::VectorXd::Zero(H);
+  HeldTracks out;
+  out.positions.resize(frames);
+  out.confidence.assign(frames, Eigen::VectorXd(H));
+  out.hold.assign(frames, Eigen::VectorXd(H));
+  for (int row = 0; row < frames; ++row) {
+    Eigen::VectorXd& confidence = out.confidence[row];
+    for (int h = 0; h < H; ++h) {
+      const int n = chosen[h];
+      if (view.Known(row, n)) {
+        held.row(h) = view.Position(row, n);
+        confidence[h] = held_confidence[h] = view.Confidence(row, n);
+      } else {
+        confidence[h] = missing_weight * held_confidence[h];
+      }
+      out.hold[row][h] = first[h] > row ? missing_weight * view.Confidence(first[h], n)
+                                        : missing_weight * held_confidence[h];
+    }
+    for (int h = 0; h < H; ++h)
+      if (!view.Known(row, chosen[h]))
+        for (int g : taken_over_by[h])
+          if (view.Known(row, chosen[g])) {
+            confidence[h] = 0;
+            break;
+          }
+    out.positions[row] = held;
+  }
+  return out;
+}
 
 DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const TrackResult& tracks, const PipelineOptions& options,

@@ -136,6 +136,25 @@ struct DeformResult {
   int late_constraints = 0;       // of the selection, trajectories unknown at the reference
 };
 
+// What each frame of a bake constrains, for the selected trajectories `chosen` (DeformToTracks
+// and the add-on's re-solve read these same numbers). A trajectory unknown at a row holds its
+// last known position at missing_weight times its last confidence; before its first known row
+// (a late one) it has confidence 0 at its first known position. With `references` (H x 3, the
+// constraints at the reference frame) and t_dist > 0 (chosen over time; 0 = chosen once), a
+// held constraint with a known one within t_dist of it lets go (confidence 0).
+struct HeldTracks {
+  std::vector<Eigen::MatrixXd> positions;   // per row, H x 3
+  std::vector<Eigen::VectorXd> confidence;  // per row, H
+  // Per row, H: the confidence of a point on a mesh component left with no weighted point
+  // (LaplacianDeformer::HoldUnweighted; all late, or all let go, as on a scan of loose parts):
+  // missing_weight times its first known confidence if late, else its last, so the component
+  // stays put (at the positions above) until its points are live again.
+  std::vector<Eigen::VectorXd> hold;
+};
+HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
+                      double missing_weight, const Eigen::MatrixXd& references = {},
+                      double t_dist = 0);
+
 // Deforms the aligned scan (V world metres, F) through every processed frame of `tracks`; the
 // reference is the first processed frame. `on_frame(row, V_t)` receives each frame in order.
 // With `silhouettes` and options.fit.enabled, each frame is refined against its visual hull

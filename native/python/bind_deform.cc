@@ -264,6 +264,18 @@ void BindDeform(py::module_& m) {
           py::arg("positions"), py::arg("confidence"),
           "The weights solve() gives these confidences (H)")
       .def(
+          "hold_unweighted",
+          [](const LaplacianDeformer& self, const ArrayD& confidence, const ArrayD& hold,
+             std::optional<ArrayD> weighted) {
+            return self.HoldUnweighted(
+                ToVector(confidence, "confidence"), ToVector(hold, "hold"),
+                weighted ? ToVector(*weighted, "weighted") : Eigen::VectorXd());
+          },
+          py::arg("confidence"), py::arg("hold"), py::arg("weighted") = py::none(),
+          "confidence (H) with hold (H) on every mesh component where no point has a weighted "
+          "value > 0 (default: the confidences), as a bake holds such a component "
+          "(held_tracks' hold)")
+      .def(
           "solve_sequence",
           [](LaplacianDeformer& self, const ArrayD& positions, const ArrayD& confidence,
              const py::object& progress) {

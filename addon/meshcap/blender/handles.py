@@ -156,7 +156,7 @@ def create_handles(scene):
     check_bake(scene, tracks_obj)
     tracks = track_store.load(tracks_obj)
     settings = scene.meshcap
-    held, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0)
+    held, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0)
     # A late trajectory's reference position comes from the bake (it is unknown at row 0).
     references = np.asarray(tracks_obj.get("meshcap_references", []), dtype=np.float64)
     references = (references.reshape(-1, 3) if references.size == 3 * len(chosen)
@@ -281,9 +281,9 @@ def read_state(scene):
     missing_weight = _native().defaults()["missing_weight"]
     hand_over = float(tracks_obj.get("meshcap_hand_over", 0.0))
     references = [obj["meshcap_reference"] for obj in objects if int(obj["meshcap_track"]) >= 0]
-    held_p, held_c = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen,
-                                       missing_weight, references if hand_over > 0 else None,
-                                       hand_over if hand_over > 0 else None)
+    held_p, held_c, hold = edits.held_tracks(
+        tracks["positions"], tracks["confidence"], chosen, missing_weight,
+        references if hand_over > 0 else None, hand_over if hand_over > 0 else None)
     column = {track: i for i, track in enumerate(chosen)}
     handles = []
     for obj in objects:
@@ -296,6 +296,7 @@ def read_state(scene):
         if track >= 0:
             handle.tracked = held_p[:, column[track]]
             handle.confidence = held_c[:, column[track]]
+            handle.hold = hold[:, column[track]]
         else:
             handle.keyed = keyed
         handles.append(handle)
@@ -430,8 +431,7 @@ def solve_rows(scene, rows, state=None, report=None):
             raise ValueError(f"frame {int(tracks['frames'][row])}: every handle is muted")
         try:
             deformer = deformer_for(V, F, handles, plan, deform, scan_key)
-            base = deformer.weights(plan.positions, plan.confidence)
-            weights = edits.final_weights(plan, base, edits.edit_weight(base, edit.edit_weight))
+            weights = edits.solve_weights(deformer, plan, edit.edit_weight)
             out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())
             # As the bake did. The handles stay where they were put, but for the restore's
             # re-scaling of the solve, which moves them slightly with the rest.

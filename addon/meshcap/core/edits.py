@@ -10,7 +10,8 @@ frames around the range instead of the tracker.
 
 plan_frame() turns this into what one native solve needs: the active handles, their positions,
 confidences (scaled into weights by the deformer as in a bake), explicit weight overrides and the
-pinned flags. Rows are indices into the tracked frames (tracks["frames"]).
+pinned flags; solve_weights() makes the solve's weights of it with the bake's own (native) rules.
+Rows are indices into the tracked frames (tracks["frames"]).
 """
 
 import math
@@ -32,6 +33,7 @@ class Handle:
     animated: np.ndarray            # (F, 3) the handle's animated position at each row
     tracked: np.ndarray = None      # (F, 3) held tracked positions; None for an added handle
     confidence: np.ndarray = None   # (F,) confidence the bake uses (missing rows reduced)
+    hold: np.ndarray = None         # (F,) its confidence where its component has no weight
     keyed: np.ndarray = None        # (F,) bool, rows an added handle is active at
     muted: np.ndarray = None        # (F,) bool
     name: str = ""
@@ -64,41 +66,26 @@ class FramePlan:
                                     #   -s = blended: (1 - s) bake + s edit weight
     pinned: np.ndarray              # (H,) bool
     blended: list = field(default_factory=list)  # handles moved by a neighbouring edit
+    hold: np.ndarray = None         # (H,) confidences where a component has no weight (0: none)
 
 
 def held_tracks(positions, confidence, chosen, missing_weight, references=None, t_dist=None):
-    """The bake's constraint inputs for the selected tracks `chosen` (as meshcap._core's
-    DeformToTracks builds them): unknown positions hold the last known one and take
-    missing_weight times its confidence; before a track's first known row (a late track) its
-    confidence is 0 and its position the first known one (so a handle has somewhere to be).
-    With references (H x 3 reference positions) and t_dist (constraints chosen over time), a
-    held constraint with a known one within t_dist of it lets go (confidence 0).
-    positions [F, N, 3], confidence [F, N] -> (F, H, 3) float64 positions and (F, H)
-    confidences."""
-    positions = np.asarray(positions, dtype=np.float32)[:, chosen]
-    confidence = np.asarray(confidence, dtype=np.float32)[:, chosen]
-    F, H = confidence.shape
-    out_p = np.empty((F, H, 3))
-    out_c = np.empty((F, H))
-    known_rows = np.isfinite(positions).all(axis=2) & (confidence > 0)
-    first = np.argmax(known_rows, axis=0)
-    held_p = positions[first, np.arange(H)].astype(np.float64)
-    held_c = np.zeros(H)
-    if references is not None and t_dist is not None:
-        references = np.asarray(references, dtype=np.float64).reshape(H, 3)
-        near = np.linalg.norm(references[:, None] - references[None, :], axis=2) <= t_dist
-        np.fill_diagonal(near, False)
-    for row in range(F):
-        p = positions[row].astype(np.float64)
-        c = confidence[row].astype(np.float64)
-        known = np.isfinite(p).all(axis=1) & (c > 0)
-        held_p = np.where(known[:, None], p, held_p)
-        held_c = np.where(known, c, held_c)
-        out_p[row] = held_p
-        out_c[row] = np.where(known, c, missing_weight * held_c)
-        if references is not None and t_dist is not None:
-            out_c[row][~known & (near & known[None, :]).any(axis=1)] = 0.0
-    return out_p, out_c
+    """The bake's constraint inputs for the selected tracks `chosen`, from the same native code
+    as meshcap._core's DeformToTracks (pipeline.h, HoldTracks): unknown positions hold the last
+    known one and take missing_weight times its confidence; before a track's first known row (a
+    late track) its confidence is 0 and its position the first known one. With references
+    (H x 3 reference positions) and t_dist (constraints chosen over time), a held constraint
+    with a known one within t_dist of it lets go (confidence 0). `hold` is the confidence a
+    point takes when its mesh component has no weighted point (all late, or all let go, as on a
+    scan of loose parts), so the component stays put as in the bake (solve_weights).
+    positions [F, N, 3], confidence [F, N] -> (F, H, 3) float64 positions, (F, H) confidences
+    and (F, H) hold confidences."""
+    from .. import _core
+
+    if references is not None:
+        references = np.asarray(references, dtype=np.float64).reshape(-1, 3)
+    return _core.held_tracks(positions, confidence, [int(n) for n in chosen], missing_weight,
+                             references, t_dist or 0.0)
 
 
 def smooth_falloff(distance, window):
@@ -176,13 +163,18 @@ def edited_rows(handles, window=0, bad=None):
 
 def plan_frame(handles, row, window=0, bad=None):
     """The constraints of frame `row`: see FramePlan. Handles keep their list order (tracked ones
-    in the bake's order first makes an unedited frame solve exactly as the bake did)."""
+    in the bake's order first makes an unedited frame solve exactly as the bake did). A muted
+    handle is left out as if never selected, also when that leaves a mesh component with no
+    handle: the deformer then bridges that part to its nearest constrained one, which it follows
+    (as a bake without those tracks would), rather than holding it on the muted tracks."""
     bad = np.zeros(len(handles[0].animated), dtype=bool) if bad is None else bad
     chosen, positions, confidence, weights, pinned, blended = [], [], [], [], [], []
+    hold = []
     for index, handle in enumerate(handles):
         if not handle.active()[row]:
             continue
         chosen.append(index)
+        hold.append(0.0 if handle.hold is None else float(handle.hold[row]))
         if handle.added:
             positions.append(handle.animated[row])
             confidence.append(0.0)
@@ -228,7 +220,7 @@ def plan_frame(handles, row, window=0, bad=None):
         pinned.append(False)
     return FramePlan(chosen, np.asarray(positions, dtype=np.float64).reshape(-1, 3),
                      np.asarray(confidence, dtype=np.float64), np.asarray(weights),
-                     np.asarray(pinned, dtype=bool), blended)
+                     np.asarray(pinned, dtype=bool), blended, np.asarray(hold, dtype=np.float64))
 
 
 def edit_weight(bake_weights, setting=0.0):
@@ -254,6 +246,19 @@ def final_weights(plan, bake_weights, edit):
     s = -plan.weights[blend]
     w[blend] = (1.0 - s) * w[blend] + s * edit
     return w
+
+
+def solve_weights(deformer, plan, edit_setting=0.0):
+    """The weights of frame `plan` for deformer.solve_weighted (deformer: the native
+    LaplacianDeformer factored for the plan's handles). As in a bake, a mesh component on which
+    no handle has weight (its tracks all late, or all let go) takes the handles' hold
+    confidences (the native hold_unweighted, the bake's rule), so it stays put instead of
+    leaving the solve undetermined; an edited, blended or added handle counts as weighted."""
+    weighted = np.where(np.isnan(plan.weights), plan.confidence, 1.0)
+    hold = plan.hold if plan.hold is not None else np.zeros(len(plan.handles))
+    confidence = deformer.hold_unweighted(plan.confidence, hold, weighted)
+    base = deformer.weights(plan.positions, confidence)
+    return final_weights(plan, base, edit_weight(base, edit_setting))
 
 
 def constraint_key(handles, plan):
