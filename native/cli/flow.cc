@@ -23,6 +23,7 @@
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "io/flo.h"
+#include "io/frame_reader.h"
 #include "util/error.h"
 #include "util/output_files.h"
 
@@ -41,9 +42,12 @@ FlowOptions MakeOptions(const std::string& backend, const std::vector<std::strin
   return options;
 }
 
+// Checked and decoded by us: cv::imread would print its own warning before our error.
 cv::Mat ReadImage(const fs::path& path) {
-  cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
-  if (image.empty()) ThrowInvalid(path.string(), ": cannot read image");
+  if (!fs::is_regular_file(path)) ThrowInvalid(path.string(), ": no such file");
+  std::string problem;
+  cv::Mat image = DecodeImageFile(path, cv::IMREAD_COLOR, &problem);
+  if (image.empty()) ThrowInvalid(path.string(), ": ", problem);
   return image;
 }
 
@@ -191,17 +195,45 @@ double Time(const Method& method, const cv::Mat& a, const cv::Mat& b, int repeat
   return best;
 }
 
-fs::path DefaultDataDir() {
-  for (fs::path dir = fs::current_path(); !dir.empty(); dir = dir.parent_path()) {
-    if (fs::exists(dir / "data" / "middlebury")) return dir / "data" / "middlebury";
-    if (dir == dir.parent_path()) break;
+const std::vector<std::string> kSequences = {"RubberWhale", "Dimetrodon", "Grove2", "Venus"};
+
+// The first file of the Middlebury data that `data` lacks, empty when it has them all.
+std::string MissingDataFile(const fs::path& data) {
+  for (const std::string& seq : kSequences)
+    for (const char* file : {"frame10.png", "frame11.png", "flow10.flo"})
+      if (!fs::is_regular_file(data / seq / file)) return (fs::path(seq) / file).string();
+  return "";
+}
+
+// data/middlebury of the repository: sought up from the current folder, then up from the
+// executable (a build inside the checkout, run from anywhere), then in the source tree it was
+// built from.
+fs::path FindDataDir() {
+  std::vector<fs::path> starts = {fs::current_path()};
+  std::error_code error;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", error);
+  if (!error) starts.push_back(exe.parent_path());
+  starts.push_back(MESHCAP_SOURCE_DIR);
+  std::string searched;
+  for (const fs::path& start : starts) {
+    for (fs::path dir = start; !dir.empty(); dir = dir.parent_path()) {
+      const fs::path data = dir / "data" / "middlebury";
+      if (MissingDataFile(data).empty()) return data;
+      if (dir == dir.parent_path()) break;
+    }
+    searched += (searched.empty() ? "" : ", ") + start.string();
   }
-  return fs::path("data") / "middlebury";
+  ThrowInvalid("flow-eval: no data/middlebury with RubberWhale/ Dimetrodon/ Grove2/ Venus/ in ",
+               searched, " or their parent folders; pass --data FOLDER");
 }
 
 void RunFlowEval(const EvalArgs& args) {
-  const fs::path data = args.data.empty() ? DefaultDataDir() : fs::path(args.data);
-  const std::vector<std::string> sequences = {"RubberWhale", "Dimetrodon", "Grove2", "Venus"};
+  const fs::path data = args.data.empty() ? FindDataDir() : fs::path(args.data);
+  if (const std::string missing = MissingDataFile(data); !missing.empty())
+    ThrowInvalid("--data ", data.string(), ": no ", missing,
+                 " (expected RubberWhale/ Dimetrodon/ Grove2/ Venus/, each with frame10.png, "
+                 "frame11.png and flow10.flo)");
+  const std::vector<std::string>& sequences = kSequences;
   const auto methods = Methods(args);
   nlohmann::json out;
   out["data"] = data.string();

@@ -14,7 +14,7 @@ import zlib
 import numpy as np
 import pytest
 
-from conftest import SAMPLE
+from conftest import SAMPLE, SOURCE_DIR
 from meshcap import _core
 
 CAMERAS = ("cam00", "cam02", "cam05")
@@ -257,3 +257,30 @@ def test_info_check_progress_never_goes_back():
     fractions = []
     assert _core.check_capture(SAMPLE, progress=lambda p: fractions.append(p["fraction"])) == []
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
+
+
+def test_flow_eval_finds_the_repository_data_from_any_folder_and_flow_names_a_missing_image(
+        tmp_path):
+    """flow-eval sought data/middlebury only up from the current folder; outside the checkout it
+    failed on RubberWhale/frame10.png after an OpenCV warning."""
+    cli = _cli()
+    done = subprocess.run([cli, "flow-eval", "--methods", "fast", "--no-large"], cwd=tmp_path,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    means = [line.split() for line in done.stdout.splitlines() if line.startswith("mean")]
+    assert len(means) == 1 and 0 < float(means[0][2]) < 1.0, done.stdout  # AEPE [px]
+    assert "WARN" not in done.stderr, done.stderr
+
+    done = subprocess.run([cli, "flow-eval", "--methods", "fast", "--no-large", "--data",
+                           str(tmp_path)], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr == (f"meshcap: error: --data {tmp_path}: no RubberWhale/frame10.png "
+                           "(expected RubberWhale/ Dimetrodon/ Grove2/ Venus/, each with "
+                           "frame10.png, frame11.png and flow10.flo)\n"), done.stderr
+    assert not done.stdout  # no table header before the error
+
+    frame = os.path.join(SOURCE_DIR, "data", "middlebury", "RubberWhale", "frame10.png")
+    done = subprocess.run([cli, "flow", str(tmp_path / "none.png"), frame, "-o",
+                           str(tmp_path / "f.flo")], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr == f"meshcap: error: {tmp_path / 'none.png'}: no such file\n"
