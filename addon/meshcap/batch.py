@@ -6,18 +6,50 @@ a .blend and render a preview strip (input frame | animated scan, for a few fram
       [--mesh-cache [PC2]]
 
 (with the add-on installed and enabled; scripts/blender_batch.py also installs it from a zip).
+Exits as the CLI does: 2 for bad input (a bad argument included), 1 for a failed computation,
+with one line on stderr; a previous OUT.blend stays as it was unless the batch succeeds.
 """
 
 import argparse
 import json
 import os
 import sys
+import traceback
+
+BAD_INPUT, FAILED = 2, 1  # exit statuses, the CLI's
+
+
+class BatchError(Exception):
+    """Ends the batch with `status` and one line saying why."""
+
+    def __init__(self, message, status=BAD_INPUT):
+        super().__init__(message)
+        self.status = status
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # a bad argument is bad input, one line like the CLI's
+        raise BatchError(message)
+
+
+def parse_frames(text):
+    """--frames a:b as the CLI reads it: (a, b), a empty = 0, b empty = None (to the end)."""
+    try:
+        a, b = text.split(":")
+        first, end = int(a) if a else 0, int(b) if b else None
+    except ValueError:
+        raise BatchError(f"--frames '{text}': expected a:b (frames a .. b-1; either may be "
+                         "empty)") from None
+    # The Frame Range settings hold no negative frame, and their End 0 means "to the end".
+    if first < 0 or (end is not None and end <= first):
+        raise BatchError(f"--frames '{text}': expected a:b with 0 <= a < b")
+    return first, end
 
 
 def parse_args(argv=None):
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    parser = argparse.ArgumentParser(prog="meshcap.batch", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="meshcap.batch", description=__doc__.splitlines()[0])
     parser.add_argument("--capture", required=True, help="capture folder (SPEC section 1)")
     parser.add_argument("--scan", help="scan to animate (default: the capture's scan.obj/ply)")
     parser.add_argument("--save", required=True, help=".blend file to write")
@@ -36,27 +68,77 @@ def parse_args(argv=None):
     parser.add_argument("--preview-camera", default=None, help="camera of the preview")
     parser.add_argument("--preview-frames", type=int, default=4, help="frames in the strip")
     parser.add_argument("--skip-track", action="store_true", help=argparse.SUPPRESS)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.frames:
+        args.frames = parse_frames(args.frames)
+    return args
+
+
+def _message(error):
+    """An operator's ERROR report as bpy.ops raises it ("Error: MeshCap: ..."), on one line."""
+    text = " ".join(str(error).split())
+    for prefix in ("Error: ", "MeshCap: "):
+        if text.startswith(prefix):
+            text = text[len(prefix):]
+    return text
 
 
 def _run(operator, what, **kwargs):
-    result = operator(**kwargs)
+    from .blender import pipeline_ops
+
+    pipeline_ops.clear_last_error()
+    try:
+        result = operator(**kwargs)
+    except RuntimeError as error:
+        # What the operator caught tells bad input (ValueError) from a failed computation.
+        cause = pipeline_ops.last_error()
+        status = BAD_INPUT if cause is None or isinstance(cause, ValueError) else FAILED
+        raise BatchError(_message(error), status) from None
     if "FINISHED" not in result:
-        raise SystemExit(f"MeshCap: {what} did not finish ({result})")
+        raise BatchError(f"{what} did not finish ({', '.join(sorted(result))})", FAILED)
 
 
 def main(argv=None):
+    """The batch; exits with status 2 (bad input) or 1 (failed) and one line on stderr, with
+    or without Blender's --python-exit-code."""
+    try:
+        _main(argv)
+    except BatchError as error:
+        word = "error" if error.status == BAD_INPUT else "failed"
+        print(f"meshcap: {word}: {error}", file=sys.stderr)
+        sys.stderr.flush()
+        sys.exit(error.status)
+    except Exception:  # a bug: its traceback, and still a failed status
+        traceback.print_exc()
+        sys.exit(FAILED)
+    finally:
+        for path in _PARTIAL.pop("paths", ()):
+            if os.path.exists(path):
+                os.remove(path)
+
+
+_PARTIAL = {}  # the working copy of the running batch's .blend (and Blender's backup of it)
+
+
+def _main(argv):
     import bpy
 
     args = parse_args(argv)
     capture = os.path.abspath(args.capture)
+    if not os.path.isdir(capture):
+        raise BatchError(f"--capture '{args.capture}': no such folder")
     scene = bpy.context.scene
     # Start from an empty scene: the factory cube, light and camera are not part of a capture.
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
     out = os.path.abspath(args.save)
     os.makedirs(os.path.dirname(out), exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=out)  # so that the cache lands beside it
+    # Saved beside OUT.blend at once, so the cache and a relative PC2 land there, but under a
+    # working name: OUT.blend itself is only written once everything has worked.
+    stem = os.path.splitext(os.path.basename(out))[0]
+    partial = os.path.join(os.path.dirname(out), f".{stem}.partial-{os.getpid()}.blend")
+    _PARTIAL["paths"] = (partial, partial + "1")
+    bpy.ops.wm.save_as_mainfile(filepath=partial)
 
     settings = scene.meshcap
     settings.capture_dir = capture
@@ -68,9 +150,9 @@ def main(argv=None):
         settings.bake_mode = "MESH_CACHE"
         settings.pc2_path = os.path.abspath(args.mesh_cache) if args.mesh_cache else ""
     if args.frames:
-        a, b = args.frames.split(":")
         settings.use_frame_range = True
-        settings.frame_begin, settings.frame_end = int(a or 0), int(b or 0)  # End 0: to the end
+        first, end = args.frames
+        settings.frame_begin, settings.frame_end = first, end or 0  # End 0: to the end
     settings.trim = args.trim
     _run(bpy.ops.meshcap.import_capture, "Import Capture", directory=capture)
     scan = args.scan
@@ -79,7 +161,7 @@ def main(argv=None):
             if os.path.isfile(os.path.join(capture, name)):
                 scan = os.path.join(capture, name)
     if scan is None:
-        raise SystemExit(f"MeshCap: {capture} has no scan.obj or scan.ply; give --scan")
+        raise BatchError(f"{capture} has no scan.obj or scan.ply; give --scan")
     _run(bpy.ops.meshcap.import_scan, "Import Scan", filepath=os.path.abspath(scan))
     _run(bpy.ops.meshcap.track, "Track")
     print(settings.status)
@@ -91,11 +173,15 @@ def main(argv=None):
           f"{settings.baked_frames} frames baked; overlap {100 * summary['overlap']:.1f}%, "
           f"volume change {100 * summary['volume_change']:.1f}%, triangle quality "
           f"{summary['triangle_quality']:.3f}")
-    bpy.ops.wm.save_as_mainfile(filepath=out)
-    print(f"MeshCap: saved {out}")
+    bpy.ops.wm.save_as_mainfile(filepath=partial)  # without the preview's render setup
     if args.preview:
         from .blender import preview
 
-        path = preview.render_strip(scene, os.path.abspath(args.preview), args.preview_camera,
-                                    args.preview_frames)
+        try:
+            path = preview.render_strip(scene, os.path.abspath(args.preview),
+                                        args.preview_camera, args.preview_frames)
+        except (RuntimeError, OSError) as error:
+            raise BatchError(_message(error), FAILED) from None
         print(f"MeshCap: preview {path}")
+    os.replace(partial, out)
+    print(f"MeshCap: saved {out}")

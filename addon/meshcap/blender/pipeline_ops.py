@@ -42,6 +42,24 @@ def object_mode(obj):
         raise ValueError(f"'{obj.name}' is in {obj.mode.title()} Mode: leave it first")
 
 
+# The exception behind the last error a pipeline operator reported (None: a refusal of its
+# own): the batch's exit status tells bad input (ValueError) from a failed computation by it.
+_LAST_ERROR = {"error": None}
+
+
+def last_error():
+    return _LAST_ERROR["error"]
+
+
+def clear_last_error():
+    _LAST_ERROR["error"] = None
+
+
+def _report_error(operator, error, message=None):
+    _LAST_ERROR["error"] = error
+    operator.report({"ERROR"}, message or f"MeshCap: {error}")
+
+
 def _object_mode_or_report(obj, operator):
     try:
         object_mode(obj)
@@ -248,7 +266,7 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
             return {"CANCELLED"}
         if job.state == jobs.Job.FAILED:
             settings.status = with_note(f"MeshCap: {job.error}")
-            self.report({"ERROR"}, settings.status)
+            _report_error(self, job.error, settings.status)
             return {"CANCELLED"}
         result = job.result
         from . import handles  # the handles import this module
@@ -300,7 +318,7 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
         try:
             result = _native().align_scan(folder, V, F, frame=frame, **settings.pipeline_options())
         except (ValueError, RuntimeError) as error:
-            self.report({"ERROR"}, f"MeshCap: {error}")
+            _report_error(self, error)
             return {"CANCELLED"}
         motion = np.eye(4)
         motion[:3, :3], motion[:3, 3] = result["R"], result["t"]
@@ -353,7 +371,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
                                              tracks["frames"], capture=capture,
                                              **settings.pipeline_options())
         except (ValueError, RuntimeError) as error:
-            self.report({"ERROR"}, f"MeshCap: {error}")
+            _report_error(self, error)
             return {"CANCELLED"}
         where = "as shape keys"
         try:
@@ -367,7 +385,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
                                        settings.frame_offset)
                 mesh_cache.remove(obj)
         except (ValueError, OSError) as error:
-            self.report({"ERROR"}, f"MeshCap: cannot bake '{obj.name}': {error}")
+            _report_error(self, error, f"MeshCap: cannot bake '{obj.name}': {error}")
             return {"CANCELLED"}
         stored = track_store.tracks_object()
         stored["meshcap_selected"] = [int(s) for s in result["selected"]]
@@ -464,7 +482,7 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
             metrics = _native().measure_frames(folder, V, F, baked_world_frames(obj, frames),
                                                frames, recover_depth=float(depth))
         except (ValueError, RuntimeError, KeyError) as error:
-            self.report({"ERROR"}, f"MeshCap: {error}")
+            _report_error(self, error)
             return {"CANCELLED"}
         summary = {
             "overlap": float(np.mean([m["overlap"] for m in metrics])),

@@ -2,6 +2,7 @@
 rendered through the same Blender camera (Cycles on the CPU, which works without a display)."""
 
 import os
+import shutil
 import tempfile
 
 import bpy
@@ -75,16 +76,23 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
             other.hide_render = True
     columns = []
     frames_of_camera = _camera_frames(capture, camera["meshcap_camera"])
-    for frame in picks:
-        scene.frame_set(frame + settings.frame_offset)
-        target = os.path.join(tempfile.gettempdir(), f"meshcap_preview_{frame:04d}.png")
-        scene.render.filepath = target
-        bpy.ops.render.render(write_still=True)
-        rendered = bpy.data.images.load(target, check_existing=False)
-        bottom = _pixels(rendered)
-        bpy.data.images.remove(rendered)
-        top = _input_frame(frames_of_camera, frame)
-        columns.append(np.concatenate([bottom, top], axis=0))  # Blender rows run bottom-up
+    # A private folder for the renders, removed afterwards: no fixed names in the shared /tmp.
+    renders = tempfile.mkdtemp(prefix="meshcap_preview_")
+    output = scene.render.filepath
+    try:
+        for frame in picks:
+            scene.frame_set(frame + settings.frame_offset)
+            target = os.path.join(renders, f"{frame:04d}.png")
+            scene.render.filepath = target
+            bpy.ops.render.render(write_still=True)
+            rendered = bpy.data.images.load(target, check_existing=False)
+            bottom = _pixels(rendered)
+            bpy.data.images.remove(rendered)
+            top = _input_frame(frames_of_camera, frame)
+            columns.append(np.concatenate([bottom, top], axis=0))  # Blender rows run bottom-up
+    finally:
+        scene.render.filepath = output
+        shutil.rmtree(renders, ignore_errors=True)
     strip = np.concatenate(columns, axis=1)
     height, width = strip.shape[:2]
     image = bpy.data.images.new("MeshCap Preview", width, height, alpha=True)

@@ -1,0 +1,144 @@
+"""The headless batch, run as the README runs it (a child Blender without --python-exit-code):
+bad input exits 2 and a failed computation 1, each with one line on stderr and no traceback; a
+failure leaves a previous OUT.blend as it was; a good run writes OUT.blend and the preview and
+leaves no renders in the temporary folder."""
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(__file__))
+import harness  # noqa: E402
+
+import bpy  # noqa: E402
+
+harness.install_addon()  # into this test's profile, which the child Blenders share
+
+WORK = tempfile.mkdtemp(prefix="meshcap_batch_")
+CACHE = os.path.join(WORK, "cache")  # shared: the runs after the first resume from it
+PREVIOUS = b"a previous OUT.blend\n"
+
+
+def _batch(*args, script=False, env=None):
+    """Runs the batch in a child Blender; (status, stdout, stderr)."""
+    if script:  # scripts/blender_batch.py, installing the built zip
+        command = [bpy.app.binary_path, "-b", "--factory-startup", "--python",
+                   os.path.join(harness.SOURCE_DIR, "scripts", "blender_batch.py"), "--",
+                   "--install", os.environ["MESHCAP_ADDON_ZIP"], *args]
+    else:
+        command = [bpy.app.binary_path, "-b", "--factory-startup", "--addons", "meshcap",
+                   "--python-expr", "import meshcap.batch; meshcap.batch.main()", "--", *args]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600,
+                          env=dict(os.environ, **(env or {})))
+    return done.returncode, done.stdout, done.stderr
+
+
+def _previous_out(name):
+    folder = os.path.join(WORK, name)
+    os.makedirs(folder, exist_ok=True)
+    out = os.path.join(folder, "out.blend")
+    with open(out, "wb") as f:
+        f.write(PREVIOUS)
+    return folder, out
+
+
+def _assert_one_line(stderr, status, *words):
+    lines = [line for line in stderr.splitlines() if line.startswith("meshcap:")]
+    assert len(lines) == 1, stderr
+    expected = "meshcap: error: " if status == 2 else "meshcap: failed: "
+    assert lines[0].startswith(expected), lines
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    assert "Traceback" not in stderr, stderr
+
+
+def _assert_untouched(folder, out):
+    with open(out, "rb") as f:
+        assert f.read() == PREVIOUS, "a failed batch overwrote OUT.blend"
+    leftovers = [n for n in os.listdir(folder) if "partial" in n]
+    assert not leftovers, leftovers
+
+
+def test_a_truncated_jpeg_exits_2_and_keeps_the_previous_blend():
+    capture = os.path.join(WORK, "truncated")
+    shutil.copytree(harness.SAMPLE, capture)
+    image = os.path.join(capture, "cameras", "cam02", "000002.jpg")
+    with open(image, "rb") as f:
+        data = f.read()
+    with open(image, "wb") as f:
+        f.write(data[:len(data) // 2])
+    folder, out = _previous_out("truncated_out")
+    for script in (False, True):
+        status, _, stderr = _batch("--capture", capture, "--save", out, "--frames", "0:4",
+                                   "--cache", os.path.join(WORK, "cache_truncated"),
+                                   script=script)
+        assert status == 2, (status, stderr)
+        _assert_one_line(stderr, 2, "cam02", "frame 2", "truncated JPEG")
+        _assert_untouched(folder, out)
+
+
+def test_bad_frames_exit_2_with_the_argument_named():
+    folder, out = _previous_out("frames_out")
+    for frames, words in (("5", ("--frames '5'", "a:b")), ("x:3", ("--frames 'x:3'",)),
+                          ("4:2", ("--frames '4:2'",))):
+        status, _, stderr = _batch("--capture", harness.SAMPLE, "--save", out,
+                                   "--frames", frames)
+        assert status == 2, (frames, status, stderr)
+        _assert_one_line(stderr, 2, *words)
+        _assert_untouched(folder, out)
+    # A range past the capture's end is refused as Track refuses it.
+    status, _, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames", "20:50",
+                               "--cache", CACHE)
+    assert status == 2, (status, stderr)
+    _assert_one_line(stderr, 2, "frame range 20:50", "0:24")
+    _assert_untouched(folder, out)
+
+
+def test_a_missing_capture_exits_2():
+    folder, out = _previous_out("missing_out")
+    status, _, stderr = _batch("--capture", os.path.join(WORK, "nowhere"), "--save", out)
+    assert status == 2, (status, stderr)
+    _assert_one_line(stderr, 2, "nowhere")
+    _assert_untouched(folder, out)
+
+
+def test_a_failed_bake_exits_1():
+    folder, out = _previous_out("failed_out")
+    blocker = os.path.join(WORK, "a_file")
+    with open(blocker, "w") as f:
+        f.write("not a folder\n")
+    status, _, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames", "0:3",
+                               "--cache", CACHE, "--mesh-cache",
+                               os.path.join(blocker, "anim.pc2"))
+    assert status == 1, (status, stderr)
+    _assert_one_line(stderr, 1, "cannot bake")
+    _assert_untouched(folder, out)
+
+
+def test_a_good_run_writes_the_blend_and_the_preview_and_no_renders_in_tmp():
+    folder, out = _previous_out("good_out")
+    private_tmp = os.path.join(WORK, "tmp")
+    os.makedirs(private_tmp)
+    strip = os.path.join(folder, "preview.png")
+    status, stdout, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames",
+                                    "0:3", "--cache", CACHE, "--preview", strip,
+                                    "--preview-frames", "2", script=True,
+                                    env={"TMPDIR": private_tmp})
+    assert status == 0, (status, stdout[-2000:], stderr)
+    with open(out, "rb") as f:
+        assert f.read(7) == b"BLENDER", "OUT.blend is not the batch's .blend"
+    assert os.path.getsize(strip) > 0
+    assert not [n for n in os.listdir(folder) if "partial" in n], os.listdir(folder)
+    left = [os.path.join(root, n) for root, dirs, files in os.walk(private_tmp)
+            for n in dirs + files if "meshcap_preview" in n]
+    assert not left, left
+    # The saved file is the baked scene (its keys play from Frame Offset), not the preview's.
+    bpy.ops.wm.open_mainfile(filepath=out)
+    scene = bpy.context.scene
+    assert scene.meshcap.baked_frames == 3
+    assert bpy.data.objects.get("MeshCap Preview Light") is None
+
+
+harness.run(globals())
