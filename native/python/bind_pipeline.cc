@@ -11,6 +11,7 @@
 #include "mesh/triangle_mesh.h"
 #include "silhouette/silhouette.h"
 #include "pipeline/pipeline.h"
+#include "track/tracker.h"
 #include "python/bindings.h"
 #include "python/progress.h"
 #include "util/error.h"
@@ -293,6 +294,9 @@ void BindPipeline(py::module_& m) {
          const py::object& progress, const py::kwargs& kwargs) {
         const PipelineOptions options = OptionsFromKwargs(kwargs);
         const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
+        // A frame range Track would refuse is refused here too, with Track's message.
+        if (kwargs.contains("frame_range") && !kwargs["frame_range"].is_none())
+          ResolveTrackRun(capture, options.run);
         const TriangleMesh scan = MakeTriangleMesh(Matrix3(V, "V"), Faces(F));
         const Alignment a = WithProgress(progress, [&](const ProgressCallback& callback) {
           return AlignScanToCapture(capture, frame, scan, options, callback);
@@ -303,7 +307,9 @@ void BindPipeline(py::module_& m) {
       py::arg("capture"), py::arg("V"), py::arg("F"), py::kw_only(), py::arg("frame") = 0,
       py::arg("progress") = py::none(),
       "Rigid alignment of the scan (V world, F) at a capture frame: dict R, t (aligned = R V + t), "
-      "overlap, icp_rms");
+      "overlap, icp_rms; a frame_range Track refuses is a ValueError");
+  // Below it `meshcap run` warns that the alignment is doubtful; the add-on warns the same.
+  m.attr("LOW_ALIGNMENT_OVERLAP") = kLowAlignmentOverlap;
 
   m.def(
       "held_tracks",
