@@ -29,6 +29,7 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
             except paths.CaptureMissing:
                 layout.label(text="Capture folder not found", icon="ERROR")
         layout.prop(settings, "trim")
+        layout.prop(settings, "frame_offset")  # Import Capture and Bake place frames with it
         row = layout.row(align=True)
         row.operator("meshcap.import_capture", icon="CAMERA_DATA")
         row.operator("meshcap.import_scan", icon="IMPORT")
@@ -65,6 +66,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         sub.active = settings.use_frame_range
         sub.prop(settings, "frame_begin")
         sub.prop(settings, "frame_end")
+        layout.prop(settings, "cache_dir")
         if settings.running:
             layout.prop(settings, "progress", text=settings.status or "Tracking", slider=True)
             layout.label(text="Esc cancels", icon="CANCEL")

@@ -426,6 +426,11 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored.data.attributes["selected"].data.foreach_set(
             "value", result["selected"].astype(np.float32))
         settings.scan = obj
+        # The timeline plays the baked frames, wherever Frame Offset put them (as Import
+        # Capture sets it to the whole capture).
+        scene = context.scene
+        scene.frame_start = settings.frame_offset + int(tracks["frames"][0])
+        scene.frame_end = settings.frame_offset + int(tracks["frames"][-1])
         settings.selected = len(result["tracks"])
         settings.baked_frames = len(tracks["frames"])
         settings.metrics_json = ""  # Evaluate measured the previous bake
