@@ -1,9 +1,10 @@
 // meshcap calib convert IN OUT.json: Pose2Sim/Anipose .toml or EasyMocap intri.yml + extri.yml
-// (or calibration.json) to calibration.json (SPEC section 2).
+// (or calibration.json) to calibration.json (SPEC section 2), written atomically.
 #include <iostream>
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/interrupt.h"
 #include "io/calibration_import.h"
 #include "util/error.h"
 
@@ -31,10 +32,14 @@ void Convert(CalibArgs& args) {
   }
   std::string error;
   if (!args.options.Check(&error)) ThrowInvalid(error);
+  // From here Ctrl-C only asks to stop: OUT is never left half written, nor its temporary.
+  const ProgressCallback interrupted = CancelOnInterrupt(nullptr);
   const Calibration calibration = ReadCalibrationAny(args.in, args.options);
   for (const std::string& warning : calibration.warnings)
     std::cerr << "warning: " << warning << "\n";
-  WriteCalibrationJson(calibration, args.out);
+  PrepareFolderOf(args.out);
+  if (!interrupted({.stage = "calib"})) throw Cancelled();
+  WriteCalibrationJson(calibration, args.out);  // complete or not at all
   std::cout << "wrote " << args.out << ": " << calibration.cameras.size() << " cameras (";
   for (size_t i = 0; i < calibration.cameras.size(); ++i)
     std::cout << (i ? ", " : "") << calibration.cameras[i].name << " "

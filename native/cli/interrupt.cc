@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "cli/common.h"
+#include "util/output_files.h"
 
 namespace meshcap::cli {
 
@@ -94,6 +95,11 @@ ProgressCallback CommandProgress(bool quiet) {
 
 void PrintNotes(const std::vector<std::string>& notes) {
   for (const std::string& note : notes) std::cerr << "meshcap: " << note << "\n";
+}
+
+void PrepareFolderOf(const std::string& file) {
+  const std::filesystem::path folder = std::filesystem::path(file).parent_path();
+  PrintNotes(PrepareOutputFolder(folder.empty() ? "." : folder, "output folder"));
 }
 
 }  // namespace meshcap::cli

@@ -1,5 +1,6 @@
 // meshcap silhouettes CAPTURE -o DIR [--frames a:b]: each camera's silhouettes (paper step 1) as
-// DIR/<camera>/<frame>.png, 255 = subject (copy DIR to CAPTURE/masks to use them instead).
+// DIR/<camera>/<frame>.png, 255 = subject (copy DIR to CAPTURE/masks to use them instead). Each
+// DIR/<camera> is replaced whole, all of them together at the end.
 #include <atomic>
 #include <filesystem>
 #include <iomanip>
@@ -11,10 +12,12 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/interrupt.h"
 #include "io/capture.h"
 #include "io/frame_reader.h"
 #include "silhouette/silhouette.h"
 #include "util/error.h"
+#include "util/output_files.h"
 #include "util/progress.h"
 
 namespace meshcap::cli {
@@ -41,18 +44,12 @@ void ParseRange(const std::string& text, int count, int* begin, int* end) {
     ThrowInvalid("--frames '", text, "': the capture has frames 0:", count);
 }
 
-void RunSilhouettes(const SilhouetteArgs& args) {
-  const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
-  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
-  int begin, end;
-  ParseRange(args.frames, capture.frame_count, &begin, &end);
-  FrameReader reader(capture);
-  SilhouetteExtractor extractor(capture, reader, args.options);
+// Every mask of frames begin..end-1 into stage.dir()/<camera>/.
+void WriteSilhouettes(const Capture& capture, int begin, int end, SilhouetteExtractor& extractor,
+                      const StagedOutputs& stage, const ProgressCallback& progress) {
   const int cameras = static_cast<int>(capture.cameras.size());
-  for (int c = 0; c < cameras; ++c) fs::create_directories(fs::path(args.out) / capture.cameras[c].name);
-
-  ProgressReporter reporter(args.quiet ? ProgressCallback([](const Progress&) { return true; })
-                                       : StderrProgress());
+  for (int c = 0; c < cameras; ++c) fs::create_directories(stage.dir() / capture.cameras[c].name);
+  ProgressReporter reporter(progress);
   const int jobs = cameras * (end - begin);
   std::atomic<int> done = 0;
   // Frame by frame: the extractor computes a frame's cameras together (in parallel, for the
@@ -63,20 +60,50 @@ void RunSilhouettes(const SilhouetteArgs& args) {
     cv::parallel_for_(cv::Range(0, cameras), [&](const cv::Range& range) {
       for (int c = range.start; c < range.end; ++c) {
         reporter.ThrowIfCancelled();
-        const cv::Mat& silhouette = silhouettes[c];
         char name[32];
         std::snprintf(name, sizeof(name), "%06d.png", f);
-        const fs::path file = fs::path(args.out) / capture.cameras[c].name / name;
-        if (!cv::imwrite(file.string(), silhouette))
-          ThrowInvalid(file.string(), ": cannot write the silhouette");
+        const fs::path file = stage.dir() / capture.cameras[c].name / name;
+        std::vector<uchar> png;
+        if (!cv::imencode(".png", silhouettes[c], png))
+          ThrowInvalid(file.string(), ": cannot encode the silhouette");
+        // Checked as every output is (a full disk is an error, not a truncated mask).
+        WriteFileAtomically(
+            file, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
         reporter.Report({"silhouettes", capture.cameras[c].name, f, ++done / double(jobs)});
       }
     });
   }
+}
+
+void RunSilhouettes(const SilhouetteArgs& args) {
+  const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
+  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  int begin, end;
+  ParseRange(args.frames, capture.frame_count, &begin, &end);
+  // All or nothing, as run's outputs: the masks go into a stage folder inside DIR (the same
+  // file system) and each camera's folder replaces its previous one only once every mask was
+  // written; a failure or Ctrl-C (interrupt.h) leaves DIR as it was.
+  const ProgressCallback progress = CommandProgress(args.quiet);
+  PrintNotes(PrepareOutputFolder(args.out, "output folder"));
+  FrameReader reader(capture);
+  SilhouetteExtractor extractor(capture, reader, args.options);
+  StagedOutputs stage(args.out);
+  std::vector<std::string> names;
+  for (const CameraSource& camera : capture.cameras) names.push_back(camera.name);
+  try {
+    WriteSilhouettes(capture, begin, end, extractor, stage, progress);
+    stage.Commit(names);
+  } catch (const std::invalid_argument& e) {
+    // A mask that could not be written is named where it was going, not in the stage.
+    const std::string named = stage.Named(e.what());
+    if (named != e.what()) throw std::invalid_argument(named);
+    throw;
+  }
   if (!args.quiet) std::cerr << "\n";
   for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
-  std::cout << "wrote " << jobs << " silhouettes (" << cameras << " cameras, frames " << begin
-            << ":" << end << ") to " << args.out << "\n";
+  const int cameras = static_cast<int>(capture.cameras.size());
+  std::cout << "wrote " << cameras * (end - begin) << " silhouettes (" << cameras
+            << " cameras, frames " << begin << ":" << end << ") to " << args.out << "\n";
   for (int c = 0; c < cameras; ++c)
     std::cout << "  " << capture.cameras[c].name << ": " << extractor.Source(c) << "\n";
 }

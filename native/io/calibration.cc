@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -215,9 +216,7 @@ void WriteCalibrationJson(const Calibration& calibration, const std::filesystem:
     entry["t"] = {camera.t[0], camera.t[1], camera.t[2]};
     root["cameras"].push_back(entry);
   }
-  std::ofstream out(path);
-  if (!out) ThrowInvalid(path.string(), ": cannot write the calibration file");
-  out << root.dump(2) << "\n";
+  WriteFileAtomically(path, root.dump(2) + "\n");
 }
 
 }  // namespace meshcap

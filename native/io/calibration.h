@@ -31,6 +31,7 @@ Calibration ReadCalibrationJson(const std::filesystem::path& path);
 // The same from text; `source` names the origin in error messages.
 Calibration ParseCalibrationJson(const std::string& text, const std::string& source);
 
+// Complete or not at all (util/output_files.h): on failure the previous file stays.
 void WriteCalibrationJson(const Calibration& calibration, const std::filesystem::path& path);
 
 // Checks one camera's values; `where` prefixes the message (e.g. "calib.json: camera 'cam00'").

@@ -18,6 +18,7 @@
 #include <OpenMesh/Core/Mesh/BaseKernel.hh>
 
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap {
 
@@ -494,8 +495,11 @@ void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh,
   if (corner_uvs) write_options += OM::IO::Options::FaceTexCoord;
   if (vertex_uvs) write_options += OM::IO::Options::VertexTexCoord;
   if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path());
-  if (!OM::IO::IOManager().write(path.string(), exporter, write_options, options.precision))
+  // Through a stream, complete or not at all: the previous file stays when writing fails.
+  AtomicFile file(path);
+  if (!OM::IO::IOManager().write(file.stream(), ext, exporter, write_options, options.precision))
     ThrowInvalid(path.string(), ": OpenMesh could not write this mesh");
+  file.Commit();
 }
 
 }  // namespace meshcap

@@ -37,7 +37,8 @@ struct MeshWriteOptions {
 };
 
 // Writes `mesh` (its polygons, or F when polygons is empty). STL always gets triangles.
-// Throws std::invalid_argument naming the file on failure.
+// Complete or not at all (util/output_files.h): on failure the previous file stays and
+// std::invalid_argument names the file.
 void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh,
                const MeshWriteOptions& options = {});
 

@@ -305,8 +305,12 @@ void StagedOutputs::Commit(const std::vector<std::string>& names,
   if (error) fail(aside, "cannot create the folder for the previous outputs");
   for (const std::string& name : previous) {
     const fs::file_status status = fs::symlink_status(out_dir_ / name, error);
-    // A folder is not an output: it is left where it is, and replacing it fails below.
-    if (!fs::exists(status) || fs::is_directory(status)) continue;
+    // Only a previous output of the new one's kind (a superseded one: a file) goes aside: a
+    // folder where a file goes is not ours, nor a file where a folder goes; replacing either
+    // fails below.
+    std::error_code absent;
+    const bool folder = fs::is_directory(fs::symlink_status(stage_ / name, absent));
+    if (!fs::exists(status) || fs::is_directory(status) != folder) continue;
     fs::rename(out_dir_ / name, aside / name, error);
     if (error) fail(out_dir_ / name, "cannot move the previous file aside");
   }

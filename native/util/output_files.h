@@ -79,7 +79,9 @@ class StagedOutputs {
   // the new files are moved in. When a move fails (a folder where a file goes), the ones done
   // are undone and std::invalid_argument names the file: out_dir holds the previous set again.
   // A process killed in the middle leaves dir() with its list, and the next
-  // RemoveAbandonedOutputs of out_dir undoes it the same way. Names are plain file names.
+  // RemoveAbandonedOutputs of out_dir undoes it the same way. Names are plain names of files
+  // or of folders (silhouettes' camera folders): a folder replaces the previous folder of that
+  // name as a whole, so no previous file inside it is left among the new ones.
   void Commit(const std::vector<std::string>& names,
               const std::vector<std::string>& superseded = {});
 

@@ -65,6 +65,24 @@ TEST(Calibration, WriteThenReadGivesTheSameCameras) {
   }
 }
 
+// A full disk (a file size limit) while calibration.json is written: the previous one stays
+// whole and no temporary is left.
+TEST(Calibration, AFailedWriteKeepsThePreviousFile) {
+  const Calibration calibration = ParseCalibrationJson(ValidCalibration().dump(), "calib.json");
+  const auto dir = testing::ScratchDir("calibration_full");
+  testing::WriteText(dir / "calibration.json", "previous calibration");
+  std::string message;
+  {
+    testing::FileSizeLimit limit(200);  // the file is about 1 KB
+    message = testing::InvalidArgumentMessage(
+        [&] { WriteCalibrationJson(calibration, dir / "calibration.json"); });
+  }
+  EXPECT_EQ(message.rfind((dir / "calibration.json").string() + ": writing failed", 0), 0u)
+      << message;
+  EXPECT_EQ(testing::ReadFile(dir / "calibration.json"), "previous calibration");
+  EXPECT_EQ(testing::ListFolder(dir), std::vector<std::string>{"calibration.json"});
+}
+
 struct BadCase {
   const char* name;
   std::function<void(json&)> spoil;

@@ -119,6 +119,25 @@ TEST(WriteMesh, OffAndStlRoundTripsKeepTheGeometry) {
   }
 }
 
+// A full disk (a file size limit) while the surface is written: the previous file stays whole
+// and no temporary is left.
+TEST(WriteMesh, AFailedWriteKeepsThePreviousFile) {
+  const auto dir = ScratchDir("mesh_io_full");
+  WriteText(dir / "hull.ply", "previous hull");
+  const TriangleMesh sphere = MakeIcosphere(1.0, 4);  // 2562 vertices: about 60 KB
+  std::string message;
+  {
+    testing::FileSizeLimit limit(4096);
+    message = testing::InvalidArgumentMessage(
+        [&] { WriteMesh(dir / "hull.ply", sphere, {.binary = true}); });
+  }
+  EXPECT_EQ(message.rfind((dir / "hull.ply").string() + ": writing failed", 0), 0u) << message;
+  EXPECT_EQ(testing::ReadFile(dir / "hull.ply"), "previous hull");
+  EXPECT_EQ(testing::ListFolder(dir), std::vector<std::string>{"hull.ply"});
+  WriteMesh(dir / "hull.ply", sphere, {.binary = true});
+  EXPECT_EQ(ReadTriangleMesh(dir / "hull.ply").V.rows(), sphere.V.rows());
+}
+
 TEST(ReadMesh, KeepsNonManifoldAndRepeatedIndexFacesWithoutDuplicatingVertices) {
   const auto dir = ScratchDir("mesh_io_nonmanifold");
   // Three triangles on edge 1-2, a face repeating vertex 2 (OpenMesh's OBJ reader drops it: a

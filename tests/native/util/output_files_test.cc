@@ -149,6 +149,45 @@ TEST(StagedOutputs, ACommitFailingMidwayPutsThePreviousSetBack) {
   EXPECT_EQ(testing::ReadFile(out / "report.html" / "user.txt"), "a folder in the way");
 }
 
+// Silhouettes' camera folders: each new folder replaces the previous one whole, so none of the
+// previous files in it (frames the new set does not have) is left among the new ones.
+TEST(StagedOutputs, CommitReplacesFoldersWhole) {
+  const fs::path out = testing::ScratchDir("staged_folders");
+  testing::WriteText(out / "cam0" / "000000.png", "previous 0");
+  testing::WriteText(out / "cam0" / "000001.png", "previous 1");
+  testing::WriteText(out / "notes.txt", "the user's");
+  {
+    StagedOutputs stage(out);
+    testing::WriteText(stage.dir() / "cam0" / "000000.png", "new 0");
+    testing::WriteText(stage.dir() / "cam1" / "000000.png", "new 0");
+    stage.Commit({"cam0", "cam1"});
+  }
+  EXPECT_EQ(testing::ListFolder(out), (std::vector<std::string>{"cam0", "cam1", "notes.txt"}));
+  EXPECT_EQ(testing::ListFolder(out / "cam0"), std::vector<std::string>{"000000.png"});
+  EXPECT_EQ(testing::ReadFile(out / "cam0" / "000000.png"), "new 0");
+  EXPECT_EQ(testing::ReadFile(out / "cam1" / "000000.png"), "new 0");
+}
+
+// A file where a new folder goes is not replaced: the folders moved in before it go back out,
+// the previous ones come back.
+TEST(StagedOutputs, AFileWhereAFolderGoesPutsThePreviousFoldersBack) {
+  const fs::path out = testing::ScratchDir("staged_folder_file");
+  testing::WriteText(out / "cam0" / "000000.png", "previous 0");
+  testing::WriteText(out / "cam1", "a file in the way");
+  std::string message;
+  {
+    StagedOutputs stage(out);
+    testing::WriteText(stage.dir() / "cam0" / "000000.png", "new 0");
+    testing::WriteText(stage.dir() / "cam1" / "000000.png", "new 0");
+    message = testing::InvalidArgumentMessage([&] { stage.Commit({"cam0", "cam1"}); });
+  }
+  const std::string expected = (out / "cam1").string() + ": cannot move the new file into place (";
+  EXPECT_EQ(message.rfind(expected, 0), 0u) << message;
+  EXPECT_EQ(testing::ListFolder(out), (std::vector<std::string>{"cam0", "cam1"}));
+  EXPECT_EQ(testing::ReadFile(out / "cam0" / "000000.png"), "previous 0");
+  EXPECT_EQ(testing::ReadFile(out / "cam1"), "a file in the way");
+}
+
 TEST(StagedOutputs, ACommitRefusesAMissingNewFileBeforeTouchingAnything) {
   const fs::path out = testing::ScratchDir("staged_missing");
   testing::WriteText(out / "anim.pc2", "previous anim");
