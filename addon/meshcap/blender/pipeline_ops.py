@@ -229,7 +229,7 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
 
     bl_idname = "meshcap.track"
     bl_label = "Track"
-    bl_options = {"REGISTER"}
+    bl_options = {"REGISTER", "UNDO"}  # Blender pushes the state after the results
 
     def _start(self, context):
         folder = _capture(context, self)
@@ -269,6 +269,10 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
             _report_error(self, job.error, settings.status)
             return {"CANCELLED"}
         result = job.result
+        # The results replace the tracks and remove the handles: one Ctrl+Z must give back the
+        # state just before (edits made while it ran too), not the last step before it started.
+        settings.status, settings.progress = "", 0.0  # not a progress line in that state
+        bpy.ops.ed.undo_push(message="Before Track")
         from . import handles  # the handles import this module
 
         if handles.handle_objects():
