@@ -1,5 +1,7 @@
-"""Frame Offset and Cache are in the panels (the README tells the user to set them), and a bake
-sets the scene's frame range to the baked frames at the Frame Offset it baked with."""
+"""Frame Offset and Cache are in the panels (the README tells the user to set them), the Frame
+Range's First and End are each a labelled line (in one row at the default sidebar width both
+showed blank), and a bake sets the scene's frame range to the baked frames at the Frame Offset
+it baked with."""
 
 import os
 import sys
@@ -17,20 +19,24 @@ from meshcap.core import bake  # noqa: E402
 
 
 class _Layout:
-    """Stands in for a panel's UILayout: records the properties drawn, any nesting."""
+    """Stands in for a panel's UILayout: records each property drawn as (name, the kinds of the
+    layouts it is nested in, its text keyword or None)."""
 
-    def __init__(self, drawn):
-        self.drawn = drawn
+    def __init__(self, drawn, kinds=()):
+        self.drawn, self.kinds = drawn, kinds
         self.use_property_split = self.use_property_decorate = False
         self.active = self.enabled = True
 
-    def prop(self, data, name, **_):
-        self.drawn.append(name)
+    def prop(self, data, name, **keywords):
+        self.drawn.append((name, self.kinds, keywords.get("text")))
 
-    def _child(self, *_, **__):
-        return _Layout(self.drawn)
+    def _child(kind):
+        def make(self, *_, **__):
+            return _Layout(self.drawn, self.kinds + (kind,))
+        return make
 
-    row = column = box = split = column_flow = grid_flow = _child
+    row, column, box, split = _child("row"), _child("column"), _child("box"), _child("split")
+    column_flow = grid_flow = _child("column")
 
     def label(self, **_):
         pass
@@ -59,8 +65,17 @@ def _imported():
 
 def test_frame_offset_and_cache_are_drawn():
     _imported()
-    assert "frame_offset" in _drawn(panels.MESHCAP_PT_capture)
-    assert "cache_dir" in _drawn(panels.MESHCAP_PT_tracking)
+    assert "frame_offset" in [name for name, _, _ in _drawn(panels.MESHCAP_PT_capture)]
+    assert "cache_dir" in [name for name, _, _ in _drawn(panels.MESHCAP_PT_tracking)]
+
+
+def test_first_and_end_are_labelled_lines_not_one_row():
+    _imported()
+    drawn = {name: (kinds, text) for name, kinds, text in _drawn(panels.MESHCAP_PT_tracking)}
+    for name in ("frame_begin", "frame_end"):
+        kinds, text = drawn[name]
+        assert "row" not in kinds, (name, kinds)  # side by side they had no room for a label
+        assert text != "", name
 
 
 def test_a_bake_sets_the_scene_range_to_the_baked_frames():

@@ -51,18 +51,22 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         layout.use_property_split = True
         column = layout.column(align=True)
         column.prop(settings, "t_match")
-        column.prop(settings, "t_conf", text="T_CONF (1/m)")
+        column.prop(settings, "t_conf")  # "(1/m)" cut it at the default width; the tooltip says
         column.prop(settings, "t_sil")
-        layout.prop(settings, "guided")
         layout.prop(settings, "corners")
         layout.prop(settings, "visibility_slack")
         layout.prop(settings, "recover_depth")
         layout.prop(settings, "max_fb_error")
         layout.prop(settings, "flow")
-        layout.prop(settings, "flow_subject")
-        row = layout.row(align=True, heading="Frames")
-        row.prop(settings, "use_frame_range", text="")
-        sub = row.row(align=True)
+        # Check boxes across the whole width: beside a split their names were cut.
+        flags = layout.column(align=True)
+        flags.use_property_split = False
+        flags.prop(settings, "guided")
+        flags.prop(settings, "flow_subject")
+        # One labelled field a line: in one row, at the default width, both showed blank.
+        frames = layout.column(align=True, heading="Frames")
+        frames.prop(settings, "use_frame_range", text="Range")
+        sub = frames.column(align=True)
         sub.active = settings.use_frame_range
         sub.prop(settings, "frame_begin")
         sub.prop(settings, "frame_end")
