@@ -3,8 +3,11 @@
 #include <chrono>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
+#include <type_traits>
 
+#include "pipeline/run_options.h"
 #include "util/error.h"
 
 namespace meshcap::cli {
@@ -29,6 +32,57 @@ void ParseFrameRange(const std::string& text, TrackRunOptions* run) {
   }
 }
 
+namespace {
+
+std::map<const CLI::App*, std::vector<std::pair<std::string, std::string>>>& FieldFlags() {
+  static std::map<const CLI::App*, std::vector<std::pair<std::string, std::string>>> flags;
+  return flags;
+}
+
+bool IsNameChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
+// The rows of run_options.h that are options of `command`: their fields name the flags, and
+// the 0/1 ones (bool, given a value) take nothing else (CLI11 read "2" as true).
+template <typename Options, typename Visitor>
+void BindTable(CLI::App* command, Options& options, Visitor visitor) {
+  visitor(options, [&](const char* name, const char* field, auto& value) {
+    const std::string flag = std::string("--") + name;
+    CLI::Option* option = command->get_option_no_throw(flag);
+    if (!option) return;
+    if (field) NameField(command, field, flag);
+    if constexpr (std::is_same_v<std::remove_reference_t<decltype(value)>, bool>) {
+      if (option->get_expected_min() > 0) option->check(CLI::IsMember({"0", "1"}));
+    }
+  });
+}
+
+}  // namespace
+
+void NameField(CLI::App* command, const std::string& field, const std::string& flag) {
+  FieldFlags()[command].emplace_back(field, flag);
+}
+
+std::string FlagMessage(const CLI::App& app, const std::string& message) {
+  const CLI::App* command = &app;
+  while (!command->get_subcommands().empty()) command = command->get_subcommands().front();
+  const auto found = FieldFlags().find(command);
+  if (found == FieldFlags().end()) return message;
+  // A field is sought at the start of the message and after each "prefix: ".
+  for (size_t at = 0; at < message.size();) {
+    for (const auto& [field, flag] : found->second) {
+      if (message.compare(at, field.size(), field) != 0) continue;
+      const size_t end = at + field.size();
+      const bool family = field.back() == '.';
+      if (!family && end < message.size() && IsNameChar(message[end])) continue;
+      return flag + (family ? " " : "") + message.substr(end);
+    }
+    const size_t next = message.find(": ", at);
+    if (next == std::string::npos) break;
+    at = next + 2;
+  }
+  return message;
+}
+
 void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const char* flag) {
   const size_t eq = assignment.find('=');
   if (eq == std::string::npos) ThrowInvalid(flag, " '", assignment, "': expected NAME=VALUE");
@@ -42,7 +96,11 @@ void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const
   } catch (const std::exception&) {
     ThrowInvalid(flag, " ", name, ": '", text, "' is not a number");
   }
-  SetFlowOption(options, name, value);
+  try {
+    SetFlowOption(options, name, value);
+  } catch (const std::invalid_argument& e) {
+    ThrowInvalid(flag, " ", assignment, ": ", e.what());
+  }
 }
 
 void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o) {
@@ -54,6 +112,8 @@ void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o) {
                       "Fraction of the subject's height, from the floor, where pixels are "
                       "recovered")
       ->capture_default_str();
+  NameField(command, "SilhouetteOptions.multiview_depth", "--recover-depth");
+  NameField(command, "SilhouetteOptions.multiview_band", "--recover-band");
 }
 
 void AddFrameOptions(CLI::App* command, std::string& frames, TrackRunOptions& run) {
@@ -142,6 +202,12 @@ void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow)
                     "Triangulate merged trajectories from all cameras that see them");
   command->add_option("--threads", o.threads, "Worker threads across cameras (0 = OpenCV's)")
       ->capture_default_str();
+  BindTable(command, o, [](auto& options, auto&& visit) { VisitTrackOptions(options, visit); });
+  NameField(command, "FlowOptions.", "--flow-set");
+}
+
+void AddPipelineOptionsTable(CLI::App* command, PipelineOptions& o) {
+  BindTable(command, o, [](auto& options, auto&& visit) { VisitPipelineOptions(options, visit); });
 }
 
 void ApplyFlowArguments(const FlowArguments& flow, TrackOptions* options) {

@@ -9,6 +9,10 @@
 #include "track/tracker.h"
 #include "util/progress.h"
 
+namespace meshcap {
+struct PipelineOptions;
+}
+
 namespace meshcap::cli {
 
 // The whole of `text` as an int ("1e1", "3.5", "7x" throw std::invalid_argument, as stoi's
@@ -38,6 +42,17 @@ struct FlowArguments {
 };
 void AddTrackingOptions(CLI::App* command, TrackOptions& options, FlowArguments& flow);
 void ApplyFlowArguments(const FlowArguments& flow, TrackOptions* options);
+// After `meshcap run`'s own flags are added: their fields and 0/1 checks (run_options.h).
+void AddPipelineOptionsTable(CLI::App* command, PipelineOptions& options);
+
+// Check() messages name a field ("TrackOptions.t_conf must be >= 0 (1/m)"; run_options.h);
+// when `command` runs, FlagMessage names the flag instead ("--t-conf must be >= 0 (1/m)"). A
+// `field` ending in "." names a family ("FlowOptions."): the flag is then followed by the rest
+// of the field's name ("--set alpha must be > 0").
+void NameField(CLI::App* command, const std::string& field, const std::string& flag);
+// `message` with its first named field (and the "...: " prefixes before it) replaced by the
+// flag of the subcommand `app` ran, as NameField registered; unchanged when it names none.
+std::string FlagMessage(const CLI::App& app, const std::string& message);
 
 // A callback that redraws one status line on stderr: stage, percent, camera, frame, seconds.
 ProgressCallback StderrProgress();

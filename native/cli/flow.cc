@@ -33,12 +33,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-FlowOptions MakeOptions(const std::string& backend, const std::vector<std::string>& sets) {
+// `flag`: the option that gave `sets`.
+FlowOptions MakeOptions(const std::string& backend, const std::vector<std::string>& sets,
+                        const char* flag) {
   FlowOptions options;
   options.backend = ParseFlowBackend(backend);
-  for (const std::string& s : sets) ApplyFlowSetting(&options, s, "--set");
+  for (const std::string& s : sets) ApplyFlowSetting(&options, s, flag);
   std::string error;
-  if (!options.Check(&error)) ThrowInvalid(error);
+  if (!options.Check(&error)) ThrowInvalid(flag, ": ", error);
   return options;
 }
 
@@ -61,7 +63,12 @@ struct FlowArgs {
 };
 
 void RunFlow(const FlowArgs& args) {
-  const FlowOptions options = MakeOptions(args.backend, args.sets);
+  const FlowOptions options = MakeOptions(args.backend, args.sets, "--set");
+  FlowValidityOptions validity;
+  validity.max_fb_error = args.max_fb_error;
+  validity.max_warp_error = args.max_warp_error;
+  std::string error;
+  if (!validity.Check(&error)) ThrowInvalid(error);  // before the flow, not after it
   const cv::Mat a = ReadImage(args.a), b = ReadImage(args.b);
   if (a.size() != b.size()) {
     ThrowInvalid(args.a, " (", a.cols, "x", a.rows, ") and ", args.b, " (", b.cols, "x", b.rows,
@@ -74,9 +81,6 @@ void RunFlow(const FlowArgs& args) {
   if (!args.backward.empty() || !args.valid.empty()) backward = ComputeFlow(b, a, options);
   if (!args.backward.empty()) WriteFlo(args.backward, backward);
   if (!args.valid.empty()) {
-    FlowValidityOptions validity;
-    validity.max_fb_error = args.max_fb_error;
-    validity.max_warp_error = args.max_warp_error;
     const cv::Mat mask = FlowValidityMask(forward, backward, a, b, validity);
     if (!cv::imwrite(args.valid, mask)) ThrowInvalid(args.valid, ": cannot write mask");
     std::cout << "valid: " << std::fixed << std::setprecision(1)
@@ -133,8 +137,8 @@ cv::Mat Grey(const cv::Mat& image) {
 }
 
 std::vector<std::pair<std::string, Method>> Methods(const EvalArgs& args) {
-  const FlowOptions brox = MakeOptions("brox", args.brox_sets);
-  const FlowOptions fast = MakeOptions("fast", args.fast_sets);
+  const FlowOptions brox = MakeOptions("brox", args.brox_sets, "--brox");
+  const FlowOptions fast = MakeOptions("fast", args.fast_sets, "--fast");
   std::vector<std::pair<std::string, Method>> all = {
       {"brox", [brox](const cv::Mat& a, const cv::Mat& b) { return ComputeFlow(a, b, brox); }},
       {"fast", [fast](const cv::Mat& a, const cv::Mat& b) { return ComputeFlow(a, b, fast); }},
@@ -335,14 +339,20 @@ void AddFlowCommand(CLI::App& app) {
   command->add_option("b", args->b, "Second image")->required();
   command->add_option("-o,--output", args->out, "Forward flow A->B (.flo)")->required();
   command->add_option("--backend", args->backend, "brox (accurate) or fast (DIS)")
-      ->check(CLI::IsMember({"brox", "fast"}));
+      ->check(CLI::IsMember({"brox", "fast"}))
+      ->capture_default_str();
   command->add_option("--backward", args->backward, "Also write the backward flow B->A (.flo)");
   command->add_option("--valid", args->valid,
                       "Write the validity mask (forward-backward + warp test) as PNG");
-  command->add_option("--max-fb-error", args->max_fb_error, "Validity: forward-backward [px]");
+  command->add_option("--max-fb-error", args->max_fb_error, "Validity: forward-backward [px]")
+      ->capture_default_str();
   command->add_option("--max-warp-error", args->max_warp_error,
-                      "Validity: warp test [grey levels]");
+                      "Validity: warp test [grey levels]")
+      ->capture_default_str();
   command->add_option("--set", args->sets, "FlowOptions field NAME=VALUE (e.g. alpha=10)");
+  NameField(command, "FlowOptions.", "--set");
+  NameField(command, "FlowValidityOptions.max_fb_error", "--max-fb-error");
+  NameField(command, "FlowValidityOptions.max_warp_error", "--max-warp-error");
   command->callback([args] { RunFlow(*args); });
 
   auto eval = std::make_shared<EvalArgs>();
@@ -360,7 +370,8 @@ void AddFlowCommand(CLI::App& app) {
   eval_command->add_option("--fast", eval->fast_sets, "fast FlowOptions field NAME=VALUE");
   eval_command->add_option("--repeat", eval->repeat, "Runs per timing (the best counts)")
       ->check(CLI::Range(1, 100));
-  eval_command->add_flag("!--no-large", eval->large, "Skip the 1004x1004 timing");
+  eval_command->add_flag_callback("--no-large", [eval] { eval->large = false; },
+                                  "Skip the 1004x1004 timing");
   eval_command->callback([eval] { RunFlowEval(*eval); });
 }
 

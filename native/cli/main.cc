@@ -1,9 +1,11 @@
 // meshcap: the command-line front end of the pipeline (see README.md, "Command line").
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <iostream>
 #include <stdexcept>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "cli/interrupt.h"
 #include "util/error.h"
 
@@ -21,6 +23,17 @@ int main(int argc, char** argv) {
   meshcap::cli::AddRunCommand(app);
   meshcap::cli::AddEvalCommand(app);
   meshcap::cli::AddReportCommand(app);
+  // CLI11 answers a mistyped command with "A subcommand is required".
+  const std::vector<CLI::App*> commands = app.get_subcommands({});
+  if (argc > 1 && argv[1][0] != '-' &&
+      std::none_of(commands.begin(), commands.end(),
+                   [&](const CLI::App* command) { return command->check_name(argv[1]); })) {
+    std::cerr << "meshcap: error: unknown command '" << argv[1] << "'; the commands:";
+    for (size_t i = 0; i < commands.size(); ++i)
+      std::cerr << (i ? ", " : " ") << commands[i]->get_name();
+    std::cerr << " (meshcap COMMAND --help for each)\n";
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -30,7 +43,7 @@ int main(int argc, char** argv) {
     std::cerr << "meshcap: cancelled\n";
     return meshcap::cli::CancelledExitStatus();  // 130 for Ctrl-C, 143 for SIGTERM
   } catch (const std::invalid_argument& e) {
-    std::cerr << "meshcap: error: " << e.what() << "\n";
+    std::cerr << "meshcap: error: " << meshcap::cli::FlagMessage(app, e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "meshcap: failed: " << e.what() << "\n";

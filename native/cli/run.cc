@@ -150,8 +150,11 @@ void AddRunCommand(CLI::App& app) {
                       "Share of its last weight a constraint keeps where its track is unknown")
       ->capture_default_str();
   command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
-  command->add_flag("!--no-report", o.report, "Do not write report.html");
+  // A callback, not "!--no-report": CLI11's help showed that as --no-report{false}.
+  command->add_flag_callback("--no-report", [&o] { o.report = false; },
+                             "Do not write report.html");
   command->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  AddPipelineOptionsTable(command, o);
   command->callback([args] { Run(*args); });
 }
 

@@ -52,7 +52,7 @@ bool ConstraintSelectionOptions::Check(std::string* error) const {
     return false;
   };
   if (!(t_dist > 0) || !std::isfinite(t_dist))
-    return fail("ConstraintSelectionOptions.t_dist must be > 0 metres");
+    return fail("ConstraintSelectionOptions.t_dist must be > 0 (metres)");
   if (!(max_vertex_distance >= 0)) return fail("ConstraintSelectionOptions.max_vertex_distance must be >= 0");
   return true;
 }

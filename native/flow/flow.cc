@@ -136,60 +136,86 @@ FlowBackend ParseFlowBackend(const std::string& name) {
   ThrowInvalid("flow backend '", name, "' is not one of: brox, fast");
 }
 
+namespace {
+
+// The numeric fields by name: the one list --set, the Python keywords and FlowOptionValues use.
+struct FlowFields {
+  std::vector<std::pair<const char*, double FlowOptions::*>> reals = {
+      {"alpha", &FlowOptions::alpha},
+      {"gamma", &FlowOptions::gamma},
+      {"eta", &FlowOptions::eta},
+      {"omega", &FlowOptions::omega},
+      {"epsilon", &FlowOptions::epsilon},
+      {"sigma", &FlowOptions::sigma},
+      {"zeta", &FlowOptions::zeta},
+      {"edge_kappa", &FlowOptions::edge_kappa},
+      {"dis_refinement_alpha", &FlowOptions::dis_refinement_alpha},
+      {"dis_refinement_delta", &FlowOptions::dis_refinement_delta},
+      {"dis_refinement_gamma", &FlowOptions::dis_refinement_gamma},
+      {"fast_brox_coarsest", &FlowOptions::fast_brox_coarsest},
+      {"fast_brox_alpha", &FlowOptions::fast_brox_alpha},
+      {"fast_brox_eta", &FlowOptions::fast_brox_eta},
+      {"fast_brox_omega", &FlowOptions::fast_brox_omega},
+  };
+  std::vector<std::pair<const char*, int FlowOptions::*>> ints = {
+      {"min_size", &FlowOptions::min_size},
+      {"outer_iterations", &FlowOptions::outer_iterations},
+      {"inner_iterations", &FlowOptions::inner_iterations},
+      {"sor_iterations", &FlowOptions::sor_iterations},
+      {"median_size", &FlowOptions::median_size},
+      {"dis_preset", &FlowOptions::dis_preset},
+      {"dis_finest_scale", &FlowOptions::dis_finest_scale},
+      {"dis_patch_size", &FlowOptions::dis_patch_size},
+      {"dis_patch_stride", &FlowOptions::dis_patch_stride},
+      {"dis_gradient_iterations", &FlowOptions::dis_gradient_iterations},
+      {"dis_refinement_iterations", &FlowOptions::dis_refinement_iterations},
+      {"fast_brox_warps", &FlowOptions::fast_brox_warps},
+      {"fast_brox_sor_iterations", &FlowOptions::fast_brox_sor_iterations},
+      {"fast_brox_coarse_sor_iterations", &FlowOptions::fast_brox_coarse_sor_iterations},
+      {"fast_split_overlap", &FlowOptions::fast_split_overlap},
+  };
+};
+
+const FlowFields& Fields() {
+  static const FlowFields fields;
+  return fields;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, double>> FlowOptionValues(const FlowOptions& o) {
+  std::vector<std::pair<std::string, double>> values;
+  for (const auto& [name, field] : Fields().reals) values.emplace_back(name, o.*field);
+  for (const auto& [name, field] : Fields().ints) values.emplace_back(name, o.*field);
+  values.emplace_back("fast_brox_colour", o.fast_brox_colour ? 1 : 0);
+  return values;
+}
+
 void SetFlowOption(FlowOptions* o, const std::string& name, double value) {
-  const std::pair<const char*, double*> reals[] = {
-      {"alpha", &o->alpha},
-      {"gamma", &o->gamma},
-      {"eta", &o->eta},
-      {"omega", &o->omega},
-      {"epsilon", &o->epsilon},
-      {"sigma", &o->sigma},
-      {"zeta", &o->zeta},
-      {"edge_kappa", &o->edge_kappa},
-      {"dis_refinement_alpha", &o->dis_refinement_alpha},
-      {"dis_refinement_delta", &o->dis_refinement_delta},
-      {"dis_refinement_gamma", &o->dis_refinement_gamma},
-      {"fast_brox_coarsest", &o->fast_brox_coarsest},
-      {"fast_brox_alpha", &o->fast_brox_alpha},
-      {"fast_brox_eta", &o->fast_brox_eta},
-      {"fast_brox_omega", &o->fast_brox_omega}};
-  const std::pair<const char*, int*> ints[] = {
-      {"min_size", &o->min_size},
-      {"outer_iterations", &o->outer_iterations},
-      {"inner_iterations", &o->inner_iterations},
-      {"sor_iterations", &o->sor_iterations},
-      {"median_size", &o->median_size},
-      {"dis_preset", &o->dis_preset},
-      {"dis_finest_scale", &o->dis_finest_scale},
-      {"dis_patch_size", &o->dis_patch_size},
-      {"dis_patch_stride", &o->dis_patch_stride},
-      {"dis_gradient_iterations", &o->dis_gradient_iterations},
-      {"dis_refinement_iterations", &o->dis_refinement_iterations},
-      {"fast_brox_warps", &o->fast_brox_warps},
-      {"fast_brox_sor_iterations", &o->fast_brox_sor_iterations},
-      {"fast_brox_coarse_sor_iterations", &o->fast_brox_coarse_sor_iterations},
-      {"fast_split_overlap", &o->fast_split_overlap}};
   if (name == "fast_brox_colour") {
     if (value != 0 && value != 1) ThrowInvalid("FlowOptions.fast_brox_colour must be 0 or 1");
     o->fast_brox_colour = value != 0;
     return;
   }
-  for (const auto& [field, target] : reals) {
+  for (const auto& [field, target] : Fields().reals) {
     if (name == field) {
-      *target = value;
+      o->*target = value;
       return;
     }
   }
-  for (const auto& [field, target] : ints) {
+  for (const auto& [field, target] : Fields().ints) {
     if (name == field) {
       if (!(std::fabs(value) < 1e9) || value != std::floor(value)) {
         ThrowInvalid("FlowOptions.", name, " must be an integer (got ", value, ")");
       }
-      *target = int(value);
+      o->*target = int(value);
       return;
     }
   }
-  ThrowInvalid("FlowOptions has no numeric field '", name, "'");
+  std::string names;
+  for (const auto& [field, value] : FlowOptionValues(FlowOptions()))
+    names += (names.empty() ? "" : ", ") + field;
+  ThrowInvalid("FlowOptions has no numeric field '", name, "' (the fields: ", names, ")");
 }
 
 bool FlowOptions::Check(std::string* error) const {

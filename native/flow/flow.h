@@ -22,6 +22,8 @@
 
 #include <opencv2/core.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace meshcap {
 
@@ -115,6 +117,9 @@ struct FlowOptions {
 // when there is no such field or an integer field gets a fractional value (no range check here:
 // that is Check's job).
 void SetFlowOption(FlowOptions* options, const std::string& name, double value);
+// Every numeric field SetFlowOption takes, by that name, with its value in `options`
+// (fast_brox_colour as 0 or 1).
+std::vector<std::pair<std::string, double>> FlowOptionValues(const FlowOptions& options);
 
 // a, b: same size, non-empty, CV_8UC1 / CV_8UC3 or CV_32FC1 / CV_32FC3 (floats in 0..255).
 // Colour images use all channels in the kBrox data term (kFast works on grey).

@@ -13,6 +13,7 @@
 #include "io/pc2.h"
 #include "mesh/geometry.h"
 #include "mesh/mesh_io.h"
+#include "pipeline/run_options.h"
 #include "report/report.h"
 #include "silhouette/silhouette.h"
 #include "util/error.h"
@@ -610,6 +611,7 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
   run["reference_positions"] = RowsJson(result.deform.reference_positions);
   run["late_constraints"] = result.deform.late_constraints;
   run["warnings"] = tracks.stats.warnings;
+  run["options"] = RunOptionsJson(options);  // to compare runs made with other settings
   WriteFileAtomically(staged / "run.json", run.dump(2) + "\n");
   result.written = {"tracks.npz", "anim.pc2", "metrics.json", "run.json"};
 

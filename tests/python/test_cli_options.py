@@ -78,3 +78,82 @@ def test_the_readme_documents_every_flag_of_every_command():
                 missing.append(f"{command} {m.group(1)}")
     assert seen > 100, seen  # the help was parsed
     assert not missing, missing
+
+
+def _run_cli(*arguments):
+    cli = os.environ.get("MESHCAP_CLI")
+    if not cli or not os.path.exists(cli):
+        pytest.skip("the meshcap CLI is not built")
+    return subprocess.run([cli, *arguments], capture_output=True, text=True)
+
+
+def _flags(command):
+    return set(re.findall(r"^\s+(?:-\w,)?--([\w-]+)", _run_cli(command, "--help").stdout, re.M))
+
+
+def test_a_run_records_the_options_it_used(tmp_path):
+    """run.json held no settings, so runs over several T_DIST could not be told apart."""
+    out = tmp_path / "run"
+    done = _run_cli("run", SAMPLE, "-o", str(out), "--frames", "0:3", "-q", "--no-report",
+                    "--t-dist", "0.12", "--guided", "0", "--flow-set", "fast_brox_warps=2")
+    assert done.returncode == 0, done.stderr
+    options = json.load(open(out / "run.json"))["options"]
+    assert options["t-dist"] == 0.12
+    assert options["guided"] is False and options["no-report"] is True
+    assert options["frames"] == "0:3" and options["flow"] == "fast"
+    assert options["flow-set"]["fast_brox_warps"] == 2
+    assert options["t-match"] == 0.8 and options["contour-proxy"] == 1200  # the defaults
+    # Named as the flags are (seed and flow-margin are Python keywords only).
+    flags = _flags("run")
+    assert set(options) - flags == {"seed", "flow-margin"}, set(options) - flags
+    # Every setting of the run is there but the output and the progress.
+    assert flags - set(options) == {"scan", "out", "quiet", "help"}, flags - set(options)
+
+
+# A bad value of a flag is reported under that flag's name, not the C++ field's.
+FLAG_ERRORS = [
+    (["run", SAMPLE, "-o", "{tmp}", "--t-dist", "-1"], "--t-dist must be > 0 (metres)"),
+    (["run", SAMPLE, "-o", "{tmp}", "--threads", "-1"], "--threads must be >= 0"),
+    (["run", SAMPLE, "-o", "{tmp}", "--voxel", "0"], "--voxel must be positive"),
+    (["run", SAMPLE, "-o", "{tmp}", "--t-match", "2"], "--t-match (T_MATCH) must be in (0, 1]"),
+    (["run", SAMPLE, "-o", "{tmp}", "--max-features", "-1"],
+     "--max-features must be >= 0 (0 = all)"),
+    (["run", SAMPLE, "-o", "{tmp}", "--fit-weight", "0"], "--fit-weight must be > 0"),
+    (["run", SAMPLE, "-o", "{tmp}", "--contour-track-weight", "0"],
+     "--contour-track-weight must be > 0"),
+    (["run", SAMPLE, "-o", "{tmp}", "--late-rounds", "0"], "--late-rounds must be in 1..10"),
+    (["run", SAMPLE, "-o", "{tmp}", "--recover-band", "2"], "--recover-band must be in (0, 1]"),
+    (["run", SAMPLE, "-o", "{tmp}", "--flow-set", "alpha=-1"],
+     "--flow-set alpha must be > 0 (got -1)"),
+    (["track", SAMPLE, "-o", "{tmp}", "--threads", "-1"], "--threads must be >= 0"),
+    (["track", SAMPLE, "-o", "{tmp}", "--fb-error", "-1"], "--fb-error must be finite and >= 0"),
+    (["flow", "a.png", "b.png", "-o", "{tmp}/f.flo", "--max-fb-error", "-1"],
+     "--max-fb-error must be finite and >= 0"),
+    (["flow", "a.png", "b.png", "-o", "{tmp}/f.flo", "--set", "alpha=-1"],
+     "--set alpha must be > 0 (got -1)"),
+]
+
+
+def test_errors_name_the_flag_and_bad_commands_are_named(tmp_path):
+    for arguments, message in FLAG_ERRORS:
+        done = _run_cli(*[a.replace("{tmp}", str(tmp_path)) for a in arguments])
+        assert (done.returncode, done.stderr) == (2, f"meshcap: error: {message}\n"), arguments
+    done = _run_cli("run", SAMPLE, "-o", str(tmp_path), "--flow-set", "nosuch=1")
+    assert done.returncode == 2
+    assert ("--flow-set nosuch=1: FlowOptions has no numeric field 'nosuch' (the fields: alpha, "
+            in done.stderr), done.stderr
+    assert "fast_brox_warps" in done.stderr, done.stderr  # the valid names are listed
+    # A 0/1 option takes 0 or 1 (CLI11 read 2 as on).
+    for flag in ("--guided", "--flow-subject", "--patch-refine", "--select-over-time", "--fit",
+                 "--contour", "--late-tracks", "--preserve-volume", "--cross-view"):
+        done = _run_cli("run", SAMPLE, "-o", str(tmp_path), flag, "2")
+        assert done.returncode == 2 and "not in {0,1}" in done.stderr, (flag, done.stderr)
+    done = _run_cli("frobnicate")
+    assert done.returncode == 2
+    assert "unknown command 'frobnicate'; the commands: info, calib, " in done.stderr, done.stderr
+    # Negated flags without CLI11's "{false}", and flow's defaults shown.
+    assert "{false}" not in _run_cli("run", "--help").stdout
+    assert "{false}" not in _run_cli("flow-eval", "--help").stdout
+    flow = _run_cli("flow", "--help").stdout
+    for shown in ("{brox,fast}=fast", "--max-fb-error FLOAT=1 ", "--max-warp-error FLOAT=25 "):
+        assert shown in flow, flow
