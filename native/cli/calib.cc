@@ -26,6 +26,7 @@ void Convert(CalibArgs& args) {
       if (x == std::string::npos) throw std::invalid_argument("no x");
       args.options.width = ParseWholeInt(args.size.substr(0, x));
       args.options.height = ParseWholeInt(args.size.substr(x + 1));
+      if (args.options.width <= 0 || args.options.height <= 0) throw std::invalid_argument("");
     } catch (const std::exception&) {
       ThrowInvalid("--size '", args.size, "': expected WxH, e.g. 1004x1004");
     }
@@ -63,6 +64,8 @@ void AddCalibCommand(CLI::App& app) {
                       "Multiply translations, e.g. 0.001 for millimetres (default 1)");
   convert->add_option("--size", args->size,
                       "Image size WxH for EasyMocap files that do not store it");
+  NameField(convert, "CalibrationImportOptions.fps", "--fps");
+  NameField(convert, "CalibrationImportOptions.translation_scale", "--scale");
   convert->callback([args] { Convert(*args); });
 }
 

@@ -78,6 +78,10 @@ void AddHullCommand(CLI::App& app) {
   command->add_option("--smooth", args->options.surface_smoothing,
                       "Smoothing passes before marching cubes (default 1)");
   AddRecoveryOptions(command, args->silhouettes);
+  for (const auto& [field, flag] : {std::pair{"voxel_size", "--voxel"}, {"footprint", "--footprint"},
+                                    {"pixel_slack", "--slack"}, {"max_misses", "--max-misses"},
+                                    {"surface_smoothing", "--smooth"}})
+    NameField(command, std::string("VisualHullOptions.") + field, flag);
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
   command->add_flag("-q,--quiet", args->quiet, "No progress line");
   command->callback([args] { RunHull(*args); });

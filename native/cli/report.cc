@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "cli/commands.h"
+#include "cli/common.h"
 #include "report/report.h"
 
 namespace meshcap::cli {
@@ -48,6 +49,9 @@ void AddReportCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--cameras", args->options.shown_cameras, "Cameras pictured per frame")
       ->capture_default_str();
+  NameField(command, "shown_frames", "--frames");
+  NameField(command, "shown_cameras", "--cameras");
+  NameField(command, "picture_size", "--size");
   command->add_option("--size", args->options.picture_size, "Longest side of a picture [px]")
       ->capture_default_str();
   command->callback([args] { Report(*args); });

@@ -132,6 +132,11 @@ void AddSilhouettesCommand(CLI::App& app) {
   command->add_option("--background-samples", o.background_samples,
                       "Frames in the temporal median without a plate (default 25)");
   AddRecoveryOptions(command, o);
+  for (const auto& [field, flag] :
+       {std::pair{"min_difference", "--min-difference"}, {"chroma_threshold", "--chroma"},
+        {"shadow_min_brightness", "--shadow-min"}, {"highlight_max_brightness", "--highlight-max"},
+        {"blur_sigma", "--blur"}, {"background_samples", "--background-samples"}})
+    NameField(command, std::string("SilhouetteOptions.") + field, flag);
   command->callback([args] { RunSilhouettes(*args); });
 }
 

@@ -131,6 +131,10 @@ FLAG_ERRORS = [
      "--max-fb-error must be finite and >= 0"),
     (["flow", "a.png", "b.png", "-o", "{tmp}/f.flo", "--set", "alpha=-1"],
      "--set alpha must be > 0 (got -1)"),
+    (["hull", SAMPLE, "-o", "{tmp}/h.ply", "--voxel", "0"], "--voxel must be positive"),
+    (["hull", SAMPLE, "-o", "{tmp}/h.ply", "--footprint", "2"], "--footprint must be in [0, 1]"),
+    (["silhouettes", SAMPLE, "-o", "{tmp}", "--chroma", "5"], "--chroma must be in (0, 2)"),
+    (["calib", "convert", "in.toml", "{tmp}/c.json", "--fps", "0"], "--fps must be positive"),
 ]
 
 
