@@ -34,14 +34,15 @@ void RunHull(const HullArgs& args) {
   for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
   if (args.frame < 0 || args.frame >= capture.frame_count)
     ThrowInvalid("--frame ", args.frame, ": the capture has frames 0..", capture.frame_count - 1);
-  // The output's folder is checked before the carve; Ctrl-C cancels it (interrupt.h), and the
+  // The output's name and folder are checked before the carve; Ctrl-C cancels it (interrupt.h), and the
   // surface is written complete or not at all.
+  CheckMeshExtension(args.out);
   PrepareFolderOf(args.out);
   const ProgressCallback progress = CommandProgress(args.quiet);
   FrameReader reader(capture);
   SilhouetteExtractor extractor(capture, reader, args.silhouettes);
   const VisualHull hull = CarveVisualHull(extractor, args.frame, args.options, progress);
-  if (!args.quiet) std::cerr << "\n";
+  EndProgressLine();
   for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
   TriangleMesh mesh;
   mesh.V = hull.V;

@@ -36,12 +36,6 @@ std::string Extension(const std::filesystem::path& path) {
   return ext;
 }
 
-void CheckExtension(const std::filesystem::path& path) {
-  const std::string ext = Extension(path);
-  if (ext != ".obj" && ext != ".ply" && ext != ".off" && ext != ".stl")
-    ThrowInvalid(path.string(), ": unknown mesh format '", ext, "' (use .obj, .ply, .off or .stl)");
-}
-
 // A binary STL's facets: 50 bytes each after an 84-byte header, the count at byte 80. OpenMesh
 // reads a file whose size fits that layout as binary, any other as ASCII.
 bool IsBinaryStl(const std::filesystem::path& path, uint32_t* facets) {
@@ -408,7 +402,7 @@ class RawExporter : public OM::IO::BaseExporter {
 }  // namespace
 
 MeshReadResult ReadMesh(const std::filesystem::path& path) {
-  CheckExtension(path);
+  CheckMeshExtension(path);
   if (!std::filesystem::is_regular_file(path)) ThrowInvalid(path.string(), ": no such mesh file");
   CheckFileCoordinates(path, Extension(path));
   RawImporter importer;
@@ -479,11 +473,17 @@ MeshReadResult ReadMesh(const std::filesystem::path& path) {
   return result;
 }
 
+void CheckMeshExtension(const std::filesystem::path& path) {
+  const std::string ext = Extension(path);
+  if (ext != ".obj" && ext != ".ply" && ext != ".off" && ext != ".stl")
+    ThrowInvalid(path.string(), ": unknown mesh format '", ext, "' (use .obj, .ply, .off or .stl)");
+}
+
 TriangleMesh ReadTriangleMesh(const std::filesystem::path& path) { return ReadMesh(path).mesh; }
 
 void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh,
                const MeshWriteOptions& options) {
-  CheckExtension(path);
+  CheckMeshExtension(path);
   ValidateMesh(mesh.V, mesh.F, path.string());
   const std::string ext = Extension(path);
   const bool stl = ext == ".stl";

@@ -36,6 +36,10 @@ struct MeshWriteOptions {
   bool uvs = true;      // write UVs when the mesh has them and the format can store them
 };
 
+// Throws std::invalid_argument unless the path ends in .obj, .ply, .off or .stl (any case):
+// a command checks its output's name before the work that leads to it.
+void CheckMeshExtension(const std::filesystem::path& path);
+
 // Writes `mesh` (its polygons, or F when polygons is empty). STL always gets triangles.
 // Complete or not at all (util/output_files.h): on failure the previous file stays and
 // std::invalid_argument names the file.

@@ -174,6 +174,17 @@ def test_a_full_disk_or_ctrl_c_during_hull_keeps_the_previous_surface(tmp_path):
     assert out.read_bytes().startswith(b"ply\nformat binary_little_endian")
 
 
+def test_hull_refuses_an_unknown_mesh_format_before_carving(tmp_path):
+    out = tmp_path / "hull.xyz"
+    done = subprocess.run([_cli(), "hull", SAMPLE, "--frame", "3", "-o", str(out)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    assert f"error: {out}: unknown mesh format '.xyz'" in done.stderr, done.stderr
+    # Refused before the carve's first progress report, and nothing written.
+    assert "hull " not in done.stderr.replace(str(out), ""), done.stderr
+    assert os.listdir(tmp_path) == []
+
+
 def test_calib_convert_keeps_the_previous_json_on_a_bad_input_or_a_full_disk(tmp_path):
     cli = _cli()
     out_dir = tmp_path / "out"
