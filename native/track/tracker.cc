@@ -302,7 +302,8 @@ class TrackCache {
                            {"silhouettes", sil},
                            {"features", feat},
                            {"tracks", track}};
-    std::ofstream(dir_ / "cache.json") << keys.dump(2) << "\n";
+    // Whole or not at all: a torn cache.json would read as stale and discard every stage.
+    WriteFileAtomically(dir_ / "cache.json", keys.dump(2) + "\n");
   }
 
   bool enabled() const { return !dir_.empty(); }
