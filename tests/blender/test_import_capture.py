@@ -121,6 +121,27 @@ def test_cameras_show_their_frames_as_background_in_step_with_the_timeline():
     assert len(bpy.data.objects["cam05"].data.background_images) == 1
 
 
+def test_the_backgrounds_and_the_range_follow_a_changed_frame_offset():
+    scene = bpy.context.scene
+    scene.meshcap.frame_offset = 1
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    frames = scene.meshcap.capture_frames
+    scene.meshcap.frame_offset = 101
+    assert (scene.frame_start, scene.frame_end) == (101, 100 + frames)
+    for name in ("cam00", "cam05"):
+        user = bpy.data.objects[name].data.background_images[0].image_user
+        for capture_frame in (0, 7, frames - 1):
+            scene.frame_set(101 + capture_frame)
+            assert user.frame_current == capture_frame, (name, capture_frame, user.frame_current)
+    # A range the artist set is left alone; the backgrounds still follow.
+    scene.frame_start, scene.frame_end = 105, 110
+    scene.meshcap.frame_offset = 1
+    assert (scene.frame_start, scene.frame_end) == (105, 110)
+    user = bpy.data.objects["cam05"].data.background_images[0].image_user
+    scene.frame_set(1 + 7)
+    assert user.frame_current == 7, user.frame_current
+
+
 def test_uneven_cameras_are_rejected_or_trimmed_with_trim_cameras():
     import json
     import shutil

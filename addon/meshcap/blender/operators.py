@@ -81,7 +81,31 @@ def attach_background(camera_object, source, frame_count, scene_start):
             image.source = "SEQUENCE"
             user.frame_start, user.frame_offset = mapping["frame_start"], mapping["frame_offset"]
     data.show_background_images = True
+    data["meshcap_frame_offset"] = scene_start  # follow_frame_offset shifts from here
     return image
+
+
+def follow_frame_offset(scene):
+    """After Frame Offset changed: MeshCap's camera backgrounds (and the scene's range, when it
+    is still the imported capture's) move with it, so capture frame i stays at offset + i."""
+    offset = scene.meshcap.frame_offset
+    for obj in scene.objects:
+        data = obj.data if obj.type == "CAMERA" and "meshcap_camera" in obj else None
+        if data is None or "meshcap_frame_offset" not in data:
+            continue
+        delta = offset - int(data["meshcap_frame_offset"])
+        if delta == 0:
+            continue
+        for background in data.background_images:
+            background.image_user.frame_start += delta
+        data["meshcap_frame_offset"] = offset
+    previous = scene.meshcap.get("imported_offset")  # set by Import Capture
+    if previous is None:
+        return
+    frames = scene.meshcap.capture_frames
+    if frames > 0 and (scene.frame_start, scene.frame_end) == (previous, previous + frames - 1):
+        scene.frame_start, scene.frame_end = offset, offset + frames - 1
+    scene.meshcap["imported_offset"] = offset
 
 
 class MESHCAP_OT_import_capture(bpy.types.Operator):
@@ -145,6 +169,7 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
         scene.render.fps_base = scene.render.fps / fps
         scene.frame_start = offset
         scene.frame_end = offset + capture.frame_count - 1
+        scene.meshcap["imported_offset"] = offset
 
         scene.meshcap.capture_dir = folder
         paths.remember_capture(scene)  # its place relative to the .blend, for a later move

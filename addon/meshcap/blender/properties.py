@@ -6,6 +6,12 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
                        StringProperty)
 
+from . import operators
+
+
+def _follow_frame_offset(settings):
+    operators.follow_frame_offset(settings.id_data)
+
 
 def _is_mesh(self, obj):
     return obj.type == "MESH"
@@ -28,7 +34,9 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     capture_cameras: IntProperty(name="Cameras", description="Cameras in the imported capture")
     capture_frames: IntProperty(name="Frames", description="Frames in the imported capture")
     frame_offset: IntProperty(
-        name="Frame Offset", description="Blender frame of capture frame 0", default=1)
+        name="Frame Offset", default=1, update=lambda self, context: _follow_frame_offset(self),
+        description="Blender frame of capture frame 0 (the cameras' backgrounds follow it; "
+                    "Bake again after changing it)")
     scan: PointerProperty(
         name="Scan", type=bpy.types.Object, poll=_is_mesh,
         description="The static scan to animate (Import Scan sets it)")
