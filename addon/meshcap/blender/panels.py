@@ -30,9 +30,10 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
                 layout.label(text="Capture folder not found", icon="ERROR")
         layout.prop(settings, "trim")
         layout.prop(settings, "frame_offset")  # Import Capture and Bake place frames with it
-        row = layout.row(align=True)
-        row.operator("meshcap.import_capture", icon="CAMERA_DATA")
-        row.operator("meshcap.import_scan", icon="IMPORT")
+        # One a line: side by side, at the default width, both names were cut.
+        column = layout.column(align=True)
+        column.operator("meshcap.import_capture", icon="CAMERA_DATA")
+        column.operator("meshcap.import_scan", icon="IMPORT")
         layout.operator("meshcap.check_capture", icon="VIEWZOOM")
         layout.prop(settings, "scan")
         if settings.capture_cameras:
@@ -49,6 +50,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         settings = context.scene.meshcap
         layout = self.layout
         layout.use_property_split = True
+        layout.use_property_decorate = False  # settings, not animated: their room goes to labels
         column = layout.column(align=True)
         column.prop(settings, "t_match")
         column.prop(settings, "t_conf")  # "(1/m)" cut it at the default width; the tooltip says
@@ -92,17 +94,17 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         settings = context.scene.meshcap
         layout = self.layout
         layout.use_property_split = True
+        layout.use_property_decorate = False
         layout.prop(settings, "align")
         layout.prop(settings, "voxel")
         layout.operator("meshcap.align_scan", icon="ORIENTATION_GLOBAL")
         layout.prop(settings, "t_dist")
         layout.prop(settings, "weight")
         layout.prop(settings, "rigid_iterations")
-        layout.prop(settings, "preserve_volume")
-        layout.prop(settings, "late_tracks")
-        layout.prop(settings, "select_over_time")
-        layout.prop(settings, "contour")
-        layout.prop(settings, "fit")
+        flags = layout.column(align=True)  # across the width, as in Tracking
+        flags.use_property_split = False
+        for name in ("preserve_volume", "late_tracks", "select_over_time", "contour", "fit"):
+            flags.prop(settings, name)
         if settings.fit:
             layout.prop(settings, "fit_weight")
         layout.prop(settings, "bake_mode")
