@@ -5,6 +5,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <type_traits>
 
 #include "pipeline/run_options.h"
@@ -215,6 +216,19 @@ void ApplyFlowArguments(const FlowArguments& flow, TrackOptions* options) {
   for (const std::string& s : flow.sets) ApplyFlowSetting(&options->flow, s, "--flow-set");
 }
 
+namespace {
+
+std::mutex line_mutex;   // the status line is drawn and ended from different threads
+bool line_open = false;  // a status line without its newline is on stderr
+
+}  // namespace
+
+void EndProgressLine() {
+  const std::lock_guard<std::mutex> lock(line_mutex);
+  if (line_open) std::cerr << "\n" << std::flush;
+  line_open = false;
+}
+
 ProgressCallback StderrProgress() {
   struct State {
     std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
@@ -227,12 +241,14 @@ ProgressCallback StderrProgress() {
     if (p.stage == state->stage && percent == state->percent) return true;
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - state->start).count();
-    if (p.stage != state->stage && !state->stage.empty()) std::cerr << "\n";
+    const std::lock_guard<std::mutex> lock(line_mutex);
+    if (p.stage != state->stage && line_open) std::cerr << "\n";
     std::cerr << "\r" << std::left << std::setw(16) << p.stage << std::right << std::setw(4)
               << percent << "%";
     if (!p.camera.empty()) std::cerr << "  " << p.camera;
     if (p.frame >= 0) std::cerr << "  frame " << p.frame;
     std::cerr << "  " << std::fixed << std::setprecision(1) << seconds << " s   " << std::flush;
+    line_open = true;
     state->stage = p.stage;
     state->percent = percent;
     return true;

@@ -56,5 +56,8 @@ std::string FlagMessage(const CLI::App& app, const std::string& message);
 
 // A callback that redraws one status line on stderr: stage, percent, camera, frame, seconds.
 ProgressCallback StderrProgress();
+// Ends the status line, if one is drawn, so that what follows on stderr (an error, a warning)
+// starts a line of its own; the next report draws a new one. Thread-safe.
+void EndProgressLine();
 
 }  // namespace meshcap::cli

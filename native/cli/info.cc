@@ -28,7 +28,7 @@ std::string SourceText(const CameraSource& source) {
 std::vector<std::string> CheckImages(const Capture& capture, bool quiet_progress) {
   std::vector<std::string> problems =
       CheckCaptureImages(capture, quiet_progress ? ProgressCallback{} : StderrProgress());
-  if (!quiet_progress) std::cerr << "\n";
+  EndProgressLine();
   for (const std::string& problem : problems) std::cerr << "problem: " << problem << "\n";
   return problems;
 }

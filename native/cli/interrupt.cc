@@ -21,7 +21,6 @@ constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 
 std::atomic<int> received{0};  // the first signal, 0 before it
 std::atomic<bool> announced{false};
-std::atomic<bool> progress_shown{false};
 int wake_fd = -1;  // the write end of the pipe the announcing thread waits on
 static_assert(std::atomic<int>::is_always_lock_free, "set from a signal handler");
 
@@ -47,7 +46,8 @@ void Announce() {
   const std::lock_guard<std::mutex> lock(mutex);
   const int signal = received.load();
   if (signal == 0 || announced.exchange(true)) return;
-  std::cerr << (progress_shown.load() ? "\n" : "") << "meshcap: cancelling ("
+  EndProgressLine();
+  std::cerr << "meshcap: cancelling ("
             << (signal == SIGINT ? "Ctrl-C" : signal == SIGTERM ? "SIGTERM" : "SIGHUP")
             << " again to stop at once)" << std::endl;
 }
@@ -74,7 +74,6 @@ void Install() {
 ProgressCallback CancelOnInterrupt(ProgressCallback inner) {
   static std::once_flag installed;
   std::call_once(installed, Install);
-  if (inner) progress_shown.store(true);
   return [inner = std::move(inner)](const Progress& progress) {
     if (received.load() != 0) {
       Announce();
@@ -94,6 +93,7 @@ ProgressCallback CommandProgress(bool quiet) {
 }
 
 void PrintNotes(const std::vector<std::string>& notes) {
+  if (!notes.empty()) EndProgressLine();
   for (const std::string& note : notes) std::cerr << "meshcap: " << note << "\n";
 }
 

@@ -40,12 +40,15 @@ int main(int argc, char** argv) {
     // --help and --version exit 0; any bad argument is bad input, status 2 like the rest.
     return app.exit(e) == 0 ? 0 : 2;
   } catch (const meshcap::Cancelled& e) {
+    meshcap::cli::EndProgressLine();
     std::cerr << "meshcap: cancelled\n";
     return meshcap::cli::CancelledExitStatus();  // 130 for Ctrl-C, 143 for SIGTERM
   } catch (const std::invalid_argument& e) {
+    meshcap::cli::EndProgressLine();  // the error is not appended to "hull 100% ..."
     std::cerr << "meshcap: error: " << meshcap::cli::FlagMessage(app, e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
+    meshcap::cli::EndProgressLine();
     std::cerr << "meshcap: failed: " << e.what() << "\n";
     return 1;
   }

@@ -43,7 +43,7 @@ void Run(RunArgs& args) {
     PrintNotes(RemoveAbandonedOutputs(folder));
   const RunResult result =
       RunPipeline(args.capture, scan, args.out, options, CommandProgress(args.quiet));
-  if (!args.quiet) std::cerr << "\n";
+  EndProgressLine();
   for (const std::string& warning : result.tracks.stats.warnings)
     std::cerr << "warning: " << warning << "\n";
   double overlap = 0, volume = 0;

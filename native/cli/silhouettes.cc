@@ -99,7 +99,7 @@ void RunSilhouettes(const SilhouetteArgs& args) {
     if (named != e.what()) throw std::invalid_argument(named);
     throw;
   }
-  if (!args.quiet) std::cerr << "\n";
+  EndProgressLine();
   for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
   const int cameras = static_cast<int>(capture.cameras.size());
   std::cout << "wrote " << cameras * (end - begin) << " silhouettes (" << cameras

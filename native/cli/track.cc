@@ -38,7 +38,7 @@ void RunTrack(TrackArgs& args) {
   PrintNotes(RemoveAbandonedOutputs(args.cache));
   const TrackResult result =
       TrackCapture(args.capture, args.options, run, CommandProgress(args.quiet));
-  if (!args.quiet) std::cerr << "\n";
+  EndProgressLine();
   const std::filesystem::path out = std::filesystem::path(args.out) / "tracks.npz";
   WriteTracksNpz(out, result);  // complete or not at all: the previous one stays on failure
 

@@ -284,3 +284,42 @@ def test_flow_eval_finds_the_repository_data_from_any_folder_and_flow_names_a_mi
                            str(tmp_path / "f.flo")], capture_output=True, text=True)
     assert done.returncode == 2
     assert done.stderr == f"meshcap: error: {tmp_path / 'none.png'}: no such file\n"
+
+
+def _error_line(stderr):
+    lines = [line for line in stderr.split("\n") if "meshcap: error:" in line]
+    assert len(lines) == 1, stderr
+    return lines[0]
+
+
+def test_an_error_after_progress_starts_a_line_of_its_own(tmp_path):
+    """The status line has no newline; an error used to be printed on its end
+    ("hull 100%  0.4 s   meshcap: error: ...")."""
+    cli = _cli()
+    lines = open(os.path.join(SAMPLE, "scan.obj")).read().splitlines()
+    scaled = [" ".join(["v"] + [str(1000 * float(x)) for x in line.split()[1:4]])
+              if line.startswith("v ") else line for line in lines]
+    scan = tmp_path / "scan_mm.obj"
+    scan.write_text("\n".join(scaled) + "\n")
+    shutil.copy(os.path.join(SAMPLE, "scan.mtl"), tmp_path)
+    # Bytes: text mode would turn the status line's \r into newlines.
+    done = subprocess.run([cli, "run", SAMPLE, "--scan", str(scan), "-o", str(tmp_path / "a"),
+                           "--frames", "0:3", "--no-report"], capture_output=True)
+    stderr = done.stderr.decode()
+    assert done.returncode == 2
+    assert "\rhull" in stderr, stderr  # a status line was drawn
+    assert _error_line(stderr).startswith("meshcap: error: "), stderr
+    assert "times the size" in stderr
+
+    root = tmp_path / "cut"
+    shutil.copytree(SAMPLE, root, ignore=shutil.ignore_patterns("ground_truth"))
+    frame = root / "cameras" / "cam03" / "000001.jpg"
+    frame.write_bytes(frame.read_bytes()[:2000])
+    done = subprocess.run([cli, "track", str(root), "-o", str(tmp_path / "b"), "--frames",
+                           "0:3"], capture_output=True)
+    stderr = done.stderr.decode()
+    assert done.returncode == 2
+    assert "\r" in stderr, stderr
+    assert _error_line(stderr) == (
+        f"meshcap: error: {frame}: camera 'cam03': frame 1: truncated JPEG (no end-of-image "
+        "marker)"), stderr
