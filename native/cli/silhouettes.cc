@@ -1,7 +1,6 @@
 // meshcap silhouettes CAPTURE -o DIR [--frames a:b]: each camera's silhouettes (paper step 1) as
 // DIR/<camera>/<frame>.png, 255 = subject (copy DIR to CAPTURE/masks to use them instead). Each
 // DIR/<camera> is replaced whole, all of them together at the end.
-#include <atomic>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -51,7 +50,8 @@ void WriteSilhouettes(const Capture& capture, int begin, int end, SilhouetteExtr
   for (int c = 0; c < cameras; ++c) fs::create_directories(stage.dir() / capture.cameras[c].name);
   ProgressReporter reporter(progress);
   const int jobs = cameras * (end - begin);
-  std::atomic<int> done = 0;
+  int done = 0;
+  std::mutex count_mutex;  // counted and reported together, or the percent goes back
   // Frame by frame: the extractor computes a frame's cameras together (in parallel, for the
   // multi-view recovery), then they are written in parallel; each camera's video is still read
   // forward.
@@ -69,6 +69,7 @@ void WriteSilhouettes(const Capture& capture, int begin, int end, SilhouetteExtr
         // Checked as every output is (a full disk is an error, not a truncated mask).
         WriteFileAtomically(
             file, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+        const std::lock_guard<std::mutex> lock(count_mutex);
         reporter.Report({"silhouettes", capture.cameras[c].name, f, ++done / double(jobs)});
       }
     });

@@ -259,6 +259,15 @@ def test_info_check_progress_never_goes_back():
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
 
 
+
+def test_silhouettes_progress_never_goes_back(tmp_path):
+    done = subprocess.run([_cli(), "silhouettes", SAMPLE, "-o", str(tmp_path), "--frames", "0:8"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    percents = [int(m.group(1)) for m in re.finditer(r"silhouettes\s+(\d+)%", done.stderr)]
+    assert len(percents) > 30 and percents == sorted(percents), percents
+
+
 def test_flow_eval_finds_the_repository_data_from_any_folder_and_flow_names_a_missing_image(
         tmp_path):
     """flow-eval sought data/middlebury only up from the current folder; outside the checkout it
