@@ -6,10 +6,12 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>
 #include <type_traits>
 
 #include "pipeline/run_options.h"
 #include "util/error.h"
+#include "util/output_files.h"
 
 namespace meshcap::cli {
 
@@ -253,6 +255,13 @@ ProgressCallback StderrProgress() {
     state->percent = percent;
     return true;
   };
+}
+
+void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png)) ThrowInvalid(path.string(), ": cannot encode the image");
+  WriteFileAtomically(path,
+                      std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
 }  // namespace meshcap::cli

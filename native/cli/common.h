@@ -2,6 +2,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -59,5 +61,9 @@ ProgressCallback StderrProgress();
 // Ends the status line, if one is drawn, so that what follows on stderr (an error, a warning)
 // starts a line of its own; the next report draws a new one. Thread-safe.
 void EndProgressLine();
+
+// `image` as a PNG at `path`, whole or not at all (util/output_files.h): a full disk is an
+// error naming the file, never a truncated mask.
+void WritePng(const std::filesystem::path& path, const cv::Mat& image);
 
 }  // namespace meshcap::cli

@@ -82,7 +82,7 @@ void RunFlow(const FlowArgs& args) {
   if (!args.backward.empty()) WriteFlo(args.backward, backward);
   if (!args.valid.empty()) {
     const cv::Mat mask = FlowValidityMask(forward, backward, a, b, validity);
-    if (!cv::imwrite(args.valid, mask)) ThrowInvalid(args.valid, ": cannot write mask");
+    WritePng(args.valid, mask);
     std::cout << "valid: " << std::fixed << std::setprecision(1)
               << 100.0 * cv::countNonZero(mask) / mask.total() << "% of pixels\n";
   }

@@ -63,12 +63,7 @@ void WriteSilhouettes(const Capture& capture, int begin, int end, SilhouetteExtr
         char name[32];
         std::snprintf(name, sizeof(name), "%06d.png", f);
         const fs::path file = stage.dir() / capture.cameras[c].name / name;
-        std::vector<uchar> png;
-        if (!cv::imencode(".png", silhouettes[c], png))
-          ThrowInvalid(file.string(), ": cannot encode the silhouette");
-        // Checked as every output is (a full disk is an error, not a truncated mask).
-        WriteFileAtomically(
-            file, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+        WritePng(file, silhouettes[c]);
         const std::lock_guard<std::mutex> lock(count_mutex);
         reporter.Report({"silhouettes", capture.cameras[c].name, f, ++done / double(jobs)});
       }
