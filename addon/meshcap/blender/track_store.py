@@ -1,7 +1,7 @@
 """The tracks in the .blend: one object "MeshCap Tracks" whose vertices are the trajectories,
 animated by one shape key per frame (unknown positions hold the nearest known one), with the
 confidences, frames and the constraint selection as custom properties. A geometry-nodes
-modifier draws the vertices as points coloured by confidence, constraints larger."""
+modifier draws each vertex as a small sphere coloured by confidence, constraints larger."""
 
 import bpy
 import numpy as np
@@ -12,6 +12,10 @@ from . import shape_keys
 
 OBJECT_NAME = "MeshCap Tracks"
 COLOUR = "meshcap_colour"
+BIN = "meshcap_bin"
+# Steps of the confidence ramp the Solid view can show: it draws one material's viewport
+# colour per face and ignores attributes, so each step (and the unknown grey) is a material.
+BINS = 12
 
 
 def tracks_object():
@@ -39,6 +43,7 @@ def store(scene, tracks):
     mesh.vertices.add(N)
     mesh.vertices.foreach_set("co", held[0].ravel())
     mesh.attributes.new(COLOUR, "FLOAT_COLOR", "POINT")
+    mesh.attributes.new(BIN, "INT", "POINT")
     mesh.attributes.new("selected", "FLOAT", "POINT")
     mesh.attributes["selected"].data.foreach_set(
         "value", np.asarray(tracks["selected"], dtype=np.float32))
@@ -83,8 +88,14 @@ def update_colours(scene):
     row = min(range(len(frames)), key=lambda i: abs(frames[i] - capture_frame))
     N = len(obj.data.vertices)
     confidence = np.asarray(obj["meshcap_confidence"][row * N:(row + 1) * N], dtype=np.float64)
-    rgba = track_core.confidence_colours(confidence, confidence > 0, scene.meshcap.t_conf)
-    obj.data.attributes[COLOUR].data.foreach_set("color", rgba.ravel())
+    known, t_conf = confidence > 0, scene.meshcap.t_conf
+    rgba = track_core.confidence_colours(confidence, known, t_conf)
+    attributes = obj.data.attributes
+    attributes[COLOUR].data.foreach_set("color", rgba.ravel())
+    if BIN not in attributes:  # tracks stored before the display had bins
+        attributes.new(BIN, "INT", "POINT")
+    attributes[BIN].data.foreach_set(
+        "value", track_core.confidence_bins(confidence, known, t_conf, BINS))
     obj.data.update()
 
 
@@ -94,39 +105,67 @@ def on_frame_change(scene, *args):
 
 
 def _add_point_display(obj):
+    """Spheres, not a point cloud: Blender 3.4 draws a point cloud in one material (it has no
+    per-point material index), so each point's bin picks one of BINS + 1 instanced spheres,
+    each with its bin's material. Left as instances: realising them cost ~10 ms per 1000
+    tracks on every frame change."""
     tree = bpy.data.node_groups.new(f"{OBJECT_NAME} Points", "GeometryNodeTree")
     tree.inputs.new("NodeSocketGeometry", "Geometry")
     tree.outputs.new("NodeSocketGeometry", "Geometry")
     nodes, links = tree.nodes, tree.links
     group_in, group_out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
-    to_points = nodes.new("GeometryNodeMeshToPoints")
+    sphere = nodes.new("GeometryNodeMeshIcoSphere")
+    sphere.inputs["Radius"].default_value = 1.0
+    sphere.inputs["Subdivisions"].default_value = 1
+    palette = nodes.new("GeometryNodeGeometryToInstance")
+    # The multi-input lists its newest link first: linked last to first, instance i is bin i.
+    for i, rgba in reversed(list(enumerate(track_core.bin_colours(BINS)))):
+        name = f"MeshCap Confidence {i + 1:02d}" if i < BINS else "MeshCap Unknown"
+        material = nodes.new("GeometryNodeSetMaterial")
+        material.inputs["Material"].default_value = _bin_material(name, rgba)
+        links.new(sphere.outputs["Mesh"], material.inputs["Geometry"])
+        links.new(material.outputs["Geometry"], palette.inputs["Geometry"])
+    bin_index = nodes.new("GeometryNodeInputNamedAttribute")
+    bin_index.data_type = "INT"
+    bin_index.inputs["Name"].default_value = BIN
     selected = nodes.new("GeometryNodeInputNamedAttribute")
     selected.data_type = "FLOAT"
     selected.inputs["Name"].default_value = "selected"
     radius = nodes.new("ShaderNodeMath")
     radius.operation = "MULTIPLY_ADD"
-    radius.inputs[1].default_value = 0.012  # constraints: 2 cm points, others 8 mm
+    radius.inputs[1].default_value = 0.012  # constraints: 2 cm spheres, others 8 mm
     radius.inputs[2].default_value = 0.008
-    material = nodes.new("GeometryNodeSetMaterial")
-    material.inputs["Material"].default_value = _point_material()
-    links.new(group_in.outputs["Geometry"], to_points.inputs["Mesh"])
-    links.new(selected.outputs["Attribute"], radius.inputs[0])
-    links.new(radius.outputs["Value"], to_points.inputs["Radius"])
-    links.new(to_points.outputs["Points"], material.inputs["Geometry"])
-    links.new(material.outputs["Geometry"], group_out.inputs["Geometry"])
+    instance = nodes.new("GeometryNodeInstanceOnPoints")
+    instance.inputs["Pick Instance"].default_value = True
+    links.new(group_in.outputs["Geometry"], instance.inputs["Points"])
+    links.new(palette.outputs["Instances"], instance.inputs["Instance"])
+    links.new(_attribute_output(bin_index), instance.inputs["Instance Index"])
+    links.new(_attribute_output(selected), radius.inputs[0])
+    links.new(radius.outputs["Value"], instance.inputs["Scale"])
+    links.new(instance.outputs["Instances"], group_out.inputs["Geometry"])
     modifier = obj.modifiers.new("MeshCap Points", "NODES")
     modifier.node_group = tree
 
 
-def _point_material():
-    material = bpy.data.materials.get(OBJECT_NAME) or bpy.data.materials.new(OBJECT_NAME)
+def _attribute_output(node):
+    # One "Attribute" output per data type; only the chosen type's is enabled.
+    return next(o for o in node.outputs if o.name == "Attribute" and o.enabled)
+
+
+def _bin_material(name, rgba):
+    """The Solid view shows the bin's colour (diffuse_color); Material Preview and Rendered the
+    point's exact colour, which Instance on Points keeps as an attribute of each instance."""
+    material = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    material.diffuse_color = tuple(float(c) for c in rgba)
     material.use_nodes = True
     nodes = material.node_tree.nodes
     attribute = nodes.get("MeshCap Colour") or nodes.new("ShaderNodeAttribute")
     attribute.name = "MeshCap Colour"
     attribute.attribute_name = COLOUR
+    attribute.attribute_type = "INSTANCER"
     shader = nodes.get("Principled BSDF")
     if shader is not None:
+        shader.inputs["Base Color"].default_value = tuple(float(c) for c in rgba)
         material.node_tree.links.new(attribute.outputs["Color"], shader.inputs["Base Color"])
     return material
 

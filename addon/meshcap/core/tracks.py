@@ -43,14 +43,41 @@ def held_positions(positions):
     return out.astype(np.float32), known
 
 
+UNKNOWN_COLOUR = (0.5, 0.5, 0.5, 0.0)
+
+
+def _ramp(x):
+    """The confidence ramp: RGBA for x in [0, 1], red (T_CONF) to green (`high`)."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.stack([1.0 - x, x, np.full_like(x, 0.1), np.ones_like(x)], axis=-1)
+
+
+def _fraction(confidence, t_conf, high):
+    high = high if high else 4.0 * t_conf
+    return np.clip((np.asarray(confidence, dtype=np.float64) - t_conf)
+                   / max(high - t_conf, 1e-9), 0.0, 1.0)
+
+
 def confidence_colours(confidence, known, t_conf, high=None):
     """RGBA per point for one frame: red (at T_CONF) to green (at `high`, default 4 x T_CONF);
     unknown points grey and transparent."""
-    confidence = np.asarray(confidence, dtype=np.float64)
-    high = high if high else 4.0 * t_conf
-    x = np.clip((confidence - t_conf) / max(high - t_conf, 1e-9), 0.0, 1.0)
-    rgba = np.stack([1.0 - x, x, np.full_like(x, 0.1), np.ones_like(x)], axis=1)
-    rgba[~np.asarray(known)] = (0.5, 0.5, 0.5, 0.0)
+    rgba = _ramp(_fraction(confidence, t_conf, high))
+    rgba[~np.asarray(known)] = UNKNOWN_COLOUR
+    return rgba.astype(np.float32)
+
+
+def confidence_bins(confidence, known, t_conf, bins, high=None):
+    """The nearest of `bins` steps of the ramp per point (0 = red, bins - 1 = green), `bins`
+    where unknown: a display that can only pick one of a few colours (bin_colours) per point."""
+    index = np.rint(_fraction(confidence, t_conf, high) * (bins - 1)).astype(np.int32)
+    index[~np.asarray(known)] = bins
+    return index
+
+
+def bin_colours(bins):
+    """RGBA of each of confidence_bins' `bins` steps, then the unknown grey (opaque)."""
+    rgba = np.concatenate([_ramp(np.linspace(0.0, 1.0, bins)), [UNKNOWN_COLOUR]])
+    rgba[:, 3] = 1.0
     return rgba.astype(np.float32)
 
 
