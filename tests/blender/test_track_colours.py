@@ -87,4 +87,21 @@ def test_tracks_show_the_confidence_ramp_in_material_colours_at_each_frame():
         assert np.allclose(exact.reshape(-1, 4), ramp, atol=1e-6), frame
 
 
+def test_a_changed_frame_offset_moves_the_tracks_with_their_colours():
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.meshcap.frame_offset = 1
+    tracks = _tracks(scene.meshcap.t_conf)
+    obj = track_store.store(scene, tracks)
+    from meshcap.core import tracks as track_core
+
+    held, _ = track_core.held_positions(tracks["positions"])
+    scene.meshcap.frame_offset = 41
+    for frame in (1, 2):  # frame 2 differs in position and colour (see _tracks)
+        scene.frame_set(41 + frame)
+        shown, where, _ = _shown(obj)
+        assert np.allclose(where, held[frame], atol=1e-5), frame
+        assert np.allclose(shown[30:40], GREEN if frame == 2 else GREY, atol=1e-6), frame
+
+
 harness.run(globals())

@@ -8,7 +8,7 @@ from bpy.props import StringProperty
 from mathutils import Matrix
 
 from ..core import blender_camera
-from . import paths
+from . import paths, track_store
 
 CAMERA_COLLECTION = "MeshCap Cameras"
 
@@ -86,8 +86,9 @@ def attach_background(camera_object, source, frame_count, scene_start):
 
 
 def follow_frame_offset(scene):
-    """After Frame Offset changed: MeshCap's camera backgrounds (and the scene's range, when it
-    is still the imported capture's) move with it, so capture frame i stays at offset + i."""
+    """After Frame Offset changed: MeshCap's camera backgrounds, the tracks (and the scene's
+    range, when it is still the imported capture's) move with it, so capture frame i stays at
+    offset + i. A bake is not moved: Bake again (Correct refuses a bake of another offset)."""
     offset = scene.meshcap.frame_offset
     for obj in scene.objects:
         data = obj.data if obj.type == "CAMERA" and "meshcap_camera" in obj else None
@@ -100,6 +101,7 @@ def follow_frame_offset(scene):
             background.image_user.frame_start += delta
         data["meshcap_frame_offset"] = offset
     previous = scene.meshcap.get("imported_offset")  # set by Import Capture
+    track_store.follow_frame_offset(scene, offset if previous is None else previous)
     if previous is None:
         return
     frames = scene.meshcap.capture_frames

@@ -13,6 +13,8 @@ from . import shape_keys
 OBJECT_NAME = "MeshCap Tracks"
 COLOUR = "meshcap_colour"
 BIN = "meshcap_bin"
+# The Frame Offset the tracks' shape keys are keyed at (the bake's own is meshcap_frame_offset).
+KEYED_OFFSET = "meshcap_keyed_offset"
 # Steps of the confidence ramp the Solid view can show: it draws one material's viewport
 # colour per face and ignores attributes, so each step (and the unknown grey) is a material.
 BINS = 12
@@ -53,9 +55,31 @@ def store(scene, tracks):
     obj["meshcap_frames"] = [int(f) for f in tracks["frames"]]
     obj["meshcap_selected"] = [int(s) for s in tracks["selected"]]
     shape_keys.bake_frames(obj, tracks["frames"], held, scene.meshcap.frame_offset)
+    obj[KEYED_OFFSET] = int(scene.meshcap.frame_offset)
     _add_point_display(obj)
     update_colours(scene)
     return obj
+
+
+def follow_frame_offset(scene, previous):
+    """After Frame Offset changed: the tracks' keys move with it, so capture frame i still plays
+    at offset + i with the camera backgrounds. `previous`: the offset before, for tracks stored
+    before KEYED_OFFSET was recorded."""
+    obj = tracks_object()
+    keys = obj.data.shape_keys if obj is not None else None
+    if keys is None or keys.animation_data is None or keys.animation_data.action is None:
+        return
+    offset = int(scene.meshcap.frame_offset)
+    delta = offset - int(obj.get(KEYED_OFFSET, previous))
+    if delta:
+        for curve in keys.animation_data.action.fcurves:
+            for point in curve.keyframe_points:
+                point.co.x += delta
+                point.handle_left.x += delta
+                point.handle_right.x += delta
+            curve.update()
+    obj[KEYED_OFFSET] = offset
+    update_colours(scene)
 
 
 def load(obj=None):
