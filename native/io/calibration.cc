@@ -169,6 +169,10 @@ Calibration ParseCalibrationJson(const std::string& text, const std::string& sou
     camera.name = name.get<std::string>();
     where = Concat(source, ": camera '", camera.name, "'");
     if (!names.insert(camera.name).second) ThrowInvalid(where, ": duplicate camera name");
+    // The name is the camera's folder or video in cameras/, masks/ and the outputs.
+    if (camera.name == "." || camera.name == ".." ||
+        camera.name.find_first_of(std::string("/\\\0", 3)) != std::string::npos)
+      ThrowInvalid(where, ": field 'name': not a file name (it names the camera's folder)");
     WarnUnknownFields(entry, kCameraFields, where, &calibration.warnings);
 
     camera.width = PositiveInt(Field(entry, "width", where), where + ": field 'width'");

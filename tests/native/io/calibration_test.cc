@@ -126,6 +126,10 @@ const BadCase kBadCases[] = {
     {"width 0", [](json& c) { c["cameras"][0]["width"] = 0; }, "camera 'cam00': field 'width'"},
     {"height float", [](json& c) { c["cameras"][0]["height"] = 10.5; }, "camera 'cam00': field 'height'"},
     {"duplicate name", [](json& c) { c["cameras"][1]["name"] = "cam00"; }, "camera 'cam00': duplicate"},
+    {"name with a slash", [](json& c) { c["cameras"][1]["name"] = "rig/cam01"; },
+     "camera 'rig/cam01': field 'name': not a file name"},
+    {"name dot dot", [](json& c) { c["cameras"][1]["name"] = ".."; },
+     "camera '..': field 'name': not a file name"},
     {"fps negative", [](json& c) { c["fps"] = -25; }, "field 'fps'"},
 };
 
