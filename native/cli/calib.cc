@@ -36,8 +36,7 @@ void Convert(CalibArgs& args) {
   // From here Ctrl-C only asks to stop: OUT is never left half written, nor its temporary.
   const ProgressCallback interrupted = CancelOnInterrupt(nullptr);
   const Calibration calibration = ReadCalibrationAny(args.in, args.options);
-  for (const std::string& warning : calibration.warnings)
-    std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", calibration.warnings);
   PrepareFolderOf(args.out);
   if (!interrupted({.stage = "calib"})) throw Cancelled();
   WriteCalibrationJson(calibration, args.out);  // complete or not at all
@@ -59,13 +58,13 @@ void AddCalibCommand(CLI::App& app) {
                  "meshcap's calibration.json");
   convert->add_option("in", args->in, "Calibration file or folder")->required();
   convert->add_option("out", args->out, "calibration.json to write")->required();
-  convert->add_option("--fps", args->options.fps, "Frames per second to record (default 25)");
-  convert->add_option("--scale", args->options.translation_scale,
-                      "Multiply translations, e.g. 0.001 for millimetres (default 1)");
+  AddFieldOption(convert, "--fps", args->options.fps, "CalibrationImportOptions.fps",
+                 "Frames per second to record (default 25)");
+  AddFieldOption(convert, "--scale", args->options.translation_scale,
+                 "CalibrationImportOptions.translation_scale",
+                 "Multiply translations, e.g. 0.001 for millimetres (default 1)");
   convert->add_option("--size", args->size,
                       "Image size WxH for EasyMocap files that do not store it");
-  NameField(convert, "CalibrationImportOptions.fps", "--fps");
-  NameField(convert, "CalibrationImportOptions.translation_scale", "--scale");
   convert->callback([args] { Convert(*args); });
 }
 

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <type_traits>
 
+#include "cli/interrupt.h"
 #include "pipeline/run_options.h"
 #include "util/error.h"
 #include "util/output_files.h"
@@ -107,16 +108,14 @@ void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const
 }
 
 void AddRecoveryOptions(CLI::App* command, SilhouetteOptions& o) {
-  command->add_option("--recover-depth", o.multiview_depth,
-                      "Beyond the paper: add a pixel missed by colour when its ray runs this far "
-                      "inside the other cameras' visual hull, near the floor [m] (0 = off)")
+  AddFieldOption(command, "--recover-depth", o.multiview_depth,
+                 "SilhouetteOptions.multiview_depth",
+                 "Beyond the paper: add a pixel missed by colour when its ray runs this far "
+                 "inside the other cameras' visual hull, near the floor [m] (0 = off)")
       ->capture_default_str();
-  command->add_option("--recover-band", o.multiview_band,
-                      "Fraction of the subject's height, from the floor, where pixels are "
-                      "recovered")
+  AddFieldOption(command, "--recover-band", o.multiview_band, "SilhouetteOptions.multiview_band",
+                 "Fraction of the subject's height, from the floor, where pixels are recovered")
       ->capture_default_str();
-  NameField(command, "SilhouetteOptions.multiview_depth", "--recover-depth");
-  NameField(command, "SilhouetteOptions.multiview_band", "--recover-band");
 }
 
 void AddFrameOptions(CLI::App* command, std::string& frames, TrackRunOptions& run) {
@@ -154,8 +153,8 @@ void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow)
   command->add_option("--fb-error", o.flow_validity.max_fb_error,
                       "Flow validity: largest forward-backward error [px]")
       ->capture_default_str();
-  command->add_option("--flow-set", flow.sets,
-                      "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=1)");
+  AddFieldOption(command, "--flow-set", flow.sets, "FlowOptions.",
+                 "FlowOptions field NAME=VALUE, as meshcap flow --set (e.g. fast_brox_warps=1)");
   command->add_option("--flow-subject", o.flow_subject_only,
                       "Beyond the paper: flow between the subject's pixels alone (background "
                       "set to grey): 1 on, 0 off (the paper's, the whole image)")
@@ -206,7 +205,6 @@ void AddTrackingOptions(CLI::App* command, TrackOptions& o, FlowArguments& flow)
   command->add_option("--threads", o.threads, "Worker threads across cameras (0 = OpenCV's)")
       ->capture_default_str();
   BindTable(command, o, [](auto& options, auto&& visit) { VisitTrackOptions(options, visit); });
-  NameField(command, "FlowOptions.", "--flow-set");
 }
 
 void AddPipelineOptionsTable(CLI::App* command, PipelineOptions& o) {
@@ -231,6 +229,18 @@ void EndProgressLine() {
   line_open = false;
 }
 
+void PrintLine(std::string_view text) {
+  // One lock for ending the line and the text: a worker cannot redraw in between.
+  const std::lock_guard<std::mutex> lock(line_mutex);
+  if (line_open) std::cerr << "\n";
+  line_open = false;
+  std::cerr << text << "\n" << std::flush;
+}
+
+void PrintLines(std::string_view prefix, const std::vector<std::string>& lines) {
+  for (const std::string& line : lines) PrintLine(std::string(prefix) + line);
+}
+
 ProgressCallback StderrProgress() {
   struct State {
     std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
@@ -244,6 +254,8 @@ ProgressCallback StderrProgress() {
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - state->start).count();
     const std::lock_guard<std::mutex> lock(line_mutex);
+    // Checked under the lock "cancelling" is printed with: nothing is drawn after it.
+    if (InterruptReceived()) return true;
     if (p.stage != state->stage && line_open) std::cerr << "\n";
     std::cerr << "\r" << std::left << std::setw(16) << p.stage << std::right << std::setw(4)
               << percent << "%";

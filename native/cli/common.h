@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "flow/flow.h"
@@ -52,6 +53,15 @@ void AddPipelineOptionsTable(CLI::App* command, PipelineOptions& options);
 // `field` ending in "." names a family ("FlowOptions."): the flag is then followed by the rest
 // of the field's name ("--set alpha must be > 0").
 void NameField(CLI::App* command, const std::string& field, const std::string& flag);
+// add_option(flags, value, help) whose Check() field is `field` (NameField with the option's
+// long name): each flag's name is written once.
+template <typename T>
+CLI::Option* AddFieldOption(CLI::App* command, const std::string& flags, T& value,
+                            const std::string& field, const std::string& help) {
+  CLI::Option* option = command->add_option(flags, value, help);
+  NameField(command, field, "--" + option->get_lnames().front());
+  return option;
+}
 // `message` with its first named field (and the "...: " prefixes before it) replaced by the
 // flag of the subcommand `app` ran, as NameField registered; unchanged when it names none.
 std::string FlagMessage(const CLI::App& app, const std::string& message);
@@ -61,6 +71,12 @@ ProgressCallback StderrProgress();
 // Ends the status line, if one is drawn, so that what follows on stderr (an error, a warning)
 // starts a line of its own; the next report draws a new one. Thread-safe.
 void EndProgressLine();
+// `text` and a newline on stderr, on a line of its own: the status line is ended under the
+// same lock, so a report from another thread cannot land between the two. Every message
+// printed while a status line may be drawn goes through it. Not for a signal handler.
+void PrintLine(std::string_view text);
+// PrintLine(prefix + line) for each of `lines` ("warning: ", capture.warnings).
+void PrintLines(std::string_view prefix, const std::vector<std::string>& lines);
 
 // `image` as a PNG at `path`, whole or not at all (util/output_files.h): a full disk is an
 // error naming the file, never a truncated mask.

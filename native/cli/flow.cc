@@ -344,15 +344,14 @@ void AddFlowCommand(CLI::App& app) {
   command->add_option("--backward", args->backward, "Also write the backward flow B->A (.flo)");
   command->add_option("--valid", args->valid,
                       "Write the validity mask (forward-backward + warp test) as PNG");
-  command->add_option("--max-fb-error", args->max_fb_error, "Validity: forward-backward [px]")
+  AddFieldOption(command, "--max-fb-error", args->max_fb_error,
+                 "FlowValidityOptions.max_fb_error", "Validity: forward-backward [px]")
       ->capture_default_str();
-  command->add_option("--max-warp-error", args->max_warp_error,
-                      "Validity: warp test [grey levels]")
+  AddFieldOption(command, "--max-warp-error", args->max_warp_error,
+                 "FlowValidityOptions.max_warp_error", "Validity: warp test [grey levels]")
       ->capture_default_str();
-  command->add_option("--set", args->sets, "FlowOptions field NAME=VALUE (e.g. alpha=10)");
-  NameField(command, "FlowOptions.", "--set");
-  NameField(command, "FlowValidityOptions.max_fb_error", "--max-fb-error");
-  NameField(command, "FlowValidityOptions.max_warp_error", "--max-warp-error");
+  AddFieldOption(command, "--set", args->sets, "FlowOptions.",
+                 "FlowOptions field NAME=VALUE (e.g. alpha=10)");
   command->callback([args] { RunFlow(*args); });
 
   auto eval = std::make_shared<EvalArgs>();

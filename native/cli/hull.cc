@@ -31,7 +31,7 @@ struct HullArgs {
 
 void RunHull(const HullArgs& args) {
   const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
-  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", capture.warnings);
   if (args.frame < 0 || args.frame >= capture.frame_count)
     ThrowInvalid("--frame ", args.frame, ": the capture has frames 0..", capture.frame_count - 1);
   // The output's name and folder are checked before the carve; Ctrl-C cancels it (interrupt.h), and the
@@ -43,7 +43,7 @@ void RunHull(const HullArgs& args) {
   SilhouetteExtractor extractor(capture, reader, args.silhouettes);
   const VisualHull hull = CarveVisualHull(extractor, args.frame, args.options, progress);
   EndProgressLine();
-  for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", extractor.warnings());
   TriangleMesh mesh;
   mesh.V = hull.V;
   mesh.F = hull.F;
@@ -68,21 +68,19 @@ void AddHullCommand(CLI::App& app) {
   command->add_option("--frame", args->frame, "Frame index (default 0)");
   command->add_option("-o,--out", args->out, "Surface to write (.ply, .obj, .off, .stl)")
       ->required();
-  command->add_option("--voxel", args->options.voxel_size, "Voxel edge, metres (default 0.01)");
-  command->add_option("--footprint", args->options.footprint,
-                      "Voxel footprint in the silhouette test, 0..1 (default 0)");
-  command->add_option("--slack", args->options.pixel_slack,
-                      "Pixel slack of the silhouette test (default 0)");
-  command->add_option("--max-misses", args->options.max_misses,
-                      "Cameras that may see a voxel outside their silhouette before it is carved "
-                      "(default 0; 1 keeps limbs one view misses, with a larger hull)");
-  command->add_option("--smooth", args->options.surface_smoothing,
-                      "Smoothing passes before marching cubes (default 1)");
+  VisualHullOptions& o = args->options;
+  AddFieldOption(command, "--voxel", o.voxel_size, "VisualHullOptions.voxel_size",
+                 "Voxel edge, metres (default 0.01)");
+  AddFieldOption(command, "--footprint", o.footprint, "VisualHullOptions.footprint",
+                 "Voxel footprint in the silhouette test, 0..1 (default 0)");
+  AddFieldOption(command, "--slack", o.pixel_slack, "VisualHullOptions.pixel_slack",
+                 "Pixel slack of the silhouette test (default 0)");
+  AddFieldOption(command, "--max-misses", o.max_misses, "VisualHullOptions.max_misses",
+                 "Cameras that may see a voxel outside their silhouette before it is carved "
+                 "(default 0; 1 keeps limbs one view misses, with a larger hull)");
+  AddFieldOption(command, "--smooth", o.surface_smoothing, "VisualHullOptions.surface_smoothing",
+                 "Smoothing passes before marching cubes (default 1)");
   AddRecoveryOptions(command, args->silhouettes);
-  for (const auto& [field, flag] : {std::pair{"voxel_size", "--voxel"}, {"footprint", "--footprint"},
-                                    {"pixel_slack", "--slack"}, {"max_misses", "--max-misses"},
-                                    {"surface_smoothing", "--smooth"}})
-    NameField(command, std::string("VisualHullOptions.") + field, flag);
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
   command->add_flag("-q,--quiet", args->quiet, "No progress line");
   command->callback([args] { RunHull(*args); });

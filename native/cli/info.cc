@@ -28,8 +28,7 @@ std::string SourceText(const CameraSource& source) {
 std::vector<std::string> CheckImages(const Capture& capture, bool quiet_progress) {
   std::vector<std::string> problems =
       CheckCaptureImages(capture, quiet_progress ? ProgressCallback{} : StderrProgress());
-  EndProgressLine();
-  for (const std::string& problem : problems) std::cerr << "problem: " << problem << "\n";
+  PrintLines("problem: ", problems);
   return problems;
 }
 
@@ -45,7 +44,7 @@ void PrintInfo(const InfoArgs& args) {
   const Capture capture =
       OpenCapture(args.capture, {.trim = args.trim, .check_frame_sizes = !args.check});
   const Calibration& calibration = capture.calibration;
-  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", capture.warnings);
   std::vector<std::string> problems;
   if (args.check) problems = CheckImages(capture, args.json);
 

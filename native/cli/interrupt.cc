@@ -6,7 +6,6 @@
 #include <atomic>
 #include <cerrno>
 #include <csignal>
-#include <iostream>
 #include <mutex>
 #include <thread>
 
@@ -40,16 +39,16 @@ extern "C" void OnSignal(int signal) {
   errno = saved_errno;
 }
 
-// Once, from the announcing thread or else from the next progress report.
+// Once, from the announcing thread or else from the next progress report; never from the
+// signal handler (PrintLine takes a mutex).
 void Announce() {
   static std::mutex mutex;  // the second caller waits for the line: it precedes "cancelled"
   const std::lock_guard<std::mutex> lock(mutex);
   const int signal = received.load();
   if (signal == 0 || announced.exchange(true)) return;
-  EndProgressLine();
-  std::cerr << "meshcap: cancelling ("
-            << (signal == SIGINT ? "Ctrl-C" : signal == SIGTERM ? "SIGTERM" : "SIGHUP")
-            << " again to stop at once)" << std::endl;
+  PrintLine(std::string("meshcap: cancelling (") +
+            (signal == SIGINT ? "Ctrl-C" : signal == SIGTERM ? "SIGTERM" : "SIGHUP") +
+            " again to stop at once)");
 }
 
 void Install() {
@@ -83,6 +82,8 @@ ProgressCallback CancelOnInterrupt(ProgressCallback inner) {
   };
 }
 
+bool InterruptReceived() { return received.load() != 0; }
+
 int CancelledExitStatus() {
   const int signal = received.load();
   return signal == 0 ? 130 : 128 + signal;
@@ -92,14 +93,13 @@ ProgressCallback CommandProgress(bool quiet) {
   return CancelOnInterrupt(quiet ? ProgressCallback() : StderrProgress());
 }
 
-void PrintNotes(const std::vector<std::string>& notes) {
-  if (!notes.empty()) EndProgressLine();
-  for (const std::string& note : notes) std::cerr << "meshcap: " << note << "\n";
-}
+void PrintNotes(const std::vector<std::string>& notes) { PrintLines("meshcap: ", notes); }
 
 void PrepareFolderOf(const std::string& file) {
-  const std::filesystem::path folder = std::filesystem::path(file).parent_path();
-  PrintNotes(PrepareOutputFolder(folder.empty() ? "." : folder, "output folder"));
+  const std::filesystem::path path(file);
+  const std::filesystem::path folder = path.parent_path();
+  PrintNotes(PrepareOutputFolder(folder.empty() ? "." : folder, "output folder",
+                                 path.filename().string()));
 }
 
 }  // namespace meshcap::cli

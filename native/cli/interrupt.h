@@ -21,8 +21,12 @@ ProgressCallback CommandProgress(bool quiet);
 // Each note ("removed ... left by meshcap process N") on stderr, prefixed "meshcap: ".
 void PrintNotes(const std::vector<std::string>& notes);
 // The folder that the output file `file` goes into ("." for a bare name), checked before any
-// work and cleared of what a killed command left there (PrepareOutputFolder, notes printed).
+// work and cleared of the temporaries of `file` a killed command left there (only those: the
+// folder may be anyone's; PrepareOutputFolder, notes printed).
 void PrepareFolderOf(const std::string& file);
+
+// Whether a signal above has come (an atomic load: callable anywhere).
+bool InterruptReceived();
 
 // The exit status of a cancelled command: 128 + the signal that cancelled it (130 for SIGINT,
 // 143 for SIGTERM, 129 for SIGHUP), 130 when no signal did.

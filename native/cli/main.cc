@@ -40,16 +40,14 @@ int main(int argc, char** argv) {
     // --help and --version exit 0; any bad argument is bad input, status 2 like the rest.
     return app.exit(e) == 0 ? 0 : 2;
   } catch (const meshcap::Cancelled& e) {
-    meshcap::cli::EndProgressLine();
-    std::cerr << "meshcap: cancelled\n";
+    meshcap::cli::PrintLine("meshcap: cancelled");
     return meshcap::cli::CancelledExitStatus();  // 130 for Ctrl-C, 143 for SIGTERM
   } catch (const std::invalid_argument& e) {
-    meshcap::cli::EndProgressLine();  // the error is not appended to "hull 100% ..."
-    std::cerr << "meshcap: error: " << meshcap::cli::FlagMessage(app, e.what()) << "\n";
+    // Not appended to "hull 100% ...", even by a worker thread still reporting.
+    meshcap::cli::PrintLine("meshcap: error: " + meshcap::cli::FlagMessage(app, e.what()));
     return 2;
   } catch (const std::exception& e) {
-    meshcap::cli::EndProgressLine();
-    std::cerr << "meshcap: failed: " << e.what() << "\n";
+    meshcap::cli::PrintLine(std::string("meshcap: failed: ") + e.what());
     return 1;
   }
   return 0;

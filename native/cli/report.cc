@@ -29,7 +29,7 @@ void Report(const ReportArgs& args) {
   const auto end = std::chrono::steady_clock::now();
   const double seconds = std::chrono::duration<double>(end - start).count();
   const double load = std::chrono::duration<double>(loaded - start).count();
-  if (!data.ground_truth) std::cerr << "note: " << data.ground_truth_note << "\n";
+  if (!data.ground_truth) PrintLine("note: " + data.ground_truth_note);
   std::cout << "wrote " << html.string() << " (" << (bytes + 512) / 1024 << " KiB) in "
             << std::fixed << std::setprecision(2) << seconds << " s (reading and ground truth "
             << load << " s, page " << seconds - load << " s)\n";
@@ -45,14 +45,14 @@ void AddReportCommand(CLI::App& app) {
   command->add_option("--ground-truth", args->ground_truth,
                       "ground_truth/ folder (default: the capture's, when it has one)");
   command->add_option("-o,--html", args->html, "Page to write (default: OUT/report.html)");
-  command->add_option("--frames", args->options.shown_frames, "Frames pictured")
+  AddFieldOption(command, "--frames", args->options.shown_frames, "shown_frames",
+                 "Frames pictured")
       ->capture_default_str();
-  command->add_option("--cameras", args->options.shown_cameras, "Cameras pictured per frame")
+  AddFieldOption(command, "--cameras", args->options.shown_cameras, "shown_cameras",
+                 "Cameras pictured per frame")
       ->capture_default_str();
-  NameField(command, "shown_frames", "--frames");
-  NameField(command, "shown_cameras", "--cameras");
-  NameField(command, "picture_size", "--size");
-  command->add_option("--size", args->options.picture_size, "Longest side of a picture [px]")
+  AddFieldOption(command, "--size", args->options.picture_size, "picture_size",
+                 "Longest side of a picture [px]")
       ->capture_default_str();
   command->callback([args] { Report(*args); });
 }

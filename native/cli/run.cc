@@ -44,8 +44,7 @@ void Run(RunArgs& args) {
   const RunResult result =
       RunPipeline(args.capture, scan, args.out, options, CommandProgress(args.quiet));
   EndProgressLine();
-  for (const std::string& warning : result.tracks.stats.warnings)
-    std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", result.tracks.stats.warnings);
   double overlap = 0, volume = 0;
   for (const FrameMetrics& frame : result.metrics.frames)
     overlap += frame.overlap, volume += std::abs(frame.volume_change);

@@ -73,7 +73,7 @@ void WriteSilhouettes(const Capture& capture, int begin, int end, SilhouetteExtr
 
 void RunSilhouettes(const SilhouetteArgs& args) {
   const Capture capture = OpenCapture(args.capture, {.trim = args.trim});
-  for (const std::string& warning : capture.warnings) std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", capture.warnings);
   int begin, end;
   ParseRange(args.frames, capture.frame_count, &begin, &end);
   // All or nothing, as run's outputs: the masks go into a stage folder inside DIR (the same
@@ -96,7 +96,7 @@ void RunSilhouettes(const SilhouetteArgs& args) {
     throw;
   }
   EndProgressLine();
-  for (const std::string& warning : extractor.warnings()) std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", extractor.warnings());
   const int cameras = static_cast<int>(capture.cameras.size());
   std::cout << "wrote " << cameras * (end - begin) << " silhouettes (" << cameras
             << " cameras, frames " << begin << ":" << end << ") to " << args.out << "\n";
@@ -116,23 +116,22 @@ void AddSilhouettesCommand(CLI::App& app) {
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
   command->add_flag("-q,--quiet", args->quiet, "No progress line");
   SilhouetteOptions& o = args->options;
-  command->add_option("--min-difference", o.min_difference,
-                      "Noise floor, 8-bit BGR distance (default 14)");
-  command->add_option("--chroma", o.chroma_threshold,
-                      "Chromaticity distortion threshold (default 0.02)");
-  command->add_option("--shadow-min", o.shadow_min_brightness,
-                      "Darkest brightness ratio still taken for a shadow (default 0.4)");
-  command->add_option("--highlight-max", o.highlight_max_brightness,
-                      "Brightest ratio still background (default 1.03)");
-  command->add_option("--blur", o.blur_sigma, "Pre-blur sigma, pixels (default 0)");
-  command->add_option("--background-samples", o.background_samples,
-                      "Frames in the temporal median without a plate (default 25)");
+  AddFieldOption(command, "--min-difference", o.min_difference, "SilhouetteOptions.min_difference",
+                 "Noise floor, 8-bit BGR distance (default 14)");
+  AddFieldOption(command, "--chroma", o.chroma_threshold, "SilhouetteOptions.chroma_threshold",
+                 "Chromaticity distortion threshold (default 0.02)");
+  AddFieldOption(command, "--shadow-min", o.shadow_min_brightness,
+                 "SilhouetteOptions.shadow_min_brightness",
+                 "Darkest brightness ratio still taken for a shadow (default 0.4)");
+  AddFieldOption(command, "--highlight-max", o.highlight_max_brightness,
+                 "SilhouetteOptions.highlight_max_brightness",
+                 "Brightest ratio still background (default 1.03)");
+  AddFieldOption(command, "--blur", o.blur_sigma, "SilhouetteOptions.blur_sigma",
+                 "Pre-blur sigma, pixels (default 0)");
+  AddFieldOption(command, "--background-samples", o.background_samples,
+                 "SilhouetteOptions.background_samples",
+                 "Frames in the temporal median without a plate (default 25)");
   AddRecoveryOptions(command, o);
-  for (const auto& [field, flag] :
-       {std::pair{"min_difference", "--min-difference"}, {"chroma_threshold", "--chroma"},
-        {"shadow_min_brightness", "--shadow-min"}, {"highlight_max_brightness", "--highlight-max"},
-        {"blur_sigma", "--blur"}, {"background_samples", "--background-samples"}})
-    NameField(command, std::string("SilhouetteOptions.") + field, flag);
   command->callback([args] { RunSilhouettes(*args); });
 }
 

@@ -50,7 +50,7 @@ void RunTrack(TrackArgs& args) {
     if (known >= 0.8 * F) ++long_tracks;
   }
   const auto& s = result.stats;
-  for (const std::string& warning : s.warnings) std::cerr << "warning: " << warning << "\n";
+  PrintLines("warning: ", s.warnings);
   std::cerr << "camera pairs " << s.camera_pairs << ", SIFT keypoints " << s.features
             << ", correspondences " << s.correspondences << ", 2D tracks " << s.tracks_2d
             << ", above T_CONF " << s.tracks_confident << ", above TR_SIL (" << s.tr_sil

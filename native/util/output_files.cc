@@ -79,9 +79,11 @@ bool AllDigits(std::string_view text) {
          text.find_first_not_of("0123456789") == std::string_view::npos;
 }
 
-// The pid in the name of a file or folder UniqueSuffix() named, 0 for any other name.
-pid_t OwnerPid(const std::string& name, bool* stage) {
+// The pid in the name of a file or folder UniqueSuffix() named, 0 for any other name; `output`
+// is set to the name of the file a temporary was for ("" for a stage or a probe).
+pid_t OwnerPid(const std::string& name, bool* stage, std::string_view* output) {
   std::string_view rest = name;
+  *output = {};
   *stage = rest.rfind(kStagePrefix, 0) == 0;
   if (*stage) {
     rest.remove_prefix(sizeof(kStagePrefix) - 1);
@@ -97,6 +99,7 @@ pid_t OwnerPid(const std::string& name, bool* stage) {
     if (n == std::string_view::npos || n == 0) return 0;
     const size_t pid = rest.rfind('.', n - 1);
     if (pid == std::string_view::npos || pid == 0) return 0;  // the name must not be empty
+    *output = rest.substr(0, pid);
     rest.remove_prefix(pid + 1);
   }
   const size_t dot = rest.find('.');
@@ -127,20 +130,26 @@ std::string SizeText(const fs::path& path) {
 
 }  // namespace
 
-std::vector<std::string> RemoveAbandonedOutputs(const fs::path& dir) {
+std::vector<std::string> RemoveAbandonedOutputs(const fs::path& dir,
+                                                const std::optional<std::string>& only_name) {
   std::vector<std::string> notes;
   std::error_code error;
   if (dir.empty() || !fs::is_directory(dir, error)) return notes;
   std::vector<std::pair<fs::path, pid_t>> found;
   bool stage = false;
+  std::string_view output;
   for (auto it = fs::directory_iterator(dir, error); !error && it != fs::directory_iterator();
        it.increment(error)) {
-    const pid_t pid = OwnerPid(it->path().filename().string(), &stage);
+    const std::string name = it->path().filename().string();
+    const pid_t pid = OwnerPid(name, &stage, &output);
+    // Beside one output file only its own temporaries and meshcap's probes: the folder may be
+    // anyone's, and another program's `.x.<n>.<n>.tmp` is not ours.
+    if (only_name && (stage || (!output.empty() && output != *only_name))) continue;
     if (pid > 0 && !Running(pid)) found.emplace_back(it->path(), pid);
   }
   for (const auto& [path, pid] : found) {
     const std::string left = Concat(", left by meshcap process ", pid, ", which no longer runs");
-    OwnerPid(path.filename().string(), &stage);
+    OwnerPid(path.filename().string(), &stage, &output);
     if (stage && Exists(path / kCommitList)) {
       // Killed while replacing the outputs: the previous ones go back first.
       const std::string failed = UndoCommit(path, dir);
@@ -208,7 +217,8 @@ void WriteFileAtomically(const fs::path& path, std::string_view bytes) {
   file.Commit();
 }
 
-std::vector<std::string> PrepareOutputFolder(const fs::path& dir, const std::string& what) {
+std::vector<std::string> PrepareOutputFolder(const fs::path& dir, const std::string& what,
+                                             const std::optional<std::string>& only_name) {
   if (dir.empty()) ThrowInvalid(what, " is an empty path: give a folder");
   std::error_code error;
   const fs::file_status status = fs::status(dir, error);
@@ -220,7 +230,7 @@ std::vector<std::string> PrepareOutputFolder(const fs::path& dir, const std::str
       ThrowInvalid(what, " '", dir.string(), "' cannot be created (",
                    error ? error.message() : "a part of the path is not a folder", ")");
   }
-  std::vector<std::string> notes = RemoveAbandonedOutputs(dir);
+  std::vector<std::string> notes = RemoveAbandonedOutputs(dir, only_name);
   // A probe of a few bytes, flushed and checked as every output is.
   const fs::path probe = dir / Concat(".meshcap_probe.", UniqueSuffix());
   errno = 0;

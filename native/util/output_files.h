@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -46,16 +47,21 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view byt
 // committed first puts the previous outputs back (StagedOutputs::Commit). Returns one sentence
 // per item saying what was done (empty when nothing was left); never throws, and does nothing
 // when `dir` is not a folder. A process of another pid namespace writing into the same folder
-// would look gone: do not share an output folder across containers.
-std::vector<std::string> RemoveAbandonedOutputs(const std::filesystem::path& dir);
+// would look gone: do not share an output folder across containers. With `only_name` (the
+// folder of a single output file, which may be anyone's), only that file's temporaries
+// `.<only_name>.<pid>.<n>.tmp` and the probes are removed: no other name, no stage folder.
+std::vector<std::string> RemoveAbandonedOutputs(
+    const std::filesystem::path& dir, const std::optional<std::string>& only_name = std::nullopt);
 
 // The folder a command writes into, checked before any computation: `dir` is created when
 // missing, what a meshcap process that no longer runs left there is removed
 // (RemoveAbandonedOutputs, whose sentences are returned) and a probe file written and removed
 // in it. Throws std::invalid_argument naming `what` ("output folder", "cache folder") and the
-// path when it is empty, is a file, cannot be created or cannot be written.
-std::vector<std::string> PrepareOutputFolder(const std::filesystem::path& dir,
-                                             const std::string& what);
+// path when it is empty, is a file, cannot be created or cannot be written. `only_name` is
+// RemoveAbandonedOutputs' (the folder of one output file: only that file's temporaries).
+std::vector<std::string> PrepareOutputFolder(
+    const std::filesystem::path& dir, const std::string& what,
+    const std::optional<std::string>& only_name = std::nullopt);
 
 // A set of outputs that replace the previous set together: they are written into a hidden
 // folder inside `out_dir` (dir()), and Commit() moves them into `out_dir`, each replacing its

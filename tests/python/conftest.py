@@ -10,3 +10,37 @@ _stage = os.path.join(os.environ.get("MESHCAP_BUILD_DIR", os.path.join(SOURCE_DI
                       "addon")
 if _stage not in sys.path:
     sys.path.insert(0, _stage)
+
+
+def meshcap_cli():
+    """The built `meshcap` executable (MESHCAP_CLI); the test is skipped without it."""
+    import pytest
+    cli = os.environ.get("MESHCAP_CLI")
+    if not cli or not os.path.exists(cli):
+        pytest.skip("the meshcap CLI is not built")
+    return cli
+
+
+def run_cli(*arguments):
+    """`meshcap ARGUMENTS`, its output captured as text."""
+    import subprocess
+    return subprocess.run([meshcap_cli(), *arguments], capture_output=True, text=True)
+
+
+def file_size_limit(limit):
+    """A full disk for the child: no file grows past `limit` bytes (writes fail with EFBIG)."""
+    import resource
+    import signal
+
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
+    return apply
+
+
+def reaped_child():
+    """The pid of a process that has ended."""
+    import subprocess
+    child = subprocess.Popen(["true"])
+    child.wait()
+    return child.pid

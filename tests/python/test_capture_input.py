@@ -11,17 +11,10 @@ import subprocess
 
 import pytest
 
-from conftest import SAMPLE
+from conftest import SAMPLE, meshcap_cli
 from meshcap import _core
 
 CAMERAS = ("cam00", "cam03", "cam05")
-
-
-def _cli():
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
-    return cli
 
 
 def _capture(root, frames, name=lambda f: f"{f:06d}.jpg"):
@@ -41,7 +34,7 @@ def _capture(root, frames, name=lambda f: f"{f:06d}.jpg"):
 
 
 def test_a_gap_in_the_frame_numbers_is_refused_naming_the_missing_file(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     root = _capture(tmp_path / "gap", 6)
     os.remove(root / "cameras" / "cam03" / "000003.jpg")
     expected = ("camera 'cam03': frame 3 (000003.jpg) is missing: cam03 goes from 000002.jpg to "
@@ -72,7 +65,7 @@ def test_unpadded_frame_numbers_are_read_in_numeric_order(tmp_path):
 
 
 def test_unknown_masks_and_a_misspelled_field_are_warned(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     root = _capture(tmp_path / "warned", 3)
     os.makedirs(root / "masks" / "cam99")
     calibration = json.loads((root / "calibration.json").read_text())

@@ -14,18 +14,11 @@ import zlib
 import numpy as np
 import pytest
 
-from conftest import SAMPLE, SOURCE_DIR
+from conftest import SAMPLE, SOURCE_DIR, meshcap_cli
 from meshcap import _core
 
 CAMERAS = ("cam00", "cam02", "cam05")
 FRAMES = 6  # cam05 keeps one frame fewer
-
-
-def _cli():
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
-    return cli
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +40,7 @@ def uneven(tmp_path_factory):
 
 
 def test_bad_arguments_exit_with_status_2(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     for arguments in (["run", SAMPLE],  # no -o
                       ["run", SAMPLE, "-o", str(tmp_path), "--t-match", "abc"],
                       ["track", SAMPLE, "-o", str(tmp_path), "--no-such-flag"],
@@ -62,7 +55,7 @@ def test_bad_arguments_exit_with_status_2(tmp_path):
 
 
 def test_run_takes_the_tracking_flags_of_track():
-    cli = _cli()
+    cli = meshcap_cli()
     helps = {command: subprocess.run([cli, command, "--help"], capture_output=True,
                                      text=True).stdout for command in ("run", "track")}
     for flag in ("--median-conf", "--tr-sil", "--sil-consistency", "--epipolar-px",
@@ -106,7 +99,7 @@ def test_python_run_takes_the_tracking_keywords(tmp_path):
 
 
 def test_uneven_capture_is_rejected_or_trimmed(uneven, tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     rejected = subprocess.run([cli, "track", str(uneven), "-o", str(tmp_path / "a"), "-q"],
                               capture_output=True, text=True)
     assert rejected.returncode == 2
@@ -131,7 +124,7 @@ def test_uneven_capture_is_rejected_or_trimmed(uneven, tmp_path):
 
 
 def test_an_empty_silhouette_is_reported_and_the_hull_goes_on(uneven, tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     # cam02's frame 0 is its clean plate: no subject there.
     root = tmp_path / "empty"
     shutil.copytree(uneven, root)
@@ -153,7 +146,7 @@ def test_an_empty_silhouette_is_reported_and_the_hull_goes_on(uneven, tmp_path):
 
 
 def test_a_defective_scan_is_reported_and_animated(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     lines = open(os.path.join(SAMPLE, "scan.obj")).read().splitlines()
     count = sum(line.startswith("v ") for line in lines)
     # An isolated vertex and a zero-area triangle (three collinear vertices near the body).
@@ -182,7 +175,7 @@ def test_a_defective_scan_is_reported_and_animated(tmp_path):
 def test_info_check_lists_every_unusable_frame(tmp_path):
     """`meshcap info --check` decodes the whole capture and names each broken image, where a
     plain `info` (and a run, until it reaches them) does not see them."""
-    cli = _cli()
+    cli = meshcap_cli()
     root = tmp_path / "broken"
     shutil.copytree(SAMPLE, root, ignore=shutil.ignore_patterns("ground_truth"))
     cut = root / "cameras" / "cam03" / "000017.jpg"
@@ -247,7 +240,7 @@ def test_a_camera_empty_in_every_frame_abstains_and_tracking_goes_on(tmp_path):
 def test_info_check_progress_never_goes_back():
     """The cameras are decoded in parallel; each report's count used to be taken before the
     lock, so a slower worker printed 30% after another's 34%."""
-    cli = _cli()
+    cli = meshcap_cli()
     done = subprocess.run([cli, "info", SAMPLE, "--check"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     percents = [int(m.group(1)) for m in re.finditer(r"check\s+(\d+)%", done.stderr)]
@@ -261,8 +254,8 @@ def test_info_check_progress_never_goes_back():
 
 
 def test_silhouettes_progress_never_goes_back(tmp_path):
-    done = subprocess.run([_cli(), "silhouettes", SAMPLE, "-o", str(tmp_path), "--frames", "0:8"],
-                          capture_output=True, text=True)
+    done = subprocess.run([meshcap_cli(), "silhouettes", SAMPLE, "-o", str(tmp_path), "--frames",
+                           "0:8"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     percents = [int(m.group(1)) for m in re.finditer(r"silhouettes\s+(\d+)%", done.stderr)]
     assert len(percents) > 30 and percents == sorted(percents), percents
@@ -272,7 +265,7 @@ def test_flow_eval_finds_the_repository_data_from_any_folder_and_flow_names_a_mi
         tmp_path):
     """flow-eval sought data/middlebury only up from the current folder; outside the checkout it
     failed on RubberWhale/frame10.png after an OpenCV warning."""
-    cli = _cli()
+    cli = meshcap_cli()
     done = subprocess.run([cli, "flow-eval", "--methods", "fast", "--no-large"], cwd=tmp_path,
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
@@ -304,7 +297,7 @@ def _error_line(stderr):
 def test_an_error_after_progress_starts_a_line_of_its_own(tmp_path):
     """The status line has no newline; an error used to be printed on its end
     ("hull 100%  0.4 s   meshcap: error: ...")."""
-    cli = _cli()
+    cli = meshcap_cli()
     lines = open(os.path.join(SAMPLE, "scan.obj")).read().splitlines()
     scaled = [" ".join(["v"] + [str(1000 * float(x)) for x in line.split()[1:4]])
               if line.startswith("v ") else line for line in lines]

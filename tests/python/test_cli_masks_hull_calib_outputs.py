@@ -6,39 +6,14 @@ the next one."""
 
 import os
 import re
-import resource
 import signal
 import subprocess
 import sys
 
-import pytest
-
-from conftest import SAMPLE, SOURCE_DIR
+from conftest import SAMPLE, SOURCE_DIR, meshcap_cli, file_size_limit, reaped_child
 
 POSE2SIM = os.path.join(SOURCE_DIR, "tests", "data", "calibration", "pose2sim.toml")
 CAMERAS = ["cam%02d" % c for c in range(8)]
-
-
-def _cli():
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
-    return cli
-
-
-def _file_size_limit(limit):
-    """A full disk for the child: no file grows past `limit` bytes (writes fail with EFBIG)."""
-    def apply():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
-    return apply
-
-
-def _reaped_child():
-    """The pid of a process that has ended."""
-    child = subprocess.Popen(["true"])
-    child.wait()
-    return child.pid
 
 
 def _tree(folder):
@@ -68,7 +43,7 @@ def _previous_masks(out):
 def _until(arguments, pattern):
     """The command started, its stderr read until it matches `pattern`: the process and what it
     printed so far."""
-    process = subprocess.Popen([_cli(), *arguments], stderr=subprocess.PIPE,
+    process = subprocess.Popen([meshcap_cli(), *arguments], stderr=subprocess.PIPE,
                                stdout=subprocess.DEVNULL)
     seen = b""
     while not re.search(pattern, seen):
@@ -83,7 +58,9 @@ def _interrupt(process, seen):
     seen += process.stderr.read()
     assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
     assert seen.count(b"meshcap: cancelling (Ctrl-C again to stop at once)\n") == 1, seen
-    assert seen.endswith(b"meshcap: cancelled\n"), seen
+    # On a line of its own, and no status line drawn after it by a worker still reporting.
+    assert seen.endswith(b"\nmeshcap: cancelling (Ctrl-C again to stop at once)\n"
+                         b"meshcap: cancelled\n"), seen
 
 
 def test_ctrl_c_during_silhouettes_leaves_the_previous_masks(tmp_path):
@@ -96,7 +73,7 @@ def test_ctrl_c_during_silhouettes_leaves_the_previous_masks(tmp_path):
 
 
 def test_silhouettes_replace_every_camera_folder_whole(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     fresh = tmp_path / "fresh"
     done = subprocess.run([cli, "silhouettes", SAMPLE, "-o", str(fresh), "--frames", "0:3", "-q"],
                           capture_output=True, text=True)
@@ -123,8 +100,8 @@ def test_a_file_where_a_camera_folder_goes_leaves_every_previous_folder(tmp_path
     os.rmdir(out / "cam03")
     (out / "cam03").write_text("a file in the way")
     before = _tree(out)
-    done = subprocess.run([_cli(), "silhouettes", SAMPLE, "-o", str(out), "--frames", "0:2", "-q"],
-                          capture_output=True, text=True)
+    done = subprocess.run([meshcap_cli(), "silhouettes", SAMPLE, "-o", str(out), "--frames",
+                           "0:2", "-q"], capture_output=True, text=True)
     assert done.returncode == 2, done.stderr
     assert f"error: {out / 'cam03'}: cannot move the new file into place" in done.stderr
     assert "previous outputs are kept" in done.stderr, done.stderr
@@ -135,12 +112,12 @@ def test_a_file_where_a_camera_folder_goes_leaves_every_previous_folder(tmp_path
 def test_the_stage_of_a_killed_silhouettes_run_is_removed_by_the_next(tmp_path):
     out = tmp_path / "masks"
     _previous_masks(out)
-    dead = _reaped_child()
+    dead = reaped_child()
     stage = out / f".meshcap_partial.{dead}.1"
     (stage / "cam00").mkdir(parents=True)
     (stage / "cam00" / "000000.png").write_bytes(b"x" * 3000)
-    done = subprocess.run([_cli(), "silhouettes", SAMPLE, "-o", str(out), "--frames", "0:1", "-q"],
-                          capture_output=True, text=True)
+    done = subprocess.run([meshcap_cli(), "silhouettes", SAMPLE, "-o", str(out), "--frames",
+                           "0:1", "-q"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert (f"meshcap: removed {stage} (2.9 KiB), left by meshcap process {dead}, which no "
             "longer runs\n") in done.stderr, done.stderr
@@ -148,12 +125,12 @@ def test_the_stage_of_a_killed_silhouettes_run_is_removed_by_the_next(tmp_path):
 
 
 def test_a_full_disk_or_ctrl_c_during_hull_keeps_the_previous_surface(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "hull.ply"
     out.write_text("previous hull")
     # The surface is about 1 MB.
     done = subprocess.run([cli, "hull", SAMPLE, "--frame", "3", "-o", str(out), "-q"],
-                          capture_output=True, text=True, preexec_fn=_file_size_limit(100_000))
+                          capture_output=True, text=True, preexec_fn=file_size_limit(100_000))
     assert done.returncode == 2, (done.returncode, done.stderr)
     assert f"error: {out}: writing failed" in done.stderr, done.stderr
     assert os.listdir(tmp_path) == ["hull.ply"] and out.read_text() == "previous hull"
@@ -162,21 +139,27 @@ def test_a_full_disk_or_ctrl_c_during_hull_keeps_the_previous_surface(tmp_path):
                            rb"hull +1\d%")
     _interrupt(process, seen)
     assert os.listdir(tmp_path) == ["hull.ply"] and out.read_text() == "previous hull"
-    # What a killed one left is removed; a completed one replaces the file.
-    dead = _reaped_child()
+    # What a killed one left is removed; a completed one replaces the file. The folder of one
+    # file may be anyone's: other names of the temporaries' shape, and stage folders, stay.
+    dead = reaped_child()
     left = tmp_path / f".hull.ply.{dead}.0.tmp"
     left.write_bytes(b"half")
+    others = [f".other.txt.{dead}.0.tmp", f".hull.ply.bak.{dead}.0.tmp",
+              f".meshcap_partial.{dead}.1"]
+    for name in others:
+        (tmp_path / name).write_text("not hull's")
     done = subprocess.run([cli, "hull", SAMPLE, "--frame", "3", "-o", str(out), "-q"],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert f"meshcap: removed {left} (" in done.stderr, done.stderr
-    assert os.listdir(tmp_path) == ["hull.ply"]
+    assert done.stderr.count("meshcap: removed") == 1, done.stderr
+    assert sorted(os.listdir(tmp_path)) == sorted(["hull.ply", *others])
     assert out.read_bytes().startswith(b"ply\nformat binary_little_endian")
 
 
 def test_hull_refuses_an_unknown_mesh_format_before_carving(tmp_path):
     out = tmp_path / "hull.xyz"
-    done = subprocess.run([_cli(), "hull", SAMPLE, "--frame", "3", "-o", str(out)],
+    done = subprocess.run([meshcap_cli(), "hull", SAMPLE, "--frame", "3", "-o", str(out)],
                           capture_output=True, text=True)
     assert done.returncode == 2, (done.returncode, done.stderr)
     assert f"error: {out}: unknown mesh format '.xyz'" in done.stderr, done.stderr
@@ -186,7 +169,7 @@ def test_hull_refuses_an_unknown_mesh_format_before_carving(tmp_path):
 
 
 def test_calib_convert_keeps_the_previous_json_on_a_bad_input_or_a_full_disk(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out_dir = tmp_path / "out"
     out_dir.mkdir()
     out = out_dir / "calibration.json"
@@ -203,12 +186,12 @@ def test_calib_convert_keeps_the_previous_json_on_a_bad_input_or_a_full_disk(tmp
     assert out.read_bytes() == good and os.listdir(out_dir) == ["calibration.json"]
     # Room for a part of the file only.
     done = subprocess.run([cli, "calib", "convert", POSE2SIM, str(out), "--scale", "0.001"],
-                          capture_output=True, text=True, preexec_fn=_file_size_limit(500))
+                          capture_output=True, text=True, preexec_fn=file_size_limit(500))
     assert done.returncode == 2, (done.returncode, done.stdout, done.stderr)
     assert f"error: {out}: writing failed" in done.stderr, done.stderr
     assert out.read_bytes() == good and os.listdir(out_dir) == ["calibration.json"]
     # What a killed convert left is removed by the next.
-    left = out_dir / f".calibration.json.{_reaped_child()}.0.tmp"
+    left = out_dir / f".calibration.json.{reaped_child()}.0.tmp"
     left.write_text("{\"format\": ")
     done = subprocess.run([cli, "calib", "convert", POSE2SIM, str(out), "--scale", "0.001"],
                           capture_output=True, text=True)
@@ -238,7 +221,7 @@ for write in (lambda: _core.write_calibration(calibration, {str(tmp_path / "cali
         print(e)
 """
     done = subprocess.run([sys.executable, "-B", "-c", script], capture_output=True, text=True,
-                          preexec_fn=_file_size_limit(1000))
+                          preexec_fn=file_size_limit(1000))
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == [
         f"{tmp_path / 'calibration.json'}: writing failed (File too large)",

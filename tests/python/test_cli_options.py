@@ -9,9 +9,8 @@ import re
 import subprocess
 
 import numpy as np
-import pytest
 
-from conftest import SAMPLE, SOURCE_DIR
+from conftest import SAMPLE, SOURCE_DIR, run_cli, meshcap_cli
 from meshcap import _core
 from meshcap.core import pc2
 
@@ -23,9 +22,7 @@ FLAGS = {"--rigid-iterations": ("rigid_iterations", 1),
 
 
 def test_deformation_flags_match_the_python_keys(tmp_path):
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
+    cli = meshcap_cli()
     out = tmp_path / "run"
     command = [cli, "run", SAMPLE, "-o", str(out), "--frames", "0:6", "-q", "--no-report"]
     for flag, (_, value) in FLAGS.items():
@@ -60,9 +57,7 @@ COMMANDS = ("info", "calib convert", "silhouettes", "hull", "flow", "flow-eval",
 def test_the_readme_documents_every_flag_of_every_command():
     """The README is the manual: each option a command's --help lists appears in it (long or
     short form), so a new flag cannot ship undocumented."""
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
+    cli = meshcap_cli()
     readme = open(os.path.join(SOURCE_DIR, "README.md")).read()
     missing, seen = [], 0
     for command in COMMANDS:
@@ -80,21 +75,14 @@ def test_the_readme_documents_every_flag_of_every_command():
     assert not missing, missing
 
 
-def _run_cli(*arguments):
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
-    return subprocess.run([cli, *arguments], capture_output=True, text=True)
-
-
 def _flags(command):
-    return set(re.findall(r"^\s+(?:-\w,)?--([\w-]+)", _run_cli(command, "--help").stdout, re.M))
+    return set(re.findall(r"^\s+(?:-\w,)?--([\w-]+)", run_cli(command, "--help").stdout, re.M))
 
 
 def test_a_run_records_the_options_it_used(tmp_path):
     """run.json held no settings, so runs over several T_DIST could not be told apart."""
     out = tmp_path / "run"
-    done = _run_cli("run", SAMPLE, "-o", str(out), "--frames", "0:3", "-q", "--no-report",
+    done = run_cli("run", SAMPLE, "-o", str(out), "--frames", "0:3", "-q", "--no-report",
                     "--t-dist", "0.12", "--guided", "0", "--flow-set", "fast_brox_warps=2")
     assert done.returncode == 0, done.stderr
     options = json.load(open(out / "run.json"))["options"]
@@ -140,9 +128,9 @@ FLAG_ERRORS = [
 
 def test_errors_name_the_flag_and_bad_commands_are_named(tmp_path):
     for arguments, message in FLAG_ERRORS:
-        done = _run_cli(*[a.replace("{tmp}", str(tmp_path)) for a in arguments])
+        done = run_cli(*[a.replace("{tmp}", str(tmp_path)) for a in arguments])
         assert (done.returncode, done.stderr) == (2, f"meshcap: error: {message}\n"), arguments
-    done = _run_cli("run", SAMPLE, "-o", str(tmp_path), "--flow-set", "nosuch=1")
+    done = run_cli("run", SAMPLE, "-o", str(tmp_path), "--flow-set", "nosuch=1")
     assert done.returncode == 2
     assert ("--flow-set nosuch=1: FlowOptions has no numeric field 'nosuch' (the fields: alpha, "
             in done.stderr), done.stderr
@@ -150,14 +138,14 @@ def test_errors_name_the_flag_and_bad_commands_are_named(tmp_path):
     # A 0/1 option takes 0 or 1 (CLI11 read 2 as on).
     for flag in ("--guided", "--flow-subject", "--patch-refine", "--select-over-time", "--fit",
                  "--contour", "--late-tracks", "--preserve-volume", "--cross-view"):
-        done = _run_cli("run", SAMPLE, "-o", str(tmp_path), flag, "2")
+        done = run_cli("run", SAMPLE, "-o", str(tmp_path), flag, "2")
         assert done.returncode == 2 and "not in {0,1}" in done.stderr, (flag, done.stderr)
-    done = _run_cli("frobnicate")
+    done = run_cli("frobnicate")
     assert done.returncode == 2
     assert "unknown command 'frobnicate'; the commands: info, calib, " in done.stderr, done.stderr
     # Negated flags without CLI11's "{false}", and flow's defaults shown.
-    assert "{false}" not in _run_cli("run", "--help").stdout
-    assert "{false}" not in _run_cli("flow-eval", "--help").stdout
-    flow = _run_cli("flow", "--help").stdout
+    assert "{false}" not in run_cli("run", "--help").stdout
+    assert "{false}" not in run_cli("flow-eval", "--help").stdout
+    flow = run_cli("flow", "--help").stdout
     for shown in ("{brox,fast}=fast", "--max-fb-error FLOAT=1 ", "--max-warp-error FLOAT=25 "):
         assert shown in flow, flow

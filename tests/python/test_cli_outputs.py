@@ -8,24 +8,16 @@ described; eval names a folder that is not a run and a run.json that is not JSON
 import json
 import os
 import re
-import resource
 import signal
 import subprocess
 import time
 
 import pytest
 
-from conftest import SAMPLE
+from conftest import SAMPLE, meshcap_cli, file_size_limit, reaped_child
 
 OUTPUTS = ["anim.pc2", "metrics.json", "report.html", "run.json", "tracks.npz"]
 QUICK = ["--frames", "0:3", "--quiet"]
-
-
-def _cli():
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
-    return cli
 
 
 def _previous_run(out):
@@ -41,16 +33,8 @@ def _assert_previous_run(out):
         assert (out / name).read_text() == "previous " + name, name
 
 
-def _file_size_limit(limit):
-    """A full disk for the child: no file grows past `limit` bytes (writes fail with EFBIG)."""
-    def apply():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
-    return apply
-
-
 def test_an_unusable_output_or_cache_folder_is_bad_input_named_before_any_work(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     a_file = tmp_path / "a_file"
     a_file.write_text("not a folder")
     cases = [
@@ -69,7 +53,7 @@ def test_an_unusable_output_or_cache_folder_is_bad_input_named_before_any_work(t
     # A folder the disk has no room for: found by the probe file, before any tracking.
     started = time.monotonic()
     done = subprocess.run([cli, "run", SAMPLE, "-o", str(tmp_path / "full"), "--frames", "0:3"],
-                          capture_output=True, text=True, preexec_fn=_file_size_limit(0))
+                          capture_output=True, text=True, preexec_fn=file_size_limit(0))
     assert done.returncode == 2, done.stderr
     assert f"output folder '{tmp_path / 'full'}' cannot be written" in done.stderr
     assert "track forward" not in done.stderr and "hull" not in done.stderr, done.stderr
@@ -78,24 +62,24 @@ def test_an_unusable_output_or_cache_folder_is_bad_input_named_before_any_work(t
 
 
 def test_a_full_disk_during_the_run_keeps_the_previous_outputs(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
     # Room for tracks.npz (12 KiB) but not for anim.pc2 (3 frames x 3273 vertices: 118 KiB).
     done = subprocess.run([cli, "run", SAMPLE, "-o", str(out), *QUICK], capture_output=True,
-                          text=True, preexec_fn=_file_size_limit(100_000))
+                          text=True, preexec_fn=file_size_limit(100_000))
     assert done.returncode == 2, (done.returncode, done.stderr)
     assert f"error: {out / 'anim.pc2'}: writing failed" in done.stderr, done.stderr
     _assert_previous_run(out)
 
 
 def test_a_report_that_cannot_be_written_is_not_claimed(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
     # Room for every output but report.html (about 400 KiB for 3 frames).
     done = subprocess.run([cli, "run", SAMPLE, "-o", str(out), *QUICK], capture_output=True,
-                          text=True, preexec_fn=_file_size_limit(300_000))
+                          text=True, preexec_fn=file_size_limit(300_000))
     assert done.returncode == 0, done.stderr
     assert f"wrote {out}/{{tracks.npz,anim.pc2,metrics.json,run.json}}\n" in done.stdout
     assert "warning: report.html not written" in done.stderr, done.stderr
@@ -120,7 +104,7 @@ def _run_until(cli, out, pattern):
 
 
 def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
     process, seen = _run_until(cli, out, rb"deform")
@@ -129,6 +113,9 @@ def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
     assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
     assert seen.count(b"meshcap: cancelling (Ctrl-C again to stop at once)\n") == 1, seen
     assert seen.index(b"meshcap: cancelling") < seen.index(b"meshcap: cancelled\n")
+    # On a line of its own, and no status line drawn after it.
+    before, after = seen.split(b"meshcap: cancelling")
+    assert before.endswith(b"\n") and b"\r" not in after, seen
     _assert_previous_run(out)
 
 
@@ -136,7 +123,7 @@ def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
                                             (signal.SIGINT, 130)])
 def test_sigterm_and_sighup_cancel_as_ctrl_c_does_and_quiet_still_says_so(tmp_path, signum,
                                                                           status):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
     process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), *QUICK],
@@ -151,20 +138,13 @@ def test_sigterm_and_sighup_cancel_as_ctrl_c_does_and_quiet_still_says_so(tmp_pa
     _assert_previous_run(out)
 
 
-def _reaped_child():
-    """The pid of a process that has ended."""
-    child = subprocess.Popen(["true"])
-    child.wait()
-    return child.pid
-
-
 def test_what_a_killed_run_left_is_removed_and_a_previous_eval_json_with_its_run(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
     (out / "eval.json").write_text("previous eval.json")  # a `meshcap eval` of the previous run
     # As a run killed by a second Ctrl-C or kill -9 leaves them.
-    dead = _reaped_child()
+    dead = reaped_child()
     stage = out / f".meshcap_partial.{dead}.1"
     stage.mkdir()
     (stage / f".anim.pc2.{dead}.2.tmp").write_bytes(b"x" * 200_000)
@@ -180,7 +160,7 @@ def test_what_a_killed_run_left_is_removed_and_a_previous_eval_json_with_its_run
 
 
 def test_a_second_ctrl_c_stops_at_once_and_the_next_command_cleans_up(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
     # The alignment follows the hull with no progress report for about 2 s: the first Ctrl-C
@@ -205,7 +185,7 @@ def test_a_second_ctrl_c_stops_at_once_and_the_next_command_cleans_up(tmp_path):
 
 
 def test_eval_names_a_folder_that_is_not_a_run_and_a_malformed_run_json(tmp_path):
-    cli = _cli()
+    cli = meshcap_cli()
     truth = os.path.join(SAMPLE, "ground_truth")
     empty = tmp_path / "empty"
     empty.mkdir()

@@ -47,11 +47,9 @@ def test_bad_input_names_the_file(tmp_path):
 
 def test_reads_the_clis_anim_pc2(tmp_path):
     """The same reader on the native writer's output: header and size agree with the scan."""
-    cli = os.environ.get("MESHCAP_CLI")
-    if not cli or not os.path.exists(cli):
-        pytest.skip("the meshcap CLI is not built")
-    from conftest import SAMPLE
+    from conftest import SAMPLE, meshcap_cli
 
+    cli = meshcap_cli()
     out = tmp_path / "cli"
     subprocess.run([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:2", "--cache",
                     str(tmp_path / "cache"), "-q"], check=True)

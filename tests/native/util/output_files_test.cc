@@ -243,6 +243,28 @@ TEST(RemoveAbandonedOutputs, RemovesWhatAnEndedProcessLeftAndKeepsTheRest) {
   EXPECT_TRUE(RemoveAbandonedOutputs(out / "missing").empty());
 }
 
+// The folder of one output file (hull -o, calib convert) may be anyone's: only that file's
+// temporaries and meshcap's probes are removed there.
+TEST(RemoveAbandonedOutputs, BesideOneFileOnlyItsOwnTemporaries) {
+  const fs::path out = testing::ScratchDir("abandoned_one_file");
+  const std::string dead = std::to_string(EndedProcess());
+  const std::vector<std::string> kept = {".other.txt." + dead + ".0.tmp",
+                                         ".hull.ply.bak." + dead + ".0.tmp", "hull.ply"};
+  for (const std::string& name : kept) testing::WriteText(out / name, "kept");
+  testing::WriteText(out / (".meshcap_partial." + dead + ".1") / "x", "a stage");
+  testing::WriteText(out / (".hull.ply." + dead + ".3.tmp"), "half");
+  testing::WriteText(out / (".meshcap_probe." + dead + ".5"), "probe");
+
+  const std::vector<std::string> notes = PrepareOutputFolder(out, "output folder", "hull.ply");
+  std::vector<std::string> expected = kept;
+  expected.push_back(".meshcap_partial." + dead + ".1");
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(testing::ListFolder(out), expected);
+  EXPECT_EQ(notes.size(), 2u);
+  // Without a name the whole folder is cleaned, as run's OUT is.
+  EXPECT_EQ(RemoveAbandonedOutputs(out).size(), 3u);
+}
+
 // A process killed while it replaced the outputs: its stage holds the list of the commit, some
 // previous files moved aside and some new ones moved in. The previous set comes back.
 TEST(RemoveAbandonedOutputs, UndoesACommitThatAKilledProcessLeftHalfDone) {
