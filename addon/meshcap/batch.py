@@ -7,7 +7,8 @@ a .blend and render a preview strip (input frame | animated scan, for a few fram
 
 (with the add-on installed and enabled; scripts/blender_batch.py also installs it from a zip).
 Exits as the CLI does: 2 for bad input (a bad argument included), 1 for a failed computation,
-with one line on stderr; a previous OUT.blend stays as it was unless the batch succeeds.
+with one line on stderr; a previous OUT.blend and its PC2 stay as they were unless the batch
+succeeds. An unusable --save is refused before any work.
 """
 
 import argparse
@@ -132,13 +133,12 @@ def _main(argv):
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
     out = os.path.abspath(args.save)
-    os.makedirs(os.path.dirname(out), exist_ok=True)
     # Saved beside OUT.blend at once, so the cache and a relative PC2 land there, but under a
-    # working name: OUT.blend itself is only written once everything has worked.
-    stem = os.path.splitext(os.path.basename(out))[0]
-    partial = os.path.join(os.path.dirname(out), f".{stem}.partial-{os.getpid()}.blend")
-    _PARTIAL["paths"] = (partial, partial + "1")
-    bpy.ops.wm.save_as_mainfile(filepath=partial)
+    # working name: OUT.blend itself is only written once everything has worked. That first
+    # save also proves the folder writable, before any work.
+    partial = _working_name(out, ".blend")
+    _PARTIAL["paths"] = [partial, partial + "1"]
+    _check_save_target(args.save, out, partial)
 
     settings = scene.meshcap
     settings.capture_dir = capture
@@ -148,7 +148,6 @@ def _main(argv):
         settings.cache_dir = os.path.abspath(args.cache)
     if args.mesh_cache is not None:
         settings.bake_mode = "MESH_CACHE"
-        settings.pc2_path = os.path.abspath(args.mesh_cache) if args.mesh_cache else ""
     if args.frames:
         settings.use_frame_range = True
         first, end = args.frames
@@ -163,6 +162,11 @@ def _main(argv):
     if scan is None:
         raise BatchError(f"{capture} has no scan.obj or scan.ply; give --scan")
     _run(bpy.ops.meshcap.import_scan, "Import Scan", filepath=os.path.abspath(scan))
+    pc2 = None
+    if args.mesh_cache is not None:
+        from .blender import pipeline_ops
+
+        pc2 = _stage_pc2(settings, pipeline_ops.scan_object(bpy.context), args.mesh_cache)
     _run(bpy.ops.meshcap.track, "Track")
     print(settings.status)
     _run(bpy.ops.meshcap.align_scan, "Align Scan")
@@ -173,7 +177,14 @@ def _main(argv):
           f"{settings.baked_frames} frames baked; overlap {100 * summary['overlap']:.1f}%, "
           f"volume change {100 * summary['volume_change']:.1f}%, triangle quality "
           f"{summary['triangle_quality']:.3f}")
-    bpy.ops.wm.save_as_mainfile(filepath=partial)  # without the preview's render setup
+    if pc2 is not None:  # the saved file plays the PC2 where it ends up
+        from .blender import mesh_cache
+
+        modifier = mesh_cache.meshcap_modifier(settings.scan)
+        settings.pc2_path, modifier.filepath = pc2["setting"], pc2["final"]
+    _save(args.save, partial)  # without the preview's render setup
+    if pc2 is not None:  # the preview plays the new frames, still under their working name
+        modifier.filepath = pc2["staged"]
     if args.preview:
         from .blender import preview
 
@@ -183,5 +194,56 @@ def _main(argv):
         except (RuntimeError, OSError) as error:
             raise BatchError(_message(error), FAILED) from None
         print(f"MeshCap: preview {path}")
-    os.replace(partial, out)
+    try:
+        if pc2 is not None:
+            os.replace(pc2["staged"], pc2["absolute"])
+            print(f"MeshCap: mesh cache {pc2['absolute']}")
+        os.replace(partial, out)
+    except OSError as error:
+        raise BatchError(f"--save '{args.save}': {error.strerror}: {error.filename}") from None
     print(f"MeshCap: saved {out}")
+
+
+def _working_name(path, suffix):
+    """A hidden name beside `path` for this batch's copy of it, renamed into place at the end."""
+    stem = os.path.splitext(os.path.basename(path))[0]
+    return os.path.join(os.path.dirname(path), f".{stem}.partial-{os.getpid()}{suffix}")
+
+
+def _save(argument, partial):
+    import bpy
+
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=partial)
+    except RuntimeError as error:  # "Cannot open file <working name>@ for writing: <why>"
+        why = _message(error).rsplit(": ", 1)[-1]
+        raise BatchError(f"--save '{argument}': cannot write a file in "
+                         f"{os.path.dirname(partial)} ({why})") from None
+
+
+def _check_save_target(argument, out, partial):
+    """OUT.blend must be a file in a folder that exists (or can be made) and takes files."""
+    folder = os.path.dirname(out)
+    if os.path.isdir(out):
+        raise BatchError(f"--save '{argument}': is a folder, not a .blend file")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as error:
+        raise BatchError(f"--save '{argument}': cannot create the folder {folder} "
+                         f"({error.strerror})") from None
+    _save(argument, partial)
+
+
+def _stage_pc2(settings, obj, argument):
+    """Points the bake at a working copy of the PC2 (default: beside OUT.blend), so that a failed
+    batch leaves the previous run's file as it was, and a previous OUT.blend playing it."""
+    from .blender import mesh_cache
+
+    setting = os.path.abspath(argument) if argument else ""
+    final, absolute = mesh_cache.resolve(setting, obj)
+    if os.path.isdir(absolute):
+        raise BatchError(f"--mesh-cache '{argument or final}': is a folder, not a PC2 file")
+    staged = _working_name(absolute, ".pc2")
+    _PARTIAL["paths"].append(staged)
+    settings.pc2_path = staged
+    return {"setting": setting, "final": final, "absolute": absolute, "staged": staged}

@@ -13,6 +13,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 import harness  # noqa: E402
 
 import bpy  # noqa: E402
+import numpy as np  # noqa: E402
 
 harness.install_addon()  # into this test's profile, which the child Blenders share
 
@@ -139,6 +140,77 @@ def test_a_good_run_writes_the_blend_and_the_preview_and_no_renders_in_tmp():
     scene = bpy.context.scene
     assert scene.meshcap.baked_frames == 3
     assert bpy.data.objects.get("MeshCap Preview Light") is None
+
+
+def _bytes(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def _strip_renders(path, columns):
+    """The strip's bottom row (the renders; Blender rows run bottom-up), one array a column."""
+    image = bpy.data.images.load(path, check_existing=False)
+    width, height = image.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    bpy.data.images.remove(image)
+    pixels = pixels.reshape(height, width, 4)[:height // 2, :, :3]
+    return np.split(pixels, columns, axis=1)
+
+
+def test_a_mesh_cache_run_previews_and_a_later_failure_keeps_its_blend_and_pc2():
+    folder = os.path.join(WORK, "pc2_out")
+    os.makedirs(folder)
+    out, pc2 = os.path.join(folder, "out.blend"), os.path.join(folder, "scan_meshcap.pc2")
+    strip = os.path.join(folder, "preview.png")
+    status, stdout, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames",
+                                    "0:3", "--cache", CACHE, "--mesh-cache", "--preview", strip,
+                                    "--preview-frames", "2")
+    assert status == 0, (status, stdout[-2000:], stderr)
+    # The preview plays the Mesh Cache bake: the scan moves between its two frames.
+    first, last = _strip_renders(strip, 2)
+    assert (first < 0.7).any(axis=2).mean() > 0.01, "no scan in the render"
+    assert np.abs(first - last).max(axis=2).mean() > 0.005, "the rendered scan did not move"
+    assert sorted(os.listdir(folder)) == ["out.blend", "preview.png", "scan_meshcap.pc2"], \
+        os.listdir(folder)
+    blend, cache = _bytes(out), _bytes(pc2)
+
+    # Fails after the bake (the preview cannot be written): both files stay as they were.
+    blocker = os.path.join(WORK, "pc2_blocker")
+    with open(blocker, "w") as f:
+        f.write("not a folder\n")
+    status, stdout, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames",
+                                    "0:4", "--cache", CACHE, "--mesh-cache", "--preview",
+                                    os.path.join(blocker, "p.png"), "--preview-frames", "1")
+    assert status == 1, (status, stdout[-2000:], stderr)
+    assert "baked 4 frames" in stdout, stdout[-2000:]
+    _assert_one_line(stderr, 1, "pc2_blocker")
+    assert _bytes(out) == blend, "a failed batch overwrote OUT.blend"
+    assert _bytes(pc2) == cache, "a failed batch overwrote the previous run's PC2"
+    assert sorted(os.listdir(folder)) == ["out.blend", "preview.png", "scan_meshcap.pc2"], \
+        os.listdir(folder)
+
+    # The saved file plays the PC2 beside it by a relative path, not the working copy.
+    bpy.ops.wm.open_mainfile(filepath=out)
+    obj = bpy.context.scene.meshcap.scan
+    assert obj.modifiers["MeshCap Cache"].filepath == "//scan_meshcap.pc2"
+    assert bpy.context.scene.meshcap.pc2_path == ""
+    assert bpy.context.scene.meshcap.baked_frames == 3
+
+
+def test_an_unusable_save_exits_2_before_any_work():
+    a_file = os.path.join(WORK, "save_blocker")
+    with open(a_file, "w") as f:
+        f.write("not a folder\n")
+    a_folder = os.path.join(WORK, "save_is_a_folder.blend")
+    os.makedirs(a_folder)
+    for save in ("/proc/out.blend", a_folder, os.path.join(a_file, "out.blend")):
+        status, stdout, stderr = _batch("--capture", harness.SAMPLE, "--save", save,
+                                        "--cache", CACHE)
+        assert status == 2, (save, status, stdout[-2000:], stderr)
+        _assert_one_line(stderr, 2, f"--save '{save}'")
+        assert "MeshCap: 8 cameras" not in stdout, "the capture was imported first"
+    assert os.listdir(a_folder) == [] and _bytes(a_file) == b"not a folder\n"
 
 
 harness.run(globals())

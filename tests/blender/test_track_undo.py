@@ -5,6 +5,7 @@ and redo gives the Track's results back."""
 import os
 import sys
 import tempfile
+import types
 
 sys.path.insert(0, os.path.dirname(__file__))
 import harness  # noqa: E402
@@ -78,6 +79,41 @@ def test_one_undo_after_track_restores_the_handles_and_their_edits():
     bpy.ops.ed.redo()
     assert not handles.handle_objects()
     assert track_store.load()["positions"].shape == tracked
+
+
+def test_a_track_without_its_undo_step_still_applies_its_results():
+    """The push before the results can fail (its poll: RuntimeError) and is skipped outside
+    Object Mode (there it would be an edit-mesh step): either way the Track's results land."""
+    scene, _, _, _, _ = _edited_scene()
+    settings = scene.meshcap
+    settings.cache_dir = CACHE
+    settings.use_frame_range = True
+    settings.frame_begin, settings.frame_end = 0, 3
+    pushes = []
+
+    def refused_push(message=""):
+        pushes.append((bpy.context.mode, message))
+        raise RuntimeError("Operator bpy.ops.ed.undo_push.poll() failed, context is incorrect")
+
+    bpy.ops.ed = types.SimpleNamespace(undo_push=refused_push)  # bpy.ops.ed is made per lookup
+    try:
+        assert bpy.ops.meshcap.track("EXEC_DEFAULT", True) == {"FINISHED"}
+        assert pushes == [("OBJECT", "Before Track")], pushes
+        assert not handles.handle_objects()
+        tracked = track_store.load()["positions"].shape
+        assert tracked[0] == 3 and settings.trajectories == tracked[1], tracked
+
+        pushes.clear()
+        settings.frame_end = 2
+        bpy.context.view_layer.objects.active = settings.scan
+        assert bpy.ops.object.mode_set(mode="EDIT") == {"FINISHED"}
+        assert bpy.ops.meshcap.track("EXEC_DEFAULT", True) == {"FINISHED"}
+        assert not pushes, pushes
+        assert track_store.load()["positions"].shape[0] == 2
+    finally:
+        del bpy.ops.ed
+        if bpy.context.mode != "OBJECT":
+            bpy.ops.object.mode_set(mode="OBJECT")
 
 
 harness.run(globals())

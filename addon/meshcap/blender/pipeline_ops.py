@@ -272,7 +272,7 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
         # The results replace the tracks and remove the handles: one Ctrl+Z must give back the
         # state just before (edits made while it ran too), not the last step before it started.
         settings.status, settings.progress = "", 0.0  # not a progress line in that state
-        bpy.ops.ed.undo_push(message="Before Track")
+        _push_undo(context, "Before Track")
         from . import handles  # the handles import this module
 
         if handles.handle_objects():
@@ -292,6 +292,19 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
                                     f"({job.finished - job.started:.1f} s)")
         self.report({"INFO"}, settings.status)
         return {"FINISHED"}
+
+
+def _push_undo(context, message):
+    """An undo step of the state now, if one can hold it; the caller goes on either way."""
+    # Outside Object Mode (a Track ending while the user is in Edit Mode) the push would be an
+    # edit-mesh step, which holds no tracks and would only add a stray Ctrl+Z: skip it.
+    if context.mode != "OBJECT":
+        return False
+    try:
+        bpy.ops.ed.undo_push(message=message)
+    except RuntimeError:  # its poll failed (no undo stack): losing the results would be worse
+        return False
+    return True
 
 
 class MESHCAP_OT_align_scan(bpy.types.Operator):

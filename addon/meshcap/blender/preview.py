@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 from ..core import bake
-from . import paths
+from . import mesh_cache, paths, track_store
 
 
 def _pixels(image):
@@ -39,13 +39,34 @@ def _input_frame(frames, frame):
     return pixels
 
 
+def _baked_frames(obj):
+    """The capture frames of the scan's bake: its shape keys, or the tracks a Mesh Cache bake
+    (which removes the keys) wrote one PC2 sample each for."""
+    if obj is None:
+        return []
+    if mesh_cache.meshcap_modifier(obj) is not None:
+        stored = track_store.tracks_object()
+        frames = [int(f) for f in (stored or {}).get("meshcap_frames", [])]
+        try:
+            cached = mesh_cache.baked_local_frames(obj)
+        except ValueError as error:
+            raise RuntimeError(f"MeshCap: {error}") from None
+        if len(cached) != len(frames):
+            raise RuntimeError(f"MeshCap: '{obj.name}': the Mesh Cache file has {len(cached)} "
+                               f"frames, the tracks {len(frames)} (bake again)")
+        return frames
+    if obj.data.shape_keys is None:
+        return []
+    return sorted(bake.key_frame(k.name) for k in obj.data.shape_keys.key_blocks
+                  if bake.is_meshcap_key(k.name))
+
+
 def render_strip(scene, path, camera_name=None, count=4, samples=8):
     settings = scene.meshcap
     obj = settings.scan
-    if obj is None or obj.data.shape_keys is None:
+    frames = _baked_frames(obj)  # the Mesh Cache modifier plays its frames as keys would
+    if not frames:
         raise RuntimeError("MeshCap: bake before rendering a preview")
-    frames = sorted(bake.key_frame(k.name) for k in obj.data.shape_keys.key_blocks
-                    if bake.is_meshcap_key(k.name))
     picks = [frames[int(round(i))] for i in np.linspace(0, len(frames) - 1, min(count, len(frames)))]
     cameras = [o for o in bpy.data.objects if o.type == "CAMERA" and o.get("meshcap_camera")]
     camera = next((c for c in cameras if c.name == camera_name), cameras[0] if cameras else None)
