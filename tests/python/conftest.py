@@ -44,3 +44,18 @@ def reaped_child():
     child = subprocess.Popen(["true"])
     child.wait()
     return child.pid
+
+
+def start_until(arguments, pattern):
+    """`meshcap ARGUMENTS` started, its stderr read until it matches the bytes regex `pattern`:
+    the process and what it printed so far."""
+    import re
+    import subprocess
+    process = subprocess.Popen([meshcap_cli(), *arguments], stderr=subprocess.PIPE,
+                               stdout=subprocess.DEVNULL)
+    seen = b""
+    while not re.search(pattern, seen):
+        chunk = process.stderr.read1(4096)
+        assert chunk, seen.decode(errors="replace")
+        seen += chunk
+    return process, seen

@@ -5,12 +5,11 @@ end, each whole, so DIR never mixes old and new masks; what a killed command lef
 the next one."""
 
 import os
-import re
 import signal
 import subprocess
 import sys
 
-from conftest import SAMPLE, SOURCE_DIR, meshcap_cli, file_size_limit, reaped_child
+from conftest import SAMPLE, SOURCE_DIR, file_size_limit, meshcap_cli, reaped_child, start_until
 
 POSE2SIM = os.path.join(SOURCE_DIR, "tests", "data", "calibration", "pose2sim.toml")
 CAMERAS = ["cam%02d" % c for c in range(8)]
@@ -40,19 +39,6 @@ def _previous_masks(out):
     return _tree(out)
 
 
-def _until(arguments, pattern):
-    """The command started, its stderr read until it matches `pattern`: the process and what it
-    printed so far."""
-    process = subprocess.Popen([meshcap_cli(), *arguments], stderr=subprocess.PIPE,
-                               stdout=subprocess.DEVNULL)
-    seen = b""
-    while not re.search(pattern, seen):
-        chunk = process.stderr.read1(4096)
-        assert chunk, seen.decode(errors="replace")
-        seen += chunk
-    return process, seen
-
-
 def _interrupt(process, seen):
     process.send_signal(signal.SIGINT)
     seen += process.stderr.read()
@@ -67,7 +53,7 @@ def test_ctrl_c_during_silhouettes_leaves_the_previous_masks(tmp_path):
     out = tmp_path / "masks"
     before = _previous_masks(out)
     # Some frames' masks are written by then (into the stage).
-    process, seen = _until(["silhouettes", SAMPLE, "-o", str(out)], rb"frame +[4-9] ")
+    process, seen = start_until(["silhouettes", SAMPLE, "-o", str(out)], rb"frame +[4-9] ")
     _interrupt(process, seen)
     assert _tree(out) == before  # no mask replaced, no stage folder left
 
@@ -135,8 +121,8 @@ def test_a_full_disk_or_ctrl_c_during_hull_keeps_the_previous_surface(tmp_path):
     assert f"error: {out}: writing failed" in done.stderr, done.stderr
     assert os.listdir(tmp_path) == ["hull.ply"] and out.read_text() == "previous hull"
     # A finer grid carves for about 1.5 s after its first progress report.
-    process, seen = _until(["hull", SAMPLE, "--frame", "3", "--voxel", "0.004", "-o", str(out)],
-                           rb"hull +1\d%")
+    process, seen = start_until(
+        ["hull", SAMPLE, "--frame", "3", "--voxel", "0.004", "-o", str(out)], rb"hull +1\d%")
     _interrupt(process, seen)
     assert os.listdir(tmp_path) == ["hull.ply"] and out.read_text() == "previous hull"
     # What a killed one left is removed; a completed one replaces the file. The folder of one

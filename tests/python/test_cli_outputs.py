@@ -7,14 +7,13 @@ described; eval names a folder that is not a run and a run.json that is not JSON
 
 import json
 import os
-import re
 import signal
 import subprocess
 import time
 
 import pytest
 
-from conftest import SAMPLE, meshcap_cli, file_size_limit, reaped_child
+from conftest import SAMPLE, file_size_limit, meshcap_cli, reaped_child, start_until
 
 OUTPUTS = ["anim.pc2", "metrics.json", "report.html", "run.json", "tracks.npz"]
 QUICK = ["--frames", "0:3", "--quiet"]
@@ -90,24 +89,17 @@ def test_a_report_that_cannot_be_written_is_not_claimed(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["features"] > 0
 
 
-def _run_until(cli, out, pattern):
+def _run_until(out, pattern):
     """`meshcap run` of the sample's first 3 frames into OUT, read until its progress on stderr
-    matches `pattern`: the process and what it printed so far."""
-    process = subprocess.Popen([cli, "run", SAMPLE, "-o", str(out), "--frames", "0:3"],
-                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
-    seen = b""
-    while not re.search(pattern, seen):
-        chunk = process.stderr.read1(4096)
-        assert chunk, seen.decode(errors="replace")
-        seen += chunk
-    return process, seen
+    matches `pattern`."""
+    return start_until(["run", SAMPLE, "-o", str(out), "--frames", "0:3"], pattern)
 
 
 def test_ctrl_c_during_the_deformation_keeps_the_previous_outputs(tmp_path):
     cli = meshcap_cli()
     out = tmp_path / "out"
     _previous_run(out)
-    process, seen = _run_until(cli, out, rb"deform")
+    process, seen = _run_until(out, rb"deform")
     process.send_signal(signal.SIGINT)
     seen += process.stderr.read()
     assert process.wait(timeout=60) == 130, seen.decode(errors="replace")
@@ -165,7 +157,7 @@ def test_a_second_ctrl_c_stops_at_once_and_the_next_command_cleans_up(tmp_path):
     _previous_run(out)
     # The alignment follows the hull with no progress report for about 2 s: the first Ctrl-C
     # waits for one, the second ends the program then, its stage folder left in OUT.
-    process, seen = _run_until(cli, out, rb"hull +100%")
+    process, seen = _run_until(out, rb"hull +100%")
     process.send_signal(signal.SIGINT)
     time.sleep(0.05)
     process.send_signal(signal.SIGINT)
