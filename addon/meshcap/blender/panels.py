@@ -13,6 +13,13 @@ class _MeshCapPanel:
     bl_category = "MeshCap"
 
 
+def _whole_width(layout):
+    """A line whose field holds its own name: beside a split, long names were cut."""
+    line = layout.column()
+    line.use_property_split = False
+    return line
+
+
 class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
     bl_idname = "MESHCAP_PT_capture"
     bl_label = "Capture"
@@ -57,7 +64,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         column.prop(settings, "t_sil")
         layout.prop(settings, "corners")
         layout.prop(settings, "visibility_slack")
-        layout.prop(settings, "recover_depth")
+        _whole_width(layout).prop(settings, "recover_depth")
         layout.prop(settings, "max_fb_error")
         layout.prop(settings, "flow")
         # Check boxes across the whole width: beside a split their names were cut.
@@ -100,7 +107,7 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         layout.operator("meshcap.align_scan", icon="ORIENTATION_GLOBAL")
         layout.prop(settings, "t_dist")
         layout.prop(settings, "weight")
-        layout.prop(settings, "rigid_iterations")
+        _whole_width(layout).prop(settings, "rigid_iterations")
         flags = layout.column(align=True)  # across the width, as in Tracking
         flags.use_property_split = False
         for name in ("preserve_volume", "late_tracks", "select_over_time", "contour", "fit"):
