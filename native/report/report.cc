@@ -67,6 +67,52 @@ RunMetrics ParseMetrics(const nlohmann::json& json, const fs::path& file) {
   return m;
 }
 
+// One recorded option as short text: numbers as run.json writes them, strings bare, the
+// nested ones (flow-set) inline so a row stays one line wide.
+std::string OptionText(const nlohmann::json& value) {
+  if (value.is_string()) {
+    const std::string& text = value.get_ref<const std::string&>();
+    return text.empty() ? "\"\"" : text;
+  }
+  if (value.is_object() || value.is_array()) {
+    std::string text;
+    for (const auto& [key, item] : value.items())
+      text += (text.empty() ? "" : ", ") + (value.is_object() ? key + "=" : "") + OptionText(item);
+    return value.is_object() ? text : "[" + text + "]";
+  }
+  return value.dump();
+}
+
+// The paper's thresholds, shown first and outside the collapsed rest, as
+// T_DIST is what runs are usually compared over.
+const char* const kPaperThresholds[][2] = {
+    {"t-match", "T_MATCH"}, {"t-conf", "T_CONF"}, {"t-sil", "T_SIL"}, {"t-dist", "T_DIST"}};
+
+const char* PaperName(const std::string& option) {
+  for (const auto& [flag, paper] : kPaperThresholds)
+    if (option == flag) return paper;
+  return nullptr;
+}
+
+// run.json's "options", the paper's thresholds first, then the rest by name. A run.json from
+// before options were recorded has none, and the page just leaves the section out.
+std::vector<std::pair<std::string, std::string>> ParseSettings(const nlohmann::json& run) {
+  std::vector<std::pair<std::string, std::string>> settings;
+  const auto options = run.find("options");
+  if (options == run.end() || !options->is_object()) return settings;
+  for (const auto& [flag, paper] : kPaperThresholds)
+    if (options->contains(flag)) settings.emplace_back(flag, OptionText((*options)[flag]));
+  for (const auto& [name, value] : options->items())
+    if (!PaperName(name)) settings.emplace_back(name, OptionText(value));
+  return settings;
+}
+
+const std::string* Setting(const ReportData& data, const std::string& name) {
+  for (const auto& [option, value] : data.settings)
+    if (option == name) return &value;
+  return nullptr;
+}
+
 std::string Fixed(double value, int decimals) {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, value);
@@ -118,6 +164,33 @@ std::string SummaryTable(const ReportSummary& s, const std::string& name) {
         << Fixed(1000 * *s.error_p95, 1) << " mm</td>";
   out << "</tr></table>\n";
   return out.str();
+}
+
+std::string SettingsSection(const ReportData& data) {
+  if (data.settings.empty()) return "";
+  auto row = [](const std::string& name, const std::string& value) {
+    const char* paper = PaperName(name);
+    return "<tr><td>" + Escape(name) + (paper ? Concat(" (", paper, ")") : "") + "</td><td>" +
+           Escape(value) + "</td></tr>\n";
+  };
+  std::string thresholds, rest;
+  size_t rest_count = 0;
+  for (const auto& [name, value] : data.settings) {
+    if (PaperName(name)) {
+      thresholds += row(name, value);
+    } else {
+      rest += row(name, value);
+      ++rest_count;
+    }
+  }
+  std::string html = "<h2>Settings</h2>\n";
+  const std::string head = "<table class=\"settings\"><tr><th>option</th><th>value</th></tr>\n";
+  if (!thresholds.empty()) html += head + thresholds + "</table>\n";
+  if (rest_count)
+    html += "<details><summary>" + std::to_string(rest_count) + " other settings</summary>\n" +
+            head + rest + "</table></details>\n";
+  return html + "<p class=\"note\">As run.json records them, by the flag names of "
+                "<code>meshcap run</code>.</p>\n";
 }
 
 // Fig. 6: overlap per frame, one line per camera and their mean.
@@ -298,6 +371,9 @@ th { background: #eee; } td:first-child, th:first-child { text-align: left; }
 .pictures { display: flex; gap: 10px; flex-wrap: wrap; margin-bottom: 10px; }
 figure { margin: 0; } figcaption { font-size: 12px; color: #444; max-width: 320px; }
 img { display: block; }
+table.settings th, table.settings td { text-align: left; }
+table.settings td { max-width: 900px; overflow-wrap: anywhere; }
+summary { cursor: pointer; font-size: 14px; margin: 6px 0; }
 </style>
 )";
 
@@ -345,6 +421,7 @@ ReportData LoadReportData(const fs::path& out_dir, const fs::path& ground_truth)
   data.capture_dir = Field<std::string>(run, "capture", run_file);
   data.scan = Field<std::string>(run, "scan", run_file);
   data.warnings = run.value("warnings", std::vector<std::string>{});
+  data.settings = ParseSettings(run);
 
   const fs::path metrics_file = out_dir / "metrics.json";
   data.metrics = ParseMetrics(ReadJson(metrics_file), metrics_file);
@@ -445,11 +522,18 @@ size_t WriteReport(const ReportData& data, const fs::path& html, const ReportOpt
   const std::string name = data.capture_dir.filename().empty()
                                ? data.capture_dir.parent_path().filename().string()
                                : data.capture_dir.filename().string();
+  // T_DIST and the flow in the heading (and the tab's title) tell apart the pages of runs
+  // that differ in them.
+  std::string heading = "MeshCap report: " + name, choices;
+  if (const std::string* t_dist = Setting(data, "t-dist")) choices += "T_DIST " + *t_dist;
+  if (const std::string* flow = Setting(data, "flow"))
+    choices += (choices.empty() ? "" : ", ") + ("flow " + *flow);
+  if (!choices.empty()) heading += " (" + choices + ")";
   const ReportSummary summary = SummarizeReport(data);
   std::ostringstream out;
-  out << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>MeshCap report: "
-      << Escape(name) << "</title>\n" << kStyle << "</head>\n<body>\n<h1>MeshCap report: "
-      << Escape(name) << "</h1>\n<p class=\"note\">capture " << Escape(data.capture_dir.string())
+  out << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>"
+      << Escape(heading) << "</title>\n" << kStyle << "</head>\n<body>\n<h1>"
+      << Escape(heading) << "</h1>\n<p class=\"note\">capture " << Escape(data.capture_dir.string())
       << "<br>scan " << Escape(data.scan.string()) << "<br>output "
       << Escape(fs::absolute(data.out_dir).string()) << "</p>\n";
 
@@ -468,6 +552,7 @@ size_t WriteReport(const ReportData& data, const fs::path& html, const ReportOpt
     out << "</tr></table>\n";
   }
   for (const std::string& w : data.warnings) out << "<p class=\"note\">warning: " << Escape(w) << "</p>\n";
+  out << SettingsSection(data);
 
   out << "<h2>Silhouette overlap (Fig. 6)</h2>\n";
   if (data.metrics.frames.empty())

@@ -2,8 +2,8 @@
 // page: the paper's Table 1 row for this run, the multi-view silhouette overlap per frame and
 // camera (Fig. 6), the vertex error per frame against ground truth when there is one, the
 // confidence histogram, and for a few frames and cameras the input frame beside the reprojected
-// model (Fig. 5) and the tracks (Fig. 4). Plots are SVG written by svg_plot.h, pictures JPEG via
-// OpenCV, both embedded as data URIs.
+// model (Fig. 5) and the tracks (Fig. 4), and the settings the run used (run.json's "options").
+// Plots are SVG written by svg_plot.h, pictures JPEG via OpenCV, both embedded as data URIs.
 //
 // The report reads only a run's output folder (SPEC section 3), the capture named in run.json
 // and, optionally, ground truth (section 4), so `meshcap report OUT` rebuilds it at any time.
@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "eval/evaluate.h"
@@ -44,6 +45,9 @@ struct ReportData {
   std::vector<PointsF> vertices;      // F deformed frames (anim.pc2)
   RunMetrics metrics;                 // metrics.json
   std::vector<std::string> warnings;  // run.json's
+  // run.json's "options" as (flag name, value as text), the paper's thresholds first; empty
+  // for a run.json from before options were recorded.
+  std::vector<std::pair<std::string, std::string>> settings;
   std::optional<EvalReport> ground_truth;
   std::string ground_truth_note;      // why ground truth is missing or was not used
 };

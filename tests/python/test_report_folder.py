@@ -74,3 +74,47 @@ def test_report_of_a_folder_without_run_json_names_it(tmp_path):
         assert "run.json" in str(error)
     else:
         raise AssertionError("no error for an empty folder")
+
+
+def _set_options(out, options):
+    path = os.path.join(out, "run.json")
+    with open(path) as f:
+        run = json.load(f)
+    if options is None:
+        run.pop("options", None)
+    else:
+        run["options"] = options
+    with open(path, "w") as f:
+        json.dump(run, f, indent=2)
+
+
+def _settings_section(page):
+    start = page.find("<h2>Settings</h2>")
+    return "" if start < 0 else page[start:page.find("<h2>", start + 1)]
+
+
+def test_report_lists_the_runs_options_thresholds_first(tmp_path):
+    out, _, _, _ = _truth_bake(tmp_path)
+    _set_options(out, {"weight": 10.0, "t-dist": 0.12, "flow": "fast", "t-match": 0.8,
+                       "flow-set": {"alpha": 8.0, "sigma": 0.6}, "cache": ""})
+    with open(_core.write_report(out)["path"]) as f:
+        page = f.read()
+    settings = _settings_section(page)
+    assert "<tr><td>t-dist (T_DIST)</td><td>0.12</td></tr>" in settings, settings
+    assert "<tr><td>flow-set</td><td>alpha=8.0, sigma=0.6</td></tr>" in settings
+    assert "<tr><td>cache</td><td>&quot;&quot;</td></tr>" in settings
+    # The thresholds in the open table, the rest collapsed after them.
+    assert settings.find("t-match") < settings.find("t-dist") < settings.find("<details>")
+    assert "<summary>4 other settings</summary>" in settings
+    assert settings.find("<details>") < settings.find("<td>weight</td>")
+    assert "<title>MeshCap report: cesium_walk (T_DIST 0.12, flow fast)</title>" in page
+
+
+def test_report_of_a_run_json_without_options_has_no_settings(tmp_path):
+    out, _, _, _ = _truth_bake(tmp_path)
+    _set_options(out, None)
+    with open(_core.write_report(out)["path"]) as f:
+        page = f.read()
+    assert "<table class=\"summary\">" in page
+    assert _settings_section(page) == "" and "T_DIST" not in page
+    assert "<title>MeshCap report: cesium_walk</title>" in page

@@ -160,6 +160,30 @@ TEST_F(SampleReport, ReportCommandRegeneratesTheSamePage) {
   EXPECT_EQ(Count(again, "<img "), Count(first, "<img "));
 }
 
+// Pages of runs over several T_DIST values must tell which is which: the page lists run.json's
+// options, the paper's thresholds first, and names T_DIST and the flow in its heading.
+TEST_F(SampleReport, PageListsTheOptionsTheRunUsed) {
+  const nlohmann::json options =
+      nlohmann::json::parse(ReadText(SampleOut() / "run.json")).at("options");
+  const std::string t_dist = options.at("t-dist").dump();
+  const std::string flow = options.at("flow").get<std::string>();
+  const ReportData data = LoadReportData(SampleOut());
+  ASSERT_EQ(data.settings.size(), options.size());
+  EXPECT_EQ(data.settings[0].first, "t-match");
+  EXPECT_EQ(data.settings[3], std::make_pair(std::string("t-dist"), t_dist));
+  const std::string html = ReadText(SampleOut() / "report.html");
+  const size_t begin = html.find("<h2>Settings</h2>");
+  ASSERT_NE(begin, std::string::npos);
+  const std::string section = html.substr(begin, html.find("<h2>", begin + 1) - begin);
+  EXPECT_NE(section.find("<tr><td>t-dist (T_DIST)</td><td>" + t_dist + "</td></tr>"),
+            std::string::npos) << section;
+  EXPECT_LT(section.find("t-dist (T_DIST)"), section.find("<details>"));
+  EXPECT_NE(section.find("<tr><td>flow-set</td><td>alpha="), std::string::npos);
+  EXPECT_NE(html.find("<h1>MeshCap report: cesium_walk (T_DIST " + t_dist + ", flow " + flow +
+                      ")</h1>"),
+            std::string::npos);
+}
+
 TEST(LoadReportData, NamesTheMissingFile) {
   const fs::path empty = testing::ScratchDir("report_empty");
   std::string message = testing::InvalidArgumentMessage([&] { LoadReportData(empty); });
