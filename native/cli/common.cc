@@ -38,12 +38,10 @@ void ParseFrameRange(const std::string& text, TrackRunOptions* run) {
 
 namespace {
 
-std::map<const CLI::App*, std::vector<std::pair<std::string, std::string>>>& FieldFlags() {
-  static std::map<const CLI::App*, std::vector<std::pair<std::string, std::string>>> flags;
+std::map<const CLI::App*, FieldNames>& FieldFlags() {
+  static std::map<const CLI::App*, FieldNames> flags;
   return flags;
 }
-
-bool IsNameChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
 
 // The rows of run_options.h that are options of `command`: their fields name the flags, and
 // the 0/1 ones (bool, given a value) take nothing else (CLI11 read "2" as true).
@@ -71,20 +69,7 @@ std::string FlagMessage(const CLI::App& app, const std::string& message) {
   while (!command->get_subcommands().empty()) command = command->get_subcommands().front();
   const auto found = FieldFlags().find(command);
   if (found == FieldFlags().end()) return message;
-  // A field is sought at the start of the message and after each "prefix: ".
-  for (size_t at = 0; at < message.size();) {
-    for (const auto& [field, flag] : found->second) {
-      if (message.compare(at, field.size(), field) != 0) continue;
-      const size_t end = at + field.size();
-      const bool family = field.back() == '.';
-      if (!family && end < message.size() && IsNameChar(message[end])) continue;
-      return flag + (family ? " " : "") + message.substr(end);
-    }
-    const size_t next = message.find(": ", at);
-    if (next == std::string::npos) break;
-    at = next + 2;
-  }
-  return message;
+  return NameFieldIn(message, found->second);
 }
 
 void ApplyFlowSetting(FlowOptions* options, const std::string& assignment, const char* flag) {

@@ -1,5 +1,6 @@
 #include "pipeline/run_options.h"
 
+#include <cctype>
 #include <type_traits>
 
 namespace meshcap {
@@ -7,6 +8,8 @@ namespace meshcap {
 namespace {
 
 // The value as the flag takes it: enums by their names, 0/1 options as true/false.
+bool IsNameChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
 template <typename T>
 nlohmann::json Value(const T& value) {
   if constexpr (std::is_same_v<T, FlowBackend>) {
@@ -36,6 +39,23 @@ nlohmann::json RunOptionsJson(const PipelineOptions& options) {
   out["seed"] = options.selection.seed;
   out["flow-margin"] = options.track.flow_margin_px;
   return out;
+}
+
+std::string NameFieldIn(const std::string& message, const FieldNames& names) {
+  for (size_t at = 0; at < message.size();) {
+    for (const auto& [field, name] : names) {
+      if (message.compare(at, field.size(), field) != 0) continue;
+      const size_t end = at + field.size();
+      const bool family = field.back() == '.';
+      // "TrackOptions.tr_sil" is no match at the start of "TrackOptions.tr_sil_fraction".
+      if (!family && end < message.size() && IsNameChar(message[end])) continue;
+      return name + (family ? " " : "") + message.substr(end);
+    }
+    const size_t next = message.find(": ", at);
+    if (next == std::string::npos) break;
+    at = next + 2;
+  }
+  return message;
 }
 
 }  // namespace meshcap

@@ -1,8 +1,12 @@
 // The settings of a run by their names at the command line: the table from which run.json
-// records the options a run used ("options") and the CLI names a flag in a Check() message.
+// records the options a run used ("options"), the CLI names a flag in a Check() message and the
+// Python bindings name a keyword.
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "pipeline/pipeline.h"
 
@@ -78,5 +82,13 @@ void VisitPipelineOptions(Options& o, Visit&& visit) {
 // b empty for the end), --flow-set (every numeric FlowOptions field), --cache and --no-report,
 // and of the Python keywords seed and flow_margin (no flag; as "seed", "flow-margin").
 nlohmann::json RunOptionsJson(const PipelineOptions& options);
+
+// `message` (a Check()'s) with its first named field, sought at its start and after each
+// "prefix: ", and the prefixes before it replaced by that field's name in `names` (field, name):
+// "track: TrackOptions.threads must be >= 0" -> "--threads must be >= 0". A field ending in "."
+// names a family ("FlowOptions."): the name is then followed by a space and the rest of the
+// field's name. Unchanged when no field is named.
+using FieldNames = std::vector<std::pair<std::string, std::string>>;
+std::string NameFieldIn(const std::string& message, const FieldNames& names);
 
 }  // namespace meshcap

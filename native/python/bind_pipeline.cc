@@ -5,12 +5,14 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
 #include <optional>
 
 #include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
 #include "silhouette/silhouette.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/run_options.h"
 #include "track/tracker.h"
 #include "python/bindings.h"
 #include "python/progress.h"
@@ -25,6 +27,33 @@ namespace {
 using ArrayF = py::array_t<float, py::array::c_style | py::array::forcecast>;
 using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using ArrayI = py::array_t<int, py::array::c_style | py::array::forcecast>;
+
+// The keyword of a flag of run_options.h: its name in snake case, except where the keyword
+// keeps more of the field's name.
+std::string Keyword(const std::string& flag) {
+  if (flag == "contrast") return "contrast_threshold";
+  if (flag == "fb-error") return "max_fb_error";
+  if (flag == "contour-proxy") return "contour_proxy_vertices";
+  std::string keyword = flag;
+  std::replace(keyword.begin(), keyword.end(), '-', '_');
+  return keyword;
+}
+
+// Every row with a field: one no keyword sets (warp-error, ...) keeps its default, which passes
+// Check(), so its would-be keyword is never shown.
+const FieldNames& FieldKeywords() {
+  static const FieldNames names = [] {
+    FieldNames out;
+    const PipelineOptions o;
+    auto add = [&](const char* flag, const char* field, const auto&) {
+      if (field) out.emplace_back(field, Keyword(flag));
+    };
+    VisitTrackOptions(o.track, add);
+    VisitPipelineOptions(o, add);
+    return out;
+  }();
+  return names;
+}
 
 // The add-on's settings by name; an unknown name is a ValueError (no silent typos).
 PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
@@ -90,7 +119,8 @@ PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
     }
   }
   std::string error;
-  if (!o.Check(&error)) ThrowInvalid("options: ", error);
+  // A message that names no field keeps its "options: ".
+  if (!o.Check(&error)) ThrowInvalid(KeywordMessage("options: " + error));
   return o;
 }
 
@@ -161,6 +191,10 @@ class PyContourFit {
 
 }  // namespace
 
+std::string KeywordMessage(const std::string& message) {
+  return NameFieldIn(message, FieldKeywords());
+}
+
 void BindPipeline(py::module_& m) {
   py::class_<PyContourFit>(m, "ContourFit",
                            "The contour fit of one solved frame against a capture's silhouettes")
@@ -225,7 +259,7 @@ void BindPipeline(py::module_& m) {
         silhouette_options.multiview_depth = recover_depth;
         silhouette_options.multiview_band = recover_band;
         std::string problem;
-        if (!silhouette_options.Check(&problem)) ThrowInvalid(problem);
+        if (!silhouette_options.Check(&problem)) ThrowInvalid(KeywordMessage(problem));
         const Eigen::MatrixXd scan = Matrix3(V_scan, "V_scan");
         const Eigen::MatrixXi faces = Faces(F);
         if (vertices.ndim() != 3 || vertices.shape(0) != frames.shape(0) ||

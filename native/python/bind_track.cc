@@ -10,6 +10,7 @@
 #include "python/bindings.h"
 #include "python/progress.h"
 #include "track/tracker.h"
+#include "util/error.h"
 
 namespace py = pybind11;
 
@@ -59,6 +60,9 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
   if (frames) run.frame_begin = frames->first, run.frame_end = frames->second;
   run.cache_dir = cache_dir;
   run.trim = trim;
+  // Before TrackCapture's own check, whose message names the C++ field.
+  std::string error;
+  if (!options.Check(&error)) ThrowInvalid(KeywordMessage(error));
 
   std::optional<py::error_already_set> callback_error;
   const ProgressCallback callback = WrapProgress(progress, &callback_error);

@@ -66,22 +66,30 @@ def test_run_takes_the_tracking_flags_of_track():
             assert flag in text, f"meshcap {command} has no {flag}"
 
 
-# Each tracking keyword of _core.run with a value its option refuses, and the option's name in the
-# message: the keyword reached that field.
-BAD_KEYWORDS = {"median_conf": (-1.0, "min_median_confidence"),
-                "sil_consistency": (2.0, "min_silhouette_consistency"),
-                "epipolar_px": (-1.0, "max_epipolar_px"), "max_features": (-1, "max_features"),
-                "contrast_threshold": (-1.0, "contrast_threshold"),
-                "merge_distance": (-1.0, "merge_distance_m"), "threads": (-1, "threads"),
-                "corners": (-1, "corners"), "visibility_slack": (-1.0, "visibility_slack_m"),
-                "max_fb_error": (-1.0, "max_fb_error")}
+# Each tracking keyword of _core.run and _core.track with a value its option refuses: the
+# message names the keyword (as the CLI names the flag), not the C++ field, so the keyword
+# reached that field and the caller reads the name they wrote.
+BAD_KEYWORDS = {"median_conf": -1.0, "sil_consistency": 2.0, "epipolar_px": -1.0,
+                "max_features": -1, "contrast_threshold": -1.0, "merge_distance": -1.0,
+                "threads": -1, "corners": -1, "visibility_slack": -1.0, "max_fb_error": -1.0,
+                "t_match": 2.0, "t_sil": 2.0, "recover_band": 0.0}
+# run's own keywords (fields named in words, a keyword longer than its flag).
+BAD_RUN_KEYWORDS = {"t_dist": -1.0, "voxel": -1.0, "fit_weight": -1.0,
+                    "contour_proxy_vertices": 5, "contour_track_weight": -1.0}
 
 
 def test_python_run_takes_the_tracking_keywords(tmp_path):
     scan = os.path.join(SAMPLE, "scan.obj")
-    for key, (value, field) in BAD_KEYWORDS.items():
-        with pytest.raises(ValueError, match=field):
+    for key, value in BAD_KEYWORDS.items():
+        with pytest.raises(ValueError, match=f"^{key} .*must be"):
             _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), **{key: value})
+        with pytest.raises(ValueError, match=f"^{key} .*must be"):
+            _core.track(str(tmp_path / "nowhere"), **{key: value})
+    for key, value in BAD_RUN_KEYWORDS.items():
+        with pytest.raises(ValueError, match=f"^{key} .*must be"):
+            _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), **{key: value})
+    with pytest.raises(ValueError, match=r"^t_dist must be > 0 \(metres\)$"):
+        _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), t_dist=0.0)
     # Valid values are parsed before the capture is opened: a missing folder is what fails.
     with pytest.raises(ValueError, match="nowhere"):
         _core.run(str(tmp_path / "nowhere"), os.path.join(SAMPLE, "scan.obj"), str(tmp_path),

@@ -42,12 +42,13 @@ def test_recovery_adds_the_soles_and_no_camera_gets_worse():
 def test_the_keyword_reaches_the_silhouette_options_of_track_and_deform_tracks():
     assert _core.defaults()["recover_depth"] == _core.SilhouetteOptions().multiview_depth == 0.04
     assert _core.defaults()["recover_band"] == _core.SilhouetteOptions().multiview_band == 0.2
-    # A negative depth is refused by SilhouetteOptions.Check, so the keyword got there.
-    with pytest.raises(ValueError, match="multiview_depth"):
+    # A negative depth is refused by SilhouetteOptions.Check (the message names the keyword), so
+    # the keyword got there.
+    with pytest.raises(ValueError, match="^recover_depth must be"):
         _core.track(SAMPLE, recover_depth=-1, frames=(0, 2))
     V, F = np.zeros((3, 3)), np.array([[0, 1, 2]], np.int32)
     tracks = (np.zeros((1, 1, 3), np.float32), np.ones((1, 1), np.float32), np.array([0], np.int32))
-    with pytest.raises(ValueError, match="multiview_band"):
+    with pytest.raises(ValueError, match="^recover_band must be"):
         _core.deform_tracks(V, F, *tracks, recover_band=0)
 
 
@@ -64,5 +65,5 @@ def test_measure_frames_measures_against_the_runs_recovery_setting():
     assert measure(recover_depth=0.04)["overlap"] == recovered["overlap"]
     gain = recovered["overlap_per_camera"][cam04] - colour["overlap_per_camera"][cam04]
     assert gain > 0.012, gain  # measured 0.020 (cam00 0.0095; overall 0.928 -> 0.932)
-    with pytest.raises(ValueError, match="multiview_depth"):
+    with pytest.raises(ValueError, match="^recover_depth must be"):
         measure(recover_depth=-1)

@@ -45,7 +45,7 @@ def test_guided_matching_with_corners_finds_more_correspondences():
     assert dense["stats"]["features"] > 2 * paper["stats"]["features"]
     assert dense["stats"]["correspondences"] > 3 * paper["stats"]["correspondences"]
     assert dense["confidence"].shape[1] > 1.5 * paper["confidence"].shape[1]
-    with pytest.raises(ValueError, match="visibility_slack_m"):
+    with pytest.raises(ValueError, match="^visibility_slack must be"):
         _core.track(SAMPLE, frames=(0, 3), visibility_slack=-1.0)
     with pytest.raises(ValueError, match="corners"):
         _core.track(SAMPLE, frames=(0, 3), corners=-1)
