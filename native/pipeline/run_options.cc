@@ -7,9 +7,9 @@ namespace meshcap {
 
 namespace {
 
-// The value as the flag takes it: enums by their names, 0/1 options as true/false.
 bool IsNameChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
 
+// The value as the flag takes it: enums by their names, 0/1 options as true/false.
 template <typename T>
 nlohmann::json Value(const T& value) {
   if constexpr (std::is_same_v<T, FlowBackend>) {
