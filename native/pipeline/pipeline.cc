@@ -168,6 +168,12 @@ Alignment AlignAtFrame(const Capture& capture, int frame, const TriangleMesh& sc
 
 }  // namespace
 
+std::string LowAlignmentAdvice(const std::string& align_none, const std::string& frame_range) {
+  return Concat("(a good alignment scores about 0.9): the scan may be in another pose than the "
+                "subject there, of another size, or placed wrongly (", align_none, "); start the ",
+                frame_range, " where the subject stands as in the scan");
+}
+
 Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMesh& scan,
                              const PipelineOptions& options, const ProgressCallback& progress,
                              const std::string& scan_name) {
@@ -542,10 +548,8 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
   if (result.alignment.overlap < kLowAlignmentOverlap)
     warnings.push_back(Concat(
         "alignment: the aligned scan's silhouette overlap at frame ", reference_frame, " is ",
-        result.alignment.overlap, ", below ", kLowAlignmentOverlap, " (a good alignment scores "
-        "about 0.9): the scan may be in another pose than the subject there, of another size, "
-        "or placed wrongly (--align none); start the frame range where the subject stands as "
-        "in the scan"));
+        result.alignment.overlap, ", below ", kLowAlignmentOverlap, " ",
+        LowAlignmentAdvice("--align none", "frame range")));
   result.metrics.timing["align"] = clock.Lap();
 
   result.tracks = TrackCapture(capture_dir, options.track, run_options, progress);

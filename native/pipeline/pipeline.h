@@ -101,6 +101,8 @@ constexpr double kMaxScanScaleRatio = 3;
 // 0.65-0.69, 5 cm off 0.64 (2 cm: 0.83), aligned at frame 6 or 12 (the subject in another pose
 // than the scan's) 0.41, upside down 0.06.
 constexpr double kLowAlignmentOverlap = 0.75;
+// What the warning advises, in the caller's names for "--align none" and "the frame range".
+std::string LowAlignmentAdvice(const std::string& align_none, const std::string& frame_range);
 
 // Rigid alignment of `scan` (anywhere in space) to the subject at capture frame `frame`:
 // silhouettes, visual hull, AlignScanToHull. CheckScan first; with alignment on (auto, pca),

@@ -344,6 +344,8 @@ void BindPipeline(py::module_& m) {
       "overlap, icp_rms; a frame_range Track refuses is a ValueError");
   // Below it `meshcap run` warns that the alignment is doubtful; the add-on warns the same.
   m.attr("LOW_ALIGNMENT_OVERLAP") = kLowAlignmentOverlap;
+  m.def("low_alignment_advice", &LowAlignmentAdvice, py::arg("align_none"),
+        py::arg("frame_range"), "The advice of that warning, in the caller's names for the options");
 
   m.def(
       "held_tracks",

@@ -342,13 +342,13 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
         exact = motion @ world_matrix(obj)
         obj.matrix_world = Matrix(exact.tolist())
         obj["meshcap_matrix_world"] = exact.ravel().tolist()
-        overlap, low = result["overlap"], _native().LOW_ALIGNMENT_OVERLAP
-        if overlap < low:  # the advice `meshcap run` gives
+        native = _native()
+        overlap, low = result["overlap"], native.LOW_ALIGNMENT_OVERLAP
+        if overlap < low:  # the advice `meshcap run` gives, in the panel's names
             self.report({"WARNING"}, (
                 f"MeshCap: aligned, but the silhouette overlap at capture frame {frame} is "
-                f"{overlap:.3f}, below {low:g} (a good alignment scores about 0.9): the scan may "
-                "be in another pose than the subject there, of another size, or placed wrongly "
-                "(Align None); start the Frame Range where the subject stands as in the scan"))
+                f"{overlap:.3f}, below {low:g} "
+                + native.low_alignment_advice("Align None", "Frame Range")))
         else:
             self.report({"INFO"}, f"MeshCap: aligned, silhouette overlap {overlap:.3f}")
         return {"FINISHED"}
