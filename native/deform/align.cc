@@ -17,6 +17,10 @@ AlignMode ParseAlignMode(const std::string& name) {
   ThrowInvalid("align '", name, "': expected auto, pca or none");
 }
 
+const char* AlignModeName(AlignMode mode) {
+  return mode == AlignMode::kAuto ? "auto" : mode == AlignMode::kPca ? "pca" : "none";
+}
+
 bool AlignOptions::Check(std::string* error) const {
   if (icp_iterations < 0) return *error = "icp_iterations must be >= 0", false;
   if (!(icp_max_distance > 0)) return *error = "icp_max_distance must be positive (metres)", false;
@@ -141,7 +145,7 @@ Alignment AlignScanToHull(const Eigen::MatrixXd& scan_V, const Eigen::MatrixXi& 
 
   // Eigenvectors have no sign: four proper rotations map the scan's axes onto the hull's.
   best.overlap = -1;
-  for (const Eigen::Vector3d signs : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(-1, -1, 1),
+  for (const Eigen::Vector3d& signs : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(-1, -1, 1),
                                       Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(1, -1, -1)}) {
     Alignment candidate;
     candidate.R = hull_axes * signs.asDiagonal() * scan_axes.transpose();

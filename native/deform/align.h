@@ -18,6 +18,7 @@ enum class AlignMode { kAuto, kPca, kNone };  // auto = PCA + sign by overlap + 
 
 // "auto" / "pca" / "none"; throws std::invalid_argument naming the value.
 AlignMode ParseAlignMode(const std::string& name);
+const char* AlignModeName(AlignMode mode);  // the name ParseAlignMode takes
 
 struct AlignOptions {
   AlignMode mode = AlignMode::kAuto;

@@ -15,7 +15,7 @@ nlohmann::json Value(const T& value) {
   if constexpr (std::is_same_v<T, FlowBackend>) {
     return FlowBackendName(value);
   } else if constexpr (std::is_same_v<T, AlignMode>) {
-    return value == AlignMode::kAuto ? "auto" : value == AlignMode::kPca ? "pca" : "none";
+    return AlignModeName(value);
   } else {
     return value;
   }

@@ -1,5 +1,5 @@
 // meshcap._core.run / align_scan / deform_tracks: the pipeline's stages for the add-on, with the
-// same options as `meshcap run` (keyword arguments, see PipelineOptionsFromKwargs).
+// same options as `meshcap run` (keyword arguments, see OptionsFromKwargs).
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <optional>
+#include <type_traits>
 
 #include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
@@ -39,8 +40,7 @@ std::string Keyword(const std::string& flag) {
   return keyword;
 }
 
-// Every row with a field: one no keyword sets (warp-error, ...) keeps its default, which passes
-// Check(), so its would-be keyword is never shown.
+// Every row with a field, by its keyword.
 const FieldNames& FieldKeywords() {
   static const FieldNames names = [] {
     FieldNames out;
@@ -55,62 +55,108 @@ const FieldNames& FieldKeywords() {
   return names;
 }
 
+// visit(keyword, field&) for every keyword of run / align_scan / deform_tracks / ContourFit:
+// the flags of run_options.h, then the Python-only seed and flow_margin.
+template <typename Visit>
+void VisitKeywords(PipelineOptions& o, Visit&& visit) {
+  auto row = [&](const char* flag, const char*, auto& field) { visit(Keyword(flag), field); };
+  VisitTrackOptions(o.track, row);
+  VisitPipelineOptions(o, row);
+  visit("seed", o.selection.seed);
+  visit("flow_margin", o.track.flow_margin_px);
+}
+
+template <typename T>
+void SetFromPython(const py::handle& value, T& field) {
+  if constexpr (std::is_same_v<T, FlowBackend>) field = ParseFlowBackend(value.cast<std::string>());
+  else if constexpr (std::is_same_v<T, AlignMode>) field = ParseAlignMode(value.cast<std::string>());
+  else field = value.cast<T>();
+}
+
+template <typename T>
+py::object ToPython(const T& value) {
+  if constexpr (std::is_same_v<T, FlowBackend>) return py::str(FlowBackendName(value));
+  else if constexpr (std::is_same_v<T, AlignMode>) return py::str(AlignModeName(value));
+  else return py::cast(value);
+}
+
+// The keywords in their order, for run()'s help.
+const std::string& KeywordList() {
+  static const std::string list = [] {
+    std::string out;
+    PipelineOptions o;
+    VisitKeywords(o, [&](const std::string& keyword, auto&) {
+      out += (out.empty() ? "" : ", ") + keyword;
+    });
+    return out + ", frame_range=(a, b), cache_dir";
+  }();
+  return list;
+}
+
+// Levenshtein distance, for the nearest keyword to a typo.
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+// " (did you mean t_dist?)" for a keyword two edits or fewer from a known one.
+std::string Suggestion(const std::string& key) {
+  std::string best;
+  size_t best_distance = 3;
+  PipelineOptions o;
+  auto consider = [&](const std::string& keyword) {
+    const size_t d = EditDistance(key, keyword);
+    if (d < best_distance) best = keyword, best_distance = d;
+  };
+  VisitKeywords(o, [&](const std::string& keyword, auto&) { consider(keyword); });
+  consider("frame_range");
+  consider("cache_dir");
+  return best.empty() ? " (help(meshcap._core.run) lists them)"
+                      : " (did you mean " + best + "?)";
+}
+
+const std::string& RunDoc() {
+  static const std::string doc =
+      "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
+      "keywords, each a flag of meshcap run in snake case (README, Parameters): " +
+      KeywordList();
+  return doc;
+}
+
 // The add-on's settings by name; an unknown name is a ValueError (no silent typos).
 PipelineOptions OptionsFromKwargs(const py::kwargs& kwargs) {
   PipelineOptions o;
   for (const auto& [key_object, value] : kwargs) {
     const std::string key = py::str(key_object);
     try {
-      if (key == "t_match") o.track.matching.ratio = value.cast<double>();
-      else if (key == "t_conf") o.track.t_conf = value.cast<double>();
-      else if (key == "t_sil") o.track.tr_sil_fraction = value.cast<double>();
-      else if (key == "tr_sil") o.track.tr_sil = value.cast<double>();
-      else if (key == "t_dist") o.selection.t_dist = value.cast<double>();
-      else if (key == "seed") o.selection.seed = value.cast<uint64_t>();
-      else if (key == "flow_subject") o.track.flow_subject_only = value.cast<bool>();
-      else if (key == "recover_depth") o.track.silhouettes.multiview_depth = value.cast<double>();
-      else if (key == "recover_band") o.track.silhouettes.multiview_band = value.cast<double>();
-      else if (key == "flow") o.track.flow.backend = ParseFlowBackend(value.cast<std::string>());
-      // The tracker's own keywords, as meshcap._core.track names them.
-      else if (key == "median_conf") o.track.min_median_confidence = value.cast<double>();
-      else if (key == "sil_consistency") o.track.min_silhouette_consistency = value.cast<double>();
-      else if (key == "epipolar_px") o.track.matching.max_epipolar_px = value.cast<double>();
-      else if (key == "max_features") o.track.features.max_features = value.cast<int>();
-      else if (key == "contrast_threshold")
-        o.track.features.contrast_threshold = value.cast<double>();
-      else if (key == "merge_distance") o.track.merge_distance_m = value.cast<double>();
-      else if (key == "multi_view") o.track.multi_view = value.cast<bool>();
-      else if (key == "threads") o.track.threads = value.cast<int>();
-      else if (key == "flow_margin") o.track.flow_margin_px = value.cast<int>();
-      else if (key == "guided") o.track.matching.guided = value.cast<bool>();
-      else if (key == "corners") o.track.features.corners = value.cast<int>();
-      else if (key == "visibility_slack") o.track.visibility_slack_m = value.cast<double>();
-      else if (key == "max_fb_error") o.track.flow_validity.max_fb_error = value.cast<double>();
-      else if (key == "trim") o.run.trim = value.cast<bool>();
-      else if (key == "frame_range") {
+      bool known = true;
+      if (key == "frame_range") {
         if (!value.is_none()) {
           const auto range = value.cast<std::pair<int, int>>();
           o.run.frame_begin = range.first;
           o.run.frame_end = range.second;
         }
-      } else if (key == "cache_dir") o.run.cache_dir = value.cast<std::string>();
-      else if (key == "align") o.align.mode = ParseAlignMode(value.cast<std::string>());
-      else if (key == "voxel") o.hull.voxel_size = value.cast<double>();
-      else if (key == "weight") o.deform.weight = value.cast<double>();
-      else if (key == "rigid_iterations") o.deform.rigid_iterations = value.cast<int>();
-      else if (key == "twist_planarity") o.deform.twist_planarity = value.cast<double>();
-      else if (key == "preserve_volume") o.deform.preserve_volume = value.cast<bool>();
-      else if (key == "missing_weight") o.missing_weight = value.cast<double>();
-      else if (key == "fit") o.fit.enabled = value.cast<bool>();
-      else if (key == "fit_weight") o.fit.weight = value.cast<double>();
-      else if (key == "contour") o.contour.enabled = value.cast<bool>();
-      else if (key == "contour_iterations") o.contour.iterations = value.cast<int>();
-      else if (key == "contour_track_weight") o.contour.track_weight = value.cast<double>();
-      else if (key == "contour_proxy_vertices") o.contour.proxy_vertices = value.cast<int>();
-      else if (key == "late_tracks") o.late_tracks = value.cast<bool>();
-      else if (key == "late_rounds") o.late_rounds = value.cast<int>();
-      else if (key == "select_over_time") o.select_over_time = value.cast<bool>();
-      else ThrowInvalid("unknown option '", key, "'");
+      } else if (key == "cache_dir") {
+        o.run.cache_dir = value.cast<std::string>();
+      } else {
+        known = false;
+        VisitKeywords(o, [&](const std::string& keyword, auto& field) {
+          if (known || keyword != key) return;
+          SetFromPython(value, field);
+          known = true;
+        });
+      }
+      if (!known) ThrowInvalid("unknown option '", key, "'", Suggestion(key));
     } catch (const py::cast_error&) {
       // pybind11's own text names neither the keyword nor the value.
       ThrowInvalid("option '", key, "': ", std::string(py::repr(value)), " (",
@@ -219,35 +265,14 @@ void BindPipeline(py::module_& m) {
   m.def(
       "defaults",
       [] {
-        const PipelineOptions o;
-        return py::dict(py::arg("t_match") = o.track.matching.ratio,
-                        py::arg("t_conf") = o.track.t_conf,
-                        py::arg("t_sil") = o.track.tr_sil_fraction,
-                        py::arg("flow") = FlowBackendName(o.track.flow.backend),
-                        py::arg("flow_subject") = o.track.flow_subject_only,
-                        py::arg("recover_depth") = o.track.silhouettes.multiview_depth,
-                        py::arg("recover_band") = o.track.silhouettes.multiview_band,
-                        py::arg("t_dist") = o.selection.t_dist,
-                        py::arg("voxel") = o.hull.voxel_size, py::arg("weight") = o.deform.weight,
-                        py::arg("rigid_iterations") = o.deform.rigid_iterations,
-                        py::arg("twist_planarity") = o.deform.twist_planarity,
-                        py::arg("preserve_volume") = o.deform.preserve_volume,
-                        py::arg("missing_weight") = o.missing_weight,
-                        py::arg("fit") = o.fit.enabled, py::arg("fit_weight") = o.fit.weight,
-                        py::arg("guided") = o.track.matching.guided,
-                        py::arg("corners") = o.track.features.corners,
-                        py::arg("visibility_slack") = o.track.visibility_slack_m,
-                        py::arg("max_fb_error") = o.track.flow_validity.max_fb_error,
-                        py::arg("contour") = o.contour.enabled,
-                        py::arg("contour_iterations") = o.contour.iterations,
-                        py::arg("contour_track_weight") = o.contour.track_weight,
-                        py::arg("contour_proxy_vertices") = o.contour.proxy_vertices,
-                        py::arg("late_tracks") = o.late_tracks,
-                        py::arg("late_rounds") = o.late_rounds,
-                        py::arg("select_over_time") = o.select_over_time);
+        PipelineOptions o;
+        py::dict out;
+        VisitKeywords(o, [&](const std::string& keyword, const auto& field) {
+          out[py::str(keyword)] = ToPython(field);
+        });
+        return out;
       },
-      "The C++ defaults of the pipeline's options (the add-on's properties mirror them; guided, "
-      "corners, visibility_slack and max_fb_error are options of track())");
+      "The C++ defaults of every keyword of run() (the add-on's properties mirror them)");
 
   m.def(
       "measure_frames",
@@ -313,14 +338,7 @@ void BindPipeline(py::module_& m) {
       },
       py::arg("capture"), py::arg("scan"), py::arg("out"), py::kw_only(),
       py::arg("progress") = py::none(),
-      "meshcap run: writes OUT/tracks.npz, anim.pc2, metrics.json, run.json. Options as "
-      "keywords: t_match, t_conf, t_sil, tr_sil, t_dist, seed, flow, frame_range=(a, b), cache_dir, "
-      "align, voxel, weight, rigid_iterations, twist_planarity, preserve_volume, missing_weight, "
-      "fit, fit_weight, contour, contour_iterations, contour_track_weight, "
-      "contour_proxy_vertices, late_tracks, late_rounds, select_over_time, flow_subject, "
-      "recover_depth, recover_band, trim, and track()'s tracking keywords (median_conf, "
-      "sil_consistency, epipolar_px, max_features, contrast_threshold, merge_distance, "
-      "multi_view, threads, flow_margin, guided, corners, visibility_slack, max_fb_error)");
+      RunDoc().c_str());
 
   m.def(
       "align_scan",

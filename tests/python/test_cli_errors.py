@@ -75,7 +75,11 @@ BAD_KEYWORDS = {"median_conf": -1.0, "sil_consistency": 2.0, "epipolar_px": -1.0
                 "t_match": 2.0, "t_sil": 2.0, "recover_band": 0.0}
 # run's own keywords (fields named in words, a keyword longer than its flag).
 BAD_RUN_KEYWORDS = {"t_dist": -1.0, "voxel": -1.0, "fit_weight": -1.0,
-                    "contour_proxy_vertices": 5, "contour_track_weight": -1.0}
+                    "contour_proxy_vertices": 5, "contour_track_weight": -1.0,
+                    # flags that had no keyword before the keywords came from run_options.h
+                    "warp_error": -1.0, "late_window": 0, "contour_search": -1.0,
+                    "fit_spacing": -1.0, "corner_quality": -1.0, "contour_rim": 2.0,
+                    "fit_iterations": 0, "corner_size": 1.0}
 
 
 def test_python_run_takes_the_tracking_keywords(tmp_path):
@@ -101,9 +105,29 @@ def test_python_run_takes_the_tracking_keywords(tmp_path):
     for key, value in (("t_dist", "abc"), ("frame_range", (1.5, 4)), ("frame_range", (1, 2, 3))):
         with pytest.raises(ValueError, match=f"option '{key}': .* is not of its type"):
             _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), **{key: value})
-    with pytest.raises(ValueError, match="unknown option 'bogus'"):
+    with pytest.raises(ValueError, match=r"unknown option 'bogus' \(help\(meshcap._core.run\)"):
         _core.run(str(tmp_path / "nowhere"), os.path.join(SAMPLE, "scan.obj"), str(tmp_path),
                   bogus=1)
+    with pytest.raises(ValueError, match=r"unknown option 'late_widow' \(did you mean late_window\?\)"):
+        _core.run(str(tmp_path / "nowhere"), scan, str(tmp_path), late_widow=3)
+
+
+def test_every_flag_of_run_is_a_keyword_with_its_default():
+    # Every setting flag of `meshcap run --help` is a keyword of _core.run, with its default:
+    # both come from run_options.h's table.
+    out = subprocess.run([meshcap_cli(), "run", "--help"], capture_output=True, text=True)
+    flags = set(re.findall(r"^\s+(?:-\w, )?--([a-z][a-z-]*)", out.stdout, re.M))
+    not_settings = {"scan", "frames", "flow-set", "cache", "no-report", "output", "quiet",
+                    "help", "verbose"}
+    spelled_out = {"contrast": "contrast_threshold", "fb-error": "max_fb_error",
+                   "contour-proxy": "contour_proxy_vertices"}
+    defaults = _core.defaults()
+    keywords = {spelled_out.get(f, f.replace("-", "_")) for f in flags - not_settings}
+    assert len(keywords) >= 50, sorted(flags)
+    assert keywords == set(defaults) - {"seed", "flow_margin"}, keywords ^ set(defaults)
+    assert defaults["t_dist"] == 0.15 and defaults["late_window"] == 4
+    assert defaults["align"] == "auto" and defaults["flow"] == "fast"
+    assert defaults["seed"] == 0 and defaults["flow_margin"] == 24
 
 
 def test_uneven_capture_is_rejected_or_trimmed(uneven, tmp_path):
