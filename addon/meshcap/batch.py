@@ -35,12 +35,11 @@ class _Parser(argparse.ArgumentParser):
 
 def parse_frames(text):
     """--frames a:b as the CLI reads it: (a, b), a empty = 0, b empty = None (to the end)."""
+    from . import _core
     try:
-        a, b = text.split(":")
-        first, end = int(a) if a else 0, int(b) if b else None
-    except ValueError:
-        raise BatchError(f"--frames '{text}': expected a:b (frames a .. b-1; either may be "
-                         "empty)") from None
+        first, end = _core.parse_frames(text)
+    except ValueError as error:
+        raise BatchError(str(error)) from None
     # The Frame Range settings hold no negative frame, and their End 0 means "to the end".
     if first < 0 or (end is not None and end <= first):
         raise BatchError(f"--frames '{text}': expected a:b with 0 <= a < b")

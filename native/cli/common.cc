@@ -16,26 +16,6 @@
 
 namespace meshcap::cli {
 
-int ParseWholeInt(const std::string& text) {
-  size_t used = 0;
-  const int value = std::stoi(text, &used);  // throws on no digits and on overflow
-  if (used != text.size()) throw std::invalid_argument("trailing characters");
-  return value;
-}
-
-void ParseFrameRange(const std::string& text, TrackRunOptions* run) {
-  if (text.empty()) return;
-  const size_t colon = text.find(':');
-  try {
-    if (colon == std::string::npos) throw std::invalid_argument("no colon");
-    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
-    run->frame_begin = a.empty() ? 0 : ParseWholeInt(a);
-    run->frame_end = b.empty() ? -1 : ParseWholeInt(b);
-  } catch (const std::exception&) {
-    ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
-  }
-}
-
 namespace {
 
 std::map<const CLI::App*, FieldNames>& FieldFlags() {

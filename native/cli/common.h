@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "flow/flow.h"
+#include "pipeline/run_options.h"
 #include "track/tracker.h"
 #include "util/progress.h"
 
@@ -18,11 +19,7 @@ struct PipelineOptions;
 
 namespace meshcap::cli {
 
-// The whole of `text` as an int ("1e1", "3.5", "7x" throw std::invalid_argument, as stoi's
-// own errors do).
-int ParseWholeInt(const std::string& text);
-// "a:b" -> frames a .. b-1 (either side may be empty: "5:" to the end). Empty text = all.
-void ParseFrameRange(const std::string& text, TrackRunOptions* run);
+// ParseWholeInt and ParseFrameRange (--frames): pipeline/run_options.h.
 // --frames (text for ParseFrameRange) and --trim, as `meshcap run` and `meshcap track` take them.
 void AddFrameOptions(CLI::App* command, std::string& frames, TrackRunOptions& run);
 

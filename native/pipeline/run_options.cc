@@ -1,7 +1,10 @@
 #include "pipeline/run_options.h"
 
 #include <cctype>
+#include <stdexcept>
 #include <type_traits>
+
+#include "util/error.h"
 
 namespace meshcap {
 
@@ -56,6 +59,26 @@ std::string NameFieldIn(const std::string& message, const FieldNames& names) {
     at = next + 2;
   }
   return message;
+}
+
+int ParseWholeInt(const std::string& text) {
+  size_t used = 0;
+  const int value = std::stoi(text, &used);  // throws on no digits and on overflow
+  if (used != text.size()) throw std::invalid_argument("trailing characters");
+  return value;
+}
+
+void ParseFrameRange(const std::string& text, TrackRunOptions* run) {
+  if (text.empty()) return;
+  const size_t colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+    run->frame_begin = a.empty() ? 0 : ParseWholeInt(a);
+    run->frame_end = b.empty() ? -1 : ParseWholeInt(b);
+  } catch (const std::exception&) {
+    ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
+  }
 }
 
 }  // namespace meshcap

@@ -91,4 +91,11 @@ nlohmann::json RunOptionsJson(const PipelineOptions& options);
 using FieldNames = std::vector<std::pair<std::string, std::string>>;
 std::string NameFieldIn(const std::string& message, const FieldNames& names);
 
+// The whole of `text` as an int ("1e1", "3.5", "7x" throw std::invalid_argument, as stoi's
+// own errors do).
+int ParseWholeInt(const std::string& text);
+// --frames "a:b" -> frames a .. b-1 (either side may be empty: "5:" to the end; frame_end -1).
+// Empty text = all. The CLI's and the Blender batch's --frames.
+void ParseFrameRange(const std::string& text, TrackRunOptions* run);
+
 }  // namespace meshcap

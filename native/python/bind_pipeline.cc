@@ -275,6 +275,17 @@ void BindPipeline(py::module_& m) {
       "The C++ defaults of every keyword of run() (the add-on's properties mirror them)");
 
   m.def(
+      "parse_frames",
+      [](const std::string& text) -> std::pair<int, std::optional<int>> {
+        TrackRunOptions run;
+        ParseFrameRange(text, &run);
+        return {run.frame_begin, run.frame_end < 0 ? std::nullopt : std::optional(run.frame_end)};
+      },
+      py::arg("text"),
+      "--frames 'a:b' as meshcap run reads it: (a, b), b None to the end; a ValueError names "
+      "the text");
+
+  m.def(
       "measure_frames",
       [](const std::filesystem::path& capture_dir, const ArrayD& V_scan, const ArrayI& F,
          const ArrayF& vertices, const ArrayI& frames, double recover_depth, double recover_band) {

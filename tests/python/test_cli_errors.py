@@ -357,3 +357,14 @@ def test_an_error_after_progress_starts_a_line_of_its_own(tmp_path):
     assert _error_line(stderr) == (
         f"meshcap: error: {frame}: camera 'cam03': frame 1: truncated JPEG (no end-of-image "
         "marker)"), stderr
+
+
+def test_frames_text_is_read_once_for_cli_and_batch():
+    # meshcap.batch --frames reads its text with the CLI's own parser.
+    assert _core.parse_frames("5:") == (5, None)
+    assert _core.parse_frames(":3") == (0, 3)
+    assert _core.parse_frames("2:9") == (2, 9)
+    assert _core.parse_frames("") == (0, None)
+    for bad in ("5", "1e1:4", "3:7x", "a:b"):
+        with pytest.raises(ValueError, match=f"--frames '{bad}': expected a:b"):
+            _core.parse_frames(bad)
