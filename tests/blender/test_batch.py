@@ -22,7 +22,14 @@ CACHE = os.path.join(WORK, "cache")  # shared: the runs after the first resume f
 PREVIOUS = b"a previous OUT.blend\n"
 
 
-def _batch(*args, script=False, env=None):
+# A preview render that fails (a full disk, say), for a failure after the bake: a bad
+# --preview path is refused before any work.
+FAILING_PREVIEW = ("import meshcap.blender.preview as p\n"
+                   "def fail(*args, **kwargs): raise OSError(28, 'No space left on device')\n"
+                   "p.render_strip = fail\n")
+
+
+def _batch(*args, script=False, env=None, prelude=""):
     """Runs the batch in a child Blender; (status, stdout, stderr)."""
     if script:  # scripts/blender_batch.py, installing the built zip
         command = [bpy.app.binary_path, "-b", "--factory-startup", "--python",
@@ -30,7 +37,8 @@ def _batch(*args, script=False, env=None):
                    "--install", os.environ["MESHCAP_ADDON_ZIP"], *args]
     else:
         command = [bpy.app.binary_path, "-b", "--factory-startup", "--addons", "meshcap",
-                   "--python-expr", "import meshcap.batch; meshcap.batch.main()", "--", *args]
+                   "--python-expr", prelude + "import meshcap.batch; meshcap.batch.main()", "--",
+                   *args]
     done = subprocess.run(command, capture_output=True, text=True, timeout=600,
                           env=dict(os.environ, **(env or {})))
     return done.returncode, done.stdout, done.stderr
@@ -95,6 +103,25 @@ def test_bad_frames_exit_2_with_the_argument_named():
     assert status == 2, (status, stderr)
     _assert_one_line(stderr, 2, "frame range 20:50", "0:24")
     _assert_untouched(folder, out)
+
+
+def test_a_bad_preview_exits_2_before_any_work():
+    folder, out = _previous_out("preview_out")
+    blocker = os.path.join(folder, "a_file")
+    with open(blocker, "w") as f:
+        f.write("x")
+    for extra, words in ((("--preview", os.path.join(folder, "p.png"), "--preview-camera",
+                           "cam99"), ("--preview-camera 'cam99'", "cam00, cam01")),
+                         (("--preview", os.path.join(blocker, "p.png")),
+                          ("--preview", "cannot create the folder")),
+                         (("--preview", folder), ("is a folder",)),
+                         (("--preview", os.path.join(folder, "p.png"), "--preview-frames", "0"),
+                          ("--preview-frames 0",))):
+        status, stdout, stderr = _batch("--capture", harness.SAMPLE, "--save", out, *extra)
+        assert status == 2, (extra, status, stderr)
+        _assert_one_line(stderr, 2, *words)
+        assert "trajectories" not in stdout  # refused before Track
+        _assert_untouched(folder, out)
 
 
 def test_a_missing_capture_exits_2():
@@ -176,15 +203,12 @@ def test_a_mesh_cache_run_previews_and_a_later_failure_keeps_its_blend_and_pc2()
     blend, cache = _bytes(out), _bytes(pc2)
 
     # Fails after the bake (the preview cannot be written): both files stay as they were.
-    blocker = os.path.join(WORK, "pc2_blocker")
-    with open(blocker, "w") as f:
-        f.write("not a folder\n")
     status, stdout, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames",
                                     "0:4", "--cache", CACHE, "--mesh-cache", "--preview",
-                                    os.path.join(blocker, "p.png"), "--preview-frames", "1")
+                                    strip, "--preview-frames", "1", prelude=FAILING_PREVIEW)
     assert status == 1, (status, stdout[-2000:], stderr)
     assert "baked 4 frames" in stdout, stdout[-2000:]
-    _assert_one_line(stderr, 1, "pc2_blocker")
+    _assert_one_line(stderr, 1, "No space left on device")
     assert _bytes(out) == blend, "a failed batch overwrote OUT.blend"
     assert _bytes(pc2) == cache, "a failed batch overwrote the previous run's PC2"
     assert sorted(os.listdir(folder)) == ["out.blend", "preview.png", "scan_meshcap.pc2"], \

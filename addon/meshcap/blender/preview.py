@@ -69,9 +69,14 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
         raise RuntimeError("MeshCap: bake before rendering a preview")
     picks = [frames[int(round(i))] for i in np.linspace(0, len(frames) - 1, min(count, len(frames)))]
     cameras = [o for o in bpy.data.objects if o.type == "CAMERA" and o.get("meshcap_camera")]
-    camera = next((c for c in cameras if c.name == camera_name), cameras[0] if cameras else None)
-    if camera is None:
+    if not cameras:
         raise RuntimeError("MeshCap: import the capture before rendering a preview")
+    camera = cameras[0]
+    if camera_name is not None:
+        camera = next((c for c in cameras if camera_name in (c.name, c["meshcap_camera"])), None)
+        if camera is None:
+            raise RuntimeError(f"MeshCap: no camera '{camera_name}' for the preview (the "
+                               f"capture has {', '.join(c['meshcap_camera'] for c in cameras)})")
     try:
         capture = paths.capture_folder(scene)
     except paths.CaptureMissing as error:
