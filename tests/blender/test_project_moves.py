@@ -249,7 +249,7 @@ def test_a_cache_stays_in_use_where_it_cannot_move_yet():
     assert bpy.ops.meshcap.track() == {"FINISHED"}  # resumes from it
     assert os.listdir(other) == ["cache.json"]
     # The finished Track's message keeps saying why (its end tries to move the cache again).
-    assert "trajectories" in settings.status, settings.status
+    assert settings.status.startswith("MeshCap: tracked in "), settings.status
     assert "stays in" in settings.status and other in settings.status, settings.status
     # The saved .blend names it: a new file leaves it alone.
     bpy.ops.wm.read_homefile(use_empty=True)

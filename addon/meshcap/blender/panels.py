@@ -1,6 +1,7 @@
 """The MeshCap tab in the 3D viewport's sidebar, in the pipeline's order."""
 
 import json
+import textwrap
 
 import bpy
 
@@ -18,6 +19,15 @@ def _whole_width(layout):
     line = layout.column()
     line.use_property_split = False
     return line
+
+
+def _wrapped_label(layout, context, text, icon="NONE"):
+    """A message on as many lines as the sidebar's width needs: one label cut it off."""
+    # About 6.5 px a character of the UI font at scale 1; the region's width includes margins.
+    width = max(20, int((context.region.width - 30) / (6.5 * context.preferences.system.ui_scale)))
+    column = layout.column(align=True)
+    for n, line in enumerate(textwrap.wrap(text, width) or [""]):
+        column.label(text=line, icon=icon if n == 0 else "BLANK1" if icon != "NONE" else "NONE")
 
 
 class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
@@ -86,7 +96,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         else:
             layout.operator("meshcap.track", icon="TRACKING")
             if settings.status:
-                layout.label(text=settings.status)
+                _wrapped_label(layout, context, settings.status)
         if settings.trajectories:
             layout.label(text=f"{settings.trajectories} trajectories, "
                          f"{settings.mean_confidence:.0f} 1/m", icon="OUTLINER_OB_POINTCLOUD")

@@ -287,10 +287,12 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
         settings.mean_confidence = summary["mean_confidence"]
         for warning in result["stats"]["warnings"]:
             self.report({"WARNING"}, f"MeshCap: {warning}")
-        settings.status = with_note(f"MeshCap: {summary['trajectories']} trajectories, mean "
-                                    f"confidence {summary['mean_confidence']:.0f} 1/m "
-                                    f"({job.finished - job.started:.1f} s)")
-        self.report({"INFO"}, settings.status)
+        seconds = job.finished - job.started
+        self.report({"INFO"}, with_note(
+            f"MeshCap: {summary['trajectories']} trajectories, mean confidence "
+            f"{summary['mean_confidence']:.0f} 1/m ({seconds:.1f} s)"))
+        # The panel's next line gives the trajectories and their confidence.
+        settings.status = with_note(f"MeshCap: tracked in {seconds:.1f} s")
         return {"FINISHED"}
 
 
