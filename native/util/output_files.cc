@@ -171,7 +171,20 @@ std::vector<std::string> RemoveAbandonedOutputs(const fs::path& dir,
   return notes;
 }
 
-AtomicFile::AtomicFile(fs::path path, bool binary) : path_(std::move(path)) {
+// Where writing `path` lands: through a symbolic link (kept a link, as an editor keeps it) to the
+// file it names, followed however many links deep.
+fs::path WriteTarget(const fs::path& path) {
+  fs::path target = path;
+  std::error_code error;
+  for (int depth = 0; depth < 40 && fs::is_symlink(fs::symlink_status(target, error)); ++depth) {
+    const fs::path link = fs::read_symlink(target, error);
+    if (error) break;
+    target = link.is_absolute() ? link : target.parent_path() / link;
+  }
+  return target;
+}
+
+AtomicFile::AtomicFile(fs::path path, bool binary) : path_(WriteTarget(path)) {
   // Hidden, beside the file: the rename stays inside one file system.
   temp_ = path_.parent_path() / Concat(".", path_.filename().string(), ".", UniqueSuffix(), ".tmp");
   errno = 0;
@@ -203,6 +216,10 @@ void AtomicFile::Commit() {
   out_.close();
   if (out_.fail()) Fail("writing failed");
   std::error_code error;
+  // A replaced file keeps its permissions (a shared calibration, a read-only-for-others mesh).
+  const fs::file_status previous = fs::status(path_, error);
+  if (!error && fs::is_regular_file(previous))
+    fs::permissions(temp_, previous.permissions(), error);
   fs::rename(temp_, path_, error);
   if (error) {
     errno = error.value();

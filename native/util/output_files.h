@@ -15,7 +15,9 @@
 namespace meshcap {
 
 // One output file: write to stream(), then Commit(). Destroyed uncommitted (an exception, a
-// cancellation), it removes its temporary and leaves `path` as it was.
+// cancellation), it removes its temporary and leaves `path` as it was. A `path` that is a
+// symbolic link stays one: the file it names is replaced; a replaced file keeps its permissions.
+// path() is the file written (the link's target).
 class AtomicFile {
  public:
   explicit AtomicFile(std::filesystem::path path, bool binary = true);

@@ -39,6 +39,26 @@ TEST(WriteFileAtomically, AFailedWriteNamesTheFileAndKeepsThePreviousOne) {
   EXPECT_EQ(testing::ListFolder(dir), std::vector<std::string>{"run.json"});  // no temporary left
 }
 
+TEST(WriteFileAtomically, KeepsASymbolicLinkAndThePermissions) {
+  const fs::path dir = testing::ScratchDir("atomic_link");
+  fs::create_directories(dir / "shared");
+  testing::WriteText(dir / "shared" / "calibration.json", "old");
+  fs::permissions(dir / "shared" / "calibration.json", fs::perms::owner_read |
+                  fs::perms::owner_write | fs::perms::group_read);  // 0640
+  fs::create_symlink("shared/calibration.json", dir / "calibration.json");
+  WriteFileAtomically(dir / "calibration.json", "new");
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "calibration.json")));
+  EXPECT_EQ(testing::ReadFile(dir / "shared" / "calibration.json"), "new");
+  EXPECT_EQ(fs::status(dir / "shared" / "calibration.json").permissions(),
+            fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+  EXPECT_EQ(testing::ListFolder(dir / "shared"), std::vector<std::string>{"calibration.json"});
+  // A link to a file not there yet (dangling) creates that file.
+  fs::create_symlink("shared/later.json", dir / "later.json");
+  WriteFileAtomically(dir / "later.json", "made");
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "later.json")));
+  EXPECT_EQ(testing::ReadFile(dir / "shared" / "later.json"), "made");
+}
+
 TEST(AtomicFile, UncommittedLeavesThePreviousFile) {
   const fs::path dir = testing::ScratchDir("atomic_uncommitted");
   testing::WriteText(dir / "tracks.npz", "previous");
