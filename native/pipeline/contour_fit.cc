@@ -290,7 +290,11 @@ void RimDisplacementSolver::CoupledSystem(const std::vector<Observation>& observ
 }
 
 Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
-                                   const std::vector<cv::Mat>& silhouettes) {
+                                   const std::vector<cv::Mat>& silhouettes,
+                                   const std::vector<bool>& pinned) {
+  if (!pinned.empty() && pinned.size() != held_.size())
+    ThrowInvalid("contour fit: ", pinned.size(), " pinned flags for ", held_.size(),
+                 " held vertices");
   if (V_t.rows() != static_cast<Eigen::Index>(weld_.size()) || V_t.cols() != 3)
     ThrowInvalid("contour fit: expected ", weld_.size(), " x 3 vertices");
   if (silhouettes.size() != cameras.size())
@@ -312,7 +316,12 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
   // whole mesh's.
   const Eigen::Index n = static_cast<Eigen::Index>(fit_ids_.size());
   Eigen::VectorXd held_weight = Eigen::VectorXd::Zero(n);  // > 0 = held, never a rim target
-  for (int h : held_) held_weight[h] = options_.track_weight;
+  // Pinned: 100 against the rims' 1 leaves it about 1e-4 of the outline's pull.
+  constexpr double kPinnedWeight = 100;
+  for (size_t i = 0; i < held_.size(); ++i)
+    held_weight[held_[i]] = std::max(held_weight[held_[i]], !pinned.empty() && pinned[i]
+                                                                ? kPinnedWeight
+                                                                : options_.track_weight);
 
   last_rim_points_ = 0;
   last_mean_offset_ = 0;

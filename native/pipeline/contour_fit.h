@@ -120,9 +120,12 @@ class ContourFitter {
   ContourFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vector<int>& held,
                 const ContourFitOptions& options, double weld_distance = 1e-6);
   // V_t  one frame's solve (#V x 3); silhouettes  every camera's mask at that frame (CV_8U,
-  // non-zero = subject). Returns the refined vertices.
+  // non-zero = subject). Returns the refined vertices. `pinned` (flags per held vertex, as given
+  // to the constructor; empty = none) are held firmly rather than at track_weight: a vertex the
+  // artist put on a handle stays there (Blender's re-solve of an edited frame).
   Eigen::MatrixXd Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
-                      const std::vector<cv::Mat>& silhouettes);
+                      const std::vector<cv::Mat>& silhouettes,
+                      const std::vector<bool>& pinned = {});
 
   // Vertices the rims and the solve are on: the proxy's, or every welded vertex.
   int fit_vertex_count() const { return static_cast<int>(fit_ids_.size()); }

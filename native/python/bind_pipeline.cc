@@ -211,7 +211,8 @@ class PyContourFit {
         capture_(OpenCapture(capture_dir, {.trim = options.run.trim})),
         silhouettes_(capture_, options.track.silhouettes) {}
   Eigen::MatrixXd Fit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                      const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame) {
+                      const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
+                      const std::vector<bool>& pinned) {
     if (frame < 0 || frame >= capture_.frame_count)
       ThrowInvalid(capture_.root.string(), ": frame ", frame, " is outside the capture's ",
                    capture_.frame_count, " frames");
@@ -222,7 +223,7 @@ class PyContourFit {
       fitter_.emplace(V, F, held, options_.contour, options_.deform.weld_distance);
       held_ = held, V_ = V, F_ = F;
     }
-    return fitter_->Fit(V_t, silhouettes_.cameras(), silhouettes_.At(frame));
+    return fitter_->Fit(V_t, silhouettes_.cameras(), silhouettes_.At(frame), pinned);
   }
 
  private:
@@ -252,15 +253,17 @@ void BindPipeline(py::module_& m) {
       .def(
           "fit",
           [](PyContourFit& self, const ArrayD& V, const ArrayI& F, const std::vector<int>& held,
-             const ArrayD& V_t, int frame) {
+             const ArrayD& V_t, int frame, const std::vector<bool>& pinned) {
             const Eigen::MatrixXd Vm = Matrix3(V, "V"), Vt = Matrix3(V_t, "V_t");
             const Eigen::MatrixXi Fm = Faces(F);
             py::gil_scoped_release release;
-            return self.Fit(Vm, Fm, held, Vt, frame);
+            return self.Fit(Vm, Fm, held, Vt, frame, pinned);
           },
           py::arg("V"), py::arg("F"), py::arg("held"), py::arg("V_t"), py::arg("frame"),
+          py::arg("pinned") = std::vector<bool>(),
           "V_t (the solve of capture frame `frame` of the aligned scan V, F) with its outlines "
-          "pulled onto that frame's silhouettes; `held` vertices stay");
+          "pulled onto that frame's silhouettes; `held` vertices are held at the contour track "
+          "weight, those flagged in `pinned` (one flag per held vertex) firmly");
 
   m.def(
       "defaults",

@@ -235,6 +235,28 @@ def test_moved_handle_pins_its_vertex_on_that_frame_only_and_undo_restores_it():
                           after[bake.key_name(k)])
 
 
+def test_moved_handle_stays_on_its_handle_with_the_contour_fit():
+    # The default bake fits the outlines after the solve; that fit held an edited vertex only
+    # as softly as a tracked one, and pulled it 27 mm off a handle moved 6 cm.
+    scene, _, _ = _baked_scene(contour=True)
+    scan = scene.meshcap.scan
+    offset = scene.meshcap.frame_offset
+    k = 8
+    handle = handles.handle_objects()[5]
+    vertex = int(handle["meshcap_vertex"])
+    before = _keys(scan)
+    _move(handle, k + offset, (0.06, 0.0, 0.0))
+    target = np.array(handle.location)
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    after = _world(scan, _keys(scan), k)
+    distance = float(np.linalg.norm(after[vertex] - target))
+    moved = float(np.linalg.norm(after[vertex] - _world(scan, before, k)[vertex]))
+    print(f"MeshCap test: contour fit on, target vertex {distance * 1000:.3f} mm from the "
+          f"handle (moved {moved * 100:.2f} cm)")
+    assert distance < 1e-3, distance
+    assert moved > 0.05, moved
+
+
 def test_muted_handle_solves_like_a_fresh_solve_without_its_track():
     scene, tracks, hand = _baked_scene(corrupt=True)
     scan = scene.meshcap.scan

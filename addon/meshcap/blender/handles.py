@@ -437,7 +437,10 @@ def solve_rows(scene, rows, state=None, report=None):
             # re-scaling of the solve, which moves them slightly with the rest.
             if contour is not None:
                 held = [handles[i].target_vertex for i in plan.handles]
-                out[row] = contour.fit(V, F, held, out[row], int(tracks["frames"][row]))
+                # An edited handle's vertex stays on the handle; the others are held as the
+                # bake held them.
+                out[row] = contour.fit(V, F, held, out[row], int(tracks["frames"][row]),
+                                       pinned=[bool(p) for p in plan.pinned])
                 if restore_volume:
                     out[row] = deformer.restore_volume(out[row])
         except (ValueError, RuntimeError) as error:
