@@ -452,13 +452,56 @@ def test_a_changed_frame_offset_or_a_pc2_bake_is_refused_with_what_to_do():
     settings = scene.meshcap
     settings.frame_offset += 1
     _refused(bpy.ops.meshcap.resolve, "Frame Offset is", mode="ALL")
-    _refused(bpy.ops.meshcap.create_handles, "set it back, or Bake and Create Handles again")
+    _refused(bpy.ops.meshcap.create_handles, "set it back, or Bake again")
     settings.frame_offset -= 1
     assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
     settings.bake_mode, settings.pc2_path = "MESH_CACHE", os.path.join(WORK, "offset.pc2")
     assert bpy.ops.meshcap.bake() == {"FINISHED"}
     _refused(bpy.ops.meshcap.resolve, "hand correction edits shape keys", mode="ALL")
     settings.bake_mode = "SHAPE_KEYS"
+
+
+def test_handles_follow_a_frame_offset_and_a_rebake_with_other_constraints_drops_them():
+    scene, _, _ = _baked_scene()
+    settings = scene.meshcap
+    scan, offset, k = settings.scan, settings.frame_offset, 5
+    assert track_store.tracks_object().hide_render  # a viewport aid, not in renders
+    handle = handles.handle_objects()[3]
+    _move(handle, k + offset, (0.05, 0.0, 0.0))
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}
+    edited = _world(scan, _keys(scan), k)
+    # Frame Offset + 9 and Bake (the same constraints): the handles kept their edit, on the
+    # capture frame it was made on; Re-solve All gives that frame back as it was edited. The
+    # keys used to stay behind, so every frame was solved with another frame's handles.
+    settings.frame_offset = offset + 9
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    assert len(handles.handle_objects()) == len(track_store.tracks_object()["meshcap_constraints"])
+    keyed = [k.co[0] for c in handle.animation_data.action.fcurves for k in c.keyframe_points]
+    assert min(keyed) == offset + 9, min(keyed)
+    assert bpy.ops.meshcap.resolve(mode="ALL") == {"FINISHED"}
+    again = _world(scan, _keys(scan), k)
+    print(f"MeshCap test: edited frame after Frame Offset + 9 and a re-bake: "
+          f"{np.abs(again - edited).max() * 1000:.4f} mm from the edit")
+    assert np.abs(again - edited).max() < 1e-5
+    # A bake with other constraints: the handles belong to the previous set and go.
+    settings.t_dist = 0.10
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    assert not handles.handle_objects()
+
+
+def test_a_handle_moved_but_not_keyed_is_named():
+    scene, _, _ = _baked_scene()
+    offset, k = scene.meshcap.frame_offset, 4
+    scene.frame_set(k + offset)
+    handle = handles.handle_objects()[2]
+    assert handles.unkeyed_moves(scene) == []
+    handle.location = np.array(handle.location) + np.array([0.05, 0.0, 0.0])
+    assert handles.unkeyed_moves(scene) == [handle.name]
+    before = _keys(scene.meshcap.scan)
+    assert bpy.ops.meshcap.resolve(mode="CURRENT") == {"FINISHED"}  # and warns
+    assert np.array_equal(_keys(scene.meshcap.scan)[bake.key_name(k)], before[bake.key_name(k)])
+    handle.keyframe_insert("location", frame=k + offset)
+    assert handles.unkeyed_moves(scene) == []
 
 
 def test_a_save_during_a_track_does_not_disable_track():

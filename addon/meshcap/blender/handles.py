@@ -95,7 +95,8 @@ def _new_handle(scene, name, vertex, reference, order, track=-1):
     obj["meshcap_reference"] = [float(x) for x in reference]
     obj["meshcap_track"] = int(track)
     obj["meshcap_order"] = int(order)
-    obj["meshcap_muted"] = []
+    obj["meshcap_muted"] = []  # capture frames: Frame Offset does not move them
+    obj[track_store.KEYED_OFFSET] = int(scene.meshcap.frame_offset)
     obj.hide_render = True
     obj.show_in_front = True
     return obj
@@ -134,6 +135,24 @@ def remove_handles(objects=None):
             bpy.data.actions.remove(action)
 
 
+def follow_frame_offset(scene, previous):
+    """After Frame Offset changed: each handle's keys move with it (as the tracks' do), so a
+    Bake at the new offset finds its edits on the frames they were made on. `previous`: the
+    offset before, for handles made before KEYED_OFFSET was recorded."""
+    offset = int(scene.meshcap.frame_offset)
+    for obj in handle_objects():
+        delta = offset - int(obj.get(track_store.KEYED_OFFSET, previous))
+        action = obj.animation_data.action if obj.animation_data else None
+        if delta and action is not None:
+            for curve in action.fcurves:
+                for point in curve.keyframe_points:
+                    point.co.x += delta
+                    point.handle_left.x += delta
+                    point.handle_right.x += delta
+                curve.update()
+        obj[track_store.KEYED_OFFSET] = offset
+
+
 def check_bake(scene, tracks_obj):
     """Hand correction edits a Shape Keys bake, at the Frame Offset it was baked with: refuses
     anything else with what to do (ValueError)."""
@@ -144,7 +163,8 @@ def check_bake(scene, tracks_obj):
     baked = tracks_obj.get("meshcap_frame_offset") if tracks_obj is not None else None
     if baked is not None and int(baked) != scene.meshcap.frame_offset:
         raise ValueError(f"Frame Offset is {scene.meshcap.frame_offset} but the bake used "
-                         f"{int(baked)}: set it back, or Bake and Create Handles again")
+                         f"{int(baked)}: set it back, or Bake again (the handles' keys moved "
+                         "with it)")
 
 
 def create_handles(scene):
@@ -551,6 +571,18 @@ def _is_edited(obj, blender_frame, tracks_obj, row, track):
     return np.linalg.norm(np.array(obj.location) - tracked) > edits.EDIT_TOLERANCE
 
 
+def unkeyed_moves(scene):
+    """Names of the handles moved at the current frame but not keyed there: a re-solve reads
+    their keys, so the move would be silently lost."""
+    frame = float(scene.frame_current)
+    moved = []
+    for obj in handle_objects():
+        keyed, _ = _curve_values(obj, np.array([frame]))
+        if np.linalg.norm(np.array(obj.location) - keyed[0]) > edits.EDIT_TOLERANCE:
+            moved.append(obj.name)
+    return moved
+
+
 def _update_links(scene, objects, capture):
     links = bpy.data.objects.get(LINKS)
     scan = scene.meshcap.scan
@@ -797,6 +829,7 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         start = time.perf_counter()
+        unkeyed = unkeyed_moves(scene)
         try:
             pipeline_ops.object_mode(scene.meshcap.scan)
             state = read_state(scene)
@@ -817,6 +850,11 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
         if stored is not None and stored.get("meshcap_fit"):
             self.report({"WARNING"}, "MeshCap: the bake used the silhouette fit; re-solved "
                         "frames follow the constraints only (re-bake to fit them again)")
+        if unkeyed:
+            more = f" and {len(unkeyed) - 1} more" if len(unkeyed) > 1 else ""
+            self.report({"WARNING"}, f"MeshCap: '{unkeyed[0]}'{more} moved but not keyed at "
+                        f"frame {scene.frame_current}: the move was not used (key it with "
+                        "I > Location, then Re-solve)")
         self.report({"INFO"}, f"MeshCap: re-solved {len(rows)} frames in {elapsed:.0f} ms")
         return {"FINISHED"}
 

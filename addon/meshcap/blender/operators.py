@@ -86,9 +86,10 @@ def attach_background(camera_object, source, frame_count, scene_start):
 
 
 def follow_frame_offset(scene):
-    """After Frame Offset changed: MeshCap's camera backgrounds, the tracks (and the scene's
-    range, when it is still the imported capture's) move with it, so capture frame i stays at
-    offset + i. A bake is not moved: Bake again (Correct refuses a bake of another offset)."""
+    """After Frame Offset changed: MeshCap's camera backgrounds, the tracks, the handles' keys
+    (and the scene's range, when it is still the imported capture's) move with it, so capture
+    frame i stays at offset + i. A bake is not moved: Bake again (Correct refuses a bake of
+    another offset)."""
     offset = scene.meshcap.frame_offset
     for obj in scene.objects:
         data = obj.data if obj.type == "CAMERA" and "meshcap_camera" in obj else None
@@ -102,6 +103,9 @@ def follow_frame_offset(scene):
         data["meshcap_frame_offset"] = offset
     previous = scene.meshcap.get("imported_offset")  # set by Import Capture
     track_store.follow_frame_offset(scene, offset if previous is None else previous)
+    from . import handles  # handles imports this module
+
+    handles.follow_frame_offset(scene, offset if previous is None else previous)
     if previous is None:
         return
     frames = scene.meshcap.capture_frames

@@ -438,8 +438,18 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored["meshcap_contour_iterations"] = int(defaults["contour_iterations"])
         stored["meshcap_twist_planarity"] = float(defaults["twist_planarity"])
         # The constraint set in the bake's order, for the handles (blender/handles.py).
+        before = ([int(n) for n in stored.get("meshcap_constraints", [])],
+                  [int(v) for v in stored.get("meshcap_targets", [])], settings.scan)
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]
+        from . import handles  # the handles import this module
+
+        if handles.handle_objects() and before != (list(stored["meshcap_constraints"]),
+                                                   list(stored["meshcap_targets"]), obj):
+            # They are the previous constraints: a re-solve would put those back on this bake.
+            handles.remove_handles()
+            self.report({"WARNING"}, "MeshCap: the handles of the previous Bake were removed, "
+                        "its constraints changed (Create Handles again)")
         stored["meshcap_references"] = [float(x) for x in
                                         np.asarray(result["reference_positions"]).ravel()]
         stored.data.attributes["selected"].data.foreach_set(

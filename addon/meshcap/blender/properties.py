@@ -34,9 +34,10 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     capture_cameras: IntProperty(name="Cameras", description="Cameras in the imported capture")
     capture_frames: IntProperty(name="Frames", description="Frames in the imported capture")
     frame_offset: IntProperty(
-        name="Frame Offset", default=1, update=lambda self, context: _follow_frame_offset(self),
-        description="Blender frame of capture frame 0 (the cameras' backgrounds follow it; "
-                    "Bake again after changing it)")
+        name="Frame Offset", default=1, min=0,  # a scene's range starts at frame 0 at least
+        update=lambda self, context: _follow_frame_offset(self),
+        description="Blender frame of capture frame 0 (the cameras' backgrounds, tracks and "
+                    "handles follow it; Bake again after changing it)")
     scan: PointerProperty(
         name="Scan", type=bpy.types.Object, poll=_is_mesh,
         description="The static scan to animate (Import Scan sets it)")

@@ -51,6 +51,7 @@ def store(scene, tracks):
         "value", np.asarray(tracks["selected"], dtype=np.float32))
     obj = bpy.data.objects.new(OBJECT_NAME, mesh)
     scene.collection.objects.link(obj)
+    obj.hide_render = True  # a viewport aid, as the handles: not in a render of the performance
     obj["meshcap_confidence"] = np.asarray(tracks["confidence"], np.float32).ravel().tolist()
     obj["meshcap_frames"] = [int(f) for f in tracks["frames"]]
     obj["meshcap_selected"] = [int(s) for s in tracks["selected"]]
