@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
 #include <map>
 #include <numeric>
 #include <opencv2/imgcodecs.hpp>
@@ -231,6 +233,13 @@ std::vector<fs::path> ImagesWithStem(const fs::path& folder, const std::string& 
   return found;
 }
 
+// Milliseconds as seconds with 3 decimals: "4.080".
+std::string FormatSeconds(double ms) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.3f", ms / 1000.0);
+  return text;
+}
+
 std::string JoinPaths(const std::vector<fs::path>& paths) {
   std::string out;
   for (size_t i = 0; i < paths.size(); ++i)
@@ -252,6 +261,11 @@ void CheckImageSize(const fs::path& file, const Camera& camera, const std::strin
 struct VideoCount {
   int frames = 0;    // decoded (or declared, when not decoding)
   int declared = 0;  // CAP_PROP_FRAME_COUNT: what the container says
+  double fps = 0;    // CAP_PROP_FPS, the rate OpenCV seeks by
+  // The first frame whose timestamp is not its index over `fps` (-1: none or not decoded), its
+  // time and where the rate puts it, milliseconds.
+  int off_rate = -1;
+  double off_ms = 0, expected_ms = 0;
 };
 
 VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size,
@@ -272,9 +286,26 @@ VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool che
                    first.rows, " but calibration.json says ", camera.width, "x", camera.height);
     have_first = true;
   }
+  count.fps = reader.get(cv::CAP_PROP_FPS);
   if (decode_count) {
-    count.frames = have_first ? 1 : 0;
-    while (reader.grab()) ++count.frames;
+    // OpenCV seeks to frame n by time (n / fps) and numbers the frames it lands on by their
+    // timestamps: a seek is exact only when each frame's time is its index over the rate.
+    double first_ms = 0;
+    auto note = [&](int index, double ms) {
+      if (index == 0) first_ms = ms;
+      // 0 is what OpenCV reports for a frame without a timestamp (a codec's delayed last
+      // frames): nothing to judge.
+      if (index == 0 || ms == 0 || count.off_rate >= 0) return;
+      const double expected = first_ms + index * 1000.0 / count.fps;
+      if (!(count.fps > 0) || std::llround((ms - first_ms) * count.fps / 1000.0) != index) {
+        count.off_rate = index;
+        count.off_ms = ms;
+        count.expected_ms = expected;
+      }
+    };
+    count.frames = 0;
+    if (have_first) note(count.frames++, reader.get(cv::CAP_PROP_POS_MSEC));
+    while (reader.grab()) note(count.frames++, reader.get(cv::CAP_PROP_POS_MSEC));
   }
   if (count.frames <= 0)
     ThrowInvalid(video.string(), ": camera '", camera.name, "': the video has no frames");
@@ -289,7 +320,9 @@ struct SourceDetail {
 
 // Where a video's decoding stopped short of the count its container declares ("" otherwise).
 std::string DecodingStopped(const CameraSource& source, const SourceDetail& detail) {
-  if (source.kind != FrameSourceKind::kVideo || detail.video.frames >= detail.video.declared)
+  // A variable frame rate's declared count is its duration at the nominal rate, not a count.
+  if (source.kind != FrameSourceKind::kVideo || !source.video_seekable ||
+      detail.video.frames >= detail.video.declared)
     return "";
   return Concat(source.video.string(), ": camera '", source.name, "': decoding stopped at frame ",
                 detail.video.frames, " of the expected ", detail.video.declared,
@@ -434,6 +467,24 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
       detail.video = VideoFrameCount(source.video, camera, options.check_frame_sizes,
                                      options.count_video_frames);
       source.frame_count = detail.video.frames;
+      if (detail.video.off_rate >= 0) {
+        source.video_seekable = false;
+        const VideoCount& v = detail.video;
+        const std::string file = source.video.filename().string();
+        capture.warnings.push_back(Concat(
+            source.video.string(), ": camera '", camera.name, "': variable frame rate: frame ",
+            v.off_rate, " is at ", FormatSeconds(v.off_ms), " s where ", v.fps, " fps puts it at ",
+            FormatSeconds(v.expected_ms), " s",
+            v.declared != v.frames
+                ? Concat(" (the container's ", v.declared, " frames are its duration at ", v.fps,
+                         " fps; ", v.frames, " were decoded)")
+                : std::string(),
+            ". A frame's index is its position in the video, not its time; seeking cannot find "
+            "frames by number, so a backward jump decodes again from the start (slow). For "
+            "random access extract the frames into cameras/", camera.name,
+            "/ in place of the video (ffmpeg -i ", file, " -fps_mode passthrough -start_number 0 ",
+            camera.name, "/%06d.png)"));
+      }
     }
 
     const std::vector<fs::path> plates =

@@ -22,6 +22,11 @@ struct CameraSource {
   std::optional<std::filesystem::path> background;  // backgrounds/<name>.png|.jpg
   std::vector<std::filesystem::path> masks;         // masks/<name>/*, sorted; empty when none
   int frame_count = 0;  // as found on disk, before trimming
+  // kVideo: every frame's timestamp is its index over the frame rate. OpenCV seeks by turning a
+  // frame number into a time, so only then does a seek land on the frame asked for; otherwise
+  // (variable frame rate) FrameReader decodes forward, from the start for a backward jump.
+  // Checked while counting the frames (CaptureOptions::count_video_frames); assumed otherwise.
+  bool video_seekable = true;
 };
 
 struct CaptureOptions {

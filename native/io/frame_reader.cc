@@ -172,9 +172,18 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
   cv::Mat image;
   // Frames decoded on the way to the requested one are cached too: the next request is likely
   // to be one of them (a tracker walks forward in time).
+  // A video whose timestamps stray from its rate cannot seek by frame number (it would land on
+  // another frame): it decodes forward, from a reopened start for a backward jump.
   const bool decode_through =
-      frame >= video.next && frame - video.next <= options_.max_forward_decode;
-  if (!decode_through) {
+      frame >= video.next &&
+      (!source.video_seekable || frame - video.next <= options_.max_forward_decode);
+  if (!decode_through && !source.video_seekable) {
+    video.reader.release();
+    if (!video.reader.open(source.video.string(), cv::CAP_FFMPEG))
+      ThrowInvalid(source.video.string(), ": camera '", source.name, "': cannot open the video");
+    ++video.seeks;
+    video.next = 0;
+  } else if (!decode_through) {
     video.reader.set(cv::CAP_PROP_POS_FRAMES, frame);
     ++video.seeks;
     video.next = frame;

@@ -25,6 +25,7 @@ struct FrameReaderOptions {
   size_t cache_bytes = size_t{512} << 20;
   // Videos: a forward jump of at most this many frames is decoded through (sequential reads are
   // cheap); longer jumps, and any backward jump, seek (CAP_PROP_POS_FRAMES). Frames, default 32.
+  // A video with a variable frame rate (!CameraSource::video_seekable) always decodes forward.
   int max_forward_decode = 32;
 
   bool Check(std::string* error) const;
@@ -67,7 +68,8 @@ class FrameReader {
   // Bytes of decoded pixels currently cached (<= options.cache_bytes, except that one image
   // larger than the limit is handed out uncached).
   size_t cached_bytes() const;
-  // How many video seeks were made (random access), for tests and tuning.
+  // How many video seeks were made (random access; for a video that cannot seek, restarts from
+  // its first frame), for tests and tuning.
   long long video_seeks() const;
 
  private:

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <thread>
@@ -127,6 +128,7 @@ TEST(FrameReader, VideoIsReadSequentiallyAndSeeksOnlyForJumps) {
   ASSERT_EQ(capture.cameras[0].kind, FrameSourceKind::kVideo);
   EXPECT_EQ(capture.frame_count, 40);
   EXPECT_TRUE(capture.warnings.empty()) << capture.warnings.front();  // decoded all it declares
+  EXPECT_TRUE(capture.cameras[0].video_seekable);  // constant rate: seeks land where asked
   FrameReader reader(capture, {.cache_bytes = 0, .max_forward_decode = 4});
   for (int f = 0; f < 10; ++f) ExpectColour(reader.Frame(0, f), FrameColour(0, f), 2.5);
   EXPECT_EQ(reader.video_seeks(), 0);
@@ -138,6 +140,37 @@ TEST(FrameReader, VideoIsReadSequentiallyAndSeeksOnlyForJumps) {
   EXPECT_EQ(reader.video_seeks(), 2);
   ExpectColour(reader.Frame(0, 4), FrameColour(0, 4), 2.5);
   EXPECT_EQ(reader.video_seeks(), 2);
+}
+
+// A variable frame rate: from frame 10 on the frames are 80 ms apart instead of 40. OpenCV seeks
+// by time at the nominal 25 fps: reading backward, 18 of 48 seeks landed on another frame. The
+// reader must decode forward instead.
+TEST(FrameReader, VariableFrameRateVideoIsReadExactlyBackwardAndWarned) {
+  if (std::system("ffmpeg -version > /dev/null 2>&1") != 0) GTEST_SKIP() << "ffmpeg not installed";
+  const fs::path root = MakeCapture("reader_video_vfr", {48});
+  const fs::path frames = root / "cameras" / "cam0", video = root / "cameras" / "cam0.mkv";
+  const std::string command =
+      "ffmpeg -v error -y -framerate 25 -i " + (frames / "%06d.png").string() +
+      " -vf \"setpts='(N+if(gte(N,10),N-10,0))/25/TB'\" -fps_mode passthrough -c:v ffv1 " +
+      video.string();
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  fs::remove_all(frames);
+  const Capture capture = OpenCapture(root);
+  ASSERT_EQ(capture.frame_count, 48);
+  EXPECT_FALSE(capture.cameras[0].video_seekable);
+  ASSERT_EQ(capture.warnings.size(), 1u);  // no "decoding stopped" beside it
+  EXPECT_NE(capture.warnings[0].find(video.string() + ": camera 'cam0': variable frame rate: "
+                                     "frame 11 is at 0.480 s where 25 fps puts it at 0.440 s"),
+            std::string::npos)
+      << capture.warnings[0];
+  FrameReader reader(capture, {.cache_bytes = 0, .max_forward_decode = 4});
+  int wrong = 0;
+  for (int f = 47; f >= 0; --f)
+    wrong += std::abs(Mean(reader.Frame(0, f))[0] - FrameColour(0, f)[0]) > 2.5;
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(reader.video_seeks(), 47);  // each step back restarts the video
+  ExpectColour(reader.Frame(0, 40), FrameColour(0, 40), 2.5);  // long jump: decoded through
+  EXPECT_EQ(reader.video_seeks(), 47);
 }
 
 TEST(FrameReader, VideoFramesDecodedOnTheWayAreCached) {
