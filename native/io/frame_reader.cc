@@ -184,9 +184,19 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
     ++video.seeks;
     video.next = 0;
   } else if (!decode_through) {
-    video.reader.set(cv::CAP_PROP_POS_FRAMES, frame);
+    // Backward, the frames just before are likely next (the tracker's backward sweep), and each
+    // seek decodes from the keyframe anyway: land a few frames early and cache them, as many
+    // as leave room for every camera's.
+    int behind = 0;
+    if (frame < video.next) {
+      const size_t frame_bytes = size_t{3} * calibrated.width * calibrated.height;
+      const size_t per_camera = options_.cache_bytes / frame_bytes / camera_count();
+      behind = static_cast<int>(std::min<size_t>(per_camera / 2, options_.max_forward_decode));
+    }
+    const int start = std::max(0, frame - behind);
+    video.reader.set(cv::CAP_PROP_POS_FRAMES, start);
     ++video.seeks;
-    video.next = frame;
+    video.next = start;
   }
   while (video.next <= frame) {
     cv::Mat decoded;

@@ -142,6 +142,20 @@ TEST(FrameReader, VideoIsReadSequentiallyAndSeeksOnlyForJumps) {
   EXPECT_EQ(reader.video_seeks(), 2);
 }
 
+// Backward (the tracker's second sweep) a seek lands some frames early and caches them: half of
+// a camera's share of the cache, here 10 of 20 frames, so 40 frames read backward seek 5 times,
+// not 40 (at 1004x1004 in H.264 with one keyframe: 16 ms a frame instead of 181).
+TEST(FrameReader, ReadingAVideoBackwardSeeksOncePerWindow) {
+  const fs::path root = MakeCapture("reader_video_backward", {40}, {0});
+  const Capture capture = OpenCapture(root);
+  FrameReader reader(capture, {.cache_bytes = 20 * kWidth * kHeight * 3, .max_forward_decode = 32});
+  int wrong = 0;
+  for (int f = 39; f >= 0; --f)
+    wrong += std::abs(Mean(reader.Frame(0, f))[0] - FrameColour(0, f)[0]) > 2.5;
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(reader.video_seeks(), 5);  // 39, then 38 (from 28), 27 (from 17), 16 (6), 5 (0)
+}
+
 // A variable frame rate: from frame 10 on the frames are 80 ms apart instead of 40. OpenCV seeks
 // by time at the nominal 25 fps: reading backward, 18 of 48 seeks landed on another frame. The
 // reader must decode forward instead.
