@@ -271,8 +271,18 @@ struct VideoCount {
 VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size,
                            bool decode_count) {
   cv::VideoCapture reader(video.string(), cv::CAP_FFMPEG);
-  if (!reader.isOpened())
-    ThrowInvalid(video.string(), ": camera '", camera.name, "': cannot open the video");
+  if (!reader.isOpened()) {
+    std::error_code error;
+    const auto bytes = fs::file_size(video, error);
+    // A copy cut short loses an MP4's index (its moov atom, written last): nothing opens.
+    ThrowInvalid(video.string(), ": camera '", camera.name, "': cannot open the video",
+                 !error && bytes == 0
+                     ? std::string(" (empty file, 0 bytes)")
+                     : Concat(" (", error ? std::string("unreadable") : Concat(bytes, " bytes"),
+                              ": not a video OpenCV's FFmpeg backend reads, or cut short; an MP4 "
+                              "or MOV cut before its index, written at its end, cannot be "
+                              "opened)"));
+  }
   VideoCount count;
   count.declared = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT));
   count.frames = count.declared;

@@ -25,6 +25,7 @@ struct FrameReaderOptions {
   size_t cache_bytes = size_t{512} << 20;
   // Videos: a forward jump of at most this many frames is decoded through (sequential reads are
   // cheap); longer jumps, and any backward jump, seek (CAP_PROP_POS_FRAMES). Frames, default 32.
+  // A backward seek lands up to min(this, half a camera's share of cache_bytes) frames early.
   // A video with a variable frame rate (!CameraSource::video_seekable) always decodes forward.
   int max_forward_decode = 32;
 

@@ -230,8 +230,15 @@ TEST(FrameReader, UnreadableVideoIsNamed) {
   const fs::path root = MakeCapture("reader_video_bad", {5}, {0});
   testing::WriteText(root / "cameras" / "cam0.avi", "not a video at all");
   const std::string message = testing::InvalidArgumentMessage([&] { OpenCapture(root); });
-  EXPECT_NE(message.find("cam0.avi: camera 'cam0': cannot open the video"), std::string::npos)
+  EXPECT_NE(message.find("cam0.avi: camera 'cam0': cannot open the video (18 bytes: not a video "
+                         "OpenCV's FFmpeg backend reads, or cut short"),
+            std::string::npos)
       << message;
+  testing::WriteText(root / "cameras" / "cam0.avi", "");
+  const std::string empty = testing::InvalidArgumentMessage([&] { OpenCapture(root); });
+  EXPECT_NE(empty.find("cam0.avi: camera 'cam0': cannot open the video (empty file, 0 bytes)"),
+            std::string::npos)
+      << empty;
 }
 
 TEST(FrameReader, TruncatedFrameReadLaterNamesFileCameraAndFrame) {
