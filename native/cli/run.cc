@@ -148,6 +148,10 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--missing-weight", o.missing_weight,
                       "Share of its last weight a constraint keeps where its track is unknown")
       ->capture_default_str();
+  command->add_option("--carry-radius", o.carry_radius,
+                      "Metres: a constraint whose track is unknown moves with the constraints "
+                      "this near it (0 = stays where last seen)")
+      ->capture_default_str();
   command->add_option("--cache", args->cache, "Cache folder for tracking (re-runs, resume)");
   // A callback, not "!--no-report": CLI11's help showed that as --no-report{false}.
   command->add_flag_callback("--no-report", [&o] { o.report = false; },

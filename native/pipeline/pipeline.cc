@@ -1,6 +1,7 @@
 #include "pipeline/pipeline.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -34,6 +35,8 @@ bool PipelineOptions::Check(std::string* error) const {
   if (!contour.Check(&why)) return *error = "contour: " + why, false;
   if (!(missing_weight >= 0 && missing_weight <= 1))
     return *error = "missing_weight must be in [0, 1]", false;
+  if (!(carry_radius >= 0) || !std::isfinite(carry_radius))
+    return *error = "carry_radius must be >= 0 (metres)", false;
   if (late_window < 1) return *error = "late_window must be >= 1 frame", false;
   if (late_rounds < 1 || late_rounds > 10) return *error = "late_rounds must be in 1..10", false;
   if (!(late_max_distance > 0)) return *error = "late_max_distance must be > 0 metres", false;
@@ -239,7 +242,8 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
                                               options.deform.weld_distance);
   const HeldTracks held =
       HoldTracks(view.tracks, set.tracks, options.missing_weight, set.reference,
-                 options.select_over_time ? options.selection.t_dist : 0.0);
+                 options.select_over_time ? options.selection.t_dist : 0.0,
+                 options.carry_radius);
   for (int row = 0; row < frames; ++row) {
     const Eigen::VectorXd confidence =
         deformer.HoldUnweighted(held.confidence[row], held.hold[row]);
@@ -386,8 +390,46 @@ Constraints Chosen(const ConstraintSelection& selection, const Eigen::MatrixXd& 
 
 }  // namespace
 
+namespace {
+
+// Where constraint h, last seen at row `last`, has gone by `row`: carried by the rigid motion
+// (last -> row) of the constraints known at both that were within `radius` of it at `last`:
+// the best rotation and translation of the nearest 3, or the nearest one's translation when
+// fewer; where it was when none is.
+Eigen::Vector3d CarriedPosition(const TrackView& view, const std::vector<int>& chosen, int h,
+                                int last, int row, double radius) {
+  constexpr int kPoints = 3;
+  const Eigen::Vector3d p = view.Position(last, chosen[h]);
+  std::vector<std::pair<double, int>> near;
+  for (int g = 0; g < static_cast<int>(chosen.size()); ++g)
+    if (g != h && view.Known(row, chosen[g]) && view.Known(last, chosen[g])) {
+      const double d = (view.Position(last, chosen[g]) - p).norm();
+      if (d <= radius) near.emplace_back(d, g);
+    }
+  if (near.empty()) return p;
+  std::sort(near.begin(), near.end());
+  if (near.size() < kPoints) {
+    const int g = chosen[near[0].second];
+    return p + view.Position(row, g) - view.Position(last, g);
+  }
+  Eigen::Matrix3d before, after;  // one point a column
+  for (int i = 0; i < kPoints; ++i) {
+    before.col(i) = view.Position(last, chosen[near[i].second]);
+    after.col(i) = view.Position(row, chosen[near[i].second]);
+  }
+  const Eigen::Vector3d from = before.rowwise().mean(), to = after.rowwise().mean();
+  const Eigen::Matrix3d S = (before.colwise() - from) * (after.colwise() - to).transpose();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d V = svd.matrixV();
+  if ((V * svd.matrixU().transpose()).determinant() < 0) V.col(2) *= -1;  // no reflection
+  return V * svd.matrixU().transpose() * (p - from) + to;
+}
+
+}  // namespace
+
 HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
-                      double missing_weight, const Eigen::MatrixXd& references, double t_dist) {
+                      double missing_weight, const Eigen::MatrixXd& references, double t_dist,
+                      double carry_radius) {
   const TrackView view{tracks, tracks.trajectory_count};
   const int frames = static_cast<int>(tracks.frames.size());
   const int H = static_cast<int>(chosen.size());
@@ -419,6 +461,7 @@ HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
                                       : Eigen::RowVector3d::Constant(NAN);
   }
   Eigen::VectorXd held_confidence = Eigen::VectorXd::Zero(H);
+  std::vector<int> last(H, -1);  // last known row
   HeldTracks out;
   out.positions.resize(frames);
   out.confidence.assign(frames, Eigen::VectorXd(H));
@@ -430,8 +473,11 @@ HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
       if (view.Known(row, n)) {
         held.row(h) = view.Position(row, n);
         confidence[h] = held_confidence[h] = view.Confidence(row, n);
+        last[h] = row;
       } else {
         confidence[h] = missing_weight * held_confidence[h];
+        if (carry_radius > 0 && last[h] >= 0)
+          held.row(h) = CarriedPosition(view, chosen, h, last[h], row, carry_radius).transpose();
       }
       out.hold[row][h] = first[h] > row ? missing_weight * view.Confidence(first[h], n)
                                         : missing_weight * held_confidence[h];

@@ -52,6 +52,14 @@ struct PipelineOptions {
   // this fraction of its last confidence, so the body part it pins does not float free.
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.
   double missing_weight = 0.05;
+  // [m] A held constraint is carried by the rigid motion, since it was last seen, of the (up to
+  // 3) nearest constraints known then and now within this distance of it, so a limb whose
+  // trajectories end moves on with its neighbours rather than staying where it was last seen.
+  // 0 = held still (the previous rule). Sample, mean vertex error over T_DIST 0.10-0.20 (7
+  // values): 15.9 -> 15.2 mm, none worse; at T_DIST 0.10 the worst vertex 689 -> 243 mm (a
+  // foot held in the air while the walk went on); the nearest one's translation alone: 15.4.
+  // Default 0.15.
+  double carry_radius = 0.15;
   // Beyond the paper, which constrains only trajectories known at the reference frame: a first
   // pass deforms the scan with those (only its pose is used: when silhouettes are given, it is
   // refined by the contour fit when that is on, else fitted to each frame's visual hull
@@ -140,7 +148,8 @@ struct DeformResult {
 
 // What each frame of a bake constrains, for the selected trajectories `chosen` (DeformToTracks
 // and the add-on's re-solve read these same numbers). A trajectory unknown at a row holds its
-// last known position at missing_weight times its last confidence; before its first known row
+// last known position (carried along by its neighbours' motion when carry_radius > 0, see
+// PipelineOptions) at missing_weight times its last confidence; before its first known row
 // (a late one) it has confidence 0 at its first known position. With `references` (H x 3, the
 // constraints at the reference frame) and t_dist > 0 (chosen over time; 0 = chosen once), a
 // held constraint with a known one within t_dist of it lets go (confidence 0).
@@ -155,7 +164,7 @@ struct HeldTracks {
 };
 HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
                       double missing_weight, const Eigen::MatrixXd& references = {},
-                      double t_dist = 0);
+                      double t_dist = 0, double carry_radius = 0);
 
 // Deforms the aligned scan (V world metres, F) through every processed frame of `tracks`; the
 // reference is the first processed frame. `on_frame(row, V_t)` receives each frame in order.

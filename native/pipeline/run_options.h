@@ -75,6 +75,7 @@ void VisitPipelineOptions(Options& o, Visit&& visit) {
   visit("late-rounds", "late_rounds", o.late_rounds);
   visit("late-window", "late_window", o.late_window);
   visit("missing-weight", "missing_weight", o.missing_weight);
+  visit("carry-radius", "carry_radius", o.carry_radius);
   visit("trim", nullptr, o.run.trim);
 }
 

@@ -382,14 +382,16 @@ void BindPipeline(py::module_& m) {
   m.def(
       "held_tracks",
       [](const ArrayF& positions, const ArrayF& confidence, const std::vector<int>& chosen,
-         double missing_weight, std::optional<ArrayD> references, double t_dist) {
+         double missing_weight, std::optional<ArrayD> references, double t_dist,
+         double carry_radius) {
         if (positions.ndim() != 3) ThrowInvalid("positions must be [F, N, 3]");
         ArrayI frames(positions.shape(0));
         for (py::ssize_t f = 0; f < frames.shape(0); ++f) frames.mutable_at(f) = int(f);
         const TrackResult tracks = TracksFromArrays(positions, confidence, frames);
         const HeldTracks held = HoldTracks(
             tracks, chosen, missing_weight,
-            references ? Matrix3(*references, "references") : Eigen::MatrixXd(), t_dist);
+            references ? Matrix3(*references, "references") : Eigen::MatrixXd(), t_dist,
+            carry_radius);
         const py::ssize_t F = frames.shape(0), H = static_cast<py::ssize_t>(chosen.size());
         py::array_t<double> p({F, H, py::ssize_t(3)}), c({F, H}), hold({F, H});
         auto pw = p.mutable_unchecked<3>();
@@ -405,11 +407,13 @@ void BindPipeline(py::module_& m) {
       },
       py::arg("positions"), py::arg("confidence"), py::arg("chosen"), py::arg("missing_weight"),
       py::arg("references") = py::none(), py::arg("t_dist") = 0.0,
+      py::arg("carry_radius") = 0.0,
       "What each frame of a bake constrains for the trajectories `chosen` (pipeline.h, "
       "HoldTracks): positions [F, N, 3], confidence [F, N] -> positions [F, H, 3], confidence "
       "[F, H] and hold [F, H] (the confidence of a point on a component with no weight, "
       "LaplacianDeformer.hold_unweighted); t_dist > 0 with references [H, 3]: held points "
-      "with a known one within t_dist let go");
+      "with a known one within t_dist let go; carry_radius > 0: held points move with their "
+      "neighbours (PipelineOptions.carry_radius)");
 
   m.def(
       "deform_tracks",

@@ -206,7 +206,7 @@ def _bake_and_handles(V, F, positions, confidence):
     bake = _core.deform_tracks(V, F, positions, confidence, np.arange(FRAMES, dtype=np.int32))
     chosen, references = list(bake["tracks"]), bake["reference_positions"]
     p, c, hold = edits.held_tracks(positions, confidence, chosen, defaults["missing_weight"],
-                                   references, defaults["t_dist"])
+                                   references, defaults["t_dist"], defaults["carry_radius"])
     handles = [edits.Handle(int(vertex), references[h], p[:, h].copy(), tracked=p[:, h],
                             confidence=c[:, h], hold=hold[:, h],
                             muted=np.zeros(FRAMES, dtype=bool))
@@ -255,7 +255,7 @@ def test_resolving_a_part_whose_tracks_all_start_late_holds_it_as_the_bake_did()
     assert [handles[h].hold[0] for h in on_b] == pytest.approx([25.0, 25.0])
 
 
-def test_resolving_a_part_whose_points_all_let_go_holds_its_last_position_as_the_bake_did():
+def test_resolving_a_part_whose_points_all_let_go_is_carried_as_the_bake_did():
     # DeformToTracks.APartWhosePointsAllLetGoHoldsItsLastPosition: B's one track ends at row 2,
     # where a late track on A within T_DIST of it takes over, and it lets go.
     V, F, n = _two_spheres(0.65)
@@ -272,7 +272,8 @@ def test_resolving_a_part_whose_points_all_let_go_holds_its_last_position_as_the
                 deformer.solve_weighted(plan.positions,
                                         deformer.weights(plan.positions, plan.confidence))
         assert np.abs(again - bake["vertices"][row]).max() < 1e-5, row
-        np.testing.assert_allclose(again[b_near], V[b_near] + min(row, 2) * MOTION, atol=1e-3,
+        # Carried on by A's motion (carry_radius), as DeformToTracks says.
+        np.testing.assert_allclose(again[b_near], V[b_near] + row * MOTION, atol=1e-3,
                                    err_msg=str(row))
 
 

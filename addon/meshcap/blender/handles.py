@@ -153,6 +153,12 @@ def follow_frame_offset(scene, previous):
         obj[track_store.KEYED_OFFSET] = offset
 
 
+def baked_carry_radius(tracks_obj):
+    """How far the bake carried an unknown constraint with its neighbours (0 for a bake made
+    before it did, which held it still)."""
+    return float(tracks_obj.get("meshcap_carry_radius", 0.0))
+
+
 def check_bake(scene, tracks_obj):
     """Hand correction edits a Shape Keys bake, at the Frame Offset it was baked with: refuses
     anything else with what to do (ValueError)."""
@@ -176,7 +182,8 @@ def create_handles(scene):
     check_bake(scene, tracks_obj)
     tracks = track_store.load(tracks_obj)
     settings = scene.meshcap
-    held, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0)
+    held, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0,
+                                   carry_radius=baked_carry_radius(tracks_obj))
     # A late trajectory's reference position comes from the bake (it is unknown at row 0).
     references = np.asarray(tracks_obj.get("meshcap_references", []), dtype=np.float64)
     references = (references.reshape(-1, 3) if references.size == 3 * len(chosen)
@@ -303,7 +310,8 @@ def read_state(scene):
     references = [obj["meshcap_reference"] for obj in objects if int(obj["meshcap_track"]) >= 0]
     held_p, held_c, hold = edits.held_tracks(
         tracks["positions"], tracks["confidence"], chosen, missing_weight,
-        references if hand_over > 0 else None, hand_over if hand_over > 0 else None)
+        references if hand_over > 0 else None, hand_over if hand_over > 0 else None,
+        baked_carry_radius(tracks_obj))
     column = {track: i for i, track in enumerate(chosen)}
     handles = []
     for obj in objects:

@@ -437,6 +437,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         stored["meshcap_contour_proxy_vertices"] = int(defaults["contour_proxy_vertices"])
         stored["meshcap_contour_iterations"] = int(defaults["contour_iterations"])
         stored["meshcap_twist_planarity"] = float(defaults["twist_planarity"])
+        stored["meshcap_carry_radius"] = float(defaults["carry_radius"])
         # The constraint set in the bake's order, for the handles (blender/handles.py).
         before = ([int(n) for n in stored.get("meshcap_constraints", [])],
                   [int(v) for v in stored.get("meshcap_targets", [])], settings.scan)

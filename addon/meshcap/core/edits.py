@@ -69,13 +69,15 @@ class FramePlan:
     hold: np.ndarray = None         # (H,) confidences where a component has no weight (0: none)
 
 
-def held_tracks(positions, confidence, chosen, missing_weight, references=None, t_dist=None):
+def held_tracks(positions, confidence, chosen, missing_weight, references=None, t_dist=None,
+                carry_radius=0.0):
     """The bake's constraint inputs for the selected tracks `chosen`, from the same native code
     as meshcap._core's DeformToTracks (pipeline.h, HoldTracks): unknown positions hold the last
     known one and take missing_weight times its confidence; before a track's first known row (a
     late track) its confidence is 0 and its position the first known one. With references
     (H x 3 reference positions) and t_dist (constraints chosen over time), a held constraint
-    with a known one within t_dist of it lets go (confidence 0). `hold` is the confidence a
+    with a known one within t_dist of it lets go (confidence 0). With carry_radius (metres, the
+    bake's), a held position moves with the constraints near it. `hold` is the confidence a
     point takes when its mesh component has no weighted point (all late, or all let go, as on a
     scan of loose parts), so the component stays put as in the bake (solve_weights).
     positions [F, N, 3], confidence [F, N] -> (F, H, 3) float64 positions, (F, H) confidences
@@ -85,7 +87,7 @@ def held_tracks(positions, confidence, chosen, missing_weight, references=None, 
     if references is not None:
         references = np.asarray(references, dtype=np.float64).reshape(-1, 3)
     return _core.held_tracks(positions, confidence, [int(n) for n in chosen], missing_weight,
-                             references, t_dist or 0.0)
+                             references, t_dist or 0.0, carry_radius)
 
 
 def smooth_falloff(distance, window):

@@ -4,6 +4,8 @@
 // constraints over time (a hand-over between two trajectories) and preselected points.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -189,17 +191,74 @@ TEST(DeformToTracks, APartWhosePointsAllLetGoHoldsItsLastPosition) {
   ASSERT_LT((s.V.row(b_near) - s.V.row(a_near)).norm(), options.selection.t_dist);
   const TrackResult tracks = SpecTracks(
       s, {{int(a_far), 0, kFrames - 1}, {int(b_near), 0, 2}, {int(a_near), 1, kFrames - 1}});
-  std::vector<Eigen::MatrixXd> frames(kFrames);
-  const DeformResult result = DeformToTracks(
-      s.V, s.F, tracks, options, [&](int row, const Eigen::MatrixXd& V_t) { frames[row] = V_t; });
-  ASSERT_TRUE(result.selected[1] && result.selected[2]);
-  for (int t = 0; t < kFrames; ++t) {
-    // Held at frame 2's position after it ends (B may turn about it, as a late part does).
-    const Eigen::RowVector3d expected =
-        s.V.row(b_near) + Eigen::RowVector3d(0, 0, 0.1 * std::min(t, 2));
-    EXPECT_LT((frames[t].row(b_near) - expected).norm(), 1e-3) << "frame " << t;
-    ASSERT_TRUE(frames[t].allFinite());
+  for (const double carry_radius : {0.0, options.carry_radius}) {
+    options.carry_radius = carry_radius;
+    std::vector<Eigen::MatrixXd> frames(kFrames);
+    const DeformResult result = DeformToTracks(
+        s.V, s.F, tracks, options, [&](int row, const Eigen::MatrixXd& V_t) { frames[row] = V_t; });
+    ASSERT_TRUE(result.selected[1] && result.selected[2]);
+    for (int t = 0; t < kFrames; ++t) {
+      // Held at frame 2's position after it ends (B may turn about it, as a late part does), or
+      // carried on by A's motion, up 0.1 m a frame: the exact answer.
+      const int moved = carry_radius > 0 ? t : std::min(t, 2);
+      const Eigen::RowVector3d expected = s.V.row(b_near) + Eigen::RowVector3d(0, 0, 0.1 * moved);
+      EXPECT_LT((frames[t].row(b_near) - expected).norm(), 1e-3)
+          << "frame " << t << ", carry radius " << carry_radius;
+      ASSERT_TRUE(frames[t].allFinite());
+    }
   }
+}
+
+// Tracks of `positions` (frames x N x 3; NaN = unknown), confidence 100 where known.
+TrackResult TracksOf(const std::vector<Eigen::MatrixXd>& positions) {
+  TrackResult tracks;
+  tracks.trajectory_count = static_cast<int>(positions[0].rows());
+  for (size_t f = 0; f < positions.size(); ++f) {
+    tracks.frames.push_back(static_cast<int>(f));
+    for (Eigen::Index n = 0; n < positions[f].rows(); ++n) {
+      for (int k = 0; k < 3; ++k) tracks.positions.push_back(static_cast<float>(positions[f](n, k)));
+      tracks.confidence.push_back(positions[f].row(n).allFinite() ? 100.f : 0.f);
+    }
+  }
+  return tracks;
+}
+
+// A constraint whose track ends is carried on by the rigid motion of the 3 nearest constraints
+// known then and now (a forearm turning about the elbow), by the nearest one's translation when
+// only one is near, and stays where it was last seen with none within the radius.
+TEST(HoldTracks, AnEndedConstraintMovesWithItsNeighbours) {
+  const Eigen::RowVector3d t(0.05, -0.1, 0.2);
+  Eigen::MatrixXd start(6, 3);
+  start << 0, 0, 0,  0.05, 0, 0,  0, 0.06, 0,  0, 0, 0.07,  // 0 ends; 1-3 near it
+      1, 0, 0,  3, 0, 0;  // 4: the only one near 5
+  std::vector<Eigen::MatrixXd> positions(4, start);
+  for (int f = 1; f < 4; ++f) {
+    const Eigen::Matrix3d R_f = Eigen::AngleAxisd(0.4 * f / 3, Eigen::Vector3d(0.2, 1, 0.3)
+                                                                     .normalized())
+                                    .toRotationMatrix();
+    for (int n = 0; n < 4; ++n)
+      positions[f].row(n) = (R_f * start.row(n).transpose()).transpose() + t * f / 3.0;
+    positions[f].row(4) = start.row(4) + t * f / 3.0;
+    positions[f].row(5) = start.row(5) + t * f / 3.0;
+  }
+  for (const int ended : {0, 5}) positions[2].row(ended).setConstant(NAN);
+  for (const int ended : {0, 5}) positions[3].row(ended).setConstant(NAN);
+  const TrackResult tracks = TracksOf(positions);
+  const std::vector<int> chosen = {0, 1, 2, 3, 4, 5};
+  const HeldTracks carried = HoldTracks(tracks, chosen, 0.05, {}, 0, 0.15);
+  const HeldTracks still = HoldTracks(tracks, chosen, 0.05, {}, 0, 0);
+  // Rotated about the origin as its neighbours are.
+  EXPECT_LT((carried.positions[3].row(0) - t).norm(), 1e-6) << carried.positions[3].row(0);
+  EXPECT_LT((carried.positions[2].row(0) - t * 2 / 3.0).norm(), 1e-6);
+  // 5 has no neighbour within 0.15 m (4 is 2 m away): where it was last seen, as without.
+  EXPECT_LT((carried.positions[3].row(5) - positions[1].row(5)).norm(), 1e-6);
+  EXPECT_LT((still.positions[3].row(0) - positions[1].row(0)).norm(), 1e-6);
+  // The weight is the held one either way.
+  EXPECT_DOUBLE_EQ(carried.confidence[3][0], 0.05 * 100);
+  // One neighbour near: its translation.
+  const HeldTracks wide = HoldTracks(tracks, chosen, 0.05, {}, 0, 2.5);
+  EXPECT_LT((wide.positions[3].row(5) - (positions[1].row(5) + t * 2 / 3.0)).norm(), 1e-6)
+      << wide.positions[3].row(5);
 }
 
 TEST(SelectConstraints, PreselectedPointsAreTakenFirstAndRetireTheirNeighbours) {
