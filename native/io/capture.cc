@@ -459,10 +459,21 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
     source.name = camera.name;
     const fs::path folder = cameras_dir / camera.name;
     const auto found = sources.find(camera.name);
-    if (found == sources.end())
+    if (found == sources.end()) {
+      // A file of the camera's name that is no video MeshCap reads (cam03.webm): named, as the
+      // likely cause.
+      std::string skipped;
+      std::error_code ignored;
+      for (const auto& entry : fs::directory_iterator(cameras_dir, ignored))
+        if (entry.path().stem() == camera.name && !IsHidden(entry.path()) &&
+            entry.is_regular_file(ignored))
+          skipped += Concat(skipped.empty() ? "; " : ", ", entry.path().filename().string(),
+                            " is not one of those");
       ThrowInvalid(cameras_dir.string(), ": camera '", camera.name,
                    "' is calibrated but has no frame folder or video (expected ",
-                   folder.string(), "/ or ", folder.string(), ".mp4)");
+                   folder.string(), "/ or ", folder.string(), ".mp4, .avi, .mkv or .mov",
+                   skipped, ")");
+    }
     if (fs::is_directory(found->second.front())) {
       source.kind = FrameSourceKind::kImageFolder;
       detail.frames = ListImages(folder, camera.name, "frame");

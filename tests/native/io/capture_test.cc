@@ -94,6 +94,12 @@ TEST(Capture, CalibratedCameraWithoutFramesIsNamed) {
   EXPECT_NE(message.find("camera 'cam1' is calibrated but has no frame folder or video"),
             std::string::npos)
       << message;
+  // A video in a container MeshCap does not read is named as the likely cause.
+  std::ofstream(root / "cameras" / "cam1.webm") << "webm";
+  const std::string webm = ErrorOf(root);
+  EXPECT_NE(webm.find(".mp4, .avi, .mkv or .mov; cam1.webm is not one of those)"),
+            std::string::npos)
+      << webm;
 }
 
 TEST(Capture, FramesWithoutCalibrationAreNamed) {
