@@ -5,6 +5,7 @@ unknown) at the current frame, and change with the frame."""
 
 import os
 import sys
+import tempfile
 
 sys.path.insert(0, os.path.dirname(__file__))
 import harness  # noqa: E402
@@ -102,6 +103,40 @@ def test_a_changed_frame_offset_moves_the_tracks_with_their_colours():
         shown, where, _ = _shown(obj)
         assert np.allclose(where, held[frame], atol=1e-5), frame
         assert np.allclose(shown[30:40], GREEN if frame == 2 else GREY, atol=1e-6), frame
+
+
+def test_tracks_of_an_earlier_file_get_the_coloured_display_on_load():
+    # Files from before the spheres: a point-cloud display (grey in Solid shading), rendered.
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    obj = track_store.store(scene, _tracks(scene.meshcap.t_conf))
+    old = [m for m in obj.modifiers if m.type == "NODES"]
+    for modifier in old:
+        obj.modifiers.remove(modifier)
+    points = bpy.data.node_groups.new("MeshCap Tracks Points", "GeometryNodeTree")
+    points.inputs.new("NodeSocketGeometry", "Geometry")
+    points.outputs.new("NodeSocketGeometry", "Geometry")
+    to_points = points.nodes.new("GeometryNodeMeshToPoints")
+    points.links.new(points.nodes.new("NodeGroupInput").outputs["Geometry"],
+                     to_points.inputs["Mesh"])
+    points.links.new(to_points.outputs["Points"],
+                     points.nodes.new("NodeGroupOutput").inputs["Geometry"])
+    obj.modifiers.new("MeshCap Points", "NODES").node_group = points
+    obj.hide_render = False
+    path = os.path.join(tempfile.mkdtemp(prefix="meshcap_track_colours_"), "old.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    obj = track_store.tracks_object()
+    assert obj.hide_render
+    assert "MeshCap Tracks Points" not in [g.name for g in bpy.data.node_groups
+                                           if g.users and any(n.bl_idname ==
+                                                              "GeometryNodeMeshToPoints"
+                                                              for n in g.nodes)]
+    scene = bpy.context.scene
+    scene.frame_set(1 + scene.meshcap.frame_offset)
+    shown, _, _ = _shown(obj)
+    assert np.allclose(shown[0:10], RED, atol=1e-6) and np.allclose(shown[30:40], GREY, atol=1e-6)
+    assert not track_store.upgrade_display(scene)  # once
 
 
 harness.run(globals())

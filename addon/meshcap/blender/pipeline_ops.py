@@ -562,8 +562,10 @@ def _before_load(_):
 
 @bpy.app.handlers.persistent
 def _after_load(_):
-    """Clear the flags a save made during a Track kept: no job of this file runs."""
+    """Clear the flags a save made during a Track kept: no job of this file runs; tracks of an
+    earlier MeshCap get today's display."""
     for scene in bpy.data.scenes:
+        track_store.upgrade_display(scene)
         settings = scene.meshcap
         if settings.running:
             settings.running, settings.progress = False, 0.0

@@ -172,6 +172,27 @@ def _add_point_display(obj):
     modifier.node_group = tree
 
 
+def upgrade_display(scene):
+    """Tracks saved by an earlier MeshCap (a point cloud, grey in Solid shading, and rendered)
+    get today's display: the instanced spheres, hidden from renders. Returns whether it did."""
+    obj = tracks_object()
+    if obj is None or "meshcap_frames" not in obj:
+        return False
+    display = [m for m in obj.modifiers if m.type == "NODES"]
+    if any(m.node_group is not None and any(n.bl_idname == "GeometryNodeGeometryToInstance"
+                                            for n in m.node_group.nodes) for m in display):
+        return False
+    for modifier in display:
+        group = modifier.node_group
+        obj.modifiers.remove(modifier)
+        if group is not None and group.users == 0:
+            bpy.data.node_groups.remove(group)
+    _add_point_display(obj)
+    obj.hide_render = True
+    update_colours(scene)
+    return True
+
+
 def _attribute_output(node):
     # One "Attribute" output per data type; only the chosen type's is enabled.
     return next(o for o in node.outputs if o.name == "Attribute" and o.enabled)
