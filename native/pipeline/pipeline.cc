@@ -395,10 +395,12 @@ namespace {
 // Where constraint h, last seen at row `last`, has gone by `row`: carried by the rigid motion
 // (last -> row) of the constraints known at both that were within `radius` of it at `last`:
 // the best rotation and translation of the nearest 3, or the nearest one's translation when
-// fewer; where it was when none is.
+// fewer or on a line; where it was when none is.
 Eigen::Vector3d CarriedPosition(const TrackView& view, const std::vector<int>& chosen, int h,
                                 int last, int row, double radius) {
   constexpr int kPoints = 3;
+  // Their second spread (singular value) below this share of the first: on a line.
+  constexpr double kMinSpread = 0.1;
   const Eigen::Vector3d p = view.Position(last, chosen[h]);
   std::vector<std::pair<double, int>> near;
   for (int g = 0; g < static_cast<int>(chosen.size()); ++g)
@@ -418,6 +420,14 @@ Eigen::Vector3d CarriedPosition(const TrackView& view, const std::vector<int>& c
     after.col(i) = view.Position(row, chosen[near[i].second]);
   }
   const Eigen::Vector3d from = before.rowwise().mean(), to = after.rowwise().mean();
+  // Neighbours on a line (or at one point) leave the spin about it free: the SVD then picks
+  // any, and a still limb's constraint flipped to its other side. The translation instead.
+  const Eigen::Vector3d spread =
+      Eigen::JacobiSVD<Eigen::Matrix3d>(before.colwise() - from).singularValues();
+  if (!(spread[1] > kMinSpread * spread[0])) {
+    const int g = chosen[near[0].second];
+    return p + view.Position(row, g) - view.Position(last, g);
+  }
   const Eigen::Matrix3d S = (before.colwise() - from) * (after.colwise() - to).transpose();
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d V = svd.matrixV();

@@ -261,6 +261,24 @@ TEST(HoldTracks, AnEndedConstraintMovesWithItsNeighbours) {
       << wide.positions[3].row(5);
 }
 
+TEST(HoldTracks, NeighboursOnALineCarryByTheirTranslation) {
+  // Three constraints along a limb leave the spin about it free: the SVD's pick turned a still
+  // limb's ended constraint 180 degrees, 16 cm to the other side of the limb.
+  const Eigen::RowVector3d d = Eigen::RowVector3d(0.3, -0.5, 0.8).normalized();
+  const Eigen::RowVector3d c(0.2, -0.1, 1.0), side = d.cross(Eigen::RowVector3d(0, 0, 1))
+                                                         .normalized();
+  Eigen::MatrixXd start(4, 3);
+  start << c + 0.08 * side, c - 0.05 * d, c, c + 0.05 * d;  // 0 ends; 1-3 on a line
+  const Eigen::RowVector3d t(0.02, 0.03, -0.01);
+  std::vector<Eigen::MatrixXd> positions(3, start);
+  for (int f = 1; f < 3; ++f) positions[f].rowwise() += t * (f - 1);  // still, then moved
+  for (int f = 1; f < 3; ++f) positions[f].row(0).setConstant(NAN);
+  const HeldTracks held = HoldTracks(TracksOf(positions), {0, 1, 2, 3}, 0.05, {}, 0, 0.15);
+  EXPECT_LT((held.positions[1].row(0) - start.row(0)).norm(), 1e-6) << held.positions[1].row(0);
+  EXPECT_LT((held.positions[2].row(0) - (start.row(0) + t)).norm(), 1e-6)
+      << held.positions[2].row(0);
+}
+
 TEST(SelectConstraints, PreselectedPointsAreTakenFirstAndRetireTheirNeighbours) {
   // Points 0.05 m apart on a line; point 3 is preselected although point 2 is more confident.
   Eigen::MatrixXd P(8, 3);
