@@ -100,6 +100,14 @@ void PrepareFolderOf(const std::string& file) {
   const std::filesystem::path folder = path.parent_path();
   PrintNotes(PrepareOutputFolder(folder.empty() ? "." : folder, "output folder",
                                  path.filename().string()));
+  // Through a symbolic link the temporaries are beside the file it names: a killed write's
+  // are there.
+  const std::filesystem::path target = WriteTarget(path);
+  if (target != path) {
+    const std::filesystem::path target_folder = target.parent_path();
+    PrintNotes(RemoveAbandonedOutputs(target_folder.empty() ? "." : target_folder,
+                                      target.filename().string()));
+  }
 }
 
 }  // namespace meshcap::cli

@@ -181,6 +181,9 @@ fs::path WriteTarget(const fs::path& path) {
     if (error) break;
     target = link.is_absolute() ? link : target.parent_path() / link;
   }
+  // As open() would refuse it; replacing a link of the loop would silently break it.
+  if (fs::is_symlink(fs::symlink_status(target, error)))
+    ThrowInvalid(path.string(), ": cannot write (too many levels of symbolic links)");
   return target;
 }
 

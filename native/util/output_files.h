@@ -18,6 +18,10 @@ namespace meshcap {
 // cancellation), it removes its temporary and leaves `path` as it was. A `path` that is a
 // symbolic link stays one: the file it names is replaced; a replaced file keeps its permissions.
 // path() is the file written (the link's target).
+class AtomicFile;
+// The file writing `path` replaces: `path`, or the file its symbolic link(s) name. Throws
+// std::invalid_argument for a loop of links.
+std::filesystem::path WriteTarget(const std::filesystem::path& path);
 class AtomicFile {
  public:
   explicit AtomicFile(std::filesystem::path path, bool binary = true);

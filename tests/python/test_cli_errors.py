@@ -368,3 +368,22 @@ def test_frames_text_is_read_once_for_cli_and_batch():
     for bad in ("5", "1e1:4", "3:7x", "a:b"):
         with pytest.raises(ValueError, match=f"--frames '{bad}': expected a:b"):
             _core.parse_frames(bad)
+
+
+def test_a_file_written_through_a_link_has_its_abandoned_temporaries_removed(tmp_path):
+    # The temporaries are beside the file the link names, so that is where a killed write's
+    # stay: they were left there for good.
+    cli = meshcap_cli()
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    os.symlink("shared/hull.ply", tmp_path / "hull.ply")
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    left = shared / f".hull.ply.{dead.pid}.1.tmp"
+    left.write_text("half")
+    done = subprocess.run([cli, "hull", SAMPLE, "-o", str(tmp_path / "hull.ply"), "--voxel",
+                           "0.05", "-q"], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert os.listdir(shared) == ["hull.ply"], os.listdir(shared)
+    assert f"removed {left}" in done.stderr, done.stderr
+    assert os.path.islink(tmp_path / "hull.ply")

@@ -59,6 +59,23 @@ TEST(WriteFileAtomically, KeepsASymbolicLinkAndThePermissions) {
   EXPECT_EQ(testing::ReadFile(dir / "shared" / "later.json"), "made");
 }
 
+TEST(WriteFileAtomically, RefusesALoopOfLinksAndLeavesIt) {
+  const fs::path dir = testing::ScratchDir("atomic_link_loop");
+  fs::create_symlink("b.json", dir / "a.json");
+  fs::create_symlink("a.json", dir / "b.json");
+  try {
+    WriteFileAtomically(dir / "a.json", "new");
+    FAIL() << "a loop of links was written through";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("a.json: cannot write (too many levels of symbolic"),
+              std::string::npos) << e.what();
+  }
+  // Replacing one link of the loop with a file used to break the loop without a word.
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "a.json")));
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "b.json")));
+  EXPECT_EQ(testing::ListFolder(dir), (std::vector<std::string>{"a.json", "b.json"}));
+}
+
 TEST(AtomicFile, UncommittedLeavesThePreviousFile) {
   const fs::path dir = testing::ScratchDir("atomic_uncommitted");
   testing::WriteText(dir / "tracks.npz", "previous");
