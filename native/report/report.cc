@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -15,6 +16,7 @@
 #include "io/frame_reader.h"
 #include "io/npy.h"
 #include "mesh/mesh_io.h"
+#include "pipeline/run_options.h"
 #include "report/svg_plot.h"
 #include "util/error.h"
 #include "util/output_files.h"
@@ -107,6 +109,19 @@ std::vector<std::pair<std::string, std::string>> ParseSettings(const nlohmann::j
   return settings;
 }
 
+// The value this build runs a setting with when no flag is given (run.json's text), or null for
+// a setting it does not know (a run.json from another version).
+const std::string* DefaultSetting(const std::string& name) {
+  static const std::map<std::string, std::string> defaults = [] {
+    std::map<std::string, std::string> out;
+    const nlohmann::json options = RunOptionsJson(PipelineOptions());  // items() only refers to it
+    for (const auto& [flag, value] : options.items()) out[flag] = OptionText(value);
+    return out;
+  }();
+  const auto found = defaults.find(name);
+  return found == defaults.end() ? nullptr : &found->second;
+}
+
 const std::string* Setting(const ReportData& data, const std::string& name) {
   for (const auto& [option, value] : data.settings)
     if (option == name) return &value;
@@ -168,16 +183,23 @@ std::string SummaryTable(const ReportSummary& s, const std::string& name) {
 
 std::string SettingsSection(const ReportData& data) {
   if (data.settings.empty()) return "";
-  auto row = [](const std::string& name, const std::string& value) {
-    const char* paper = PaperName(name);
-    return "<tr><td>" + Escape(name) + (paper ? Concat(" (", paper, ")") : "") + "</td><td>" +
-           Escape(value) + "</td></tr>\n";
+  auto changed = [](const std::string& name, const std::string& value) {
+    const std::string* fallback = DefaultSetting(name);
+    return fallback && *fallback != value ? fallback : nullptr;
   };
-  std::string thresholds, rest;
+  auto row = [&](const std::string& name, const std::string& value) {
+    const char* paper = PaperName(name);
+    const std::string* fallback = changed(name, value);
+    return "<tr><td>" + Escape(name) + (paper ? Concat(" (", paper, ")") : "") + "</td><td>" +
+           Escape(value) + (fallback ? " <em>(default " + Escape(*fallback) + ")</em>" : "") +
+           "</td></tr>\n";
+  };
+  // The paper's thresholds and every setting changed from its default in view; the rest folded.
+  std::string shown, rest;
   size_t rest_count = 0;
   for (const auto& [name, value] : data.settings) {
-    if (PaperName(name)) {
-      thresholds += row(name, value);
+    if (PaperName(name) || changed(name, value)) {
+      shown += row(name, value);
     } else {
       rest += row(name, value);
       ++rest_count;
@@ -185,12 +207,12 @@ std::string SettingsSection(const ReportData& data) {
   }
   std::string html = "<h2>Settings</h2>\n";
   const std::string head = "<table class=\"settings\"><tr><th>option</th><th>value</th></tr>\n";
-  if (!thresholds.empty()) html += head + thresholds + "</table>\n";
+  if (!shown.empty()) html += head + shown + "</table>\n";
   if (rest_count)
-    html += "<details><summary>" + std::to_string(rest_count) + " other settings</summary>\n" +
-            head + rest + "</table></details>\n";
+    html += "<details><summary>" + std::to_string(rest_count) +
+            " other settings, at their defaults</summary>\n" + head + rest + "</table></details>\n";
   return html + "<p class=\"note\">As run.json records them, by the flag names of "
-                "<code>meshcap run</code>.</p>\n";
+                "<code>meshcap run</code>; a default is this build's.</p>\n";
 }
 
 // Fig. 6: overlap per frame, one line per camera and their mean.

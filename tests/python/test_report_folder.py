@@ -100,12 +100,16 @@ def test_report_lists_the_runs_options_thresholds_first(tmp_path):
     with open(_core.write_report(out)["path"]) as f:
         page = f.read()
     settings = _settings_section(page)
-    assert "<tr><td>t-dist (T_DIST)</td><td>0.12</td></tr>" in settings, settings
-    assert "<tr><td>flow-set</td><td>alpha=8.0, sigma=0.6</td></tr>" in settings
+    # A changed setting names its default (this build's); one at its default does not.
+    assert "<tr><td>t-dist (T_DIST)</td><td>0.12 <em>(default 0.15)</em></td></tr>" in settings, \
+        settings
+    assert "<tr><td>t-match (T_MATCH)</td><td>0.8</td></tr>" in settings
+    assert "<tr><td>flow-set</td><td>alpha=8.0, sigma=0.6 <em>(default alpha=" in settings
     assert "<tr><td>cache</td><td>&quot;&quot;</td></tr>" in settings
-    # The thresholds in the open table, the rest collapsed after them.
-    assert settings.find("t-match") < settings.find("t-dist") < settings.find("<details>")
-    assert "<summary>4 other settings</summary>" in settings
+    # The thresholds and the changed settings in the open table, the rest collapsed after them.
+    assert settings.find("t-match") < settings.find("t-dist") < settings.find("flow-set") < \
+        settings.find("<details>")
+    assert "<summary>3 other settings, at their defaults</summary>" in settings
     assert settings.find("<details>") < settings.find("<td>weight</td>")
     assert "<title>MeshCap report: cesium_walk (T_DIST 0.12, flow fast)</title>" in page
 
