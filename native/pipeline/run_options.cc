@@ -71,14 +71,20 @@ int ParseWholeInt(const std::string& text) {
 void ParseFrameRange(const std::string& text, TrackRunOptions* run) {
   if (text.empty()) return;
   const size_t colon = text.find(':');
+  int begin = 0, end = -1;
   try {
     if (colon == std::string::npos) throw std::invalid_argument("no colon");
     const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
-    run->frame_begin = a.empty() ? 0 : ParseWholeInt(a);
-    run->frame_end = b.empty() ? -1 : ParseWholeInt(b);
+    begin = a.empty() ? 0 : ParseWholeInt(a);
+    end = b.empty() ? -1 : ParseWholeInt(b);
   } catch (const std::exception&) {
     ThrowInvalid("--frames '", text, "': expected a:b (frames a .. b-1; either may be empty)");
   }
+  // -1 is "to the end": "0:-1" must not read as "0:".
+  if (begin < 0 || (colon + 1 < text.size() && end < 0))
+    ThrowInvalid("--frames '", text, "': frames are numbered from 0 (no negative frame)");
+  run->frame_begin = begin;
+  run->frame_end = end;
 }
 
 }  // namespace meshcap

@@ -368,6 +368,10 @@ def test_frames_text_is_read_once_for_cli_and_batch():
     for bad in ("5", "1e1:4", "3:7x", "a:b"):
         with pytest.raises(ValueError, match=f"--frames '{bad}': expected a:b"):
             _core.parse_frames(bad)
+    # An end of -1 is the parser's own "to the end": "0:-1" read as "0:" (a review).
+    for bad in ("0:-1", "0:-5", "-2:4"):
+        with pytest.raises(ValueError, match=f"--frames '{bad}': frames are numbered from 0"):
+            _core.parse_frames(bad)
 
 
 def test_a_file_written_through_a_link_has_its_abandoned_temporaries_removed(tmp_path):
