@@ -224,23 +224,23 @@ def _save(argument, partial):
 
 def _check_preview(args, objects):
     """--preview's file and camera, before any work: a typo must not cost a whole run."""
-    path = os.path.abspath(args.preview)
-    folder = os.path.dirname(path)
-    if os.path.isdir(path):
-        raise BatchError(f"--preview '{args.preview}': is a folder, not a .png file")
-    try:
-        os.makedirs(folder, exist_ok=True)  # as --save's folder
-    except OSError as error:
-        raise BatchError(f"--preview '{args.preview}': cannot create the folder {folder} "
-                         f"({error.strerror})") from None
-    if not os.access(folder, os.W_OK):
-        raise BatchError(f"--preview '{args.preview}': cannot write into {folder}")
     if args.preview_frames < 1:
         raise BatchError(f"--preview-frames {args.preview_frames}: must be at least 1")
     cameras = [o["meshcap_camera"] for o in objects if o.type == "CAMERA" and o.get("meshcap_camera")]
     if args.preview_camera is not None and args.preview_camera not in cameras:
         raise BatchError(f"--preview-camera '{args.preview_camera}': not a camera of the capture "
                          f"({', '.join(cameras)})")
+    path = os.path.abspath(args.preview)
+    folder = os.path.dirname(path)
+    if os.path.isdir(path):
+        raise BatchError(f"--preview '{args.preview}': is a folder, not a .png file")
+    try:
+        os.makedirs(folder, exist_ok=True)  # as --save's folder, once the rest is known good
+    except OSError as error:
+        raise BatchError(f"--preview '{args.preview}': cannot create the folder {folder} "
+                         f"({error.strerror})") from None
+    if not os.access(folder, os.W_OK):
+        raise BatchError(f"--preview '{args.preview}': cannot write into {folder}")
 
 
 def _check_save_target(argument, out, partial):
