@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 harness.install_addon()
 from meshcap import _core  # noqa: E402
 from meshcap.blender import handles, track_store  # noqa: E402
-from meshcap.core import bake  # noqa: E402
+from meshcap.core import bake, edits  # noqa: E402
 
 FRAMES = 12
 GROUND_TRUTH = sample_tracks.ground_truth(harness.SAMPLE, FRAMES)
@@ -424,6 +424,43 @@ def _refused(operator, expected, **kwargs):
         assert expected in str(error), error
     else:
         raise AssertionError(f"not refused: {expected}")
+
+
+def test_removing_a_handle_leaves_the_others_unedited():
+    # A carried position depends on its neighbours: the remaining handles' tracked positions
+    # must stay the bake's (their keys), or every frame where they were carried reads as edited.
+    scene, tracks, _ = _baked_scene()
+    chosen = list(track_store.tracks_object()["meshcap_constraints"])
+    # Every fourth constraint's track ends after row 5 (the bake then chooses others over time
+    # as well; some of the ended ones stay).
+    for track in chosen[::4]:
+        tracks["positions"][6:, track] = np.nan
+        tracks["confidence"][6:, track] = 0.0
+    track_store.store(scene, tracks)
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    tracks_obj = track_store.tracks_object()
+    chosen = list(tracks_obj["meshcap_constraints"])
+    assert bpy.ops.meshcap.create_handles() == {"FINISHED"}
+    carry = handles.baked_carry_radius(tracks_obj)
+    assert carry == _core.defaults()["carry_radius"] > 0
+    whole, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], chosen, 0.0,
+                                    carry_radius=carry)
+    shift = {}
+    for k, track in enumerate(chosen):  # which removal moves another's carried position most
+        rest = chosen[:k] + chosen[k + 1:]
+        without, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], rest, 0.0,
+                                          carry_radius=carry)
+        shift[track] = float(np.abs(without - np.delete(whole, k, axis=1)).max())
+    gone = max(shift, key=shift.get)
+    assert shift[gone] > 1e-3, shift[gone]  # the case the test is about
+    for obj in handles.handle_objects():
+        obj.select_set(int(obj["meshcap_track"]) == gone)
+    assert bpy.ops.meshcap.remove_handles() == {"FINISHED"}
+    state, _, _ = handles.read_state(scene)
+    edited = [h.name for h in state if h.edited().any()]
+    print(f"MeshCap test: removing track {gone} moved another's carried position by "
+          f"{shift[gone] * 1000:.1f} mm; edited handles after: {len(edited)}")
+    assert not edited, edited
 
 
 def test_a_failed_interpolation_changes_nothing():

@@ -308,11 +308,22 @@ def read_state(scene):
     missing_weight = _native().defaults()["missing_weight"]
     hand_over = float(tracks_obj.get("meshcap_hand_over", 0.0))
     references = [obj["meshcap_reference"] for obj in objects if int(obj["meshcap_track"]) >= 0]
+    carry = baked_carry_radius(tracks_obj)
     held_p, held_c, hold = edits.held_tracks(
         tracks["positions"], tracks["confidence"], chosen, missing_weight,
-        references if hand_over > 0 else None, hand_over if hand_over > 0 else None,
-        baked_carry_radius(tracks_obj))
+        references if hand_over > 0 else None, hand_over if hand_over > 0 else None, carry)
     column = {track: i for i, track in enumerate(chosen)}
+    bake_chosen, _ = constraints_of_bake(tracks_obj)
+    if carry > 0 and bake_chosen and sorted(bake_chosen) != sorted(chosen):
+        # A carried position depends on the neighbours carrying it: the handles' keys (their
+        # tracked positions) were made from the whole bake's set, so a removed handle must not
+        # move the others' (they would all read as edited).
+        whole, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], bake_chosen,
+                                        missing_weight, carry_radius=carry)
+        at = {track: i for i, track in enumerate(bake_chosen)}
+        for track in chosen:
+            if track in at:
+                held_p[:, column[track]] = whole[:, at[track]]
     handles = []
     for obj in objects:
         animated, keyed = _curve_values(obj, blender_frames)
