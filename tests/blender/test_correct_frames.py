@@ -451,6 +451,13 @@ def test_removing_a_handle_leaves_the_others_unedited():
         without, _, _ = edits.held_tracks(tracks["positions"], tracks["confidence"], rest, 0.0,
                                           carry_radius=carry)
         shift[track] = float(np.abs(without - np.delete(whole, k, axis=1)).max())
+    # A handle whose track ended is not drawn as edited where it is carried.
+    ended = [o for o in handles.handle_objects()
+             if np.isnan(tracks["positions"][-1, int(o["meshcap_track"])]).any()]
+    assert ended
+    scene.frame_set(scene.meshcap.frame_offset + int(tracks["frames"][-1]))
+    handles.update_display(scene)
+    assert not any(np.allclose(o.color, handles.EDITED_COLOUR) for o in ended)
     gone = max(shift, key=shift.get)
     assert shift[gone] > 1e-3, shift[gone]  # the case the test is about
     for obj in handles.handle_objects():

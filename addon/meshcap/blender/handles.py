@@ -194,6 +194,8 @@ def create_handles(scene):
         obj = _new_handle(scene, f"MeshCap Handle {track:05d}", vertex, references[order], order,
                           track)
         _key_trajectory(obj, frames, held[:, order].astype(np.float32))
+        # Its unedited positions (carried where the track ends), for the edited colour.
+        obj["meshcap_tracked"] = held[:, order].astype(np.float32).ravel().tolist()
         obj.location = held[_current_row(scene, tracks["frames"]), order]
     tracks_obj["meshcap_bad"] = []
     _links_object(scene)
@@ -582,6 +584,11 @@ def update_display(scene):
 
 
 def _is_edited(obj, blender_frame, tracks_obj, row, track):
+    stored = obj.get("meshcap_tracked")
+    if stored is not None and len(stored) >= 3 * (row + 1):
+        tracked = np.array(stored[3 * row:3 * row + 3])
+        return np.linalg.norm(np.array(obj.location) - tracked) > edits.EDIT_TOLERANCE
+    # Handles made before they stored it: the track's own (held still) position.
     key = track_store.shape_keys.bake.key_name(int(tracks_obj["meshcap_frames"][row]))
     keys = tracks_obj.data.shape_keys
     if keys is None or key not in keys.key_blocks:
