@@ -424,7 +424,8 @@ Eigen::Vector3d CarriedPosition(const TrackView& view, const std::vector<int>& c
   // any, and a still limb's constraint flipped to its other side. The translation instead.
   const Eigen::Vector3d spread =
       Eigen::JacobiSVD<Eigen::Matrix3d>(before.colwise() - from).singularValues();
-  if (!(spread[1] > kMinSpread * spread[0])) {
+  // A tight cluster far from p: its rotation's noise grows by the lever arm; the same.
+  if (!(spread[1] > kMinSpread * std::max(spread[0], (p - from).norm()))) {
     const int g = chosen[near[0].second];
     return p + view.Position(row, g) - view.Position(last, g);
   }

@@ -279,6 +279,24 @@ TEST(HoldTracks, NeighboursOnALineCarryByTheirTranslation) {
       << held.positions[2].row(0);
 }
 
+TEST(HoldTracks, ATightClusterFarAwayCarriesByItsTranslation) {
+  // Three neighbours within 1 cm, 14 cm from the ended constraint: 1 mm of tracking noise in
+  // them turns their best rotation by about 0.1 rad, which 14 cm of lever arm makes 1.4 cm.
+  Eigen::MatrixXd start(4, 3);
+  start << 0.14, 0, 0,  0, 0, 0,  0.01, 0, 0,  0, 0.01, 0;
+  std::vector<Eigen::MatrixXd> positions(2, start);
+  const Eigen::RowVector3d t(0.03, 0.01, 0.02);
+  positions[1].rowwise() += t;
+  positions[1](1, 2) += 0.001;  // noise
+  positions[1].row(0).setConstant(NAN);
+  const HeldTracks held = HoldTracks(TracksOf(positions), {0, 1, 2, 3}, 0.05, {}, 0, 0.15);
+  // The nearest one's translation (its noise included), not the rotation.
+  EXPECT_LT((held.positions[1].row(0) - (start.row(0) + positions[1].row(2) - start.row(2)))
+                .norm(),
+            1e-6)
+      << held.positions[1].row(0);
+}
+
 TEST(SelectConstraints, PreselectedPointsAreTakenFirstAndRetireTheirNeighbours) {
   // Points 0.05 m apart on a line; point 3 is preselected although point 2 is more confident.
   Eigen::MatrixXd P(8, 3);
