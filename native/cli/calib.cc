@@ -59,10 +59,12 @@ void AddCalibCommand(CLI::App& app) {
   convert->add_option("in", args->in, "Calibration file or folder")->required();
   convert->add_option("out", args->out, "calibration.json to write")->required();
   AddFieldOption(convert, "--fps", args->options.fps, "CalibrationImportOptions.fps",
-                 "Frames per second to record (default 25)");
+                 "Frames per second to record")
+      ->capture_default_str();
   AddFieldOption(convert, "--scale", args->options.translation_scale,
                  "CalibrationImportOptions.translation_scale",
-                 "Multiply translations, e.g. 0.001 for millimetres (default 1)");
+                 "Multiply translations, e.g. 0.001 for millimetres")
+      ->capture_default_str();
   convert->add_option("--size", args->size,
                       "Image size WxH for EasyMocap files that do not store it");
   convert->callback([args] { Convert(*args); });

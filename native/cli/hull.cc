@@ -65,21 +65,26 @@ void AddHullCommand(CLI::App& app) {
   auto args = std::make_shared<HullArgs>();
   CLI::App* command = app.add_subcommand("hull", "Carve the visual hull of one frame");
   command->add_option("capture", args->capture, "Capture folder")->required();
-  command->add_option("--frame", args->frame, "Frame index (default 0)");
+  command->add_option("--frame", args->frame, "Frame index")
+      ->capture_default_str();
   command->add_option("-o,--out", args->out, "Surface to write (.ply, .obj, .off, .stl)")
       ->required();
   VisualHullOptions& o = args->options;
   AddFieldOption(command, "--voxel", o.voxel_size, "VisualHullOptions.voxel_size",
-                 "Voxel edge, metres (default 0.01)");
+                 "Voxel edge, metres")
+      ->capture_default_str();
   AddFieldOption(command, "--footprint", o.footprint, "VisualHullOptions.footprint",
-                 "Voxel footprint in the silhouette test, 0..1 (default 0)");
+                 "Voxel footprint in the silhouette test, 0..1")
+      ->capture_default_str();
   AddFieldOption(command, "--slack", o.pixel_slack, "VisualHullOptions.pixel_slack",
-                 "Pixel slack of the silhouette test (default 0)");
+                 "Pixel slack of the silhouette test")
+      ->capture_default_str();
   AddFieldOption(command, "--max-misses", o.max_misses, "VisualHullOptions.max_misses",
                  "Cameras that may see a voxel outside their silhouette before it is carved "
                  "(default 0; 1 keeps limbs one view misses, with a larger hull)");
   AddFieldOption(command, "--smooth", o.surface_smoothing, "VisualHullOptions.surface_smoothing",
-                 "Smoothing passes before marching cubes (default 1)");
+                 "Smoothing passes before marching cubes")
+      ->capture_default_str();
   AddRecoveryOptions(command, args->silhouettes);
   command->add_flag("--trim", args->trim, "Trim cameras to the shortest instead of rejecting");
   command->add_flag("-q,--quiet", args->quiet, "No progress line");

@@ -117,20 +117,26 @@ void AddSilhouettesCommand(CLI::App& app) {
   command->add_flag("-q,--quiet", args->quiet, "No progress line");
   SilhouetteOptions& o = args->options;
   AddFieldOption(command, "--min-difference", o.min_difference, "SilhouetteOptions.min_difference",
-                 "Noise floor, 8-bit BGR distance (default 14)");
+                 "Noise floor, 8-bit BGR distance")
+      ->capture_default_str();
   AddFieldOption(command, "--chroma", o.chroma_threshold, "SilhouetteOptions.chroma_threshold",
-                 "Chromaticity distortion threshold (default 0.02)");
+                 "Chromaticity distortion threshold")
+      ->capture_default_str();
   AddFieldOption(command, "--shadow-min", o.shadow_min_brightness,
                  "SilhouetteOptions.shadow_min_brightness",
-                 "Darkest brightness ratio still taken for a shadow (default 0.4)");
+                 "Darkest brightness ratio still taken for a shadow")
+      ->capture_default_str();
   AddFieldOption(command, "--highlight-max", o.highlight_max_brightness,
                  "SilhouetteOptions.highlight_max_brightness",
-                 "Brightest ratio still background (default 1.03)");
+                 "Brightest ratio still background")
+      ->capture_default_str();
   AddFieldOption(command, "--blur", o.blur_sigma, "SilhouetteOptions.blur_sigma",
-                 "Pre-blur sigma, pixels (default 0)");
+                 "Pre-blur sigma, pixels")
+      ->capture_default_str();
   AddFieldOption(command, "--background-samples", o.background_samples,
                  "SilhouetteOptions.background_samples",
-                 "Frames in the temporal median without a plate (default 25)");
+                 "Frames in the temporal median without a plate")
+      ->capture_default_str();
   AddRecoveryOptions(command, o);
   command->callback([args] { RunSilhouettes(*args); });
 }
