@@ -53,6 +53,13 @@ def _previous_out(name):
     return folder, out
 
 
+def _blocker(path):
+    """A file where a folder is needed: nothing can be made inside it."""
+    with open(path, "w") as f:
+        f.write("not a folder\n")
+    return path
+
+
 def _assert_one_line(stderr, status, *words):
     lines = [line for line in stderr.splitlines() if line.startswith("meshcap:")]
     assert len(lines) == 1, stderr
@@ -107,9 +114,7 @@ def test_bad_frames_exit_2_with_the_argument_named():
 
 def test_a_bad_preview_exits_2_before_any_work():
     folder, out = _previous_out("preview_out")
-    blocker = os.path.join(folder, "a_file")
-    with open(blocker, "w") as f:
-        f.write("x")
+    blocker = _blocker(os.path.join(folder, "a_file"))
     for extra, words in ((("--preview", os.path.join(folder, "p.png"), "--preview-camera",
                            "cam99"), ("--preview-camera 'cam99'", "cam00, cam01")),
                          (("--preview", os.path.join(blocker, "p.png")),
@@ -134,9 +139,7 @@ def test_a_missing_capture_exits_2():
 
 def test_a_failed_bake_exits_1():
     folder, out = _previous_out("failed_out")
-    blocker = os.path.join(WORK, "a_file")
-    with open(blocker, "w") as f:
-        f.write("not a folder\n")
+    blocker = _blocker(os.path.join(WORK, "a_file"))
     status, _, stderr = _batch("--capture", harness.SAMPLE, "--save", out, "--frames", "0:3",
                                "--cache", CACHE, "--mesh-cache",
                                os.path.join(blocker, "anim.pc2"))
@@ -223,9 +226,7 @@ def test_a_mesh_cache_run_previews_and_a_later_failure_keeps_its_blend_and_pc2()
 
 
 def test_an_unusable_save_exits_2_before_any_work():
-    a_file = os.path.join(WORK, "save_blocker")
-    with open(a_file, "w") as f:
-        f.write("not a folder\n")
+    a_file = _blocker(os.path.join(WORK, "save_blocker"))
     a_folder = os.path.join(WORK, "save_is_a_folder.blend")
     os.makedirs(a_folder)
     for save in ("/proc/out.blend", a_folder, os.path.join(a_file, "out.blend")):
