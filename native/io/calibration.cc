@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "util/error.h"
+#include "util/nearest_name.h"
 #include "util/output_files.h"
 
 namespace meshcap {
@@ -67,25 +68,6 @@ Eigen::VectorXd Vector(const json& value, int min_size, int max_size, const std:
 const std::vector<std::string> kTopLevelFields = {"format", "fps", "cameras"};
 const std::vector<std::string> kCameraFields = {"name", "width", "height", "K", "dist", "R", "t"};
 
-// Edit distance (insertions, deletions, substitutions, adjacent swaps), case-insensitive.
-size_t EditDistance(const std::string& a, const std::string& b) {
-  auto lower = [](char c) {
-    return static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  };
-  std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
-  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
-  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
-  for (size_t i = 1; i <= a.size(); ++i)
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t cost = lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1;
-      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
-      const bool swapped = i > 1 && j > 1 && lower(a[i - 1]) == lower(b[j - 2]) &&
-                           lower(a[i - 2]) == lower(b[j - 1]);
-      if (swapped) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
-    }
-  return d[a.size()][b.size()];
-}
-
 // One warning per field of `object` that is not in `known`, suggesting the closest known field
 // that `object` lacks.
 void WarnUnknownFields(const json& object, const std::vector<std::string>& known,
@@ -93,13 +75,10 @@ void WarnUnknownFields(const json& object, const std::vector<std::string>& known
   for (const auto& item : object.items()) {
     const std::string& key = item.key();
     if (std::find(known.begin(), known.end(), key) != known.end()) continue;
-    std::string guess;
-    size_t best = 3;  // suggest at most two edits away
-    for (const std::string& field : known) {
-      const size_t distance = EditDistance(key, field);
-      const bool close = distance < best && distance < std::max<size_t>(field.size(), 2);
-      if (close && !object.contains(field)) best = distance, guess = field;
-    }
+    std::vector<std::string> missing;
+    for (const std::string& field : known)
+      if (!object.contains(field)) missing.push_back(field);
+    const std::string guess = NearestName(key, missing);
     warnings->push_back(Concat(where, ": unknown field '", key, "' ignored",
                                guess.empty() ? "" : " (did you mean '", guess,
                                guess.empty() ? "" : "'?)"));

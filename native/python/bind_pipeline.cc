@@ -18,6 +18,7 @@
 #include "python/bindings.h"
 #include "python/progress.h"
 #include "util/error.h"
+#include "util/nearest_name.h"
 
 namespace py = pybind11;
 
@@ -93,34 +94,12 @@ const std::string& KeywordList() {
   return list;
 }
 
-// Levenshtein distance, for the nearest keyword to a typo.
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t above = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
-      diagonal = above;
-    }
-  }
-  return row[b.size()];
-}
-
 // " (did you mean t_dist?)" for a keyword two edits or fewer from a known one.
 std::string Suggestion(const std::string& key) {
-  std::string best;
-  size_t best_distance = 3;
+  std::vector<std::string> keywords = {"frame_range", "cache_dir"};
   PipelineOptions o;
-  auto consider = [&](const std::string& keyword) {
-    const size_t d = EditDistance(key, keyword);
-    if (d < best_distance) best = keyword, best_distance = d;
-  };
-  VisitKeywords(o, [&](const std::string& keyword, auto&) { consider(keyword); });
-  consider("frame_range");
-  consider("cache_dir");
+  VisitKeywords(o, [&](const std::string& keyword, auto&) { keywords.push_back(keyword); });
+  const std::string best = NearestName(key, keywords);
   return best.empty() ? " (help(meshcap._core.run) lists them)"
                       : " (did you mean " + best + "?)";
 }
