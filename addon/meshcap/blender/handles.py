@@ -142,14 +142,7 @@ def follow_frame_offset(scene, previous):
     offset = int(scene.meshcap.frame_offset)
     for obj in handle_objects():
         delta = offset - int(obj.get(track_store.KEYED_OFFSET, previous))
-        action = obj.animation_data.action if obj.animation_data else None
-        if delta and action is not None:
-            for curve in action.fcurves:
-                for point in curve.keyframe_points:
-                    point.co.x += delta
-                    point.handle_left.x += delta
-                    point.handle_right.x += delta
-                curve.update()
+        track_store.shift_keys(obj.animation_data.action if obj.animation_data else None, delta)
         obj[track_store.KEYED_OFFSET] = offset
 
 

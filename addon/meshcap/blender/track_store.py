@@ -62,6 +62,18 @@ def store(scene, tracks):
     return obj
 
 
+def shift_keys(action, delta):
+    """Every key of `action` `delta` frames later (earlier when negative), handles too."""
+    if not delta or action is None:
+        return
+    for curve in action.fcurves:
+        for point in curve.keyframe_points:
+            point.co.x += delta
+            point.handle_left.x += delta
+            point.handle_right.x += delta
+        curve.update()
+
+
 def follow_frame_offset(scene, previous):
     """After Frame Offset changed: the tracks' keys move with it, so capture frame i still plays
     at offset + i with the camera backgrounds. `previous`: the offset before, for tracks stored
@@ -72,13 +84,7 @@ def follow_frame_offset(scene, previous):
         return
     offset = int(scene.meshcap.frame_offset)
     delta = offset - int(obj.get(KEYED_OFFSET, previous))
-    if delta:
-        for curve in keys.animation_data.action.fcurves:
-            for point in curve.keyframe_points:
-                point.co.x += delta
-                point.handle_left.x += delta
-                point.handle_right.x += delta
-            curve.update()
+    shift_keys(keys.animation_data.action, delta)
     obj[KEYED_OFFSET] = offset
     update_colours(scene)
 
