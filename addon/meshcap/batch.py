@@ -222,6 +222,14 @@ def _save(argument, partial):
                          f"{os.path.dirname(partial)} ({why})") from None
 
 
+def _make_folder(flag, argument, folder):
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as error:
+        raise BatchError(f"{flag} '{argument}': cannot create the folder {folder} "
+                         f"({error.strerror})") from None
+
+
 def _check_preview(args, objects):
     """--preview's file and camera, before any work: a typo must not cost a whole run."""
     if args.preview_frames < 1:
@@ -234,11 +242,7 @@ def _check_preview(args, objects):
     folder = os.path.dirname(path)
     if os.path.isdir(path):
         raise BatchError(f"--preview '{args.preview}': is a folder, not a .png file")
-    try:
-        os.makedirs(folder, exist_ok=True)  # as --save's folder, once the rest is known good
-    except OSError as error:
-        raise BatchError(f"--preview '{args.preview}': cannot create the folder {folder} "
-                         f"({error.strerror})") from None
+    _make_folder("--preview", args.preview, folder)  # as --save's, once the rest is known good
     if not os.access(folder, os.W_OK):
         raise BatchError(f"--preview '{args.preview}': cannot write into {folder}")
 
@@ -248,11 +252,7 @@ def _check_save_target(argument, out, partial):
     folder = os.path.dirname(out)
     if os.path.isdir(out):
         raise BatchError(f"--save '{argument}': is a folder, not a .blend file")
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError as error:
-        raise BatchError(f"--save '{argument}': cannot create the folder {folder} "
-                         f"({error.strerror})") from None
+    _make_folder("--save", argument, folder)
     _save(argument, partial)
 
 
