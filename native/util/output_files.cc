@@ -188,11 +188,13 @@ fs::path WriteTarget(const fs::path& path) {
 }
 
 AtomicFile::AtomicFile(fs::path path, bool binary) : path_(WriteTarget(path)) {
+  // The user knows the path they gave; the target says where the bytes go.
+  shown_ = path_ == path ? path.string() : Concat(path.string(), " (a link to ", path_.string(), ")");
   // Hidden, beside the file: the rename stays inside one file system.
   temp_ = path_.parent_path() / Concat(".", path_.filename().string(), ".", UniqueSuffix(), ".tmp");
   errno = 0;
   out_.open(temp_, binary ? std::ios::binary | std::ios::out : std::ios::out);
-  if (!out_) ThrowInvalid(path_.string(), ": cannot write", ErrnoText(errno));
+  if (!out_) ThrowInvalid(shown_, ": cannot write", ErrnoText(errno));
   open_ = true;
 }
 
@@ -209,11 +211,11 @@ void AtomicFile::Discard() {
 void AtomicFile::Fail(const std::string& what) {
   const int error = errno;
   Discard();
-  ThrowInvalid(path_.string(), ": ", what, ErrnoText(error));
+  ThrowInvalid(shown_, ": ", what, ErrnoText(error));
 }
 
 void AtomicFile::Commit() {
-  if (!open_) ThrowInvalid(path_.string(), ": already written or discarded");
+  if (!open_) ThrowInvalid(shown_, ": already written or discarded");
   out_.flush();
   if (!out_.good()) Fail("writing failed");
   out_.close();

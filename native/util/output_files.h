@@ -39,6 +39,7 @@ class AtomicFile {
  private:
   [[noreturn]] void Fail(const std::string& what);
   std::filesystem::path path_, temp_;
+  std::string shown_;  // for messages: the path given, and the file its link names
   std::ofstream out_;
   bool open_ = false;
 };

@@ -59,6 +59,25 @@ TEST(WriteFileAtomically, KeepsASymbolicLinkAndThePermissions) {
   EXPECT_EQ(testing::ReadFile(dir / "shared" / "later.json"), "made");
 }
 
+TEST(WriteFileAtomically, AFailedWriteThroughALinkNamesTheLinkAndItsTarget) {
+  const fs::path dir = testing::ScratchDir("atomic_link_full");
+  fs::create_directories(dir / "shared");
+  testing::WriteText(dir / "shared" / "calibration.json", "previous");
+  fs::create_symlink("shared/calibration.json", dir / "calibration.json");
+  std::string message;
+  {
+    testing::FileSizeLimit limit(1000);
+    message = testing::InvalidArgumentMessage(
+        [&] { WriteFileAtomically(dir / "calibration.json", std::string(100000, 'x')); });
+  }
+  EXPECT_EQ(message.rfind((dir / "calibration.json").string() + " (a link to " +
+                              (dir / "shared" / "calibration.json").string() + "): writing failed",
+                          0),
+            0u)
+      << message;
+  EXPECT_EQ(testing::ReadFile(dir / "shared" / "calibration.json"), "previous");
+}
+
 TEST(WriteFileAtomically, RefusesALoopOfLinksAndLeavesIt) {
   const fs::path dir = testing::ScratchDir("atomic_link_loop");
   fs::create_symlink("b.json", dir / "a.json");
