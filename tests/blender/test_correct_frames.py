@@ -533,6 +533,61 @@ def test_handles_follow_a_frame_offset_and_a_rebake_with_other_constraints_drops
     assert not handles.handle_objects()
 
 
+class _Reports:
+    """Stands in for an operator's self: collects its reports (an INFO report does not reach a
+    Python caller)."""
+
+    def __init__(self):
+        self.lines = []
+
+    def report(self, kind, text):
+        self.lines.append((set(kind), text))
+
+
+def test_a_rebake_with_the_same_constraints_keeps_the_edits_on_its_keys():
+    # The handles and their keys stayed, but the new shape keys were the bake's own: the edit
+    # was gone from the animation until Re-solve Edited was run again.
+    plain = _keys(_baked_scene(rigid_iterations=2)[0].meshcap.scan)
+    scene, _, _ = _baked_scene()
+    settings = scene.meshcap
+    scan, offset, k = settings.scan, settings.frame_offset, 5
+    handle = handles.handle_objects()[3]
+    vertex = int(handle["meshcap_vertex"])
+    _move(handle, k + offset, (0.05, 0.0, 0.0))
+    target = np.array(handle.location)
+    assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}
+    edited = _keys(scan)
+    # Bake again, nothing changed: the edited frame is as Re-solve Edited left it.
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    same = _keys(scan)
+    unchanged = max(float(np.abs(same[key] - edited[key]).max()) for key in edited)
+    # A deform setting changed (the constraints do not): the edit goes on the new bake.
+    settings.rigid_iterations = 2
+    reports = _Reports()
+    assert handles.pipeline_ops.MESHCAP_OT_bake.execute(reports, bpy.context) == {"FINISHED"}
+    assert len(handles.handle_objects()) == len(track_store.tracks_object()["meshcap_constraints"])
+    rebaked = _keys(scan)
+    distance = float(np.linalg.norm(_world(scan, rebaked, k)[vertex] - target))
+    off_plain = float(np.linalg.norm(_world(scan, rebaked, k)[vertex]
+                                     - _world(scan, plain, k)[vertex]))
+    others = max(float(np.abs(rebaked[key] - plain[key]).max())
+                 for key in plain if key != bake.key_name(k))
+    # The same as Bake then Re-solve Edited.
+    assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}
+    again = max(float(np.abs(_keys(scan)[key] - rebaked[key]).max()) for key in rebaked)
+    print(f"MeshCap test: re-bake keeps the edit: unchanged settings {unchanged:.2e} m from the "
+          f"edited keys; rigid rounds 2: vertex {1000 * distance:.3f} mm from the handle, "
+          f"{100 * off_plain:.2f} cm from the plain bake, other frames {others:.2e} m from it, "
+          f"Re-solve Edited after it {again:.2e} m; reports {reports.lines}")
+    assert unchanged < 1e-6, unchanged
+    assert distance < 1e-3, distance
+    assert off_plain > 0.04, off_plain
+    assert others < 1e-6, others
+    assert again < 1e-6, again
+    info = [text for kind, text in reports.lines if kind == {"INFO"}]
+    assert len(info) == 1 and info[0].endswith("; kept the edits on 1 frame"), reports.lines
+
+
 def test_a_handle_moved_but_not_keyed_is_named():
     scene, _, _ = _baked_scene()
     offset, k = scene.meshcap.frame_offset, 4

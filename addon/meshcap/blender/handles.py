@@ -497,6 +497,21 @@ def write_rows(scan, frames, solved):
     scan.data.update()
 
 
+def resolve(scene, mode, report=None):
+    """Re-solves the rows of `mode` (rows_for) with the handles' edits and replaces their shape
+    keys; returns the rows. Re-solve's path, and a Bake's that kept the handles (Edited), so a
+    re-bake keeps the edits as Bake then Re-solve Edited would."""
+    pipeline_ops.object_mode(scene.meshcap.scan)
+    state = read_state(scene)
+    tracks = state[1]
+    rows = rows_for(scene, mode, tracks, state)
+    solved = solve_rows(scene, rows, state, report)
+    write_rows(scene.meshcap.scan, tracks["frames"], solved)
+    if rows:
+        scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
+    return rows
+
+
 def rows_for(scene, mode, tracks, state):
     frames = tracks["frames"]
     offset = scene.meshcap.frame_offset
@@ -850,17 +865,10 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
         start = time.perf_counter()
         unkeyed = unkeyed_moves(scene)
         try:
-            pipeline_ops.object_mode(scene.meshcap.scan)
-            state = read_state(scene)
-            tracks = state[1]
-            rows = rows_for(scene, self.mode, tracks, state)
-            solved = solve_rows(scene, rows, state, self.report)
-            write_rows(scene.meshcap.scan, tracks["frames"], solved)
+            rows = resolve(scene, self.mode, self.report)
         except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
-        if rows:
-            scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
         elapsed = 1000.0 * (time.perf_counter() - start)
         scene.meshcap_edit.last_solve_ms = elapsed
         scene.meshcap_edit.last_solve_frames = len(rows)

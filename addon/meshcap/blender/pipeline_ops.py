@@ -464,8 +464,24 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         settings.selected = len(result["tracks"])
         settings.baked_frames = len(tracks["frames"])
         settings.metrics_json = ""  # Evaluate measured the previous bake
+        kept = ""
+        if handles.handle_objects() and settings.bake_mode == "SHAPE_KEYS":
+            # The kept handles' edits go on the new keys, by Re-solve Edited's own path, with
+            # the deformer and fit just stored: else the edits would be on the handles only.
+            try:
+                rows = handles.resolve(scene, "EDITED", self.report)
+            except (ValueError, RuntimeError) as error:  # the bake itself stands
+                self.report({"WARNING"}, f"MeshCap: the handles' edits are not on the new "
+                            f"bake: {error} (Re-solve Edited once that is fixed)")
+            else:
+                handles.update_display(scene)
+                if rows:
+                    kept = f"; kept the edits on {len(rows)} frame{'s' if len(rows) > 1 else ''}"
+                if rows and settings.fit:
+                    self.report({"WARNING"}, "MeshCap: the frames with edits follow the "
+                                "constraints only, without the silhouette fit")
         self.report({"INFO"}, f"MeshCap: baked {len(tracks['frames'])} frames on '{obj.name}' "
-                    f"{where} with {len(result['tracks'])} constraints")
+                    f"{where} with {len(result['tracks'])} constraints{kept}")
         return {"FINISHED"}
 
 
