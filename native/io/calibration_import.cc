@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "io/capture.h"
+#include "io/video_file.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -383,9 +384,10 @@ cv::Size ImageSizeNextTo(const fs::path& folder, const std::string& name) {
   if (fs::is_directory(videos)) {
     for (const auto& entry : fs::directory_iterator(videos)) {
       if (entry.path().stem() != name || !IsVideoFile(entry.path())) continue;
-      cv::VideoCapture reader(entry.path().string(), cv::CAP_FFMPEG);
+      cv::VideoCapture reader;
       cv::Mat first;
-      if (reader.isOpened() && reader.read(first) && !first.empty()) return first.size();
+      if (OpenVideo(&reader, entry.path()) && reader.read(first) && !first.empty())
+        return first.size();
     }
   }
   return {};

@@ -11,6 +11,7 @@
 #include <set>
 
 #include "io/frame_reader.h"
+#include "io/video_file.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -270,8 +271,8 @@ struct VideoCount {
 
 VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool check_size,
                            bool decode_count) {
-  cv::VideoCapture reader(video.string(), cv::CAP_FFMPEG);
-  if (!reader.isOpened()) {
+  cv::VideoCapture reader;
+  if (!OpenVideo(&reader, video)) {
     std::error_code error;
     const auto bytes = fs::file_size(video, error);
     // A copy cut short loses an MP4's index (its moov atom, written last): nothing opens.

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "io/video_file.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -165,7 +166,7 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
       Concat(source.video.string(), ": camera '", source.name, "': frame ", frame);
   std::lock_guard<std::mutex> lock(video.mutex);
   if (!video.reader.isOpened()) {
-    if (!video.reader.open(source.video.string(), cv::CAP_FFMPEG))
+    if (!OpenVideo(&video.reader, source.video))
       ThrowInvalid(source.video.string(), ": camera '", source.name, "': cannot open the video");
     video.next = 0;
   }
@@ -179,7 +180,7 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
       (!source.video_seekable || frame - video.next <= options_.max_forward_decode);
   if (!decode_through && !source.video_seekable) {
     video.reader.release();
-    if (!video.reader.open(source.video.string(), cv::CAP_FFMPEG))
+    if (!OpenVideo(&video.reader, source.video))
       ThrowInvalid(source.video.string(), ": camera '", source.name, "': cannot open the video");
     ++video.seeks;
     video.next = 0;
