@@ -8,6 +8,11 @@ foreach(module IN LISTS MESHCAP_MODULES)
   list(APPEND MESHCAP_SOURCES ${module_sources})
 endforeach()
 
+# io/video_file.cc asks libavformat (the FFmpeg that OpenCV's videoio runs on) what OpenCV does not
+# pass on: where a video stream starts.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBAVFORMAT REQUIRED IMPORTED_TARGET libavformat libavutil)
+
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 
@@ -16,7 +21,8 @@ target_include_directories(meshcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CHOLMOD_
 target_compile_definitions(meshcap PUBLIC MESHCAP_VERSION="${PROJECT_VERSION}" _USE_MATH_DEFINES)
 target_compile_options(meshcap PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(meshcap PUBLIC Eigen3::Eigen ${OpenCV_LIBS} OpenMeshCore OpenMeshTools
-                      nlohmann_json::nlohmann_json Threads::Threads ${CHOLMOD_LIBRARY})
+                      nlohmann_json::nlohmann_json Threads::Threads ${CHOLMOD_LIBRARY}
+                      PRIVATE PkgConfig::LIBAVFORMAT)
 
 add_subdirectory(cli)
 add_subdirectory(python)

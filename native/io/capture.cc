@@ -261,7 +261,9 @@ void CheckImageSize(const fs::path& file, const Camera& camera, const std::strin
 
 struct VideoCount {
   int frames = 0;    // decoded (or declared, when not decoding)
-  int declared = 0;  // CAP_PROP_FRAME_COUNT: what the container says
+  // CAP_PROP_FRAME_COUNT, what the container says, counted from the video's first timestamp
+  // (DeclaredFramesFromStart).
+  int declared = 0;
   double fps = 0;    // CAP_PROP_FPS, the rate OpenCV seeks by
   // The first frame whose timestamp is not its index over `fps` (-1: none or not decoded), its
   // time and where the rate puts it, milliseconds.
@@ -285,7 +287,9 @@ VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool che
                               "opened)"));
   }
   VideoCount count;
-  count.declared = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT));
+  count.fps = reader.get(cv::CAP_PROP_FPS);
+  count.declared = DeclaredFramesFromStart(video, count.fps)
+                       .value_or(static_cast<int>(reader.get(cv::CAP_PROP_FRAME_COUNT)));
   count.frames = count.declared;
   bool have_first = false;
   if (check_size) {
@@ -297,7 +301,6 @@ VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool che
                    first.rows, " but calibration.json says ", camera.width, "x", camera.height);
     have_first = true;
   }
-  count.fps = reader.get(cv::CAP_PROP_FPS);
   if (decode_count) {
     // OpenCV seeks to frame n by time (n / fps) and numbers the frames it lands on by their
     // timestamps: a seek is exact only when each frame's time is its index over the rate.

@@ -1,8 +1,10 @@
-// Opening a camera's video through OpenCV's FFmpeg backend.
+// Opening a camera's video through OpenCV's FFmpeg backend, and what its container says that
+// OpenCV does not pass on.
 #pragma once
 
 #include <filesystem>
 #include <opencv2/videoio.hpp>
+#include <optional>
 
 namespace meshcap {
 
@@ -12,5 +14,12 @@ namespace meshcap {
 // does not open or decode itself, and FFmpeg's lines ("moov atom not found") would otherwise
 // reach stderr beside that message. OpenCV reads the variable once, at its first FFmpeg open.
 bool OpenVideo(cv::VideoCapture* reader, const std::filesystem::path& video);
+
+// OpenCV's declared frame count (CAP_PROP_FRAME_COUNT) counted from the video stream's first
+// timestamp, not from time 0; nullopt when the container stores a frame count, the stream starts
+// at 0, or it cannot be probed. Without a stored count OpenCV takes the duration at `fps`, and
+// Matroska's (as FFmpeg writes and reads it) runs from time 0: a complete video that starts at
+// 1 s would declare a second of frames it lacks, as if cut short. Call after OpenVideo.
+std::optional<int> DeclaredFramesFromStart(const std::filesystem::path& video, double fps);
 
 }  // namespace meshcap

@@ -1,6 +1,7 @@
 """FFmpeg's own log stays out of MeshCap's output: a broken video is named by MeshCap's message
 alone ("moov atom not found" and "File ended prematurely" were printed beside it), and a user who
-sets OPENCV_FFMPEG_LOGLEVEL gets FFmpeg's messages back."""
+sets OPENCV_FFMPEG_LOGLEVEL gets FFmpeg's messages back. A complete .mkv whose first timestamp is
+1 s is not warned as cut short (OpenCV counts its frames from time 0)."""
 
 import json
 import os
@@ -70,3 +71,11 @@ def test_a_video_cut_while_decoding_is_warned_without_ffmpegs_messages(tmp_path)
     assert "of the expected 12" in warnings[0], warnings
     assert "ended prematurely" not in done.stdout + done.stderr
 
+
+def test_a_complete_mkv_that_starts_at_1_s_is_not_warned(tmp_path):
+    folder, video = _capture(tmp_path, "offset", ["-c:v", "ffv1", "-output_ts_offset", "1"],
+                             "mkv")
+    done = _info(folder)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == "", done.stderr
+    assert "video cam00.mkv       12" in done.stdout, done.stdout

@@ -393,6 +393,67 @@ TEST(FrameReader, AVideoCutShortSaysWhereDecodingStopped) {
       << alone.warnings[0];
 }
 
+// A Matroska video whose first timestamp is 1 s: OpenCV declares 37 frames for its 12 (its
+// duration at 25 fps, which the container measures from time 0), and a complete file was warned
+// as "decoding stopped at frame 12 of the expected 37".
+TEST(FrameReader, AVideoStartingAfterZeroIsCompleteAndReadsExactly) {
+  if (std::system("ffmpeg -version > /dev/null 2>&1") != 0) GTEST_SKIP() << "ffmpeg not installed";
+  const fs::path root = MakeCapture("reader_video_offset", {12});
+  const fs::path frames = root / "cameras" / "cam0", video = root / "cameras" / "cam0.mkv";
+  // Noise: each frame its own, and a file large enough for a cut to land among its frames.
+  cv::RNG rng(7);
+  for (int f = 0; f < 12; ++f) {
+    cv::Mat noise(kHeight, kWidth, CV_8UC3);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+    cv::imwrite((frames / FrameName(f)).string(), noise);
+  }
+  // Lossless and RGB (bgr0), so that a decode through OpenCV and one through ffmpeg agree bit
+  // for bit.
+  const std::string encode = "ffmpeg -v error -y -framerate 25 -i " +
+                             (frames / "%06d.png").string() +
+                             " -c:v ffv1 -pix_fmt bgr0 -output_ts_offset 1 " + video.string();
+  ASSERT_EQ(std::system(encode.c_str()), 0) << encode;
+  fs::remove_all(frames);
+  // The same video decoded by ffmpeg into a frame folder: what every frame must read as.
+  const fs::path decoded_root = testing::ScratchDir("reader_video_offset_frames");
+  fs::copy_file(root / "calibration.json", decoded_root / "calibration.json");
+  fs::create_directories(decoded_root / "cameras" / "cam0");
+  const std::string decode = "ffmpeg -v error -y -i " + video.string() +
+                             " -fps_mode passthrough -start_number 0 " +
+                             (decoded_root / "cameras" / "cam0" / "%06d.png").string();
+  ASSERT_EQ(std::system(decode.c_str()), 0) << decode;
+
+  const Capture capture = OpenCapture(root);
+  EXPECT_EQ(capture.frame_count, 12);
+  EXPECT_TRUE(capture.cameras[0].video_seekable);
+  EXPECT_TRUE(capture.warnings.empty()) << capture.warnings.front();
+  EXPECT_EQ(OpenCapture(root, {.count_video_frames = false}).frame_count, 12);
+  const Capture folder = OpenCapture(decoded_root);
+  ASSERT_EQ(folder.frame_count, 12);
+  FrameReader from_video(capture, {.cache_bytes = 0, .max_forward_decode = 2});
+  FrameReader from_folder(folder, {.cache_bytes = 0});
+  // Backward (a seek for each frame) and then forward.
+  std::vector<int> order;
+  for (int f = 11; f >= 0; --f) order.push_back(f);
+  for (int f = 0; f < 12; ++f) order.push_back(f);
+  for (const int f : order) {
+    const cv::Mat a = from_video.Frame(0, f), b = from_folder.Frame(0, f);
+    ASSERT_EQ(a.size(), b.size()) << "frame " << f;
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << "frame " << f;
+  }
+  EXPECT_GT(from_video.video_seeks(), 0);
+
+  // Cut short, it is still warned, against the 12 frames it should have.
+  fs::resize_file(video, fs::file_size(video) * 13 / 24);
+  const Capture cut = OpenCapture(root);
+  ASSERT_EQ(cut.warnings.size(), 1u);
+  EXPECT_NE(cut.warnings[0].find(video.string() + ": camera 'cam0': decoding stopped at frame " +
+                                 std::to_string(cut.frame_count) + " of the expected 12,"),
+            std::string::npos)
+      << cut.warnings[0];
+  EXPECT_LT(cut.frame_count, 12);
+}
+
 TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
   const fs::path root = MakeCapture("reader_mask_size", {2});
   fs::create_directories(root / "masks" / "cam0");
