@@ -13,6 +13,10 @@ endforeach()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAVFORMAT REQUIRED IMPORTED_TARGET libavformat libavutil)
 
+# io/jpeg_data.cc asks libjpeg whether a JPEG's data is whole; cv::imdecode decodes damaged data
+# with no error.
+find_package(JPEG REQUIRED)
+
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 
@@ -22,7 +26,7 @@ target_compile_definitions(meshcap PUBLIC MESHCAP_VERSION="${PROJECT_VERSION}" _
 target_compile_options(meshcap PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(meshcap PUBLIC Eigen3::Eigen ${OpenCV_LIBS} OpenMeshCore OpenMeshTools
                       nlohmann_json::nlohmann_json Threads::Threads ${CHOLMOD_LIBRARY}
-                      PRIVATE PkgConfig::LIBAVFORMAT)
+                      PRIVATE PkgConfig::LIBAVFORMAT JPEG::JPEG)
 
 add_subdirectory(cli)
 add_subdirectory(python)

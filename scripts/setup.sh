@@ -11,6 +11,7 @@ PACKAGES=(
   libopencv-dev libopencv-contrib-dev libeigen3-dev libopenmesh-dev libsuitesparse-dev
   nlohmann-json3-dev libcli11-dev pybind11-dev python3-dev python3-numpy python3-pytest
   libgtest-dev libbenchmark-dev
+  libavformat-dev libavutil-dev libjpeg-dev
   blender xvfb xauth ffmpeg chromium
 )
 

@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "io/video_file.h"
+#include "io/jpeg_data.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -61,6 +62,7 @@ cv::Mat DecodeImageFile(const fs::path& path, int flags, std::string* problem) {
     *problem = jpeg ? "truncated JPEG (no end-of-image marker)" : "truncated PNG (no IEND chunk)";
     return {};
   }
+  if (jpeg && !JpegDataIsWhole(bytes, problem)) return {};
   cv::Mat image;
   try {
     image = cv::imdecode(bytes, flags);

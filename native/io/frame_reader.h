@@ -33,8 +33,9 @@ struct FrameReaderOptions {
 };
 
 // Decodes an image file, detecting truncation (a JPEG without its EOI marker, a PNG without its
-// IEND chunk), which cv::imread accepts silently. `flags` as for cv::imdecode. Returns an empty
-// Mat and sets *problem when the file is missing, unreadable, truncated or not an image.
+// IEND chunk) and damaged JPEG data (JpegDataIsWhole), which cv::imread accepts silently.
+// `flags` as for cv::imdecode. Returns an empty Mat and sets *problem when the file is missing,
+// unreadable, truncated, damaged or not an image.
 cv::Mat DecodeImageFile(const std::filesystem::path& path, int flags, std::string* problem);
 
 // Thread-safe: several threads may read (different or the same) cameras at once. A video camera

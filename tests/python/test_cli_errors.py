@@ -213,6 +213,9 @@ def test_info_check_lists_every_unusable_frame(tmp_path):
     cut = root / "cameras" / "cam03" / "000017.jpg"
     cut.write_bytes(cut.read_bytes()[:3000])
     (root / "cameras" / "cam05" / "000004.jpg").write_bytes(b"")
+    # Cut, but ending in an end-of-image marker: OpenCV decodes it, its lower half grey.
+    patched = root / "cameras" / "cam06" / "000009.jpg"
+    patched.write_bytes(patched.read_bytes()[:6000] + b"\xff\xd9")
 
     plain = subprocess.run([cli, "info", str(root)], capture_output=True, text=True)
     assert plain.returncode == 0, plain.stderr
@@ -230,8 +233,9 @@ def test_info_check_lists_every_unusable_frame(tmp_path):
         f"{first}: camera 'cam01': frame 0: truncated JPEG (no end-of-image marker)",
         f"{cut}: camera 'cam03': frame 17: truncated JPEG (no end-of-image marker)",
         f"{root / 'cameras' / 'cam05' / '000004.jpg'}: camera 'cam05': frame 4: "
-        "empty file (truncated image)"]
-    assert "3 unusable images" in checked.stderr
+        "empty file (truncated image)",
+        f"{patched}: camera 'cam06': frame 9: corrupt JPEG data: premature end of data segment"]
+    assert "4 unusable images" in checked.stderr
     assert _core.check_capture(str(root)) == problems
 
     seen = []
