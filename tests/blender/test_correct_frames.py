@@ -588,6 +588,30 @@ def test_a_rebake_with_the_same_constraints_keeps_the_edits_on_its_keys():
     assert len(info) == 1 and info[0].endswith("; kept the edits on 1 frame"), reports.lines
 
 
+def test_a_pc2_bake_says_that_the_edits_are_not_in_its_file():
+    scene, _, _ = _baked_scene()
+    settings = scene.meshcap
+    handle = handles.handle_objects()[3]
+    _move(handle, 5 + settings.frame_offset, (0.05, 0.0, 0.0))
+    _move(handle, 7 + settings.frame_offset, (0.0, 0.05, 0.0))
+    edited = len(handles.resolve(scene, "EDITED"))  # the frames Re-solve Edited changes
+    assert edited >= 2, edited
+    settings.bake_mode, settings.pc2_path = "MESH_CACHE", os.path.join(WORK, "edits.pc2")
+    reports = _Reports()
+    try:
+        assert handles.pipeline_ops.MESHCAP_OT_bake.execute(reports, bpy.context) == {"FINISHED"}
+        warnings = [text for kind, text in reports.lines if kind == {"WARNING"}]
+        # Nothing edited on a PC2 bake: a second one says nothing.
+        again = _Reports()
+        assert handles.pipeline_ops.MESHCAP_OT_bake.execute(again, bpy.context) == {"FINISHED"}
+    finally:
+        settings.bake_mode = "SHAPE_KEYS"
+    assert [text for text in warnings if "not in the PC2 file" in text] == [
+        f"MeshCap: the handles' edits on {edited} frames are not in the PC2 file: hand correction "
+        "works on a Shape Keys bake (Bake To: Shape Keys, then Bake)"], warnings
+    assert not [text for kind, text in again.lines if "PC2 file" in text], again.lines
+
+
 def test_a_handle_moved_but_not_keyed_is_named():
     scene, _, _ = _baked_scene()
     offset, k = scene.meshcap.frame_offset, 4

@@ -512,6 +512,18 @@ def resolve(scene, mode, report=None):
     return rows
 
 
+def edited_rows_now(scene):
+    """The rows the handles' edits change in the current bake; [] when there is nothing to
+    edit (no handles, no Shape Keys bake)."""
+    if not handle_objects():
+        return []
+    try:
+        state = read_state(scene)
+    except ValueError:
+        return []
+    return rows_for(scene, "EDITED", state[1], state)
+
+
 def rows_for(scene, mode, tracks, state):
     frames = tracks["frames"]
     offset = scene.meshcap.frame_offset

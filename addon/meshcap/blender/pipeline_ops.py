@@ -400,6 +400,11 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         except (ValueError, RuntimeError) as error:
             _report_error(self, error)
             return {"CANCELLED"}
+        from . import handles  # the handles import this module
+
+        # A PC2 file holds no edits: read which frames had them before the keys go.
+        lost_edits = handles.edited_rows_now(context.scene) if settings.bake_mode == "MESH_CACHE" \
+            else []
         where = "as shape keys"
         try:
             if settings.bake_mode == "MESH_CACHE":
@@ -443,7 +448,6 @@ class MESHCAP_OT_bake(bpy.types.Operator):
                   [int(v) for v in stored.get("meshcap_targets", [])], settings.scan)
         stored["meshcap_constraints"] = [int(n) for n in result["tracks"]]
         stored["meshcap_targets"] = [int(v) for v in result["target_vertices"]]
-        from . import handles  # the handles import this module
 
         if handles.handle_objects() and before != (list(stored["meshcap_constraints"]),
                                                    list(stored["meshcap_targets"]), obj):
@@ -465,6 +469,11 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         settings.baked_frames = len(tracks["frames"])
         settings.metrics_json = ""  # Evaluate measured the previous bake
         kept = ""
+        if lost_edits and handles.handle_objects():
+            count = len(lost_edits)
+            self.report({"WARNING"}, f"MeshCap: the handles' edits on {count} "
+                        f"frame{'s are' if count > 1 else ' is'} not in the PC2 file: hand "
+                        "correction works on a Shape Keys bake (Bake To: Shape Keys, then Bake)")
         if handles.handle_objects() and settings.bake_mode == "SHAPE_KEYS":
             # The kept handles' edits go on the new keys, by Re-solve Edited's own path, with
             # the deformer and fit just stored: else the edits would be on the handles only.
