@@ -588,6 +588,22 @@ def test_a_rebake_with_the_same_constraints_keeps_the_edits_on_its_keys():
     assert len(info) == 1 and info[0].endswith("; kept the edits on 1 frame"), reports.lines
 
 
+def test_a_rebake_gives_the_kept_handles_its_reference_positions():
+    # A late trajectory's reference comes from the bake's association pass; a kept handle kept
+    # the one of the bake that made it, which a re-bake with other settings may move.
+    scene, _, _ = _baked_scene()
+    handle = handles.handle_objects()[2]
+    baked = np.array(handle["meshcap_reference"], dtype=np.float64)
+    handle["meshcap_reference"] = (baked + 0.1).tolist()  # as a previous bake's
+    assert bpy.ops.meshcap.bake() == {"FINISHED"}
+    assert handles.handle_objects()[2] == handle
+    stored = track_store.tracks_object()
+    order = list(stored["meshcap_constraints"]).index(int(handle["meshcap_track"]))
+    references = np.asarray(stored["meshcap_references"]).reshape(-1, 3)
+    assert np.abs(np.array(handle["meshcap_reference"]) - references[order]).max() < 1e-7
+    assert np.abs(np.array(handle["meshcap_reference"]) - baked).max() < 1e-7
+
+
 def test_a_pc2_bake_says_that_the_edits_are_not_in_its_file():
     scene, _, _ = _baked_scene()
     settings = scene.meshcap

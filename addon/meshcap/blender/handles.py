@@ -196,6 +196,21 @@ def create_handles(scene):
     return handle_objects()
 
 
+def refresh_references(tracks_obj):
+    """Gives the handles of tracked constraints the reference positions of the last bake: a
+    late trajectory's comes from the bake's association pass, which a re-bake with other
+    settings may place elsewhere."""
+    chosen, _ = constraints_of_bake(tracks_obj)
+    references = np.asarray(tracks_obj.get("meshcap_references", []), dtype=np.float64)
+    if references.size != 3 * len(chosen):
+        return
+    order = {track: i for i, track in enumerate(chosen)}
+    for obj in handle_objects():
+        track = int(obj["meshcap_track"])
+        if track in order:
+            obj["meshcap_reference"] = references[3 * order[track]:3 * order[track] + 3].tolist()
+
+
 def add_handle(scene, vertex, location, blender_frame):
     """A new constraint on scan vertex `vertex`, keyed at `location` on one frame."""
     existing = handle_objects()

@@ -469,6 +469,7 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         settings.baked_frames = len(tracks["frames"])
         settings.metrics_json = ""  # Evaluate measured the previous bake
         kept = ""
+        handles.refresh_references(stored)
         if lost_edits and handles.handle_objects():
             count = len(lost_edits)
             self.report({"WARNING"}, f"MeshCap: the handles' edits on {count} "
