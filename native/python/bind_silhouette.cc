@@ -149,6 +149,23 @@ void BindSilhouette(py::module_& m) {
           },
           py::arg("camera"), py::arg("frame"),
           "HxW uint8 silhouette (255 = subject) of a camera (index or name) at a frame")
+      .def(
+          "frame",
+          [](PyExtractor& self, const py::object& camera, int frame) {
+            const int index = self.CameraIndex(camera);
+            cv::Mat image;
+            {
+              py::gil_scoped_release release;
+              image = self.reader->Frame(index, frame);
+            }
+            py::array_t<uint8_t> out({image.rows, image.cols, 3});
+            for (int y = 0; y < image.rows; ++y)
+              std::memcpy(out.mutable_data(y), image.ptr(y), size_t(image.cols) * 3);
+            return out;
+          },
+          py::arg("camera"), py::arg("frame"),
+          "HxWx3 uint8 BGR image of a camera (index or name) at a frame, from its image folder "
+          "or video, as the silhouettes read it")
       .def("source",
            [](const PyExtractor& self, const py::object& camera) {
              return self.extractor->Source(self.CameraIndex(camera));

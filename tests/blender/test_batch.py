@@ -172,6 +172,63 @@ def test_a_good_run_writes_the_blend_and_the_preview_and_no_renders_in_tmp():
     assert bpy.data.objects.get("MeshCap Preview Light") is None
 
 
+def _video_capture(frames):
+    """The sample with each camera's first `frames` frames as a lossless RGB video."""
+    root = os.path.join(WORK, "video_capture")
+    shutil.copytree(harness.SAMPLE, root, ignore=shutil.ignore_patterns("ground_truth"))
+    cameras = os.path.join(root, "cameras")
+    for name in sorted(os.listdir(cameras)):
+        folder = os.path.join(cameras, name)
+        subprocess.run(["ffmpeg", "-v", "error", "-y", "-framerate", "25", "-i",
+                        os.path.join(folder, "%06d.jpg"), "-frames:v", str(frames), "-c:v",
+                        "ffv1", "-pix_fmt", "bgr0", folder + ".mkv"], check=True)
+        shutil.rmtree(folder)
+    return root
+
+
+def _strip_inputs(path, columns):
+    """The strip's top row (the input frames), one array a column."""
+    image = bpy.data.images.load(path, check_existing=False)
+    width, height = image.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    bpy.data.images.remove(image)
+    pixels = pixels.reshape(height, width, 4)[height // 2:, :, :3]
+    return np.split(pixels, columns, axis=1)
+
+
+def test_a_capture_of_videos_previews_its_input_frames():
+    # The preview read input frames from image folders only, and refused a capture of videos.
+    capture = _video_capture(3)
+    folder, out = _previous_out("video_out")
+    strip = os.path.join(folder, "preview.png")
+    status, stdout, stderr = _batch("--capture", capture, "--save", out, "--frames", "0:3",
+                                    "--preview", strip, "--preview-camera", "cam02",
+                                    "--preview-frames", "2")
+    assert status == 0, (status, stdout[-2000:], stderr)
+    tops = _strip_inputs(strip, 2)
+    # Against ffmpeg's own decode of the video (lossless, so the two decoders agree exactly).
+    decoded = os.path.join(WORK, "video_frames")
+    os.makedirs(decoded)
+    subprocess.run(["ffmpeg", "-v", "error", "-i", os.path.join(capture, "cameras", "cam02.mkv"),
+                    "-start_number", "0", os.path.join(decoded, "%06d.png")], check=True)
+    for top, frame in zip(tops, (0, 2)):
+        image = bpy.data.images.load(os.path.join(decoded, f"{frame:06d}.png"),
+                                     check_existing=False)
+        width, height = image.size
+        expected = np.empty(width * height * 4, dtype=np.float32)
+        image.pixels.foreach_get(expected)
+        bpy.data.images.remove(image)
+        expected = expected.reshape(height, width, 4)[:, :, :3]
+        difference = np.abs(top - expected)
+        print(f"MeshCap test: video preview frame {frame}: mean difference "
+              f"{255 * difference.mean():.3f}, max {255 * difference.max():.1f} levels")
+        assert top.shape == expected.shape, (top.shape, expected.shape)
+        assert 255 * difference.max() < 0.51, frame  # the strip's own 8-bit rounding
+    # Frame 0 and frame 2 differ (the subject walks): the frames are not one image twice.
+    assert 255 * np.abs(tops[0] - tops[1]).mean() > 1
+
+
 def _bytes(path):
     with open(path, "rb") as f:
         return f.read()

@@ -19,24 +19,19 @@ def _pixels(image):
     return data.reshape(height, width, 4)
 
 
-def _camera_frames(capture, camera_name):
-    """The camera's frame files in the capture reader's order (by the number in their names,
-    hidden files skipped), not sorted by file name here: 10.jpg is frame 10, not frame 2."""
+def _input_frames(capture, camera_name):
+    """frame -> the camera's input image as Blender pixels (rows bottom-up, RGBA float), read
+    by the capture reader: an image folder in its frame order, or a video."""
     from .. import _core
 
-    opened = _core.open_capture(capture, trim=True)
-    source = next(s for s in opened.cameras if s.name == camera_name)
-    if not source.frames:
-        raise RuntimeError(f"MeshCap: camera '{camera_name}' is a video; the preview shows frames "
-                           "from image folders only")
-    return [str(f) for f in source.frames]
+    reader = _core.SilhouetteExtractor(_core.open_capture(capture, trim=True))
 
-
-def _input_frame(frames, frame):
-    image = bpy.data.images.load(frames[frame], check_existing=False)
-    pixels = _pixels(image)
-    bpy.data.images.remove(image)
-    return pixels
+    def read(frame):
+        bgr = reader.frame(camera_name, frame)
+        rgba = np.ones(bgr.shape[:2] + (4,), dtype=np.float32)
+        rgba[..., :3] = bgr[::-1, :, ::-1] / np.float32(255)
+        return rgba
+    return read
 
 
 def _baked_frames(obj):
@@ -101,7 +96,7 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
         if other.type == "MESH" and other != obj:
             other.hide_render = True
     columns = []
-    frames_of_camera = _camera_frames(capture, camera["meshcap_camera"])
+    input_frame = _input_frames(capture, camera["meshcap_camera"])
     # A private folder for the renders, removed afterwards: no fixed names in the shared /tmp.
     renders = tempfile.mkdtemp(prefix="meshcap_preview_")
     output = scene.render.filepath
@@ -114,7 +109,7 @@ def render_strip(scene, path, camera_name=None, count=4, samples=8):
             rendered = bpy.data.images.load(target, check_existing=False)
             bottom = _pixels(rendered)
             bpy.data.images.remove(rendered)
-            top = _input_frame(frames_of_camera, frame)
+            top = input_frame(frame)
             columns.append(np.concatenate([bottom, top], axis=0))  # Blender rows run bottom-up
     finally:
         scene.render.filepath = output
