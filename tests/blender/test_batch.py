@@ -172,6 +172,25 @@ def test_a_good_run_writes_the_blend_and_the_preview_and_no_renders_in_tmp():
     assert bpy.data.objects.get("MeshCap Preview Light") is None
 
 
+def _pixels(path):
+    """An image file as Blender loads it: H x W x 4 floats, rows bottom-up."""
+    image = bpy.data.images.load(path, check_existing=False)
+    width, height = image.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    bpy.data.images.remove(image)
+    return pixels.reshape(height, width, 4)
+
+
+def _strip_row(path, columns, inputs=False):
+    """The strip's bottom row (the renders; Blender rows run bottom-up) or its top row (the
+    input frames), one array a column."""
+    pixels = _pixels(path)
+    half = pixels.shape[0] // 2
+    pixels = pixels[half:] if inputs else pixels[:half]
+    return np.split(pixels[:, :, :3], columns, axis=1)
+
+
 def _video_capture(frames):
     """The sample with each camera's first `frames` frames as a lossless RGB video."""
     root = os.path.join(WORK, "video_capture")
@@ -186,17 +205,6 @@ def _video_capture(frames):
     return root
 
 
-def _strip_inputs(path, columns):
-    """The strip's top row (the input frames), one array a column."""
-    image = bpy.data.images.load(path, check_existing=False)
-    width, height = image.size
-    pixels = np.empty(width * height * 4, dtype=np.float32)
-    image.pixels.foreach_get(pixels)
-    bpy.data.images.remove(image)
-    pixels = pixels.reshape(height, width, 4)[height // 2:, :, :3]
-    return np.split(pixels, columns, axis=1)
-
-
 def test_a_capture_of_videos_previews_its_input_frames():
     # The preview read input frames from image folders only, and refused a capture of videos.
     capture = _video_capture(3)
@@ -206,20 +214,14 @@ def test_a_capture_of_videos_previews_its_input_frames():
                                     "--preview", strip, "--preview-camera", "cam02",
                                     "--preview-frames", "2")
     assert status == 0, (status, stdout[-2000:], stderr)
-    tops = _strip_inputs(strip, 2)
+    tops = _strip_row(strip, 2, inputs=True)
     # Against ffmpeg's own decode of the video (lossless, so the two decoders agree exactly).
     decoded = os.path.join(WORK, "video_frames")
     os.makedirs(decoded)
     subprocess.run(["ffmpeg", "-v", "error", "-i", os.path.join(capture, "cameras", "cam02.mkv"),
                     "-start_number", "0", os.path.join(decoded, "%06d.png")], check=True)
     for top, frame in zip(tops, (0, 2)):
-        image = bpy.data.images.load(os.path.join(decoded, f"{frame:06d}.png"),
-                                     check_existing=False)
-        width, height = image.size
-        expected = np.empty(width * height * 4, dtype=np.float32)
-        image.pixels.foreach_get(expected)
-        bpy.data.images.remove(image)
-        expected = expected.reshape(height, width, 4)[:, :, :3]
+        expected = _pixels(os.path.join(decoded, f"{frame:06d}.png"))[:, :, :3]
         difference = np.abs(top - expected)
         print(f"MeshCap test: video preview frame {frame}: mean difference "
               f"{255 * difference.mean():.3f}, max {255 * difference.max():.1f} levels")
@@ -234,17 +236,6 @@ def _bytes(path):
         return f.read()
 
 
-def _strip_renders(path, columns):
-    """The strip's bottom row (the renders; Blender rows run bottom-up), one array a column."""
-    image = bpy.data.images.load(path, check_existing=False)
-    width, height = image.size
-    pixels = np.empty(width * height * 4, dtype=np.float32)
-    image.pixels.foreach_get(pixels)
-    bpy.data.images.remove(image)
-    pixels = pixels.reshape(height, width, 4)[:height // 2, :, :3]
-    return np.split(pixels, columns, axis=1)
-
-
 def test_a_mesh_cache_run_previews_and_a_later_failure_keeps_its_blend_and_pc2():
     folder = os.path.join(WORK, "pc2_out")
     os.makedirs(folder)
@@ -255,7 +246,7 @@ def test_a_mesh_cache_run_previews_and_a_later_failure_keeps_its_blend_and_pc2()
                                     "--preview-frames", "2")
     assert status == 0, (status, stdout[-2000:], stderr)
     # The preview plays the Mesh Cache bake: the scan moves between its two frames.
-    first, last = _strip_renders(strip, 2)
+    first, last = _strip_row(strip, 2)
     assert (first < 0.7).any(axis=2).mean() > 0.01, "no scan in the render"
     assert np.abs(first - last).max(axis=2).mean() > 0.005, "the rendered scan did not move"
     assert sorted(os.listdir(folder)) == ["out.blend", "preview.png", "scan_meshcap.pc2"], \
