@@ -38,9 +38,13 @@ cv::Mat MaskHeader(const Image& image, const char* name) {
                  const_cast<uint8_t*>(image.data()));
 }
 
-py::array_t<uint8_t> MaskToNumpy(const cv::Mat& mask) {
-  py::array_t<uint8_t> out({mask.rows, mask.cols});
-  for (int y = 0; y < mask.rows; ++y) std::memcpy(out.mutable_data(y), mask.ptr(y), mask.cols);
+// An 8-bit mask (HxW) or BGR image (HxWx3) as a numpy array of its own.
+py::array_t<uint8_t> ToNumpy(const cv::Mat& image) {
+  std::vector<py::ssize_t> shape{image.rows, image.cols};
+  if (image.channels() > 1) shape.push_back(image.channels());
+  py::array_t<uint8_t> out(shape);
+  const size_t row = size_t(image.cols) * image.channels();
+  for (int y = 0; y < image.rows; ++y) std::memcpy(out.mutable_data(y), image.ptr(y), row);
   return out;
 }
 
@@ -53,6 +57,12 @@ struct PyExtractor {
   int CameraIndex(const py::object& camera) const {
     if (py::isinstance<py::str>(camera)) return capture.CameraIndex(camera.cast<std::string>());
     return camera.cast<int>();
+  }
+  // The silhouette, or the image, of a camera (index or name) at a frame, without the GIL.
+  cv::Mat Read(const py::object& camera, int frame, bool silhouette) {
+    const int index = CameraIndex(camera);
+    py::gil_scoped_release release;
+    return silhouette ? extractor->Compute(index, frame) : reader->Frame(index, frame);
   }
   Capture capture;
   std::unique_ptr<FrameReader> reader;
@@ -116,7 +126,7 @@ void BindSilhouette(py::module_& m) {
           py::gil_scoped_release release;
           mask = ComputeSilhouette(f, MakeBackgroundModel(b, options), options);
         }
-        return MaskToNumpy(mask);
+        return ToNumpy(mask);
       },
       py::arg("frame"), py::arg("background"), py::arg("options") = SilhouetteOptions(),
       "Silhouette (HxW uint8, 255 = subject) of an HxWx3 uint8 BGR frame against a clean plate");
@@ -139,29 +149,14 @@ void BindSilhouette(py::module_& m) {
       .def(
           "compute",
           [](PyExtractor& self, const py::object& camera, int frame) {
-            const int index = self.CameraIndex(camera);
-            cv::Mat mask;
-            {
-              py::gil_scoped_release release;
-              mask = self.extractor->Compute(index, frame);
-            }
-            return MaskToNumpy(mask);
+            return ToNumpy(self.Read(camera, frame, /*silhouette=*/true));
           },
           py::arg("camera"), py::arg("frame"),
           "HxW uint8 silhouette (255 = subject) of a camera (index or name) at a frame")
       .def(
           "frame",
           [](PyExtractor& self, const py::object& camera, int frame) {
-            const int index = self.CameraIndex(camera);
-            cv::Mat image;
-            {
-              py::gil_scoped_release release;
-              image = self.reader->Frame(index, frame);
-            }
-            py::array_t<uint8_t> out({image.rows, image.cols, 3});
-            for (int y = 0; y < image.rows; ++y)
-              std::memcpy(out.mutable_data(y), image.ptr(y), size_t(image.cols) * 3);
-            return out;
+            return ToNumpy(self.Read(camera, frame, /*silhouette=*/false));
           },
           py::arg("camera"), py::arg("frame"),
           "HxWx3 uint8 BGR image of a camera (index or name) at a frame, from its image folder "
