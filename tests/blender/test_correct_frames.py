@@ -417,6 +417,34 @@ def test_added_handle_pins_its_vertex_and_removed_handle_is_gone():
     assert vertex not in {int(o["meshcap_vertex"]) for o in handles.handle_objects()}
 
 
+def test_added_handle_sits_on_its_vertex_under_topology_changing_modifiers():
+    # The handle was placed at the evaluated mesh's vertex of that index: under a Subdivision
+    # Surface (added for rendering) another point, under a Decimate a refused index.
+    scene, _, _ = _baked_scene()
+    scan = scene.meshcap.scan
+    offset, k = scene.meshcap.frame_offset, 3
+    scene.frame_set(k + offset)
+    used = {int(o["meshcap_vertex"]) for o in handles.handle_objects()}
+    count = len(scan.data.vertices)
+    free = [v for v in range(count - 1, 0, -53) if v not in used]
+    subdivision = scan.modifiers.new("Render smooth", "SUBSURF")
+    decimate = scan.modifiers.new("Lighter", "DECIMATE")
+    decimate.ratio = 0.3
+    try:
+        for vertex in free[:2]:
+            assert bpy.ops.meshcap.add_handle(vertex=vertex) == {"FINISHED"}
+            added = bpy.context.active_object
+            keyed = _world(scan, _keys(scan), k)[vertex]
+            distance = float(np.linalg.norm(np.array(added.location) - keyed))
+            print(f"MeshCap test: handle added under Subdivision + Decimate, "
+                  f"{distance:.2e} m from its keyed vertex")
+            assert distance < 1e-5, distance
+        assert subdivision.show_viewport and decimate.show_viewport  # left as they were
+    finally:
+        scan.modifiers.remove(decimate)
+        scan.modifiers.remove(subdivision)
+
+
 def _refused(operator, expected, **kwargs):
     try:
         operator(**kwargs)

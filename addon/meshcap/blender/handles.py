@@ -733,6 +733,26 @@ class MESHCAP_OT_mute_handles(bpy.types.Operator):
         return {"FINISHED"}
 
 
+def _keyed_location(context, scan, vertex):
+    """World position of scan vertex `vertex` at the current frame as the bake's shape keys put
+    it, with the scan's modifiers off: a Subdivision Surface added for rendering renumbers and
+    moves the vertices, and the re-solve works on the keys."""
+    if not 0 <= vertex < len(scan.data.vertices):
+        return None  # add_handle names it
+    shown = [m for m in scan.modifiers if m.show_viewport]
+    try:
+        for modifier in shown:
+            modifier.show_viewport = False
+        evaluated = scan.evaluated_get(context.evaluated_depsgraph_get())
+        mesh = evaluated.to_mesh()
+        location = scan.matrix_world @ mesh.vertices[vertex].co
+        evaluated.to_mesh_clear()
+    finally:
+        for modifier in shown:
+            modifier.show_viewport = True
+    return location
+
+
 class MESHCAP_OT_add_handle(bpy.types.Operator):
     """Add a constraint on a scan vertex (the active vertex in Edit Mode, or Vertex), keyed at
     the current frame where the vertex is now; move it and key it (I) to place it"""
@@ -761,17 +781,9 @@ class MESHCAP_OT_add_handle(bpy.types.Operator):
                             f"({len(picked)} selected)")
                 return {"CANCELLED"}
             vertex = picked[0]
-        depsgraph = context.evaluated_depsgraph_get()
-        evaluated = scan.evaluated_get(depsgraph)
-        mesh = evaluated.to_mesh()
-        if vertex >= len(mesh.vertices):
-            evaluated.to_mesh_clear()
-            self.report({"ERROR"}, f"MeshCap: '{scan.name}' has no vertex {vertex}")
-            return {"CANCELLED"}
-        location = scan.matrix_world @ mesh.vertices[vertex].co
-        evaluated.to_mesh_clear()
         try:
-            obj = add_handle(scene, vertex, location, scene.frame_current)
+            obj = add_handle(scene, vertex, _keyed_location(context, scan, vertex),
+                             scene.frame_current)
         except ValueError as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
