@@ -481,11 +481,32 @@ Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOpti
     std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
     return s;
   };
+  // A calibration.json is read as it is: the options convert the other formats only, so one
+  // that changes something is named instead of being dropped without a word.
+  auto json = [&](const fs::path& file) {
+    Calibration calibration = ReadCalibrationJson(file);
+    const CalibrationImportOptions defaults;
+    std::vector<std::string> given;
+    if (options.fps != defaults.fps) given.emplace_back("fps");
+    if (options.translation_scale != defaults.translation_scale) given.emplace_back("scale");
+    if (options.width != defaults.width) given.emplace_back("size");
+    std::string ignored;
+    for (const std::string& name : given) ignored += (ignored.empty() ? "" : ", ") + name;
+    if (!ignored.empty())
+      calibration.warnings.push_back(
+          Concat(file.string(), ": read as it is, without the ", ignored,
+                 " given: they convert .toml and EasyMocap files only"));
+    return calibration;
+  };
   if (fs::is_directory(path)) {
-    if (fs::is_regular_file(path / "calibration.json"))
-      return ReadCalibrationJson(path / "calibration.json");
-    if (fs::is_regular_file(path / "intri.yml") || fs::is_regular_file(path / "extri.yml"))
-      return ReadCalibrationEasyMocap(path / "intri.yml", path / "extri.yml", options);
+    // The formats to convert come first: calibration.json is what converting writes, often
+    // into this same folder, and reading it would ignore the files beside it and the options.
+    for (const char* ext : {".yml", ".yaml"}) {
+      const fs::path intri = path / (std::string("intri") + ext);
+      const fs::path extri = path / (std::string("extri") + ext);
+      if (fs::is_regular_file(intri) || fs::is_regular_file(extri))
+        return ReadCalibrationEasyMocap(intri, extri, options);
+    }
     std::vector<fs::path> tomls;
     for (const auto& entry : fs::directory_iterator(path))
       if (entry.is_regular_file() && lower(entry.path().extension().string()) == ".toml")
@@ -493,13 +514,14 @@ Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOpti
     if (tomls.size() == 1) return ReadCalibrationToml(tomls.front(), options);
     if (tomls.size() > 1)
       ThrowInvalid(path.string(), ": several .toml files; name the calibration file");
-    ThrowInvalid(path.string(), ": no calibration found (calibration.json, intri.yml + "
-                                "extri.yml, or a Pose2Sim/Anipose .toml)");
+    if (fs::is_regular_file(path / "calibration.json")) return json(path / "calibration.json");
+    ThrowInvalid(path.string(), ": no calibration found (intri.yml + extri.yml, a "
+                                "Pose2Sim/Anipose .toml, or calibration.json)");
   }
   if (!fs::exists(path)) ThrowInvalid(path.string(), ": no such file");
   const std::string ext = lower(path.extension().string());
   const std::string file = lower(path.filename().string());
-  if (ext == ".json") return ReadCalibrationJson(path);
+  if (ext == ".json") return json(path);
   if (ext == ".toml") return ReadCalibrationToml(path, options);
   if (file == "intri.yml" || file == "intri.yaml")
     return ReadCalibrationEasyMocap(path, path.parent_path() / ("extri" + path.extension().string()),

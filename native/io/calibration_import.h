@@ -70,8 +70,10 @@ Calibration ReadCalibrationEasyMocap(const std::filesystem::path& intri,
                                      const std::filesystem::path& extri,
                                      const CalibrationImportOptions& options = {});
 
-// Any supported calibration: calibration.json, a .toml file, intri.yml or extri.yml (the other
-// one next to it), or a folder holding one of these. Throws std::invalid_argument naming the
+// Any supported calibration: calibration.json, a .toml file, intri.yml or extri.yml (or .yaml;
+// the other one next to it), or a folder holding one of these (intri/extri first, then a .toml,
+// calibration.json only when neither is there). A calibration.json is read as it is: options
+// other than the defaults are named in its warnings. Throws std::invalid_argument naming the
 // path when the format is not recognised.
 Calibration ReadCalibrationAny(const std::filesystem::path& path,
                                const CalibrationImportOptions& options = {});

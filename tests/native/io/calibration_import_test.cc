@@ -140,6 +140,42 @@ TEST(CalibrationImport, AnyDispatchesOnExtensionAndFolder) {
             std::string::npos);
 }
 
+// A folder that holds calibration.json beside the files it was converted from (converting into
+// the capture or EasyMocap folder itself) converts those files again, with the options given:
+// reading the calibration.json instead dropped --scale and --fps without a word.
+TEST(CalibrationImport, FolderConvertsItsFilesBeforeItsCalibrationJson) {
+  const fs::path dir = testing::ScratchDir("import_folder_order");
+  for (const char* f : {"intri.yml", "extri.yml"})
+    fs::copy_file(Data() / "easymocap" / f, dir / f, fs::copy_options::overwrite_existing);
+  const CalibrationImportOptions size{.width = 640, .height = 480};
+  WriteCalibrationJson(ReadCalibrationAny(dir, size), dir / "calibration.json");
+  CalibrationImportOptions options = size;
+  options.translation_scale = 0.001;
+  options.fps = 50;
+  const Calibration again = ReadCalibrationAny(dir, options);
+  EXPECT_EQ(again.fps, 50);
+  EXPECT_DOUBLE_EQ(again.cameras[0].t.z(), 0.0025);  // T_01 = (0.5, 1.0, 2.5) x 0.001
+  // The .yaml spelling of the pair is found in a folder too (it was as a file only).
+  const fs::path yaml = testing::ScratchDir("import_folder_yaml");
+  for (const char* f : {"intri", "extri"})
+    fs::copy_file(Data() / "easymocap" / (std::string(f) + ".yml"),
+                  yaml / (std::string(f) + ".yaml"), fs::copy_options::overwrite_existing);
+  EXPECT_EQ(ReadCalibrationAny(yaml, size).cameras[0].name, "01");
+  // A calibration.json alone is read as it is, naming the options it does not apply.
+  const fs::path json = testing::ScratchDir("import_folder_json");
+  fs::copy_file(dir / "calibration.json", json / "calibration.json",
+                fs::copy_options::overwrite_existing);
+  const Calibration as_is = ReadCalibrationAny(json, options);
+  EXPECT_EQ(as_is.fps, 25);
+  EXPECT_DOUBLE_EQ(as_is.cameras[0].t.z(), 2.5);
+  ASSERT_EQ(as_is.warnings.size(), 1u);
+  EXPECT_NE(as_is.warnings[0].find("calibration.json: read as it is, without the fps, scale, "
+                                   "size given"),
+            std::string::npos)
+      << as_is.warnings[0];
+  EXPECT_TRUE(ReadCalibrationAny(json / "calibration.json").warnings.empty());
+}
+
 // Each bad Pose2Sim file: (what is changed, the expected message part).
 struct BadToml {
   const char* name;
