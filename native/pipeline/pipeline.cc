@@ -688,6 +688,14 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
       data.ground_truth_note = stage.Named(data.ground_truth_note);
       WriteReport(data, staged / "report.html");
       report_written = true;
+      // The capture's ground truth belongs to another scan or frame count (a scan converted with
+      // its vertices split or welded): said here too, not only in a sentence of the page.
+      if (!data.ground_truth && fs::exists(data.capture_dir / "ground_truth" / "vertices.npy")) {
+        result.tracks.stats.warnings.push_back(
+            Concat("report.html: ", data.ground_truth_note));
+        run["warnings"] = result.tracks.stats.warnings;
+        WriteFileAtomically(staged / "run.json", run.dump(2) + "\n");
+      }
     } catch (const std::exception& e) {
       result.tracks.stats.warnings.push_back(
           Concat("report.html not written (a previous run's is removed): ",
