@@ -472,6 +472,9 @@ HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
                                       : Eigen::RowVector3d::Constant(NAN);
   }
   Eigen::VectorXd held_confidence = Eigen::VectorXd::Zero(H);
+  // A part with no weighted point holds at some weight even when unknown points keep none
+  // (missing_weight 0): else it has no solution.
+  const double hold_share = missing_weight > 0 ? missing_weight : PipelineOptions().missing_weight;
   std::vector<int> last(H, -1);  // last known row
   HeldTracks out;
   out.positions.resize(frames);
@@ -490,8 +493,8 @@ HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
         if (carry_radius > 0 && last[h] >= 0)
           held.row(h) = CarriedPosition(view, chosen, h, last[h], row, carry_radius).transpose();
       }
-      out.hold[row][h] = first[h] > row ? missing_weight * view.Confidence(first[h], n)
-                                        : missing_weight * held_confidence[h];
+      out.hold[row][h] = first[h] > row ? hold_share * view.Confidence(first[h], n)
+                                        : hold_share * held_confidence[h];
     }
     for (int h = 0; h < H; ++h)
       if (!view.Known(row, chosen[h]))

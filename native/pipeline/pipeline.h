@@ -158,8 +158,8 @@ struct HeldTracks {
   std::vector<Eigen::VectorXd> confidence;  // per row, H
   // Per row, H: the confidence of a point on a mesh component left with no weighted point
   // (LaplacianDeformer::HoldUnweighted; all late, or all let go, as on a scan of loose parts):
-  // missing_weight times its first known confidence if late, else its last, so the component
-  // stays put (at the positions above) until its points are live again.
+  // missing_weight (its default when 0) times its first known confidence if late, else its
+  // last, so the component stays put (at the positions above) until its points are live again.
   std::vector<Eigen::VectorXd> hold;
 };
 HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,

@@ -191,8 +191,12 @@ TEST(DeformToTracks, APartWhosePointsAllLetGoHoldsItsLastPosition) {
   ASSERT_LT((s.V.row(b_near) - s.V.row(a_near)).norm(), options.selection.t_dist);
   const TrackResult tracks = SpecTracks(
       s, {{int(a_far), 0, kFrames - 1}, {int(b_near), 0, 2}, {int(a_near), 1, kFrames - 1}});
-  for (const double carry_radius : {0.0, options.carry_radius}) {
+  const double carry = options.carry_radius;
+  // Missing weight 0 (ended points keep no weight) used to leave B with no solution at frame 3.
+  for (const auto& [carry_radius, missing_weight] :
+       {std::pair{0.0, 0.05}, std::pair{carry, 0.05}, std::pair{0.0, 0.0}, std::pair{carry, 0.0}}) {
     options.carry_radius = carry_radius;
+    options.missing_weight = missing_weight;
     std::vector<Eigen::MatrixXd> frames(kFrames);
     const DeformResult result = DeformToTracks(
         s.V, s.F, tracks, options, [&](int row, const Eigen::MatrixXd& V_t) { frames[row] = V_t; });
@@ -203,7 +207,8 @@ TEST(DeformToTracks, APartWhosePointsAllLetGoHoldsItsLastPosition) {
       const int moved = carry_radius > 0 ? t : std::min(t, 2);
       const Eigen::RowVector3d expected = s.V.row(b_near) + Eigen::RowVector3d(0, 0, 0.1 * moved);
       EXPECT_LT((frames[t].row(b_near) - expected).norm(), 1e-3)
-          << "frame " << t << ", carry radius " << carry_radius;
+          << "frame " << t << ", carry radius " << carry_radius << ", missing weight "
+          << missing_weight;
       ASSERT_TRUE(frames[t].allFinite());
     }
   }
