@@ -46,6 +46,29 @@ TEST(JpegData, OverwrittenBytesAreRefused) {
   EXPECT_EQ(Refused(bytes).rfind("corrupt JPEG data: ", 0), 0u);
 }
 
+TEST(JpegData, ZeroPaddingBeforeTheEndMarkerPasses) {
+  // Some cameras and MJPEG dumps pad whole data with zeros before FF D9: libjpeg warns of
+  // extraneous bytes, but the pixels are the file's own.
+  std::vector<unsigned char> bytes = Encoded();
+  const cv::Mat whole = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  bytes.insert(bytes.end() - 2, 16, 0x00);
+  EXPECT_EQ(cv::norm(cv::imdecode(bytes, cv::IMREAD_COLOR), whole, cv::NORM_INF), 0);
+  std::string problem;
+  EXPECT_TRUE(JpegDataIsWhole(bytes, &problem)) << problem;
+  // The same count of other bytes there is damage.
+  std::fill(bytes.end() - 18, bytes.end() - 2, 0x55);
+  EXPECT_FALSE(JpegDataIsWhole(bytes, &problem));
+}
+
+TEST(JpegData, AWholeProgressiveFilePasses) {
+  cv::Mat image(96, 128, CV_8UC3);
+  cv::RNG(3).fill(image, cv::RNG::UNIFORM, 0, 255);
+  std::vector<unsigned char> bytes;
+  cv::imencode(".jpg", image, bytes, {cv::IMWRITE_JPEG_PROGRESSIVE, 1});
+  std::string problem;
+  EXPECT_TRUE(JpegDataIsWhole(bytes, &problem)) << problem;
+}
+
 TEST(JpegData, NotAJpegCannotBeDecoded) {
   std::string problem;
   EXPECT_FALSE(JpegDataIsWhole({0xFF, 0xD8, 0xFF, 0x00, 0x01}, &problem));
