@@ -7,9 +7,11 @@
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/interrupt.h"
+#include "io/video_file.h"
 #include "util/error.h"
 
 int main(int argc, char** argv) {
+  meshcap::QuietFFmpegLog();  // before any thread reads the environment
   CLI::App app{"MeshCap: marker-less multi-view capture that animates a static 3D scan"};
   app.set_version_flag("--version", MESHCAP_VERSION);
   app.require_subcommand(1);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 extern "C" {
 #include <libavformat/avformat.h>
@@ -11,11 +12,15 @@ namespace meshcap {
 
 namespace fs = std::filesystem;
 
-bool OpenVideo(cv::VideoCapture* reader, const fs::path& video) {
-  // Once, before the first open (a static's initialisation is thread-safe). -8 is AV_LOG_QUIET;
-  // a value the user set is kept, so FFmpeg's messages can be had back.
-  static const bool quiet = setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", /*overwrite=*/0) == 0;
+void QuietFFmpegLog() {
+  // Once (a static's initialisation is thread-safe). -8 is AV_LOG_QUIET.
+  static const bool quiet = std::getenv("OPENCV_FFMPEG_LOGLEVEL") || std::getenv("OPENCV_FFMPEG_DEBUG") ||
+                            setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", /*overwrite=*/0) == 0;
   (void)quiet;
+}
+
+bool OpenVideo(cv::VideoCapture* reader, const fs::path& video) {
+  QuietFFmpegLog();
   return reader->open(video.string(), cv::CAP_FFMPEG) && reader->isOpened();
 }
 
@@ -25,6 +30,12 @@ std::optional<int> DeclaredFramesFromStart(const fs::path& video, double fps) {
   // global): hence after OpenVideo.
   AVFormatContext* format = nullptr;
   if (avformat_open_input(&format, video.c_str(), nullptr, nullptr) < 0) return std::nullopt;
+  // Matroska measures its duration from time 0 (as FFmpeg writes and reads it); others from
+  // the stream's start.
+  if (!format->iformat || std::string(format->iformat->name).rfind("matroska", 0) != 0) {
+    avformat_close_input(&format);
+    return std::nullopt;
+  }
   // The stream OpenCV decodes: the first video stream.
   auto first_video = [format]() -> const AVStream* {
     for (unsigned i = 0; i < format->nb_streams; ++i)

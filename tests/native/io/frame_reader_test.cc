@@ -1,4 +1,6 @@
 #include "io/frame_reader.h"
+
+#include "io/video_file.h"
 #include "io/capture_check.h"
 
 #include <gtest/gtest.h>
@@ -452,6 +454,24 @@ TEST(FrameReader, AVideoStartingAfterZeroIsCompleteAndReadsExactly) {
             std::string::npos)
       << cut.warnings[0];
   EXPECT_LT(cut.frame_count, 12);
+}
+
+// A fragmented MP4 (as streaming recorders write) has no stored frame count and starts at
+// 0.08 s, but its duration already runs from there: counted as Matroska's, it lost 2 of 12.
+TEST(FrameReader, AFragmentedMp4KeepsItsFrameCount) {
+  if (std::system("ffmpeg -version > /dev/null 2>&1") != 0) GTEST_SKIP() << "ffmpeg not installed";
+  const fs::path root = MakeCapture("reader_video_fragmented", {12});
+  const fs::path frames = root / "cameras" / "cam0", video = root / "cameras" / "cam0.mp4";
+  const std::string encode = "ffmpeg -v error -y -framerate 25 -i " +
+                             (frames / "%06d.png").string() +
+                             " -c:v libx264 -pix_fmt yuv444p -movflags frag_keyframe+empty_moov " +
+                             video.string();
+  ASSERT_EQ(std::system(encode.c_str()), 0) << encode;
+  fs::remove_all(frames);
+  const Capture capture = OpenCapture(root);
+  EXPECT_EQ(capture.frame_count, 12);
+  EXPECT_TRUE(capture.warnings.empty()) << capture.warnings.front();
+  EXPECT_EQ(DeclaredFramesFromStart(video, 25), std::nullopt);
 }
 
 TEST(FrameReader, MaskOfTheWrongSizeReadLaterIsNamed) {
