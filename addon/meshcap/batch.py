@@ -192,7 +192,7 @@ def _main(argv):
         try:
             path = preview.render_strip(scene, os.path.abspath(args.preview),
                                         args.preview_camera, args.preview_frames)
-        except (RuntimeError, OSError) as error:
+        except (RuntimeError, OSError, ValueError) as error:  # ValueError: the capture reader
             raise BatchError(_message(error), FAILED) from None
         print(f"MeshCap: preview {path}")
     try:

@@ -630,6 +630,10 @@ def test_a_rebake_gives_the_kept_handles_its_reference_positions():
     references = np.asarray(stored["meshcap_references"]).reshape(-1, 3)
     assert np.abs(np.array(handle["meshcap_reference"]) - references[order]).max() < 1e-7
     assert np.abs(np.array(handle["meshcap_reference"]) - baked).max() < 1e-7
+    # The re-solve reads it: every unedited frame comes back as the bake made it (a stale
+    # reference turned the handle's tree edges, 0.1 m off).
+    _, largest = _resolve_all_against(scene.meshcap.scan, _keys(scene.meshcap.scan))
+    assert largest < 1e-6, largest
 
 
 def test_a_pc2_bake_says_that_the_edits_are_not_in_its_file():
@@ -669,6 +673,20 @@ def test_a_handle_moved_but_not_keyed_is_named():
     assert np.array_equal(_keys(scene.meshcap.scan)[bake.key_name(k)], before[bake.key_name(k)])
     handle.keyframe_insert("location", frame=k + offset)
     assert handles.unkeyed_moves(scene) == []
+
+
+def test_a_rebake_names_a_handle_moved_but_not_keyed():
+    # The re-bake re-solves the edits through Re-solve's path, but only Re-solve said so.
+    scene, _, _ = _baked_scene()
+    scene.frame_set(4 + scene.meshcap.frame_offset)
+    handle = handles.handle_objects()[2]
+    handle.location = np.array(handle.location) + np.array([0.05, 0.0, 0.0])
+    reports = _Reports()
+    assert handles.pipeline_ops.MESHCAP_OT_bake.execute(reports, bpy.context) == {"FINISHED"}
+    warnings = [text for kind, text in reports.lines if kind == {"WARNING"}]
+    assert warnings == [f"MeshCap: '{handle.name}' moved but not keyed at frame "
+                        f"{scene.frame_current}: the move was not used (key it with I > "
+                        "Location, then Re-solve)"], reports.lines
 
 
 def test_a_save_during_a_track_does_not_disable_track():

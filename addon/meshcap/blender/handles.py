@@ -632,6 +632,17 @@ def _is_edited(obj, blender_frame, tracks_obj, row, track):
     return np.linalg.norm(np.array(obj.location) - tracked) > edits.EDIT_TOLERANCE
 
 
+def unkeyed_warning(scene):
+    """What Re-solve, and a Bake that re-solves the edits, say of the handles moved but not
+    keyed at the current frame (None when there are none)."""
+    unkeyed = unkeyed_moves(scene)
+    if not unkeyed:
+        return None
+    more = f" and {len(unkeyed) - 1} more" if len(unkeyed) > 1 else ""
+    return (f"MeshCap: '{unkeyed[0]}'{more} moved but not keyed at frame {scene.frame_current}: "
+            "the move was not used (key it with I > Location, then Re-solve)")
+
+
 def unkeyed_moves(scene):
     """Names of the handles moved at the current frame but not keyed there: a re-solve reads
     their keys, so the move would be silently lost."""
@@ -902,7 +913,7 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         start = time.perf_counter()
-        unkeyed = unkeyed_moves(scene)
+        unkeyed = unkeyed_warning(scene)
         try:
             rows = resolve(scene, self.mode, self.report)
         except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
@@ -915,12 +926,10 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
         stored = track_store.tracks_object()
         if stored is not None and stored.get("meshcap_fit"):
             self.report({"WARNING"}, "MeshCap: the bake used the silhouette fit; re-solved "
-                        "frames follow the constraints only (re-bake to fit them again)")
+                        "frames follow the constraints only (a Bake fits the frames without "
+                        "edits again)")
         if unkeyed:
-            more = f" and {len(unkeyed) - 1} more" if len(unkeyed) > 1 else ""
-            self.report({"WARNING"}, f"MeshCap: '{unkeyed[0]}'{more} moved but not keyed at "
-                        f"frame {scene.frame_current}: the move was not used (key it with "
-                        "I > Location, then Re-solve)")
+            self.report({"WARNING"}, unkeyed)
         self.report({"INFO"}, f"MeshCap: re-solved {len(rows)} frames in {elapsed:.0f} ms")
         return {"FINISHED"}
 

@@ -478,6 +478,9 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         if handles.handle_objects() and settings.bake_mode == "SHAPE_KEYS":
             # The kept handles' edits go on the new keys, by Re-solve Edited's own path, with
             # the deformer and fit just stored: else the edits would be on the handles only.
+            unkeyed = handles.unkeyed_warning(scene)
+            if unkeyed:
+                self.report({"WARNING"}, unkeyed)
             try:
                 rows = handles.resolve(scene, "EDITED", self.report)
             except (ValueError, RuntimeError) as error:  # the bake itself stands
