@@ -148,13 +148,50 @@ int RunCaptureFrames(const fs::path& out_dir, std::string* capture) {
 
 }  // namespace
 
+namespace {
+
+std::string ShapeMismatch(const fs::path& truth_file, const std::vector<size_t>& shape,
+                          int scan_vertices, int capture_frames, const std::string& scan_name,
+                          const std::string& capture_name) {
+  if (shape.size() != 3 || shape[2] != 3) return Concat(truth_file.string(), ": expected [F, V, 3]");
+  // Ground truth of another frame count belongs to another capture (or one with a frame
+  // dropped from every camera): frame f of the run would be compared with another moment.
+  if (capture_frames >= 0 && static_cast<int>(shape[0]) != capture_frames)
+    return Concat(truth_file.string(), ": ", shape[0], " frames, but the run's capture ",
+                  capture_name, " has ", capture_frames,
+                  ": its frames would be compared with other moments of the ground truth");
+  if (scan_vertices >= 0 && static_cast<int>(shape[1]) != scan_vertices)
+    return Concat(scan_name, ": ", scan_vertices, " vertices, but ", truth_file.string(), " has ",
+                  shape[1]);
+  return "";
+}
+
+}  // namespace
+
+std::string GroundTruthMismatch(const fs::path& ground_truth, int scan_vertices,
+                                int capture_frames, const std::string& scan_name,
+                                const std::string& capture_name) {
+  const fs::path truth_file = ground_truth / "vertices.npy";
+  try {
+    return ShapeMismatch(truth_file, ReadNpyShape(truth_file), scan_vertices, capture_frames,
+                         scan_name, capture_name);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+}
+
 EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
                        const fs::path& scan) {
   CheckRunFolder(out_dir);
   const fs::path truth_file = ground_truth / "vertices.npy";
   const NpyArray truth_npy = ReadNpy(truth_file);
-  if (truth_npy.shape.size() != 3 || truth_npy.shape[2] != 3)
-    ThrowInvalid(truth_file.string(), ": expected [F, V, 3]");
+  std::string capture;
+  const int capture_frames = RunCaptureFrames(out_dir, &capture);
+  const TriangleMesh mesh = ReadTriangleMesh(scan);
+  const std::string mismatch = ShapeMismatch(truth_file, truth_npy.shape,
+                                             static_cast<int>(mesh.V.rows()), capture_frames,
+                                             scan.string(), capture);
+  if (!mismatch.empty()) ThrowInvalid(mismatch);
   const int truth_frames = static_cast<int>(truth_npy.shape[0]);
   const int vertices = static_cast<int>(truth_npy.shape[1]);
   const std::vector<float> truth = truth_npy.ToFloat();
@@ -162,19 +199,6 @@ EvalReport EvaluateRun(const fs::path& out_dir, const fs::path& ground_truth,
     if (!std::isfinite(truth[i]))
       ThrowInvalid(truth_file.string(), ": frame ", i / (3 * static_cast<size_t>(vertices)),
                    ", vertex ", i / 3 % vertices, " is not a finite number (", truth[i], ")");
-  // Ground truth of another frame count belongs to another capture (or one with a frame
-  // dropped from every camera): frame f of the run would be compared with another moment.
-  std::string capture;
-  const int capture_frames = RunCaptureFrames(out_dir, &capture);
-  if (capture_frames >= 0 && capture_frames != truth_frames)
-    ThrowInvalid(truth_file.string(), ": ", truth_frames, " frames, but the run's capture ",
-                 capture, " has ", capture_frames,
-                 ": its frames would be compared with other moments of the ground truth");
-
-  const TriangleMesh mesh = ReadTriangleMesh(scan);
-  if (mesh.V.rows() != vertices)
-    ThrowInvalid(scan.string(), ": ", mesh.V.rows(), " vertices, but ", truth_file.string(),
-                 " has ", vertices);
 
   const fs::path tracks_file = out_dir / "tracks.npz";
   const auto arrays = ReadNpz(tracks_file);

@@ -45,6 +45,13 @@ EvalReport EvaluateRun(const std::filesystem::path& out_dir,
                        const std::filesystem::path& ground_truth,
                        const std::filesystem::path& scan);
 
+// Why ground_truth/vertices.npy cannot be compared with a run of a scan of `scan_vertices`
+// vertices on a capture of `capture_frames` frames (another vertex or frame count, not [F, V, 3]),
+// from its header alone; empty when it can. EvaluateRun refuses it with the same words.
+std::string GroundTruthMismatch(const std::filesystem::path& ground_truth, int scan_vertices,
+                                int capture_frames, const std::string& scan_name,
+                                const std::string& capture_name);
+
 void WriteEvalJson(const EvalReport& report, const std::filesystem::path& path);
 
 // Distances of known points (positions F x N x 3 flattened, NaN unknown) to the true surface at

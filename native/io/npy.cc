@@ -47,7 +47,7 @@ std::string Serialise(const NpyArray& array) {
   return out;
 }
 
-NpyArray Parse(const std::string& data, const std::string& where) {
+NpyArray Parse(const std::string& data, const std::string& where, bool header_only = false) {
   if (data.size() < 10 || data.compare(0, 6, "\x93NUMPY") != 0)
     ThrowInvalid(where, ": not a .npy file");
   const int major = static_cast<uint8_t>(data[6]);
@@ -86,6 +86,7 @@ NpyArray Parse(const std::string& data, const std::string& where) {
       if (item.find_first_not_of(" ") != std::string::npos) array.shape.push_back(std::stoull(item));
   }
   const size_t bytes = array.size() * ItemSize(array.dtype, where);
+  if (header_only) return array;
   const size_t start = offset + header_len;
   if (data.size() < start + bytes)
     ThrowInvalid(where, ": truncated data (", data.size() - start, " of ", bytes, " bytes)");
@@ -176,6 +177,15 @@ NpyArray NpyArray::Bool(std::vector<size_t> shape, const bool* data) {
 }
 
 NpyArray ReadNpy(const fs::path& path) { return Parse(ReadAll(path), path.string()); }
+
+std::vector<size_t> ReadNpyShape(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) ThrowInvalid(path.string(), ": cannot open");
+  std::string head(1 << 16, '\0');  // a header is a few hundred bytes
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  return Parse(head, path.string(), /*header_only=*/true).shape;
+}
 
 void WriteNpy(const fs::path& path, const NpyArray& array) {
   WriteFileAtomically(path, Serialise(array));

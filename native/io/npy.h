@@ -27,6 +27,8 @@ struct NpyArray {
 };
 
 NpyArray ReadNpy(const std::filesystem::path& path);
+// The shape from the header alone (the data is not read).
+std::vector<size_t> ReadNpyShape(const std::filesystem::path& path);
 void WriteNpy(const std::filesystem::path& path, const NpyArray& array);
 // An uncompressed .npz (a zip of .npy members); names without the ".npy".
 void WriteNpz(const std::filesystem::path& path,

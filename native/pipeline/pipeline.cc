@@ -9,6 +9,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "eval/evaluate.h"
 #include "io/frame_reader.h"
 #include "io/npy.h"
 #include "io/pc2.h"
@@ -660,6 +661,17 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
   result.metrics.scan_triangle_quality = MeanTriangleQuality(V, scan.mesh.F);
   WriteMetricsJson(result.metrics, staged / "metrics.json");
 
+  // The capture's ground truth belongs to another scan or frame count (a scan converted with
+  // its vertices split or welded): said as a warning, not only in a sentence of the report.
+  const fs::path truth = capture_dir / "ground_truth";
+  if (fs::exists(truth / "vertices.npy")) {
+    const std::string mismatch =
+        GroundTruthMismatch(truth, static_cast<int>(scan.mesh.V.rows()), capture.frame_count,
+                            scan_path.string(), capture_dir.string());
+    if (!mismatch.empty())
+      result.tracks.stats.warnings.push_back(Concat("ground_truth/ not used for this scan: ", mismatch));
+  }
+
   nlohmann::json run;
   run["format"] = "meshcap.run.v1";
   run["capture"] = fs::absolute(capture_dir).string();
@@ -691,14 +703,6 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
       data.ground_truth_note = stage.Named(data.ground_truth_note);
       WriteReport(data, staged / "report.html");
       report_written = true;
-      // The capture's ground truth belongs to another scan or frame count (a scan converted with
-      // its vertices split or welded): said here too, not only in a sentence of the page.
-      if (!data.ground_truth && fs::exists(data.capture_dir / "ground_truth" / "vertices.npy")) {
-        result.tracks.stats.warnings.push_back(
-            Concat("report.html: ", data.ground_truth_note));
-        run["warnings"] = result.tracks.stats.warnings;
-        WriteFileAtomically(staged / "run.json", run.dump(2) + "\n");
-      }
     } catch (const std::exception& e) {
       result.tracks.stats.warnings.push_back(
           Concat("report.html not written (a previous run's is removed): ",

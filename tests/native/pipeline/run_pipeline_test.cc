@@ -158,27 +158,34 @@ TEST(RunPipeline, ACancelledRunKeepsThePreviousOutputsAndALowOverlapIsWarned) {
 
 // The sample's ground truth has the scan's 3273 vertices; a scan with one more (an isolated
 // vertex, as a converter that splits a vertex makes) cannot be compared with it. The run still
-// succeeds, and says so among its warnings (stderr, run.json), not only in report.html.
+// succeeds, and says so among its warnings (stderr, run.json), with or without report.html.
 TEST(RunPipeline, AGroundTruthOfAnotherScanIsWarned) {
   const fs::path dir = testing::ScratchDir("run_truth_mismatch");
   TriangleMesh scan = ReadTriangleMesh(SampleScan());
   scan.V.conservativeResize(scan.V.rows() + 1, Eigen::NoChange);
   scan.V.row(scan.V.rows() - 1) = scan.V.row(0);
   WriteMesh(dir / "split.obj", scan);
-  const RunResult result =
-      RunPipeline(testing::SampleCapture(), dir / "split.obj", dir / "out", QuickOptions(dir / "cache"));
-  std::string warning;
-  for (const std::string& w : result.tracks.stats.warnings)
-    if (w.find("Ground truth not used") != std::string::npos) warning = w;
-  EXPECT_NE(warning.find("report.html: Ground truth not used: "), std::string::npos) << warning;
-  EXPECT_NE(warning.find("3274 vertices"), std::string::npos) << warning;
-  EXPECT_NE(testing::ReadFile(dir / "out" / "run.json").find("Ground truth not used"),
-            std::string::npos);
+  for (const bool report : {true, false}) {
+    PipelineOptions options = QuickOptions(dir / "cache");
+    options.report = report;
+    const RunResult result =
+        RunPipeline(testing::SampleCapture(), dir / "split.obj", dir / "out", options);
+    std::string warning;
+    for (const std::string& w : result.tracks.stats.warnings)
+      if (w.find("ground_truth/ not used") != std::string::npos) warning = w;
+    EXPECT_EQ(warning, "ground_truth/ not used for this scan: " + (dir / "split.obj").string() +
+                           ": 3274 vertices, but " +
+                           (testing::SampleCapture() / "ground_truth" / "vertices.npy").string() +
+                           " has 3273")
+        << "report " << report;
+    EXPECT_NE(testing::ReadFile(dir / "out" / "run.json").find("ground_truth/ not used"),
+              std::string::npos);
+  }
   // The scan the ground truth belongs to gives no such warning.
   const RunResult same =
       RunPipeline(testing::SampleCapture(), SampleScan(), dir / "out", QuickOptions(dir / "cache"));
   for (const std::string& w : same.tracks.stats.warnings)
-    EXPECT_EQ(w.find("Ground truth not used"), std::string::npos) << w;
+    EXPECT_EQ(w.find("ground_truth/ not used"), std::string::npos) << w;
 }
 
 }  // namespace
