@@ -501,12 +501,14 @@ Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOpti
   if (fs::is_directory(path)) {
     // The formats to convert come first: calibration.json is what converting writes, often
     // into this same folder, and reading it would ignore the files beside it and the options.
-    for (const char* ext : {".yml", ".yaml"}) {
-      const fs::path intri = path / (std::string("intri") + ext);
-      const fs::path extri = path / (std::string("extri") + ext);
-      if (fs::is_regular_file(intri) || fs::is_regular_file(extri))
-        return ReadCalibrationEasyMocap(intri, extri, options);
-    }
+    // Each of the pair by itself: .yml, else .yaml (a folder may mix them).
+    auto easymocap = [&](const char* stem) {
+      const fs::path yml = path / (std::string(stem) + ".yml");
+      return fs::is_regular_file(yml) ? yml : path / (std::string(stem) + ".yaml");
+    };
+    const fs::path intri = easymocap("intri"), extri = easymocap("extri");
+    if (fs::is_regular_file(intri) || fs::is_regular_file(extri))
+      return ReadCalibrationEasyMocap(intri, extri, options);
     std::vector<fs::path> tomls;
     for (const auto& entry : fs::directory_iterator(path))
       if (entry.is_regular_file() && lower(entry.path().extension().string()) == ".toml")

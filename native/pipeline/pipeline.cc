@@ -475,7 +475,8 @@ HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
   Eigen::VectorXd held_confidence = Eigen::VectorXd::Zero(H);
   // A part with no weighted point holds at some weight even when unknown points keep none
   // (missing_weight 0): else it has no solution.
-  const double hold_share = missing_weight > 0 ? missing_weight : PipelineOptions().missing_weight;
+  constexpr double kHoldShareAtZero = 0.05;
+  const double hold_share = missing_weight > 0 ? missing_weight : kHoldShareAtZero;
   std::vector<int> last(H, -1);  // last known row
   HeldTracks out;
   out.positions.resize(frames);

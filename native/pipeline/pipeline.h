@@ -158,7 +158,7 @@ struct HeldTracks {
   std::vector<Eigen::VectorXd> confidence;  // per row, H
   // Per row, H: the confidence of a point on a mesh component left with no weighted point
   // (LaplacianDeformer::HoldUnweighted; all late, or all let go, as on a scan of loose parts):
-  // missing_weight (its default when 0) times its first known confidence if late, else its
+  // missing_weight (0.05 when it is 0) times its first known confidence if late, else its
   // last, so the component stays put (at the positions above) until its points are live again.
   std::vector<Eigen::VectorXd> hold;
 };

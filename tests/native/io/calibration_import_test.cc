@@ -161,6 +161,13 @@ TEST(CalibrationImport, FolderConvertsItsFilesBeforeItsCalibrationJson) {
     fs::copy_file(Data() / "easymocap" / (std::string(f) + ".yml"),
                   yaml / (std::string(f) + ".yaml"), fs::copy_options::overwrite_existing);
   EXPECT_EQ(ReadCalibrationAny(yaml, size).cameras[0].name, "01");
+  // ... and a mixed pair (intri.yaml beside extri.yml), which looked for intri.yml.
+  const fs::path mixed = testing::ScratchDir("import_folder_mixed");
+  fs::copy_file(Data() / "easymocap" / "intri.yml", mixed / "intri.yaml",
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(Data() / "easymocap" / "extri.yml", mixed / "extri.yml",
+                fs::copy_options::overwrite_existing);
+  EXPECT_EQ(ReadCalibrationAny(mixed, size).cameras[0].name, "01");
   // A calibration.json alone is read as it is, naming the options it does not apply.
   const fs::path json = testing::ScratchDir("import_folder_json");
   fs::copy_file(dir / "calibration.json", json / "calibration.json",
