@@ -2,6 +2,7 @@
 # uniform integer in [-AMPLITUDE, AMPLITUDE] (seeded), written as PNG; calibration, plates and
 # scan copied as they are. For the sensitivity of a run to pixel changes no one can see
 # (docs/measurements.md, "Sensitivity"). AMPLITUDE 0 writes the decoded frames exactly.
+# ground_truth/ is not copied: evaluate with `meshcap eval RUN --ground-truth CAPTURE/ground_truth`.
 # usage: PYTHONPATH=build/addon python3 perturbed_copy.py CAPTURE OUT AMPLITUDE SEED
 import os, shutil, struct, sys, zlib
 import numpy as np

@@ -217,7 +217,7 @@ def test_a_capture_of_videos_previews_its_input_frames():
     tops = _strip_row(strip, 2, inputs=True)
     # Against ffmpeg's own decode of the video (lossless, so the two decoders agree exactly).
     decoded = os.path.join(WORK, "video_frames")
-    os.makedirs(decoded)
+    os.makedirs(decoded, exist_ok=True)
     subprocess.run(["ffmpeg", "-v", "error", "-i", os.path.join(capture, "cameras", "cam02.mkv"),
                     "-start_number", "0", os.path.join(decoded, "%06d.png")], check=True)
     for top, frame in zip(tops, (0, 2)):
