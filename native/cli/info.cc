@@ -17,6 +17,7 @@ struct InfoArgs {
   bool trim = false;
   bool json = false;
   bool check = false;
+  bool quiet = false;
 };
 
 std::string SourceText(const CameraSource& source) {
@@ -46,7 +47,7 @@ void PrintInfo(const InfoArgs& args) {
   const Calibration& calibration = capture.calibration;
   PrintLines("warning: ", capture.warnings);
   std::vector<std::string> problems;
-  if (args.check) problems = CheckImages(capture, args.json);
+  if (args.check) problems = CheckImages(capture, args.json || args.quiet);
 
   if (args.json) {
     nlohmann::json out;
@@ -110,6 +111,7 @@ void AddInfoCommand(CLI::App& app) {
   command->add_flag("--check", args->check,
                     "Decode every frame, plate and mask (as a run would) and list each unusable "
                     "one; exit status 2 if any");
+  command->add_flag("-q,--quiet", args->quiet, "No progress line (--check)");
   command->callback([args] { PrintInfo(*args); });
 }
 

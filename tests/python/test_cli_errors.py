@@ -237,6 +237,11 @@ def test_info_check_lists_every_unusable_frame(tmp_path):
         f"{patched}: camera 'cam06': frame 9: corrupt JPEG data: premature end of data segment"]
     assert "4 unusable images" in checked.stderr
     assert _core.check_capture(str(root)) == problems
+    # -q: the problems and the error, no progress line (it was refused as an unknown option).
+    quiet = subprocess.run([cli, "info", str(root), "--check", "-q"], capture_output=True,
+                           text=True)
+    assert quiet.returncode == 2, quiet.stderr
+    assert "%" not in quiet.stderr and quiet.stderr.count("problem: ") == 4, quiet.stderr
 
     seen = []
     assert _core.check_capture(SAMPLE, progress=lambda p: seen.append(p["frame"])) == []
