@@ -24,7 +24,8 @@ def _input_frames(capture, camera_name):
     by the capture reader: an image folder in its frame order, or a video."""
     from .. import _core
 
-    reader = _core.SilhouetteExtractor(_core.open_capture(capture, trim=True))
+    # A few frames, each read once: no cache to speak of.
+    reader = _core.SilhouetteExtractor(_core.open_capture(capture, trim=True), cache_bytes=0)
 
     def read(frame):
         bgr = reader.frame(camera_name, frame)
