@@ -158,6 +158,17 @@ TEST(FrameReader, ReadingAVideoBackwardSeeksOncePerWindow) {
   EXPECT_EQ(reader.video_seeks(), 5);  // 39, then 38 (from 28), 27 (from 17), 16 (6), 5 (0)
 }
 
+// Encodes the camera folder `frames` (its PNGs at 25 fps) into `video` with ffmpeg's `options`
+// and removes the folder, so the capture reads the video; "" on success, else the command.
+std::string EncodeFolder(const fs::path& frames, const std::string& options,
+                         const fs::path& video) {
+  const std::string command = "ffmpeg -v error -y -framerate 25 -i " +
+                              (frames / "%06d.png").string() + " " + options + " " + video.string();
+  if (std::system(command.c_str()) != 0) return command;
+  fs::remove_all(frames);
+  return "";
+}
+
 // A variable frame rate: from frame 10 on the frames are 80 ms apart instead of 40. OpenCV seeks
 // by time at the nominal 25 fps: reading backward, 18 of 48 seeks landed on another frame. The
 // reader must decode forward instead.
@@ -165,12 +176,11 @@ TEST(FrameReader, VariableFrameRateVideoIsReadExactlyBackwardAndWarned) {
   if (std::system("ffmpeg -version > /dev/null 2>&1") != 0) GTEST_SKIP() << "ffmpeg not installed";
   const fs::path root = MakeCapture("reader_video_vfr", {48});
   const fs::path frames = root / "cameras" / "cam0", video = root / "cameras" / "cam0.mkv";
-  const std::string command =
-      "ffmpeg -v error -y -framerate 25 -i " + (frames / "%06d.png").string() +
-      " -vf \"setpts='(N+if(gte(N,10),N-10,0))/25/TB'\" -fps_mode passthrough -c:v ffv1 " +
-      video.string();
-  ASSERT_EQ(std::system(command.c_str()), 0) << command;
-  fs::remove_all(frames);
+  ASSERT_EQ(EncodeFolder(frames,
+                         "-vf \"setpts='(N+if(gte(N,10),N-10,0))/25/TB'\" -fps_mode passthrough "
+                         "-c:v ffv1",
+                         video),
+            "");
   const Capture capture = OpenCapture(root);
   ASSERT_EQ(capture.frame_count, 48);
   EXPECT_FALSE(capture.cameras[0].video_seekable);
@@ -411,11 +421,7 @@ TEST(FrameReader, AVideoStartingAfterZeroIsCompleteAndReadsExactly) {
   }
   // Lossless and RGB (bgr0), so that a decode through OpenCV and one through ffmpeg agree bit
   // for bit.
-  const std::string encode = "ffmpeg -v error -y -framerate 25 -i " +
-                             (frames / "%06d.png").string() +
-                             " -c:v ffv1 -pix_fmt bgr0 -output_ts_offset 1 " + video.string();
-  ASSERT_EQ(std::system(encode.c_str()), 0) << encode;
-  fs::remove_all(frames);
+  ASSERT_EQ(EncodeFolder(frames, "-c:v ffv1 -pix_fmt bgr0 -output_ts_offset 1", video), "");
   // The same video decoded by ffmpeg into a frame folder: what every frame must read as.
   const fs::path decoded_root = testing::ScratchDir("reader_video_offset_frames");
   fs::copy_file(root / "calibration.json", decoded_root / "calibration.json");
@@ -462,12 +468,9 @@ TEST(FrameReader, AFragmentedMp4KeepsItsFrameCount) {
   if (std::system("ffmpeg -version > /dev/null 2>&1") != 0) GTEST_SKIP() << "ffmpeg not installed";
   const fs::path root = MakeCapture("reader_video_fragmented", {12});
   const fs::path frames = root / "cameras" / "cam0", video = root / "cameras" / "cam0.mp4";
-  const std::string encode = "ffmpeg -v error -y -framerate 25 -i " +
-                             (frames / "%06d.png").string() +
-                             " -c:v libx264 -pix_fmt yuv444p -movflags frag_keyframe+empty_moov " +
-                             video.string();
-  ASSERT_EQ(std::system(encode.c_str()), 0) << encode;
-  fs::remove_all(frames);
+  ASSERT_EQ(EncodeFolder(frames, "-c:v libx264 -pix_fmt yuv444p -movflags frag_keyframe+empty_moov",
+                         video),
+            "");
   const Capture capture = OpenCapture(root);
   EXPECT_EQ(capture.frame_count, 12);
   EXPECT_TRUE(capture.warnings.empty()) << capture.warnings.front();
