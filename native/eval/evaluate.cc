@@ -146,10 +146,6 @@ int RunCaptureFrames(const fs::path& out_dir, std::string* capture) {
   }
 }
 
-}  // namespace
-
-namespace {
-
 std::string ShapeMismatch(const fs::path& truth_file, const std::vector<size_t>& shape,
                           int scan_vertices, int capture_frames, const std::string& scan_name,
                           const std::string& capture_name) {

@@ -7,8 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "io/video_file.h"
 #include "io/jpeg_data.h"
+#include "io/video_file.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -167,11 +167,12 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
   const std::string where =
       Concat(source.video.string(), ": camera '", source.name, "': frame ", frame);
   std::lock_guard<std::mutex> lock(video.mutex);
-  if (!video.reader.isOpened()) {
+  auto open_at_start = [&] {
     if (!OpenVideo(&video.reader, source.video))
       ThrowInvalid(source.video.string(), ": camera '", source.name, "': cannot open the video");
     video.next = 0;
-  }
+  };
+  if (!video.reader.isOpened()) open_at_start();
   cv::Mat image;
   // Frames decoded on the way to the requested one are cached too: the next request is likely
   // to be one of them (a tracker walks forward in time).
@@ -182,10 +183,8 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
       (!source.video_seekable || frame - video.next <= options_.max_forward_decode);
   if (!decode_through && !source.video_seekable) {
     video.reader.release();
-    if (!OpenVideo(&video.reader, source.video))
-      ThrowInvalid(source.video.string(), ": camera '", source.name, "': cannot open the video");
+    open_at_start();
     ++video.seeks;
-    video.next = 0;
   } else if (!decode_through) {
     // Backward, the frames just before are likely next (the tracker's backward sweep), and each
     // seek decodes from the keyframe anyway: land a few frames early and cache them, as many
