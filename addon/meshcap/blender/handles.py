@@ -655,13 +655,21 @@ def unkeyed_moves(scene):
     return moved
 
 
+def _baked_key(scan, capture):
+    """The shape key the bake made for capture frame `capture` (the reference key off the baked
+    frames), or None without keys: where the bake puts the scan's vertices, modifiers aside."""
+    keys = scan.data.shape_keys
+    if keys is None:
+        return None
+    return keys.key_blocks.get(bake.key_name(int(capture))) or keys.reference_key
+
+
 def _update_links(scene, objects, capture):
     links = bpy.data.objects.get(LINKS)
     scan = scene.meshcap.scan
-    if links is None or links.type != "CURVE" or scan is None or scan.data.shape_keys is None:
+    block = _baked_key(scan, capture) if scan is not None else None
+    if links is None or links.type != "CURVE" or block is None:
         return
-    key = scan.data.shape_keys.key_blocks.get(bake.key_name(int(capture)))
-    block = key or scan.data.shape_keys.reference_key
     M = np.array(scan.matrix_world)
     splines = links.data.splines
     if len(splines) != len(objects):
@@ -744,24 +752,14 @@ class MESHCAP_OT_mute_handles(bpy.types.Operator):
         return {"FINISHED"}
 
 
-def _keyed_location(context, scan, vertex):
-    """World position of scan vertex `vertex` at the current frame as the bake's shape keys put
-    it, with the scan's modifiers off: a Subdivision Surface added for rendering renumbers and
-    moves the vertices, and the re-solve works on the keys."""
+def _keyed_location(scene, scan, vertex):
+    """World position of scan vertex `vertex` at the current frame as the bake's shape key puts
+    it: the scan's modifiers (a Subdivision Surface added for rendering renumbers and moves the
+    vertices) are not what the re-solve works on."""
     if not 0 <= vertex < len(scan.data.vertices):
         return None  # add_handle names it
-    shown = [m for m in scan.modifiers if m.show_viewport]
-    try:
-        for modifier in shown:
-            modifier.show_viewport = False
-        evaluated = scan.evaluated_get(context.evaluated_depsgraph_get())
-        mesh = evaluated.to_mesh()
-        location = scan.matrix_world @ mesh.vertices[vertex].co
-        evaluated.to_mesh_clear()
-    finally:
-        for modifier in shown:
-            modifier.show_viewport = True
-    return location
+    block = _baked_key(scan, scene.frame_current - scene.meshcap.frame_offset)
+    return scan.matrix_world @ (block.data[vertex].co if block else scan.data.vertices[vertex].co)
 
 
 class MESHCAP_OT_add_handle(bpy.types.Operator):
@@ -793,7 +791,7 @@ class MESHCAP_OT_add_handle(bpy.types.Operator):
                 return {"CANCELLED"}
             vertex = picked[0]
         try:
-            obj = add_handle(scene, vertex, _keyed_location(context, scan, vertex),
+            obj = add_handle(scene, vertex, _keyed_location(scene, scan, vertex),
                              scene.frame_current)
         except ValueError as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
