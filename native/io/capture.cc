@@ -13,6 +13,7 @@
 #include "io/frame_reader.h"
 #include "io/video_file.h"
 #include "util/error.h"
+#include "util/nearest_name.h"
 
 namespace meshcap {
 
@@ -378,6 +379,26 @@ std::string MaskCountDetail(const ImageSequence& masks, const CameraSource& sour
                 masks.FirstName(), " to ", masks.LastName(), frames);
 }
 
+// The camera `name` likely means (cam3 for cam03, Cam1 for cam1), or "". Names whose numbers
+// differ are other cameras, however close (cam9 is not cam0).
+std::string NearestCameraName(const std::string& name, const std::vector<std::string>& cameras) {
+  auto numbers = [](const std::string& text) {
+    std::vector<long> found;
+    for (size_t i = 0; i < text.size();) {
+      if (!std::isdigit(static_cast<unsigned char>(text[i]))) { ++i; continue; }
+      size_t end = i;
+      while (end < text.size() && std::isdigit(static_cast<unsigned char>(text[end]))) ++end;
+      found.push_back(std::stol(text.substr(i, std::min<size_t>(end - i, 12))));
+      i = end;
+    }
+    return found;
+  };
+  std::vector<std::string> same_numbers;
+  for (const std::string& camera : cameras)
+    if (numbers(camera) == numbers(name)) same_numbers.push_back(camera);
+  return NearestName(name, same_numbers);
+}
+
 }  // namespace
 
 bool IsImageFile(const fs::path& path) {
@@ -393,7 +414,16 @@ bool IsVideoFile(const fs::path& path) {
 int Capture::CameraIndex(const std::string& name) const {
   for (size_t i = 0; i < cameras.size(); ++i)
     if (cameras[i].name == name) return static_cast<int>(i);
-  ThrowInvalid(root.string(), ": no camera named '", name, "'");
+  std::vector<std::string> names;
+  std::string listed;
+  for (const CameraSource& camera : cameras) {
+    listed += Concat(names.empty() ? "" : ", ", camera.name);
+    names.push_back(camera.name);
+  }
+  const std::string guess = NearestCameraName(name, names);
+  ThrowInvalid(root.string(), ": no camera named '", name, "'",
+               guess.empty() ? Concat(" (the cameras: ", listed, ")")
+                             : Concat(" (did you mean '", guess, "'?)"));
 }
 
 Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
@@ -415,6 +445,7 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
   std::set<std::string> calibrated;
   for (const Camera& camera : capture.calibration.cameras) calibrated.insert(camera.name);
   std::map<std::string, std::vector<fs::path>> sources;
+  std::vector<fs::path> unclaimed;
   for (const auto& entry : fs::directory_iterator(cameras_dir)) {
     if (IsHidden(entry.path())) continue;
     const std::string stem = IsVideoFile(entry.path()) ? entry.path().stem().string()
@@ -425,11 +456,29 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
     if (!is_frames && !is_video) continue;
     const std::string name = is_frames ? entry.path().filename().string()
                                        : entry.path().stem().string();
-    if (!calibrated.count(name))
-      ThrowInvalid(entry.path().string(), ": camera '", name,
-                   "' has frames but no calibration in ", calibration_file.string());
-    sources[name].push_back(entry.path());
+    if (calibrated.count(name)) sources[name].push_back(entry.path());
+    else unclaimed.push_back(entry.path());
   }
+  // A misspelt folder (cam3 for cam03) is named with the calibrated camera it likely is.
+  std::vector<std::string> without_frames;
+  for (const std::string& name : calibrated)
+    if (!sources.count(name)) without_frames.push_back(name);
+  if (!unclaimed.empty()) {
+    const fs::path first = *std::min_element(unclaimed.begin(), unclaimed.end());
+    const std::string name =
+        IsVideoFile(first) ? first.stem().string() : first.filename().string();
+    const std::string guess = NearestCameraName(name, without_frames);
+    ThrowInvalid(first.string(), ": camera '", name, "' has frames but no calibration in ",
+                 calibration_file.string(),
+                 guess.empty() ? std::string()
+                               : Concat(" (did you mean '", guess,
+                                        "'? It is calibrated and has no frames)"));
+  }
+  const std::vector<std::string> calibrated_names(calibrated.begin(), calibrated.end());
+  auto did_you_mean = [&](const std::string& name) {
+    const std::string guess = NearestCameraName(name, calibrated_names);
+    return guess.empty() ? std::string() : Concat(" (did you mean '", guess, "'?)");
+  };
   for (auto& [name, paths] : sources) {
     std::sort(paths.begin(), paths.end());
     if (paths.size() > 1)
@@ -445,7 +494,8 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
           !calibrated.count(entry.path().stem().string()))
         capture.warnings.push_back(Concat(entry.path().string(), ": no camera '",
                                           entry.path().stem().string(), "' in ",
-                                          calibration_file.string(), ": plate ignored"));
+                                          calibration_file.string(), ": plate ignored",
+                                          did_you_mean(entry.path().stem().string())));
   if (fs::is_directory(masks_dir))
     for (const auto& entry : fs::directory_iterator(masks_dir)) {
       const std::string name = entry.path().filename().string();
@@ -453,7 +503,8 @@ Capture OpenCapture(const fs::path& root, const CaptureOptions& options) {
       if (calibrated.count(name)) RefuseBrokenLink(entry, name, "camera's masks");
       if (entry.is_directory() && !calibrated.count(name))
         capture.warnings.push_back(Concat(entry.path().string(), ": no camera '", name, "' in ",
-                                          calibration_file.string(), ": masks ignored"));
+                                          calibration_file.string(), ": masks ignored",
+                                        did_you_mean(name)));
     }
 
   std::vector<SourceDetail> details;

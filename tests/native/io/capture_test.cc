@@ -108,6 +108,45 @@ TEST(Capture, FramesWithoutCalibrationAreNamed) {
   const std::string message = ErrorOf(root);
   EXPECT_NE(message.find("camera 'cam7' has frames but no calibration"), std::string::npos)
       << message;
+  // cam7 is no misspelling of cam0 or cam1 (other numbers): no guess.
+  EXPECT_EQ(message.find("did you mean"), std::string::npos) << message;
+}
+
+TEST(Capture, AMisspeltCameraFolderNamesTheCalibratedCameraItLikelyIs) {
+  const fs::path root = MakeCapture("capture_misspelt", {2, 2});
+  fs::rename(root / "cameras" / "cam1", root / "cameras" / "cam01");
+  const std::string message = ErrorOf(root);
+  EXPECT_NE(message.find((root / "cameras" / "cam01").string() +
+                         ": camera 'cam01' has frames but no calibration in " +
+                         (root / "calibration.json").string() +
+                         " (did you mean 'cam1'? It is calibrated and has no frames)"),
+            std::string::npos)
+      << message;
+  // A plate whose name differs by case is ignored, and the warning names the camera.
+  fs::rename(root / "cameras" / "cam01", root / "cameras" / "cam1");
+  fs::create_directories(root / "backgrounds");
+  cv::imwrite((root / "backgrounds" / "Cam1.png").string(), cv::Mat(24, 32, CV_8UC3));
+  const Capture capture = OpenCapture(root);
+  ASSERT_EQ(capture.warnings.size(), 1u);
+  EXPECT_NE(capture.warnings[0].find("plate ignored (did you mean 'cam1'?)"), std::string::npos)
+      << capture.warnings[0];
+  // A camera asked for by a near name.
+  try {
+    capture.CameraIndex("cam_1");
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no camera named 'cam_1' (did you mean 'cam1'?)"),
+              std::string::npos)
+        << e.what();
+  }
+  try {
+    capture.CameraIndex("left");
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no camera named 'left' (the cameras: cam0, cam1)"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Capture, FrameOfTheWrongSizeNamesFileAndSizes) {
@@ -330,6 +369,7 @@ TEST(Capture, MasksOrAPlateOfNoCalibratedCameraAreWarned) {
   EXPECT_TRUE(warned((root / "backgrounds" / "cam8.png").string() + ": no camera 'cam8' in"));
   EXPECT_TRUE(warned((root / "masks" / "cam9").string() + ": no camera 'cam9' in"));
   EXPECT_TRUE(warned("masks ignored"));
+  EXPECT_FALSE(warned("did you mean"));  // cam8 and cam9 are other cameras than cam0, cam1
 }
 
 TEST(Capture, AMaskCountMismatchNamesTheFirstMissingMask) {
