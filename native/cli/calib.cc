@@ -15,22 +15,28 @@ namespace {
 struct CalibArgs {
   std::string in;
   std::string out;
-  std::string size;  // "WxH"
+  std::string size;    // "WxH"
+  std::string resize;  // "WxH"
   CalibrationImportOptions options;
 };
 
-void Convert(CalibArgs& args) {
-  if (!args.size.empty()) {
-    const size_t x = args.size.find('x');
-    try {
-      if (x == std::string::npos) throw std::invalid_argument("no x");
-      args.options.width = ParseWholeInt(args.size.substr(0, x));
-      args.options.height = ParseWholeInt(args.size.substr(x + 1));
-      if (args.options.width <= 0 || args.options.height <= 0) throw std::invalid_argument("");
-    } catch (const std::exception&) {
-      ThrowInvalid("--size '", args.size, "': expected WxH, e.g. 1004x1004");
-    }
+// "WxH" of `flag` into *width, *height (left alone when empty).
+void ParseSize(const std::string& text, const char* flag, int* width, int* height) {
+  if (text.empty()) return;
+  const size_t x = text.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("no x");
+    *width = ParseWholeInt(text.substr(0, x));
+    *height = ParseWholeInt(text.substr(x + 1));
+    if (*width <= 0 || *height <= 0) throw std::invalid_argument("");
+  } catch (const std::exception&) {
+    ThrowInvalid(flag, " '", text, "': expected WxH, e.g. 1004x1004");
   }
+}
+
+void Convert(CalibArgs& args) {
+  ParseSize(args.size, "--size", &args.options.width, &args.options.height);
+  ParseSize(args.resize, "--resize", &args.options.resize_width, &args.options.resize_height);
   std::string error;
   if (!args.options.Check(&error)) ThrowInvalid(error);
   // From here Ctrl-C only asks to stop: OUT is never left half written, nor its temporary.
@@ -67,6 +73,9 @@ void AddCalibCommand(CLI::App& app) {
       ->capture_default_str();
   convert->add_option("--size", args->size,
                       "Image size WxH for EasyMocap files that do not store it");
+  convert->add_option("--resize", args->resize,
+                      "Rescale every camera's intrinsics to frames resized to WxH (also for a "
+                      "calibration.json)");
   convert->callback([args] { Convert(*args); });
 }
 

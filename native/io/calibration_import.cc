@@ -30,6 +30,8 @@ bool CalibrationImportOptions::Check(std::string* error) const {
     return fail("translation_scale must be positive");
   if (width < 0 || height < 0 || (width == 0) != (height == 0))
     return fail("width and height must both be positive, or both 0");
+  if (resize_width < 0 || resize_height < 0 || (resize_width == 0) != (resize_height == 0))
+    return fail("resize_width and resize_height must both be positive, or both 0");
   return true;
 }
 
@@ -476,7 +478,43 @@ Calibration ReadCalibrationEasyMocap(const fs::path& intri_path, const fs::path&
   return calibration;
 }
 
-Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOptions& options) {
+namespace {
+
+// One pixel of rounding either way: 1004x1004 -> 502x502, 1920x1080 -> 640x360 or 1280x720.
+bool SameAspect(long W, long H, long width, long height) {
+  return std::abs(width * H - height * W) <= std::max(W, H);
+}
+
+}  // namespace
+
+std::string ResizeHint(int width, int height, const Camera& camera) {
+  if (camera.width <= 0 || camera.height <= 0 ||
+      !SameAspect(camera.width, camera.height, width, height))
+    return "";
+  return Concat("; the aspect ratio is the same: if the frames were resized after calibrating, "
+                "'meshcap calib convert calibration.json resized.json --resize ",
+                width, "x", height, "' rescales the intrinsics to them");
+}
+
+void ResizeCamera(Camera* camera, int width, int height, const std::string& where) {
+  const long W = camera->width, H = camera->height;
+  if (!SameAspect(W, H, width, height))
+    ThrowInvalid(where, ": camera '", camera->name, "' is ", W, "x", H, ": resizing it to ", width,
+                 "x", height, " would change its aspect ratio (a crop, not a resize)");
+  const double sx = static_cast<double>(width) / W, sy = static_cast<double>(height) / H;
+  Eigen::Matrix3d& K = camera->K;
+  K(0, 0) *= sx;
+  K(0, 1) *= sx;
+  K(0, 2) = (K(0, 2) + 0.5) * sx - 0.5;
+  K(1, 1) *= sy;
+  K(1, 2) = (K(1, 2) + 0.5) * sy - 0.5;
+  camera->width = width;
+  camera->height = height;
+}
+
+namespace {
+
+Calibration ReadAnyFormat(const fs::path& path, const CalibrationImportOptions& options) {
   auto lower = [](std::string s) {
     std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
     return s;
@@ -533,6 +571,16 @@ Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOpti
                                     path, options);
   ThrowInvalid(path.string(), ": unknown calibration format (expected .json, .toml, intri.yml "
                               "or extri.yml)");
+}
+
+}  // namespace
+
+Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOptions& options) {
+  Calibration calibration = ReadAnyFormat(path, options);
+  if (options.resize_width > 0)
+    for (Camera& camera : calibration.cameras)
+      ResizeCamera(&camera, options.resize_width, options.resize_height, path.string());
+  return calibration;
 }
 
 }  // namespace meshcap

@@ -31,6 +31,12 @@ struct CalibrationImportOptions {
   // Image size for EasyMocap cameras that do not store it, pixels; 0 = look for images.
   int width = 0;
   int height = 0;
+  // Frames resized after calibrating: every camera's intrinsics are rescaled to this image size,
+  // pixels (fx, cx by the width's ratio, fy, cy by the height's; the distortion is unchanged).
+  // Refused for a camera whose aspect ratio it would change by more than a pixel. Applies to a
+  // calibration.json too. 0 = keep each camera's size.
+  int resize_width = 0;
+  int resize_height = 0;
 
   bool Check(std::string* error) const;
 };
@@ -69,6 +75,15 @@ Calibration ParseCalibrationToml(const std::string& text, const std::string& sou
 Calibration ReadCalibrationEasyMocap(const std::filesystem::path& intri,
                                      const std::filesystem::path& extri,
                                      const CalibrationImportOptions& options = {});
+
+// `camera` with its intrinsics for the frames resized to width x height (OpenCV's convention:
+// the top-left pixel's centre is (0, 0), so c' = (c + 0.5) s - 0.5). Throws std::invalid_argument
+// naming `where` and the camera when the aspect ratio would change by more than a pixel.
+void ResizeCamera(Camera* camera, int width, int height, const std::string& where);
+
+// For frames of width x height where `camera` says otherwise: when the aspect ratio is the same
+// (the frames look resized), how to rescale the calibration to them; "" otherwise.
+std::string ResizeHint(int width, int height, const Camera& camera);
 
 // Any supported calibration: calibration.json, a .toml file, intri.yml or extri.yml (or .yaml;
 // the other one next to it), or a folder holding one of these (intri/extri first, then a .toml,

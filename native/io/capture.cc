@@ -10,6 +10,7 @@
 #include <opencv2/videoio.hpp>
 #include <set>
 
+#include "io/calibration_import.h"
 #include "io/frame_reader.h"
 #include "io/video_file.h"
 #include "util/error.h"
@@ -257,7 +258,9 @@ void CheckImageSize(const fs::path& file, const Camera& camera, const std::strin
                  problem, ")");
   if (image.cols != camera.width || image.rows != camera.height)
     ThrowInvalid(file.string(), ": camera '", camera.name, "': ", what, " is ", image.cols, "x",
-                 image.rows, " but calibration.json says ", camera.width, "x", camera.height);
+                 image.rows, " but calibration.json says ", camera.width, "x", camera.height,
+                 // Frames resized after calibrating are common; a plate or mask alone is not.
+                 what.rfind("frame", 0) == 0 ? ResizeHint(image.cols, image.rows, camera) : "");
 }
 
 struct VideoCount {
@@ -299,7 +302,8 @@ VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool che
       ThrowInvalid(video.string(), ": camera '", camera.name, "': frame 0: cannot decode");
     if (first.cols != camera.width || first.rows != camera.height)
       ThrowInvalid(video.string(), ": camera '", camera.name, "': frames are ", first.cols, "x",
-                   first.rows, " but calibration.json says ", camera.width, "x", camera.height);
+                   first.rows, " but calibration.json says ", camera.width, "x", camera.height,
+                   ResizeHint(first.cols, first.rows, camera));
     have_first = true;
   }
   if (decode_count) {

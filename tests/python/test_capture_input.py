@@ -78,3 +78,49 @@ def test_unknown_masks_and_a_misspelled_field_are_warned(tmp_path):
             in done.stderr), done.stderr
     warnings = _core.open_capture(str(root)).warnings
     assert len(warnings) == 2, warnings
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not installed")
+def test_frames_resized_after_calibrating_are_named_and_calib_convert_resize_fits_them(tmp_path):
+    """All eight cameras at half size: refused with the fix named; after `calib convert
+    --resize` the hull carves the body of the full-size capture's volume."""
+    cli = meshcap_cli()
+    root = tmp_path / "half"
+    os.makedirs(root / "backgrounds")
+    shutil.copy(os.path.join(SAMPLE, "calibration.json"), root / "calibration.json")
+    for camera in [f"cam{c:02d}" for c in range(8)]:
+        os.makedirs(root / "cameras" / camera)
+        for source, target in (
+                (os.path.join(SAMPLE, "cameras", camera, "%06d.jpg"),
+                 root / "cameras" / camera / "%06d.png"),
+                (os.path.join(SAMPLE, "backgrounds", f"{camera}.png"),
+                 root / "backgrounds" / f"{camera}.png")):
+            subprocess.run(["ffmpeg", "-v", "error", "-i", source, "-frames:v", "2",
+                            "-vf", "scale=160:160:flags=area", str(target)], check=True)
+    refused = subprocess.run([cli, "hull", str(root), "--frame", "0", "-o",
+                              str(tmp_path / "h.ply")], capture_output=True, text=True)
+    assert refused.returncode == 2, refused.stderr
+    assert ("frame 0 is 160x160 but calibration.json says 320x320; the aspect ratio is the same: "
+            "if the frames were resized after calibrating, 'meshcap calib convert "
+            "calibration.json resized.json --resize 160x160' rescales the intrinsics to them"
+            in refused.stderr), refused.stderr
+
+    done = subprocess.run([cli, "calib", "convert", str(root / "calibration.json"),
+                           str(tmp_path / "resized.json"), "--resize", "160x160"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "8 cameras (cam00 160x160," in done.stdout, done.stdout
+    resized = json.load(open(tmp_path / "resized.json"))["cameras"][0]
+    original = json.load(open(os.path.join(SAMPLE, "calibration.json")))["cameras"][0]
+    assert resized["K"][0][0] == pytest.approx(original["K"][0][0] / 2, abs=1e-9)
+    assert resized["K"][0][2] == pytest.approx((original["K"][0][2] + 0.5) / 2 - 0.5, abs=1e-9)
+    shutil.move(tmp_path / "resized.json", root / "calibration.json")
+
+    def volume(capture):
+        out = subprocess.run([cli, "hull", str(capture), "--frame", "0", "-o",
+                              str(tmp_path / "h.ply"), "-q"], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        return float(out.stdout.split("volume:")[1].split()[0])
+    full, half = volume(SAMPLE), volume(root)
+    assert full == pytest.approx(0.0819, abs=0.0005)
+    assert half == pytest.approx(full, rel=0.03), (half, full)  # 0.0808 against 0.0819

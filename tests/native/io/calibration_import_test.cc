@@ -140,6 +140,53 @@ TEST(CalibrationImport, AnyDispatchesOnExtensionAndFolder) {
             std::string::npos);
 }
 
+// Frames resized after calibrating: K follows them, so a point's pixel in a resized frame is its
+// pixel in the original frame resized, (p + 0.5) s - 0.5, distortion included.
+TEST(CalibrationImport, ResizeRescalesTheIntrinsicsToTheResizedFrames) {
+  const Calibration original = ReadCalibrationToml(Data() / "pose2sim.toml");
+  const Calibration resized =
+      ReadCalibrationAny(Data() / "pose2sim.toml", {.resize_width = 640, .resize_height = 360});
+  ASSERT_EQ(resized.cameras.size(), 2u);
+  Eigen::Matrix3d K;  // 1920x1080 / 3
+  K << 500, 0, 319.5, 0, 1510.0 / 3, 179.5, 0, 0, 1;
+  ExpectMatrix(resized.cameras[0].K, K, 1e-12);
+  K << 500, 0, 319.5, 0, 500, 179.5, 0, 0, 1;  // 1280x720 / 2
+  ExpectMatrix(resized.cameras[1].K, K, 1e-12);
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_EQ(resized.cameras[c].width, 640);
+    EXPECT_EQ(resized.cameras[c].height, 360);
+    EXPECT_EQ(resized.cameras[c].dist, original.cameras[c].dist);
+  }
+  const double s = 1.0 / 3;
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(0.2, 0.1, 0.5), Eigen::Vector3d(-0.6, 0.4, 0)}) {
+    Eigen::Vector2d p, q;
+    ASSERT_TRUE(original.cameras[0].Project(X, &p));
+    ASSERT_TRUE(resized.cameras[0].Project(X, &q));
+    EXPECT_NEAR(q.x(), (p.x() + 0.5) * s - 0.5, 1e-9);
+    EXPECT_NEAR(q.y(), (p.y() + 0.5) * s - 0.5, 1e-9);
+  }
+  // A calibration.json is resized too, without the "read as it is" warning of the others.
+  const fs::path dir = testing::ScratchDir("import_resize");
+  WriteCalibrationJson(original, dir / "calibration.json");
+  const Calibration json =
+      ReadCalibrationAny(dir / "calibration.json", {.resize_width = 640, .resize_height = 360});
+  ExpectMatrix(json.cameras[1].K, K, 1e-12);
+  EXPECT_TRUE(json.warnings.empty());
+  // A size of another aspect ratio is a crop, refused naming the camera.
+  const std::string message = testing::InvalidArgumentMessage([&] {
+    ReadCalibrationAny(Data() / "pose2sim.toml", {.resize_width = 640, .resize_height = 480});
+  });
+  EXPECT_NE(message.find("pose2sim.toml: camera 'cam_01' is 1920x1080: resizing it to 640x480 "
+                         "would change its aspect ratio"),
+            std::string::npos)
+      << message;
+  CalibrationImportOptions half_given;
+  half_given.resize_width = 640;
+  std::string error;
+  EXPECT_FALSE(half_given.Check(&error));
+  EXPECT_NE(error.find("resize_width and resize_height must both be positive"), std::string::npos);
+}
+
 // A folder that holds calibration.json beside the files it was converted from (converting into
 // the capture or EasyMocap folder itself) converts those files again, with the options given:
 // reading the calibration.json instead dropped --scale and --fps without a word.

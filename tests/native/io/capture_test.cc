@@ -156,6 +156,28 @@ TEST(Capture, FrameOfTheWrongSizeNamesFileAndSizes) {
   EXPECT_NE(message.find("cam1/000000.png"), std::string::npos) << message;
   EXPECT_NE(message.find("frame 0 is 30x20 but calibration.json says 32x24"), std::string::npos)
       << message;
+  EXPECT_EQ(message.find("--resize"), std::string::npos) << message;  // another aspect ratio
+  // Frames of the same aspect ratio look resized after calibrating: the fix is named.
+  for (int f = 0; f < 2; ++f)
+    cv::imwrite((root / "cameras" / "cam1" / Concat("00000", f, ".png")).string(),
+                cv::Mat(12, 16, CV_8UC3));
+  const std::string half = ErrorOf(root);
+  EXPECT_NE(half.find("frame 0 is 16x12 but calibration.json says 32x24; the aspect ratio is the "
+                      "same: if the frames were resized after calibrating, 'meshcap calib "
+                      "convert calibration.json resized.json --resize 16x12' rescales"),
+            std::string::npos)
+      << half;
+  // Not for a plate: the frames are the right size.
+  for (int f = 0; f < 2; ++f)
+    cv::imwrite((root / "cameras" / "cam1" / Concat("00000", f, ".png")).string(),
+                cv::Mat(24, 32, CV_8UC3));
+  fs::create_directories(root / "backgrounds");
+  cv::imwrite((root / "backgrounds" / "cam1.png").string(), cv::Mat(12, 16, CV_8UC3));
+  const std::string plate = ErrorOf(root);
+  EXPECT_NE(plate.find("background plate is 16x12 but calibration.json says 32x24"),
+            std::string::npos)
+      << plate;
+  EXPECT_EQ(plate.find("--resize"), std::string::npos) << plate;
 }
 
 TEST(Capture, TruncatedImageIsReportedAsUnreadable) {
