@@ -157,10 +157,13 @@ TEST(Capture, FrameOfTheWrongSizeNamesFileAndSizes) {
   EXPECT_NE(message.find("frame 0 is 30x20 but calibration.json says 32x24"), std::string::npos)
       << message;
   EXPECT_EQ(message.find("--resize"), std::string::npos) << message;  // another aspect ratio
+  auto cam1_frames = [&](int cols, int rows) {
+    for (int f = 0; f < 2; ++f)
+      cv::imwrite((root / "cameras" / "cam1" / Concat("00000", f, ".png")).string(),
+                  cv::Mat(rows, cols, CV_8UC3));
+  };
   // Frames of the same aspect ratio look resized after calibrating: the fix is named.
-  for (int f = 0; f < 2; ++f)
-    cv::imwrite((root / "cameras" / "cam1" / Concat("00000", f, ".png")).string(),
-                cv::Mat(12, 16, CV_8UC3));
+  cam1_frames(16, 12);
   const std::string half = ErrorOf(root);
   EXPECT_NE(half.find("frame 0 is 16x12 but calibration.json says 32x24; the aspect ratio is the "
                       "same: if the frames were resized after calibrating, 'meshcap calib "
@@ -168,9 +171,7 @@ TEST(Capture, FrameOfTheWrongSizeNamesFileAndSizes) {
             std::string::npos)
       << half;
   // Not for a plate: the frames are the right size.
-  for (int f = 0; f < 2; ++f)
-    cv::imwrite((root / "cameras" / "cam1" / Concat("00000", f, ".png")).string(),
-                cv::Mat(24, 32, CV_8UC3));
+  cam1_frames(32, 24);
   fs::create_directories(root / "backgrounds");
   cv::imwrite((root / "backgrounds" / "cam1.png").string(), cv::Mat(12, 16, CV_8UC3));
   const std::string plate = ErrorOf(root);
