@@ -117,13 +117,9 @@ double SurfaceRadius(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
 
 // Refuses a scan whose size is off the subject's (the hull's) by more than kMaxScanScaleRatio,
 // suggesting the units it is probably in.
-void CheckScanScale(const TriangleMesh& scan, const VisualHull& hull, int frame,
-                    const std::string& name) {
-  const double scan_radius = SurfaceRadius(scan.V, scan.F);
-  const double hull_radius = SurfaceRadius(hull.V, hull.F);
-  if (!(hull_radius > 0) || !(scan_radius > 0)) return;  // the alignment says what is wrong
-  const double ratio = scan_radius / hull_radius;
-  if (ratio >= 1 / kMaxScanScaleRatio && ratio <= kMaxScanScaleRatio) return;
+// "; it is probably in millimetres: scale it by 0.001 ..." for a scan `ratio` times the
+// subject's size.
+std::string UnitAdvice(double ratio) {
   struct Unit {
     const char* name;
     double per_metre;
@@ -142,9 +138,19 @@ void CheckScanScale(const TriangleMesh& scan, const VisualHull& hull, int frame,
   if (guess.empty())
     guess = Concat("; world units are metres: scale it by ", 1 / ratio,
                    " if it is the subject in other units, or give the subject's scan");
+  return guess;
+}
+
+void CheckScanScale(const TriangleMesh& scan, const VisualHull& hull, int frame,
+                    const std::string& name) {
+  const double scan_radius = SurfaceRadius(scan.V, scan.F);
+  const double hull_radius = SurfaceRadius(hull.V, hull.F);
+  if (!(hull_radius > 0) || !(scan_radius > 0)) return;  // the alignment says what is wrong
+  const double ratio = scan_radius / hull_radius;
+  if (ratio >= 1 / kMaxScanScaleRatio && ratio <= kMaxScanScaleRatio) return;
   ThrowInvalid(name, ": the scan is ", ratio, " times the size of the subject (RMS radius ",
                scan_radius, " m against ", hull_radius, " m for the visual hull at frame ", frame,
-               "), outside 1/", kMaxScanScaleRatio, "..", kMaxScanScaleRatio, guess);
+               "), outside 1/", kMaxScanScaleRatio, "..", kMaxScanScaleRatio, UnitAdvice(ratio));
 }
 
 // AlignScanToCapture, and with carve_hull also when not aligning: the hull of the frame is
@@ -437,6 +443,48 @@ Eigen::Vector3d CarriedPosition(const TrackView& view, const std::vector<int>& c
   return V * svd.matrixU().transpose() * (p - from) + to;
 }
 
+// Refuses to deform a scan that is not on the subject: its vertices a median of more than
+// kMaxTrackToScan from the trajectories known at the reference frame (which lie on the subject's
+// surface: a few centimetres from an aligned scan's nearest vertex). A scan in millimetres, or
+// one never aligned, would be bent towards points it cannot reach and scored as a result.
+void CheckScanOnTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                       const Eigen::MatrixXd& reference, const Eigen::VectorXd& confidence,
+                       int frame) {
+  std::vector<int> known;
+  for (Eigen::Index n = 0; n < reference.rows(); ++n)
+    if (reference.row(n).allFinite() && confidence[n] > 0) known.push_back(static_cast<int>(n));
+  if (known.empty() || V.rows() == 0) return;  // the selection says what is wrong
+  // A spread-out subset is enough for a median, and keeps a dense scan's check short.
+  const size_t step = std::max<size_t>(1, known.size() / 500);
+  std::vector<double> distances;
+  Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+  for (size_t k = 0; k < known.size(); k += step) {
+    const Eigen::RowVector3d p = reference.row(known[k]);
+    distances.push_back(std::sqrt((V.rowwise() - p).rowwise().squaredNorm().minCoeff()));
+    centroid += p;
+  }
+  centroid /= static_cast<double>(distances.size());
+  double spread = 0;
+  for (size_t k = 0; k < known.size(); k += step)
+    spread += (reference.row(known[k]) - centroid).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(distances.size()));
+  std::nth_element(distances.begin(), distances.begin() + distances.size() / 2, distances.end());
+  const double median = distances[distances.size() / 2];
+  if (median <= kMaxTrackToScan) return;
+  const double scan_radius = SurfaceRadius(V, F);
+  const double ratio = spread > 0 ? scan_radius / spread : 0;
+  // The points may cover a part of the subject only: a size is blamed when far off (a unit).
+  constexpr double kUnitRatio = 10;
+  const bool sized = ratio >= 1 / kUnitRatio && ratio <= kUnitRatio;
+  throw Error(Concat(
+      "deformation: the scan is not on the subject: the trajectories at frame ", frame,
+      " lie a median ", median, " m from its nearest vertex (an aligned scan: a few centimetres)",
+      sized || !(ratio > 0)
+          ? std::string("; align it first (Align Scan in Blender, --align auto with meshcap run)")
+          : Concat("; it is ", ratio, " times their spread (RMS radius ", scan_radius,
+                   " m against ", spread, " m)", UnitAdvice(ratio), ", then align it")));
+}
+
 }  // namespace
 
 HeldTracks HoldTracks(const TrackResult& tracks, const std::vector<int>& chosen,
@@ -526,6 +574,7 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     reference.row(n) = view.Position(0, n);
     reference_confidence[n] = view.Confidence(0, n);
   }
+  CheckScanOnTracks(V, F, reference, reference_confidence, tracks.frames.front());
   DeformResult result;
   result.selection = Select(view, reference, reference_confidence, V, options, {});
   if (result.selection.tracks.empty())

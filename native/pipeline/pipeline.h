@@ -109,6 +109,9 @@ constexpr double kMaxScanScaleRatio = 3;
 // 0.65-0.69, 5 cm off 0.64 (2 cm: 0.83), aligned at frame 6 or 12 (the subject in another pose
 // than the scan's) 0.41, upside down 0.06.
 constexpr double kLowAlignmentOverlap = 0.75;
+// [m] The trajectories at the reference frame lying a median farther than this from the scan's
+// nearest vertex: the scan is not on the subject, and deforming it is refused (DeformToTracks).
+constexpr double kMaxTrackToScan = 0.25;
 // What the warning advises, in the caller's names for "--align none" and "the frame range".
 std::string LowAlignmentAdvice(const std::string& align_none, const std::string& frame_range);
 

@@ -66,17 +66,28 @@ def _align_reports(align, shift):
                            "--python-exit-code", "1", "--python-expr", code],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr
-    return [line for line in done.stdout.splitlines() if "MeshCap: aligned" in line]
+    return [line for line in done.stdout.splitlines()
+            if "MeshCap: aligned" in line or "MeshCap: left where it is" in line]
 
 
 def test_a_low_overlap_warns_with_the_cli_s_advice():
     assert 0 < _core.LOW_ALIGNMENT_OVERLAP < 1
-    reports = _align_reports("none", 0.3)  # kept 30 cm beside the subject
+    reports = _align_reports("pca", 0.0)  # PCA alone scores 0.73 on the sample
     assert len(reports) == 1, reports
     assert reports[0].startswith("Warning: MeshCap: aligned, but the silhouette overlap at "
                                  "capture frame 0 is "), reports
     assert f"below {_core.LOW_ALIGNMENT_OVERLAP:g}" in reports[0], reports
     assert "start the Frame Range where the subject stands as in the scan" in reports[0]
+    # Align None only measures: it claims no alignment, and names the one that places the scan.
+    kept = _align_reports("none", 0.3)  # kept 30 cm beside the subject
+    assert len(kept) == 1, kept
+    assert kept[0].startswith("Warning: MeshCap: left where it is (Align None): its silhouette "
+                              "overlap at capture frame 0 is "), kept
+    assert kept[0].endswith("it is not on the subject, or not the subject's size (world units "
+                            "are metres); Align Auto places it"), kept
+    in_place = _align_reports("none", 0.0)
+    assert len(in_place) == 1 and in_place[0].startswith(
+        "Info: MeshCap: left where it is (Align None), silhouette overlap "), in_place
     good = _align_reports("auto", 0.0)
     assert len(good) == 1 and good[0].startswith("Info: MeshCap: aligned, silhouette overlap "), good
     assert float(good[0].rsplit(" ", 1)[1]) >= _core.LOW_ALIGNMENT_OVERLAP, good

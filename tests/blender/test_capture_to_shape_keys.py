@@ -194,6 +194,28 @@ def test_bake_before_tracking_is_reported():
         raise AssertionError("baked without tracks")
 
 
+def test_a_scan_not_on_the_subject_is_refused_by_bake():
+    """A scan in millimetres (Align refuses it; Bake used to bake 1 constraint on it)."""
+    import sample_tracks
+    from meshcap.blender import track_store
+    settings = _fresh_scene()
+    assert bpy.ops.meshcap.import_scan(
+        filepath=os.path.join(harness.SAMPLE, "scan.obj")) == {"FINISHED"}
+    tracks, _ = sample_tracks.make_tracks(sample_tracks.ground_truth(harness.SAMPLE, 4))
+    track_store.store(bpy.context.scene, tracks)
+    settings.contour = False
+    settings.scan.scale = (1000, 1000, 1000)
+    try:
+        bpy.ops.meshcap.bake()
+    except RuntimeError as error:
+        assert "deformation: the scan is not on the subject: the trajectories at frame 0 lie a " \
+            "median " in str(error), error
+        assert "it is probably in millimetres: scale it by 0.001" in str(error), error
+    else:
+        raise AssertionError("baked a scan in millimetres")
+    assert settings.scan.data.shape_keys is None, "keys written"
+
+
 def test_scan_without_faces_is_reported():
     settings = _fresh_scene()
     mesh = bpy.data.meshes.new("points")

@@ -346,7 +346,17 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
         obj["meshcap_matrix_world"] = exact.ravel().tolist()
         native = _native()
         overlap, low = result["overlap"], native.LOW_ALIGNMENT_OVERLAP
-        if overlap < low:  # the advice `meshcap run` gives, in the panel's names
+        if settings.align == "none":  # only measured: the advice is to align
+            done = "MeshCap: left where it is (Align None)"
+            if overlap < low:
+                self.report({"WARNING"}, (
+                    f"{done}: its silhouette overlap at capture frame {frame} is {overlap:.3f}, "
+                    f"below {low:g} (a good alignment scores about 0.9): it is not on the "
+                    "subject, or not the subject's size (world units are metres); Align Auto "
+                    "places it"))
+            else:
+                self.report({"INFO"}, f"{done}, silhouette overlap {overlap:.3f}")
+        elif overlap < low:  # the advice `meshcap run` gives, in the panel's names
             self.report({"WARNING"}, (
                 f"MeshCap: aligned, but the silhouette overlap at capture frame {frame} is "
                 f"{overlap:.3f}, below {low:g} "

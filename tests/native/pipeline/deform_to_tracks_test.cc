@@ -12,6 +12,7 @@
 
 #include "mesh/primitives.h"
 #include "pipeline/pipeline.h"
+#include "util/error.h"
 
 namespace meshcap {
 namespace {
@@ -87,6 +88,46 @@ TEST(DeformToTracks, LateTrackDrivesAPartTrackedOnlyLaterAndHoldsItBefore) {
         frames[t].topRows(s.a_size).colwise().mean() - s.V.topRows(s.a_size).colwise().mean();
     EXPECT_LT((a_shift - Eigen::RowVector3d(0, 0, 0.1 * t)).norm(), 1e-3) << "frame " << t;
   }
+}
+
+// Tracks on the spheres, but the scan in millimetres or moved away: refused, naming how far
+// and (for a scale) the likely unit, instead of a deformation bent towards unreachable points.
+TEST(DeformToTracks, AScanThatIsNotOnTheSubjectIsRefused) {
+  const TwoSpheres s = MakeTwoSpheres();
+  const TrackResult tracks = Tracks(s, s.a_size + 7);
+  auto refusal = [&](const Eigen::MatrixXd& V, const TrackResult& on = {}) {
+    try {
+      DeformToTracks(V, s.F, on.frames.empty() ? tracks : on, PipelineOptions{},
+                     [](int, const Eigen::MatrixXd&) {});
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  // In millimetres, against a track on every vertex (their spread is the scan's size).
+  TrackResult everywhere;
+  everywhere.frames = {0};
+  everywhere.trajectory_count = static_cast<int>(s.V.rows());
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v) {
+    for (int k = 0; k < 3; ++k) everywhere.positions.push_back(float(s.V(v, k)));
+    everywhere.confidence.push_back(500.0f);
+  }
+  const std::string mm = refusal(s.V * 1000, everywhere);
+  EXPECT_NE(mm.find("deformation: the scan is not on the subject: the trajectories at frame 0 "
+                    "lie a median "),
+            std::string::npos)
+      << mm;
+  EXPECT_NE(mm.find("it is probably in millimetres: scale it by 0.001"), std::string::npos) << mm;
+  // Moved 0.6 m: the size is right (the spheres' radius is 3.5 times the two points' spread,
+  // within the factor 10 that blames a unit), the place is not.
+  const std::string moved = refusal(s.V.rowwise() + Eigen::RowVector3d(0, 0.6, 0));
+  EXPECT_NE(moved.find("lie a median 0.571653 m from its nearest vertex"), std::string::npos)
+      << moved;
+  EXPECT_NE(moved.find("; align it first (Align Scan in Blender, --align auto with meshcap run)"),
+            std::string::npos)
+      << moved;
+  // Within kMaxTrackToScan it deforms.
+  EXPECT_EQ(refusal(s.V.rowwise() + Eigen::RowVector3d(0, 0.2, 0)), "(no error)");
 }
 
 TEST(DeformToTracks, WithoutLateTracksOnlyTheFirstFramesTracksAreConstraints) {
