@@ -17,6 +17,8 @@ import os
 import sys
 import traceback
 
+from .core.text import count
+
 BAD_INPUT, FAILED = 2, 1  # exit statuses, the CLI's
 
 
@@ -174,8 +176,9 @@ def _main(argv):
     _run(bpy.ops.meshcap.bake, "Bake")
     _run(bpy.ops.meshcap.evaluate, "Evaluate")
     summary = json.loads(settings.metrics_json)["summary"]
-    print(f"MeshCap: {settings.trajectories} trajectories, {settings.selected} constraints, "
-          f"{settings.baked_frames} frames baked; overlap {100 * summary['overlap']:.1f}%, "
+    print(f"MeshCap: {count(settings.trajectories, 'trajectory', 'trajectories')}, "
+          f"{count(settings.selected, 'constraint')}, {count(settings.baked_frames, 'frame')} "
+          f"baked; overlap {100 * summary['overlap']:.1f}%, "
           f"volume change {100 * summary['volume_change']:.1f}%, triangle quality "
           f"{summary['triangle_quality']:.3f}")
     if pc2 is not None:  # the saved file plays the PC2 where it ends up

@@ -714,4 +714,24 @@ def test_resolving_in_edit_mode_leaves_it_first_and_keeps_the_keys():
     assert max(float(np.abs(again[k] - baked[k]).max()) for k in baked) < 1e-6
 
 
+def test_a_count_of_one_reads_in_the_singular():
+    scene, _, _ = _baked_scene()
+    offset = scene.meshcap.frame_offset
+    scene.frame_set(4 + offset)
+    objects = handles.handle_objects()
+    for obj in bpy.context.selected_objects:
+        obj.select_set(False)
+    objects[0].select_set(True)
+    scene.meshcap_edit.frame_first = scene.meshcap_edit.frame_last = 4 + offset
+    reports = _Reports()
+    reports.mute, reports.use_range = True, True
+    assert handles.MESHCAP_OT_mute_handles.execute(reports, bpy.context) == {"FINISHED"}
+    reports.mode = "CURRENT"
+    assert handles.MESHCAP_OT_resolve.execute(reports, bpy.context) == {"FINISHED"}
+    infos = [text for kind, text in reports.lines if kind == {"INFO"}]
+    assert infos[0] == f"MeshCap: muted 1 handle on {4 + offset}..{4 + offset}", infos
+    assert infos[1].startswith("MeshCap: re-solved 1 frame in "), infos
+    assert handles.text.count(len(objects), "handle") == f"{len(objects)} handles"
+
+
 harness.run(dict(globals()))

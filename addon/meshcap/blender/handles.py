@@ -27,7 +27,7 @@ import numpy as np
 from bpy.app.handlers import persistent
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
-from ..core import bake, edits
+from ..core import bake, edits, text
 from ..core import tracks as track_core
 from . import mesh_cache, operators, paths, pipeline_ops, track_store
 
@@ -313,8 +313,9 @@ def read_state(scene):
     count = tracks["confidence"].shape[1]
     stale = [o.name for o in objects if int(o["meshcap_track"]) >= count]
     if stale:
-        raise ValueError(f"handle '{stale[0]}' belongs to an earlier Track ({count} trajectories "
-                         "now): Create Handles again")
+        now = text.count(count, "trajectory", "trajectories")
+        raise ValueError(f"handle '{stale[0]}' belongs to an earlier Track ({now} now): "
+                         "Create Handles again")
     missing_weight = _native().defaults()["missing_weight"]
     hand_over = float(tracks_obj.get("meshcap_hand_over", 0.0))
     references = [obj["meshcap_reference"] for obj in objects if int(obj["meshcap_track"]) >= 0]
@@ -713,7 +714,7 @@ class MESHCAP_OT_create_handles(bpy.types.Operator):
         except ValueError as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
-        self.report({"INFO"}, f"MeshCap: {len(objects)} handles")
+        self.report({"INFO"}, f"MeshCap: {text.count(len(objects), 'handle')}")
         return {"FINISHED"}
 
 
@@ -748,7 +749,8 @@ class MESHCAP_OT_mute_handles(bpy.types.Operator):
             set_muted(obj, first - offset, last + 1 - offset, self.mute)
         update_display(scene)
         verb = "muted" if self.mute else "unmuted"
-        self.report({"INFO"}, f"MeshCap: {verb} {len(handles)} handles on {first}..{last}")
+        self.report({"INFO"}, f"MeshCap: {verb} {text.count(len(handles), 'handle')} on "
+                    f"{first}..{last}")
         return {"FINISHED"}
 
 
@@ -822,7 +824,7 @@ class MESHCAP_OT_remove_handles(bpy.types.Operator):
             return {"CANCELLED"}
         remove_handles(handles)
         update_display(context.scene)
-        self.report({"INFO"}, f"MeshCap: removed {len(handles)} handles")
+        self.report({"INFO"}, f"MeshCap: removed {text.count(len(handles), 'handle')}")
         return {"FINISHED"}
 
 
@@ -884,7 +886,8 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
         tracks_obj["meshcap_bad"] = [x for pair in ranges for x in pair]
         scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
         update_display(scene)
-        self.report({"INFO"}, f"MeshCap: rebuilt {len(rows)} frames from their neighbours")
+        self.report({"INFO"}, f"MeshCap: rebuilt {text.count(len(rows), 'frame')} from "
+                    "their neighbours")
         return {"FINISHED"}
 
 
@@ -928,7 +931,8 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
                         "edits again)")
         if unkeyed:
             self.report({"WARNING"}, unkeyed)
-        self.report({"INFO"}, f"MeshCap: re-solved {len(rows)} frames in {elapsed:.0f} ms")
+        self.report({"INFO"}, f"MeshCap: re-solved {text.count(len(rows), 'frame')} in "
+                    f"{elapsed:.0f} ms")
         return {"FINISHED"}
 
 
@@ -949,7 +953,7 @@ class MESHCAP_PT_correct(bpy.types.Panel):
         if not handles:
             layout.label(text="Bake, then create handles", icon="INFO")
             return
-        layout.label(text=f"{len(handles)} handles (move, key: I)", icon="KEYFRAME")
+        layout.label(text=f"{text.count(len(handles), 'handle')} (move, key: I)", icon="KEYFRAME")
         row = layout.row(align=True)
         row.operator("meshcap.add_handle", text="Add", icon="ADD")
         row.operator("meshcap.remove_handles", text="Remove", icon="REMOVE")
@@ -965,12 +969,12 @@ class MESHCAP_PT_correct(bpy.types.Panel):
         column.prop(edit, "blend_window")
         layout.label(text="Re-solve:")
         row = layout.row(align=True)
-        for mode, text in (("CURRENT", "Frame"), ("RANGE", "Range"), ("EDITED", "Edited"),
-                           ("ALL", "All")):
-            row.operator("meshcap.resolve", text=text).mode = mode
+        for mode, label in (("CURRENT", "Frame"), ("RANGE", "Range"), ("EDITED", "Edited"),
+                            ("ALL", "All")):
+            row.operator("meshcap.resolve", text=label).mode = mode
         if edit.last_solve_frames:
             count = edit.last_solve_frames
-            layout.label(text=f"{count} frame{'s' if count > 1 else ''} in "
+            layout.label(text=f"{text.count(count, 'frame')} in "
                          f"{edit.last_solve_ms:.0f} ms", icon="CHECKMARK")
 
 

@@ -8,6 +8,7 @@ from bpy.props import StringProperty
 from mathutils import Matrix
 
 from ..core import blender_camera
+from ..core.text import count
 from . import paths, track_store
 
 CAMERA_COLLECTION = "MeshCap Cameras"
@@ -181,8 +182,8 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
         paths.remember_capture(scene)  # its place relative to the .blend, for a later move
         scene.meshcap.capture_cameras = len(capture.cameras)
         scene.meshcap.capture_frames = capture.frame_count
-        self.report({"INFO"}, f"MeshCap: {len(capture.cameras)} cameras, "
-                    f"{capture.frame_count} frames at {fps:g} fps")
+        self.report({"INFO"}, f"MeshCap: {count(len(capture.cameras), 'camera')}, "
+                    f"{count(capture.frame_count, 'frame')} at {fps:g} fps")
         return {"FINISHED"}
 
 
@@ -236,7 +237,7 @@ class MESHCAP_OT_import_scan(bpy.types.Operator):
         context.view_layer.objects.active = meshes[0]
         context.scene.meshcap.scan = meshes[0]
         self.report({"INFO"}, f"MeshCap: imported {meshes[0].name} "
-                    f"({len(meshes[0].data.vertices)} vertices)")
+                    f"({count(len(meshes[0].data.vertices), 'vertex', 'vertices')})")
         return {"FINISHED"}
 
 

@@ -5,6 +5,7 @@ import textwrap
 
 import bpy
 
+from ..core.text import count
 from . import paths
 
 
@@ -54,8 +55,8 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
         layout.operator("meshcap.check_capture", icon="VIEWZOOM")
         layout.prop(settings, "scan")
         if settings.capture_cameras:
-            layout.label(text=f"{settings.capture_cameras} cameras, "
-                         f"{settings.capture_frames} frames", icon="INFO")
+            layout.label(text=f"{count(settings.capture_cameras, 'camera')}, "
+                         f"{count(settings.capture_frames, 'frame')}", icon="INFO")
 
 
 class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
@@ -98,7 +99,7 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
             if settings.status:
                 _wrapped_label(layout, context, settings.status)
         if settings.trajectories:
-            layout.label(text=f"{settings.trajectories} trajectories, "
+            layout.label(text=f"{count(settings.trajectories, 'trajectory', 'trajectories')}, "
                          f"{settings.mean_confidence:.0f} 1/m", icon="OUTLINER_OB_POINTCLOUD")
 
 
@@ -129,7 +130,8 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
             layout.prop(settings, "pc2_path")
         layout.operator("meshcap.bake", icon="SHAPEKEY_DATA")
         if settings.baked_frames:
-            layout.label(text=f"{settings.baked_frames} frames, {settings.selected} constraints",
+            layout.label(text=f"{count(settings.baked_frames, 'frame')}, "
+                         f"{count(settings.selected, 'constraint')}",
                          icon="CHECKMARK")
 
 

@@ -4,6 +4,7 @@ keys on a re-bake (the artist's other shape keys are never touched)."""
 import numpy as np
 
 from ..core import bake
+from ..core.text import count as counted
 
 
 def remove_meshcap_keys(obj):
@@ -30,8 +31,8 @@ def bake_frames(obj, capture_frames, positions_world, frame_offset):
     count = len(mesh.vertices)
     positions_world = np.asarray(positions_world)
     if positions_world.ndim != 3 or positions_world.shape[1:] != (count, 3):
-        raise ValueError(f"'{obj.name}' has {count} vertices but the bake has shape "
-                         f"{positions_world.shape}")
+        raise ValueError(f"'{obj.name}' has {counted(count, 'vertex', 'vertices')} but the "
+                         f"bake has shape {positions_world.shape}")
     remove_meshcap_keys(obj)
     if mesh.shape_keys is None:
         obj.shape_key_add(name="Basis", from_mix=False)

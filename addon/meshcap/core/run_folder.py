@@ -6,6 +6,8 @@ import os
 
 import numpy as np
 
+from .text import count
+
 
 def write_pc2(path, vertices, start_frame=0.0):
     """vertices float [samples, points, 3] -> a PC2 point cache (little endian)."""
@@ -42,7 +44,8 @@ def write_run_folder(folder, capture, V, F, vertices, tracks, frame_metrics, fea
     if vertices.shape != (len(frames), len(V), 3):
         raise ValueError(f"vertices must be [{len(frames)}, {len(V)}, 3], got {vertices.shape}")
     if len(frame_metrics) != len(frames):
-        raise ValueError(f"{len(frame_metrics)} frames of metrics for {len(frames)} frames")
+        raise ValueError(f"{count(len(frame_metrics), 'frame')} of metrics for "
+                         f"{count(len(frames), 'frame')}")
     os.makedirs(folder, exist_ok=True)
     confidence = np.asarray(tracks["confidence"], dtype=np.float32)
     selected = np.asarray(tracks["selected"], dtype=bool)

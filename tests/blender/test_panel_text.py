@@ -1,0 +1,68 @@
+"""What the MeshCap panels show: counts of one read in the singular. The panels are drawn into
+a recording layout, as Blender would draw them (headless Blender draws no UI)."""
+
+import os
+import sys
+from types import SimpleNamespace
+
+sys.path.insert(0, os.path.dirname(__file__))
+import harness  # noqa: E402
+
+import bpy  # noqa: E402
+
+harness.install_addon()
+from meshcap.blender import panels  # noqa: E402
+
+SIDEBAR = 260  # [px] the sidebar's width in Blender's default layout, about
+
+
+class _Layout:
+    """Records what a panel draws: ("label" | "prop" | "operator", text) in order."""
+
+    def __init__(self, drawn):
+        self.drawn = drawn
+
+    def column(self, **_):
+        return _Layout(self.drawn)
+
+    row = box = column
+
+    def label(self, text="", icon="NONE"):
+        self.drawn.append(("label", text))
+
+    def prop(self, data, name, text=None, **_):
+        self.drawn.append(("prop", name, text))
+
+    def operator(self, name, text=None, **_):
+        self.drawn.append(("operator", name, text))
+        return SimpleNamespace()
+
+
+def _draw(panel, width=SIDEBAR):
+    drawn = []
+    # Headless Blender's UI scale is 0: the default, 1.
+    preferences = SimpleNamespace(system=SimpleNamespace(ui_scale=1.0))
+    context = SimpleNamespace(scene=bpy.context.scene, region=SimpleNamespace(width=width),
+                              preferences=preferences)
+    panel.draw(SimpleNamespace(layout=_Layout(drawn)), context)
+    return drawn
+
+
+def _labels(drawn):
+    return [entry[1] for entry in drawn if entry[0] == "label"]
+
+
+def test_counts_of_one_are_singular_in_the_panels():
+    settings = bpy.context.scene.meshcap
+    settings.capture_cameras, settings.capture_frames = 1, 1
+    settings.trajectories, settings.mean_confidence = 1, 250.0
+    settings.baked_frames, settings.selected = 1, 1
+    assert "1 camera, 1 frame" in _labels(_draw(panels.MESHCAP_PT_capture))
+    assert "1 trajectory, 250 1/m" in _labels(_draw(panels.MESHCAP_PT_tracking))
+    assert "1 frame, 1 constraint" in _labels(_draw(panels.MESHCAP_PT_deform))
+    settings.capture_cameras, settings.baked_frames, settings.selected = 8, 24, 54
+    assert "8 cameras, 1 frame" in _labels(_draw(panels.MESHCAP_PT_capture))
+    assert "24 frames, 54 constraints" in _labels(_draw(panels.MESHCAP_PT_deform))
+
+
+harness.run(dict(globals()))

@@ -1,0 +1,22 @@
+"""meshcap.core.text: counts read '1 frame', never '1 frames'."""
+
+from meshcap.core.text import count
+
+
+def test_one_is_singular_and_every_other_count_plural():
+    assert count(1, "frame") == "1 frame"
+    assert count(0, "frame") == "0 frames"
+    assert count(24, "handle") == "24 handles"
+
+
+def test_an_irregular_plural_is_given():
+    assert count(1, "vertex", "vertices") == "1 vertex"
+    assert count(3, "vertex", "vertices") == "3 vertices"
+    assert count(2, "trajectory", "trajectories") == "2 trajectories"
+
+
+def test_numpy_and_float_counts_read_as_integers():
+    import numpy as np
+
+    assert count(np.int64(1), "camera") == "1 camera"
+    assert count(2.0, "camera") == "2 cameras"
