@@ -1,5 +1,6 @@
-"""What the MeshCap panels show: counts of one read in the singular. The panels are drawn into
-a recording layout, as Blender would draw them (headless Blender draws no UI)."""
+"""What the MeshCap panels show: the Tracking panel's progress line is readable (it was cut to
+'MeshCap:...' beside '16.67%'), and counts of one read in the singular. The panels are drawn into a recording
+layout, as Blender would draw them (headless Blender draws no UI)."""
 
 import os
 import sys
@@ -12,6 +13,7 @@ import bpy  # noqa: E402
 
 harness.install_addon()
 from meshcap.blender import panels  # noqa: E402
+from meshcap.core import jobs  # noqa: E402
 
 SIDEBAR = 260  # [px] the sidebar's width in Blender's default layout, about
 
@@ -50,6 +52,33 @@ def _draw(panel, width=SIDEBAR):
 
 def _labels(drawn):
     return [entry[1] for entry in drawn if entry[0] == "label"]
+
+
+def test_the_progress_line_shows_stage_camera_and_frame_and_a_whole_percentage():
+    settings = bpy.context.scene.meshcap
+    settings.running, settings.progress = True, 16.67
+    settings.status = jobs.describe("optical flow", "cam03", 17, 0.1667)
+    try:
+        drawn = _draw(panels.MESHCAP_PT_tracking)
+    finally:
+        settings.running = False
+    labels = _labels(drawn)
+    shown = " ".join(labels)
+    assert "optical flow · camera cam03 · frame 17" in shown, labels
+    assert not any(text.startswith("MeshCap:") for text in labels), labels
+    assert "(17%)" not in shown, labels  # the bar gives it
+    # The bar has no name to cut, and the line fits the sidebar (panels' 6.5 px a character).
+    assert ("prop", "progress", "") in drawn, drawn
+    assert all(len(text) * 6.5 <= SIDEBAR - 30 for text in labels), labels
+    assert settings.bl_rna.properties["progress"].precision == 0
+
+
+def test_a_finished_steps_status_is_shown_without_the_prefix():
+    settings = bpy.context.scene.meshcap
+    settings.status = "MeshCap: tracked in 38.8 s"
+    assert "tracked in 38.8 s" in _labels(_draw(panels.MESHCAP_PT_tracking))
+    assert panels.panel_text("MeshCap: features · camera cam00 (5%)") == "features · camera cam00"
+    settings.status = ""
 
 
 def test_counts_of_one_are_singular_in_the_panels():

@@ -1,6 +1,7 @@
 """The MeshCap tab in the 3D viewport's sidebar, in the pipeline's order."""
 
 import json
+import re
 import textwrap
 
 import bpy
@@ -29,6 +30,12 @@ def _wrapped_label(layout, context, text, icon="NONE"):
     column = layout.column(align=True)
     for n, line in enumerate(textwrap.wrap(text, width) or [""]):
         column.label(text=line, icon=icon if n == 0 else "BLANK1" if icon != "NONE" else "NONE")
+
+
+def panel_text(status):
+    """A status as the panel shows it: the tab says MeshCap already, and a progress line's
+    percentage is the bar's."""
+    return re.sub(r" \(\d+%\)$", "", status.removeprefix("MeshCap: "))
 
 
 class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
@@ -92,12 +99,14 @@ class MESHCAP_PT_tracking(_MeshCapPanel, bpy.types.Panel):
         sub.prop(settings, "frame_end")
         layout.prop(settings, "cache_dir")
         if settings.running:
-            layout.prop(settings, "progress", text=settings.status or "Tracking", slider=True)
+            # Its own lines: as the bar's name it was cut to 'MeshCap:...'.
+            _wrapped_label(layout, context, panel_text(settings.status) or "Tracking")
+            _whole_width(layout).prop(settings, "progress", text="", slider=True)
             layout.label(text="Esc cancels", icon="CANCEL")
         else:
             layout.operator("meshcap.track", icon="TRACKING")
             if settings.status:
-                _wrapped_label(layout, context, settings.status)
+                _wrapped_label(layout, context, panel_text(settings.status))
         if settings.trajectories:
             layout.label(text=f"{count(settings.trajectories, 'trajectory', 'trajectories')}, "
                          f"{settings.mean_confidence:.0f} 1/m", icon="OUTLINER_OB_POINTCLOUD")

@@ -181,7 +181,7 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
 
     # ---- the running job (not meaningful after reload)
     running: BoolProperty(name="Running", options={"SKIP_SAVE"})
-    progress: FloatProperty(name="Progress", subtype="PERCENTAGE", min=0, max=100,
+    progress: FloatProperty(name="Progress", subtype="PERCENTAGE", min=0, max=100, precision=0,
                             options={"SKIP_SAVE"})
     status: StringProperty(name="Status", options={"SKIP_SAVE"})
 
@@ -223,7 +223,6 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
 
 
 CLASSES = (MeshCapSceneSettings,)
-
 
 def register():
     bpy.types.Scene.meshcap = PointerProperty(type=MeshCapSceneSettings)
