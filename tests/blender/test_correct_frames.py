@@ -318,10 +318,14 @@ def test_edits_survive_save_and_reopen_and_resolve_the_same():
     solved = _keys(scene.meshcap.scan)
     path = os.path.join(WORK, "edited.blend")
     bpy.ops.wm.save_as_mainfile(filepath=path)
+    # The panel's "1 frame in 12 ms" is this session's: it stays after the save, not in the file.
+    assert scene.meshcap_edit.last_solve_frames == 1
     bpy.ops.wm.read_homefile(use_empty=True)
     handles.clear_cache()
     bpy.ops.wm.open_mainfile(filepath=path)
     scene = bpy.context.scene
+    assert scene.meshcap_edit.last_solve_frames == 0
+    assert scene.meshcap_edit.last_solve_ms == 0
     assert scene.meshcap_edit.blend_window == 2
     assert list(handles.handle_objects()[1]["meshcap_muted"]) == [6, 9]
     assert bpy.ops.meshcap.resolve(mode="EDITED") == {"FINISHED"}

@@ -1,9 +1,11 @@
 """What the MeshCap panels show: the Tracking panel's progress line is readable (it was cut to
-'MeshCap:...' beside '16.67%'), and counts of one read in the singular. The panels are drawn into a recording
+'MeshCap:...' beside '16.67%'), a status reporting a finished step does not come back when the
+file is reopened, and counts of one read in the singular. The panels are drawn into a recording
 layout, as Blender would draw them (headless Blender draws no UI)."""
 
 import os
 import sys
+import tempfile
 from types import SimpleNamespace
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -15,6 +17,7 @@ harness.install_addon()
 from meshcap.blender import panels  # noqa: E402
 from meshcap.core import jobs  # noqa: E402
 
+WORK = tempfile.mkdtemp(prefix="meshcap_panel_")
 SIDEBAR = 260  # [px] the sidebar's width in Blender's default layout, about
 
 
@@ -79,6 +82,25 @@ def test_a_finished_steps_status_is_shown_without_the_prefix():
     assert "tracked in 38.8 s" in _labels(_draw(panels.MESHCAP_PT_tracking))
     assert panels.panel_text("MeshCap: features · camera cam00 (5%)") == "features · camera cam00"
     settings.status = ""
+
+
+def test_a_finished_steps_status_does_not_come_back_on_reopening():
+    settings = bpy.context.scene.meshcap
+    settings.status = "MeshCap: tracked in 38.8 s"
+    path = os.path.join(WORK, "tracked.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    assert bpy.context.scene.meshcap.status == "MeshCap: tracked in 38.8 s"  # still this session's
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    settings = bpy.context.scene.meshcap
+    assert settings.status == "", settings.status
+    assert not any("tracked in" in text for text in _labels(_draw(panels.MESHCAP_PT_tracking)))
+    # Saved during a Track, the file still says so when reopened.
+    settings.running, settings.status = True, jobs.describe("features", "cam01", 3, 0.2)
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    settings = bpy.context.scene.meshcap
+    assert not settings.running and "saved while tracking" in settings.status, settings.status
 
 
 def test_counts_of_one_are_singular_in_the_panels():

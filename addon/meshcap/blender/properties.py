@@ -3,6 +3,7 @@
 Defaults mirror the C++ options (meshcap._core.defaults(); a test keeps them equal)."""
 
 import bpy
+from bpy.app.handlers import persistent
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
                        StringProperty)
 
@@ -179,7 +180,8 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
     baked_frames: IntProperty(name="Baked Frames")
     metrics_json: StringProperty(name="Metrics", description="Evaluate's results (JSON)")
 
-    # ---- the running job (not meaningful after reload)
+    # ---- the running job (not meaningful after reload; SKIP_SAVE does not keep a scene's
+    # properties out of the .blend: running is read back on load, status is kept out on save)
     running: BoolProperty(name="Running", options={"SKIP_SAVE"})
     progress: FloatProperty(name="Progress", subtype="PERCENTAGE", min=0, max=100, precision=0,
                             options={"SKIP_SAVE"})
@@ -224,9 +226,47 @@ class MeshCapSceneSettings(bpy.types.PropertyGroup):
 
 CLASSES = (MeshCapSceneSettings,)
 
+# What the session just did (group, property): a reopened file showed "tracked in 38.8 s" as if
+# it were news. Kept out of the saved file, and back in the session once it is written.
+SESSION_ONLY = (("meshcap", "status"), ("meshcap_edit", "last_solve_frames"),
+                ("meshcap_edit", "last_solve_ms"))
+_SAVING = {}
+
+
+@persistent
+def _before_save(_):
+    _SAVING.clear()
+    for scene in bpy.data.scenes:
+        for group, name in SESSION_ONLY:
+            settings = getattr(scene, group, None)
+            if settings is not None and settings.is_property_set(name):
+                _SAVING[scene.name, group, name] = getattr(settings, name)
+                settings.property_unset(name)
+
+
+@persistent
+def _after_save(_):
+    for (scene_name, group, name), value in _SAVING.items():
+        scene = bpy.data.scenes.get(scene_name)
+        settings = getattr(scene, group, None) if scene is not None else None
+        # One set during the save (a cache that could not move says so) is newer: kept.
+        if settings is not None and not settings.is_property_set(name):
+            setattr(settings, name, value)
+    _SAVING.clear()
+
+
+_HANDLERS = (("save_pre", _before_save), ("save_post", _after_save))
+
+
 def register():
     bpy.types.Scene.meshcap = PointerProperty(type=MeshCapSceneSettings)
+    for event, handler in _HANDLERS:
+        getattr(bpy.app.handlers, event).append(handler)
 
 
 def unregister():
+    for event, handler in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, event)
+        if handler in handlers:
+            handlers.remove(handler)
     del bpy.types.Scene.meshcap
