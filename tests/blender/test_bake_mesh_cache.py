@@ -1,6 +1,7 @@
 """The PC2 + Mesh Cache bake: the evaluated mesh plays the given world positions at scene frame
 offset + f, the artist's modifiers stay (and apply after MeshCap's), a re-bake replaces only
-MeshCap's modifier and file, and a saved .blend with a relative path plays the same."""
+MeshCap's modifier and writes a file of its own (undo plays the earlier one), and a saved .blend
+with a relative path plays the same."""
 
 import os
 import shutil
@@ -87,12 +88,34 @@ def test_rebake_replaces_our_modifier_and_file_only():
     with bpy.context.temp_override(object=obj):  # the artist reorders: ours after Lift
         bpy.ops.object.modifier_move_to_index(modifier=mesh_cache.MODIFIER, index=1)
     second = _frames(obj, 2, 0.03, 4)
-    mesh_cache.bake_frames(obj, [0, 1], second, 1, path)
+    again = mesh_cache.bake_frames(obj, [0, 1], second, 1, path)
     assert [m.name for m in obj.modifiers] == ["Lift", mesh_cache.MODIFIER, "Artist Smooth"]
-    assert pc2.read(path)[0].shape == (2, 8, 3)
+    assert again == os.path.join(WORK, "rebake.001.pc2"), again
+    assert pc2.read(again)[0].shape == (2, 8, 3)
+    assert pc2.read(path)[0].shape == (3, 8, 3)  # the first bake's file, as it was
+    assert mesh_cache.earlier_files(again) == [path]
+    assert mesh_cache.earlier_files(path) == [again]
     assert not [n for n in os.listdir(WORK) if n.startswith(".meshcap_")]  # no temporaries
     assert mesh_cache.remove(obj) and [m.name for m in obj.modifiers] == ["Lift", "Artist Smooth"]
     assert not mesh_cache.remove(obj)
+
+
+def test_undo_of_a_rebake_plays_the_earlier_bake():
+    """The modifier's path is all an undo step keeps: each bake's file stays as it was."""
+    obj = _cube_with_user_modifier()
+    name = obj.name
+    path = os.path.join(WORK, "undo.pc2")
+    first, second = _frames(obj, 2, 0.02, 8), _frames(obj, 2, 0.03, 9)
+    assert mesh_cache.bake_frames(obj, [0, 1], first, 1, path) == path
+    bpy.ops.ed.undo_push(message="first bake")
+    assert mesh_cache.bake_frames(obj, [0, 1], second, 1, path) != path
+    bpy.ops.ed.undo_push(message="second bake")
+    assert _worst(obj, [0, 1], second, 1) < 1e-5
+    bpy.ops.ed.undo()
+    obj = bpy.data.objects[name]
+    assert _worst(obj, [0, 1], first, 1) < 1e-5
+    bpy.ops.ed.redo()
+    assert _worst(bpy.data.objects[name], [0, 1], second, 1) < 1e-5
 
 
 def test_relative_path_saves_reopens_and_moves_with_the_blend():

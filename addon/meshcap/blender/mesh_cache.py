@@ -1,6 +1,7 @@
 """The "PC2 + Mesh Cache" bake for long sequences: the deformed frames go to a PC2 file and one
-Mesh Cache modifier named MODIFIER plays it. Re-baking reuses MeshCap's modifier and file; the
-artist's other modifiers are never touched."""
+Mesh Cache modifier named MODIFIER plays it. Re-baking reuses MeshCap's modifier; the artist's
+other modifiers are never touched. A bake never overwrites a file: an undo step, or another
+.blend saved from this one, may still play it, and the modifier's path is all they keep."""
 
 import os
 
@@ -32,6 +33,41 @@ def resolve(path, obj):
     return path, bpy.path.abspath(path)
 
 
+def numbered(path, number):
+    """`path` with `.NNN` before its extension (`//a.pc2`, 2 -> `//a.002.pc2`); 0 = itself."""
+    if number == 0:
+        return path
+    stem, ext = os.path.splitext(path)
+    return f"{stem}.{number:03d}{ext}"
+
+
+def unused(setting, absolute):
+    """The setting and file of the first of `absolute`, `<stem>.001.pc2`, ... not on disk."""
+    number = 0
+    while os.path.exists(numbered(absolute, number)):
+        number += 1
+    return numbered(setting, number), numbered(absolute, number)
+
+
+def earlier_files(absolute):
+    """Earlier bakes' files beside `absolute` (the bake's own path, `.NNN` numbered or not):
+    those of the same base name, `absolute` left out."""
+    folder, name = os.path.split(absolute)
+    stem, ext = os.path.splitext(name)
+    parts = stem.rsplit(".", 1)
+    base = parts[0] if len(parts) == 2 and len(parts[1]) == 3 and parts[1].isdigit() else stem
+    found = []
+    for entry in os.listdir(folder or "."):
+        entry_stem, entry_ext = os.path.splitext(entry)
+        if entry_ext != ext or entry == name:
+            continue
+        tail = entry_stem[len(base):]
+        if entry_stem.startswith(base) and (tail == "" or (
+                len(tail) == 4 and tail[0] == "." and tail[1:].isdigit())):
+            found.append(os.path.join(folder, entry))
+    return sorted(found)
+
+
 def remove(obj):
     """Removes MeshCap's Mesh Cache modifier (the file stays on disk, so undo still plays it)."""
     modifier = meshcap_modifier(obj)
@@ -44,14 +80,15 @@ def remove(obj):
 def bake_frames(obj, capture_frames, positions_world, frame_offset, path):
     """positions_world: F x V x 3 (world metres) for `capture_frames`. Writes the PC2 file in the
     object's local coordinates and points MeshCap's Mesh Cache modifier at it, first in the
-    stack so that it replaces the rest shape. Returns the absolute file written."""
+    stack so that it replaces the rest shape. The file is `path`, or when that exists the first
+    free `<stem>.NNN.pc2` beside it (unused). Returns the absolute file written."""
     count = len(obj.data.vertices)
     positions_world = np.asarray(positions_world)
     if positions_world.ndim != 3 or positions_world.shape[1:] != (count, 3):
         raise ValueError(f"'{obj.name}' has {count} vertices but the bake has shape "
                          f"{positions_world.shape}")
     mapping = pc2.frame_mapping(capture_frames, frame_offset)
-    setting, absolute = resolve(path, obj)
+    setting, absolute = unused(*resolve(path, obj))
     matrix = np.array(obj.matrix_world)
     local = np.stack([bake.world_to_local(world, matrix) for world in positions_world])
     pc2.write(absolute, local, mapping["start_frame"], mapping["sample_rate"])

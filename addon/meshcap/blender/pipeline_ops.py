@@ -6,6 +6,7 @@ Track runs the native tracker in a worker thread (meshcap.core.jobs); a modal op
 touches bpy data."""
 
 import json
+import os
 
 import bpy
 import numpy as np
@@ -421,6 +422,11 @@ class MESHCAP_OT_bake(bpy.types.Operator):
                 path = mesh_cache.bake_frames(obj, tracks["frames"], result["vertices"],
                                               settings.frame_offset, settings.pc2_path)
                 where = f"into {path}"
+                earlier = mesh_cache.earlier_files(path)
+                if earlier:  # never overwritten: say what they hold on disk
+                    mib = sum(os.path.getsize(f) for f in earlier) / 2**20
+                    where += (f" (the {len(earlier)} earlier PC2 file(s) beside it, {mib:.1f} "
+                              "MiB, are kept for undo and other .blends; delete them when done)")
                 shape_keys.remove_meshcap_keys(obj)
             else:
                 shape_keys.bake_frames(obj, tracks["frames"], result["vertices"],
