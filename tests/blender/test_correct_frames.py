@@ -718,6 +718,26 @@ def test_resolving_in_edit_mode_leaves_it_first_and_keeps_the_keys():
     assert max(float(np.abs(again[k] - baked[k]).max()) for k in baked) < 1e-6
 
 
+def test_a_handle_is_drawn_edited_as_soon_as_its_move_is_keyed():
+    # The colours followed frame changes only: after G and I the handle stayed green.
+    scene, _, _ = _baked_scene()
+    frame = 5 + scene.meshcap.frame_offset
+    scene.frame_set(frame)
+    handle = handles.handle_objects()[3]
+    tracked_colour, tracked = tuple(handle.color), np.array(handle.location)
+    assert not np.allclose(tracked_colour, handles.EDITED_COLOUR)
+    handle.location = tracked + (0.05, 0.0, 0.0)
+    bpy.context.view_layer.update()
+    assert tuple(handle.color) == tracked_colour  # not keyed: the move is not used
+    handle.keyframe_insert("location", frame=frame)
+    bpy.context.view_layer.update()  # as Blender does after the key
+    assert np.allclose(handle.color, handles.EDITED_COLOUR), tuple(handle.color)
+    handle.location = tracked  # keyed back onto its track: no longer an edit
+    handle.keyframe_insert("location", frame=frame)
+    bpy.context.view_layer.update()
+    assert tuple(handle.color) == tracked_colour, tuple(handle.color)
+
+
 def test_a_count_of_one_reads_in_the_singular():
     scene, _, _ = _baked_scene()
     offset = scene.meshcap.frame_offset

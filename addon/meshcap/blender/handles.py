@@ -689,6 +689,19 @@ def on_frame_change(scene, *args):
     update_display(scene)
 
 
+@persistent
+def on_depsgraph_update(scene, depsgraph):
+    """Keys set (I), moved or deleted change whether a handle is edited at this frame: recolour
+    then too, not only on the next frame change. Cheap otherwise: most updates (a move, a
+    colour set here) touch no action, and only a handle's action counts."""
+    actions = {u.id.name for u in depsgraph.updates if isinstance(u.id, bpy.types.Action)}
+    if not actions:
+        return
+    if any(o.animation_data and o.animation_data.action
+           and o.animation_data.action.name in actions for o in handle_objects()):
+        update_display(scene)
+
+
 # ---------------------------------------------------------------------------------------------
 # Operators
 
@@ -986,9 +999,12 @@ CLASSES = (MeshCapEditSettings, MESHCAP_OT_create_handles, MESHCAP_OT_mute_handl
 def register():
     bpy.types.Scene.meshcap_edit = PointerProperty(type=MeshCapEditSettings)
     bpy.app.handlers.frame_change_post.append(on_frame_change)
+    bpy.app.handlers.depsgraph_update_post.append(on_depsgraph_update)
 
 
 def unregister():
-    if on_frame_change in bpy.app.handlers.frame_change_post:
-        bpy.app.handlers.frame_change_post.remove(on_frame_change)
+    for handlers, handler in ((bpy.app.handlers.frame_change_post, on_frame_change),
+                              (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update)):
+        if handler in handlers:
+            handlers.remove(handler)
     del bpy.types.Scene.meshcap_edit
