@@ -121,6 +121,44 @@ def test_cameras_show_their_frames_as_background_in_step_with_the_timeline():
     assert len(bpy.data.objects["cam05"].data.background_images) == 1
 
 
+def test_each_cameras_background_image_is_named_after_its_camera():
+    # Named after their files they were 000000.jpg, 000000.jpg.001, ...: no camera could be told
+    # from another in the Image editor.
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    capture = core.open_capture(harness.SAMPLE)
+    names = {}
+    for source in capture.cameras:
+        image = bpy.data.objects[source.name].data.background_images[0].image
+        names[source.name] = image.name
+        assert image.name == f"{source.name} frames", image.name
+        assert bpy.path.abspath(image.filepath) == str(source.frames[0])
+    count = len(bpy.data.images)
+    # A re-import finds the same images again (by their files), names and all.
+    assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
+    assert len(bpy.data.images) == count
+    for source in capture.cameras:
+        assert bpy.data.objects[source.name].data.background_images[0].image.name == \
+            names[source.name]
+    # A capture elsewhere replaces the camera's image, and the new one takes the name.
+    import shutil
+    folder = os.path.join(tempfile.mkdtemp(prefix="meshcap_names_"), "capture")
+    shutil.copytree(harness.SAMPLE, folder, ignore=shutil.ignore_patterns("ground_truth"))
+    assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
+    image = bpy.data.objects["cam00"].data.background_images[0].image
+    assert image.name == "cam00 frames", image.name
+    assert bpy.path.abspath(image.filepath).startswith(folder), image.filepath
+    assert not any(i.name.startswith("cam00 frames.") for i in bpy.data.images)
+    # The names are kept in the .blend, and the frames still play from it.
+    path = os.path.join(os.path.dirname(folder), "named.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    scene = bpy.context.scene
+    background = bpy.data.objects["cam05"].data.background_images[0]
+    assert background.image.name == "cam05 frames" and background.image.source == "SEQUENCE"
+    scene.frame_set(scene.meshcap.frame_offset + 7)
+    assert background.image_user.frame_current == 7, background.image_user.frame_current
+
+
 def test_the_backgrounds_and_the_range_follow_a_changed_frame_offset():
     scene = bpy.context.scene
     scene.meshcap.frame_offset = 1

@@ -64,8 +64,20 @@ def attach_background(camera_object, source, frame_count, scene_start):
     path = str(source.video) if is_video else (str(source.frames[0]) if source.frames else "")
     if not path:
         return None
-    image = bpy.data.images.load(path, check_existing=True)
+    previous = {b.image for b in data.background_images if b.image is not None}
     data.background_images.clear()  # MeshCap's own cameras: a re-import replaces them
+    image = bpy.data.images.load(path, check_existing=True)  # a re-import finds it by its file
+    # Named after the file, every camera's image was '000000.jpg' (.001, ...) in the editors.
+    name = f"{camera_object.get('meshcap_camera', camera_object.name)} "
+    name += "video" if is_video else "frames"
+    # An earlier import's image of other files holds the name: gone unless something else
+    # (a compositor node) uses it. Its user count is not lowered by clear(); the map is right.
+    stale = [old for old in previous if old != image
+             and (old.name == name or old.name.startswith(name + "."))]
+    for old, users in bpy.data.user_map(subset=stale).items() if stale else ():
+        if not users and not old.use_fake_user:
+            bpy.data.images.remove(old)
+    image.name = name
     background = data.background_images.new()
     background.image = image
     background.frame_method = "FIT"
