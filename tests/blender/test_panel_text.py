@@ -95,6 +95,17 @@ def test_a_finished_steps_status_does_not_come_back_on_reopening():
     settings = bpy.context.scene.meshcap
     assert settings.status == "", settings.status
     assert not any("tracked in" in text for text in _labels(_draw(panels.MESHCAP_PT_tracking)))
+    # A file saved before the status was kept out of it holds one: cleared on opening.
+    from meshcap.blender import properties
+    settings.status = "MeshCap: tracked in 38.8 s"
+    bpy.app.handlers.save_pre.remove(properties._before_save)
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=path)
+    finally:
+        bpy.app.handlers.save_pre.insert(0, properties._before_save)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    settings = bpy.context.scene.meshcap
+    assert settings.status == "", settings.status
     # Saved during a Track, the file still says so when reopened.
     settings.running, settings.status = True, jobs.describe("features", "cam01", 3, 0.2)
     bpy.ops.wm.save_as_mainfile(filepath=path)

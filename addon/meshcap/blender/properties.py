@@ -255,13 +255,26 @@ def _after_save(_):
     _SAVING.clear()
 
 
-_HANDLERS = (("save_pre", _before_save), ("save_post", _after_save))
+@persistent
+def _after_load(_):
+    """A file saved before they were kept out still holds them: cleared. Not in a file saved
+    mid-Track: the load handler after this one says so in the status."""
+    for scene in bpy.data.scenes:
+        if scene.meshcap.running:
+            continue
+        for group, name in SESSION_ONLY:
+            settings = getattr(scene, group, None)
+            if settings is not None:
+                settings.property_unset(name)
+
+
+_HANDLERS = (("save_pre", _before_save), ("save_post", _after_save), ("load_post", _after_load))
 
 
 def register():
     bpy.types.Scene.meshcap = PointerProperty(type=MeshCapSceneSettings)
     for event, handler in _HANDLERS:
-        getattr(bpy.app.handlers, event).append(handler)
+        getattr(bpy.app.handlers, event).insert(0, handler)  # load: before pipeline_ops' own
 
 
 def unregister():
