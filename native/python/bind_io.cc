@@ -3,6 +3,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include "io/calibration.h"
+#include "io/calibration_import.h"
 #include "io/capture.h"
 #include "io/capture_check.h"
 #include "python/bindings.h"
@@ -17,9 +18,27 @@ void BindIo(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("fps", &Calibration::fps)
       .def_readwrite("cameras", &Calibration::cameras)
+      .def_readonly("warnings", &Calibration::warnings)
       .def("find", &Calibration::Find, py::return_value_policy::reference_internal);
   m.def("read_calibration", &ReadCalibrationJson, py::arg("path"),
         "Read calibration.json (meshcap.calibration.v1); ValueError names file, camera, field");
+  m.def(
+      "read_calibration_any",
+      [](const std::filesystem::path& path, double fps, double scale,
+         std::pair<int, int> size, std::pair<int, int> resize) {
+        const CalibrationImportOptions options{
+            .fps = fps, .translation_scale = scale, .width = size.first, .height = size.second,
+            .resize_width = resize.first, .resize_height = resize.second};
+        std::string error;
+        if (!options.Check(&error)) throw std::invalid_argument(error);
+        return ReadCalibrationAny(path, options);
+      },
+      py::arg("path"), py::kw_only(), py::arg("fps") = CalibrationImportOptions{}.fps,
+      py::arg("scale") = CalibrationImportOptions{}.translation_scale,
+      py::arg("size") = std::pair<int, int>{0, 0}, py::arg("resize") = std::pair<int, int>{0, 0},
+      "What `meshcap calib convert` reads: calibration.json, a Pose2Sim/Anipose .toml, EasyMocap "
+      "intri.yml + extri.yml or their folder; size = (W, H) for EasyMocap files without it, "
+      "resize = (W, H) rescales the intrinsics to resized frames; ValueError names file, camera");
   m.def("write_calibration", &WriteCalibrationJson, py::arg("calibration"), py::arg("path"));
 
   py::enum_<FrameSourceKind>(m, "FrameSourceKind")

@@ -13,6 +13,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ..core import jobs
+from ..core.text import count
 from ..core import tracks as track_core
 from . import mesh_cache, paths, shape_keys, track_store
 
@@ -91,8 +92,8 @@ def scan_object(context):
 def scan_arrays(obj):
     """The scan's rest shape in world coordinates (V float64 #V x 3) and its triangles (F)."""
     mesh = obj.data
-    count = len(mesh.vertices)
-    co = np.empty(count * 3, dtype=np.float32)
+    vertices = len(mesh.vertices)
+    co = np.empty(vertices * 3, dtype=np.float32)
     if mesh.shape_keys is not None:
         mesh.shape_keys.reference_key.data.foreach_get("co", co)
     else:
@@ -101,7 +102,7 @@ def scan_arrays(obj):
     F = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
     mesh.loop_triangles.foreach_get("vertices", F)
     M = world_matrix(obj)
-    V = co.reshape(count, 3).astype(np.float64) @ M[:3, :3].T + M[:3, 3]
+    V = co.reshape(vertices, 3).astype(np.float64) @ M[:3, :3].T + M[:3, 3]
     return V, F.reshape(-1, 3)
 
 
@@ -182,6 +183,20 @@ class _BackgroundJob:
         return self._finish(context, self._job)
 
 
+def _camera_named(problem):
+    """The camera a capture message names ("...: camera 'cam03': frame 17 ..."), or ""."""
+    start = problem.find("camera '")
+    if start < 0:
+        return ""
+    start += len("camera '")
+    return problem[start:problem.find("'", start)]
+
+
+def _is_frame_problem(problem):
+    camera = _camera_named(problem)
+    return bool(camera) and f"camera '{camera}': frame " in problem
+
+
 class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
     """Decode every frame, plate and mask of the capture as Track would and list each unusable
     one (file, camera, frame), before a long Track finds it; in the background, Esc cancels"""
@@ -216,10 +231,19 @@ class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
             settings.status = f"MeshCap: every image decodes at its camera's size ({seconds:.1f} s)"
             self.report({"INFO"}, settings.status)
             return {"FINISHED"}
+        # One line per camera: a camera's images are usually unusable for one cause (resized
+        # frames), and 200 lines of it bury the other cameras. `meshcap info --check` lists all.
+        by_camera = {}
         for problem in problems:
-            self.report({"WARNING"}, f"MeshCap: {problem}")
-        settings.status = (f"MeshCap: {len(problems)} unusable image"
-                           f"{'' if len(problems) == 1 else 's'}, the first: {problems[0]}")
+            by_camera.setdefault(_camera_named(problem), []).append(problem)
+        for camera, found in by_camera.items():
+            more = f" (and {len(found) - 1} more of camera '{camera}')" if len(found) > 1 else ""
+            self.report({"WARNING"}, f"MeshCap: {found[0]}{more}")
+        # The summary quotes a frame's problem when there is one: its advice (a resize) is
+        # what a plate's or mask's lacks.
+        first = next((p for p in problems if _is_frame_problem(p)), problems[0])
+        settings.status = (f"MeshCap: {count(len(problems), 'unusable image')} in "
+                           f"{count(len(by_camera), 'camera')}, e.g. {first}")
         self.report({"ERROR"}, settings.status)
         return {"CANCELLED"}
 
@@ -425,8 +449,9 @@ class MESHCAP_OT_bake(bpy.types.Operator):
                 earlier = mesh_cache.earlier_files(path)
                 if earlier:  # never overwritten: say what they hold on disk
                     mib = sum(os.path.getsize(f) for f in earlier) / 2**20
-                    where += (f" (the {len(earlier)} earlier PC2 file(s) beside it, {mib:.1f} "
-                              "MiB, are kept for undo and other .blends; delete them when done)")
+                    where += (f" ({count(len(earlier), 'earlier PC2 file')} beside it, "
+                              f"{mib:.1f} MiB, kept for undo and other .blends; delete them "
+                              "when done)")
                 shape_keys.remove_meshcap_keys(obj)
             else:
                 shape_keys.bake_frames(obj, tracks["frames"], result["vertices"],
@@ -487,9 +512,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         kept = ""
         handles.refresh_references(stored)
         if lost_edits and handles.handle_objects():
-            count = len(lost_edits)
-            self.report({"WARNING"}, f"MeshCap: the handles' edits on {count} "
-                        f"frame{'s are' if count > 1 else ' is'} not in the PC2 file: hand "
+            self.report({"WARNING"}, f"MeshCap: the handles' edits on "
+                        f"{count(len(lost_edits), 'frame')} are not in the PC2 file: hand "
                         "correction works on a Shape Keys bake (Bake To: Shape Keys, then Bake)")
         if handles.handle_objects() and settings.bake_mode == "SHAPE_KEYS":
             # The kept handles' edits go on the new keys, by Re-solve Edited's own path, with
@@ -505,12 +529,13 @@ class MESHCAP_OT_bake(bpy.types.Operator):
             else:
                 handles.update_display(scene)
                 if rows:
-                    kept = f"; kept the edits on {len(rows)} frame{'s' if len(rows) > 1 else ''}"
+                    kept = f"; kept the edits on {count(len(rows), 'frame')}"
                 if rows and settings.fit:
                     self.report({"WARNING"}, "MeshCap: the frames with edits follow the "
                                 "constraints only, without the silhouette fit")
-        self.report({"INFO"}, f"MeshCap: baked {len(tracks['frames'])} frames on '{obj.name}' "
-                    f"{where} with {len(result['tracks'])} constraints{kept}")
+        self.report({"INFO"}, f"MeshCap: baked {count(len(tracks['frames']), 'frame')} on "
+                    f"'{obj.name}' {where} with {count(len(result['tracks']), 'constraint')}"
+                    f"{kept}")
         return {"FINISHED"}
 
 
@@ -525,12 +550,12 @@ def baked_world_frames(obj, frames):
         return np.stack([shape_keys.bake.local_to_world(c, M) for c in cached]).astype(
             np.float32)
     keys = obj.data.shape_keys.key_blocks
-    count = len(obj.data.vertices)
-    out = np.empty((len(frames), count, 3), dtype=np.float32)
-    buffer = np.empty(count * 3, dtype=np.float32)
+    vertices = len(obj.data.vertices)
+    out = np.empty((len(frames), vertices, 3), dtype=np.float32)
+    buffer = np.empty(vertices * 3, dtype=np.float32)
     for row, frame in enumerate(frames):
         keys[shape_keys.bake.key_name(int(frame))].data.foreach_get("co", buffer)
-        out[row] = shape_keys.bake.local_to_world(buffer.reshape(count, 3), M)
+        out[row] = shape_keys.bake.local_to_world(buffer.reshape(vertices, 3), M)
     return out
 
 
