@@ -661,7 +661,8 @@ def test_a_pc2_bake_says_that_the_edits_are_not_in_its_file():
     assert [text for text in warnings if "not in the PC2 file" in text] == [
         f"MeshCap: the handles' edits on {edited} frames are not in the PC2 file: hand correction "
         "works on a Shape Keys bake (Bake To: Shape Keys, then Bake)"], warnings
-    assert not [text for kind, text in again.lines if "PC2 file" in text], again.lines
+    # (The bake's own report names the earlier PC2 files it keeps: not this warning.)
+    assert not [text for kind, text in again.lines if "not in the PC2 file" in text], again.lines
 
 
 def test_a_handle_moved_but_not_keyed_is_named():
