@@ -243,4 +243,40 @@ def test_check_images_lists_each_unusable_frame():
     assert f"{cut}: camera 'cam03': frame 17: truncated JPEG" in settings.status, settings.status
 
 
+
+def test_check_images_sums_up_a_camera_of_resized_frames_with_a_frame_s_advice():
+    """cam00's frames and plate at half size: counted per camera, and the summary quotes a
+    frame's problem (with the resize advice), not the plate's."""
+    import shutil
+    import subprocess
+    from meshcap.blender import pipeline_ops
+    folder = os.path.join(tempfile.mkdtemp(prefix="meshcap_check_half_"), "capture")
+    shutil.copytree(harness.SAMPLE, folder, ignore=shutil.ignore_patterns("ground_truth"))
+    settings = bpy.context.scene.meshcap
+    assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
+    cam00 = os.path.join(folder, "cameras", "cam00")
+    plate = os.path.join(folder, "backgrounds", "cam00.png")
+    half = os.path.join(os.path.dirname(folder), "half")
+    os.makedirs(half)
+    for source, target in ((os.path.join(cam00, "%06d.jpg"), os.path.join(half, "%06d.jpg")),
+                           (plate, os.path.join(half, "plate.png"))):
+        subprocess.run(["ffmpeg", "-v", "error", "-i", source, "-vf", "scale=160:160", "-q:v",
+                        "2", "-start_number", "0", target], check=True)
+    shutil.move(os.path.join(half, "plate.png"), plate)
+    for name in os.listdir(half):
+        shutil.move(os.path.join(half, name), os.path.join(cam00, name))
+    try:
+        bpy.ops.meshcap.check_capture()
+    except RuntimeError as error:
+        assert "25 unusable images in 1 camera" in str(error), error
+    else:
+        raise AssertionError("resized frames passed the check")
+    assert settings.status.startswith(
+        f"MeshCap: 25 unusable images in 1 camera, e.g. {cam00}/000000.jpg: camera 'cam00': "
+        "frame 0 is 160x160 but calibration.json says 320x320; the aspect ratio is the same"), \
+        settings.status
+    assert pipeline_ops._camera_named(f"{plate}: camera 'cam00': background plate") == "cam00"
+    assert pipeline_ops._camera_named("calibration.json: no camera") == ""
+
+
 harness.run(dict(globals()))
