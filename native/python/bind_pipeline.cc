@@ -336,7 +336,7 @@ void BindPipeline(py::module_& m) {
   m.def(
       "align_scan",
       [](const std::filesystem::path& capture_dir, const ArrayD& V, const ArrayI& F, int frame,
-         const py::object& progress, const py::kwargs& kwargs) {
+         const std::string& scan_name, const py::object& progress, const py::kwargs& kwargs) {
         const PipelineOptions options = OptionsFromKwargs(kwargs);
         const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
         // A frame range Track would refuse is refused here too, with Track's message.
@@ -344,15 +344,16 @@ void BindPipeline(py::module_& m) {
           ResolveTrackRun(capture, options.run);
         const TriangleMesh scan = MakeTriangleMesh(Matrix3(V, "V"), Faces(F));
         const Alignment a = WithProgress(progress, [&](const ProgressCallback& callback) {
-          return AlignScanToCapture(capture, frame, scan, options, callback);
+          return AlignScanToCapture(capture, frame, scan, options, callback, scan_name);
         });
         return py::dict(py::arg("R") = a.R, py::arg("t") = a.t, py::arg("overlap") = a.overlap,
                         py::arg("icp_rms") = a.icp_rms);
       },
       py::arg("capture"), py::arg("V"), py::arg("F"), py::kw_only(), py::arg("frame") = 0,
-      py::arg("progress") = py::none(),
+      py::arg("scan_name") = "the scan", py::arg("progress") = py::none(),
       "Rigid alignment of the scan (V world, F) at a capture frame: dict R, t (aligned = R V + t), "
-      "overlap, icp_rms; a frame_range Track refuses is a ValueError");
+      "overlap, icp_rms; a frame_range Track refuses is a ValueError; scan_name starts a refusal "
+      "of its size");
   // Below it `meshcap run` warns that the alignment is doubtful; the add-on warns the same.
   m.attr("LOW_ALIGNMENT_OVERLAP") = kLowAlignmentOverlap;
   m.def("low_alignment_advice", &LowAlignmentAdvice, py::arg("align_none"),

@@ -47,6 +47,14 @@ def test_a_frame_range_track_refuses_is_refused_the_same_way():
     assert bpy.ops.meshcap.align_scan() == {"FINISHED"}
 
 
+def test_a_scan_in_millimetres_is_refused_naming_the_object():
+    settings = _scene()
+    settings.scan.scale = (1000, 1000, 1000)
+    align = _refusal(bpy.ops.meshcap.align_scan)
+    assert f"MeshCap: '{settings.scan.name}': the scan is " in align, align
+    assert "it is probably in millimetres: scale it by 0.001" in align, align
+
+
 _CHILD = """
 import bpy, os
 capture = {capture!r}

@@ -9,6 +9,7 @@ import bpy
 import numpy as np
 
 from ..core import bake, pc2
+from ..core.text import count
 
 MODIFIER = "MeshCap Cache"
 
@@ -82,11 +83,11 @@ def bake_frames(obj, capture_frames, positions_world, frame_offset, path):
     object's local coordinates and points MeshCap's Mesh Cache modifier at it, first in the
     stack so that it replaces the rest shape. The file is `path`, or when that exists the first
     free `<stem>.NNN.pc2` beside it (unused). Returns the absolute file written."""
-    count = len(obj.data.vertices)
+    vertices = len(obj.data.vertices)
     positions_world = np.asarray(positions_world)
-    if positions_world.ndim != 3 or positions_world.shape[1:] != (count, 3):
-        raise ValueError(f"'{obj.name}' has {count} vertices but the bake has shape "
-                         f"{positions_world.shape}")
+    if positions_world.ndim != 3 or positions_world.shape[1:] != (vertices, 3):
+        raise ValueError(f"'{obj.name}' has {count(vertices, 'vertex', 'vertices')} but the bake "
+                         f"has shape {positions_world.shape}")
     mapping = pc2.frame_mapping(capture_frames, frame_offset)
     setting, absolute = unused(*resolve(path, obj))
     matrix = np.array(obj.matrix_world)

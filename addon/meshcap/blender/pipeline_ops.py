@@ -314,7 +314,8 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
             self.report({"WARNING"}, f"MeshCap: {warning}")
         seconds = job.finished - job.started
         self.report({"INFO"}, with_note(
-            f"MeshCap: {summary['trajectories']} trajectories, mean confidence "
+            f"MeshCap: {count(summary['trajectories'], 'trajectory', 'trajectories')}, mean "
+            "confidence "
             f"{summary['mean_confidence']:.0f} 1/m ({seconds:.1f} s)"))
         # The panel's next line gives the trajectories and their confidence.
         settings.status = with_note(f"MeshCap: tracked in {seconds:.1f} s")
@@ -360,7 +361,8 @@ class MESHCAP_OT_align_scan(bpy.types.Operator):
         V, F = scan_arrays(obj)
         frame = settings.frame_begin if settings.use_frame_range else 0
         try:
-            result = _native().align_scan(folder, V, F, frame=frame, **settings.pipeline_options())
+            result = _native().align_scan(folder, V, F, frame=frame, scan_name=f"'{obj.name}'",
+                                          **settings.pipeline_options())
         except (ValueError, RuntimeError) as error:
             _report_error(self, error)
             return {"CANCELLED"}
