@@ -135,6 +135,10 @@ void AddRunCommand(CLI::App& app) {
   command->add_option("--contour-rim", o.contour.rim_cosine,
                       "Contour fit: largest |cos| between a rim vertex's normal and its ray")
       ->capture_default_str();
+  command->add_option("--part-fit", o.part_fit.enabled,
+                      "Beyond the paper: each mesh part holding no constraint (a scan of loose "
+                      "parts) gets the rigid pose that best fits the silhouettes (1 on, 0 off)")
+      ->capture_default_str();
   command->add_option("--late-tracks", o.late_tracks,
                       "Constrain trajectories that start after the first frame too (two passes): "
                       "1 on, 0 off (the paper's method)")

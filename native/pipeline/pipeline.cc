@@ -34,6 +34,7 @@ bool PipelineOptions::Check(std::string* error) const {
   if (!deform.Check(&why)) return *error = "deform: " + why, false;
   if (!fit.Check(&why)) return *error = "fit: " + why, false;
   if (!contour.Check(&why)) return *error = "contour: " + why, false;
+  if (!part_fit.Check(&why)) return *error = "part fit: " + why, false;
   if (!(missing_weight >= 0 && missing_weight <= 1))
     return *error = "missing_weight must be in [0, 1]", false;
   if (!(carry_radius >= 0) || !std::isfinite(carry_radius))
@@ -228,7 +229,7 @@ struct TrackView {
 // `on_frame(row, V_t)`; progress fractions run over [begin, end].
 void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackView& view,
                const PipelineOptions& options, const Constraints& set, bool fit,
-               bool contour_fit, FrameSilhouettes* silhouettes,
+               bool contour_fit, bool part_fit, FrameSilhouettes* silhouettes,
                const std::function<void(int, const Eigen::MatrixXd&)>& on_frame,
                ProgressReporter& reporter, double begin, double end) {
   const int frames = static_cast<int>(view.tracks.frames.size());
@@ -241,6 +242,12 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
   if (contour_fit && silhouettes)
     contour = std::make_unique<ContourFitter>(V, F, set.vertices, options.contour,
                                               options.deform.weld_distance);
+  std::unique_ptr<PartFitter> parts;
+  if (part_fit && silhouettes) {
+    parts = std::make_unique<PartFitter>(V, F, set.vertices, options.part_fit,
+                                         options.deform.weld_distance);
+    if (parts->empty()) parts.reset();  // a scan in one piece: nothing to do
+  }
   const HeldTracks held =
       HoldTracks(view.tracks, set.tracks, options.missing_weight, set.reference,
                  options.select_over_time ? options.selection.t_dist : 0.0,
@@ -259,6 +266,10 @@ void SolvePass(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const TrackVi
       // The fit moves the outlines, and with them the volume the solve's scale restored.
       V_t = deformer.RestoreVolume(V_t);
     }
+    // After the contour fit and the volume scale, which would otherwise move the fitted parts
+    // again (robot: 46.6 mm after, 62.8 before; docs/second_subject.md).
+    if (parts)
+      V_t = parts->Fit(V_t, silhouettes->cameras(), silhouettes->At(view.tracks.frames[row]));
     on_frame(row, V_t);
     reporter.Report({"deform", "", view.tracks.frames[row],
                      begin + (end - begin) * (row + 1.0) / frames});
@@ -536,7 +547,9 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   LateAssociation late(view, options.late_window);
   if (options.late_tracks && late.AnyLate()) {
     // Each association round solves with the current constraints and re-attaches every late
-    // trajectory to that pose. The pose is refined by the contour fit when it is on (a late
+    // trajectory to that pose (without the part fit: parts it moves catch late trajectories
+    // that slide, and are then held by them; robot 46.6 -> 67.0 mm with it). The pose is refined
+    // by the contour fit when it is on (a late
     // trajectory inherits the pose's error at its first frame, and the outlines correct the
     // lagging legs most), else by the hull fit, whatever `fit` says; with `fit` on, by both.
     const int rounds = options.late_rounds;
@@ -545,7 +558,7 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     for (int round = 0; round < rounds; ++round) {
       late.Reset();
       SolvePass(V, F, view, options, Chosen(result.selection, reference), pass_fit, pass_contour,
-                silhouettes,
+                false, silhouettes,
                 [&](int row, const Eigen::MatrixXd& V_t) { late.Observe(row, V_t); }, reporter,
                 round / (rounds + 1.0), (round + 1) / (rounds + 1.0));
       std::vector<int> known_vertices(N, -1);
@@ -565,13 +578,13 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     const Constraints set = Chosen(result.selection, reference);
     for (int n : set.tracks) result.late_constraints += late.IsLate(n) ? 1 : 0;
     result.reference_positions = set.reference;
-    SolvePass(V, F, view, options, set, options.fit.enabled, options.contour.enabled, silhouettes,
-              on_frame, reporter, rounds / (rounds + 1.0), 1);
+    SolvePass(V, F, view, options, set, options.fit.enabled, options.contour.enabled,
+              options.part_fit.enabled, silhouettes, on_frame, reporter, rounds / (rounds + 1.0), 1);
   } else {
     const Constraints set = Chosen(result.selection, reference);
     result.reference_positions = set.reference;
-    SolvePass(V, F, view, options, set, options.fit.enabled, options.contour.enabled, silhouettes,
-              on_frame, reporter, 0, 1);
+    SolvePass(V, F, view, options, set, options.fit.enabled, options.contour.enabled,
+              options.part_fit.enabled, silhouettes, on_frame, reporter, 0, 1);
   }
   result.selected.assign(N, false);
   for (int n : result.selection.tracks) result.selected[n] = true;

@@ -20,6 +20,7 @@
 #include "io/frame_reader.h"
 #include "mesh/triangle_mesh.h"
 #include "pipeline/contour_fit.h"
+#include "pipeline/part_fit.h"
 #include "pipeline/silhouette_fit.h"
 #include "silhouette/silhouette.h"
 #include "silhouette/visual_hull.h"
@@ -48,6 +49,9 @@ struct PipelineOptions {
   DeformOptions deform{.twist_planarity = 0.3, .rigid_iterations = 3, .preserve_volume = true};
   SilhouetteFitOptions fit;               // pulls each frame back into its visual hull
   ContourFitOptions contour;              // pulls each frame's outlines onto the silhouettes
+  // A rigid pose, per frame, for each part of the scan that holds no constraint, after the
+  // contour fit of the final pass (part_fit.h); nothing on a scan in one piece.
+  PartFitOptions part_fit;
   // A constraint whose track is unknown at a frame holds its last known position, weighted by
   // this fraction of its last confidence, so the body part it pins does not float free.
   // Dimensionless, default 0.05; 0 drops the constraint in such frames.

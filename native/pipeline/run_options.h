@@ -71,6 +71,7 @@ void VisitPipelineOptions(Options& o, Visit&& visit) {
   visit("contour-track-weight", "contour track_weight", o.contour.track_weight);
   visit("contour-proxy", "contour proxy_vertices", o.contour.proxy_vertices);
   visit("contour-rim", "contour rim_cosine", o.contour.rim_cosine);
+  visit("part-fit", nullptr, o.part_fit.enabled);
   visit("late-tracks", nullptr, o.late_tracks);
   visit("late-rounds", "late_rounds", o.late_rounds);
   visit("late-window", "late_window", o.late_window);

@@ -1,0 +1,420 @@
+#include "pipeline/part_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <opencv2/imgproc.hpp>
+
+#include "camera/rasterize.h"
+#include "mesh/geometry.h"
+#include "util/error.h"
+
+namespace meshcap {
+
+bool PartFitOptions::Check(std::string* error) const {
+  auto fail = [&](const char* message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (!(rotation_step > 0 && min_rotation_step > 0 && min_rotation_step <= rotation_step))
+    return fail("part fit rotation steps must be > 0, the last <= the first");
+  if (!(translation_step > 0 && min_translation_step > 0 &&
+        min_translation_step <= translation_step))
+    return fail("part fit translation steps must be > 0, the last <= the first");
+  if (max_evaluations < 1) return fail("part fit max_evaluations must be >= 1");
+  if (!(bridge_weight >= 0) || !std::isfinite(bridge_weight) || !(bridge_tolerance > 0))
+    return fail("part fit bridge weight must be >= 0 and its tolerance > 0");
+  if (!(prior_weight >= 0) || !std::isfinite(prior_weight))
+    return fail("part fit prior weight must be >= 0");
+  if (min_pixels < 0) return fail("part fit min_pixels must be >= 0");
+  return true;
+}
+
+namespace {
+
+// Pixel values of the score (a pixel of uncovered silhouette is worth +1).
+constexpr float kUncovered = 1.0f;
+// Silhouette already covered: by a constrained part, or by another loose part. Small, since a
+// limb in front of the body covers such pixels rightly in some views.
+constexpr float kCoveredByFixed = -0.25f;
+constexpr float kCoveredByLoose = -0.5f;
+// Outside the silhouette: -1, less this per pixel of distance to the uncovered silhouette (up
+// to kMaxDistance), so a part wholly outside is drawn towards where a limb is missing.
+constexpr float kDistanceLoss = 0.1f;
+constexpr float kMaxDistance = 40.0f;
+// The prior's scales.
+constexpr double kPriorAngle = 0.5, kPriorShift = 0.1;
+
+// Best rotation and translation taking `from` onto `to` (n x 3 each, n >= 1).
+void Kabsch(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
+            Eigen::Vector3d* t) {
+  const Eigen::RowVector3d a = from.colwise().mean(), b = to.colwise().mean();
+  const Eigen::Matrix3d S = (from.rowwise() - a).transpose() * (to.rowwise() - b);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d V = svd.matrixV();
+  if ((V * svd.matrixU().transpose()).determinant() < 0) V.col(2) *= -1;
+  *R = V * svd.matrixU().transpose();
+  *t = b.transpose() - *R * a.transpose();
+}
+
+Eigen::Matrix3d RotationOf(const Eigen::Vector3d& w) {
+  const double angle = w.norm();
+  if (angle == 0) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+}  // namespace
+
+// Per camera, the value of each pixel for the part being fitted, and the pixels of a pose.
+class PartFitter::Scorer {
+ public:
+  Scorer(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& silhouettes,
+         const Eigen::MatrixXd& V_t, const Eigen::MatrixXi& fixed_faces)
+      : cameras_(cameras) {
+    if (silhouettes.size() != cameras.size())
+      ThrowInvalid("part fit: ", silhouettes.size(), " silhouettes for ", cameras.size(),
+                   " cameras");
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      const Camera& camera = cameras[c];
+      const cv::Mat& silhouette = silhouettes[c];
+      if (silhouette.rows != camera.height || silhouette.cols != camera.width ||
+          silhouette.type() != CV_8U)
+        ThrowInvalid("part fit: silhouette ", c, " is not a ", camera.width, " x ",
+                     camera.height, " CV_8U mask");
+      const cv::Mat fixed = RasterizeSilhouette(camera, V_t, fixed_faces);
+      const cv::Mat uncovered = (silhouette != 0) & (fixed == 0);
+      cv::Mat distance;
+      cv::distanceTransform(uncovered == 0, distance, cv::DIST_L2, 3);
+      cv::Mat value(camera.height, camera.width, CV_32F);
+      for (int y = 0; y < camera.height; ++y) {
+        const uint8_t* s = silhouette.ptr<uint8_t>(y);
+        const uint8_t* u = uncovered.ptr<uint8_t>(y);
+        const float* d = distance.ptr<float>(y);
+        float* v = value.ptr<float>(y);
+        for (int x = 0; x < camera.width; ++x)
+          v[x] = u[x] ? kUncovered
+                 : s[x] ? kCoveredByFixed
+                        : -1.0f - kDistanceLoss * std::min(d[x], kMaxDistance);
+      }
+      values_.push_back(value);
+      loose_.push_back(cv::Mat::zeros(camera.height, camera.width, CV_16U));
+      stamp_.push_back(cv::Mat::zeros(camera.height, camera.width, CV_32S));
+    }
+    pixels_.resize(cameras.size());
+  }
+
+  // Sum of the pixel values under the part at positions P (#part vertices x 3, triangles F);
+  // *area = the pixels it covers. With `record`, its pixels are kept for Add / Remove.
+  double Score(const Eigen::MatrixXd& P, const Eigen::MatrixXi& F, int* area,
+               bool record = false) {
+    double sum = 0;
+    int count = 0;
+    projected_.resize(P.rows());
+    visible_.resize(P.rows());
+    for (size_t c = 0; c < cameras_.size(); ++c) {
+      const Camera& camera = cameras_[c];
+      ++generation_;
+      if (record) pixels_[c].clear();
+      for (Eigen::Index i = 0; i < P.rows(); ++i)
+        visible_[i] = camera.Project(P.row(i).transpose(), &projected_[i]) &&
+                      projected_[i].allFinite();
+      const float* value_data = values_[c].ptr<float>();
+      const uint16_t* loose_data = loose_[c].ptr<uint16_t>();
+      int* stamp_data = stamp_[c].ptr<int>();
+      for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        if (!visible_[F(f, 0)] || !visible_[F(f, 1)] || !visible_[F(f, 2)]) continue;
+        ForPixels(projected_[F(f, 0)], projected_[F(f, 1)], projected_[F(f, 2)], camera,
+                  [&](int x, int y) {
+                    const int at = y * camera.width + x;
+                    int& s = stamp_data[at];
+                    if (s == generation_) return;
+                    s = generation_;
+                    float v = value_data[at];
+                    if (v == kUncovered && loose_data[at] > 0) v = kCoveredByLoose;
+                    sum += v;
+                    ++count;
+                    if (record) pixels_[c].push_back(at);
+                  });
+      }
+    }
+    if (area) *area = count;
+    return sum;
+  }
+  // The pixels of the last recorded Score count as (no longer) covered by a loose part.
+  void Add(int delta) {
+    for (size_t c = 0; c < cameras_.size(); ++c) {
+      uint16_t* loose = loose_[c].ptr<uint16_t>();
+      for (int p : pixels_[c]) loose[p] = static_cast<uint16_t>(loose[p] + delta);
+    }
+  }
+  std::vector<std::vector<int>> TakePixels() {
+    return std::exchange(pixels_, std::vector<std::vector<int>>(cameras_.size()));
+  }
+  void SetPixels(std::vector<std::vector<int>> pixels) { pixels_ = std::move(pixels); }
+
+ private:
+  // Calls visit(x, y) for each pixel whose centre lies in the triangle (edges included, as
+  // RasterizeSilhouette fills them), row by row: each edge bounds a row's span on one side.
+  template <typename Visit>
+  static void ForPixels(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                        const Eigen::Vector2d& c, const Camera& camera, const Visit& visit) {
+    const double area = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+    if (area == 0) return;
+    const double sign = area > 0 ? 1.0 : -1.0;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()})))),
+              x1 = std::min(camera.width - 1,
+                            static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()})))),
+              y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()})))),
+              y1 = std::min(camera.height - 1,
+                            static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+    if (x0 > x1) return;
+    const Eigen::Vector2d* corners[3] = {&a, &b, &c};
+    constexpr double kSlack = 1e-9;  // a centre on an edge is inside
+    for (int y = y0; y <= y1; ++y) {
+      double lo = x0, hi = x1;
+      for (int k = 0; k < 3 && lo <= hi; ++k) {
+        const Eigen::Vector2d& p = *corners[k];
+        const Eigen::Vector2d& q = *corners[(k + 1) % 3];
+        // edge(x) = sign ((q - p).x (y - p.y) - (q - p).y (x - p.x)) = A + B x >= 0
+        const double B = -sign * (q.y() - p.y());
+        const double A = sign * ((q.x() - p.x()) * (y - p.y()) + (q.y() - p.y()) * p.x());
+        if (B > 0) lo = std::max(lo, std::ceil(-A / B - kSlack));
+        else if (B < 0) hi = std::min(hi, std::floor(-A / B + kSlack));
+        else if (A < 0) hi = lo - 1;
+      }
+      for (int x = static_cast<int>(lo); x <= static_cast<int>(hi); ++x) visit(x, y);
+    }
+  }
+
+  const std::vector<Camera>& cameras_;
+  std::vector<cv::Mat> values_, loose_, stamp_;
+  std::vector<std::vector<int>> pixels_;
+  std::vector<Eigen::Vector2d> projected_;
+  std::vector<char> visible_;
+  int generation_ = 0;
+};
+
+PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                       const std::vector<int>& held, const PartFitOptions& options,
+                       double weld_distance)
+    : options_(options), V_(V) {
+  std::string why;
+  if (!options.Check(&why)) ThrowInvalid("PartFitter: ", why);
+  if (V.cols() != 3 || F.cols() != 3) ThrowInvalid("PartFitter: V and F must be n x 3");
+  const int n = static_cast<int>(V.rows());
+  for (int h : held)
+    if (h < 0 || h >= n) ThrowInvalid("PartFitter: no vertex ", h, " of ", n);
+  if (held.empty()) return;  // nothing to hang a part from
+  std::vector<int> representatives;
+  const std::vector<int> weld = WeldVertices(V, weld_distance, &representatives);
+  Eigen::MatrixXi F_welded(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) F_welded(f, k) = weld[F(f, k)];
+  int count = 0;
+  const Eigen::VectorXi label =
+      ConnectedComponents(static_cast<int>(representatives.size()), F_welded, &count);
+  std::vector<int> part_of(n), local(n);
+  parts_.resize(count);
+  for (int i = 0; i < n; ++i) {
+    part_of[i] = label[weld[i]];
+    local[i] = static_cast<int>(parts_[part_of[i]].vertices.size());
+    parts_[part_of[i]].vertices.push_back(i);
+  }
+  std::vector<char> constrained(count, 0);
+  for (int h : held) constrained[part_of[h]] = 1;
+  std::vector<int> face_count(count, 0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) ++face_count[part_of[F(f, 0)]];
+  is_loose_.assign(count, 0);
+  std::vector<int> candidates;
+  for (int c = 0; c < count; ++c)
+    if (!constrained[c] && face_count[c] > 0) {
+      is_loose_[c] = 1;
+      candidates.push_back(c);
+    }
+  if (candidates.empty()) return;
+
+  int fixed = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) fixed += constrained[part_of[F(f, 0)]];
+  fixed_faces_.resize(fixed, 3);
+  for (int c = 0; c < count; ++c) {
+    Part& part = parts_[c];
+    part.faces.resize(face_count[c], 3);
+    part.rest.resize(part.vertices.size(), 3);
+    for (size_t i = 0; i < part.vertices.size(); ++i) part.rest.row(i) = V.row(part.vertices[i]);
+  }
+  std::vector<int> filled(count, 0);
+  fixed = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int c = part_of[F(f, 0)];
+    if (constrained[c]) fixed_faces_.row(fixed++) = F.row(f);
+    for (int k = 0; k < 3; ++k) parts_[c].faces(filled[c], k) = local[F(f, k)];
+    ++filled[c];
+  }
+
+  // Per loose part, its nearest vertex pair with every other part.
+  struct Link {
+    double distance = std::numeric_limits<double>::infinity();
+    int own = -1, other = -1;
+  };
+  std::vector<std::vector<Link>> links(count);
+  for (int p : candidates) {
+    links[p].assign(count, Link());
+    const Part& part = parts_[p];
+    for (size_t i = 0; i < part.vertices.size(); ++i)
+      for (int j = 0; j < n; ++j) {
+        const int q = part_of[j];
+        if (q == p) continue;
+        const double d = (V.row(part.vertices[i]) - V.row(j)).squaredNorm();
+        if (d < links[p][q].distance) links[p][q] = {d, static_cast<int>(i), j};
+      }
+  }
+  // Grown from the constrained parts, the nearest loose part first: each hangs from the part
+  // it is nearest to among those already placed (a foot from its leg, not from the hips).
+  std::vector<char> placed = constrained;
+  std::vector<char> done(count, 0);
+  for (size_t step = 0; step < candidates.size(); ++step) {
+    double best = std::numeric_limits<double>::infinity();
+    int best_p = -1, best_q = -1;
+    for (int p : candidates) {
+      if (done[p]) continue;
+      for (int q = 0; q < count; ++q)
+        if (placed[q] && links[p][q].distance < best) {
+          best = links[p][q].distance;
+          best_p = p, best_q = q;
+        }
+    }
+    if (best_p < 0) break;  // the rest touch nothing placed (no vertices elsewhere)
+    Part& part = parts_[best_p];
+    part.parent = best_q;
+    part.bridge = links[best_p][best_q].own;
+    part.parent_vertex = links[best_p][best_q].other;
+    part.bridge_length = std::sqrt(best);
+    placed[best_p] = done[best_p] = 1;
+    loose_.push_back(best_p);
+  }
+  previous_.resize(count);
+}
+
+Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
+                                const std::vector<cv::Mat>& silhouettes) {
+  last_evaluations_ = 0;
+  if (loose_.empty()) return V_t;
+  if (V_t.rows() != V_.rows() || V_t.cols() != 3)
+    ThrowInvalid("PartFitter::Fit: V_t must be ", V_.rows(), " x 3");
+  auto positions = [](const Part& part, const Eigen::MatrixXd& V) {
+    Eigen::MatrixXd P(part.vertices.size(), 3);
+    for (size_t i = 0; i < part.vertices.size(); ++i) P.row(i) = V.row(part.vertices[i]);
+    return P;
+  };
+  auto place = [](const Part& part, const Pose& pose) {
+    return Eigen::MatrixXd((part.rest * pose.R.transpose()).rowwise() + pose.t.transpose());
+  };
+  auto put = [](const Part& part, const Eigen::MatrixXd& P, Eigen::MatrixXd* V) {
+    for (size_t i = 0; i < part.vertices.size(); ++i) V->row(part.vertices[i]) = P.row(i);
+  };
+  // The last frame's pose of part p carried by its parent's motion since then (parent at V).
+  const bool has_previous = previous_V_.rows() == V_.rows();
+  auto carried = [&](int p, const Eigen::MatrixXd& V) {
+    const Part& parent = parts_[parts_[p].parent];
+    Pose motion;
+    Kabsch(positions(parent, previous_V_), positions(parent, V), &motion.R, &motion.t);
+    const Pose& last = previous_[p];
+    return Pose{motion.R * last.R, motion.R * last.t + motion.t};
+  };
+  // The loose parts where they will most likely be (carried on, else the solve's) cover their
+  // pixels until each is fitted in turn.
+  Eigen::MatrixXd out = V_t;
+  if (has_previous)
+    for (int p : loose_) put(parts_[p], place(parts_[p], carried(p, out)), &out);
+  Scorer scorer(cameras, silhouettes, V_t, fixed_faces_);
+  std::vector<std::vector<std::vector<int>>> pixels(parts_.size());
+  for (int p : loose_) {
+    scorer.Score(positions(parts_[p], out), parts_[p].faces, nullptr, true);
+    scorer.Add(+1);
+    pixels[p] = scorer.TakePixels();
+  }
+
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  for (int p : loose_) {
+    const Part& part = parts_[p];
+    scorer.SetPixels(std::move(pixels[p]));
+    scorer.Add(-1);
+    // Starts: the solve's pose, and the last frame's fitted pose carried by the parent's motion.
+    std::vector<Pose> starts(1);
+    Kabsch(part.rest, positions(part, V_t), &starts[0].R, &starts[0].t);
+    if (has_previous) starts.push_back(carried(p, out));
+    const Eigen::Vector3d anchor = out.row(part.parent_vertex).transpose();
+    auto bridge_penalty = [&](const Pose& q) {
+      const Eigen::Vector3d bridge = q.R * part.rest.row(part.bridge).transpose() + q.t;
+      const double change =
+          ((bridge - anchor).norm() - part.bridge_length) / options_.bridge_tolerance;
+      return options_.bridge_weight * change * change;
+    };
+    int area = 0;
+    double best_start = -std::numeric_limits<double>::infinity();
+    Pose start = starts.back();
+    for (const Pose& s : starts) {
+      int a = 0;
+      const double score =
+          scorer.Score(place(part, s), part.faces, &a) / std::max(a, 1) - bridge_penalty(s);
+      ++last_evaluations_;
+      if (score > best_start) best_start = score, start = s, area = a;
+    }
+
+    Pose pose = start;
+    if (area >= options_.min_pixels) {
+      const Eigen::Vector3d pivot = start.R * part.rest.row(part.bridge).transpose() + start.t;
+      const double scale = 1.0 / area;
+      auto pose_of = [&](const Vector6d& x) {
+        const Eigen::Matrix3d R = RotationOf(x.head<3>());
+        return Pose{R * start.R, R * (start.t - pivot) + pivot + x.tail<3>()};
+      };
+      auto objective = [&](const Vector6d& x) {
+        const Pose q = pose_of(x);
+        const double angle = x.head<3>().norm() / kPriorAngle;
+        const double shift = x.tail<3>().norm() / kPriorShift;
+        ++last_evaluations_;
+        return scorer.Score(place(part, q), part.faces, nullptr) * scale - bridge_penalty(q) -
+               options_.prior_weight * (angle * angle + shift * shift);
+      };
+      Vector6d x = Vector6d::Zero();
+      double best = objective(x);
+      double rotation = options_.rotation_step, translation = options_.translation_step;
+      for (int evaluations = 1; evaluations < options_.max_evaluations;) {
+        const bool rotate = rotation >= options_.min_rotation_step;
+        const bool shift = translation >= options_.min_translation_step;
+        if (!rotate && !shift) break;
+        bool improved = false;
+        for (int k = 0; k < 6 && evaluations < options_.max_evaluations; ++k) {
+          if (k < 3 ? !rotate : !shift) continue;
+          for (double sign : {1.0, -1.0}) {
+            Vector6d y = x;
+            y[k] += sign * (k < 3 ? rotation : translation);
+            const double value = objective(y);
+            ++evaluations;
+            if (value > best) {
+              best = value, x = y, improved = true;
+              break;
+            }
+          }
+        }
+        if (!improved) rotation *= 0.5, translation *= 0.5;
+      }
+      pose = pose_of(x);
+    }
+    const Eigen::MatrixXd P = place(part, pose);
+    put(part, P, &out);
+    previous_[p] = pose;
+    scorer.Score(P, part.faces, nullptr, true);
+    scorer.Add(+1);
+  }
+  previous_V_ = out;
+  return out;
+}
+
+}  // namespace meshcap

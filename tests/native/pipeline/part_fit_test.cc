@@ -1,0 +1,173 @@
+// The rigid fit of parts without constraints: a loose limb turned in the silhouettes is turned
+// back into them, followed through a swing frame by frame; a scan in one piece is untouched.
+#include "pipeline/part_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "camera/rasterize.h"
+#include "mesh/primitives.h"
+#include "test_cameras.h"
+
+namespace meshcap {
+namespace {
+
+// Cameras on a ring of radius 3 m at heights -1, 0, +1 m, looking at the origin (world Z up).
+std::vector<Camera> Ring() {
+  std::vector<Camera> cameras;
+  for (int k = 0; k < 9; ++k) {
+    const double angle = 2 * M_PI * k / 9, height = (k % 3) - 1.0;
+    Camera camera;
+    camera.width = camera.height = 320;
+    camera.K << 500, 0, 159.5, 0, 500, 159.5, 0, 0, 1;
+    testing::LookAt(Eigen::Vector3d(3 * std::cos(angle), 3 * std::sin(angle), height),
+                    Eigen::Vector3d::Zero(), &camera);
+    cameras.push_back(camera);
+  }
+  return cameras;
+}
+
+std::vector<cv::Mat> Render(const std::vector<Camera>& cameras, const Eigen::MatrixXd& V,
+                            const Eigen::MatrixXi& F) {
+  std::vector<cv::Mat> masks;
+  for (const Camera& camera : cameras) masks.push_back(RasterizeSilhouette(camera, V, F));
+  return masks;
+}
+
+// A body (cylinder, r 0.15 m, z 0..0.6) and, 3 cm below it and off its axis, a loose leg
+// (cylinder, r 0.06 m, 0.5 m long) that no constraint holds.
+struct TwoParts {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  int body_vertices = 0;
+  Eigen::Vector3d hip{0.07, 0, -0.03};  // the top centre of the leg
+  TwoParts() {
+    const TriangleMesh body = MakeCylinder(0.15, 0.6, 24, 4);
+    TriangleMesh leg = MakeCylinder(0.06, 0.5, 16, 5);
+    leg.V.rowwise() += Eigen::RowVector3d(hip.x(), hip.y(), hip.z() - 0.5);
+    body_vertices = static_cast<int>(body.V.rows());
+    V.resize(body.V.rows() + leg.V.rows(), 3);
+    V << body.V, leg.V;
+    F.resize(body.F.rows() + leg.F.rows(), 3);
+    F << body.F, leg.F.array() + body_vertices;
+  }
+  // The leg turned by `angle` about the x axis through the hip.
+  Eigen::MatrixXd Swung(double angle) const {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    Eigen::MatrixXd out = V;
+    for (Eigen::Index i = body_vertices; i < V.rows(); ++i)
+      out.row(i) = (R * (V.row(i).transpose() - hip) + hip).transpose();
+    return out;
+  }
+  // The leg's axis direction in V_t (from its top centre to its bottom centre).
+  double LegAngle(const Eigen::MatrixXd& V_t) const {
+    const Eigen::Vector3d down(0, 0, -1);
+    Eigen::Vector3d top = Eigen::Vector3d::Zero(), bottom = Eigen::Vector3d::Zero();
+    int tops = 0, bottoms = 0;
+    for (Eigen::Index i = body_vertices; i < V.rows(); ++i) {
+      if (V(i, 2) > hip.z() - 1e-9) top += V_t.row(i).transpose(), ++tops;
+      if (V(i, 2) < hip.z() - 0.5 + 1e-9) bottom += V_t.row(i).transpose(), ++bottoms;
+    }
+    const Eigen::Vector3d axis = (bottom / bottoms - top / tops).normalized();
+    return std::atan2(axis.cross(down).dot(Eigen::Vector3d::UnitX()), axis.dot(down)) * -1;
+  }
+  double LegError(const Eigen::MatrixXd& V_t, const Eigen::MatrixXd& truth) const {
+    const Eigen::Index n = V.rows() - body_vertices;
+    return (V_t.bottomRows(n) - truth.bottomRows(n)).rowwise().norm().mean();
+  }
+};
+
+double Degrees(double radians) { return radians * 180 / M_PI; }
+
+// The solve left the leg hanging straight while the silhouettes show it turned by 20 degrees
+// (its foot 17 cm forward): the fit turns it to within 3 degrees (the pull towards the start
+// pose keeps it about 2 short), its vertices within 1 cm (a pixel is 6 mm here), and the
+// constrained body is not touched.
+TEST(PartFit, TurnsALooseLegIntoItsSilhouettes) {
+  const TwoParts mesh;
+  const std::vector<Camera> cameras = Ring();
+  const double truth = 20 * M_PI / 180;
+  const Eigen::MatrixXd seen = mesh.Swung(truth);
+  PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
+  ASSERT_EQ(fitter.loose_parts(), 1);
+  const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, Render(cameras, seen, mesh.F));
+  EXPECT_NEAR(Degrees(mesh.LegAngle(mesh.V)), 0, 1e-9);
+  EXPECT_NEAR(Degrees(mesh.LegAngle(fitted)), 20, 3);
+  EXPECT_GT(mesh.LegError(mesh.V, seen), 0.08);
+  EXPECT_LT(mesh.LegError(fitted, seen), 0.01);
+  EXPECT_TRUE(fitted.topRows(mesh.body_vertices) == mesh.V.topRows(mesh.body_vertices));
+  EXPECT_LT(fitter.last_evaluations(), PartFitOptions{}.max_evaluations + 10);
+}
+
+// A swing to 50 degrees in five frames, each solve still leaving the leg straight down: every
+// frame starts from the last one's fit (a single fit from straight would not reach 50), and
+// each ends within 3 degrees of the truth.
+TEST(PartFit, FollowsASwingFrameByFrame) {
+  const TwoParts mesh;
+  const std::vector<Camera> cameras = Ring();
+  PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
+  for (int degrees : {10, 20, 30, 40, 50}) {
+    const Eigen::MatrixXd seen = mesh.Swung(degrees * M_PI / 180);
+    const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, Render(cameras, seen, mesh.F));
+    EXPECT_NEAR(Degrees(mesh.LegAngle(fitted)), degrees, 3) << "frame at " << degrees;
+    EXPECT_LT(mesh.LegError(fitted, seen), 0.015) << "frame at " << degrees;
+  }
+}
+
+// The leg already where the silhouettes have it stays there (within a pixel's worth).
+TEST(PartFit, ALegInPlaceStays) {
+  const TwoParts mesh;
+  const std::vector<Camera> cameras = Ring();
+  PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
+  const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, Render(cameras, mesh.V, mesh.F));
+  EXPECT_LT(mesh.LegError(fitted, mesh.V), 0.004);
+}
+
+// A scan in one piece (every part holds a constraint), or no constraint at all: nothing to fit,
+// and Fit returns its input exactly, whatever the silhouettes say.
+TEST(PartFit, AScanInOnePieceIsUnchanged) {
+  const TriangleMesh sphere = MakeIcosphere(0.3, 3);
+  const std::vector<Camera> cameras = Ring();
+  Eigen::MatrixXd V_t = sphere.V;
+  V_t.col(0).array() += 0.05;
+  const std::vector<cv::Mat> masks = Render(cameras, sphere.V, sphere.F);
+  PartFitter fitter(sphere.V, sphere.F, {3, 100}, PartFitOptions{});
+  EXPECT_TRUE(fitter.empty());
+  EXPECT_TRUE(fitter.Fit(V_t, cameras, masks) == V_t);
+  EXPECT_EQ(fitter.last_evaluations(), 0);
+  const TwoParts two;
+  EXPECT_TRUE(PartFitter(two.V, two.F, {}, PartFitOptions{}).empty());
+  // The leg holding a constraint too: both parts are the solve's.
+  EXPECT_TRUE(PartFitter(two.V, two.F, {0, two.body_vertices + 3}, PartFitOptions{}).empty());
+}
+
+// Coincident vertices (a UV seam) are one: a part split at a seam is still one part, and
+// constrained through either copy.
+TEST(PartFit, APartSplitAtASeamIsOnePart) {
+  const TwoParts mesh;
+  Eigen::MatrixXd V(mesh.V.rows() + 1, 3);
+  V << mesh.V, mesh.V.row(mesh.body_vertices);  // a copy of a leg vertex
+  Eigen::MatrixXi F = mesh.F;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) == mesh.body_vertices && f % 2 == 0) F(f, k) = static_cast<int>(mesh.V.rows());
+  EXPECT_EQ(PartFitter(V, F, {0}, PartFitOptions{}).loose_parts(), 1);
+  EXPECT_TRUE(PartFitter(V, F, {0, static_cast<int>(mesh.V.rows())}, PartFitOptions{}).empty());
+}
+
+TEST(PartFit, ChecksItsOptions) {
+  std::string why;
+  EXPECT_TRUE(PartFitOptions{}.Check(&why)) << why;
+  EXPECT_FALSE(PartFitOptions{.rotation_step = 0}.Check(&why));
+  EXPECT_FALSE(PartFitOptions{.min_translation_step = 1}.Check(&why));
+  EXPECT_FALSE(PartFitOptions{.max_evaluations = 0}.Check(&why));
+  EXPECT_FALSE(PartFitOptions{.bridge_tolerance = 0}.Check(&why));
+  EXPECT_THROW(PartFitter(TwoParts().V, TwoParts().F, {-1}, PartFitOptions{}),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace meshcap
