@@ -279,4 +279,66 @@ def test_check_images_sums_up_a_camera_of_resized_frames_with_a_frame_s_advice()
     assert pipeline_ops._camera_named("calibration.json: no camera") == ""
 
 
+
+def test_convert_calibration_fits_resized_frames_and_keeps_the_file_it_replaces():
+    """Every camera at half size: Import Capture names Convert Calibration; with Resize it
+    rewrites calibration.json (the old one kept beside it) and imports the capture again."""
+    import json
+    import shutil
+    import subprocess
+    folder = os.path.join(tempfile.mkdtemp(prefix="meshcap_convert_"), "capture")
+    os.makedirs(os.path.join(folder, "backgrounds"))
+    calibration = os.path.join(folder, "calibration.json")
+    shutil.copy(os.path.join(harness.SAMPLE, "calibration.json"), calibration)
+    for c in range(8):
+        camera = f"cam{c:02d}"
+        os.makedirs(os.path.join(folder, "cameras", camera))
+        for source, target in (
+                (os.path.join(harness.SAMPLE, "cameras", camera, "%06d.jpg"),
+                 os.path.join(folder, "cameras", camera, "%06d.png")),
+                (os.path.join(harness.SAMPLE, "backgrounds", f"{camera}.png"),
+                 os.path.join(folder, "backgrounds", f"{camera}.png"))):
+            subprocess.run(["ffmpeg", "-v", "error", "-i", source, "-frames:v", "2", "-vf",
+                            "scale=160:160", "-start_number", "0", target], check=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    settings = bpy.context.scene.meshcap
+    try:
+        bpy.ops.meshcap.import_capture(directory=folder)
+    except RuntimeError as error:
+        assert "frame 0 is 160x160 but calibration.json says 320x320" in str(error), error
+        assert "Convert Calibration (Capture panel) with Resize 160 x 160 rescales the " \
+            "intrinsics" in str(error), error
+        assert "meshcap calib convert" not in str(error), error
+    else:
+        raise AssertionError("imported frames of the wrong size")
+    original = open(calibration, "rb").read()
+    assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
+                                               resize=(160, 160)) == {"FINISHED"}
+    assert open(calibration + ".bak", "rb").read() == original
+    before = json.loads(original)["cameras"][3]["K"]
+    after = json.load(open(calibration))["cameras"][3]["K"]
+    assert abs(after[0][0] - before[0][0] / 2) < 1e-9, (before, after)
+    assert abs(after[1][2] - ((before[1][2] + 0.5) / 2 - 0.5)) < 1e-9, (before, after)
+    # Imported again: the cameras and the render size follow.
+    assert os.path.samefile(bpy.path.abspath(settings.capture_dir), folder)
+    assert settings.capture_frames == 2 and settings.capture_cameras == 8
+    assert bpy.context.scene.render.resolution_x == 160
+    # A second conversion keeps the first's file too.
+    assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
+                                               resize=(160, 160)) == {"FINISHED"}
+    assert os.path.isfile(calibration + ".001.bak")
+    # A Pose2Sim .toml into a folder that is no capture: written there, nothing imported.
+    settings.capture_dir = ""
+    other = os.path.join(os.path.dirname(folder), "pose2sim")
+    os.makedirs(other)
+    toml = os.path.join(other, "calib.toml")
+    shutil.copy(os.path.join(harness.SOURCE_DIR, "tests", "data", "calibration", "pose2sim.toml"),
+                toml)
+    assert bpy.ops.meshcap.convert_calibration(filepath=toml, scale=0.001) == {"FINISHED"}
+    written = json.load(open(os.path.join(other, "calibration.json")))
+    assert [c["name"] for c in written["cameras"]] == ["cam_01", "cam_02"]
+    assert abs(written["cameras"][1]["t"][2] - 0.004) < 1e-9  # Blender's float32 0.001
+    assert not settings.capture_dir
+
+
 harness.run(dict(globals()))

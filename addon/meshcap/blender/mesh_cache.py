@@ -10,6 +10,7 @@ import numpy as np
 
 from ..core import bake, pc2
 from ..core.text import count
+from . import paths
 
 MODIFIER = "MeshCap Cache"
 
@@ -32,22 +33,6 @@ def resolve(path, obj):
         raise ValueError(f"the PC2 path '{path}' is relative to the .blend: save the .blend "
                          f"first or give an absolute path")
     return path, bpy.path.abspath(path)
-
-
-def numbered(path, number):
-    """`path` with `.NNN` before its extension (`//a.pc2`, 2 -> `//a.002.pc2`); 0 = itself."""
-    if number == 0:
-        return path
-    stem, ext = os.path.splitext(path)
-    return f"{stem}.{number:03d}{ext}"
-
-
-def unused(setting, absolute):
-    """The setting and file of the first of `absolute`, `<stem>.001.pc2`, ... not on disk."""
-    number = 0
-    while os.path.exists(numbered(absolute, number)):
-        number += 1
-    return numbered(setting, number), numbered(absolute, number)
 
 
 def earlier_files(absolute):
@@ -82,14 +67,14 @@ def bake_frames(obj, capture_frames, positions_world, frame_offset, path):
     """positions_world: F x V x 3 (world metres) for `capture_frames`. Writes the PC2 file in the
     object's local coordinates and points MeshCap's Mesh Cache modifier at it, first in the
     stack so that it replaces the rest shape. The file is `path`, or when that exists the first
-    free `<stem>.NNN.pc2` beside it (unused). Returns the absolute file written."""
+    free `<stem>.NNN.pc2` beside it (paths.first_free). Returns the absolute file written."""
     vertices = len(obj.data.vertices)
     positions_world = np.asarray(positions_world)
     if positions_world.ndim != 3 or positions_world.shape[1:] != (vertices, 3):
         raise ValueError(f"'{obj.name}' has {count(vertices, 'vertex', 'vertices')} but the bake "
                          f"has shape {positions_world.shape}")
     mapping = pc2.frame_mapping(capture_frames, frame_offset)
-    setting, absolute = unused(*resolve(path, obj))
+    setting, absolute = paths.first_free(*resolve(path, obj))
     matrix = np.array(obj.matrix_world)
     local = np.stack([bake.world_to_local(world, matrix) for world in positions_world])
     pc2.write(absolute, local, mapping["start_frame"], mapping["sample_rate"])

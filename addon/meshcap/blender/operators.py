@@ -2,13 +2,14 @@
 area instead of raising."""
 
 import os
+import shutil
 
 import bpy
-from bpy.props import StringProperty
+from bpy.props import FloatProperty, IntVectorProperty, StringProperty
 from mathutils import Matrix
 
 from ..core import blender_camera
-from ..core.text import count
+from ..core.text import count, in_blender_terms
 from . import paths, track_store
 
 CAMERA_COLLECTION = "MeshCap Cameras"
@@ -160,7 +161,7 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
         try:
             capture = _native().open_capture(folder, trim=scene.meshcap.trim)
         except (ValueError, RuntimeError) as error:
-            self.report({"ERROR"}, f"MeshCap: {error}")
+            self.report({"ERROR"}, f"MeshCap: {in_blender_terms(error)}")
             return {"CANCELLED"}
         for warning in capture.warnings:
             self.report({"WARNING"}, f"MeshCap: {warning}")
@@ -253,4 +254,83 @@ class MESHCAP_OT_import_scan(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (MESHCAP_OT_import_capture, MESHCAP_OT_import_scan)
+class MESHCAP_OT_convert_calibration(bpy.types.Operator):
+    """Write the capture folder's calibration.json from a Pose2Sim/Anipose .toml or EasyMocap
+    intri.yml + extri.yml, or rescale a calibration.json to resized frames; the file it
+    replaces is kept beside it, and the capture is imported again"""
+
+    bl_idname = "meshcap.convert_calibration"
+    bl_label = "Convert Calibration"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="Calibration", subtype="FILE_PATH",
+                             description="calibration.json, a .toml, intri.yml or extri.yml")
+    filter_glob: StringProperty(default="*.json;*.toml;*.yml;*.yaml", options={"HIDDEN"})
+    resize: IntVectorProperty(
+        name="Resize", size=2, default=(0, 0), min=0,
+        description="Frames resized after calibrating: rescale every camera's intrinsics to "
+                    "this width and height in pixels (0 = keep)")
+    fps: FloatProperty(name="FPS", default=25.0, min=0.001,
+                       description="Frames per second to record (.toml and EasyMocap files do "
+                                   "not store it)")
+    scale: FloatProperty(name="Translation Scale", default=1.0, min=1e-9, precision=4,
+                         description="Multiplies translations, e.g. 0.001 for millimetres")
+    size: IntVectorProperty(
+        name="Image Size", size=2, default=(0, 0), min=0,
+        description="EasyMocap files that do not store the image size: width and height in "
+                    "pixels (0 = read it from the images beside them)")
+
+    def invoke(self, context, event):
+        folder = self._capture(context)
+        if not self.filepath and folder:
+            self.filepath = os.path.join(folder, "calibration.json")
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    @staticmethod
+    def _capture(context):
+        folder = bpy.path.abspath(context.scene.meshcap.capture_dir)
+        return folder if folder and os.path.isdir(folder) else ""
+
+    def execute(self, context):
+        source = bpy.path.abspath(self.filepath)
+        if not os.path.exists(source):
+            self.report({"ERROR"}, f"MeshCap: no calibration at '{source}'")
+            return {"CANCELLED"}
+        # Into the scene's capture; else beside the file (a capture whose import failed).
+        folder = self._capture(context) or (
+            source if os.path.isdir(source) else os.path.dirname(source))
+        target = os.path.join(folder, "calibration.json")
+        try:
+            calibration = _native().read_calibration_any(
+                source, fps=self.fps, scale=self.scale, size=tuple(self.size),
+                resize=tuple(self.resize))
+        except (ValueError, RuntimeError) as error:
+            self.report({"ERROR"}, f"MeshCap: {error}")
+            return {"CANCELLED"}
+        for warning in calibration.warnings:
+            self.report({"WARNING"}, f"MeshCap: {warning}")
+        kept = ""
+        try:
+            if os.path.exists(target):  # nothing lost: the file it replaces stays beside it
+                backup = paths.first_free(target + ".bak", target + ".bak")[1]
+                shutil.copy2(target, backup)
+                kept = f"; the previous one is kept as {os.path.basename(backup)}"
+            _native().write_calibration(calibration, target)  # whole or not at all
+        except (OSError, ValueError, RuntimeError) as error:
+            self.report({"ERROR"}, f"MeshCap: cannot write {target}: {error}")
+            return {"CANCELLED"}
+        cameras = ", ".join(f"{c.name} {c.width}x{c.height}" for c in calibration.cameras)
+        self.report({"INFO"}, f"MeshCap: wrote {target}: "
+                    f"{count(len(calibration.cameras), 'camera')} ({cameras}){kept}")
+        if not os.path.isdir(os.path.join(folder, "cameras")):
+            return {"FINISHED"}  # not a capture (yet): nothing to import
+        # The cameras follow the new calibration at once; a refusal is reported by the import.
+        try:
+            bpy.ops.meshcap.import_capture(directory=folder)
+        except RuntimeError:
+            pass
+        return {"FINISHED"}
+
+
+CLASSES = (MESHCAP_OT_import_capture, MESHCAP_OT_import_scan, MESHCAP_OT_convert_calibration)

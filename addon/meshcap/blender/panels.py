@@ -60,6 +60,7 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
         column.operator("meshcap.import_capture", icon="CAMERA_DATA")
         column.operator("meshcap.import_scan", icon="IMPORT")
         layout.operator("meshcap.check_capture", icon="VIEWZOOM")
+        layout.operator("meshcap.convert_calibration", icon="FILE_REFRESH")
         layout.prop(settings, "scan")
         if settings.capture_cameras:
             layout.label(text=f"{count(settings.capture_cameras, 'camera')}, "

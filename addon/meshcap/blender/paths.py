@@ -235,3 +235,21 @@ def adopt_pending_caches(track_running=False):
         settings.cache_pending = ""
         _TEMPORARY.discard(source)
     return staying
+
+
+def numbered(path, number):
+    """`path` with `.NNN` before its extension (`//a.pc2`, 2 -> `//a.002.pc2`); 0 = itself."""
+    if number == 0:
+        return path
+    stem, ext = os.path.splitext(path)
+    return f"{stem}.{number:03d}{ext}"
+
+
+def first_free(setting, absolute):
+    """The setting (a path as the user gave it, `//` or not) and file of the first of
+    `absolute`, `<stem>.001<ext>`, ... not on disk: a file some undo step, another .blend or the
+    user may still use is never overwritten."""
+    number = 0
+    while os.path.exists(numbered(absolute, number)):
+        number += 1
+    return numbered(setting, number), numbered(absolute, number)

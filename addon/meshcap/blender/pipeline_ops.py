@@ -13,7 +13,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ..core import jobs
-from ..core.text import count
+from ..core.text import count, in_blender_terms
 from ..core import tracks as track_core
 from . import mesh_cache, paths, shape_keys, track_store
 
@@ -59,7 +59,7 @@ def clear_last_error():
 
 def _report_error(operator, error, message=None):
     _LAST_ERROR["error"] = error
-    operator.report({"ERROR"}, message or f"MeshCap: {error}")
+    operator.report({"ERROR"}, in_blender_terms(message or f"MeshCap: {error}"))
 
 
 def _object_mode_or_report(obj, operator):
@@ -222,7 +222,7 @@ class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
             self.report({"WARNING"}, settings.status)
             return {"CANCELLED"}
         if job.state == jobs.Job.FAILED:
-            settings.status = f"MeshCap: {job.error}"
+            settings.status = f"MeshCap: {in_blender_terms(job.error)}"
             self.report({"ERROR"}, settings.status)
             return {"CANCELLED"}
         problems = job.result
@@ -238,12 +238,12 @@ class MESHCAP_OT_check_capture(_BackgroundJob, bpy.types.Operator):
             by_camera.setdefault(_camera_named(problem), []).append(problem)
         for camera, found in by_camera.items():
             more = f" (and {len(found) - 1} more of camera '{camera}')" if len(found) > 1 else ""
-            self.report({"WARNING"}, f"MeshCap: {found[0]}{more}")
+            self.report({"WARNING"}, f"MeshCap: {in_blender_terms(found[0])}{more}")
         # The summary quotes a frame's problem when there is one: its advice (a resize) is
         # what a plate's or mask's lacks.
         first = next((p for p in problems if _is_frame_problem(p)), problems[0])
         settings.status = (f"MeshCap: {count(len(problems), 'unusable image')} in "
-                           f"{count(len(by_camera), 'camera')}, e.g. {first}")
+                           f"{count(len(by_camera), 'camera')}, e.g. {in_blender_terms(first)}")
         self.report({"ERROR"}, settings.status)
         return {"CANCELLED"}
 
@@ -290,7 +290,7 @@ class MESHCAP_OT_track(_BackgroundJob, bpy.types.Operator):
             self.report({"WARNING"}, settings.status)
             return {"CANCELLED"}
         if job.state == jobs.Job.FAILED:
-            settings.status = with_note(f"MeshCap: {job.error}")
+            settings.status = with_note(f"MeshCap: {in_blender_terms(job.error)}")
             _report_error(self, job.error, settings.status)
             return {"CANCELLED"}
         result = job.result
@@ -612,7 +612,8 @@ class MESHCAP_OT_evaluate(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (MESHCAP_OT_check_capture, MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake, MESHCAP_OT_evaluate)
+CLASSES = (MESHCAP_OT_check_capture, MESHCAP_OT_track, MESHCAP_OT_align_scan, MESHCAP_OT_bake,
+           MESHCAP_OT_evaluate)
 
 
 def _stop_track(timeout=10.0):
