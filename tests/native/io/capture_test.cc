@@ -130,23 +130,13 @@ TEST(Capture, AMisspeltCameraFolderNamesTheCalibratedCameraItLikelyIs) {
   ASSERT_EQ(capture.warnings.size(), 1u);
   EXPECT_NE(capture.warnings[0].find("plate ignored (did you mean 'cam1'?)"), std::string::npos)
       << capture.warnings[0];
-  // A camera asked for by a near name.
-  try {
-    capture.CameraIndex("cam_1");
-    ADD_FAILURE() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("no camera named 'cam_1' (did you mean 'cam1'?)"),
-              std::string::npos)
-        << e.what();
-  }
-  try {
-    capture.CameraIndex("left");
-    ADD_FAILURE() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("no camera named 'left' (the cameras: cam0, cam1)"),
-              std::string::npos)
-        << e.what();
-  }
+  // A camera asked for by a near name, or by a name near none.
+  const std::string near = testing::InvalidArgumentMessage([&] { capture.CameraIndex("cam_1"); });
+  EXPECT_NE(near.find("no camera named 'cam_1' (did you mean 'cam1'?)"), std::string::npos)
+      << near;
+  const std::string far = testing::InvalidArgumentMessage([&] { capture.CameraIndex("left"); });
+  EXPECT_NE(far.find("no camera named 'left' (the cameras: cam0, cam1)"), std::string::npos)
+      << far;
 }
 
 TEST(Capture, FrameOfTheWrongSizeNamesFileAndSizes) {

@@ -27,28 +27,8 @@
 namespace meshcap {
 namespace {
 
-// Cameras on a ring of radius 3 m at heights -1, 0, +1 m, looking at the origin (world Z up).
-std::vector<Camera> Ring() {
-  std::vector<Camera> cameras;
-  for (int k = 0; k < 9; ++k) {
-    const double angle = 2 * M_PI * k / 9, height = (k % 3) - 1.0;
-    const Eigen::Vector3d centre(3 * std::cos(angle), 3 * std::sin(angle), height);
-    Camera camera;
-    camera.name = "cam" + std::to_string(k);
-    camera.width = camera.height = 320;
-    camera.K << 500, 0, 159.5, 0, 500, 159.5, 0, 0, 1;
-    testing::LookAt(centre, Eigen::Vector3d::Zero(), &camera);
-    cameras.push_back(camera);
-  }
-  return cameras;
-}
-
-std::vector<cv::Mat> Render(const std::vector<Camera>& cameras, const Eigen::MatrixXd& V,
-                            const Eigen::MatrixXi& F) {
-  std::vector<cv::Mat> masks;
-  for (const Camera& camera : cameras) masks.push_back(RasterizeSilhouette(camera, V, F));
-  return masks;
-}
+using testing::Render;
+using testing::RingOfNine;
 
 double MeanRadius(const Eigen::MatrixXd& V) { return V.rowwise().norm().mean(); }
 
@@ -57,7 +37,7 @@ double MeanRadius(const Eigen::MatrixXd& V) { return V.rowwise().norm().mean(); 
 // starting error was 15 mm.
 TEST(ContourFit, GrowsAndShrinksASphereOntoItsSilhouettes) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 3);
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   for (double truth : {0.315, 0.285}) {
     const std::vector<cv::Mat> masks = Render(cameras, sphere.V * (truth / 0.3), sphere.F);
     ContourFitter fitter(sphere.V, sphere.F, {}, ContourFitOptions{.iterations = 6});
@@ -76,7 +56,7 @@ TEST(ContourFit, GrowsAndShrinksASphereOntoItsSilhouettes) {
 // (with the proxy vertex nearest each). The proxy does not depend on what is held.
 TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 5);  // 10,242 vertices
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   const std::vector<cv::Mat> masks = Render(cameras, sphere.V * (0.315 / 0.3), sphere.F);
   const std::vector<int> held = {3, 4000, 9000};
   ContourFitter whole(sphere.V, sphere.F, held,
@@ -128,7 +108,7 @@ TEST(ContourFit, AProxyFitsADenseMeshAsTheWholeMeshFitDoes) {
 // already on its silhouettes hardly moves.
 TEST(ContourFit, HeldVerticesStayAndAFittedMeshStaysPut) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 3);
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   const std::vector<cv::Mat> exact = Render(cameras, sphere.V, sphere.F);
   ContourFitter still(sphere.V, sphere.F, {}, ContourFitOptions{});
   const Eigen::MatrixXd unchanged = still.Fit(sphere.V, cameras, exact);
@@ -272,7 +252,7 @@ TEST(ContourFit, RejectsBadOptionsAndInputs) {
   EXPECT_THROW(ContourFitter(sphere.V, sphere.F, {9999}, ContourFitOptions{}),
                std::invalid_argument);
   ContourFitter fitter(sphere.V, sphere.F, {}, ContourFitOptions{});
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   std::vector<cv::Mat> masks = Render(cameras, sphere.V, sphere.F);
   masks[2] = cv::Mat::zeros(100, 100, CV_8U);
   try {

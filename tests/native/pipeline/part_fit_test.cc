@@ -15,27 +15,8 @@
 namespace meshcap {
 namespace {
 
-// Cameras on a ring of radius 3 m at heights -1, 0, +1 m, looking at the origin (world Z up).
-std::vector<Camera> Ring() {
-  std::vector<Camera> cameras;
-  for (int k = 0; k < 9; ++k) {
-    const double angle = 2 * M_PI * k / 9, height = (k % 3) - 1.0;
-    Camera camera;
-    camera.width = camera.height = 320;
-    camera.K << 500, 0, 159.5, 0, 500, 159.5, 0, 0, 1;
-    testing::LookAt(Eigen::Vector3d(3 * std::cos(angle), 3 * std::sin(angle), height),
-                    Eigen::Vector3d::Zero(), &camera);
-    cameras.push_back(camera);
-  }
-  return cameras;
-}
-
-std::vector<cv::Mat> Render(const std::vector<Camera>& cameras, const Eigen::MatrixXd& V,
-                            const Eigen::MatrixXi& F) {
-  std::vector<cv::Mat> masks;
-  for (const Camera& camera : cameras) masks.push_back(RasterizeSilhouette(camera, V, F));
-  return masks;
-}
+using testing::Render;
+using testing::RingOfNine;
 
 // A body (cylinder, r 0.15 m, z 0..0.6) and, 3 cm below it and off its axis, a loose leg
 // (cylinder, r 0.06 m, 0.5 m long) that no constraint holds.
@@ -88,7 +69,7 @@ double Degrees(double radians) { return radians * 180 / M_PI; }
 // constrained body is not touched.
 TEST(PartFit, TurnsALooseLegIntoItsSilhouettes) {
   const TwoParts mesh;
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   const double truth = 20 * M_PI / 180;
   const Eigen::MatrixXd seen = mesh.Swung(truth);
   PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
@@ -107,7 +88,7 @@ TEST(PartFit, TurnsALooseLegIntoItsSilhouettes) {
 // each ends within 3 degrees of the truth.
 TEST(PartFit, FollowsASwingFrameByFrame) {
   const TwoParts mesh;
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
   for (int degrees : {10, 20, 30, 40, 50}) {
     const Eigen::MatrixXd seen = mesh.Swung(degrees * M_PI / 180);
@@ -120,7 +101,7 @@ TEST(PartFit, FollowsASwingFrameByFrame) {
 // The leg already where the silhouettes have it stays there (within a pixel's worth).
 TEST(PartFit, ALegInPlaceStays) {
   const TwoParts mesh;
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
   const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, Render(cameras, mesh.V, mesh.F));
   EXPECT_LT(mesh.LegError(fitted, mesh.V), 0.004);
@@ -130,7 +111,7 @@ TEST(PartFit, ALegInPlaceStays) {
 // and Fit returns its input exactly, whatever the silhouettes say.
 TEST(PartFit, AScanInOnePieceIsUnchanged) {
   const TriangleMesh sphere = MakeIcosphere(0.3, 3);
-  const std::vector<Camera> cameras = Ring();
+  const std::vector<Camera> cameras = RingOfNine();
   Eigen::MatrixXd V_t = sphere.V;
   V_t.col(0).array() += 0.05;
   const std::vector<cv::Mat> masks = Render(cameras, sphere.V, sphere.F);
