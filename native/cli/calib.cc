@@ -76,6 +76,9 @@ void AddCalibCommand(CLI::App& app) {
   convert->add_option("--resize", args->resize,
                       "Rescale every camera's intrinsics to frames resized to WxH (also for a "
                       "calibration.json)");
+  convert->add_option("--fit-frames", args->options.fit_frames,
+                      "Capture folder: rescale each camera whose frames there are of another "
+                      "size to them (also for a calibration.json)");
   convert->callback([args] { Convert(*args); });
 }
 

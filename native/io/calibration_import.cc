@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "io/capture.h"
+#include "io/frame_reader.h"
 #include "io/video_file.h"
 #include "util/error.h"
 
@@ -32,6 +33,9 @@ bool CalibrationImportOptions::Check(std::string* error) const {
     return fail("width and height must both be positive, or both 0");
   if (resize_width < 0 || resize_height < 0 || (resize_width == 0) != (resize_height == 0))
     return fail("resize_width and resize_height must both be positive, or both 0");
+  if (resize_width > 0 && !fit_frames.empty())
+    return fail("fit_frames and resize_width exclude each other (one rescales every camera, the "
+                "other each to its frames)");
   return true;
 }
 
@@ -492,15 +496,49 @@ std::string ResizeHint(int width, int height, const Camera& camera) {
       !SameAspect(camera.width, camera.height, width, height))
     return "";
   return Concat("; the aspect ratio is the same: if the frames were resized after calibrating, "
-                "'meshcap calib convert calibration.json resized.json --resize ",
-                width, "x", height, "' rescales the intrinsics to them");
+                "'meshcap calib convert calibration.json fitted.json --fit-frames .' in the "
+                "capture folder rescales each camera's intrinsics to its frames (then use "
+                "fitted.json as calibration.json)");
+}
+
+std::vector<std::string> FitCamerasToFrames(Calibration* calibration,
+                                            const fs::path& capture_root) {
+  const Capture capture = OpenCapture(capture_root, {.check_frame_sizes = false});
+  std::vector<std::string> rescaled;
+  for (Camera& camera : calibration->cameras) {
+    const CameraSource* source = nullptr;
+    for (const CameraSource& s : capture.cameras)
+      if (s.name == camera.name) source = &s;
+    if (source == nullptr) continue;  // no frames of it there
+    int width = 0, height = 0;
+    std::string where;
+    if (source->kind == FrameSourceKind::kImageFolder) {
+      where = source->frames.front().string();
+      std::string problem;
+      const cv::Mat first = DecodeImageFile(source->frames.front(), cv::IMREAD_UNCHANGED, &problem);
+      if (first.empty())
+        ThrowInvalid(where, ": camera '", camera.name, "': cannot read frame 0 (", problem, ")");
+      width = first.cols, height = first.rows;
+    } else {
+      where = source->video.string();
+      cv::VideoCapture reader;
+      if (!OpenVideo(&reader, source->video))
+        ThrowInvalid(where, ": camera '", camera.name, "': cannot open the video");
+      width = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_WIDTH));
+      height = static_cast<int>(reader.get(cv::CAP_PROP_FRAME_HEIGHT));
+    }
+    if (width == camera.width && height == camera.height) continue;
+    ResizeCamera(&camera, width, height, where);
+    rescaled.push_back(camera.name);
+  }
+  return rescaled;
 }
 
 void ResizeCamera(Camera* camera, int width, int height, const std::string& where) {
   const long W = camera->width, H = camera->height;
   if (!SameAspect(W, H, width, height))
     ThrowInvalid(where, ": camera '", camera->name, "' is ", W, "x", H, ": resizing it to ", width,
-                 "x", height, " would change its aspect ratio (a crop, not a resize)");
+                 "x", height, " would change its aspect ratio (a resize keeps it)");
   const double sx = static_cast<double>(width) / W, sy = static_cast<double>(height) / H;
   Eigen::Matrix3d& K = camera->K;
   K(0, 0) *= sx;
@@ -580,6 +618,11 @@ Calibration ReadCalibrationAny(const fs::path& path, const CalibrationImportOpti
   if (options.resize_width > 0)
     for (Camera& camera : calibration.cameras)
       ResizeCamera(&camera, options.resize_width, options.resize_height, path.string());
+  // The cameras rescaled show in the sizes the result lists; none is worth a word.
+  if (!options.fit_frames.empty() && FitCamerasToFrames(&calibration, options.fit_frames).empty())
+    calibration.warnings.push_back(Concat(options.fit_frames.string(),
+                                          ": every camera's frames are the size it says: nothing "
+                                          "rescaled"));
   return calibration;
 }
 

@@ -37,6 +37,11 @@ struct CalibrationImportOptions {
   // calibration.json too. 0 = keep each camera's size.
   int resize_width = 0;
   int resize_height = 0;
+  // A capture folder: each camera whose frames there are of another size than it says is
+  // rescaled to them, as resize does, the others left alone (one camera's frames resized is
+  // no reason to rescale the rest). The folder is opened with its own calibration.json, its
+  // cameras matched by name. Empty = none; not with resize.
+  std::filesystem::path fit_frames;
 
   bool Check(std::string* error) const;
 };
@@ -84,6 +89,10 @@ void ResizeCamera(Camera* camera, int width, int height, const std::string& wher
 // For frames of width x height where `camera` says otherwise: when the aspect ratio is the same
 // (the frames look resized), how to rescale the calibration to them; "" otherwise.
 std::string ResizeHint(int width, int height, const Camera& camera);
+
+// CalibrationImportOptions::fit_frames on `calibration`: the names of the cameras rescaled.
+std::vector<std::string> FitCamerasToFrames(Calibration* calibration,
+                                            const std::filesystem::path& capture_root);
 
 // Any supported calibration: calibration.json, a .toml file, intri.yml or extri.yml (or .yaml;
 // the other one next to it), or a folder holding one of these (intri/extri first, then a .toml,

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/evaluate.h"
+#include "eval/surface_distance.h"
 #include "io/frame_reader.h"
 #include "io/npy.h"
 #include "io/pc2.h"
@@ -479,21 +480,41 @@ void CheckScanOnTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   for (size_t k = 0; k < known.size(); k += step)
     spread += (reference.row(known[k]) - centroid).squaredNorm();
   spread = std::sqrt(spread / static_cast<double>(distances.size()));
-  std::nth_element(distances.begin(), distances.begin() + distances.size() / 2, distances.end());
-  const double median = distances[distances.size() / 2];
+  auto median_of = [](std::vector<double> d) {
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    return d[d.size() / 2];
+  };
+  double median = median_of(distances);
   if (median <= kMaxTrackToScan) return;
+  // A coarse mesh (a box prop, a low-poly proxy) has faces far from its vertices: measured to
+  // its triangles, on a few points (this is the refusal's path only).
+  if (F.rows() > 0) {
+    std::vector<double> to_surface;
+    const size_t every = std::max<size_t>(1, known.size() / 100);
+    for (size_t k = 0; k < known.size(); k += every) {
+      const Eigen::Vector3d p = reference.row(known[k]).transpose();
+      double nearest = INFINITY;
+      for (Eigen::Index f = 0; f < F.rows(); ++f)
+        nearest = std::min(nearest, (ClosestPointOnTriangle(p, V.row(F(f, 0)), V.row(F(f, 1)),
+                                                            V.row(F(f, 2))) - p).squaredNorm());
+      to_surface.push_back(std::sqrt(nearest));
+    }
+    median = median_of(to_surface);
+    if (median <= kMaxTrackToScan) return;
+  }
   const double scan_radius = SurfaceRadius(V, F);
   const double ratio = spread > 0 ? scan_radius / spread : 0;
   // The points may cover a part of the subject only: a size is blamed when far off (a unit).
   constexpr double kUnitRatio = 10;
   const bool sized = ratio >= 1 / kUnitRatio && ratio <= kUnitRatio;
-  throw Error(Concat(
+  ThrowInvalid(
       "deformation: the scan is not on the subject: the trajectories at frame ", frame,
-      " lie a median ", median, " m from its nearest vertex (an aligned scan: a few centimetres)",
+      " lie a median ", median, " m from its surface (an aligned scan: a few centimetres)",
       sized || !(ratio > 0)
-          ? std::string("; align it first (Align Scan in Blender, --align auto with meshcap run)")
+          ? std::string("; align it (Align Scan in Blender, --align auto with meshcap run), or "
+                        "start the frame range where the subject stands as in the scan")
           : Concat("; it is ", ratio, " times their spread (RMS radius ", scan_radius,
-                   " m against ", spread, " m)", UnitAdvice(ratio), ", then align it")));
+                   " m against ", spread, " m)", UnitAdvice(ratio), ", then align it"));
 }
 
 }  // namespace
@@ -597,10 +618,10 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   if (options.late_tracks && late.AnyLate()) {
     // Each association round solves with the current constraints and re-attaches every late
     // trajectory to that pose (without the part fit: parts it moves catch late trajectories
-    // that slide, and are then held by them; robot 46.6 -> 67.0 mm with it). The pose is refined
-    // by the contour fit when it is on (a late
-    // trajectory inherits the pose's error at its first frame, and the outlines correct the
-    // lagging legs most), else by the hull fit, whatever `fit` says; with `fit` on, by both.
+    // that slide, and are then held by them; robot 46.6 -> 67.0 mm with it). The pose is
+    // refined by the contour fit when it is on (a late trajectory inherits the pose's error at
+    // its first frame, and the outlines correct the lagging legs most), else by the hull fit,
+    // whatever `fit` says; with `fit` on, by both.
     const int rounds = options.late_rounds;
     const bool pass_contour = options.contour.enabled;
     const bool pass_fit = options.fit.enabled || !pass_contour;

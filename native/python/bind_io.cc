@@ -25,10 +25,12 @@ void BindIo(py::module_& m) {
   m.def(
       "read_calibration_any",
       [](const std::filesystem::path& path, double fps, double scale,
-         std::pair<int, int> size, std::pair<int, int> resize) {
+         std::pair<int, int> size, std::pair<int, int> resize,
+         const std::filesystem::path& fit_frames) {
         const CalibrationImportOptions options{
             .fps = fps, .translation_scale = scale, .width = size.first, .height = size.second,
-            .resize_width = resize.first, .resize_height = resize.second};
+            .resize_width = resize.first, .resize_height = resize.second,
+            .fit_frames = fit_frames};
         std::string error;
         if (!options.Check(&error)) throw std::invalid_argument(error);
         return ReadCalibrationAny(path, options);
@@ -36,9 +38,11 @@ void BindIo(py::module_& m) {
       py::arg("path"), py::kw_only(), py::arg("fps") = CalibrationImportOptions{}.fps,
       py::arg("scale") = CalibrationImportOptions{}.translation_scale,
       py::arg("size") = std::pair<int, int>{0, 0}, py::arg("resize") = std::pair<int, int>{0, 0},
+      py::arg("fit_frames") = std::filesystem::path(),
       "What `meshcap calib convert` reads: calibration.json, a Pose2Sim/Anipose .toml, EasyMocap "
       "intri.yml + extri.yml or their folder; size = (W, H) for EasyMocap files without it, "
-      "resize = (W, H) rescales the intrinsics to resized frames; ValueError names file, camera");
+      "resize = (W, H) rescales every camera to resized frames, fit_frames = a capture folder "
+      "each camera to its frames there; ValueError names file, camera");
   m.def("write_calibration", &WriteCalibrationJson, py::arg("calibration"), py::arg("path"));
 
   py::enum_<FrameSourceKind>(m, "FrameSourceKind")

@@ -81,9 +81,9 @@ def test_unknown_masks_and_a_misspelled_field_are_warned(tmp_path):
 
 
 @pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not installed")
-def test_frames_resized_after_calibrating_are_named_and_calib_convert_resize_fits_them(tmp_path):
+def test_frames_resized_after_calibrating_are_named_and_calib_convert_fits_them(tmp_path):
     """All eight cameras at half size: refused with the fix named; after `calib convert
-    --resize` the hull carves the body of the full-size capture's volume."""
+    --fit-frames` the hull carves the body of the full-size capture's volume."""
     cli = meshcap_cli()
     root = tmp_path / "half"
     os.makedirs(root / "backgrounds")
@@ -102,18 +102,23 @@ def test_frames_resized_after_calibrating_are_named_and_calib_convert_resize_fit
     assert refused.returncode == 2, refused.stderr
     assert ("frame 0 is 160x160 but calibration.json says 320x320; the aspect ratio is the same: "
             "if the frames were resized after calibrating, 'meshcap calib convert "
-            "calibration.json resized.json --resize 160x160' rescales the intrinsics to them"
-            in refused.stderr), refused.stderr
+            "calibration.json fitted.json --fit-frames .' in the capture folder rescales each "
+            "camera's intrinsics to its frames" in refused.stderr), refused.stderr
 
+    done = subprocess.run([cli, "calib", "convert", "calibration.json", str(tmp_path / "fitted.json"),
+                           "--fit-frames", "."], capture_output=True, text=True, cwd=root)
+    assert done.returncode == 0, done.stderr
+    assert "8 cameras (cam00 160x160," in done.stdout, done.stdout
+    fitted = json.load(open(tmp_path / "fitted.json"))["cameras"][0]
+    original = json.load(open(os.path.join(SAMPLE, "calibration.json")))["cameras"][0]
+    assert fitted["K"][0][0] == pytest.approx(original["K"][0][0] / 2, abs=1e-9)
+    assert fitted["K"][0][2] == pytest.approx((original["K"][0][2] + 0.5) / 2 - 0.5, abs=1e-9)
+    # --resize, for every camera at once, gives the same.
     done = subprocess.run([cli, "calib", "convert", str(root / "calibration.json"),
                            str(tmp_path / "resized.json"), "--resize", "160x160"],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert "8 cameras (cam00 160x160," in done.stdout, done.stdout
-    resized = json.load(open(tmp_path / "resized.json"))["cameras"][0]
-    original = json.load(open(os.path.join(SAMPLE, "calibration.json")))["cameras"][0]
-    assert resized["K"][0][0] == pytest.approx(original["K"][0][0] / 2, abs=1e-9)
-    assert resized["K"][0][2] == pytest.approx((original["K"][0][2] + 0.5) / 2 - 0.5, abs=1e-9)
+    assert json.load(open(tmp_path / "resized.json")) == json.load(open(tmp_path / "fitted.json"))
     shutil.move(tmp_path / "resized.json", root / "calibration.json")
 
     def volume(capture):

@@ -22,14 +22,15 @@ def test_numpy_and_float_counts_read_as_integers():
     assert count(2.0, "camera") == "2 cameras"
 
 
-def test_the_core_s_resize_advice_reads_as_the_add_on_s_operator():
+def test_the_core_s_command_line_advice_reads_as_the_add_on_s():
     from meshcap.core.text import in_blender_terms
 
     message = ("a.png: camera 'cam00': frame 0 is 160x120 but calibration.json says 320x240; the "
                "aspect ratio is the same: if the frames were resized after calibrating, 'meshcap "
-               "calib convert calibration.json resized.json --resize 160x120' rescales the "
-               "intrinsics to them")
-    assert in_blender_terms(message) == message.replace(
-        "'meshcap calib convert calibration.json resized.json --resize 160x120'",
-        "Convert Calibration (Capture panel) with Resize 160 x 120")
+               "calib convert calibration.json fitted.json --fit-frames .' in the capture folder "
+               "rescales each camera's intrinsics to its frames")
+    assert in_blender_terms(message).endswith(
+        "if the frames were resized after calibrating, Convert Calibration (Capture panel) with "
+        "Fit to Frames rescales each camera's intrinsics to its frames")
+    assert in_blender_terms("relaxing --t-conf") == "relaxing T_CONF"
     assert in_blender_terms("no advice here") == "no advice here"

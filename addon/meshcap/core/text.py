@@ -1,7 +1,5 @@
 """Wording shared by the add-on's messages."""
 
-import re
-
 
 def count(n, one, many=None):
     """`n` with its noun in the right number: '1 frame', '0 frames', '3 vertices'. `many` is
@@ -11,11 +9,18 @@ def count(n, one, many=None):
 
 
 # The core's advice names the CLI; in Blender the same step is an operator.
-_RESIZE_ADVICE = re.compile(
-    r"'meshcap calib convert calibration\.json resized\.json --resize (\d+)x(\d+)'")
+_ADVICE = (
+    ("'meshcap calib convert calibration.json fitted.json --fit-frames .' in the capture folder",
+     "Convert Calibration (Capture panel) with Fit to Frames"),
+    (" (then use fitted.json as calibration.json)", ""),
+    ("--t-conf", "T_CONF"),
+    ("(Align Scan in Blender, --align auto with meshcap run)", "(Align Scan)"),
+)
 
 
 def in_blender_terms(message):
     """A core message with its command-line advice in the add-on's words."""
-    return _RESIZE_ADVICE.sub(r"Convert Calibration (Capture panel) with Resize \1 x \2",
-                              str(message))
+    message = str(message)
+    for cli, blender in _ADVICE:
+        message = message.replace(cli, blender)
+    return message

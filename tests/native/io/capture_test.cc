@@ -5,6 +5,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "io/calibration_import.h"
 #include "test_support.h"
 #include "util/error.h"
 
@@ -157,9 +158,26 @@ TEST(Capture, FrameOfTheWrongSizeNamesFileAndSizes) {
   const std::string half = ErrorOf(root);
   EXPECT_NE(half.find("frame 0 is 16x12 but calibration.json says 32x24; the aspect ratio is the "
                       "same: if the frames were resized after calibrating, 'meshcap calib "
-                      "convert calibration.json resized.json --resize 16x12' rescales"),
+                      "convert calibration.json fitted.json --fit-frames .' in the capture "
+                      "folder rescales each camera's intrinsics to its frames"),
             std::string::npos)
       << half;
+  // Fitted to the frames: cam1 only, at half its K; cam0's frames are the size it says.
+  Calibration calibration = ReadCalibrationJson(root / "calibration.json");
+  EXPECT_EQ(FitCamerasToFrames(&calibration, root), std::vector<std::string>{"cam1"});
+  EXPECT_EQ(calibration.cameras[0].K, SmallCamera("cam0").K);
+  EXPECT_EQ(calibration.cameras[1].width, 16);
+  EXPECT_EQ(calibration.cameras[1].K(0, 0), 20);
+  EXPECT_EQ(calibration.cameras[1].K(0, 2), 7.5);  // (15.5 + 0.5) / 2 - 0.5
+  // Frames of another aspect ratio are no resize: refused, naming the frame.
+  cam1_frames(16, 16);
+  Calibration other = ReadCalibrationJson(root / "calibration.json");
+  const std::string cropped =
+      testing::InvalidArgumentMessage([&] { FitCamerasToFrames(&other, root); });
+  EXPECT_NE(cropped.find("cam1/000000.png: camera 'cam1' is 32x24: resizing it to 16x16 would "
+                         "change its aspect ratio"),
+            std::string::npos)
+      << cropped;
   // Not for a plate: the frames are the right size.
   cam1_frames(32, 24);
   fs::create_directories(root / "backgrounds");

@@ -99,7 +99,7 @@ TEST(DeformToTracks, AScanThatIsNotOnTheSubjectIsRefused) {
     try {
       DeformToTracks(V, s.F, on.frames.empty() ? tracks : on, PipelineOptions{},
                      [](int, const Eigen::MatrixXd&) {});
-    } catch (const Error& e) {
+    } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
     return std::string("(no error)");
@@ -121,13 +121,33 @@ TEST(DeformToTracks, AScanThatIsNotOnTheSubjectIsRefused) {
   // Moved 0.6 m: the size is right (the spheres' radius is 3.5 times the two points' spread,
   // within the factor 10 that blames a unit), the place is not.
   const std::string moved = refusal(s.V.rowwise() + Eigen::RowVector3d(0, 0.6, 0));
-  EXPECT_NE(moved.find("lie a median 0.571653 m from its nearest vertex"), std::string::npos)
-      << moved;
-  EXPECT_NE(moved.find("; align it first (Align Scan in Blender, --align auto with meshcap run)"),
+  EXPECT_NE(moved.find("lie a median 0.5"), std::string::npos) << moved;
+  EXPECT_NE(moved.find(" m from its surface (an aligned scan: a few centimetres); align it (Align "
+                       "Scan in Blender, --align auto with meshcap run), or start the frame range "
+                       "where the subject stands as in the scan"),
             std::string::npos)
       << moved;
   // Within kMaxTrackToScan it deforms.
   EXPECT_EQ(refusal(s.V.rowwise() + Eigen::RowVector3d(0, 0.2, 0)), "(no error)");
+  // A coarse mesh: tracks at the centres of a 0.8 m cube's faces lie 0.4 m from every vertex
+  // but on its surface.
+  const TriangleMesh cube = MakeCube(0.8);
+  TrackResult faces;
+  faces.frames = {0, 1};
+  faces.trajectory_count = 6;
+  for (int t = 0; t < 2; ++t)
+    for (int axis = 0; axis < 3; ++axis)
+      for (double side : {0.0, 0.8}) {  // the cube is [0, 0.8]^3
+        Eigen::Vector3f p = Eigen::Vector3f::Constant(0.4f);
+        p[axis] = static_cast<float>(side);
+        for (int k = 0; k < 3; ++k) faces.positions.push_back(p[k]);
+        faces.confidence.push_back(500.0f);
+      }
+  try {
+    DeformToTracks(cube.V, cube.F, faces, PipelineOptions{}, [](int, const Eigen::MatrixXd&) {});
+  } catch (const std::invalid_argument& e) {
+    ADD_FAILURE() << e.what();
+  }
 }
 
 TEST(DeformToTracks, WithoutLateTracksOnlyTheFirstFramesTracksAreConstraints) {
