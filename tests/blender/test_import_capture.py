@@ -281,8 +281,8 @@ def test_check_images_sums_up_a_camera_of_resized_frames_with_a_frame_s_advice()
 
 
 def test_convert_calibration_fits_resized_frames_and_keeps_the_file_it_replaces():
-    """Every camera at half size: Import Capture names Convert Calibration; with Resize it
-    rewrites calibration.json (the old one kept beside it) and imports the capture again."""
+    """Every camera at half size: Import Capture names Convert Calibration; with Fit to Frames
+    it rewrites calibration.json (the old one kept beside it) and imports the capture again."""
     import json
     import shutil
     import subprocess
@@ -306,14 +306,14 @@ def test_convert_calibration_fits_resized_frames_and_keeps_the_file_it_replaces(
         bpy.ops.meshcap.import_capture(directory=folder)
     except RuntimeError as error:
         assert "frame 0 is 160x160 but calibration.json says 320x320" in str(error), error
-        assert "Convert Calibration (Capture panel) with Resize 160 x 160 rescales the " \
-            "intrinsics" in str(error), error
+        assert "Convert Calibration (Capture panel) with Fit to Frames rescales each " \
+            "camera's intrinsics to its frames" in str(error), error
         assert "meshcap calib convert" not in str(error), error
     else:
         raise AssertionError("imported frames of the wrong size")
     original = open(calibration, "rb").read()
     assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
-                                               resize=(160, 160)) == {"FINISHED"}
+                                               fit_frames=True) == {"FINISHED"}
     assert open(calibration + ".bak", "rb").read() == original
     before = json.loads(original)["cameras"][3]["K"]
     after = json.load(open(calibration))["cameras"][3]["K"]
@@ -327,6 +327,24 @@ def test_convert_calibration_fits_resized_frames_and_keeps_the_file_it_replaces(
     assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
                                                resize=(160, 160)) == {"FINISHED"}
     assert os.path.isfile(calibration + ".001.bak")
+    # A wrong size: written, and the import that follows says why it refuses the capture.
+    try:
+        bpy.ops.meshcap.convert_calibration(filepath=calibration, resize=(80, 80))
+    except RuntimeError as error:
+        assert "frame 0 is 160x160 but calibration.json says 80x80" in str(error), error
+    else:
+        raise AssertionError("the refused import was not reported")
+    assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
+                                               fit_frames=True) == {"FINISHED"}
+    # Another capture's calibration.json is written beside it, whatever the scene's capture.
+    elsewhere = os.path.join(os.path.dirname(folder), "elsewhere")
+    os.makedirs(elsewhere)
+    shutil.copy(os.path.join(harness.SAMPLE, "calibration.json"), elsewhere)
+    mine = open(calibration, "rb").read()
+    assert bpy.ops.meshcap.convert_calibration(
+        filepath=os.path.join(elsewhere, "calibration.json"), resize=(160, 160)) == {"FINISHED"}
+    assert open(calibration, "rb").read() == mine, "the scene's capture was rewritten"
+    assert json.load(open(os.path.join(elsewhere, "calibration.json")))["cameras"][0]["width"] == 160
     # A Pose2Sim .toml into a folder that is no capture: written there, nothing imported.
     settings.capture_dir = ""
     other = os.path.join(os.path.dirname(folder), "pose2sim")

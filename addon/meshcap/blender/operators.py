@@ -5,7 +5,7 @@ import os
 import shutil
 
 import bpy
-from bpy.props import FloatProperty, IntVectorProperty, StringProperty
+from bpy.props import BoolProperty, FloatProperty, IntVectorProperty, StringProperty
 from mathutils import Matrix
 
 from ..core import blender_camera
@@ -13,6 +13,7 @@ from ..core.text import count, in_blender_terms
 from . import paths, track_store
 
 CAMERA_COLLECTION = "MeshCap Cameras"
+_TRIED = {"folder": ""}  # the capture folder whose import failed last, this session
 
 
 def _native():
@@ -128,6 +129,52 @@ def follow_frame_offset(scene):
     scene.meshcap["imported_offset"] = offset
 
 
+def import_capture(scene, folder, report):
+    """Import Capture's work on an existing folder; False (reported) when it is refused."""
+    try:
+        capture = _native().open_capture(folder, trim=scene.meshcap.trim)
+    except (ValueError, RuntimeError) as error:
+        _TRIED["folder"] = folder  # where Convert Calibration, its likely fix, opens
+        report({"ERROR"}, f"MeshCap: {in_blender_terms(error)}")
+        return False
+    for warning in capture.warnings:
+        report({"WARNING"}, f"MeshCap: {warning}")
+
+    collection = ensure_collection(scene, CAMERA_COLLECTION)
+    first = None
+    offset = scene.meshcap.frame_offset
+    sources = {source.name: source for source in capture.cameras}
+    for camera in capture.calibration.cameras:
+        obj, settings = create_camera(scene, collection, camera)
+        if camera.name in sources:
+            attach_background(obj, sources[camera.name], capture.frame_count, offset)
+        if settings["focal_mismatch"] > 0.005:
+            report({"WARNING"}, f"MeshCap: camera '{camera.name}': fx and fy differ by "
+               f"{100 * settings['focal_mismatch']:.1f}%, Blender uses fx")
+        first = first or (obj, settings)
+    obj, settings = first
+    scene.camera = obj
+    scene.render.resolution_x = settings["resolution_x"]
+    scene.render.resolution_y = settings["resolution_y"]
+    scene.render.resolution_percentage = 100
+    scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
+    fps = capture.calibration.fps
+    scene.render.fps = max(1, round(fps))
+    scene.render.fps_base = scene.render.fps / fps
+    scene.frame_start = offset
+    scene.frame_end = offset + capture.frame_count - 1
+    scene.meshcap["imported_offset"] = offset
+
+    _TRIED["folder"] = ""
+    scene.meshcap.capture_dir = folder
+    paths.remember_capture(scene)  # its place relative to the .blend, for a later move
+    scene.meshcap.capture_cameras = len(capture.cameras)
+    scene.meshcap.capture_frames = capture.frame_count
+    report({"INFO"}, f"MeshCap: {count(len(capture.cameras), 'camera')}, "
+           f"{count(capture.frame_count, 'frame')} at {fps:g} fps")
+    return True
+
+
 class MESHCAP_OT_import_capture(bpy.types.Operator):
     """Read a capture folder: one Blender camera per calibrated camera, scene fps, frame range
     and render resolution"""
@@ -158,46 +205,7 @@ class MESHCAP_OT_import_capture(bpy.types.Operator):
             folder = paths.capture_or_report(scene, self)
             if folder is None:
                 return {"CANCELLED"}
-        try:
-            capture = _native().open_capture(folder, trim=scene.meshcap.trim)
-        except (ValueError, RuntimeError) as error:
-            self.report({"ERROR"}, f"MeshCap: {in_blender_terms(error)}")
-            return {"CANCELLED"}
-        for warning in capture.warnings:
-            self.report({"WARNING"}, f"MeshCap: {warning}")
-
-        collection = ensure_collection(scene, CAMERA_COLLECTION)
-        first = None
-        offset = scene.meshcap.frame_offset
-        sources = {source.name: source for source in capture.cameras}
-        for camera in capture.calibration.cameras:
-            obj, settings = create_camera(scene, collection, camera)
-            if camera.name in sources:
-                attach_background(obj, sources[camera.name], capture.frame_count, offset)
-            if settings["focal_mismatch"] > 0.005:
-                self.report({"WARNING"}, f"MeshCap: camera '{camera.name}': fx and fy differ by "
-                            f"{100 * settings['focal_mismatch']:.1f}%, Blender uses fx")
-            first = first or (obj, settings)
-        obj, settings = first
-        scene.camera = obj
-        scene.render.resolution_x = settings["resolution_x"]
-        scene.render.resolution_y = settings["resolution_y"]
-        scene.render.resolution_percentage = 100
-        scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
-        fps = capture.calibration.fps
-        scene.render.fps = max(1, round(fps))
-        scene.render.fps_base = scene.render.fps / fps
-        scene.frame_start = offset
-        scene.frame_end = offset + capture.frame_count - 1
-        scene.meshcap["imported_offset"] = offset
-
-        scene.meshcap.capture_dir = folder
-        paths.remember_capture(scene)  # its place relative to the .blend, for a later move
-        scene.meshcap.capture_cameras = len(capture.cameras)
-        scene.meshcap.capture_frames = capture.frame_count
-        self.report({"INFO"}, f"MeshCap: {count(len(capture.cameras), 'camera')}, "
-                    f"{count(capture.frame_count, 'frame')} at {fps:g} fps")
-        return {"FINISHED"}
+        return {"FINISHED"} if import_capture(scene, folder, self.report) else {"CANCELLED"}
 
 
 class MESHCAP_OT_import_scan(bpy.types.Operator):
@@ -266,6 +274,10 @@ class MESHCAP_OT_convert_calibration(bpy.types.Operator):
     filepath: StringProperty(name="Calibration", subtype="FILE_PATH",
                              description="calibration.json, a .toml, intri.yml or extri.yml")
     filter_glob: StringProperty(default="*.json;*.toml;*.yml;*.yaml", options={"HIDDEN"})
+    fit_frames: BoolProperty(
+        name="Fit to Frames", default=False,
+        description="Rescale each camera whose frames in the capture folder are of another size "
+                    "(resized after calibrating) to them; the others stay")
     resize: IntVectorProperty(
         name="Resize", size=2, default=(0, 0), min=0,
         description="Frames resized after calibrating: rescale every camera's intrinsics to "
@@ -273,7 +285,7 @@ class MESHCAP_OT_convert_calibration(bpy.types.Operator):
     fps: FloatProperty(name="FPS", default=25.0, min=0.001,
                        description="Frames per second to record (.toml and EasyMocap files do "
                                    "not store it)")
-    scale: FloatProperty(name="Translation Scale", default=1.0, min=1e-9, precision=4,
+    scale: FloatProperty(name="Scale", default=1.0, min=1e-9, precision=4,
                          description="Multiplies translations, e.g. 0.001 for millimetres")
     size: IntVectorProperty(
         name="Image Size", size=2, default=(0, 0), min=0,
@@ -281,30 +293,53 @@ class MESHCAP_OT_convert_calibration(bpy.types.Operator):
                     "pixels (0 = read it from the images beside them)")
 
     def invoke(self, context, event):
-        folder = self._capture(context)
+        folder = _TRIED["folder"] or self._capture(context)  # a failed import: likely its fix
         if not self.filepath and folder:
             self.filepath = os.path.join(folder, "calibration.json")
         context.window_manager.fileselect_add(self)
         return {"RUNNING_MODAL"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.label(text="Frames resized after calibrating:")
+        layout.prop(self, "fit_frames")
+        row = layout.row(align=True)
+        row.active = not self.fit_frames
+        row.label(text="Resize all (W, H)")
+        row.prop(self, "resize", text="")
+        layout.label(text="Converting a .toml or EasyMocap file:")
+        layout.prop(self, "fps")
+        layout.prop(self, "scale")  # of translations: "Translation Scale" was cut
+        row = layout.row(align=True)
+        row.label(text="Image Size (W, H)")
+        row.prop(self, "size", text="")
 
     @staticmethod
     def _capture(context):
         folder = bpy.path.abspath(context.scene.meshcap.capture_dir)
         return folder if folder and os.path.isdir(folder) else ""
 
+    def _target(self, context, source):
+        """The folder whose calibration.json is written: the source's own capture (a folder,
+        a calibration.json, a file beside cameras/), else the scene's, else the source's."""
+        beside = source if os.path.isdir(source) else os.path.dirname(source)
+        if os.path.isdir(source) or os.path.basename(source) == "calibration.json" or \
+                os.path.isdir(os.path.join(beside, "cameras")):
+            return beside
+        return self._capture(context) or beside
+
     def execute(self, context):
         source = bpy.path.abspath(self.filepath)
         if not os.path.exists(source):
             self.report({"ERROR"}, f"MeshCap: no calibration at '{source}'")
             return {"CANCELLED"}
-        # Into the scene's capture; else beside the file (a capture whose import failed).
-        folder = self._capture(context) or (
-            source if os.path.isdir(source) else os.path.dirname(source))
+        folder = self._target(context, source)
         target = os.path.join(folder, "calibration.json")
         try:
             calibration = _native().read_calibration_any(
                 source, fps=self.fps, scale=self.scale, size=tuple(self.size),
-                resize=tuple(self.resize))
+                resize=(0, 0) if self.fit_frames else tuple(self.resize),
+                fit_frames=folder if self.fit_frames else "")
         except (ValueError, RuntimeError) as error:
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
@@ -323,13 +358,8 @@ class MESHCAP_OT_convert_calibration(bpy.types.Operator):
         cameras = ", ".join(f"{c.name} {c.width}x{c.height}" for c in calibration.cameras)
         self.report({"INFO"}, f"MeshCap: wrote {target}: "
                     f"{count(len(calibration.cameras), 'camera')} ({cameras}){kept}")
-        if not os.path.isdir(os.path.join(folder, "cameras")):
-            return {"FINISHED"}  # not a capture (yet): nothing to import
-        # The cameras follow the new calibration at once; a refusal is reported by the import.
-        try:
-            bpy.ops.meshcap.import_capture(directory=folder)
-        except RuntimeError:
-            pass
+        if os.path.isdir(os.path.join(folder, "cameras")):  # a capture: its cameras follow
+            import_capture(context.scene, folder, self.report)
         return {"FINISHED"}
 
 
