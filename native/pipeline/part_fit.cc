@@ -27,6 +27,7 @@ bool PartFitOptions::Check(std::string* error) const {
         min_translation_step <= translation_step))
     return fail("part fit translation steps must be > 0, the last <= the first");
   if (max_evaluations < 1) return fail("part fit max_evaluations must be >= 1");
+  if (max_parts < 0) return fail("part fit max_parts must be >= 0");
   if (!(bridge_weight >= 0) || !std::isfinite(bridge_weight) || !(bridge_tolerance > 0))
     return fail("part fit bridge weight must be >= 0 and its tolerance > 0");
   if (!(prior_weight >= 0) || !std::isfinite(prior_weight))
@@ -62,6 +63,9 @@ void Kabsch(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matri
   *t = b.transpose() - *R * a.transpose();
 }
 
+// Most vertices of one loose part tried as its bridge (all of the robot's, up to 270).
+constexpr size_t kLinkVertices = 512;
+
 Eigen::Matrix3d RotationOf(const Eigen::Vector3d& w) {
   const double angle = w.norm();
   if (angle == 0) return Eigen::Matrix3d::Identity();
@@ -82,6 +86,13 @@ class PartFitter::Scorer {
     for (size_t c = 0; c < cameras.size(); ++c) {
       const Camera& camera = cameras[c];
       const cv::Mat& silhouette = silhouettes[c];
+      // A camera without a silhouette abstains, as in the hull and the contour fit: its
+      // distance transform has no zero to measure from, and every pixel would repel the part.
+      abstains_.push_back(silhouette.empty() || cv::countNonZero(silhouette) == 0);
+      if (abstains_.back()) {
+        values_.emplace_back(), loose_.emplace_back(), stamp_.emplace_back();
+        continue;
+      }
       if (silhouette.rows != camera.height || silhouette.cols != camera.width ||
           silhouette.type() != CV_8U)
         ThrowInvalid("part fit: silhouette ", c, " is not a ", camera.width, " x ",
@@ -120,6 +131,7 @@ class PartFitter::Scorer {
       const Camera& camera = cameras_[c];
       ++generation_;
       if (record) pixels_[c].clear();
+      if (abstains_[c]) continue;
       for (Eigen::Index i = 0; i < P.rows(); ++i)
         visible_[i] = camera.Project(P.row(i).transpose(), &projected_[i]) &&
                       projected_[i].allFinite();
@@ -166,12 +178,16 @@ class PartFitter::Scorer {
     const double area = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
     if (area == 0) return;
     const double sign = area > 0 ? 1.0 : -1.0;
-    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()})))),
-              x1 = std::min(camera.width - 1,
-                            static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()})))),
-              y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()})))),
-              y1 = std::min(camera.height - 1,
-                            static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+    // Clamped before the cast: a vertex near the camera plane projects beyond any int.
+    auto inside = [](double v, int size) { return std::clamp(v, -1.0, size + 1.0); };
+    const int x0 = std::max(0, static_cast<int>(std::ceil(
+                                   inside(std::min({a.x(), b.x(), c.x()}), camera.width)))),
+              x1 = std::min(camera.width - 1, static_cast<int>(std::floor(inside(
+                                                  std::max({a.x(), b.x(), c.x()}), camera.width)))),
+              y0 = std::max(0, static_cast<int>(std::ceil(
+                                   inside(std::min({a.y(), b.y(), c.y()}), camera.height)))),
+              y1 = std::min(camera.height - 1, static_cast<int>(std::floor(inside(
+                                                   std::max({a.y(), b.y(), c.y()}), camera.height))));
     if (x0 > x1) return;
     const Eigen::Vector2d* corners[3] = {&a, &b, &c};
     constexpr double kSlack = 1e-9;  // a centre on an edge is inside
@@ -192,6 +208,7 @@ class PartFitter::Scorer {
   }
 
   const std::vector<Camera>& cameras_;
+  std::vector<char> abstains_;
   std::vector<cv::Mat> values_, loose_, stamp_;
   std::vector<std::vector<int>> pixels_;
   std::vector<Eigen::Vector2d> projected_;
@@ -232,10 +249,16 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   is_loose_.assign(count, 0);
   std::vector<int> candidates;
   for (int c = 0; c < count; ++c)
-    if (!constrained[c] && face_count[c] > 0) {
-      is_loose_[c] = 1;
-      candidates.push_back(c);
-    }
+    if (!constrained[c] && face_count[c] > 0) candidates.push_back(c);
+  // A raw scan's thousands of debris islands would make the linking below quadratic in them:
+  // the largest parts are fitted, the rest left on their bridges.
+  if (static_cast<int>(candidates.size()) > options.max_parts) {
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [&](int a, int b) { return face_count[a] > face_count[b]; });
+    candidates.resize(options.max_parts);
+    std::sort(candidates.begin(), candidates.end());
+  }
+  for (int c : candidates) is_loose_[c] = 1;
   if (candidates.empty()) return;
 
   int fixed = 0;
@@ -265,7 +288,9 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   for (int p : candidates) {
     links[p].assign(count, Link());
     const Part& part = parts_[p];
-    for (size_t i = 0; i < part.vertices.size(); ++i)
+    // A bridge vertex needs no more than a few hundred of a large part's vertices to pick from.
+    const size_t every = std::max<size_t>(1, part.vertices.size() / kLinkVertices);
+    for (size_t i = 0; i < part.vertices.size(); i += every)
       for (int j = 0; j < n; ++j) {
         const int q = part_of[j];
         if (q == p) continue;
@@ -288,7 +313,7 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
           best_p = p, best_q = q;
         }
     }
-    if (best_p < 0) break;  // the rest touch nothing placed (no vertices elsewhere)
+    if (best_p < 0) break;  // only when no part is placed: held is not empty, so never
     Part& part = parts_[best_p];
     part.parent = best_q;
     part.bridge = links[best_p][best_q].own;

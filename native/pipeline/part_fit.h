@@ -47,6 +47,9 @@ struct PartFitOptions {
   double prior_weight = 0.2;
   // A part covering fewer pixels than this over all cameras keeps its start pose.
   int min_pixels = 30;
+  // Most parts fitted, the largest (by faces) first; the others stay on their bridges. A raw
+  // scan's debris islands would otherwise cost time quadratic in their number.
+  int max_parts = 256;
 
   bool Check(std::string* error) const;
 };

@@ -94,7 +94,20 @@ def test_rebake_replaces_our_modifier_and_file_only():
     assert pc2.read(again)[0].shape == (2, 8, 3)
     assert pc2.read(path)[0].shape == (3, 8, 3)  # the first bake's file, as it was
     assert mesh_cache.earlier_files(again) == [path]
-    assert mesh_cache.earlier_files(path) == [again]
+    assert mesh_cache.earlier_files(path) == []  # `again` is what the modifier plays
+    # Another object's cache of the same name is no earlier bake of this one.
+    other = bpy.data.objects.new("other", obj.data.copy())
+    bpy.context.scene.collection.objects.link(other)
+    mesh_cache.bake_frames(other, [0, 1], second, 1, path)
+    assert mesh_cache.earlier_files(again) == [path]
+    bpy.data.objects.remove(other)
+    # A folder as the PC2 path is refused, naming a file in it.
+    try:
+        mesh_cache.bake_frames(obj, [0, 1], second, 1, WORK + os.sep)
+    except ValueError as error:
+        assert "is a folder: give a file in it, e.g. '" in str(error), error
+    else:
+        raise AssertionError("baked into a folder's hidden file")
     assert not [n for n in os.listdir(WORK) if n.startswith(".meshcap_")]  # no temporaries
     assert mesh_cache.remove(obj) and [m.name for m in obj.modifiers] == ["Lift", "Artist Smooth"]
     assert not mesh_cache.remove(obj)

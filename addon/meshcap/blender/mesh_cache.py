@@ -32,26 +32,31 @@ def resolve(path, obj):
     if path.startswith("//") and not bpy.data.filepath:
         raise ValueError(f"the PC2 path '{path}' is relative to the .blend: save the .blend "
                          f"first or give an absolute path")
-    return path, bpy.path.abspath(path)
+    absolute = bpy.path.abspath(path)
+    if path.endswith(("/", "\\")) or os.path.isdir(absolute):
+        raise ValueError(f"the PC2 path '{path}' is a folder: give a file in it, e.g. "
+                         f"'{os.path.join(path, os.path.basename(default_path(obj)))}'")
+    return path, absolute
 
 
 def earlier_files(absolute):
-    """Earlier bakes' files beside `absolute` (the bake's own path, `.NNN` numbered or not):
-    those of the same base name, `absolute` left out."""
+    """Earlier bakes' files beside `absolute` (the bake's own path, paths.numbered or not):
+    those of the same base name that no Mesh Cache modifier of this .blend plays (another
+    object's cache is not an earlier bake), `absolute` left out."""
     folder, name = os.path.split(absolute)
     stem, ext = os.path.splitext(name)
     parts = stem.rsplit(".", 1)
     base = parts[0] if len(parts) == 2 and len(parts[1]) == 3 and parts[1].isdigit() else stem
+    base = os.path.join(folder, base + ext)
+    played = {os.path.normcase(os.path.abspath(bpy.path.abspath(m.filepath)))
+              for o in bpy.data.objects for m in o.modifiers if m.type == "MESH_CACHE"}
     found = []
-    for entry in os.listdir(folder or "."):
-        entry_stem, entry_ext = os.path.splitext(entry)
-        if entry_ext != ext or entry == name:
-            continue
-        tail = entry_stem[len(base):]
-        if entry_stem.startswith(base) and (tail == "" or (
-                len(tail) == 4 and tail[0] == "." and tail[1:].isdigit())):
-            found.append(os.path.join(folder, entry))
-    return sorted(found)
+    for number in range(1000):
+        candidate = paths.numbered(base, number)
+        if candidate != absolute and os.path.isfile(candidate) and \
+                os.path.normcase(os.path.abspath(candidate)) not in played:
+            found.append(candidate)
+    return found
 
 
 def remove(obj):

@@ -426,9 +426,9 @@ class MESHCAP_OT_bake(bpy.types.Operator):
             if settings.fit:
                 self.report({"ERROR"}, f"MeshCap: the silhouette fit needs the capture: {error}")
                 return {"CANCELLED"}
-            if settings.contour or settings.late_tracks:
-                self.report({"WARNING"}, f"MeshCap: {error}; baked without the contour fit and "
-                            "the late tracks' silhouettes")
+            # The part fit (on, no setting) reads them too: always said.
+            self.report({"WARNING"}, f"MeshCap: {error}; baked without the contour fit, the "
+                        "part fit and the late tracks' silhouettes")
             capture = None  # the late tracks' first pass then goes without the hull or contour fit
         try:
             result = _native().deform_tracks(V, F, tracks["positions"], tracks["confidence"],

@@ -98,6 +98,46 @@ TEST(PartFit, FollowsASwingFrameByFrame) {
   }
 }
 
+// Cameras that saw nothing (an all-zero mask, or none at all) abstain, as they do in the hull
+// and the contour fit: the turn is found by the others as well as by all nine (the review saw
+// the leg 4-6 mm off with an empty camera repelling it everywhere).
+TEST(PartFit, ACameraWithoutASilhouetteAbstains) {
+  const TwoParts mesh;
+  const std::vector<Camera> cameras = RingOfNine();
+  const Eigen::MatrixXd seen = mesh.Swung(20 * M_PI / 180);
+  std::vector<cv::Mat> masks = Render(cameras, seen, mesh.F);
+  masks[2].setTo(0);
+  masks[5] = cv::Mat();
+  PartFitter fitter(mesh.V, mesh.F, {0}, PartFitOptions{});
+  const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, masks);
+  EXPECT_NEAR(Degrees(mesh.LegAngle(fitted)), 20, 3);
+  EXPECT_LT(mesh.LegError(fitted, seen), 0.01);
+}
+
+// A raw scan's debris: beyond max_parts, the largest parts are the ones fitted (the leg, not a
+// 4-face speck beside it), and the speck stays where the solve put it.
+TEST(PartFit, BeyondMaxPartsTheLargestAreFitted) {
+  const TwoParts two;
+  Eigen::MatrixXd V(two.V.rows() + 4, 3);
+  V << two.V, Eigen::MatrixXd(Eigen::Matrix<double, 4, 3>{
+                  {0.4, 0, 0.3}, {0.41, 0, 0.3}, {0.4, 0.01, 0.3}, {0.4, 0, 0.31}});
+  const int n = static_cast<int>(two.V.rows());
+  Eigen::MatrixXi F(two.F.rows() + 4, 3);
+  F << two.F, Eigen::MatrixXi(Eigen::Matrix<int, 4, 3>{
+                  {n, n + 2, n + 1}, {n, n + 1, n + 3}, {n, n + 3, n + 2}, {n + 1, n + 2, n + 3}});
+  EXPECT_EQ(PartFitter(V, F, {0}, PartFitOptions{}).loose_parts(), 2);
+  PartFitOptions one;
+  one.max_parts = 1;
+  PartFitter fitter(V, F, {0}, one);
+  ASSERT_EQ(fitter.loose_parts(), 1);
+  const std::vector<Camera> cameras = RingOfNine();
+  Eigen::MatrixXd seen = V;
+  seen.topRows(n) = two.Swung(20 * M_PI / 180);
+  const Eigen::MatrixXd fitted = fitter.Fit(V, cameras, Render(cameras, seen, F));
+  EXPECT_NEAR(Degrees(two.LegAngle(fitted.topRows(n))), 20, 3);
+  EXPECT_TRUE(fitted.bottomRows(4) == V.bottomRows(4));
+}
+
 // The leg already where the silhouettes have it stays there (within a pixel's worth).
 TEST(PartFit, ALegInPlaceStays) {
   const TwoParts mesh;
