@@ -5,6 +5,7 @@
 #include <unordered_map>
 
 #include "camera/rasterize.h"
+#include "mesh/geometry.h"
 #include "mesh/radius_grid.h"
 #include "util/error.h"
 
@@ -70,19 +71,6 @@ double MeanOverlap(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   return cameras.empty() ? 0 : sum / cameras.size();
 }
 
-// Best rigid motion (Kabsch) taking `from` onto `to` (rows are corresponding points).
-void Kabsch(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
-            Eigen::Vector3d* t) {
-  const Eigen::Vector3d cf = from.colwise().mean(), ct = to.colwise().mean();
-  const Eigen::Matrix3d H = (from.rowwise() - cf.transpose()).transpose() *
-                            (to.rowwise() - ct.transpose());
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
-  *R = svd.matrixV() * D * svd.matrixU().transpose();
-  *t = ct - *R * cf;
-}
-
 // Point-to-point ICP of (a subsample of) the scan to the hull points.
 void RefineByIcp(const Eigen::MatrixXd& scan_V, const Eigen::MatrixXd& hull_points,
                  const AlignOptions& options, Alignment* alignment) {
@@ -111,7 +99,7 @@ void RefineByIcp(const Eigen::MatrixXd& scan_V, const Eigen::MatrixXd& hull_poin
     for (size_t j = 0; j < from.size(); ++j) A.row(j) = from[j], B.row(j) = to[j];
     Eigen::Matrix3d dR;
     Eigen::Vector3d dt;
-    Kabsch(A, B, &dR, &dt);
+    RigidMotion(A, B, &dR, &dt);
     alignment->R = dR * alignment->R;
     alignment->t = dR * alignment->t + dt;
     if ((dR - Eigen::Matrix3d::Identity()).norm() < 1e-7 && dt.norm() < 1e-7) break;

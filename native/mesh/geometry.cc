@@ -10,6 +10,7 @@
 #include <utility>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 
 namespace meshcap {
 
@@ -155,6 +156,18 @@ double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     ++count;
   }
   return count ? sum / count : 0.0;
+}
+
+void RigidMotion(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
+                 Eigen::Vector3d* t) {
+  const Eigen::Vector3d cf = from.colwise().mean(), ct = to.colwise().mean();
+  const Eigen::Matrix3d H = (from.rowwise() - cf.transpose()).transpose() *
+                            (to.rowwise() - ct.transpose());
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+  *R = svd.matrixV() * D * svd.matrixU().transpose();
+  *t = ct - *R * cf;
 }
 
 Eigen::VectorXi ConnectedComponents(int vertex_count, const Eigen::MatrixXi& F, int* count) {

@@ -52,6 +52,11 @@ double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
 
 // Connected components of the vertices through the triangles' edges. Returns #V labels
 // 0..count-1 (isolated vertices get their own label) and sets *count.
+// Best rotation R and translation t taking `from` onto `to` (n x 3 each, rows corresponding,
+// n >= 1) in the least-squares sense (Kabsch), never a reflection.
+void RigidMotion(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
+                 Eigen::Vector3d* t);
+
 Eigen::VectorXi ConnectedComponents(int vertex_count, const Eigen::MatrixXi& F, int* count);
 // Components of the graph of the non-zero off-diagonal entries of a sparse symmetric matrix.
 Eigen::VectorXi MatrixComponents(const Eigen::SparseMatrix<double>& A, int* count);

@@ -51,18 +51,6 @@ constexpr float kMaxDistance = 40.0f;
 // The prior's scales.
 constexpr double kPriorAngle = 0.5, kPriorShift = 0.1;
 
-// Best rotation and translation taking `from` onto `to` (n x 3 each, n >= 1).
-void Kabsch(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
-            Eigen::Vector3d* t) {
-  const Eigen::RowVector3d a = from.colwise().mean(), b = to.colwise().mean();
-  const Eigen::Matrix3d S = (from.rowwise() - a).transpose() * (to.rowwise() - b);
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d V = svd.matrixV();
-  if ((V * svd.matrixU().transpose()).determinant() < 0) V.col(2) *= -1;
-  *R = V * svd.matrixU().transpose();
-  *t = b.transpose() - *R * a.transpose();
-}
-
 // Most vertices of one loose part tried as its bridge (all of the robot's, up to 270).
 constexpr size_t kLinkVertices = 512;
 
@@ -347,7 +335,7 @@ Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Ca
   auto carried = [&](int p, const Eigen::MatrixXd& V) {
     const Part& parent = parts_[parts_[p].parent];
     Pose motion;
-    Kabsch(positions(parent, previous_V_), positions(parent, V), &motion.R, &motion.t);
+    RigidMotion(positions(parent, previous_V_), positions(parent, V), &motion.R, &motion.t);
     const Pose& last = previous_[p];
     return Pose{motion.R * last.R, motion.R * last.t + motion.t};
   };
@@ -371,7 +359,7 @@ Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Ca
     scorer.Add(-1);
     // Starts: the solve's pose, and the last frame's fitted pose carried by the parent's motion.
     std::vector<Pose> starts(1);
-    Kabsch(part.rest, positions(part, V_t), &starts[0].R, &starts[0].t);
+    RigidMotion(part.rest, positions(part, V_t), &starts[0].R, &starts[0].t);
     if (has_previous) starts.push_back(carried(p, out));
     const Eigen::Vector3d anchor = out.row(part.parent_vertex).transpose();
     auto bridge_penalty = [&](const Pose& q) {
