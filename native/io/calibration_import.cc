@@ -491,8 +491,8 @@ bool SameAspect(long W, long H, long width, long height) {
 
 }  // namespace
 
-std::string ResizeHint(int width, int height, const Camera& camera) {
-  if (camera.width <= 0 || camera.height <= 0 ||
+std::string ResizeHint(const std::string& what, int width, int height, const Camera& camera) {
+  if (what.rfind("frame", 0) != 0 || camera.width <= 0 || camera.height <= 0 ||
       !SameAspect(camera.width, camera.height, width, height))
     return "";
   return Concat("; the aspect ratio is the same: if the frames were resized after calibrating, "

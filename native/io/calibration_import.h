@@ -86,9 +86,10 @@ Calibration ReadCalibrationEasyMocap(const std::filesystem::path& intri,
 // naming `where` and the camera when the aspect ratio would change by more than a pixel.
 void ResizeCamera(Camera* camera, int width, int height, const std::string& where);
 
-// For frames of width x height where `camera` says otherwise: when the aspect ratio is the same
-// (the frames look resized), how to rescale the calibration to them; "" otherwise.
-std::string ResizeHint(int width, int height, const Camera& camera);
+// For an image of width x height where `camera` says otherwise: when it is a frame (`what`
+// starts with "frame": frames resized after calibrating are common, a plate or mask alone is
+// not) of the same aspect ratio, how to rescale the calibration to the frames; "" otherwise.
+std::string ResizeHint(const std::string& what, int width, int height, const Camera& camera);
 
 // CalibrationImportOptions::fit_frames on `calibration`: the names of the cameras rescaled.
 std::vector<std::string> FitCamerasToFrames(Calibration* calibration,

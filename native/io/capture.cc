@@ -259,8 +259,7 @@ void CheckImageSize(const fs::path& file, const Camera& camera, const std::strin
   if (image.cols != camera.width || image.rows != camera.height)
     ThrowInvalid(file.string(), ": camera '", camera.name, "': ", what, " is ", image.cols, "x",
                  image.rows, " but calibration.json says ", camera.width, "x", camera.height,
-                 // Frames resized after calibrating are common; a plate or mask alone is not.
-                 what.rfind("frame", 0) == 0 ? ResizeHint(image.cols, image.rows, camera) : "");
+                 ResizeHint(what, image.cols, image.rows, camera));
 }
 
 struct VideoCount {
@@ -303,7 +302,7 @@ VideoCount VideoFrameCount(const fs::path& video, const Camera& camera, bool che
     if (first.cols != camera.width || first.rows != camera.height)
       ThrowInvalid(video.string(), ": camera '", camera.name, "': frames are ", first.cols, "x",
                    first.rows, " but calibration.json says ", camera.width, "x", camera.height,
-                   ResizeHint(first.cols, first.rows, camera));
+                   ResizeHint("frame", first.cols, first.rows, camera));
     have_first = true;
   }
   if (decode_count) {

@@ -158,10 +158,7 @@ cv::Mat FrameReader::ReadImage(const fs::path& path, int camera, int frame, cons
   if (image.cols != calibrated.width || image.rows != calibrated.height)
     ThrowInvalid(where, " is ", image.cols, "x", image.rows, " but calibration.json says ",
                  calibrated.width, "x", calibrated.height,
-                 // Frames resized after calibrating are common; a plate or mask alone is not.
-                 as_mask || std::string(what) != "frame"
-                     ? std::string()
-                     : ResizeHint(image.cols, image.rows, calibrated));
+                 ResizeHint(what, image.cols, image.rows, calibrated));
   return image;
 }
 
@@ -224,7 +221,7 @@ cv::Mat FrameReader::ReadVideoFrame(int camera, int frame) {
     if (decoded.cols != calibrated.width || decoded.rows != calibrated.height)
       ThrowInvalid(where, " is ", decoded.cols, "x", decoded.rows, " but calibration.json says ",
                    calibrated.width, "x", calibrated.height,
-                   ResizeHint(decoded.cols, decoded.rows, calibrated));
+                   ResizeHint("frame", decoded.cols, decoded.rows, calibrated));
     if (video.next == frame) image = decoded;
     else Insert({static_cast<int>(Kind::kFrame), camera, video.next}, decoded);
     ++video.next;
