@@ -610,8 +610,9 @@ DeformResult DeformToTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   DeformResult result;
   result.selection = Select(view, reference, reference_confidence, V, options, {});
   if (result.selection.tracks.empty())
-    throw Error(Concat("deformation: no track is known at the first processed frame (",
-                       tracks.frames.front(), "); start the frame range where the subject is seen"));
+    throw Error(Concat("deformation: none of the ", N, " trajectories is known at the first "
+                       "processed frame (", tracks.frames.front(), "); start the frame range where "
+                       "the subject is seen", N < 20 ? ", or relax --t-conf: few passed it" : ""));
 
   ProgressReporter reporter(progress);
   LateAssociation late(view, options.late_window);

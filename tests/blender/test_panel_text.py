@@ -115,7 +115,12 @@ def test_a_finished_steps_status_does_not_come_back_on_reopening():
 
 
 def test_counts_of_one_are_singular_in_the_panels():
+    from meshcap.core import bake
     settings = bpy.context.scene.meshcap
+    bpy.ops.mesh.primitive_cube_add()
+    settings.scan = bpy.context.active_object
+    settings.scan.shape_key_add(name="Basis")
+    settings.scan.shape_key_add(name=bake.key_name(0))
     settings.capture_cameras, settings.capture_frames = 1, 1
     settings.trajectories, settings.mean_confidence = 1, 250.0
     settings.baked_frames, settings.selected = 1, 1
@@ -125,6 +130,10 @@ def test_counts_of_one_are_singular_in_the_panels():
     settings.capture_cameras, settings.baked_frames, settings.selected = 8, 24, 54
     assert "8 cameras, 1 frame" in _labels(_draw(panels.MESHCAP_PT_capture))
     assert "24 frames, 54 constraints" in _labels(_draw(panels.MESHCAP_PT_deform))
+    # A new scan, not baked yet, shows no bake of another's.
+    bpy.ops.mesh.primitive_cube_add()
+    settings.scan = bpy.context.active_object
+    assert not [t for t in _labels(_draw(panels.MESHCAP_PT_deform)) if "constraints" in t]
 
 
 harness.run(dict(globals()))

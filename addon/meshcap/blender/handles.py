@@ -899,8 +899,8 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
         tracks_obj["meshcap_bad"] = [x for pair in ranges for x in pair]
         scene.meshcap.metrics_json = ""  # Evaluate measured the frames before
         update_display(scene)
-        self.report({"INFO"}, f"MeshCap: rebuilt {text.count(len(rows), 'frame')} from "
-                    "their neighbours")
+        self.report({"INFO"}, f"MeshCap: rebuilt {text.count(len(rows), 'frame')} from the "
+                    "frames around")
         return {"FINISHED"}
 
 

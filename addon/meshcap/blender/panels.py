@@ -6,8 +6,9 @@ import textwrap
 
 import bpy
 
+from ..core import bake
 from ..core.text import count
-from . import paths
+from . import mesh_cache, paths
 
 
 class _MeshCapPanel:
@@ -36,6 +37,16 @@ def panel_text(status):
     """A status as the panel shows it: the tab says MeshCap already, and a progress line's
     percentage is the bar's."""
     return re.sub(r" \(\d+%\)$", "", status.removeprefix("MeshCap: "))
+
+
+def _carries_bake(scan):
+    """Whether the scan holds MeshCap's keys or Mesh Cache modifier."""
+    if scan is None or scan.type != "MESH":
+        return False
+    if mesh_cache.meshcap_modifier(scan) is not None:
+        return True
+    keys = scan.data.shape_keys
+    return keys is not None and any(bake.is_meshcap_key(k.name) for k in keys.key_blocks)
 
 
 class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
@@ -139,7 +150,7 @@ class MESHCAP_PT_deform(_MeshCapPanel, bpy.types.Panel):
         if settings.bake_mode == "MESH_CACHE":
             layout.prop(settings, "pc2_path")
         layout.operator("meshcap.bake", icon="SHAPEKEY_DATA")
-        if settings.baked_frames:
+        if settings.baked_frames and _carries_bake(settings.scan):  # not a new scan's
             layout.label(text=f"{count(settings.baked_frames, 'frame')}, "
                          f"{count(settings.selected, 'constraint')}",
                          icon="CHECKMARK")
