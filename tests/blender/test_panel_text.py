@@ -125,6 +125,7 @@ def test_counts_of_one_are_singular_in_the_panels():
     settings.trajectories, settings.mean_confidence = 1, 250.0
     settings.baked_frames, settings.selected = 1, 1
     assert "1 camera, 1 frame" in _labels(_draw(panels.MESHCAP_PT_capture))
+    assert "Capture Folder:" in _labels(_draw(panels.MESHCAP_PT_capture))  # not cut to "Capt..."
     assert "1 trajectory, 250 1/m" in _labels(_draw(panels.MESHCAP_PT_tracking))
     assert "1 frame, 1 constraint" in _labels(_draw(panels.MESHCAP_PT_deform))
     settings.capture_cameras, settings.baked_frames, settings.selected = 8, 24, 54

@@ -56,7 +56,9 @@ class MESHCAP_PT_capture(_MeshCapPanel, bpy.types.Panel):
     def draw(self, context):
         settings = context.scene.meshcap
         layout = self.layout
-        layout.prop(settings, "capture_dir")
+        # Its label above the field: beside it, at the default width, it read "Capt...".
+        layout.label(text="Capture Folder:")
+        layout.prop(settings, "capture_dir", text="")
         if settings.capture_dir:
             try:
                 folder, moved_from = paths.find_capture(context.scene)
