@@ -138,6 +138,36 @@ TEST(PartFit, BeyondMaxPartsTheLargestAreFitted) {
   EXPECT_TRUE(fitted.bottomRows(4) == V.bottomRows(4));
 }
 
+// A chain: a foot (a small cylinder 2 cm below the leg, holding no constraint either) hangs
+// from the leg, not from the body, so the leg's swing carries it and it lands in its own
+// silhouette too.
+TEST(PartFit, AFootHangsFromItsLegAndFollowsItsSwing) {
+  const TwoParts two;
+  TriangleMesh foot = MakeCylinder(0.05, 0.1, 12, 2);
+  const Eigen::RowVector3d foot_top(two.hip.x(), two.hip.y(), two.hip.z() - 0.52);
+  foot.V.rowwise() += foot_top - Eigen::RowVector3d(0, 0, 0.1);
+  const int n = static_cast<int>(two.V.rows());
+  Eigen::MatrixXd V(n + foot.V.rows(), 3);
+  V << two.V, foot.V;
+  Eigen::MatrixXi F(two.F.rows() + foot.F.rows(), 3);
+  F << two.F, foot.F.array() + n;
+  PartFitter fitter(V, F, {0}, PartFitOptions{});
+  ASSERT_EQ(fitter.loose_parts(), 2);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  Eigen::MatrixXd seen = V;
+  for (Eigen::Index i = two.body_vertices; i < V.rows(); ++i)
+    seen.row(i) = (R * (V.row(i).transpose() - two.hip) + two.hip).transpose();
+  const std::vector<Camera> cameras = RingOfNine();
+  const Eigen::MatrixXd fitted = fitter.Fit(V, cameras, Render(cameras, seen, F));
+  const auto foot_error = [&](const Eigen::MatrixXd& X) {
+    return (X.bottomRows(foot.V.rows()) - seen.bottomRows(foot.V.rows())).rowwise().norm().mean();
+  };
+  EXPECT_GT(foot_error(V), 0.15);  // the swing moves it 19 cm
+  EXPECT_LT(foot_error(fitted), 0.01);  // 2.1 mm here
+  EXPECT_NEAR(Degrees(two.LegAngle(fitted.topRows(n))), 20, 3);
+}
+
 // The leg already where the silhouettes have it stays there (within a pixel's worth).
 TEST(PartFit, ALegInPlaceStays) {
   const TwoParts mesh;
