@@ -43,11 +43,7 @@ def earlier_files(absolute):
     """Earlier bakes' files beside `absolute` (the bake's own path, paths.numbered or not):
     those of the same base name that no Mesh Cache modifier of this .blend plays (another
     object's cache is not an earlier bake), `absolute` left out."""
-    folder, name = os.path.split(absolute)
-    stem, ext = os.path.splitext(name)
-    parts = stem.rsplit(".", 1)
-    base = parts[0] if len(parts) == 2 and len(parts[1]) == 3 and parts[1].isdigit() else stem
-    base = os.path.join(folder, base + ext)
+    base = paths.unnumbered(absolute)
     played = {os.path.normcase(os.path.abspath(bpy.path.abspath(m.filepath)))
               for o in bpy.data.objects for m in o.modifiers if m.type == "MESH_CACHE"}
     found = []

@@ -245,6 +245,13 @@ def numbered(path, number):
     return f"{stem}.{number:03d}{ext}"
 
 
+def unnumbered(path):
+    """`path` without numbered's `.NNN` (`//a.002.pc2` -> `//a.pc2`); itself when it has none."""
+    stem, ext = os.path.splitext(path)
+    base, dot, number = stem.rpartition(".")
+    return f"{base}{ext}" if dot and len(number) == 3 and number.isdigit() else path
+
+
 def first_free(setting, absolute):
     """The setting (a path as the user gave it, `//` or not) and file of the first of
     `absolute`, `<stem>.001<ext>`, ... not on disk: a file some undo step, another .blend or the
