@@ -455,53 +455,46 @@ Eigen::Vector3d CarriedPosition(const TrackView& view, const std::vector<int>& c
   return V * svd.matrixU().transpose() * (p - from) + to;
 }
 
-// Refuses to deform a scan that is not on the subject: its vertices a median of more than
-// kMaxTrackToScan from the trajectories known at the reference frame (which lie on the subject's
-// surface: a few centimetres from an aligned scan's nearest vertex). A scan in millimetres, or
-// one never aligned, would be bent towards points it cannot reach and scored as a result.
+// Refuses to deform a scan that is not on the subject: its surface a median of more than
+// kMaxTrackToScan from the trajectories known at the reference frame (which lie on the
+// subject's surface: a few centimetres from an aligned scan). A scan in millimetres, or one
+// never aligned, would be bent towards points it cannot reach and scored as a result.
 void CheckScanOnTracks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                        const Eigen::MatrixXd& reference, const Eigen::VectorXd& confidence,
                        int frame) {
-  std::vector<int> known;
+  std::vector<Eigen::RowVector3d> points;
   for (Eigen::Index n = 0; n < reference.rows(); ++n)
-    if (reference.row(n).allFinite() && confidence[n] > 0) known.push_back(static_cast<int>(n));
-  if (known.empty() || V.rows() == 0) return;  // the selection says what is wrong
+    if (reference.row(n).allFinite() && confidence[n] > 0) points.push_back(reference.row(n));
+  if (points.empty() || V.rows() == 0) return;  // the selection says what is wrong
   // A spread-out subset is enough for a median, and keeps a dense scan's check short.
-  const size_t step = std::max<size_t>(1, known.size() / 500);
-  std::vector<double> distances;
-  Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
-  for (size_t k = 0; k < known.size(); k += step) {
-    const Eigen::RowVector3d p = reference.row(known[k]);
-    distances.push_back(std::sqrt((V.rowwise() - p).rowwise().squaredNorm().minCoeff()));
-    centroid += p;
-  }
-  centroid /= static_cast<double>(distances.size());
-  double spread = 0;
-  for (size_t k = 0; k < known.size(); k += step)
-    spread += (reference.row(known[k]) - centroid).squaredNorm();
-  spread = std::sqrt(spread / static_cast<double>(distances.size()));
-  auto median_of = [](std::vector<double> d) {
+  auto median_over = [&](size_t most, const auto& distance) {
+    std::vector<double> d;
+    for (size_t k = 0; k < points.size(); k += std::max<size_t>(1, points.size() / most))
+      d.push_back(distance(points[k]));
     std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
     return d[d.size() / 2];
   };
-  double median = median_of(distances);
-  if (median <= kMaxTrackToScan) return;
-  // A coarse mesh (a box prop, a low-poly proxy) has faces far from its vertices: measured to
-  // its triangles, on a few points (this is the refusal's path only).
-  if (F.rows() > 0) {
-    std::vector<double> to_surface;
-    const size_t every = std::max<size_t>(1, known.size() / 100);
-    for (size_t k = 0; k < known.size(); k += every) {
-      const Eigen::Vector3d p = reference.row(known[k]).transpose();
+  // The nearest vertex first (an upper bound, cheap); the triangles only when that is far, as
+  // a coarse mesh (a box prop, a low-poly proxy) has faces far from its vertices.
+  double median = median_over(500, [&](const Eigen::RowVector3d& p) {
+    return std::sqrt((V.rowwise() - p).rowwise().squaredNorm().minCoeff());
+  });
+  if (median > kMaxTrackToScan && F.rows() > 0)
+    median = median_over(100, [&](const Eigen::RowVector3d& p) {
       double nearest = INFINITY;
       for (Eigen::Index f = 0; f < F.rows(); ++f)
-        nearest = std::min(nearest, (ClosestPointOnTriangle(p, V.row(F(f, 0)), V.row(F(f, 1)),
-                                                            V.row(F(f, 2))) - p).squaredNorm());
-      to_surface.push_back(std::sqrt(nearest));
-    }
-    median = median_of(to_surface);
-    if (median <= kMaxTrackToScan) return;
-  }
+        nearest = std::min(nearest, (ClosestPointOnTriangle(p.transpose(), V.row(F(f, 0)),
+                                                            V.row(F(f, 1)), V.row(F(f, 2))) -
+                                     p.transpose()).squaredNorm());
+      return std::sqrt(nearest);
+    });
+  if (median <= kMaxTrackToScan) return;
+  Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+  for (const Eigen::RowVector3d& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  double spread = 0;
+  for (const Eigen::RowVector3d& p : points) spread += (p - centroid).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(points.size()));
   const double scan_radius = SurfaceRadius(V, F);
   const double ratio = spread > 0 ? scan_radius / spread : 0;
   // The points may cover a part of the subject only: a size is blamed when far off (a unit).
