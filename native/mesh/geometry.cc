@@ -178,6 +178,20 @@ Eigen::VectorXi ConnectedComponents(int vertex_count, const Eigen::MatrixXi& F, 
   return Labels(parent, count);
 }
 
+Eigen::VectorXi WeldedComponents(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                 double weld_distance, int* count) {
+  std::vector<int> representatives;
+  const std::vector<int> weld = WeldVertices(V, weld_distance, &representatives);
+  Eigen::MatrixXi F_welded(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) F_welded(f, k) = weld[F(f, k)];
+  const Eigen::VectorXi label =
+      ConnectedComponents(static_cast<int>(representatives.size()), F_welded, count);
+  Eigen::VectorXi out(V.rows());
+  for (Eigen::Index i = 0; i < V.rows(); ++i) out[i] = label[weld[i]];
+  return out;
+}
+
 Eigen::VectorXi MatrixComponents(const Eigen::SparseMatrix<double>& A, int* count) {
   std::vector<int> parent(A.rows());
   std::iota(parent.begin(), parent.end(), 0);

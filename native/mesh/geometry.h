@@ -50,14 +50,18 @@ double DegenerateTriangleQuality();
 double MeanTriangleQuality(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                            const Eigen::MatrixXd& V_scan);
 
-// Connected components of the vertices through the triangles' edges. Returns #V labels
-// 0..count-1 (isolated vertices get their own label) and sets *count.
 // Best rotation R and translation t taking `from` onto `to` (n x 3 each, rows corresponding,
 // n >= 1) in the least-squares sense (Kabsch), never a reflection.
 void RigidMotion(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, Eigen::Matrix3d* R,
                  Eigen::Vector3d* t);
 
+// Connected components of the vertices through the triangles' edges. Returns #V labels
+// 0..count-1 (isolated vertices get their own label) and sets *count.
 Eigen::VectorXi ConnectedComponents(int vertex_count, const Eigen::MatrixXi& F, int* count);
+// The same after welding vertices closer than `weld_distance` (WeldVertices): a part split at
+// a UV seam is one part. Labels per input vertex.
+Eigen::VectorXi WeldedComponents(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                 double weld_distance, int* count);
 // Components of the graph of the non-zero off-diagonal entries of a sparse symmetric matrix.
 Eigen::VectorXi MatrixComponents(const Eigen::SparseMatrix<double>& A, int* count);
 

@@ -215,18 +215,12 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   for (int h : held)
     if (h < 0 || h >= n) ThrowInvalid("PartFitter: no vertex ", h, " of ", n);
   if (held.empty()) return;  // nothing to hang a part from
-  std::vector<int> representatives;
-  const std::vector<int> weld = WeldVertices(V, weld_distance, &representatives);
-  Eigen::MatrixXi F_welded(F.rows(), 3);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) F_welded(f, k) = weld[F(f, k)];
   int count = 0;
-  const Eigen::VectorXi label =
-      ConnectedComponents(static_cast<int>(representatives.size()), F_welded, &count);
+  const Eigen::VectorXi label = WeldedComponents(V, F, weld_distance, &count);
   std::vector<int> part_of(n), local(n);
   parts_.resize(count);
   for (int i = 0; i < n; ++i) {
-    part_of[i] = label[weld[i]];
+    part_of[i] = label[i];
     local[i] = static_cast<int>(parts_[part_of[i]].vertices.size());
     parts_[part_of[i]].vertices.push_back(i);
   }
@@ -428,6 +422,22 @@ Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Ca
   }
   previous_V_ = out;
   return out;
+}
+
+void PartFitter::Continue(const Eigen::MatrixXd& previous) {
+  if (previous.rows() == 0) {
+    previous_V_.resize(0, 3);
+    return;
+  }
+  if (previous.rows() != V_.rows() || previous.cols() != 3)
+    ThrowInvalid("PartFitter::Continue: previous must be ", V_.rows(), " x 3");
+  for (int p : loose_) {
+    const Part& part = parts_[p];
+    Eigen::MatrixXd P(part.vertices.size(), 3);
+    for (size_t i = 0; i < part.vertices.size(); ++i) P.row(i) = previous.row(part.vertices[i]);
+    RigidMotion(part.rest, P, &previous_[p].R, &previous_[p].t);
+  }
+  previous_V_ = previous;
 }
 
 }  // namespace meshcap

@@ -67,6 +67,10 @@ class PartFitter {
   // subject). Frames in order: the previous call's poses are the next one's start.
   Eigen::MatrixXd Fit(const Eigen::MatrixXd& V_t, const std::vector<Camera>& cameras,
                       const std::vector<cv::Mat>& silhouettes);
+  // Makes `previous` (an earlier Fit's output, e.g. a baked frame read back) the next Fit's
+  // previous frame, as if that Fit had returned it: a frame re-solved alone (Blender's
+  // Re-solve) starts where the sequence would have. An empty matrix forgets it (a first frame).
+  void Continue(const Eigen::MatrixXd& previous);
   // Score evaluations of the last Fit (for tests and timing).
   int last_evaluations() const { return last_evaluations_; }
 

@@ -10,6 +10,7 @@
 #include <type_traits>
 
 #include "io/frame_reader.h"
+#include "mesh/geometry.h"
 #include "mesh/triangle_mesh.h"
 #include "silhouette/silhouette.h"
 #include "pipeline/pipeline.h"
@@ -181,35 +182,65 @@ Eigen::MatrixXi Faces(const ArrayI& a) {
   return m;
 }
 
+// The scan of the fits, which index V by F unchecked.
+Eigen::MatrixXi ScanFaces(const Eigen::MatrixXd& V, const ArrayI& F, const std::string& what) {
+  Eigen::MatrixXi m = Faces(F);
+  ValidateMesh(V, m, what);
+  return m;
+}
+
 // A capture's silhouettes (frame by frame, the last one kept) for re-applying the contour fit
-// to frames solved again in Blender.
-class PyContourFit {
+// and the part fit to frames solved again in Blender.
+class PyFrameFits {
  public:
-  PyContourFit(const std::filesystem::path& capture_dir, const PipelineOptions& options)
+  PyFrameFits(const std::filesystem::path& capture_dir, const PipelineOptions& options)
       : options_(options),
         capture_(OpenCapture(capture_dir, {.trim = options.run.trim})),
         silhouettes_(capture_, options.track.silhouettes) {}
-  Eigen::MatrixXd Fit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                      const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
-                      const std::vector<bool>& pinned) {
-    if (frame < 0 || frame >= capture_.frame_count)
-      ThrowInvalid(capture_.root.string(), ": frame ", frame, " is outside the capture's ",
-                   capture_.frame_count, " frames");
+  Eigen::MatrixXd Contour(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                          const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
+                          const std::vector<bool>& pinned) {
     // Re-solving many frames keeps the scan and (mostly) the handles: the welded Laplacian is
     // built again only when they change.
-    if (!fitter_ || held != held_ || V.rows() != V_.rows() || F.rows() != F_.rows() || V != V_ ||
-        F != F_) {
-      fitter_.emplace(V, F, held, options_.contour, options_.deform.weld_distance);
-      held_ = held, V_ = V, F_ = F;
+    if (!contour_ || contour_scan_.Changed(V, F, held)) {
+      contour_.emplace(V, F, held, options_.contour, options_.deform.weld_distance);
+      contour_scan_ = {held, V, F};
     }
-    return fitter_->Fit(V_t, silhouettes_.cameras(), silhouettes_.At(frame), pinned);
+    return contour_->Fit(V_t, silhouettes_.cameras(), Silhouettes(frame), pinned);
+  }
+  // `previous`: the fitted frame before `frame` (empty: none, a first frame).
+  Eigen::MatrixXd Parts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                        const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
+                        const Eigen::MatrixXd& previous) {
+    if (!parts_ || parts_scan_.Changed(V, F, held)) {
+      parts_.emplace(V, F, held, options_.part_fit, options_.deform.weld_distance);
+      parts_scan_ = {held, V, F};
+    }
+    if (parts_->empty()) return V_t;  // a scan in one piece: no silhouettes read
+    parts_->Continue(previous);
+    return parts_->Fit(V_t, silhouettes_.cameras(), Silhouettes(frame));
   }
 
  private:
-  std::optional<ContourFitter> fitter_;
-  std::vector<int> held_;
-  Eigen::MatrixXd V_;
-  Eigen::MatrixXi F_;
+  struct Scan {
+    std::vector<int> held;
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi F;
+    bool Changed(const Eigen::MatrixXd& V2, const Eigen::MatrixXi& F2,
+                 const std::vector<int>& held2) const {
+      return held2 != held || V2.rows() != V.rows() || F2.rows() != F.rows() || V2 != V ||
+             F2 != F;
+    }
+  };
+  const std::vector<cv::Mat>& Silhouettes(int frame) {
+    if (frame < 0 || frame >= capture_.frame_count)
+      ThrowInvalid(capture_.root.string(), ": frame ", frame, " is outside the capture's ",
+                   capture_.frame_count, " frames");
+    return silhouettes_.At(frame);
+  }
+  std::optional<ContourFitter> contour_;
+  std::optional<PartFitter> parts_;
+  Scan contour_scan_, parts_scan_;
   PipelineOptions options_;
   Capture capture_;
   FrameSilhouettes silhouettes_;
@@ -222,27 +253,60 @@ std::string KeywordMessage(const std::string& message) {
 }
 
 void BindPipeline(py::module_& m) {
-  py::class_<PyContourFit>(m, "ContourFit",
-                           "The contour fit of one solved frame against a capture's silhouettes")
+  py::class_<PyFrameFits>(m, "FrameFits",
+                          "The contour fit and the part fit of solved frames against a "
+                          "capture's silhouettes")
       .def(py::init([](const std::filesystem::path& capture, const py::kwargs& kwargs) {
-             return std::make_unique<PyContourFit>(capture, OptionsFromKwargs(kwargs));
+             return std::make_unique<PyFrameFits>(capture, OptionsFromKwargs(kwargs));
            }),
            py::arg("capture"),
            "Options as keywords, as for run (contour_iterations, ...; the silhouettes' too)")
       .def(
-          "fit",
-          [](PyContourFit& self, const ArrayD& V, const ArrayI& F, const std::vector<int>& held,
+          "contour",
+          [](PyFrameFits& self, const ArrayD& V, const ArrayI& F, const std::vector<int>& held,
              const ArrayD& V_t, int frame, const std::vector<bool>& pinned) {
             const Eigen::MatrixXd Vm = Matrix3(V, "V"), Vt = Matrix3(V_t, "V_t");
-            const Eigen::MatrixXi Fm = Faces(F);
+            const Eigen::MatrixXi Fm = ScanFaces(Vm, F, "FrameFits.contour");
             py::gil_scoped_release release;
-            return self.Fit(Vm, Fm, held, Vt, frame, pinned);
+            return self.Contour(Vm, Fm, held, Vt, frame, pinned);
           },
           py::arg("V"), py::arg("F"), py::arg("held"), py::arg("V_t"), py::arg("frame"),
           py::arg("pinned") = std::vector<bool>(),
           "V_t (the solve of capture frame `frame` of the aligned scan V, F) with its outlines "
           "pulled onto that frame's silhouettes; `held` vertices are held at the contour track "
-          "weight, those flagged in `pinned` (one flag per held vertex) firmly");
+          "weight, those flagged in `pinned` (one flag per held vertex) firmly")
+      .def(
+          "parts",
+          [](PyFrameFits& self, const ArrayD& V, const ArrayI& F, const std::vector<int>& held,
+             const ArrayD& V_t, int frame, std::optional<ArrayD> previous) {
+            const Eigen::MatrixXd Vm = Matrix3(V, "V"), Vt = Matrix3(V_t, "V_t");
+            const Eigen::MatrixXd Vp =
+                previous ? Matrix3(*previous, "previous") : Eigen::MatrixXd(0, 3);
+            const Eigen::MatrixXi Fm = ScanFaces(Vm, F, "FrameFits.parts");
+            py::gil_scoped_release release;
+            return self.Parts(Vm, Fm, held, Vt, frame, Vp);
+          },
+          py::arg("V"), py::arg("F"), py::arg("held"), py::arg("V_t"), py::arg("frame"),
+          py::arg("previous") = py::none(),
+          "V_t with each part of the scan that holds none of the `held` vertices posed rigidly "
+          "to fit that frame's silhouettes (as the bake's part fit), starting, as the bake did, "
+          "from `previous` (the fitted frame before, None for a first frame); V_t itself for a "
+          "scan in one piece");
+
+  m.def(
+      "scan_parts",
+      [](const ArrayD& V, const ArrayI& F, double weld_distance) {
+        const Eigen::MatrixXd Vm = Matrix3(V, "V");
+        const Eigen::MatrixXi Fm = ScanFaces(Vm, F, "scan_parts");
+        int count = 0;
+        const Eigen::VectorXi label = WeldedComponents(Vm, Fm, weld_distance, &count);
+        std::vector<char> with_faces(count, 0);
+        for (Eigen::Index f = 0; f < Fm.rows(); ++f) with_faces[label[Fm(f, 0)]] = 1;
+        return static_cast<int>(std::count(with_faces.begin(), with_faces.end(), 1));
+      },
+      py::arg("V"), py::arg("F"), py::arg("weld_distance") = DeformOptions{}.weld_distance,
+      "How many parts (connected through faces, vertices closer than weld_distance [m] "
+      "merged) the scan V, F is made of: 1 for a scan in one piece, which the part fit leaves");
 
   m.def(
       "defaults",

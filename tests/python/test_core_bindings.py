@@ -69,3 +69,37 @@ def test_mesh_functions_refuse_face_indices_outside_the_vertices():
                 call()
     with pytest.raises(ValueError, match="V has 3 vertices, V_scan 4"):
         _core.deform_metrics(tetra, tetra[:3], faces[:1])
+
+
+def test_scan_parts_counts_pieces_through_faces_with_seams_welded():
+    tetra = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], np.int32)
+    assert _core.scan_parts(tetra, faces) == 1
+    two = np.vstack([tetra, tetra + (3, 0, 0)])
+    assert _core.scan_parts(two, np.vstack([faces, faces + 4])) == 2
+    # Face 3 on copies of its vertices (a UV seam): welded, still one piece; unwelded, two.
+    seam = np.vstack([tetra, tetra[1:]])
+    split = np.vstack([faces[:3], [[4, 5, 6]]]).astype(np.int32)
+    assert _core.scan_parts(seam, split) == 1
+    assert _core.scan_parts(seam, split, weld_distance=0) == 2
+    # A vertex of no face is no part.
+    assert _core.scan_parts(np.vstack([tetra, [[5, 5, 5]]]), faces) == 1
+    broken = faces.copy()
+    broken[2, 1] = 9
+    with pytest.raises(ValueError, match="scan_parts: triangle 2 has vertex index 9 outside 0..3"):
+        _core.scan_parts(tetra, broken)
+
+
+def test_frame_fits_leave_a_scan_in_one_piece_and_check_the_frame():
+    tetra = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], np.int32)
+    fits = _core.FrameFits(SAMPLE)
+    moved = tetra + 0.1
+    # One piece: nothing to pose (no frame read, so even a frame past the capture's end).
+    np.testing.assert_array_equal(fits.parts(tetra, faces, [0], moved, 10**6), moved)
+    two = np.vstack([tetra, tetra + (0, 0, 0.5)])
+    both = np.vstack([faces, faces + 4])
+    with pytest.raises(ValueError, match="frame 1000000 is outside the capture's 24 frames"):
+        fits.parts(two, both, [0], two, 10**6)
+    with pytest.raises(ValueError, match="previous must be 8 x 3"):
+        fits.parts(two, both, [0], two, 0, previous=tetra)

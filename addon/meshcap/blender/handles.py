@@ -391,10 +391,12 @@ def deformer_for(V, F, handles, plan, deform, scan_key=None):
 
 def clear_cache():
     _DEFORMERS.clear()
-    _CONTOUR_FITS.clear()
+    _FRAME_FITS.clear()
+    _SCAN_PARTS.clear()
 
 
-_CONTOUR_FITS = OrderedDict()  # (capture folder, options) -> native ContourFit (silhouettes)
+_FRAME_FITS = OrderedDict()  # (capture folder, options) -> native FrameFits (silhouettes)
+_SCAN_PARTS = {}  # scan key -> how many parts the scan is made of
 
 
 def baked_contour_options():
@@ -415,31 +417,52 @@ def baked_contour_options():
     return options
 
 
-def contour_fit_for(settings, report=None):
-    """The native contour fit of the bake's capture and options, or None when the bake had none
-    (Contour Fit off, or no capture folder: the bake then skipped it too). A bake that fitted
-    needs its capture (found again after a move, said through `report`): ValueError without it,
-    rather than frames re-solved without the fit among fitted ones."""
-    if not settings.contour:
-        return None
+def baked_fits(settings, V, F, report=None):
+    """(fits, contour, parts): the native FrameFits of the bake's capture and options, and
+    whether a re-solve re-applies the contour fit and the part fit, as the bake did.
+
+    The contour fit: with Contour Fit ticked, unless the bake had no capture folder (it then
+    skipped the fit too). A bake that fitted needs its capture (found again after a move, said
+    through `report`): ValueError without it, rather than frames re-solved without the fit among
+    fitted ones. The part fit (no setting): when the bake applied it (it had the capture; bakes
+    before session 19 do not say so and are re-solved without it) and the scan is of several
+    parts; without the capture it is left out with a warning."""
     stored = track_store.tracks_object()
-    if stored is not None and not stored.get("meshcap_contour_applied", True):
-        return None  # the bake had no capture folder, so no fit: the re-solve matches it
+    contour = bool(settings.contour) and (stored is None or
+                                          bool(stored.get("meshcap_contour_applied", True)))
+    parts = (stored is not None and bool(stored.get("meshcap_part_fit_applied", False)) and
+             _scan_parts(V, F) > 1)
+    if not (contour or parts):
+        return None, False, False
     try:
         capture = paths.capture_folder(settings.id_data, report)
     except paths.CaptureMissing as error:
-        raise ValueError(f"the bake fitted the contours to the capture's silhouettes, but {error} "
-                         "(or untick Contour Fit to re-solve without the fit)") from error
+        if contour:
+            raise ValueError(f"the bake fitted the contours to the capture's silhouettes, but "
+                             f"{error} (or untick Contour Fit to re-solve without the fit)") \
+                from error
+        if report:
+            report({"WARNING"}, f"MeshCap: {error}; re-solved without the part fit (the loose "
+                   "parts the bake fitted to the silhouettes hang from their neighbours)")
+        return None, False, False
     options = settings.pipeline_options()
     options.pop("frame_range", None)
     options.update(baked_contour_options())
     key = (capture, tuple(sorted(options.items())))
-    fit = _CONTOUR_FITS.get(key)
-    if fit is None:
-        fit = _CONTOUR_FITS[key] = _native().ContourFit(capture, **options)
-        while len(_CONTOUR_FITS) > 2:
-            _CONTOUR_FITS.popitem(last=False)
-    return fit
+    fits = _FRAME_FITS.get(key)
+    if fits is None:
+        fits = _FRAME_FITS[key] = _native().FrameFits(capture, **options)
+        while len(_FRAME_FITS) > 2:
+            _FRAME_FITS.popitem(last=False)
+    return fits, contour, parts
+
+
+def _scan_parts(V, F):
+    key = _scan_key(V, F, {})
+    if key not in _SCAN_PARTS:
+        _SCAN_PARTS.clear()  # one scan at a time
+        _SCAN_PARTS[key] = _native().scan_parts(V, F)
+    return _SCAN_PARTS[key]
 
 
 def baked_deform_options(settings):
@@ -472,29 +495,38 @@ def solve_rows(scene, rows, state=None, report=None):
     V, F = pipeline_ops.scan_arrays(scan)
     deform = baked_deform_options(settings)
     scan_key = _scan_key(V, F, deform)
-    contour = contour_fit_for(settings, report)
-    restore_volume = contour is not None and baked_restores_volume()
+    fits, contour, parts = baked_fits(settings, V, F, report)
+    restore_volume = contour and baked_restores_volume()
     out = {}
-    for row in rows:
+    for row in sorted(rows):  # in order: a frame's part fit starts from the one before
+        frame = int(tracks["frames"][row])
         plan = edits.plan_frame(handles, row, edit.blend_window, bad)
         if not plan.handles:
-            raise ValueError(f"frame {int(tracks['frames'][row])}: every handle is muted")
+            raise ValueError(f"frame {frame}: every handle is muted")
         try:
             deformer = deformer_for(V, F, handles, plan, deform, scan_key)
             weights = edits.solve_weights(deformer, plan, edit.edit_weight)
             out[row] = deformer.solve_weighted(plan.positions, weights, plan.pinned.tolist())
             # As the bake did. The handles stay where they were put, but for the restore's
             # re-scaling of the solve, which moves them slightly with the rest.
-            if contour is not None:
-                held = [handles[i].target_vertex for i in plan.handles]
+            held = [handles[i].target_vertex for i in plan.handles]
+            if contour:
                 # An edited handle's vertex stays on the handle; the others are held as the
                 # bake held them.
-                out[row] = contour.fit(V, F, held, out[row], int(tracks["frames"][row]),
-                                       pinned=[bool(p) for p in plan.pinned])
+                out[row] = fits.contour(V, F, held, out[row], frame,
+                                        pinned=[bool(p) for p in plan.pinned])
                 if restore_volume:
                     out[row] = deformer.restore_volume(out[row])
+            if parts:
+                # A part no handle holds is posed in the silhouettes, from its pose in the frame
+                # before (just re-solved, or as baked) carried by its neighbour's motion.
+                previous = out.get(row - 1)
+                if previous is None and row > 0:
+                    previous = pipeline_ops.baked_world_frames(
+                        scan, [int(tracks["frames"][row - 1])])[0]
+                out[row] = fits.parts(V, F, held, out[row], frame, previous=previous)
         except (ValueError, RuntimeError) as error:
-            raise ValueError(f"frame {int(tracks['frames'][row])}: {error}") from error
+            raise ValueError(f"frame {frame}: {error}") from error
     return out
 
 
@@ -881,7 +913,7 @@ class MESHCAP_OT_interpolate_gaps(bpy.types.Operator):
             rows = np.flatnonzero(gap).tolist()
             solved = solve_rows(scene, rows, (handles, tracks, bad), self.report)
             write_rows(scene.meshcap.scan, tracks["frames"], solved)  # all rows or none
-        except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
+        except (ValueError, RuntimeError) as error:  # RuntimeError: the native FrameFits
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
         blender_frames = tracks["frames"] + offset
@@ -930,7 +962,7 @@ class MESHCAP_OT_resolve(bpy.types.Operator):
         unkeyed = unkeyed_warning(scene)
         try:
             rows = resolve(scene, self.mode, self.report)
-        except (ValueError, RuntimeError) as error:  # RuntimeError: the native ContourFit
+        except (ValueError, RuntimeError) as error:  # RuntimeError: the native FrameFits
             self.report({"ERROR"}, f"MeshCap: {error}")
             return {"CANCELLED"}
         elapsed = 1000.0 * (time.perf_counter() - start)

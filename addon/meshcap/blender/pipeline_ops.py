@@ -468,6 +468,8 @@ class MESHCAP_OT_bake(bpy.types.Operator):
         # Whether the contour fit ran (a missing capture folder skips it), and the Frame
         # Offset the keys were written with: a re-solve must do and read the same.
         stored["meshcap_contour_applied"] = bool(settings.contour and capture is not None)
+        # The part fit (no setting) ran with the capture; a re-solve poses the loose parts too.
+        stored["meshcap_part_fit_applied"] = capture is not None
         stored["meshcap_frame_offset"] = int(settings.frame_offset)
         # Constraints chosen over time hand over within T_DIST; the re-solve must do the same.
         stored["meshcap_hand_over"] = float(settings.t_dist) if settings.select_over_time else 0.0

@@ -98,6 +98,35 @@ TEST(PartFit, FollowsASwingFrameByFrame) {
   }
 }
 
+// Blender's Re-solve fits one frame alone: Continue(the previous frame's output, as the bake
+// stored it in float32) puts the fitter where the sequence had it, so the frame at 50 degrees is
+// fitted as in the sequence (to 0.1 mm), where a fresh fitter, starting from the solve's straight
+// leg, stops 7 degrees short.
+TEST(PartFit, ContinuedFromAStoredFrameFitsAsTheSequenceDid) {
+  const TwoParts mesh;
+  const std::vector<Camera> cameras = RingOfNine();
+  PartFitter sequence(mesh.V, mesh.F, {0}, PartFitOptions{});
+  Eigen::MatrixXd stored, in_sequence;
+  for (int degrees : {10, 20, 30, 40, 50}) {
+    if (degrees == 50) stored = in_sequence.cast<float>().cast<double>();
+    in_sequence = sequence.Fit(mesh.V, cameras,
+                               Render(cameras, mesh.Swung(degrees * M_PI / 180), mesh.F));
+  }
+  const std::vector<cv::Mat> seen = Render(cameras, mesh.Swung(50 * M_PI / 180), mesh.F);
+  PartFitter alone(mesh.V, mesh.F, {0}, PartFitOptions{});
+  alone.Continue(stored);
+  const Eigen::MatrixXd continued = alone.Fit(mesh.V, cameras, seen);
+  EXPECT_LT((continued - in_sequence).rowwise().norm().maxCoeff(), 1e-4);
+  EXPECT_NEAR(Degrees(mesh.LegAngle(continued)), 50, 3);
+
+  PartFitter fresh(mesh.V, mesh.F, {0}, PartFitOptions{});
+  EXPECT_LT(Degrees(mesh.LegAngle(fresh.Fit(mesh.V, cameras, seen))), 46);
+  // Forgotten: a first frame again.
+  alone.Continue(Eigen::MatrixXd());
+  EXPECT_LT(Degrees(mesh.LegAngle(alone.Fit(mesh.V, cameras, seen))), 46);
+  EXPECT_THROW(alone.Continue(mesh.V.topRows(10)), std::invalid_argument);
+}
+
 // Cameras that saw nothing (an all-zero mask, or none at all) abstain, as they do in the hull
 // and the contour fit: the turn is found by the others as well as by all nine (the review saw
 // the leg 4-6 mm off with an empty camera repelling it everywhere).
