@@ -53,6 +53,11 @@ constexpr double kPriorAngle = 0.5, kPriorShift = 0.1;
 
 // Most vertices of one loose part tried as its bridge (all of the robot's, up to 270).
 constexpr size_t kLinkVertices = 512;
+// The parent's vertices nearest the bridge whose motion carries a part from frame to frame: a
+// shin cut loose from the Cesium sample's body was lost at frame 3 (376 mm) when carried by the
+// whole body's motion; with the 64 nearest, 69 mm mean over 24 frames (116 before; the robot,
+// whose parents are small rigid parts, 46.6 -> 46.7 mm; 16 gave 46.5, 128 lost the shin too).
+constexpr size_t kJointVertices = 64;
 
 Eigen::Matrix3d RotationOf(const Eigen::Vector3d& w) {
   const double angle = w.norm();
@@ -301,6 +306,15 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     part.bridge = links[best_p][best_q].own;
     part.parent_vertex = links[best_p][best_q].other;
     part.bridge_length = std::sqrt(best);
+    // The parent's motion that carries the part is taken where it hangs: a shin loose from a
+    // body in one piece turns with the thigh, not with the whole body.
+    const Part& parent = parts_[best_q];
+    std::vector<std::pair<double, int>> near;
+    for (int j : parent.vertices)
+      near.emplace_back((V.row(j) - V.row(part.parent_vertex)).squaredNorm(), j);
+    const size_t keep = std::min(near.size(), kJointVertices);
+    std::partial_sort(near.begin(), near.begin() + keep, near.end());
+    for (size_t i = 0; i < keep; ++i) part.joint.push_back(near[i].second);
     placed[best_p] = done[best_p] = 1;
     loose_.push_back(best_p);
   }
@@ -326,10 +340,14 @@ Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Ca
   };
   // The last frame's pose of part p carried by its parent's motion since then (parent at V).
   const bool has_previous = previous_V_.rows() == V_.rows();
+  auto joint = [](const Part& part, const Eigen::MatrixXd& V) {
+    Eigen::MatrixXd P(part.joint.size(), 3);
+    for (size_t i = 0; i < part.joint.size(); ++i) P.row(i) = V.row(part.joint[i]);
+    return P;
+  };
   auto carried = [&](int p, const Eigen::MatrixXd& V) {
-    const Part& parent = parts_[parts_[p].parent];
     Pose motion;
-    RigidMotion(positions(parent, previous_V_), positions(parent, V), &motion.R, &motion.t);
+    RigidMotion(joint(parts_[p], previous_V_), joint(parts_[p], V), &motion.R, &motion.t);
     const Pose& last = previous_[p];
     return Pose{motion.R * last.R, motion.R * last.t + motion.t};
   };

@@ -95,6 +95,7 @@ TEST(PartFit, FollowsASwingFrameByFrame) {
     const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, Render(cameras, seen, mesh.F));
     EXPECT_NEAR(Degrees(mesh.LegAngle(fitted)), degrees, 3) << "frame at " << degrees;
     EXPECT_LT(mesh.LegError(fitted, seen), 0.015) << "frame at " << degrees;
+    std::cerr << degrees << " " << mesh.LegError(fitted, seen) << "\n";
   }
 }
 
@@ -195,6 +196,43 @@ TEST(PartFit, AFootHangsFromItsLegAndFollowsItsSwing) {
   EXPECT_GT(foot_error(V), 0.15);  // the swing moves it 19 cm
   EXPECT_LT(foot_error(fitted), 0.01);  // 2.1 mm here
   EXPECT_NEAR(Degrees(two.LegAngle(fitted.topRows(n))), 20, 3);
+}
+
+// A leg loose from a body in one piece that bends: the body's lower half (the thigh) swings
+// forward 20 degrees a frame about a point 0.3 m up, and the leg with it, while the solve leaves
+// the leg hanging straight. The last frame's pose is carried by the motion of the body where the
+// leg hangs (the thigh), not by the body's mean motion, which is about half of it: with the
+// search off, the carried pose alone puts the leg within 2.5 cm of the silhouettes' (1.7 cm: of
+// the 64 body vertices nearest the joint, a few are above the bend; carried by the mean motion
+// 7.4-8.1 cm off), and with the search each frame is within 1.5 cm.
+TEST(PartFit, ALegIsCarriedByTheBendOfTheBodyWhereItHangs) {
+  const TwoParts mesh;
+  const std::vector<Camera> cameras = RingOfNine();
+  const Eigen::Vector3d pivot(0, 0, 0.3);
+  auto bent = [&](int degrees) {
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(degrees * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    Eigen::MatrixXd out = mesh.V;
+    for (Eigen::Index i = 0; i < mesh.V.rows(); ++i)
+      if (i >= mesh.body_vertices || mesh.V(i, 2) < pivot.z() - 1e-9)
+        out.row(i) = (R * (mesh.V.row(i).transpose() - pivot) + pivot).transpose();
+    return out;
+  };
+  PartFitOptions carry_only;
+  carry_only.max_evaluations = 1;
+  PartFitter carried(mesh.V, mesh.F, {0}, carry_only), searched(mesh.V, mesh.F, {0}, {});
+  for (int degrees : {20, 40, 60}) {
+    const Eigen::MatrixXd seen = bent(degrees);
+    Eigen::MatrixXd solve = mesh.V;
+    solve.topRows(mesh.body_vertices) = seen.topRows(mesh.body_vertices);
+    const std::vector<cv::Mat> masks = Render(cameras, seen, mesh.F);
+    carried.Continue(bent(degrees - 20));
+    EXPECT_GT(mesh.LegError(solve, seen), 0.07) << "frame at " << degrees;
+    EXPECT_LT(mesh.LegError(carried.Fit(solve, cameras, masks), seen), 0.025)
+        << "frame at " << degrees;
+    EXPECT_LT(mesh.LegError(searched.Fit(solve, cameras, masks), seen), 0.015)
+        << "frame at " << degrees;
+  }
 }
 
 // The leg already where the silhouettes have it stays there (within a pixel's worth).
