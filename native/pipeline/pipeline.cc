@@ -8,6 +8,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "eval/evaluate.h"
 #include "eval/surface_distance.h"
@@ -156,10 +157,13 @@ void CheckScanScale(const TriangleMesh& scan, const VisualHull& hull, int frame,
 }
 
 // AlignScanToCapture, and with carve_hull also when not aligning: the hull of the frame is
-// carved anyway (the silhouette fit carves each frame's, with the same voxel budget).
+// carved anyway (the silhouette fit carves each frame's, with the same voxel budget). With
+// check_scale, a scan left where it is (--align none) has its size checked too, before the
+// tracking: a scan in millimetres was otherwise refused only after it (CheckScanOnTracks). Its
+// place is not checked here (the trajectories are not known yet), only its size.
 Alignment AlignAtFrame(const Capture& capture, int frame, const TriangleMesh& scan,
                        const PipelineOptions& options, const ProgressCallback& progress,
-                       const std::string& scan_name, bool carve_hull) {
+                       const std::string& scan_name, bool carve_hull, bool check_scale) {
   CheckOptions(options);
   CheckScan(scan, scan_name);
   if (frame < 0 || frame >= capture.frame_count)
@@ -167,12 +171,28 @@ Alignment AlignAtFrame(const Capture& capture, int frame, const TriangleMesh& sc
                  capture.frame_count, " frames");
   FrameSilhouettes frame_silhouettes(capture, options.track.silhouettes);
   const std::vector<cv::Mat>& silhouettes = frame_silhouettes.At(frame);
+  const bool aligning = options.align.mode != AlignMode::kNone;
   Eigen::MatrixXd hull_points;
-  if (options.align.mode != AlignMode::kNone || carve_hull) {
+  if (aligning || carve_hull) {
     const VisualHull hull =
         CarveVisualHull(capture.calibration.cameras, silhouettes, options.hull, progress);
-    if (options.align.mode != AlignMode::kNone) CheckScanScale(scan, hull, frame, scan_name);
+    if (aligning || check_scale) CheckScanScale(scan, hull, frame, scan_name);
     hull_points = hull.V;
+  } else if (check_scale) {
+    // Only for the size: at 1 cm at most (0.3 s on the sample), and a hull that cannot be
+    // carved (its voxel budget, silhouettes that do not intersect) leaves the scan unchecked,
+    // as nothing else of this run needs it.
+    VisualHullOptions coarse = options.hull;
+    coarse.voxel_size = std::max(coarse.voxel_size, kScaleCheckVoxel);
+    std::optional<VisualHull> hull;
+    try {
+      hull = CarveVisualHull(capture.calibration.cameras, silhouettes, coarse, progress);
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const std::invalid_argument&) {
+    } catch (const Error&) {
+    }
+    if (hull) CheckScanScale(scan, *hull, frame, scan_name);
   }
   return AlignScanToHull(scan.V, scan.F, hull_points, capture.calibration.cameras, silhouettes,
                          options.align);
@@ -189,7 +209,7 @@ std::string LowAlignmentAdvice(const std::string& align_none, const std::string&
 Alignment AlignScanToCapture(const Capture& capture, int frame, const TriangleMesh& scan,
                              const PipelineOptions& options, const ProgressCallback& progress,
                              const std::string& scan_name) {
-  return AlignAtFrame(capture, frame, scan, options, progress, scan_name, false);
+  return AlignAtFrame(capture, frame, scan, options, progress, scan_name, false, false);
 }
 
 FrameSilhouettes::FrameSilhouettes(const Capture& capture, const SilhouetteOptions& options)
@@ -682,8 +702,9 @@ RunResult RunStaged(const Capture& capture, const fs::path& capture_dir, MeshRea
   const int reference_frame = run_options.frame_begin;
   const bool deform_carves =
       options.fit.enabled || (options.late_tracks && !options.contour.enabled);
+  // With --align none too, the scan's size is checked against that hull (a scan in millimetres).
   result.alignment = AlignAtFrame(capture, reference_frame, scan.mesh, options, progress,
-                                  scan_path.string(), deform_carves);
+                                  scan_path.string(), deform_carves, true);
   if (result.alignment.overlap < kLowAlignmentOverlap)
     warnings.push_back(Concat(
         "alignment: the aligned scan's silhouette overlap at frame ", reference_frame, " is ",
@@ -807,7 +828,7 @@ RunResult RunPipeline(const fs::path& capture_dir, const fs::path& scan_path,
                       const ProgressCallback& progress) {
   // What can be checked is checked before the long tracking: options, capture, the scan, the
   // output folder, frame range and cache folder, then the alignment (its hull's voxel budget,
-  // the scan's size).
+  // the scan's size, also with --align none).
   CheckOptions(options);
   const Capture capture = OpenCapture(capture_dir, {.trim = options.run.trim});
   MeshReadResult scan = ReadMesh(scan_path);

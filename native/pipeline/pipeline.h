@@ -106,7 +106,11 @@ void CheckScan(const TriangleMesh& scan, const std::string& name);
 // hull's), the scan is refused before it is aligned: it is in other units (a scan in
 // millimetres is 1000x the subject) or of another subject. Size: the RMS distance of the
 // surface (area-weighted) from its centroid. The sample's scan is 1.01x its hull at frame 0.
+// RunPipeline checks it with --align none too (the scan's size only), before the tracking.
 constexpr double kMaxScanScaleRatio = 3;
+// [m] The coarsest voxel of the hull that checks the size of a scan not aligned (--voxel when
+// coarser): the size is all it is for.
+constexpr double kScaleCheckVoxel = 0.01;
 // An alignment whose multi-view silhouette overlap is below this is warned about (meshcap run's
 // warnings, run.json): the scan does not match the subject there. Measured on the sample
 // (README, Parameters, align): 0.93 aligned at frame 0; a scan 10 % too small or large
@@ -198,11 +202,11 @@ struct RunResult {
 // Everything that can be checked is checked before tracking: the options, the capture and frame
 // range, the scan (CheckScan), OUT and the cache folder (created, written and removed a probe
 // file: util/output_files.h), then the alignment at the first processed frame (its visual hull,
-// so its voxel budget, and the scan's size against the subject's). The outputs are written
-// into a hidden folder in OUT and moved into place together once all of them are complete: a
-// failed or cancelled run leaves OUT's previous outputs as they were. A report.html that
-// cannot be made is a warning; the previous run's page is then removed, not left beside the new
-// outputs.
+// so its voxel budget, and the scan's size against the subject's, with alignment off too). The
+// outputs are written into a hidden folder in OUT and moved into place together once all of
+// them are complete: a failed or cancelled run leaves OUT's previous outputs as they were. A
+// report.html that cannot be made is a warning; the previous run's page is then removed, not
+// left beside the new outputs.
 RunResult RunPipeline(const std::filesystem::path& capture_dir, const std::filesystem::path& scan,
                       const std::filesystem::path& out_dir, const PipelineOptions& options,
                       const ProgressCallback& progress = {});

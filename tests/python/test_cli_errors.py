@@ -335,16 +335,22 @@ def _error_line(stderr):
     return lines[0]
 
 
+def _sample_scan(folder, name, scale=1.0, shift=(0.0, 0.0, 0.0)):
+    """The sample's scan.obj with every vertex scaled then shifted [m], as folder/name."""
+    lines = open(os.path.join(SAMPLE, "scan.obj")).read().splitlines()
+    moved = [" ".join(["v"] + [str(scale * float(x) + d) for x, d in zip(line.split()[1:4], shift)])
+             if line.startswith("v ") else line for line in lines]
+    scan = folder / name
+    scan.write_text("\n".join(moved) + "\n")
+    shutil.copy(os.path.join(SAMPLE, "scan.mtl"), folder)
+    return scan
+
+
 def test_an_error_after_progress_starts_a_line_of_its_own(tmp_path):
     """The status line has no newline; an error used to be printed on its end
     ("hull 100%  0.4 s   meshcap: error: ...")."""
     cli = meshcap_cli()
-    lines = open(os.path.join(SAMPLE, "scan.obj")).read().splitlines()
-    scaled = [" ".join(["v"] + [str(1000 * float(x)) for x in line.split()[1:4]])
-              if line.startswith("v ") else line for line in lines]
-    scan = tmp_path / "scan_mm.obj"
-    scan.write_text("\n".join(scaled) + "\n")
-    shutil.copy(os.path.join(SAMPLE, "scan.mtl"), tmp_path)
+    scan = _sample_scan(tmp_path, "scan_mm.obj", scale=1000)
     # Bytes: text mode would turn the status line's \r into newlines.
     done = subprocess.run([cli, "run", SAMPLE, "--scan", str(scan), "-o", str(tmp_path / "a"),
                            "--frames", "0:3", "--no-report"], capture_output=True)
@@ -366,6 +372,54 @@ def test_an_error_after_progress_starts_a_line_of_its_own(tmp_path):
     assert _error_line(stderr) == (
         f"meshcap: error: {frame}: camera 'cam03': frame 1: truncated JPEG (no end-of-image "
         "marker)"), stderr
+
+
+def test_a_scan_in_millimetres_is_refused_before_tracking_with_align_none_too(tmp_path):
+    """--align none refused a scan in millimetres only after the tracking (18 s on the sample,
+    minutes on a long capture: CheckScanOnTracks); now its size is checked against the visual
+    hull of the first frame as --align auto does, with the same message. A scan of the right
+    size left elsewhere is not refused by that check: its place is checked after the tracking."""
+    cli = meshcap_cli()
+    scan = _sample_scan(tmp_path, "scan_mm.obj", scale=1000)
+
+    def run(*flags, out="out", cache="cache"):
+        done = subprocess.run([cli, "run", SAMPLE, "--scan", str(scan), "-o",
+                               str(tmp_path / out), "--cache", str(tmp_path / cache),
+                               "--no-report", *flags], capture_output=True)
+        return done.returncode, done.stderr.decode()
+
+    code, aligned = run("--align", "auto", out="a", cache="ca")
+    assert code == 2, aligned
+    expected = (f"meshcap: error: {scan}: the scan is 1013.7")  # 1000x, and the hull is 1.01x
+    assert _error_line(aligned).startswith(expected), aligned
+    for flags in (["--align", "none"],
+                  # the size check carves at 1 cm at most: a --voxel over the hull's budget
+                  # (2.1 G voxels of 1 mm), which nothing else of this run carves, is not used
+                  ["--align", "none", "--voxel", "0.001"]):
+        code, stderr = run(*flags)
+        assert code == 2, (flags, stderr)
+        line = _error_line(stderr)
+        assert line == _error_line(aligned), (flags, stderr)  # the aligned path's own message
+        assert "for the visual hull at frame 0), outside 1/3..3; it is probably in millimetres: " \
+            "scale it by 0.001 to metres" in line, line
+        # Before the tracking: its progress was never drawn (the hull's was), and the cache
+        # folder, created and probed before any work, holds nothing of it.
+        assert "\rhull" in stderr, stderr
+        assert not re.search(r"(^|[\r\n])(track|triangulate) ", stderr), stderr
+        assert os.listdir(tmp_path / "cache") == [], os.listdir(tmp_path / "cache")
+        assert os.listdir(tmp_path / "out") == [], os.listdir(tmp_path / "out")
+
+    # The right size, 1 m beside the subject: tracked, then refused for its place (ratio 1.01
+    # passes the size check; only CheckScanOnTracks can say it is not on the subject).
+    scan = _sample_scan(tmp_path, "scan_moved.obj", shift=(1.0, 0.0, 0.0))
+    code, stderr = run("--align", "none", "--frames", "0:3", out="m", cache="cm")
+    assert code == 2, stderr
+    assert re.search(r"(^|[\r\n])track ", stderr), stderr
+    line = _error_line(stderr)
+    found = re.match(r"meshcap: error: deformation: the scan is not on the subject: the "
+                     r"trajectories at frame 0 lie a median ([0-9.]+) m from its surface", line)
+    assert found and 0.7 < float(found.group(1)) < 1.0, line  # 0.858 measured
+    assert "times the size" not in line and "millimetres" not in line, line
 
 
 def test_frames_text_is_read_once_for_cli_and_batch():

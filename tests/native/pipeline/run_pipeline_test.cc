@@ -63,16 +63,23 @@ TEST(RunPipeline, AScanInMillimetresIsRefusedBeforeTrackingWithItsRatio) {
   TriangleMesh scan = ReadTriangleMesh(SampleScan());
   scan.V *= 1000;
   WriteMesh(dir / "mm.obj", scan);
-  Stages stages;
-  const std::string message = testing::InvalidArgumentMessage([&] {
-    RunPipeline(testing::SampleCapture(), dir / "mm.obj", dir / "out", QuickOptions({}),
-                stages.Callback());
-  });
-  // Measured: the sample's scan is 1.014 times its hull at frame 0 (RMS radius 0.503 m).
-  EXPECT_EQ(message.find((dir / "mm.obj").string() + ": the scan is 101"), 0u) << message;
-  EXPECT_NE(message.find("probably in millimetres: scale it by 0.001"), std::string::npos)
-      << message;
-  EXPECT_FALSE(stages.Tracked());
+  // Not aligned (--align none), its size is checked as well: it was refused only after the
+  // tracking, by the trajectories' distance to it.
+  for (const AlignMode mode : {AlignMode::kAuto, AlignMode::kNone}) {
+    PipelineOptions options = QuickOptions({});
+    options.align.mode = mode;
+    Stages stages;
+    const std::string message = testing::InvalidArgumentMessage([&] {
+      RunPipeline(testing::SampleCapture(), dir / "mm.obj", dir / "out", options,
+                  stages.Callback());
+    });
+    // Measured: the sample's scan is 1.014 times its hull at frame 0 (RMS radius 0.503 m).
+    EXPECT_EQ(message.find((dir / "mm.obj").string() + ": the scan is 101"), 0u)
+        << AlignModeName(mode) << ": " << message;
+    EXPECT_NE(message.find("probably in millimetres: scale it by 0.001"), std::string::npos)
+        << message;
+    EXPECT_FALSE(stages.Tracked()) << AlignModeName(mode);
+  }
 }
 
 TEST(RunPipeline, TheHullsVoxelBudgetIsCheckedBeforeTracking) {
