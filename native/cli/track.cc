@@ -53,7 +53,7 @@ void RunTrack(TrackArgs& args) {
   PrintLines("warning: ", s.warnings);
   std::cerr << "camera pairs " << s.camera_pairs << ", SIFT keypoints " << s.features
             << ", correspondences " << s.correspondences << ", 2D tracks " << s.tracks_2d
-            << ", above T_CONF " << s.tracks_confident << ", above TR_SIL (" << s.tr_sil
+            << ", above T_CONF " << s.tracks_confident << ", above TR_SIL (" << TrSilText(s)
             << ") " << s.tracks_silhouette << ", trajectories " << N << " (" << long_tracks
             << " span >= 80% of " << F << " frames), mean confidence " << std::fixed
             << std::setprecision(1)

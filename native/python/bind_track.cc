@@ -89,6 +89,8 @@ py::dict Track(const std::filesystem::path& capture_dir, double t_match, double 
                  py::arg("tracks_2d") = s.tracks_2d,
                  py::arg("tracks_confident") = s.tracks_confident,
                  py::arg("tracks_silhouette") = s.tracks_silhouette, py::arg("tr_sil") = s.tr_sil,
+                 py::arg("tr_sil_fraction") = s.tr_sil_fraction,
+                 py::arg("tr_sil_views") = s.tr_sil_views,
                  py::arg("mean_confidence") = s.mean_confidence, py::arg("resumed") = s.resumed,
                  py::arg("warnings") = s.warnings);
   return py::dict(py::arg("positions") = ToArray(result.positions, {F, N, 3}),

@@ -954,6 +954,10 @@ TrackResult Tracker::Build3D() {
       options_.tr_sil >= 0 ? options_.tr_sil
                            : options_.tr_sil_fraction * static_cast<double>(all_votes);
   result.stats.tr_sil = tr_sil;
+  result.stats.tr_sil_fraction = options_.tr_sil >= 0 ? -1 : options_.tr_sil_fraction;
+  result.stats.tr_sil_views = all_votes;
+  result.stats.frame_count = F;
+  result.stats.camera_count = K();
   std::erase_if(trajectories, [&](const Trajectory& x) {
     return !(x.silhouette_score > tr_sil) ||
            x.silhouette_score < options_.min_silhouette_consistency * x.silhouette_votes;
@@ -1108,24 +1112,39 @@ TrackResult Tracker::Run() {
                         result.stats.warnings.front());
   if (result.trajectory_count == 0) {
     // Where the count fell to zero says what to look at; relaxing a threshold rarely mends a
-    // wrong calibration.
-    const char* advice =
+    // wrong calibration. TR_SIL set as a count (--tr-sil) is relaxed there, not by --t-sil.
+    const char* sil = options_.tr_sil >= 0 ? "--tr-sil" : "--t-sil";
+    const std::string advice =
         result.stats.tracks_confident == 0
-            ? "no correspondence's two viewing rays come within 1 / T_CONF of each other: check "
-              "the calibration (camera poses, units, distortion) before relaxing --t-conf"
+            ? std::string("no correspondence's two viewing rays come within 1 / T_CONF of each "
+                          "other: check the calibration (camera poses, units, distortion) before "
+                          "relaxing --t-conf")
         : result.stats.tracks_silhouette == 0
-            ? "no trajectory projects into enough silhouettes: check the silhouettes (meshcap "
-              "silhouettes) and the camera poses before relaxing --t-sil or --sil-consistency"
-            : "relax --t-conf or --t-sil";
+            ? Concat("no trajectory projects into enough silhouettes: check the silhouettes "
+                     "(meshcap silhouettes) and the camera poses before relaxing ", sil,
+                     " or --sil-consistency")
+            : Concat("relax --t-conf or ", sil);
     throw Error(Concat("no 3D trajectory passed the filters (", result.stats.tracks_2d,
                        " 2D tracks, ", result.stats.tracks_confident, " with positions above "
                        "T_CONF = ", options_.t_conf, " 1/m, ", result.stats.tracks_silhouette,
-                       " above TR_SIL = ", result.stats.tr_sil, "): ", advice, empty_note));
+                       " above TR_SIL = ", TrSilText(result.stats), "): ", advice, empty_note));
   }
   return result;
 }
 
 }  // namespace
+
+std::string TrSilText(const TrackResult::Stats& s) {
+  const long long all = static_cast<long long>(s.frame_count) * s.camera_count;
+  std::string views = Concat(s.frame_count, s.frame_count == 1 ? " frame x " : " frames x ",
+                             s.camera_count, s.camera_count == 1 ? " camera" : " cameras");
+  if (s.tr_sil_views < all)
+    views += Concat(" (less ", all - s.tr_sil_views, " with an empty silhouette)");
+  if (s.tr_sil_fraction < 0)
+    return Concat(s.tr_sil, " projections inside silhouettes (--tr-sil, of ", views, ")");
+  return Concat(s.tr_sil_fraction, " of ", views, " = ", s.tr_sil,
+                " projections inside silhouettes");
+}
 
 TrackResult TrackCapture(const fs::path& capture_dir, const TrackOptions& options,
                          const TrackRunOptions& run, const ProgressCallback& progress) {

@@ -74,11 +74,25 @@ struct TrackResult {
     long long cross_view_steps = 0;
     long long cross_view_refined = 0;
     double tr_sil = 0;              // the TR_SIL used (count of frame x camera projections)
+    // What it was set as: the fraction (--t-sil, TrackOptions::tr_sil_fraction) of tr_sil_views,
+    // or -1 when set as the count itself (--tr-sil).
+    double tr_sil_fraction = -1;
+    // (frame, camera) pairs with a silhouette: frame_count x camera_count less the empty
+    // silhouettes (such a camera abstains at that frame). What the fraction is of.
+    long long tr_sil_views = 0;
+    int frame_count = 0, camera_count = 0;  // processed frames, cameras
     double mean_confidence = 0;     // over all known positions of the output [1/m]
     bool resumed = false;           // 2D tracking state came from the cache
     std::vector<std::string> warnings;
   } stats;
 };
+
+// TR_SIL as it was set and what it came to, in the user's terms (the option is a fraction of
+// frames x cameras, the filter a count): "0.3 of 24 frames x 8 cameras = 57.6 projections
+// inside silhouettes", with "(less 6 with an empty silhouette)" after the cameras when some
+// abstained; set as a count (--tr-sil): "50 projections inside silhouettes (--tr-sil, of 24
+// frames x 8 cameras)". For the error when no trajectory is left and `meshcap track`'s counts.
+std::string TrSilText(const TrackResult::Stats& stats);
 
 // Tracks the capture at `capture_dir` (SPEC section 1; ground_truth/ is never read).
 // Throws std::invalid_argument for bad options, a capture with fewer than two cameras, a frame

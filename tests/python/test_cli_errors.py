@@ -272,10 +272,59 @@ def test_a_camera_empty_in_every_frame_abstains_and_tracking_goes_on(tmp_path):
     os.makedirs(root / "masks" / "cam03")
     for f in range(24):
         _write_png(root / "masks" / "cam03" / f"{f:06d}.png", blank)
-    result = _core.track(str(root), frames=(0, 6))
+    result = _core.track(str(root), frames=(0, 6), cache_dir=str(tmp_path / "cache"))
     assert result["positions"].shape[1] > 100, result["stats"]
     warnings = result["stats"]["warnings"]
     assert any("cam03" in w and "empty" in w for w in warnings), warnings
+    # TR_SIL is the fraction of the (frame, camera) pairs with a silhouette: 6 x 7.
+    stats = result["stats"]
+    assert stats["tr_sil_fraction"] == 0.3 and stats["tr_sil_views"] == 42, stats
+    assert stats["tr_sil"] == pytest.approx(12.6), stats
+    done = subprocess.run([meshcap_cli(), "track", str(root), "-o", str(tmp_path / "out"),
+                           "--frames", "0:6", "--cache", str(tmp_path / "cache"), "-q"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert ", above TR_SIL (0.3 of 6 frames x 8 cameras (less 6 with an empty silhouette) = "
+    "12.6 projections inside silhouettes) " in done.stderr, done.stderr
+
+
+def test_no_trajectory_left_quotes_t_sil_as_set_and_what_it_came_to(tmp_path):
+    """--t-sil is a fraction of frames x cameras; the error quoted only the count it came to
+    ("above TR_SIL = 24"), which is not what was set. The Tracking panel calls it TR_SIL."""
+    from meshcap.core.text import in_blender_terms
+    cli = meshcap_cli()
+    # No trajectory passes 1 (its count must exceed every projection of 3 frames x 8 cameras).
+    done = subprocess.run([cli, "track", SAMPLE, "-o", str(tmp_path / "a"), "--frames", "0:3",
+                           "--cache", str(tmp_path / "cache"), "--t-sil", "1", "-q"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1, done.stderr
+    failed = [line for line in done.stderr.splitlines() if line.startswith("meshcap: failed: ")]
+    assert len(failed) == 1, done.stderr
+    error = failed[0]
+    found = re.search(r" 0 above TR_SIL = (.*?)\): (.*)$", error)
+    assert found, error
+    assert found.group(1) == "1 of 3 frames x 8 cameras = 24 projections inside silhouettes", error
+    assert found.group(2) == ("no trajectory projects into enough silhouettes: check the "
+                              "silhouettes (meshcap silhouettes) and the camera poses before "
+                              "relaxing --t-sil or --sil-consistency"), error
+    assert "before relaxing TR_SIL or --sil-consistency" in in_blender_terms(error), error
+
+    # Set as a count, it is quoted as one, and that is the flag to relax.
+    done = subprocess.run([cli, "track", SAMPLE, "-o", str(tmp_path / "a"), "--frames", "0:3",
+                           "--cache", str(tmp_path / "cache"), "--tr-sil", "24", "-q"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1, done.stderr
+    assert (" 0 above TR_SIL = 24 projections inside silhouettes (--tr-sil, of 3 frames x 8 "
+            "cameras)): ") in done.stderr, done.stderr
+    assert "before relaxing --tr-sil or --sil-consistency" in done.stderr, done.stderr
+
+    # The counts `meshcap track` prints: the default fraction, 0.3 x 24.
+    done = subprocess.run([cli, "track", SAMPLE, "-o", str(tmp_path / "a"), "--frames", "0:3",
+                           "--cache", str(tmp_path / "cache"), "-q"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert ", above TR_SIL (0.3 of 3 frames x 8 cameras = 7.2 projections inside silhouettes) " \
+        in done.stderr, done.stderr
 
 
 def test_info_check_progress_never_goes_back():

@@ -33,4 +33,7 @@ def test_the_core_s_command_line_advice_reads_as_the_add_on_s():
         "if the frames were resized after calibrating, Convert Calibration (Capture panel) with "
         "Fit to Frames rescales each camera's intrinsics to its frames")
     assert in_blender_terms("relaxing --t-conf") == "relaxing T_CONF"
+    # --t-sil is the Tracking panel's TR_SIL; --tr-sil (a count) has no panel field.
+    assert in_blender_terms("relax --t-conf or --t-sil") == "relax T_CONF or TR_SIL"
+    assert in_blender_terms("relaxing --tr-sil") == "relaxing --tr-sil"
     assert in_blender_terms("no advice here") == "no advice here"

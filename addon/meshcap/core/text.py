@@ -14,6 +14,7 @@ _ADVICE = (
      "Convert Calibration (Capture panel) with Fit to Frames"),
     (" (then use fitted.json as calibration.json)", ""),
     ("--t-conf", "T_CONF"),
+    ("--t-sil", "TR_SIL"),  # the Tracking panel's fraction, as --t-sil is
     ("(Align Scan in Blender, --align auto with meshcap run)", "(Align Scan)"),
 )
 

@@ -191,6 +191,61 @@ TEST(TrackSample, NewThreeDThresholdsReuseTheCachedTwoDTracks) {
   EXPECT_LT(known, known_default);
 }
 
+// --t-sil is a fraction of frames x cameras and the filter a count: the error when nothing
+// passes it, and `meshcap track`'s counts, quote both (they quoted only the count, "TR_SIL =
+// 57.6", which is not what the user set).
+TEST(TrackSample, TrSilIsQuotedAsTheFractionSetAndTheCountItCameTo) {
+  const TrackResult::Stats& stats = SampleResult().stats;
+  EXPECT_EQ(stats.tr_sil_fraction, 0.3);
+  EXPECT_EQ(stats.frame_count, 24);
+  EXPECT_EQ(stats.camera_count, 8);
+  EXPECT_EQ(stats.tr_sil_views, 24 * 8);  // every silhouette of the sample has the subject
+  EXPECT_NEAR(stats.tr_sil, 0.3 * 192, 1e-9);
+  EXPECT_EQ(TrSilText(stats), "0.3 of 24 frames x 8 cameras = 57.6 projections inside silhouettes");
+
+  TrackResult::Stats other = stats;  // a camera empty at 6 frames abstains there; one frame
+  other.tr_sil_views = 186;
+  other.tr_sil = 0.5 * 186;
+  other.tr_sil_fraction = 0.5;
+  EXPECT_EQ(TrSilText(other),
+            "0.5 of 24 frames x 8 cameras (less 6 with an empty silhouette) = 93 projections "
+            "inside silhouettes");
+  other.tr_sil_fraction = -1;  // --tr-sil 50
+  other.tr_sil = 50;
+  other.frame_count = 1;
+  other.camera_count = 8;
+  other.tr_sil_views = 8;
+  EXPECT_EQ(TrSilText(other), "50 projections inside silhouettes (--tr-sil, of 1 frame x 8 cameras)");
+
+  // No trajectory can pass a fraction of 1 (its count must exceed every projection): the 3D
+  // step alone, from the cached 2D tracks.
+  for (const bool count : {false, true}) {
+    TrackOptions all;
+    all.tr_sil_fraction = 1;
+    if (count) all.tr_sil = 192;
+    TrackRunOptions run;
+    run.cache_dir = SampleCache();
+    try {
+      TrackCapture(testing::SampleCapture(), all, run);
+      FAIL() << "expected meshcap::Error";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(count ? " 0 above TR_SIL = 192 projections inside silhouettes "
+                                  "(--tr-sil, of 24 frames x 8 cameras)): no trajectory projects "
+                                  "into enough silhouettes"
+                                : " 0 above TR_SIL = 1 of 24 frames x 8 cameras = 192 "
+                                  "projections inside silhouettes): no trajectory projects into "
+                                  "enough silhouettes"),
+                std::string::npos)
+          << what;
+      EXPECT_NE(what.find(count ? "before relaxing --tr-sil or --sil-consistency"
+                                : "before relaxing --t-sil or --sil-consistency"),
+                std::string::npos)
+          << what;
+    }
+  }
+}
+
 // The first-frame anchor (TrackOptions::patch_anchor) on 8 frames of the sample: it moves most
 // flow steps (measured 61% on the whole sample), and turning it off is a new 2D tracking key, so
 // the cached 2D tracks of the other setting are not reused.
