@@ -13,12 +13,13 @@ if _stage not in sys.path:
 
 
 def meshcap_cli():
-    """The built `meshcap` executable (MESHCAP_CLI); the test is skipped without it."""
+    """The built `meshcap` executable (MESHCAP_CLI, made absolute: some tests run it from
+    another folder); the test is skipped without it."""
     import pytest
     cli = os.environ.get("MESHCAP_CLI")
     if not cli or not os.path.exists(cli):
         pytest.skip("the meshcap CLI is not built")
-    return cli
+    return os.path.abspath(cli)
 
 
 def run_cli(*arguments):
