@@ -13,8 +13,9 @@
 // divided by the part's area at the start, less a penalty on the change of its distance to the
 // part it hangs from (its bridge) and a weak one on the change from the start pose. The start
 // is the better of the solve's pose and the previous frame's fitted pose carried by its parent's
-// motion where it hangs (the parent's vertices nearest the bridge). A compass search on 6 parameters (rotation about the bridge vertex, translation), the
-// parts taken in order from the constrained ones outwards, so a foot is fitted after its leg.
+// motion where it hangs (the parent's vertices nearest the bridge). A compass search on 6
+// parameters (rotation about the bridge vertex, translation), the parts taken in order from the
+// constrained ones outwards, so a foot is fitted after its leg.
 //
 // Parts are the connected components after welding coincident vertices. A scan in one piece
 // (every part constrained) is returned unchanged.

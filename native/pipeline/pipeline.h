@@ -108,7 +108,7 @@ void CheckScan(const TriangleMesh& scan, const std::string& name);
 // surface (area-weighted) from its centroid. The sample's scan is 1.01x its hull at frame 0.
 // RunPipeline checks it with --align none too (the scan's size only), before the tracking.
 constexpr double kMaxScanScaleRatio = 3;
-// [m] The coarsest voxel of the hull that checks the size of a scan not aligned (--voxel when
+// [m] The finest voxel of the hull that checks the size of a scan not aligned (--voxel when
 // coarser): the size is all it is for.
 constexpr double kScaleCheckVoxel = 0.01;
 // An alignment whose multi-view silhouette overlap is below this is warned about (meshcap run's

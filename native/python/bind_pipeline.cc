@@ -57,7 +57,7 @@ const FieldNames& FieldKeywords() {
   return names;
 }
 
-// visit(keyword, field&) for every keyword of run / align_scan / deform_tracks / ContourFit:
+// visit(keyword, field&) for every keyword of run / align_scan / deform_tracks / FrameFits:
 // the flags of run_options.h, then the Python-only seed and flow_margin.
 template <typename Visit>
 void VisitKeywords(PipelineOptions& o, Visit&& visit) {
@@ -200,13 +200,14 @@ class PyFrameFits {
   Eigen::MatrixXd Contour(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                           const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
                           const std::vector<bool>& pinned) {
+    const std::vector<cv::Mat>& silhouettes = Silhouettes(frame);
     // Re-solving many frames keeps the scan and (mostly) the handles: the welded Laplacian is
     // built again only when they change.
     if (!contour_ || contour_scan_.Changed(V, F, held)) {
       contour_.emplace(V, F, held, options_.contour, options_.deform.weld_distance);
       contour_scan_ = {held, V, F};
     }
-    return contour_->Fit(V_t, silhouettes_.cameras(), Silhouettes(frame), pinned);
+    return contour_->Fit(V_t, silhouettes_.cameras(), silhouettes, pinned);
   }
   // `previous`: the fitted frame before `frame` (empty: none, a first frame).
   Eigen::MatrixXd Parts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
@@ -216,7 +217,7 @@ class PyFrameFits {
       parts_.emplace(V, F, held, options_.part_fit, options_.deform.weld_distance);
       parts_scan_ = {held, V, F};
     }
-    if (parts_->empty()) return V_t;  // a scan in one piece: no silhouettes read
+    if (!options_.part_fit.enabled || parts_->empty()) return V_t;  // no silhouettes read
     parts_->Continue(previous);
     return parts_->Fit(V_t, silhouettes_.cameras(), Silhouettes(frame));
   }

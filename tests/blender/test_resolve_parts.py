@@ -1,6 +1,8 @@
 """Re-solving a scan of loose parts: the bake poses a part that no constraint holds in the
 silhouettes (the part fit), and so does Re-solve, from the frame before, so an unedited frame
-re-solves as it was baked, alone or with the rest; a bake from before the re-solve did this, or
+re-solves as it was baked, alone or with the rest (with the contour fit off: both fits are
+discrete searches, so on a kit of parts with the contour fit on a re-solve ends up to centimetres
+from the bake); a bake from before the re-solve did this, or
 without the capture folder, re-solves the part hanging from its neighbour as it used to.
 
 The scan is the sample's with the faces around its right lower leg removed, so the shin and foot
@@ -102,6 +104,15 @@ def test_resolving_reproduces_the_bakes_fitted_loose_leg():
           f"alone {alone:.2e} m); leg error fitted {1000 * fitted_error.mean():.1f} mm, "
           f"hanging {1000 * hanging_error.mean():.1f} mm")
     assert worst < 1e-4 and alone < 1e-4, (worst, alone)
+    # What the frame before gives: from the solve's pose alone the leg ends elsewhere.
+    track_store.tracks_object()["meshcap_part_fit_applied"] = True
+    V, F = (np.asarray(a) for a in handles.pipeline_ops.scan_arrays(scan))
+    fits = handles.baked_fits(scene.meshcap, V, F)[0]
+    held = [int(v) for v in track_store.tracks_object()["meshcap_targets"]]
+    continued = fits.parts(V, F, held, hanging[5], 5, previous=baked[4])
+    first = fits.parts(V, F, held, hanging[5], 5)
+    assert float(np.abs(continued - baked[5]).max()) < 1e-4
+    assert float(np.abs(first - baked[5]).max()) > 1e-3
     # The body (held by its tracks) is the same either way; the leg is not.
     assert float(np.abs(hanging[:, ~leg] - baked[:, ~leg]).max()) < 1e-4
     assert hanging_error.mean() > 2 * fitted_error.mean(), (hanging_error, fitted_error)

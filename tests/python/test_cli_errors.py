@@ -284,8 +284,8 @@ def test_a_camera_empty_in_every_frame_abstains_and_tracking_goes_on(tmp_path):
                            "--frames", "0:6", "--cache", str(tmp_path / "cache"), "-q"],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert ", above TR_SIL (0.3 of 6 frames x 8 cameras (less 6 with an empty silhouette) = "
-    "12.6 projections inside silhouettes) " in done.stderr, done.stderr
+    assert (", above TR_SIL (0.3 of 6 frames x 8 cameras (less 6 with an empty silhouette) = "
+            "12.6 projections inside silhouettes) ") in done.stderr, done.stderr
 
 
 def test_no_trajectory_left_quotes_t_sil_as_set_and_what_it_came_to(tmp_path):

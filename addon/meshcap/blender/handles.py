@@ -498,7 +498,7 @@ def solve_rows(scene, rows, state=None, report=None):
     fits, contour, parts = baked_fits(settings, V, F, report)
     restore_volume = contour and baked_restores_volume()
     out = {}
-    for row in sorted(rows):  # in order: a frame's part fit starts from the one before
+    for row in rows:
         frame = int(tracks["frames"][row])
         plan = edits.plan_frame(handles, row, edit.blend_window, bad)
         if not plan.handles:
@@ -519,15 +519,23 @@ def solve_rows(scene, rows, state=None, report=None):
                     out[row] = deformer.restore_volume(out[row])
             if parts:
                 # A part no handle holds is posed in the silhouettes, from its pose in the frame
-                # before (just re-solved, or as baked) carried by its neighbour's motion.
-                previous = out.get(row - 1)
-                if previous is None and row > 0:
-                    previous = pipeline_ops.baked_world_frames(
-                        scan, [int(tracks["frames"][row - 1])])[0]
+                # before as baked, carried by its neighbour's motion since then. Not as just
+                # re-solved: the fit is a discrete search, so a re-solve differs from the bake
+                # by up to centimetres (robot), and carried on, frame after frame, by 0.45 m.
+                previous = None
+                if row > 0:
+                    previous = _baked_world_frame(scan, int(tracks["frames"][row - 1]))
                 out[row] = fits.parts(V, F, held, out[row], frame, previous=previous)
         except (ValueError, RuntimeError) as error:
             raise ValueError(f"frame {frame}: {error}") from error
     return out
+
+
+def _baked_world_frame(scan, frame):
+    keys = scan.data.shape_keys.key_blocks if scan.data.shape_keys else None
+    if keys is None or bake.key_name(frame) not in keys:
+        raise ValueError(f"'{scan.name}' has no shape key '{bake.key_name(frame)}': Bake first")
+    return pipeline_ops.baked_world_frames(scan, [frame])[0]
 
 
 def write_rows(scan, frames, solved):

@@ -95,7 +95,6 @@ TEST(PartFit, FollowsASwingFrameByFrame) {
     const Eigen::MatrixXd fitted = fitter.Fit(mesh.V, cameras, Render(cameras, seen, mesh.F));
     EXPECT_NEAR(Degrees(mesh.LegAngle(fitted)), degrees, 3) << "frame at " << degrees;
     EXPECT_LT(mesh.LegError(fitted, seen), 0.015) << "frame at " << degrees;
-    std::cerr << degrees << " " << mesh.LegError(fitted, seen) << "\n";
   }
 }
 
