@@ -99,6 +99,23 @@ def test_import_scan_keeps_world_coordinates():
     assert np.abs(co - vertices).max() < 1e-5
 
 
+def test_import_scan_keeps_the_vertices_no_face_uses_in_the_files_order():
+    # Blender's OBJ importer leaves vertex 2 (and 5) out: the robot's scan lost 4 of its 7214
+    # that way, and every vertex after them no longer matched its ground truth and anim.pc2.
+    path = os.path.join(tempfile.mkdtemp(prefix="meshcap_loose_"), "loose.obj")
+    V = [(0, 0, 0), (1, 0, 0), (9, 9, 9), (0, 1, 0), (0, 0, 1), (8, 8, 8)]
+    with open(path, "w") as f:
+        f.write("".join(f"v {x} {y} {z}\n" for x, y, z in V))
+        f.write("f 1 4 2\nf 1 2 5\nf 1 5 4\nf 2 4 5\n")
+    assert bpy.ops.meshcap.import_scan(filepath=path) == {"FINISHED"}
+    mesh = bpy.context.view_layer.objects.active.data
+    co = np.empty(len(mesh.vertices) * 3)
+    mesh.vertices.foreach_get("co", co)
+    np.testing.assert_allclose(co.reshape(-1, 3), np.array(V, float), atol=1e-6)
+    faces = sorted(sorted(p.vertices) for p in mesh.polygons)
+    assert faces == [[0, 1, 3], [0, 1, 4], [0, 3, 4], [1, 3, 4]], faces
+
+
 def test_cameras_show_their_frames_as_background_in_step_with_the_timeline():
     assert bpy.ops.meshcap.import_capture(directory=harness.SAMPLE) == {"FINISHED"}
     capture = core.open_capture(harness.SAMPLE)

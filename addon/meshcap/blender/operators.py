@@ -253,13 +253,51 @@ class MESHCAP_OT_import_scan(bpy.types.Operator):
         if not meshes:
             self.report({"ERROR"}, f"MeshCap: '{path}' contains no mesh")
             return {"CANCELLED"}
+        restored = _restore_loose_vertices(meshes[0], path) if len(meshes) == 1 else 0
+        if restored is None:
+            self.report({"WARNING"}, f"MeshCap: Blender's importer left out vertices of '{path}' "
+                        "that no face uses, and they could not be put back: the vertex order "
+                        "differs from the file's, so `meshcap run` outputs and ground truth made "
+                        "for the file do not match this mesh")
         for obj in meshes:
             obj["meshcap_scan"] = path
         context.view_layer.objects.active = meshes[0]
         context.scene.meshcap.scan = meshes[0]
+        kept = f", {restored} of them used by no face, kept in the file's order" if restored else ""
         self.report({"INFO"}, f"MeshCap: imported {meshes[0].name} "
-                    f"({count(len(meshes[0].data.vertices), 'vertex', 'vertices')})")
+                    f"({count(len(meshes[0].data.vertices), 'vertex', 'vertices')}{kept})")
         return {"FINISHED"}
+
+
+def _restore_loose_vertices(obj, path):
+    """Puts back, in the file's order, the vertices that Blender's OBJ importer leaves out (those
+    no face uses): meshcap run's anim.pc2 and a capture's ground truth count them, so without
+    them every later vertex would be another. Returns how many (0: none was missing), or None
+    when the imported mesh is not the file's used vertices in order."""
+    import bmesh
+    import numpy as np
+
+    mesh = obj.data
+    read = _native().read_mesh(path)
+    V, F = np.asarray(read["V"]), np.asarray(read["F"])
+    if len(mesh.vertices) >= len(V):
+        return 0
+    used = np.unique(F)
+    co = np.empty(len(mesh.vertices) * 3)
+    mesh.vertices.foreach_get("co", co)
+    if len(used) != len(mesh.vertices) or not np.allclose(co.reshape(-1, 3), V[used], atol=1e-5):
+        return None
+    bm = bmesh.new()
+    bm.from_mesh(mesh)
+    bm.verts.ensure_lookup_table()
+    order = {v: int(i) for v, i in zip(bm.verts, used)}
+    for i in np.setdiff1d(np.arange(len(V)), used):
+        order[bm.verts.new(V[i])] = int(i)
+    bm.verts.sort(key=lambda v: order[v])
+    bm.to_mesh(mesh)
+    bm.free()
+    mesh.update()
+    return len(V) - len(used)
 
 
 class MESHCAP_OT_convert_calibration(bpy.types.Operator):
