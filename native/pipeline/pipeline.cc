@@ -145,15 +145,15 @@ std::string UnitAdvice(double ratio) {
 }
 
 void CheckScanScale(const TriangleMesh& scan, const VisualHull& hull, int frame,
-                    const std::string& name) {
+                    const std::string& name, double limit) {
   const double scan_radius = SurfaceRadius(scan.V, scan.F);
   const double hull_radius = SurfaceRadius(hull.V, hull.F);
   if (!(hull_radius > 0) || !(scan_radius > 0)) return;  // the alignment says what is wrong
   const double ratio = scan_radius / hull_radius;
-  if (ratio >= 1 / kMaxScanScaleRatio && ratio <= kMaxScanScaleRatio) return;
+  if (ratio >= 1 / limit && ratio <= limit) return;
   ThrowInvalid(name, ": the scan is ", ratio, " times the size of the subject (RMS radius ",
                scan_radius, " m against ", hull_radius, " m for the visual hull at frame ", frame,
-               "), outside 1/", kMaxScanScaleRatio, "..", kMaxScanScaleRatio, UnitAdvice(ratio));
+               "), outside 1/", limit, "..", limit, UnitAdvice(ratio));
 }
 
 // AlignScanToCapture, and with carve_hull also when not aligning: the hull of the frame is
@@ -176,7 +176,9 @@ Alignment AlignAtFrame(const Capture& capture, int frame, const TriangleMesh& sc
   if (aligning || carve_hull) {
     const VisualHull hull =
         CarveVisualHull(capture.calibration.cameras, silhouettes, options.hull, progress);
-    if (aligning || check_scale) CheckScanScale(scan, hull, frame, scan_name);
+    if (aligning || check_scale)
+      CheckScanScale(scan, hull, frame, scan_name,
+                     aligning ? kMaxScanScaleRatio : kMaxUnalignedScaleRatio);
     hull_points = hull.V;
   } else if (check_scale) {
     // Only for the size: at 1 cm at most (0.3 s on the sample), and a hull that cannot be
@@ -192,7 +194,7 @@ Alignment AlignAtFrame(const Capture& capture, int frame, const TriangleMesh& sc
     } catch (const std::invalid_argument&) {
     } catch (const Error&) {
     }
-    if (hull) CheckScanScale(scan, *hull, frame, scan_name);
+    if (hull) CheckScanScale(scan, *hull, frame, scan_name, kMaxUnalignedScaleRatio);
   }
   return AlignScanToHull(scan.V, scan.F, hull_points, capture.calibration.cameras, silhouettes,
                          options.align);

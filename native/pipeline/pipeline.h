@@ -106,8 +106,11 @@ void CheckScan(const TriangleMesh& scan, const std::string& name);
 // hull's), the scan is refused before it is aligned: it is in other units (a scan in
 // millimetres is 1000x the subject) or of another subject. Size: the RMS distance of the
 // surface (area-weighted) from its centroid. The sample's scan is 1.01x its hull at frame 0.
-// RunPipeline checks it with --align none too (the scan's size only), before the tracking.
 constexpr double kMaxScanScaleRatio = 3;
+// With --align none RunPipeline checks the size too, before the tracking, but refuses only
+// outside [1 / this, this]: a unit mistake (centimetres, inches, millimetres). Alignment off is
+// the way round a hull of poor silhouettes, which can be a few times the subject's size.
+constexpr double kMaxUnalignedScaleRatio = 8;
 // [m] The finest voxel of the hull that checks the size of a scan not aligned (--voxel when
 // coarser): the size is all it is for.
 constexpr double kScaleCheckVoxel = 0.01;

@@ -426,8 +426,9 @@ def test_an_error_after_progress_starts_a_line_of_its_own(tmp_path):
 def test_a_scan_in_millimetres_is_refused_before_tracking_with_align_none_too(tmp_path):
     """--align none refused a scan in millimetres only after the tracking (18 s on the sample,
     minutes on a long capture: CheckScanOnTracks); now its size is checked against the visual
-    hull of the first frame as --align auto does, with the same message. A scan of the right
-    size left elsewhere is not refused by that check: its place is checked after the tracking."""
+    hull of the first frame as --align auto does, with the same message, though only beyond 8x
+    (a unit mistake). A scan of the right size left elsewhere is not refused by that check: its
+    place is checked after the tracking."""
     cli = meshcap_cli()
     scan = _sample_scan(tmp_path, "scan_mm.obj", scale=1000)
 
@@ -448,8 +449,9 @@ def test_a_scan_in_millimetres_is_refused_before_tracking_with_align_none_too(tm
         code, stderr = run(*flags)
         assert code == 2, (flags, stderr)
         line = _error_line(stderr)
-        assert line == _error_line(aligned), (flags, stderr)  # the aligned path's own message
-        assert "for the visual hull at frame 0), outside 1/3..3; it is probably in millimetres: " \
+        # The aligned path's own message, with the wider bounds of a scan left where it is.
+        assert line == _error_line(aligned).replace("1/3..3", "1/8..8"), (flags, stderr)
+        assert "for the visual hull at frame 0), outside 1/8..8; it is probably in millimetres: " \
             "scale it by 0.001 to metres" in line, line
         # Before the tracking: its progress was never drawn (the hull's was), and the cache
         # folder, created and probed before any work, holds nothing of it.

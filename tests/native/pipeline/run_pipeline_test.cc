@@ -80,6 +80,28 @@ TEST(RunPipeline, AScanInMillimetresIsRefusedBeforeTrackingWithItsRatio) {
         << message;
     EXPECT_FALSE(stages.Tracked()) << AlignModeName(mode);
   }
+  // Alignment off is the way round a hull of poor silhouettes: 4x the hull is refused aligned,
+  // but not for its size with --align none (only unit mistakes, beyond 8x, are): it is tracked,
+  // then found off the trajectories.
+  scan.V /= 250;
+  WriteMesh(dir / "x4.obj", scan);
+  for (const AlignMode mode : {AlignMode::kAuto, AlignMode::kNone}) {
+    PipelineOptions options = QuickOptions({});
+    options.align.mode = mode;
+    Stages stages;
+    std::string message;
+    try {
+      RunPipeline(testing::SampleCapture(), dir / "x4.obj", dir / "out", options,
+                  stages.Callback());
+    } catch (const std::exception& e) {
+      message = e.what();
+    }
+    const bool aligned = mode != AlignMode::kNone;
+    EXPECT_EQ(message.find("the scan is 4.0"), aligned ? (dir / "x4.obj").string().size() + 2
+                                                       : std::string::npos)
+        << message;
+    EXPECT_EQ(stages.Tracked(), !aligned) << message;
+  }
 }
 
 TEST(RunPipeline, TheHullsVoxelBudgetIsCheckedBeforeTracking) {
