@@ -53,11 +53,14 @@ constexpr double kPriorAngle = 0.5, kPriorShift = 0.1;
 
 // Most vertices of one loose part tried as its bridge (all of the robot's, up to 270).
 constexpr size_t kLinkVertices = 512;
-// The parent's vertices nearest the bridge whose motion carries a part from frame to frame: a
-// shin cut loose from the Cesium sample's body was lost at frame 3 (376 mm) when carried by the
-// whole body's motion; with the 64 nearest, 69 mm mean over 24 frames (116 before; the robot,
-// whose parents are small rigid parts, 46.6 -> 46.7 mm; 16 gave 46.5, 128 lost the shin too).
-constexpr size_t kJointVertices = 64;
+// The parent's vertices whose motion carries a part from frame to frame: those within this
+// fraction of the part's extent (from its bridge vertex) of the bridge, at least the 16 nearest,
+// at most the 512 nearest, so the joint is the same size on a coarse or a dense scan. A shin cut
+// loose from the Cesium sample's body was lost at frame 3 (376 mm) when carried by the whole
+// body's motion; with half its length, 69 mm mean over 24 frames (116 before; 0.35: 70, 0.7:
+// lost again); the robot, whose parents are small rigid parts, 46.6 -> 46.3 mm.
+constexpr double kJointReach = 0.5;
+constexpr size_t kMinJointVertices = 16, kMaxJointVertices = 512;
 
 Eigen::Matrix3d RotationOf(const Eigen::Vector3d& w) {
   const double angle = w.norm();
@@ -306,14 +309,21 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     part.bridge = links[best_p][best_q].own;
     part.parent_vertex = links[best_p][best_q].other;
     part.bridge_length = std::sqrt(best);
-    // The parent's motion that carries the part is taken where it hangs: a shin loose from a
-    // body in one piece turns with the thigh, not with the whole body.
+    // The parent's motion that carries the part is taken where it hangs (kJointReach): a shin
+    // loose from a body in one piece turns with the thigh, not with the whole body.
     const Part& parent = parts_[best_q];
     std::vector<std::pair<double, int>> near;
     for (int j : parent.vertices)
       near.emplace_back((V.row(j) - V.row(part.parent_vertex)).squaredNorm(), j);
-    const size_t keep = std::min(near.size(), kJointVertices);
-    std::partial_sort(near.begin(), near.begin() + keep, near.end());
+    double extent = 0;  // of the part, from its bridge vertex
+    for (int i : part.vertices)
+      extent = std::max(extent, (V.row(i) - V.row(part.vertices[part.bridge])).norm());
+    const double radius2 = (kJointReach * extent) * (kJointReach * extent);
+    std::sort(near.begin(), near.end());
+    size_t keep = 0;
+    while (keep < near.size() && (keep < kMinJointVertices ||
+                                  (keep < kMaxJointVertices && near[keep].first <= radius2)))
+      ++keep;
     for (size_t i = 0; i < keep; ++i) part.joint.push_back(near[i].second);
     placed[best_p] = done[best_p] = 1;
     loose_.push_back(best_p);

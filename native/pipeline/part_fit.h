@@ -13,7 +13,7 @@
 // divided by the part's area at the start, less a penalty on the change of its distance to the
 // part it hangs from (its bridge) and a weak one on the change from the start pose. The start
 // is the better of the solve's pose and the previous frame's fitted pose carried by its parent's
-// motion where it hangs (the parent's vertices nearest the bridge). A compass search on 6
+// motion where it hangs (the parent's vertices near the bridge). A compass search on 6
 // parameters (rotation about the bridge vertex, translation), the parts taken in order from the
 // constrained ones outwards, so a foot is fitted after its leg.
 //
@@ -87,7 +87,7 @@ class PartFitter {
     int parent = -1;            // part it hangs from
     int bridge = -1;            // its own vertex nearest the parent (index into `vertices`)
     int parent_vertex = -1;     // the parent's vertex there (input id)
-    std::vector<int> joint;     // the parent's vertices nearest parent_vertex (input ids)
+    std::vector<int> joint;     // the parent's vertices near parent_vertex (input ids)
     double bridge_length = 0;   // at the scan [m]
   };
   class Scorer;

@@ -201,9 +201,9 @@ TEST(PartFit, AFootHangsFromItsLegAndFollowsItsSwing) {
 // forward 20 degrees a frame about a point 0.3 m up, and the leg with it, while the solve leaves
 // the leg hanging straight. The last frame's pose is carried by the motion of the body where the
 // leg hangs (the thigh), not by the body's mean motion, which is about half of it: with the
-// search off, the carried pose alone puts the leg within 2.5 cm of the silhouettes' (1.7 cm: of
-// the 64 body vertices nearest the joint, a few are above the bend; carried by the mean motion
-// 7.4-8.1 cm off), and with the search each frame is within 1.5 cm.
+// search off, the carried pose alone puts the leg within 2.5 cm of the silhouettes' (of the
+// body vertices near the joint a few are above the bend; carried by the mean motion 7.4-8.1 cm
+// off), and with the search each frame is within 1.5 cm.
 TEST(PartFit, ALegIsCarriedByTheBendOfTheBodyWhereItHangs) {
   const TwoParts mesh;
   const std::vector<Camera> cameras = RingOfNine();
