@@ -6,6 +6,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <algorithm>
+#include <mutex>
 #include <optional>
 #include <type_traits>
 
@@ -200,6 +201,7 @@ class PyFrameFits {
   Eigen::MatrixXd Contour(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                           const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
                           const std::vector<bool>& pinned) {
+    const std::lock_guard<std::mutex> lock(mutex_);  // called without the GIL
     const std::vector<cv::Mat>& silhouettes = Silhouettes(frame);
     // Re-solving many frames keeps the scan and (mostly) the handles: the welded Laplacian is
     // built again only when they change.
@@ -213,6 +215,8 @@ class PyFrameFits {
   Eigen::MatrixXd Parts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                         const std::vector<int>& held, const Eigen::MatrixXd& V_t, int frame,
                         const Eigen::MatrixXd& previous) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (V_t.rows() != V.rows()) ThrowInvalid("FrameFits.parts: V_t must be ", V.rows(), " x 3");
     if (!parts_ || parts_scan_.Changed(V, F, held)) {
       parts_.emplace(V, F, held, options_.part_fit, options_.deform.weld_distance);
       parts_scan_ = {held, V, F};
@@ -239,6 +243,7 @@ class PyFrameFits {
                    capture_.frame_count, " frames");
     return silhouettes_.At(frame);
   }
+  std::mutex mutex_;
   std::optional<ContourFitter> contour_;
   std::optional<PartFitter> parts_;
   Scan contour_scan_, parts_scan_;
