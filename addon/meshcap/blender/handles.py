@@ -425,8 +425,8 @@ def baked_fits(settings, V, F, report=None):
     skipped the fit too). A bake that fitted needs its capture (found again after a move, said
     through `report`): ValueError without it, rather than frames re-solved without the fit among
     fitted ones. The part fit (no setting): when the bake applied it (it had the capture; bakes
-    before session 19 do not say so and are re-solved without it) and the scan is of several
-    parts; without the capture it is left out with a warning."""
+    older than `meshcap_part_fit_applied` do not say so and are re-solved without it) and the
+    scan is of several parts; without the capture it is left out with a warning."""
     stored = track_store.tracks_object()
     contour = bool(settings.contour) and (stored is None or
                                           bool(stored.get("meshcap_contour_applied", True)))
