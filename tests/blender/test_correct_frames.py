@@ -406,6 +406,17 @@ def test_added_handle_pins_its_vertex_and_removed_handle_is_gone():
     distance = float(np.linalg.norm(_world(scan, _keys(scan), k)[vertex] - target))
     print(f"MeshCap test: added handle, vertex {1000 * distance:.3f} mm from it")
     assert distance < 1e-3, distance
+    # Drawn as an edit on its keyed frame; elsewhere it constrains nothing: grey, and no line.
+    objects = handles.handle_objects()
+    line = bpy.data.objects[handles.LINKS].data.splines[objects.index(added)]
+    for frame, colour, drawn in ((k, handles.EDITED_COLOUR, True),
+                                 (k + 3, handles.MUTED_COLOUR, False)):
+        scene.frame_set(frame + offset)
+        handles.update_display(scene)
+        assert np.allclose(added.color, colour), (frame, tuple(added.color))
+        length = np.linalg.norm(np.array(line.points[0].co) - np.array(line.points[1].co))
+        assert (length > 1e-4) == drawn, (frame, length)
+    scene.frame_set(k + offset)
     try:
         bpy.ops.meshcap.add_handle(vertex=vertex)
     except RuntimeError as error:

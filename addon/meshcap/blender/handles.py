@@ -646,9 +646,13 @@ def update_display(scene):
     values[known] = np.asarray(confidence, dtype=np.float64)[tracks[known]]
     colours = track_core.confidence_colours(values, values > 0, scene.meshcap.t_conf)
     colours[:, 3] = 1.0
+    idle = set()  # added handles outside their keys: no constraint at this frame
+    for obj, track in zip(objects, tracks):
+        if track < 0 and not _curve_values(obj, np.array([capture + offset]))[1][0]:
+            idle.add(obj.name)
     for obj, track, colour in zip(objects, tracks, colours):
         muted = any(a <= capture < b for a, b in _ranges(obj.get("meshcap_muted", [])))
-        if muted:
+        if muted or obj.name in idle:
             colour = MUTED_COLOUR
         elif track < 0 or track >= N or _is_edited(obj, capture + offset, tracks_obj, row,
                                                     track):
@@ -656,7 +660,7 @@ def update_display(scene):
         colour = tuple(float(c) for c in colour)
         if tuple(obj.color) != colour:
             obj.color = colour
-    _update_links(scene, objects, capture)
+    _update_links(scene, objects, capture, idle)
 
 
 def _is_edited(obj, blender_frame, tracks_obj, row, track):
@@ -705,7 +709,8 @@ def _baked_key(scan, capture):
     return keys.key_blocks.get(bake.key_name(int(capture))) or keys.reference_key
 
 
-def _update_links(scene, objects, capture):
+def _update_links(scene, objects, capture, idle=()):
+    """Each handle's line to its target vertex; none (a point) for the `idle` ones."""
     links = bpy.data.objects.get(LINKS)
     scan = scene.meshcap.scan
     block = _baked_key(scan, capture) if scan is not None else None
@@ -721,7 +726,7 @@ def _update_links(scene, objects, capture):
         local = np.array(block.data[int(obj["meshcap_vertex"])].co, dtype=np.float64)
         vertex = M[:3, :3] @ local + M[:3, 3]
         spline.points[0].co = (*obj.location, 1.0)  # handles have no parent
-        spline.points[1].co = (*vertex, 1.0)
+        spline.points[1].co = (*obj.location, 1.0) if obj.name in idle else (*vertex, 1.0)
 
 
 @persistent
