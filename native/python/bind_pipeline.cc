@@ -301,18 +301,26 @@ void BindPipeline(py::module_& m) {
 
   m.def(
       "scan_parts",
-      [](const ArrayD& V, const ArrayI& F, double weld_distance) {
+      [](const ArrayD& V, const ArrayI& F, double weld_distance,
+         const std::optional<std::vector<int>>& held) {
         const Eigen::MatrixXd Vm = Matrix3(V, "V");
         const Eigen::MatrixXi Fm = ScanFaces(Vm, F, "scan_parts");
         int count = 0;
         const Eigen::VectorXi label = WeldedComponents(Vm, Fm, weld_distance, &count);
-        std::vector<char> with_faces(count, 0);
-        for (Eigen::Index f = 0; f < Fm.rows(); ++f) with_faces[label[Fm(f, 0)]] = 1;
-        return static_cast<int>(std::count(with_faces.begin(), with_faces.end(), 1));
+        std::vector<char> counted(count, 0);
+        for (Eigen::Index f = 0; f < Fm.rows(); ++f) counted[label[Fm(f, 0)]] = 1;
+        for (int h : held.value_or(std::vector<int>())) {
+          if (h < 0 || h >= Vm.rows())
+            ThrowInvalid("scan_parts: held vertex ", h, " outside 0..", Vm.rows() - 1);
+          counted[label[h]] = 0;
+        }
+        return static_cast<int>(std::count(counted.begin(), counted.end(), 1));
       },
       py::arg("V"), py::arg("F"), py::arg("weld_distance") = DeformOptions{}.weld_distance,
+      py::arg("held") = py::none(),
       "How many parts (connected through faces, vertices closer than weld_distance [m] "
-      "merged) the scan V, F is made of: 1 for a scan in one piece, which the part fit leaves");
+      "merged) the scan V, F is made of: 1 for a scan in one piece, which the part fit leaves; "
+      "with `held`, how many hold none of those vertices (the parts the part fit poses)");
 
   m.def(
       "defaults",

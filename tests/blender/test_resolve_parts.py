@@ -130,6 +130,12 @@ def test_without_the_capture_the_leg_hangs_with_a_warning():
     moved = max(float(np.abs(solved[r][leg] - baked[r][leg]).max()) for r in rows)
     body = max(float(np.abs(solved[r][~leg] - baked[r][~leg]).max()) for r in rows)
     assert moved > 0.05 and body < 1e-4, (moved, body)
+    # A handle on the leg: every part holds one, there is nothing to part-fit, so no warning.
+    scene.frame_set(scene.meshcap.frame_offset + 2)
+    assert bpy.ops.meshcap.add_handle(vertex=int(np.flatnonzero(leg)[0])) == {"FINISHED"}
+    reports.clear()
+    handles.solve_rows(scene, rows, report=lambda kind, text: reports.append((kind, text)))
+    assert not [text for kind, text in reports if kind == {"WARNING"}], reports
 
 
 harness.run(globals())

@@ -84,6 +84,13 @@ def test_scan_parts_counts_pieces_through_faces_with_seams_welded():
     assert _core.scan_parts(seam, split, weld_distance=0) == 2
     # A vertex of no face is no part.
     assert _core.scan_parts(np.vstack([tetra, [[5, 5, 5]]]), faces) == 1
+    # Held: the parts that hold none of those vertices, which the part fit poses.
+    pair = np.vstack([faces, faces + 4])
+    assert _core.scan_parts(two, pair, held=[0]) == 1
+    assert _core.scan_parts(two, pair, held=[1, 6]) == 0
+    assert _core.scan_parts(two, pair, held=[]) == 2
+    with pytest.raises(ValueError, match="held vertex 8 outside 0..7"):
+        _core.scan_parts(two, pair, held=[8])
     broken = faces.copy()
     broken[2, 1] = 9
     with pytest.raises(ValueError, match="scan_parts: triangle 2 has vertex index 9 outside 0..3"):

@@ -417,7 +417,7 @@ def baked_contour_options():
     return options
 
 
-def baked_fits(settings, V, F, report=None):
+def baked_fits(settings, V, F, report=None, handles=None):
     """(fits, contour, parts): the native FrameFits of the bake's capture and options, and
     whether a re-solve re-applies the contour fit and the part fit, as the bake did.
 
@@ -426,12 +426,16 @@ def baked_fits(settings, V, F, report=None):
     through `report`): ValueError without it, rather than frames re-solved without the fit among
     fitted ones. The part fit (no setting): when the bake applied it (it had the capture; bakes
     older than `meshcap_part_fit_applied` do not say so and are re-solved without it) and the
-    scan is of several parts; without the capture it is left out with a warning."""
+    scan is of several parts, one of which holds none of `handles` (or one of them is muted
+    somewhere: its part may then hold none); without the capture it is left out with a
+    warning."""
     stored = track_store.tracks_object()
     contour = bool(settings.contour) and (stored is None or
                                           bool(stored.get("meshcap_contour_applied", True)))
     parts = (stored is not None and bool(stored.get("meshcap_part_fit_applied", False)) and
              _scan_parts(V, F) > 1)
+    if parts and handles and not any(h.muted is not None and h.muted.any() for h in handles):
+        parts = _native().scan_parts(V, F, held=[h.target_vertex for h in handles]) > 0
     if not (contour or parts):
         return None, False, False
     try:
@@ -495,7 +499,7 @@ def solve_rows(scene, rows, state=None, report=None):
     V, F = pipeline_ops.scan_arrays(scan)
     deform = baked_deform_options(settings)
     scan_key = _scan_key(V, F, deform)
-    fits, contour, parts = baked_fits(settings, V, F, report)
+    fits, contour, parts = baked_fits(settings, V, F, report, handles)
     restore_volume = contour and baked_restores_volume()
     out = {}
     for row in rows:
