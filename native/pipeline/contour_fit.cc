@@ -13,6 +13,7 @@
 #include "mesh/geometry.h"
 #include "mesh/radius_grid.h"
 #include "mesh/triangle_mesh.h"
+#include "silhouette/visual_hull.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -297,18 +298,10 @@ Eigen::MatrixXd ContourFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector
                  " held vertices");
   if (V_t.rows() != static_cast<Eigen::Index>(weld_.size()) || V_t.cols() != 3)
     ThrowInvalid("contour fit: expected ", weld_.size(), " x 3 vertices");
-  if (silhouettes.size() != cameras.size())
-    ThrowInvalid("contour fit: ", silhouettes.size(), " silhouettes for ", cameras.size(),
-                 " cameras");
+  CheckSilhouettes("contour fit", cameras, silhouettes, true);
   std::vector<cv::Mat> soft(cameras.size());
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    if (silhouettes[c].empty()) continue;  // a camera without a silhouette abstains
-    if (silhouettes[c].rows != cameras[c].height || silhouettes[c].cols != cameras[c].width)
-      ThrowInvalid("contour fit: camera ", cameras[c].name, "'s silhouette is ",
-                   silhouettes[c].cols, "x", silhouettes[c].rows, ", calibration says ",
-                   cameras[c].width, "x", cameras[c].height);
-    soft[c] = SoftMask(silhouettes[c]);
-  }
+  for (size_t c = 0; c < cameras.size(); ++c)
+    if (!silhouettes[c].empty()) soft[c] = SoftMask(silhouettes[c]);  // else it abstains
 
   Eigen::MatrixXd V(representatives_.size(), 3);  // welded
   for (size_t r = 0; r < representatives_.size(); ++r) V.row(r) = V_t.row(representatives_[r]);

@@ -12,6 +12,7 @@
 
 #include "camera/rasterize.h"
 #include "mesh/geometry.h"
+#include "silhouette/visual_hull.h"
 #include "util/error.h"
 
 namespace meshcap {
@@ -76,9 +77,7 @@ class PartFitter::Scorer {
   Scorer(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& silhouettes,
          const Eigen::MatrixXd& V_t, const Eigen::MatrixXi& fixed_faces)
       : cameras_(cameras) {
-    if (silhouettes.size() != cameras.size())
-      ThrowInvalid("part fit: ", silhouettes.size(), " silhouettes for ", cameras.size(),
-                   " cameras");
+    CheckSilhouettes("part fit", cameras, silhouettes, true);
     for (size_t c = 0; c < cameras.size(); ++c) {
       const Camera& camera = cameras[c];
       const cv::Mat& silhouette = silhouettes[c];
@@ -89,10 +88,6 @@ class PartFitter::Scorer {
         values_.emplace_back(), loose_.emplace_back(), stamp_.emplace_back();
         continue;
       }
-      if (silhouette.rows != camera.height || silhouette.cols != camera.width ||
-          silhouette.type() != CV_8U)
-        ThrowInvalid("part fit: silhouette ", c, " is not a ", camera.width, " x ",
-                     camera.height, " CV_8U mask");
       const cv::Mat fixed = RasterizeSilhouette(camera, V_t, fixed_faces);
       const cv::Mat uncovered = (silhouette != 0) & (fixed == 0);
       cv::Mat distance;

@@ -128,18 +128,7 @@ Test ClassifyAll(const std::vector<View>& views, const Eigen::Vector3d& centre, 
 std::vector<View> MakeViews(const std::vector<Camera>& cameras,
                             const std::vector<cv::Mat>& silhouettes) {
   if (cameras.empty()) ThrowInvalid("visual hull: no cameras");
-  if (cameras.size() != silhouettes.size())
-    ThrowInvalid("visual hull: ", cameras.size(), " cameras but ", silhouettes.size(),
-                 " silhouettes");
-  for (size_t i = 0; i < cameras.size(); ++i) {
-    const Camera& camera = cameras[i];
-    const cv::Mat& mask = silhouettes[i];
-    if (mask.empty() || mask.type() != CV_8U)
-      ThrowInvalid("visual hull: camera '", camera.name, "': silhouette must be CV_8U");
-    if (mask.cols != camera.width || mask.rows != camera.height)
-      ThrowInvalid("visual hull: camera '", camera.name, "': silhouette is ", mask.cols, "x",
-                   mask.rows, " but the camera is ", camera.width, "x", camera.height);
-  }
+  CheckSilhouettes("visual hull", cameras, silhouettes, false);
   std::vector<View> views(cameras.size());
   cv::parallel_for_(cv::Range(0, static_cast<int>(cameras.size())), [&](const cv::Range& range) {
     for (int i = range.start; i < range.end; ++i) {
@@ -570,6 +559,22 @@ VisualHull CarveVisualHull(SilhouetteExtractor& extractor, int frame,
     throw;
   } catch (const Error& e) {
     throw Error(Concat(capture.root.string(), ": frame ", frame, ": ", e.what()));
+  }
+}
+
+void CheckSilhouettes(const std::string& what, const std::vector<Camera>& cameras,
+                      const std::vector<cv::Mat>& silhouettes, bool allow_empty) {
+  if (cameras.size() != silhouettes.size())
+    ThrowInvalid(what, ": ", cameras.size(), " cameras but ", silhouettes.size(), " silhouettes");
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    const Camera& camera = cameras[i];
+    const cv::Mat& mask = silhouettes[i];
+    if (mask.empty() && allow_empty) continue;
+    if (mask.empty() || mask.type() != CV_8U)
+      ThrowInvalid(what, ": camera '", camera.name, "': silhouette must be CV_8U");
+    if (mask.cols != camera.width || mask.rows != camera.height)
+      ThrowInvalid(what, ": camera '", camera.name, "': silhouette is ", mask.cols, "x",
+                   mask.rows, " but the camera is ", camera.width, "x", camera.height);
   }
 }
 

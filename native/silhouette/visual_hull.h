@@ -103,6 +103,12 @@ struct VisualHull {
   bool Contains(const Eigen::Vector3d& point_in_world, double tolerance = 0) const;
 };
 
+// One silhouette per camera, each a CV_8U mask of its camera's size, else std::invalid_argument
+// naming `what` and the camera. With allow_empty an empty Mat passes: that camera abstains (the
+// contour and part fits); the hull needs every view.
+void CheckSilhouettes(const std::string& what, const std::vector<Camera>& cameras,
+                      const std::vector<cv::Mat>& silhouettes, bool allow_empty);
+
 // Carves the silhouettes (CV_8U, non-zero = subject, one per camera, each of its camera's size).
 // Throws std::invalid_argument for mismatched inputs or bad options, meshcap::Error when every
 // voxel is carved (the silhouettes do not intersect). `progress` (optional) gets stage "hull".
