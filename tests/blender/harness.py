@@ -68,6 +68,16 @@ def evaluated_world(obj):
     return co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
 
 
+def error_of(operator, **kwargs):
+    """The message of the ERROR `operator` reports (Blender raises it for Python callers); an
+    AssertionError when it goes ahead."""
+    try:
+        result = operator(**kwargs)
+    except RuntimeError as error:
+        return str(error)
+    raise AssertionError(f"no error reported ({result})")
+
+
 def _raise(error):
     raise error
 

@@ -24,23 +24,15 @@ def _scene():
     return settings
 
 
-def _refusal(operator):
-    try:
-        operator()
-    except RuntimeError as error:
-        return str(error)
-    raise AssertionError("the operator went ahead")
-
-
 def test_a_frame_range_track_refuses_is_refused_the_same_way():
     settings = _scene()
     settings.use_frame_range = True
     settings.frame_begin, settings.frame_end = 20, 50  # a 24-frame capture
     before = np.array(settings.scan.matrix_world)
-    align = _refusal(bpy.ops.meshcap.align_scan)
+    align = harness.error_of(bpy.ops.meshcap.align_scan)
     assert "frame range 20:50" in align and "0:24" in align, align
     assert np.array_equal(np.array(settings.scan.matrix_world), before), "the scan moved"
-    track = _refusal(bpy.ops.meshcap.track)
+    track = harness.error_of(bpy.ops.meshcap.track)
     # The same sentence (Track's status adds nothing before it).
     assert align.split("MeshCap: ", 1)[1] == track.split("MeshCap: ", 1)[1], (align, track)
     settings.frame_end = 24
@@ -50,7 +42,7 @@ def test_a_frame_range_track_refuses_is_refused_the_same_way():
 def test_a_scan_in_millimetres_is_refused_naming_the_object():
     settings = _scene()
     settings.scan.scale = (1000, 1000, 1000)
-    align = _refusal(bpy.ops.meshcap.align_scan)
+    align = harness.error_of(bpy.ops.meshcap.align_scan)
     assert f"MeshCap: '{settings.scan.name}': the scan is " in align, align
     assert "it is probably in millimetres: scale it by 0.001" in align, align
 

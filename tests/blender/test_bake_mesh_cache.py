@@ -181,12 +181,8 @@ def test_bake_operator_reports_an_unsaved_relative_path():
         "frames": np.array([0, 1], np.int32), "selected": np.zeros(8, bool)})
     settings = bpy.context.scene.meshcap
     settings.scan, settings.bake_mode = obj, "MESH_CACHE"
-    try:
-        bpy.ops.meshcap.bake()
-    except RuntimeError as error:
-        assert "save the .blend first" in str(error) and obj.name in str(error), error
-    else:
-        raise AssertionError("baked next to an unsaved .blend")
+    error = harness.error_of(bpy.ops.meshcap.bake)
+    assert "save the .blend first" in error and obj.name in error, error
     assert mesh_cache.meshcap_modifier(obj) is None
 
 

@@ -186,12 +186,8 @@ def _played(scan, expected):
 def test_bake_before_tracking_is_reported():
     _fresh_scene()
     bpy.ops.mesh.primitive_cube_add()
-    try:
-        bpy.ops.meshcap.bake()
-    except RuntimeError as error:
-        assert "run Track first" in str(error), error
-    else:
-        raise AssertionError("baked without tracks")
+    error = harness.error_of(bpy.ops.meshcap.bake)
+    assert "run Track first" in error, error
 
 
 def test_a_scan_not_on_the_subject_is_refused_by_bake():
@@ -205,14 +201,10 @@ def test_a_scan_not_on_the_subject_is_refused_by_bake():
     track_store.store(bpy.context.scene, tracks)
     settings.contour = False
     settings.scan.scale = (1000, 1000, 1000)
-    try:
-        bpy.ops.meshcap.bake()
-    except RuntimeError as error:
-        assert "deformation: the scan is not on the subject: the trajectories at frame 0 lie a " \
-            "median " in str(error), error
-        assert "it is probably in millimetres: scale it by 0.001" in str(error), error
-    else:
-        raise AssertionError("baked a scan in millimetres")
+    error = harness.error_of(bpy.ops.meshcap.bake)
+    assert "deformation: the scan is not on the subject: the trajectories at frame 0 lie a " \
+        "median " in error, error
+    assert "it is probably in millimetres: scale it by 0.001" in error, error
     assert settings.scan.data.shape_keys is None, "keys written"
 
 
@@ -223,12 +215,8 @@ def test_scan_without_faces_is_reported():
     obj = bpy.data.objects.new("points", mesh)
     bpy.context.scene.collection.objects.link(obj)
     settings.scan = obj
-    try:
-        bpy.ops.meshcap.align_scan()
-    except RuntimeError as error:
-        assert "mesh object with faces" in str(error), error
-    else:
-        raise AssertionError("aligned a mesh without faces")
+    error = harness.error_of(bpy.ops.meshcap.align_scan)
+    assert "mesh object with faces" in error, error
 
 
 harness.run(dict(globals()))

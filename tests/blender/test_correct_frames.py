@@ -417,12 +417,8 @@ def test_added_handle_pins_its_vertex_and_removed_handle_is_gone():
         length = np.linalg.norm(np.array(line.points[0].co) - np.array(line.points[1].co))
         assert (length > 1e-4) == drawn, (frame, length)
     scene.frame_set(k + offset)
-    try:
-        bpy.ops.meshcap.add_handle(vertex=vertex)
-    except RuntimeError as error:
-        assert "already has a handle" in str(error), error
-    else:
-        raise AssertionError("two handles on one vertex")
+    error = harness.error_of(bpy.ops.meshcap.add_handle, vertex=vertex)
+    assert "already has a handle" in error, error
     count = len(handles.handle_objects())
     for obj in bpy.context.selected_objects:
         obj.select_set(False)
@@ -461,12 +457,8 @@ def test_added_handle_sits_on_its_vertex_under_topology_changing_modifiers():
 
 
 def _refused(operator, expected, **kwargs):
-    try:
-        operator(**kwargs)
-    except RuntimeError as error:  # an ERROR report, for Python callers
-        assert expected in str(error), error
-    else:
-        raise AssertionError(f"not refused: {expected}")
+    error = harness.error_of(operator, **kwargs)
+    assert expected in error, error
 
 
 def test_removing_a_handle_leaves_the_others_unedited():

@@ -63,12 +63,8 @@ def test_scene_takes_fps_frame_range_and_resolution():
 
 def test_missing_folder_is_reported():
     missing = os.path.join(tempfile.gettempdir(), "meshcap_no_such_capture")
-    try:
-        bpy.ops.meshcap.import_capture(directory=missing)
-    except RuntimeError as error:  # Blender turns an ERROR report into this for Python callers
-        assert "no capture folder" in str(error), error
-    else:
-        raise AssertionError("a missing capture folder was accepted")
+    error = harness.error_of(bpy.ops.meshcap.import_capture, directory=missing)
+    assert "no capture folder" in error, error
 
 
 def test_invalid_calibration_is_reported_with_the_field():
@@ -78,12 +74,8 @@ def test_invalid_calibration_is_reported_with_the_field():
         f.write('{"format": "meshcap.calibration.v1", "cameras": [{"name": "cam00", '
                 '"width": 8, "height": 8, "K": [[-1, 0, 4], [0, 1, 4], [0, 0, 1]], '
                 '"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 1]}]}')
-    try:
-        bpy.ops.meshcap.import_capture(directory=folder)
-    except RuntimeError as error:
-        assert "camera 'cam00': field 'K'" in str(error), error
-    else:
-        raise AssertionError("an invalid calibration was accepted")
+    error = harness.error_of(bpy.ops.meshcap.import_capture, directory=folder)
+    assert "camera 'cam00': field 'K'" in error, error
 
 
 def test_import_scan_keeps_world_coordinates():
@@ -215,12 +207,8 @@ def test_uneven_cameras_are_rejected_or_trimmed_with_trim_cameras():
                         os.path.join(folder, "cameras", camera["name"]))
     settings = bpy.context.scene.meshcap
     settings.trim = False
-    try:
-        bpy.ops.meshcap.import_capture(directory=folder)
-    except RuntimeError as error:
-        assert "different frame counts" in str(error) and "Trim Cameras" in str(error), error
-    else:
-        raise AssertionError("cameras with different frame counts were accepted")
+    error = harness.error_of(bpy.ops.meshcap.import_capture, directory=folder)
+    assert "different frame counts" in error and "Trim Cameras" in error, error
     settings.trim = True
     assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
     assert settings.capture_frames == 3
@@ -251,12 +239,8 @@ def test_check_images_lists_each_unusable_frame():
     with open(cut, "wb") as f:
         f.write(head)
     assert bpy.ops.meshcap.import_capture(directory=folder) == {"FINISHED"}
-    try:
-        bpy.ops.meshcap.check_capture()
-    except RuntimeError as error:  # the ERROR report
-        assert "1 unusable image" in str(error), error
-    else:
-        raise AssertionError("a truncated frame passed the check")
+    error = harness.error_of(bpy.ops.meshcap.check_capture)
+    assert "1 unusable image" in error, error
     assert f"{cut}: camera 'cam03': frame 17: truncated JPEG" in settings.status, settings.status
 
 
@@ -282,12 +266,8 @@ def test_check_images_sums_up_a_camera_of_resized_frames_with_a_frame_s_advice()
     shutil.move(os.path.join(half, "plate.png"), plate)
     for name in os.listdir(half):
         shutil.move(os.path.join(half, name), os.path.join(cam00, name))
-    try:
-        bpy.ops.meshcap.check_capture()
-    except RuntimeError as error:
-        assert "25 unusable images in 1 camera" in str(error), error
-    else:
-        raise AssertionError("resized frames passed the check")
+    error = harness.error_of(bpy.ops.meshcap.check_capture)
+    assert "25 unusable images in 1 camera" in error, error
     assert settings.status.startswith(
         f"MeshCap: 25 unusable images in 1 camera, e.g. {cam00}/000000.jpg: camera 'cam00': "
         "frame 0 is 160x160 but calibration.json says 320x320; the aspect ratio is the same"), \
@@ -319,15 +299,11 @@ def test_convert_calibration_fits_resized_frames_and_keeps_the_file_it_replaces(
                             "scale=160:160", "-start_number", "0", target], check=True)
     bpy.ops.wm.read_homefile(use_empty=True)
     settings = bpy.context.scene.meshcap
-    try:
-        bpy.ops.meshcap.import_capture(directory=folder)
-    except RuntimeError as error:
-        assert "frame 0 is 160x160 but calibration.json says 320x320" in str(error), error
-        assert "Convert Calibration (Capture panel) with Fit to Frames rescales each " \
-            "camera's intrinsics to its frames" in str(error), error
-        assert "meshcap calib convert" not in str(error), error
-    else:
-        raise AssertionError("imported frames of the wrong size")
+    error = harness.error_of(bpy.ops.meshcap.import_capture, directory=folder)
+    assert "frame 0 is 160x160 but calibration.json says 320x320" in error, error
+    assert "Convert Calibration (Capture panel) with Fit to Frames rescales each " \
+        "camera's intrinsics to its frames" in error, error
+    assert "meshcap calib convert" not in error, error
     original = open(calibration, "rb").read()
     assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
                                                fit_frames=True) == {"FINISHED"}
@@ -345,12 +321,9 @@ def test_convert_calibration_fits_resized_frames_and_keeps_the_file_it_replaces(
                                                resize=(160, 160)) == {"FINISHED"}
     assert os.path.isfile(calibration + ".001.bak")
     # A wrong size: written, and the import that follows says why it refuses the capture.
-    try:
-        bpy.ops.meshcap.convert_calibration(filepath=calibration, resize=(80, 80))
-    except RuntimeError as error:
-        assert "frame 0 is 160x160 but calibration.json says 80x80" in str(error), error
-    else:
-        raise AssertionError("the refused import was not reported")
+    error = harness.error_of(bpy.ops.meshcap.convert_calibration, filepath=calibration,
+                             resize=(80, 80))
+    assert "frame 0 is 160x160 but calibration.json says 80x80" in error, error
     assert bpy.ops.meshcap.convert_calibration(filepath=calibration,
                                                fit_frames=True) == {"FINISHED"}
     # Another capture's calibration.json is written beside it, whatever the scene's capture.

@@ -45,15 +45,6 @@ def _small_capture(folder):
     return folder
 
 
-def _error_of(operator, **kwargs):
-    """The message of the ERROR `operator` reports (Blender raises it for Python callers)."""
-    try:
-        result = operator(**kwargs)
-    except RuntimeError as error:
-        return str(error)
-    raise AssertionError(f"no error reported ({result})")
-
-
 def test_capture_is_found_where_it_is_relative_to_the_moved_blend():
     project = os.path.join(WORK, "project")
     capture = _small_capture(os.path.join(project, "capture"))
@@ -94,12 +85,12 @@ def test_capture_is_found_where_it_is_relative_to_the_moved_blend():
     os.rename(moved_capture, moved_capture + "_gone")
     bpy.ops.wm.open_mainfile(filepath=os.path.join(moved, "shot.blend"))
     for operator in (bpy.ops.meshcap.align_scan, bpy.ops.meshcap.track):
-        message = _error_of(operator)
+        message = harness.error_of(operator)
         assert f"no capture folder at '{capture}' nor at '{moved_capture}'" in message, message
     # A Capture typed in since is not replaced by the recorded folder: only it is named.
     os.rename(moved_capture + "_gone", moved_capture)
     bpy.context.scene.meshcap.capture_dir = os.path.join(WORK, "typo")
-    message = _error_of(bpy.ops.meshcap.align_scan)
+    message = harness.error_of(bpy.ops.meshcap.align_scan)
     assert f"no capture folder at '{os.path.join(WORK, 'typo')}' (Import" in message, message
 
 
