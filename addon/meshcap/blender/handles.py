@@ -535,25 +535,27 @@ def solve_rows(scene, rows, state=None, report=None):
     return out
 
 
-def _baked_world_frame(scan, frame):
+def _baked_block(scan, frame):
+    """The bake's shape key of capture frame `frame`; ValueError without it."""
     keys = scan.data.shape_keys.key_blocks if scan.data.shape_keys else None
-    if keys is None or bake.key_name(frame) not in keys:
-        raise ValueError(f"'{scan.name}' has no shape key '{bake.key_name(frame)}': Bake first")
+    name = bake.key_name(int(frame))
+    if keys is None or name not in keys:
+        raise ValueError(f"'{scan.name}' has no shape key '{name}': Bake first")
+    return keys[name]
+
+
+def _baked_world_frame(scan, frame):
+    _baked_block(scan, frame)
     return pipeline_ops.baked_world_frames(scan, [frame])[0]
 
 
 def write_rows(scan, frames, solved):
     """Replaces the shape keys of the solved rows only (all of them or, if one is missing,
     none: ValueError)."""
-    keys = scan.data.shape_keys.key_blocks if scan.data.shape_keys else None
     matrix = np.array(scan.matrix_world)
-    for row in solved:
-        name = bake.key_name(int(frames[row]))
-        if keys is None or name not in keys:
-            raise ValueError(f"'{scan.name}' has no shape key '{name}': Bake first")
+    blocks = {row: _baked_block(scan, frames[row]) for row in solved}
     for row, world in solved.items():
-        keys[bake.key_name(int(frames[row]))].data.foreach_set(
-            "co", bake.world_to_local(world, matrix).ravel())
+        blocks[row].data.foreach_set("co", bake.world_to_local(world, matrix).ravel())
     scan.data.update()
 
 
