@@ -63,6 +63,13 @@ constexpr size_t kLinkVertices = 512;
 constexpr double kJointReach = 0.5;
 constexpr size_t kMinJointVertices = 16, kMaxJointVertices = 512;
 
+// The rows `ids` of V.
+Eigen::MatrixXd Rows(const Eigen::MatrixXd& V, const std::vector<int>& ids) {
+  Eigen::MatrixXd out(ids.size(), 3);
+  for (size_t i = 0; i < ids.size(); ++i) out.row(i) = V.row(ids[i]);
+  return out;
+}
+
 Eigen::Matrix3d RotationOf(const Eigen::Vector3d& w) {
   const double angle = w.norm();
   if (angle == 0) return Eigen::Matrix3d::Identity();
@@ -252,8 +259,7 @@ PartFitter::PartFitter(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   for (int c = 0; c < count; ++c) {
     Part& part = parts_[c];
     part.faces.resize(face_count[c], 3);
-    part.rest.resize(part.vertices.size(), 3);
-    for (size_t i = 0; i < part.vertices.size(); ++i) part.rest.row(i) = V.row(part.vertices[i]);
+    part.rest = Rows(V, part.vertices);
   }
   std::vector<int> filled(count, 0);
   fixed = 0;
@@ -333,9 +339,7 @@ Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Ca
   if (V_t.rows() != V_.rows() || V_t.cols() != 3)
     ThrowInvalid("PartFitter::Fit: V_t must be ", V_.rows(), " x 3");
   auto positions = [](const Part& part, const Eigen::MatrixXd& V) {
-    Eigen::MatrixXd P(part.vertices.size(), 3);
-    for (size_t i = 0; i < part.vertices.size(); ++i) P.row(i) = V.row(part.vertices[i]);
-    return P;
+    return Rows(V, part.vertices);
   };
   auto place = [](const Part& part, const Pose& pose) {
     return Eigen::MatrixXd((part.rest * pose.R.transpose()).rowwise() + pose.t.transpose());
@@ -345,14 +349,10 @@ Eigen::MatrixXd PartFitter::Fit(const Eigen::MatrixXd& V_t, const std::vector<Ca
   };
   // The last frame's pose of part p carried by its parent's motion since then (parent at V).
   const bool has_previous = previous_V_.rows() == V_.rows();
-  auto joint = [](const Part& part, const Eigen::MatrixXd& V) {
-    Eigen::MatrixXd P(part.joint.size(), 3);
-    for (size_t i = 0; i < part.joint.size(); ++i) P.row(i) = V.row(part.joint[i]);
-    return P;
-  };
   auto carried = [&](int p, const Eigen::MatrixXd& V) {
     Pose motion;
-    RigidMotion(joint(parts_[p], previous_V_), joint(parts_[p], V), &motion.R, &motion.t);
+    RigidMotion(Rows(previous_V_, parts_[p].joint), Rows(V, parts_[p].joint), &motion.R,
+                &motion.t);
     const Pose& last = previous_[p];
     return Pose{motion.R * last.R, motion.R * last.t + motion.t};
   };
@@ -454,12 +454,9 @@ void PartFitter::Continue(const Eigen::MatrixXd& previous) {
   }
   if (previous.rows() != V_.rows() || previous.cols() != 3)
     ThrowInvalid("PartFitter::Continue: previous must be ", V_.rows(), " x 3");
-  for (int p : loose_) {
-    const Part& part = parts_[p];
-    Eigen::MatrixXd P(part.vertices.size(), 3);
-    for (size_t i = 0; i < part.vertices.size(); ++i) P.row(i) = previous.row(part.vertices[i]);
-    RigidMotion(part.rest, P, &previous_[p].R, &previous_[p].t);
-  }
+  for (int p : loose_)
+    RigidMotion(parts_[p].rest, Rows(previous, parts_[p].vertices), &previous_[p].R,
+                &previous_[p].t);
   previous_V_ = previous;
 }
 
