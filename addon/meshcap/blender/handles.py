@@ -432,10 +432,11 @@ def baked_fits(settings, V, F, report=None, handles=None):
     stored = track_store.tracks_object()
     contour = bool(settings.contour) and (stored is None or
                                           bool(stored.get("meshcap_contour_applied", True)))
-    parts = (stored is not None and bool(stored.get("meshcap_part_fit_applied", False)) and
-             _scan_parts(V, F) > 1)
+    parts = stored is not None and bool(stored.get("meshcap_part_fit_applied", False))
     if parts and handles and not any(h.muted is not None and h.muted.any() for h in handles):
         parts = _native().scan_parts(V, F, held=[h.target_vertex for h in handles]) > 0
+    elif parts:
+        parts = _scan_parts(V, F) > 1
     if not (contour or parts):
         return None, False, False
     try:
